@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.25)
+project(voxdag VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(VOXDAG_BUILD_TESTS "Build the test suite" ON)
+option(VOXDAG_BUILD_BENCH "Build the benchmark programs" ON)
+option(VOXDAG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(VOXDAG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(tl-expected REQUIRED)
+find_package(tsl-robin-map REQUIRED)
+find_package(TBB REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+
+# The library: each module lists its own sources in src/<module>/sources.cmake.
+add_library(voxdag)
+add_library(voxdag::voxdag ALIAS voxdag)
+foreach(module core import dag color format)
+  include(src/${module}/sources.cmake)
+endforeach()
+target_include_directories(voxdag
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_options(voxdag PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(voxdag
+  PUBLIC tl::expected fmt::fmt
+  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json tsl::robin_map TBB::tbb PkgConfig::XXHASH
+          PkgConfig::PNG)
+
+add_subdirectory(tools/voxdag)
+if(VOXDAG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(VOXDAG_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# Install and package config: find_package(voxdag) gives voxdag::voxdag.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS voxdag EXPORT voxdagTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/voxdag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT voxdagTargets NAMESPACE voxdag:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
+configure_package_config_file(cmake/voxdagConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/voxdagConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfigVersion.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)

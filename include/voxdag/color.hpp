@@ -1,0 +1,46 @@
+// voxdag/color.hpp — 8-bit sRGB colors and linear-light averaging.
+//
+// Colors are stored as 8-bit sRGB RGB. Averages (mip colors, duplicate voxels, texture filtering)
+// are taken in linear light and converted back to sRGB with rounding. All functions are
+// allocation-free and thread-safe.
+#pragma once
+
+#include <cstdint>
+
+namespace voxdag {
+
+struct Rgb8 {
+  std::uint8_t r = 0, g = 0, b = 0;
+  friend constexpr bool operator==(const Rgb8&, const Rgb8&) = default;
+};
+static_assert(sizeof(Rgb8) == 3);
+
+// Linear-light value in [0, 1] of an 8-bit sRGB component (table lookup, exact IEC 61966-2-1).
+float srgb_to_linear(std::uint8_t v);
+
+// Nearest 8-bit sRGB component of a linear-light value; inputs are clamped to [0, 1].
+std::uint8_t linear_to_srgb(float v);
+
+// Accumulates colors in linear light; mean() converts back to sRGB. Sums are in double, so
+// billions of additions stay exact enough for 8-bit output.
+struct LinearAccumulator {
+  double r = 0, g = 0, b = 0;
+  std::uint64_t count = 0;
+
+  void add(Rgb8 c) {
+    r += srgb_to_linear(c.r);
+    g += srgb_to_linear(c.g);
+    b += srgb_to_linear(c.b);
+    ++count;
+  }
+  void add(const LinearAccumulator& o) {
+    r += o.r;
+    g += o.g;
+    b += o.b;
+    count += o.count;
+  }
+  // Mean color in sRGB; black when nothing was added.
+  Rgb8 mean() const;
+};
+
+}  // namespace voxdag

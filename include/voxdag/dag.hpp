@@ -1,0 +1,146 @@
+// voxdag/dag.hpp — the sparse voxel DAG with per-node color counts.
+//
+// A Dag stores the geometry of a 2^L grid (L = levels(), 2..20) as a minimal DAG: every distinct
+// subtree is stored once. The last two levels are 4x4x4 bricks held as 64-bit masks (bit i = voxel
+// with Morton index i inside the brick). Colors live outside the DAG in depth-first pre-order with
+// children in increasing child index c = x | y<<1 | z<<2; the DAG only stores how many color slots
+// each subgraph holds, which is enough to find any voxel's (or, with mips, any node's) slot.
+//
+// Node levels: level 0 is the root (cell size 2^L), level d has cell size 2^(L-d). Levels
+// 0..L-3 are inner nodes in `words()`, level L-2 are bricks, level L-1 are the 2x2x2 sub-cubes
+// implied by each byte of a brick mask, level L are voxels.
+//
+// Color slots ("v" of a node = slots in its subgraph):
+//   leaf colors (mips == false): one slot per voxel; v(brick) = popcount(mask).
+//   all levels  (mips == true):  one slot per node at every level, in pre-order; v(brick) =
+//                                1 + (non-empty bytes of the mask) + popcount(mask).
+//
+// Word layout of one inner node (all words little-endian uint32, see docs/format.md):
+//   counts variant:  [mask | count<<8] [escape index]? [child pointer] x popcount(mask)
+//       count is v of the node when below 0xFFFFFF; the value 0xFFFFFF means "escaped": the next
+//       word indexes big_counts(), which holds the 64-bit v.
+//   prefix variant:  [mask | wide<<8]  ([child pointer] [prefix lo] [prefix hi]?) x popcount(mask)
+//       prefix = sum of v over the preceding existing siblings; 2 words when wide == 1 (the node's
+//       v does not fit in 32 bits), else 1 word.
+// A child pointer is the word offset of the child node in words(), or for nodes of level L-3 the
+// index of the child brick in bricks(). For L == 2 the root is bricks()[0].
+//
+// Thread safety: a built Dag is immutable; all const members may be called concurrently.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "voxdag/error.hpp"
+#include "voxdag/progress.hpp"
+#include "voxdag/voxels.hpp"
+
+namespace voxdag {
+
+enum class IndexVariant : std::uint8_t {
+  kCounts = 0,  // v per node; index = sum over preceding siblings' v (sibling loop)
+  kPrefix = 1,  // prefix sum per child pointer; index = plain sum along the path
+};
+
+// "counts" or "prefix".
+std::string_view index_variant_name(IndexVariant v);
+// Parses "counts" / "prefix"; fails with kInvalidArgument otherwise.
+Result<IndexVariant> parse_index_variant(std::string_view name);
+
+inline constexpr std::uint32_t kCountEscape = 0xFFFFFF;
+
+struct DagBuildSettings {
+  IndexVariant index = IndexVariant::kCounts;
+  bool mips = false;        // color slots at all levels (3D mipmaps) instead of leaves only
+  unsigned threads = 0;     // 0: all hardware threads
+  ProgressFn progress;      // stages "dag"
+};
+
+// Raw arrays of a Dag, as stored in a .vdag file. Dag::from_parts() validates them.
+struct DagParts {
+  std::uint32_t levels = kMinLevels;
+  IndexVariant index = IndexVariant::kCounts;
+  bool mips = false;
+  std::uint64_t voxel_count = 0;
+  std::uint64_t slot_count = 0;               // v of the root: number of color slots
+  std::vector<std::uint64_t> level_nodes;     // nodes per level, root first, levels-1 entries
+  std::vector<std::uint64_t> level_starts;    // word offset of each inner level, levels-2 entries
+  std::vector<std::uint32_t> words;           // inner nodes
+  std::vector<std::uint64_t> bricks;          // brick masks
+  std::vector<std::uint64_t> big_counts;      // escaped counts (counts variant only)
+};
+
+class Dag {
+ public:
+  Dag() = default;
+
+  // Builds the minimal DAG of `voxels`, which must be normalized (VoxelSet::is_normalized()).
+  // Cost O(n) hashing plus O(nodes) layout; peak memory about 24 bytes per voxel's brick plus the
+  // per-level hash tables. Uses settings.threads threads. Errors: kInvalidArgument for an
+  // unnormalized set, kInterrupted when progress returns false. An empty set gives an empty DAG.
+  static Result<Dag> build(const VoxelSet& voxels, const DagBuildSettings& settings);
+
+  // Adopts raw arrays after validate(); kCorrupt (with the offending word offset in the message)
+  // when any pointer, mask, count or size is inconsistent. Cost O(words + bricks).
+  static Result<Dag> from_parts(DagParts parts);
+
+  // Checks every structural invariant: pointers land on node starts of the next level, masks are
+  // non-zero, counts equal the sum over children, level sizes match. Cost O(words + bricks).
+  Result<void> validate() const;
+
+  std::uint32_t levels() const { return p_.levels; }
+  std::uint32_t resolution() const { return 1u << p_.levels; }
+  IndexVariant index_variant() const { return p_.index; }
+  bool mips() const { return p_.mips; }
+  bool empty() const { return p_.voxel_count == 0; }
+  std::uint64_t voxel_count() const { return p_.voxel_count; }
+  // Number of color slots: voxel_count() for leaf colors, all nodes of the tree (not the DAG) with mips.
+  std::uint64_t slot_count() const { return p_.slot_count; }
+  // Nodes per level, root first (levels()-1 entries; the last is the brick level).
+  const std::vector<std::uint64_t>& nodes_per_level() const { return p_.level_nodes; }
+  std::uint64_t node_count() const;
+  // Bytes of the DAG arrays: 4 per word, 8 per brick, 8 per escaped count.
+  std::uint64_t byte_size() const;
+  // Bytes per level, root first (inner levels: their words; brick level: 8 per brick).
+  std::vector<std::uint64_t> bytes_per_level() const;
+
+  // Color slot of the voxel at (x, y, z), or nullopt when that cell is empty or outside the grid.
+  // Leaf colors: the voxel's rank in Morton order. All levels: its pre-order position.
+  // Cost O(L) node visits (counts variant: plus the preceding siblings), no allocation.
+  std::optional<std::uint64_t> voxel_index(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;
+
+  // Color slot of the node at `level` (0 = root ... levels() = voxel) whose cell, in units of that
+  // level's cell size, is (x, y, z). Needs mips() for level < levels(); nullopt when the cell is
+  // empty, outside the grid, or the DAG has no slot for that level.
+  std::optional<std::uint64_t> node_index(std::uint32_t level, std::uint32_t x, std::uint32_t y,
+                                          std::uint32_t z) const;
+
+  // True when the voxel at (x, y, z) is set.
+  bool contains(std::uint32_t x, std::uint32_t y, std::uint32_t z) const {
+    return voxel_index(x, y, z).has_value();
+  }
+
+  // Calls fn(morton code, color slot) for every voxel in increasing Morton order. Cost O(voxels +
+  // nodes of the tree); no allocation beyond an O(L) stack.
+  void for_each_voxel(const std::function<void(std::uint64_t code, std::uint64_t slot)>& fn) const;
+
+  // Raw arrays (see the layout above).
+  const DagParts& parts() const { return p_; }
+  std::span<const std::uint32_t> words() const { return p_.words; }
+  std::span<const std::uint64_t> bricks() const { return p_.bricks; }
+  std::span<const std::uint64_t> big_counts() const { return p_.big_counts; }
+
+  // Slots in a brick's subgraph under this DAG's color mode.
+  std::uint64_t brick_slots(std::uint64_t mask) const;
+  // v of the inner node at word offset `node` (counts variant reads it; prefix variant sums).
+  std::uint64_t node_slots(std::uint32_t node, std::uint32_t level) const;
+
+ private:
+  explicit Dag(DagParts p) : p_(std::move(p)) {}
+  DagParts p_;
+};
+
+}  // namespace voxdag

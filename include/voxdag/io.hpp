@@ -1,0 +1,33 @@
+// voxdag/io.hpp — whole-file reads and atomic writes.
+//
+// Every output voxdag produces goes through write_file_atomic(): the bytes go to a temporary file
+// in the target's folder, which is synced and renamed over the target, so readers never see a
+// half-written file and a failure leaves the previous file intact. Reentrant.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "voxdag/error.hpp"
+
+namespace voxdag {
+
+// Reads a whole file. kIo naming the file when it cannot be opened or read; kTooLarge when it is
+// larger than `max_bytes`.
+Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
+                                                  std::uint64_t max_bytes = 1ull << 40);
+
+// Writes `bytes` to `path` atomically (temporary "<path>.tmp.<pid>.<n>", fsync, rename).
+// kIo naming the file on any failure, with the temporary removed.
+Result<void> write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+
+// Streams output through `produce`, which receives a sink to call with consecutive chunks; the file
+// appears at `path` only when produce returns success. Same guarantees as write_file_atomic.
+using ByteSink = std::function<Result<void>(std::span<const std::uint8_t>)>;
+Result<void> write_file_atomic_stream(const std::filesystem::path& path,
+                                      const std::function<Result<void>(const ByteSink&)>& produce);
+
+}  // namespace voxdag

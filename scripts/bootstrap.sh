@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Installs every Debian package voxdag needs to build, test and benchmark.
+# Usage: scripts/bootstrap.sh [--with-fuzz]   (run as root, or with sudo available)
+# Idempotent: packages already present are skipped by apt-get.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libfmt-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libexpected-dev
+  libxxhash-dev libzstd-dev libtbb-dev robin-map-dev libglm-dev
+  libpng-dev libstb-dev libturbojpeg0-dev libwebp-dev libavif-dev libjxl-dev
+  libassimp-dev libtinygltf-dev libmeshoptimizer-dev
+  libgtest-dev libgmock-dev librapidcheck-dev libbenchmark-dev
+)
+if [[ "${1:-}" == "--with-fuzz" ]]; then
+  packages+=(clang-19 libclang-rt-19-dev)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]} == 0)); then
+  echo "bootstrap: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+echo "bootstrap: installing ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

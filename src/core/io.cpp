@@ -1,0 +1,107 @@
+#include "voxdag/io.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include <fmt/format.h>
+
+namespace voxdag {
+namespace {
+
+std::string errno_text() { return std::strerror(errno); }
+
+std::atomic<unsigned> g_tmp_counter{0};
+
+}  // namespace
+
+Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
+                                                  std::uint64_t max_bytes) {
+  const std::string name = path.string();
+  const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return fail(ErrorCode::kIo, "cannot open: " + errno_text(), name);
+  std::vector<std::uint8_t> out;
+  const off_t end = ::lseek(fd, 0, SEEK_END);
+  if (end > 0 && static_cast<std::uint64_t>(end) > max_bytes) {
+    ::close(fd);
+    return fail(ErrorCode::kTooLarge,
+                fmt::format("file is {} bytes, more than the limit of {}", end, max_bytes), name);
+  }
+  if (end >= 0) {
+    out.reserve(static_cast<std::size_t>(end));
+    ::lseek(fd, 0, SEEK_SET);
+  }
+  std::uint8_t buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string msg = "read failed: " + errno_text();
+      ::close(fd);
+      return fail(ErrorCode::kIo, msg, name, static_cast<std::int64_t>(out.size()));
+    }
+    if (n == 0) break;
+    out.insert(out.end(), buf, buf + n);
+    if (out.size() > max_bytes) {
+      ::close(fd);
+      return fail(ErrorCode::kTooLarge, fmt::format("file exceeds the limit of {} bytes", max_bytes),
+                  name);
+    }
+  }
+  ::close(fd);
+  return out;
+}
+
+Result<void> write_file_atomic_stream(const std::filesystem::path& path,
+                                      const std::function<Result<void>(const ByteSink&)>& produce) {
+  const std::string name = path.string();
+  const std::string tmp =
+      fmt::format("{}.tmp.{}.{}", name, static_cast<long>(::getpid()), g_tmp_counter++);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) return fail(ErrorCode::kIo, "cannot create output: " + errno_text(), name);
+  std::uint64_t written = 0;
+  auto cleanup = [&](Error e) -> Result<void> {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return tl::unexpected<Error>(std::move(e));
+  };
+  const ByteSink sink = [&](std::span<const std::uint8_t> chunk) -> Result<void> {
+    const std::uint8_t* p = chunk.data();
+    std::size_t left = chunk.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd, p, left);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        return fail(ErrorCode::kIo, "write failed: " + errno_text(), name,
+                    static_cast<std::int64_t>(written));
+      }
+      p += n;
+      left -= static_cast<std::size_t>(n);
+      written += static_cast<std::uint64_t>(n);
+    }
+    return {};
+  };
+  if (auto r = produce(sink); !r) return cleanup(with_file(r.error(), name));
+  if (::fsync(fd) != 0) return cleanup(Error{ErrorCode::kIo, "fsync failed: " + errno_text(), name});
+  if (::close(fd) != 0) {
+    ::unlink(tmp.c_str());
+    return fail(ErrorCode::kIo, "close failed: " + errno_text(), name);
+  }
+  if (::rename(tmp.c_str(), name.c_str()) != 0) {
+    const std::string msg = "cannot rename temporary into place: " + errno_text();
+    ::unlink(tmp.c_str());
+    return fail(ErrorCode::kIo, msg, name);
+  }
+  return {};
+}
+
+Result<void> write_file_atomic(const std::filesystem::path& path,
+                               std::span<const std::uint8_t> bytes) {
+  return write_file_atomic_stream(path, [&](const ByteSink& sink) { return sink(bytes); });
+}
+
+}  // namespace voxdag

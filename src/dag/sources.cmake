@@ -1,0 +1,3 @@
+target_sources(voxdag PRIVATE
+  src/dag/build.cpp
+  src/dag/dag.cpp)

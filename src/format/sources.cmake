@@ -1,0 +1,2 @@
+target_sources(voxdag PRIVATE
+  src/format/vdag.cpp)

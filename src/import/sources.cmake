@@ -1,0 +1,2 @@
+target_sources(voxdag PRIVATE
+  src/import/import_file.cpp)
