@@ -8,8 +8,12 @@
 
 namespace voxdag::test {
 
-inline std::filesystem::path test_data() { return VOXDAG_TEST_DATA; }
-inline std::filesystem::path shared_data() { return VOXDAG_SHARED_DATA; }
+inline std::filesystem::path test_data() {
+  return VOXDAG_TEST_DATA;
+}
+inline std::filesystem::path shared_data() {
+  return VOXDAG_SHARED_DATA;
+}
 
 // A fresh empty folder under the system temp dir, removed by the destructor.
 struct TempDir {
@@ -28,8 +32,8 @@ struct TempDir {
 }  // namespace voxdag::test
 
 // Skips the current test when ../shared/data is absent.
-#define VOXDAG_REQUIRE_SHARED_DATA()                                        \
-  do {                                                                      \
-    if (!std::filesystem::exists(::voxdag::test::shared_data()))            \
+#define VOXDAG_REQUIRE_SHARED_DATA()                                       \
+  do {                                                                     \
+    if (!std::filesystem::exists(::voxdag::test::shared_data()))           \
       GTEST_SKIP() << "shared data folder absent: " << VOXDAG_SHARED_DATA; \
   } while (0)

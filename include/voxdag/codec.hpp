@@ -72,7 +72,8 @@ Result<const ColorCodec*> find_codec(std::string_view name);
 std::span<const ColorCodec* const> all_codecs();
 
 // Encodes with the codec named by `spec` into a new buffer sized to fit.
-Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, std::string_view spec);
+Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
+                                                std::string_view spec);
 
 // The uncompressed codec: 3 bytes per color, r g b.
 const ColorCodec& raw_codec();

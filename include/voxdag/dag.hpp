@@ -54,9 +54,9 @@ inline constexpr std::uint32_t kCountEscape = 0xFFFFFF;
 
 struct DagBuildSettings {
   IndexVariant index = IndexVariant::kCounts;
-  bool mips = false;        // color slots at all levels (3D mipmaps) instead of leaves only
-  unsigned threads = 0;     // 0: all hardware threads
-  ProgressFn progress;      // stages "dag"
+  bool mips = false;     // color slots at all levels (3D mipmaps) instead of leaves only
+  unsigned threads = 0;  // 0: all hardware threads
+  ProgressFn progress;   // stages "dag"
 };
 
 // Raw arrays of a Dag, as stored in a .vdag file. Dag::from_parts() validates them.
@@ -65,12 +65,12 @@ struct DagParts {
   IndexVariant index = IndexVariant::kCounts;
   bool mips = false;
   std::uint64_t voxel_count = 0;
-  std::uint64_t slot_count = 0;               // v of the root: number of color slots
-  std::vector<std::uint64_t> level_nodes;     // nodes per level, root first, levels-1 entries
-  std::vector<std::uint64_t> level_starts;    // word offset of each inner level, levels-2 entries
-  std::vector<std::uint32_t> words;           // inner nodes
-  std::vector<std::uint64_t> bricks;          // brick masks
-  std::vector<std::uint64_t> big_counts;      // escaped counts (counts variant only)
+  std::uint64_t slot_count = 0;             // v of the root: number of color slots
+  std::vector<std::uint64_t> level_nodes;   // nodes per level, root first, levels-1 entries
+  std::vector<std::uint64_t> level_starts;  // word offset of each inner level, levels-2 entries
+  std::vector<std::uint32_t> words;         // inner nodes
+  std::vector<std::uint64_t> bricks;        // brick masks
+  std::vector<std::uint64_t> big_counts;    // escaped counts (counts variant only)
 };
 
 class Dag {
@@ -97,7 +97,8 @@ class Dag {
   bool mips() const { return p_.mips; }
   bool empty() const { return p_.voxel_count == 0; }
   std::uint64_t voxel_count() const { return p_.voxel_count; }
-  // Number of color slots: voxel_count() for leaf colors, all nodes of the tree (not the DAG) with mips.
+  // Number of color slots: voxel_count() for leaf colors, all nodes of the tree (not the DAG) with
+  // mips.
   std::uint64_t slot_count() const { return p_.slot_count; }
   // Nodes per level, root first (levels()-1 entries; the last is the brick level).
   const std::vector<std::uint64_t>& nodes_per_level() const { return p_.level_nodes; }

@@ -16,16 +16,16 @@ namespace voxdag {
 // Stable error codes: values never change meaning; new codes are appended.
 enum class ErrorCode : std::uint32_t {
   kOk = 0,
-  kIo = 1,              // the OS refused: open, read, write, rename failed
-  kTruncated = 2,       // the file ends before a declared structure does
-  kBadMagic = 3,        // not a file of the expected kind
-  kUnsupported = 4,     // a valid file using a feature or version we do not read
-  kCorrupt = 5,         // a field is out of range or inconsistent with another
-  kChecksum = 6,        // a section checksum does not match
-  kTooLarge = 7,        // a declared size exceeds what the file or a limit allows
-  kInvalidArgument = 8, // a caller-provided setting is out of range
-  kEmpty = 9,           // the input holds nothing to build from
-  kInterrupted = 10,    // the user interrupted the operation
+  kIo = 1,               // the OS refused: open, read, write, rename failed
+  kTruncated = 2,        // the file ends before a declared structure does
+  kBadMagic = 3,         // not a file of the expected kind
+  kUnsupported = 4,      // a valid file using a feature or version we do not read
+  kCorrupt = 5,          // a field is out of range or inconsistent with another
+  kChecksum = 6,         // a section checksum does not match
+  kTooLarge = 7,         // a declared size exceeds what the file or a limit allows
+  kInvalidArgument = 8,  // a caller-provided setting is out of range
+  kEmpty = 9,            // the input holds nothing to build from
+  kInterrupted = 10,     // the user interrupted the operation
 };
 
 // Short stable name of a code, e.g. "truncated". Never allocates.
@@ -34,8 +34,8 @@ std::string_view error_code_name(ErrorCode code);
 // A failure: code, message, and optionally the file and byte offset it concerns.
 struct Error {
   ErrorCode code = ErrorCode::kOk;
-  std::string message;  // one line, lower case start, no trailing period
-  std::string file;     // empty when not about a file
+  std::string message;       // one line, lower case start, no trailing period
+  std::string file;          // empty when not about a file
   std::int64_t offset = -1;  // byte offset in `file`, or -1 when not meaningful
 
   // "FILE: at byte OFFSET: MESSAGE [code]" with the parts that are known.

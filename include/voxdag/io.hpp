@@ -22,7 +22,8 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
 
 // Writes `bytes` to `path` atomically (temporary "<path>.tmp.<pid>.<n>", fsync, rename).
 // kIo naming the file on any failure, with the temporary removed.
-Result<void> write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+Result<void> write_file_atomic(const std::filesystem::path& path,
+                               std::span<const std::uint8_t> bytes);
 
 // Streams output through `produce`, which receives a sink to call with consecutive chunks; the file
 // appears at `path` only when produce returns success. Same guarantees as write_file_atomic.

@@ -20,7 +20,9 @@ const std::array<float, 256> kSrgbToLinear = make_srgb_table();
 
 }  // namespace
 
-float srgb_to_linear(std::uint8_t v) { return kSrgbToLinear[v]; }
+float srgb_to_linear(std::uint8_t v) {
+  return kSrgbToLinear[v];
+}
 
 std::uint8_t linear_to_srgb(float v) {
   const double c = std::clamp(static_cast<double>(v), 0.0, 1.0);

@@ -6,17 +6,28 @@ namespace voxdag {
 
 std::string_view error_code_name(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kOk: return "ok";
-    case ErrorCode::kIo: return "io";
-    case ErrorCode::kTruncated: return "truncated";
-    case ErrorCode::kBadMagic: return "bad-magic";
-    case ErrorCode::kUnsupported: return "unsupported";
-    case ErrorCode::kCorrupt: return "corrupt";
-    case ErrorCode::kChecksum: return "checksum";
-    case ErrorCode::kTooLarge: return "too-large";
-    case ErrorCode::kInvalidArgument: return "invalid-argument";
-    case ErrorCode::kEmpty: return "empty";
-    case ErrorCode::kInterrupted: return "interrupted";
+    case ErrorCode::kOk:
+      return "ok";
+    case ErrorCode::kIo:
+      return "io";
+    case ErrorCode::kTruncated:
+      return "truncated";
+    case ErrorCode::kBadMagic:
+      return "bad-magic";
+    case ErrorCode::kUnsupported:
+      return "unsupported";
+    case ErrorCode::kCorrupt:
+      return "corrupt";
+    case ErrorCode::kChecksum:
+      return "checksum";
+    case ErrorCode::kTooLarge:
+      return "too-large";
+    case ErrorCode::kInvalidArgument:
+      return "invalid-argument";
+    case ErrorCode::kEmpty:
+      return "empty";
+    case ErrorCode::kInterrupted:
+      return "interrupted";
   }
   return "unknown";
 }

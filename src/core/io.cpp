@@ -13,7 +13,9 @@
 namespace voxdag {
 namespace {
 
-std::string errno_text() { return std::strerror(errno); }
+std::string errno_text() {
+  return std::strerror(errno);
+}
 
 std::atomic<unsigned> g_tmp_counter{0};
 
@@ -48,8 +50,8 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
     out.insert(out.end(), buf, buf + n);
     if (out.size() > max_bytes) {
       ::close(fd);
-      return fail(ErrorCode::kTooLarge, fmt::format("file exceeds the limit of {} bytes", max_bytes),
-                  name);
+      return fail(ErrorCode::kTooLarge,
+                  fmt::format("file exceeds the limit of {} bytes", max_bytes), name);
     }
   }
   ::close(fd);
@@ -86,7 +88,8 @@ Result<void> write_file_atomic_stream(const std::filesystem::path& path,
     return {};
   };
   if (auto r = produce(sink); !r) return cleanup(with_file(r.error(), name));
-  if (::fsync(fd) != 0) return cleanup(Error{ErrorCode::kIo, "fsync failed: " + errno_text(), name});
+  if (::fsync(fd) != 0)
+    return cleanup(Error{ErrorCode::kIo, "fsync failed: " + errno_text(), name});
   if (::close(fd) != 0) {
     ::unlink(tmp.c_str());
     return fail(ErrorCode::kIo, "close failed: " + errno_text(), name);

@@ -21,9 +21,8 @@ Result<void> VoxelSet::normalize(DuplicateRule rule) {
   for (std::size_t i = 0; i < codes.size(); ++i) {
     if (codes[i] >= limit) {
       const Coord3 c = morton_decode3(codes[i]);
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("voxel ({}, {}, {}) outside the {}^3 grid", c.x, c.y, c.z,
-                              resolution()));
+      return fail(ErrorCode::kCorrupt, fmt::format("voxel ({}, {}, {}) outside the {}^3 grid", c.x,
+                                                   c.y, c.z, resolution()));
     }
   }
   if (is_normalized()) return {};

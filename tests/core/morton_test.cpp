@@ -1,0 +1,68 @@
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include "voxdag/color.hpp"
+#include "voxdag/morton.hpp"
+
+namespace voxdag {
+namespace {
+
+// Bit-by-bit reference interleaving.
+std::uint64_t naive_encode3(std::uint32_t x, std::uint32_t y, std::uint32_t z) {
+  std::uint64_t code = 0;
+  for (int i = 0; i < 21; ++i) {
+    code |= static_cast<std::uint64_t>((x >> i) & 1) << (3 * i);
+    code |= static_cast<std::uint64_t>((y >> i) & 1) << (3 * i + 1);
+    code |= static_cast<std::uint64_t>((z >> i) & 1) << (3 * i + 2);
+  }
+  return code;
+}
+
+std::uint64_t naive_encode2(std::uint32_t x, std::uint32_t y) {
+  std::uint64_t code = 0;
+  for (int i = 0; i < 32; ++i) {
+    code |= static_cast<std::uint64_t>((x >> i) & 1) << (2 * i);
+    code |= static_cast<std::uint64_t>((y >> i) & 1) << (2 * i + 1);
+  }
+  return code;
+}
+
+RC_GTEST_PROP(Morton, Encode3MatchesBitLoop, ()) {
+  const auto x = *rc::gen::inRange<std::uint32_t>(0, 1u << 21);
+  const auto y = *rc::gen::inRange<std::uint32_t>(0, 1u << 21);
+  const auto z = *rc::gen::inRange<std::uint32_t>(0, 1u << 21);
+  RC_ASSERT(morton_encode3(x, y, z) == naive_encode3(x, y, z));
+  RC_ASSERT(morton_decode3(morton_encode3(x, y, z)) == (Coord3{x, y, z}));
+}
+
+RC_GTEST_PROP(Morton, Encode2MatchesBitLoop, (std::uint32_t x, std::uint32_t y)) {
+  RC_ASSERT(morton_encode2(x, y) == naive_encode2(x, y));
+  RC_ASSERT(morton_decode2(morton_encode2(x, y)) == (Coord2{x, y}));
+}
+
+TEST(Morton, ChildIndexConvention) {
+  // c = x | y<<1 | z<<2 at the lowest level.
+  EXPECT_EQ(morton_encode3(1, 0, 0), 1u);
+  EXPECT_EQ(morton_encode3(0, 1, 0), 2u);
+  EXPECT_EQ(morton_encode3(0, 0, 1), 4u);
+  EXPECT_EQ(morton_encode3(2, 0, 0), 8u);
+}
+
+TEST(Color, SrgbRoundTripsEveryValue) {
+  for (int i = 0; i < 256; ++i) {
+    EXPECT_EQ(linear_to_srgb(srgb_to_linear(static_cast<std::uint8_t>(i))), i);
+  }
+  EXPECT_NEAR(srgb_to_linear(128), 0.2158605, 1e-6);
+}
+
+TEST(Color, AveragesInLinearLight) {
+  LinearAccumulator acc;
+  acc.add(Rgb8{0, 0, 0});
+  acc.add(Rgb8{255, 255, 255});
+  // Linear mean 0.5 is sRGB 188, not 128.
+  EXPECT_EQ(acc.mean(), (Rgb8{188, 188, 188}));
+  EXPECT_EQ(LinearAccumulator{}.mean(), (Rgb8{0, 0, 0}));
+}
+
+}  // namespace
+}  // namespace voxdag

@@ -1,0 +1,270 @@
+// DAG builder and color index against the naive references, over random and structured sets.
+#include <bit>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include "dag/naive_dag.hpp"
+#include "voxdag/codec.hpp"
+#include "voxdag/dag.hpp"
+
+namespace voxdag {
+namespace {
+
+// A random voxel set: uniform, clustered (coherent) or repeated-pattern (many merges).
+VoxelSet random_set(std::uint32_t levels, std::size_t count, int kind, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  VoxelSet v;
+  v.levels = levels;
+  const std::uint32_t n = 1u << levels;
+  std::uniform_int_distribution<std::uint32_t> coord(0, n - 1);
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (std::size_t i = 0; i < count; ++i) {
+    std::uint32_t x = coord(rng), y = coord(rng), z = coord(rng);
+    if (kind == 1) {  // clustered around the centre
+      x = (x / 4 + n / 3) % n;
+      y = (y / 4 + n / 3) % n;
+      z = (z / 4 + n / 3) % n;
+    } else if (kind == 2) {  // a pattern repeated in every 8^3 block
+      x = (x & ~7u) | (x & 1);
+      y = (y & ~7u) | 3;
+      z = (z & ~7u) | ((x >> 3) & 1);
+    }
+    v.add(x, y, z,
+          Rgb8{static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng)),
+               static_cast<std::uint8_t>(byte(rng))});
+  }
+  EXPECT_TRUE(v.normalize(DuplicateRule::kLast).has_value());
+  return v;
+}
+
+void check_against_naive(const VoxelSet& v, IndexVariant index, bool mips) {
+  DagBuildSettings s;
+  s.index = index;
+  s.mips = mips;
+  auto dag = Dag::build(v, s);
+  RC_ASSERT(dag.has_value());
+  RC_ASSERT(dag->validate().has_value());
+  RC_ASSERT(dag->nodes_per_level() == test::naive_nodes_per_level(v));
+  const test::NaiveSlots naive = test::naive_slots(v, mips);
+  RC_ASSERT(dag->slot_count() == naive.colors.size());
+  RC_ASSERT(dag->voxel_count() == v.size());
+  const std::uint32_t L = v.levels;
+  for (const auto& [key, slot] : naive.slot) {
+    const auto [level, cell] = key;
+    const Coord3 c = morton_decode3(cell);
+    RC_ASSERT(dag->node_index(level, c.x, c.y, c.z) == std::optional<std::uint64_t>(slot));
+  }
+  // Cells absent from the naive tree report empty.
+  std::mt19937_64 rng(v.size());
+  for (int i = 0; i < 200; ++i) {
+    const std::uint32_t level = static_cast<std::uint32_t>(rng() % (L + 1));
+    const std::uint32_t n = 1u << level;
+    const std::uint32_t x = rng() % n, y = rng() % n, z = rng() % n;
+    const bool present = naive.slot.count({level, morton_encode3(x, y, z)}) > 0;
+    const bool answerable = mips || level == L;
+    RC_ASSERT(dag->node_index(level, x, y, z).has_value() == (present && answerable));
+  }
+  // The color stream agrees with the naive pre-order colors.
+  RC_ASSERT(build_color_stream(v, mips) == naive.colors);
+  // Traversal visits every voxel in Morton order with its slot.
+  std::size_t i = 0;
+  bool ok = true;
+  dag->for_each_voxel([&](std::uint64_t code, std::uint64_t slot) {
+    ok = ok && i < v.size() && code == v.codes[i] && naive.slot.at({L, code}) == slot;
+    ++i;
+  });
+  RC_ASSERT(ok);
+  RC_ASSERT(i == v.size());
+  // Raw arrays survive from_parts.
+  RC_ASSERT(Dag::from_parts(dag->parts()).has_value());
+}
+
+RC_GTEST_PROP(DagProperty, MatchesNaiveReference, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 8);
+  const auto count = *rc::gen::inRange<std::size_t>(0, 1500);
+  const auto kind = *rc::gen::inRange(0, 3);
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  const VoxelSet v = random_set(levels, count, kind, seed);
+  for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
+    for (bool mips : {false, true}) check_against_naive(v, index, mips);
+  }
+}
+
+TEST(Dag, EmptySetGivesEmptyDag) {
+  VoxelSet v;
+  v.levels = 5;
+  auto dag = Dag::build(v, {});
+  ASSERT_TRUE(dag);
+  EXPECT_TRUE(dag->empty());
+  EXPECT_EQ(dag->node_count(), 0u);
+  EXPECT_EQ(dag->nodes_per_level().size(), 4u);
+  EXPECT_FALSE(dag->voxel_index(0, 0, 0).has_value());
+  EXPECT_TRUE(dag->validate());
+}
+
+TEST(Dag, RejectsUnnormalizedInput) {
+  VoxelSet v;
+  v.levels = 3;
+  v.add(1, 1, 1, {});
+  v.add(0, 0, 0, {});
+  auto dag = Dag::build(v, {});
+  ASSERT_FALSE(dag);
+  EXPECT_EQ(dag.error().code, ErrorCode::kInvalidArgument);
+}
+
+TEST(Dag, IdenticalOctantsMergeToOneNodePerLevel) {
+  // The same 2-voxel pattern in every 4^3 brick of a 32^3 grid: one distinct node per level.
+  VoxelSet v;
+  v.levels = 5;
+  for (std::uint32_t bx = 0; bx < 32; bx += 4)
+    for (std::uint32_t by = 0; by < 32; by += 4)
+      for (std::uint32_t bz = 0; bz < 32; bz += 4) {
+        v.add(bx, by, bz, {1, 2, 3});
+        v.add(bx + 3, by + 3, bz + 3, {4, 5, 6});
+      }
+  ASSERT_TRUE(v.normalize(DuplicateRule::kLast));
+  auto dag = Dag::build(v, {});
+  ASSERT_TRUE(dag);
+  EXPECT_EQ(dag->nodes_per_level(), (std::vector<std::uint64_t>{1, 1, 1, 1}));
+  EXPECT_EQ(dag->bricks()[0], (1ull << 0) | (1ull << 63));
+  // Root, 2 inner levels with 8 pointers each, and one brick.
+  EXPECT_EQ(dag->byte_size(), 4u * 3 * 9 + 8);
+  EXPECT_EQ(dag->voxel_index(31, 31, 31), std::optional<std::uint64_t>(v.size() - 1));
+}
+
+// A hand-made DAG of a completely full 2^L grid: one node per level, every mask full.
+DagParts full_grid(std::uint32_t L, IndexVariant index, bool mips) {
+  DagParts p;
+  p.levels = L;
+  p.index = index;
+  p.mips = mips;
+  p.voxel_count = 1ull << (3 * L);
+  std::vector<std::uint64_t> v(L - 1);  // slots per level's node
+  v[L - 2] = 64 + (mips ? 9 : 0);
+  for (int d = static_cast<int>(L) - 3; d >= 0; --d) v[d] = 8 * v[d + 1] + (mips ? 1 : 0);
+  p.slot_count = v[0];
+  p.level_nodes.assign(L - 1, 1);
+  p.bricks = {~0ull};
+  for (std::uint32_t d = 0; d + 2 < L; ++d) {
+    p.level_starts.push_back(p.words.size());
+    const bool last = d + 3 == L;
+    const auto next = [&]() -> std::uint32_t {
+      if (last) return 0;
+      const std::size_t here = p.words.size();
+      return static_cast<std::uint32_t>(here + (index == IndexVariant::kPrefix
+                                                    ? 1 + 8 * (v[d] > 0xFFFFFFFFull ? 3 : 2)
+                                                    : 1 + (v[d] >= kCountEscape ? 1 : 0) + 8));
+    }();
+    if (index == IndexVariant::kCounts) {
+      if (v[d] >= kCountEscape) {
+        p.words.push_back(0xff | kCountEscape << 8);
+        p.words.push_back(static_cast<std::uint32_t>(p.big_counts.size()));
+        p.big_counts.push_back(v[d]);
+      } else {
+        p.words.push_back(0xff | static_cast<std::uint32_t>(v[d]) << 8);
+      }
+      for (int c = 0; c < 8; ++c) p.words.push_back(next);
+    } else {
+      const bool wide = v[d] > 0xFFFFFFFFull;
+      p.words.push_back(0xff | (wide ? 1u << 8 : 0));
+      for (std::uint64_t c = 0; c < 8; ++c) {
+        const std::uint64_t pre = c * v[d + 1];
+        p.words.push_back(next);
+        p.words.push_back(static_cast<std::uint32_t>(pre));
+        if (wide) p.words.push_back(static_cast<std::uint32_t>(pre >> 32));
+      }
+    }
+  }
+  return p;
+}
+
+TEST(Dag, HugeCountsEscapeAndWidePrefixes) {
+  // 2^13 per axis: 2^39 voxels, so counts pass 2^24 (escape) and 2^32 (wide prefixes).
+  const std::uint32_t L = 13;
+  std::mt19937_64 rng(7);
+  for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
+    auto dag = Dag::from_parts(full_grid(L, index, false));
+    ASSERT_TRUE(dag) << dag.error().to_string();
+    if (index == IndexVariant::kCounts) EXPECT_FALSE(dag->big_counts().empty());
+    for (int i = 0; i < 1000; ++i) {
+      const std::uint32_t x = rng() % (1u << L), y = rng() % (1u << L), z = rng() % (1u << L);
+      // In a full grid the leaf slot is the Morton code itself.
+      ASSERT_EQ(dag->voxel_index(x, y, z), std::optional<std::uint64_t>(morton_encode3(x, y, z)));
+    }
+    auto mips = Dag::from_parts(full_grid(L, index, true));
+    ASSERT_TRUE(mips) << mips.error().to_string();
+    std::uint64_t nodes = 0;
+    for (std::uint32_t d = 0; d <= L; ++d) nodes += 1ull << (3 * d);
+    EXPECT_EQ(mips->slot_count(), nodes);
+    // The last voxel is the last slot; the root's first child is slot 1.
+    const std::uint32_t m = (1u << L) - 1;
+    EXPECT_EQ(mips->voxel_index(m, m, m), std::optional<std::uint64_t>(nodes - 1));
+    EXPECT_EQ(mips->node_index(1, 0, 0, 0), std::optional<std::uint64_t>(1));
+  }
+}
+
+TEST(Dag, ValidateRejectsDamage) {
+  VoxelSet v = random_set(6, 400, 0, 3);
+  for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
+    DagBuildSettings s;
+    s.index = index;
+    auto dag = Dag::build(v, s);
+    ASSERT_TRUE(dag);
+    const DagParts good = dag->parts();
+    ASSERT_TRUE(Dag::from_parts(good));
+    auto expect_corrupt = [](DagParts p, const char* what) {
+      auto r = Dag::from_parts(std::move(p));
+      ASSERT_FALSE(r) << what;
+      EXPECT_EQ(r.error().code, ErrorCode::kCorrupt) << what;
+    };
+    DagParts p = good;
+    p.words[1] += 1;  // root's first pointer off a node start
+    expect_corrupt(p, "pointer");
+    p = good;
+    p.words[0] &= ~0xffu;  // root without children
+    expect_corrupt(p, "mask");
+    p = good;
+    p.bricks.back() = 0;
+    expect_corrupt(p, "empty brick");
+    p = good;
+    p.slot_count += 1;
+    expect_corrupt(p, "slot count");
+    p = good;
+    p.level_nodes[1] += 1;
+    expect_corrupt(p, "level nodes");
+    p = good;
+    p.level_starts[1] = p.words.size() + 5;
+    expect_corrupt(p, "level start");
+    p = good;
+    p.words.pop_back();
+    expect_corrupt(p, "truncated words");
+    p = good;
+    p.bricks.push_back(1);
+    expect_corrupt(p, "extra brick");
+    if (index == IndexVariant::kCounts) {
+      p = good;
+      p.words[0] += 1u << 8;  // root count off by one
+      expect_corrupt(p, "count");
+    } else {
+      p = good;
+      p.words[4] += 1;  // second child's prefix
+      expect_corrupt(p, "prefix");
+    }
+  }
+}
+
+TEST(Dag, PrefixVariantIsAboutTwiceTheSize) {
+  VoxelSet v = random_set(7, 3000, 1, 11);
+  DagBuildSettings counts, prefix;
+  prefix.index = IndexVariant::kPrefix;
+  auto a = Dag::build(v, counts), b = Dag::build(v, prefix);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->nodes_per_level(), b->nodes_per_level());
+  EXPECT_GT(b->words().size(), a->words().size());
+  EXPECT_LT(b->words().size(), 2 * a->words().size());
+}
+
+}  // namespace
+}  // namespace voxdag

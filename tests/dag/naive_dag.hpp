@@ -1,0 +1,28 @@
+// Slow, obviously-correct references for the DAG tests: a subtree-serializing node counter and a
+// recursive pre-order slot enumerator, both working directly on the sorted voxel codes.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "voxdag/color.hpp"
+#include "voxdag/voxels.hpp"
+
+namespace voxdag::test {
+
+// Distinct subtrees per level, root first (levels-1 entries, the last the 4^3 brick level), found
+// by serializing every subtree to a string and counting distinct strings.
+std::vector<std::uint64_t> naive_nodes_per_level(const VoxelSet& voxels);
+
+// Pre-order slots of every node of the tree: key (level, cell code at that level) -> slot, where
+// level runs 0..levels (levels = voxels) and only voxels get slots when mips is false. Also the
+// color of each slot (the voxel's color, or the linear-light mean of the voxels below).
+struct NaiveSlots {
+  std::map<std::pair<std::uint32_t, std::uint64_t>, std::uint64_t> slot;
+  std::vector<Rgb8> colors;
+};
+NaiveSlots naive_slots(const VoxelSet& voxels, bool mips);
+
+}  // namespace voxdag::test
