@@ -1,1 +1,94 @@
-int main() { return 0; }
+// voxdag — command-line tool: build, info, query, export, demo.
+//
+// A thin layer: each subcommand parses its options into the library's settings structs, calls the
+// library, and prints text or JSON. Errors print one line "voxdag: error: ..." and exit 1; usage
+// errors exit 2.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "progress_bar.hpp"
+
+int main(int argc, char** argv) {
+  using namespace voxdag::cli;
+  install_interrupt_handler();
+  CLI::App app{"voxdag: colored sparse voxel DAGs — build, inspect, query and export .vdag files",
+               "voxdag"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "voxdag 0.1.0");
+  app.footer(
+      "Examples:\n"
+      "  voxdag demo                                  build the built-in scene into demo.vdag\n"
+      "  voxdag build model.vox -o model.vdag --mips  build with colors at all levels\n"
+      "  voxdag info model.vdag --json                sizes per level as JSON\n"
+      "  voxdag query model.vdag 10 4 7               the color of voxel (10, 4, 7)\n"
+      "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n");
+  GlobalOptions global;
+  app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
+  app.add_flag("-v,--verbose", global.verbose, "Log each stage");
+
+  BuildOptions build;
+  auto* b = app.add_subcommand("build", "Build a .vdag from a voxel, point or mesh file");
+  b->add_option("input", build.input, "Input: .vox .ply .binvox, or a mesh (.gltf .glb .obj ...)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  b->add_option("-o,--output", build.output, "Output .vdag file")->required();
+  b->add_option("-r,--resolution", build.settings.resolution,
+                "Grid cells per axis, a power of two (default: the input's own size; meshes 1024)");
+  b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
+  b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
+      ->check(CLI::IsMember({"counts", "prefix"}));
+  b->add_option("--codec", build.settings.codec, "Color codec spec")->default_str("raw");
+  b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
+  b->add_flag("--json", build.json, "Print the result's info as JSON");
+  b->footer("Example: voxdag build ../shared/data/vox/mmmm/house.vox -o house.vdag --index prefix");
+
+  InfoOptions info;
+  auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
+  i->add_option("file", info.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  i->add_flag("--json", info.json, "Print JSON instead of a table");
+
+  QueryOptions query;
+  auto* q = app.add_subcommand("query", "The color of one voxel (or one node with --level)");
+  q->add_option("file", query.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  q->add_option("x", query.x, "x")->required();
+  q->add_option("y", query.y, "y")->required();
+  q->add_option("z", query.z, "z (coordinates of a cell at --level, default the voxel level)")
+      ->required();
+  q->add_option("--level", query.level,
+                "Tree level: 0 = root ... levels = voxels (inner levels need --mips files)");
+  q->add_flag("--json", query.json, "Print JSON");
+
+  ExportOptions exp;
+  auto* e = app.add_subcommand("export", "Write every colored voxel to .ply or .vox");
+  e->add_option("file", exp.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  e->add_option("-o,--output", exp.output, "Output .ply or .vox")->required();
+  e->add_flag("--ascii", exp.ascii, "ASCII PLY instead of binary");
+
+  DemoOptions demo;
+  auto* d = app.add_subcommand("demo", "Build the built-in procedural scene, save and inspect it");
+  d->add_option("-o,--output", demo.output, "Output .vdag")->default_str("demo.vdag");
+  d->add_option("-r,--resolution", demo.resolution, "Grid cells per axis")->default_str("256");
+  d->add_flag("--mips", demo.mips, "Store colors at all levels");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& err) {
+    const int code = app.exit(err);
+    return code == 0 ? 0 : 2;
+  }
+  spdlog::set_level(global.quiet ? spdlog::level::warn
+                                 : (global.verbose ? spdlog::level::debug : spdlog::level::info));
+  spdlog::set_pattern("%v");
+  if (*b) return run_build(global, build);
+  if (*i) return run_info(global, info);
+  if (*q) return run_query(global, query);
+  if (*e) return run_export(global, exp);
+  if (*d) return run_demo(global, demo);
+  return 2;
+}

@@ -1,0 +1,101 @@
+// voxdag/scene.hpp — the whole pipeline: input file -> voxels -> DAG + encoded colors -> .vdag,
+// and an opened scene answering color queries.
+//
+// This is the layer the CLI calls. A Scene owns a Dag and a ColorDecoder; its queries are const
+// and thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "voxdag/codec.hpp"
+#include "voxdag/dag.hpp"
+#include "voxdag/error.hpp"
+#include "voxdag/format.hpp"
+#include "voxdag/import.hpp"
+#include "voxdag/progress.hpp"
+
+namespace voxdag {
+
+struct BuildSettings {
+  std::uint32_t resolution =
+      0;  // 0: the input's native size (voxel files) or 1024 (meshes, floats)
+  IndexVariant index = IndexVariant::kCounts;
+  bool mips = false;          // colors at all levels
+  std::string codec = "raw";  // codec spec, e.g. "raw"
+  unsigned threads = 0;       // 0: all cores
+  ImportSettings import;      // resolution is copied from `resolution`
+  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+};
+
+// Builds .vdag contents from a normalized voxel set. `source` names the input in the metadata.
+// Metadata JSON holds source, resolution, settings, counts, per-stage seconds and peak RSS.
+// Errors: those of Dag::build and the codec.
+Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
+                                    const std::string& source, double import_seconds = 0);
+
+// Imports `input` (.vox, .ply, .binvox, or a mesh through the voxelizer) and builds contents.
+Result<VdagContents> build_from_file(const std::filesystem::path& input,
+                                     const BuildSettings& settings);
+
+// Size and count figures of a scene, as `voxdag info` prints them.
+struct SceneInfo {
+  std::uint32_t resolution = 0, levels = 0;
+  std::uint64_t voxel_count = 0, node_count = 0;
+  std::vector<std::uint64_t> nodes_per_level, bytes_per_level;  // root first
+  std::uint64_t dag_bytes = 0, color_count = 0, color_bytes = 0;
+  double bits_per_voxel = 0, bits_per_color = 0;
+  std::string codec, index;
+  bool mips = false;
+};
+
+class Scene {
+ public:
+  // Opens contents: decodes/opens the color payload with its codec. Errors from the codec's open.
+  static Result<Scene> from_contents(VdagContents contents);
+  // read_vdag then from_contents.
+  static Result<Scene> open(const std::filesystem::path& path);
+
+  const Dag& dag() const { return contents_.dag; }
+  const ColorDecoder& colors() const { return *decoder_; }
+  const std::string& codec() const { return contents_.codec; }
+  const std::string& metadata_json() const { return contents_.metadata_json; }
+  const VdagContents& contents() const { return contents_; }
+
+  // Color of the voxel at (x, y, z); nullopt when empty. Cost: Dag::voxel_index + one decode.
+  std::optional<Rgb8> color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;
+  // Color of the node at `level` (cell coordinates at that level); needs mips for inner levels.
+  std::optional<Rgb8> node_color(std::uint32_t level, std::uint32_t x, std::uint32_t y,
+                                 std::uint32_t z) const;
+  // Every voxel with its color, in Morton order, as a normalized VoxelSet.
+  VoxelSet voxels() const;
+
+  SceneInfo info() const;
+  // The info as a JSON object string (keys as in SceneInfo plus "metadata").
+  std::string info_json() const;
+
+ private:
+  VdagContents contents_;
+  std::unique_ptr<ColorDecoder> decoder_;
+};
+
+// A built-in procedural colored scene (terrain, a sphere, a torus) at 2^levels per axis, surface
+// voxels only, for `voxdag demo`. Deterministic. Cost O(resolution^2 + surface voxels).
+VoxelSet demo_voxels(std::uint32_t levels);
+
+// Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
+// endian unless `ascii`). Atomic write; kIo on failure.
+Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);
+
+// Writes MagicaVoxel .vox (version 200): one model per occupied 256^3 tile placed by nTRN nodes.
+// kUnsupported when there are more than 255 distinct colors (MagicaVoxel's palette limit). Atomic.
+Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path);
+
+// Peak resident memory of this process in bytes (getrusage), 0 when unknown.
+std::uint64_t peak_rss_bytes();
+
+}  // namespace voxdag

@@ -1,0 +1,97 @@
+// build_contents / build_from_file: the build pipeline with per-stage timings in the metadata.
+#include <sys/resource.h>
+
+#include <chrono>
+
+#include <nlohmann/json.hpp>
+
+#include "voxdag/scene.hpp"
+#include "voxdag/voxelize.hpp"
+
+namespace voxdag {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+std::uint64_t peak_rss_bytes() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
+}
+
+Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
+                                    const std::string& source, double import_seconds) {
+  DagBuildSettings ds;
+  ds.index = settings.index;
+  ds.mips = settings.mips;
+  ds.threads = settings.threads;
+  ds.progress = settings.progress;
+  auto t0 = Clock::now();
+  auto dag = Dag::build(voxels, ds);
+  if (!dag) return tl::unexpected(dag.error());
+  const double dag_s = seconds_since(t0);
+
+  t0 = Clock::now();
+  if (!report(settings.progress, "colors", 0, 2))
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  const std::vector<Rgb8> stream = build_color_stream(voxels, settings.mips);
+  const double stream_s = seconds_since(t0);
+  t0 = Clock::now();
+  if (!report(settings.progress, "colors", 1, 2))
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  auto payload = encode_colors(stream, settings.codec);
+  if (!payload) return tl::unexpected(payload.error());
+  const double encode_s = seconds_since(t0);
+  report(settings.progress, "colors", 2, 2);
+
+  VdagContents c;
+  c.codec = parse_codec_spec(settings.codec).name;
+  c.color_count = stream.size();
+  c.color_payload = std::move(*payload);
+  nlohmann::json meta;
+  meta["generator"] = "voxdag 0.1.0";
+  meta["source"] = source;
+  meta["resolution"] = voxels.resolution();
+  meta["settings"] = {{"index", index_variant_name(settings.index)},
+                      {"mips", settings.mips},
+                      {"codec", settings.codec},
+                      {"requested_resolution", settings.resolution}};
+  meta["voxel_count"] = voxels.size();
+  meta["node_count"] = dag->node_count();
+  meta["color_count"] = c.color_count;
+  meta["seconds"] = {{"import", import_seconds},
+                     {"dag", dag_s},
+                     {"color_stream", stream_s},
+                     {"color_encode", encode_s}};
+  meta["peak_rss_bytes"] = peak_rss_bytes();
+  c.metadata_json = meta.dump();
+  c.dag = std::move(*dag);
+  return c;
+}
+
+Result<VdagContents> build_from_file(const std::filesystem::path& input,
+                                     const BuildSettings& settings) {
+  const auto t0 = Clock::now();
+  Result<VoxelSet> voxels = [&]() -> Result<VoxelSet> {
+    if (is_mesh_file(input)) {
+      VoxelizeSettings vs;
+      vs.resolution = settings.resolution ? settings.resolution : 1024;
+      vs.threads = settings.threads;
+      vs.progress = settings.progress;
+      return voxelize_file(input, vs);
+    }
+    ImportSettings is = settings.import;
+    is.resolution = settings.resolution;
+    return import_file(input, is);
+  }();
+  if (!voxels) return tl::unexpected(with_file(voxels.error(), input.string()));
+  return build_contents(*voxels, settings, input.filename().string(), seconds_since(t0));
+}
+
+}  // namespace voxdag

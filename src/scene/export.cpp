@@ -1,0 +1,183 @@
+// export_ply / export_vox: every voxel with its color back out to standard formats.
+#include <map>
+
+#include <fmt/format.h>
+
+#include "voxdag/io.hpp"
+#include "voxdag/scene.hpp"
+
+namespace voxdag {
+namespace {
+
+void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+}
+void put_i32(std::vector<std::uint8_t>& out, std::int32_t v) {
+  put_u32(out, static_cast<std::uint32_t>(v));
+}
+void put_tag(std::vector<std::uint8_t>& out, const char (&tag)[5]) {
+  out.insert(out.end(), tag, tag + 4);
+}
+void put_string(std::vector<std::uint8_t>& out, std::string_view s) {
+  put_u32(out, static_cast<std::uint32_t>(s.size()));
+  out.insert(out.end(), s.begin(), s.end());
+}
+// A chunk without children: tag, content size, 0, content.
+void put_chunk(std::vector<std::uint8_t>& out, const char (&tag)[5],
+               const std::vector<std::uint8_t>& content) {
+  put_tag(out, tag);
+  put_u32(out, static_cast<std::uint32_t>(content.size()));
+  put_u32(out, 0);
+  out.insert(out.end(), content.begin(), content.end());
+}
+
+}  // namespace
+
+Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii) {
+  return write_file_atomic_stream(path, [&](const ByteSink& sink) -> Result<void> {
+    const std::string header = fmt::format(
+        "ply\nformat {} 1.0\ncomment voxdag export: integer grid coordinates, grid {}^3\n"
+        "element vertex {}\nproperty int x\nproperty int y\nproperty int z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
+        ascii ? "ascii" : "binary_little_endian", voxels.resolution(), voxels.size());
+    if (auto r = sink({reinterpret_cast<const std::uint8_t*>(header.data()), header.size()}); !r) {
+      return r;
+    }
+    std::vector<std::uint8_t> buf;
+    buf.reserve(1 << 20);
+    for (std::size_t i = 0; i < voxels.size(); ++i) {
+      const Coord3 c = morton_decode3(voxels.codes[i]);
+      const Rgb8 col = voxels.colors[i];
+      if (ascii) {
+        const std::string line =
+            fmt::format("{} {} {} {} {} {}\n", c.x, c.y, c.z, col.r, col.g, col.b);
+        buf.insert(buf.end(), line.begin(), line.end());
+      } else {
+        put_u32(buf, c.x);
+        put_u32(buf, c.y);
+        put_u32(buf, c.z);
+        buf.insert(buf.end(), {col.r, col.g, col.b});
+      }
+      if (buf.size() >= (1 << 20) - 64) {
+        if (auto r = sink(buf); !r) return r;
+        buf.clear();
+      }
+    }
+    return sink(buf);
+  });
+}
+
+Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path) {
+  // Palette: distinct colors in order of first appearance; index 1..255.
+  std::map<std::uint32_t, std::uint8_t> index_of;
+  std::vector<Rgb8> palette;
+  std::vector<std::uint8_t> voxel_index(voxels.size());
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    const Rgb8 c = voxels.colors[i];
+    const std::uint32_t key = c.r | c.g << 8 | c.b << 16;
+    auto it = index_of.find(key);
+    if (it == index_of.end()) {
+      if (palette.size() == 255) {
+        return fail(
+            ErrorCode::kUnsupported,
+            "more than 255 distinct colors do not fit a MagicaVoxel palette; export to .ply",
+            path.string());
+      }
+      palette.push_back(c);
+      it = index_of.emplace(key, static_cast<std::uint8_t>(palette.size())).first;
+    }
+    voxel_index[i] = it->second;
+  }
+  // Tiles of side min(256, N), keyed by tile coordinate; voxels in Morton order stay grouped
+  // enough that a map of per-tile lists is cheap.
+  const std::uint32_t side = std::min(256u, voxels.resolution());
+  std::map<std::uint64_t, std::vector<std::uint8_t>> tiles;  // morton of tile -> XYZI content
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    const Coord3 c = morton_decode3(voxels.codes[i]);
+    auto& t = tiles[morton_encode3(c.x / side, c.y / side, c.z / side)];
+    t.insert(t.end(), {static_cast<std::uint8_t>(c.x % side), static_cast<std::uint8_t>(c.y % side),
+                       static_cast<std::uint8_t>(c.z % side), voxel_index[i]});
+  }
+  if (tiles.empty()) tiles[0] = {};
+
+  std::vector<std::uint8_t> children;
+  for (const auto& [key, xyzi] : tiles) {
+    std::vector<std::uint8_t> size;
+    put_u32(size, side);
+    put_u32(size, side);
+    put_u32(size, side);
+    put_chunk(children, "SIZE", size);
+    std::vector<std::uint8_t> content;
+    put_u32(content, static_cast<std::uint32_t>(xyzi.size() / 4));
+    content.insert(content.end(), xyzi.begin(), xyzi.end());
+    put_chunk(children, "XYZI", content);
+  }
+  // Scene graph: nTRN 0 -> nGRP 1 -> (nTRN 2+2k -> nSHP 3+2k -> model k).
+  const auto model_count = static_cast<std::int32_t>(tiles.size());
+  auto transform = [&](std::int32_t id, std::int32_t child, const std::string& t) {
+    std::vector<std::uint8_t> c;
+    put_i32(c, id);
+    put_u32(c, 0);  // no node attributes
+    put_i32(c, child);
+    put_i32(c, -1);                // reserved
+    put_i32(c, id == 0 ? -1 : 0);  // layer
+    put_u32(c, 1);                 // one frame
+    if (t.empty()) {
+      put_u32(c, 0);
+    } else {
+      put_u32(c, 1);
+      put_string(c, "_t");
+      put_string(c, t);
+    }
+    put_chunk(children, "nTRN", c);
+  };
+  transform(0, 1, "");
+  {
+    std::vector<std::uint8_t> c;
+    put_i32(c, 1);
+    put_u32(c, 0);
+    put_u32(c, static_cast<std::uint32_t>(model_count));
+    for (std::int32_t k = 0; k < model_count; ++k) put_i32(c, 2 + 2 * k);
+    put_chunk(children, "nGRP", c);
+  }
+  std::int32_t k = 0;
+  const std::uint32_t half = side / 2;
+  for (const auto& [key, xyzi] : tiles) {
+    const Coord3 t = morton_decode3(key);
+    // MagicaVoxel centres a model on its translation: voxel v lands at T + v - size/2.
+    transform(2 + 2 * k, 3 + 2 * k,
+              fmt::format("{} {} {}", t.x * side + half, t.y * side + half, t.z * side + half));
+    std::vector<std::uint8_t> c;
+    put_i32(c, 3 + 2 * k);
+    put_u32(c, 0);
+    put_u32(c, 1);
+    put_i32(c, k);
+    put_u32(c, 0);
+    put_chunk(children, "nSHP", c);
+    ++k;
+  }
+  {
+    std::vector<std::uint8_t> c;  // layer 0, referenced by the model transforms
+    put_i32(c, 0);
+    put_u32(c, 0);
+    put_i32(c, -1);
+    put_chunk(children, "LAYR", c);
+  }
+  std::vector<std::uint8_t> rgba;
+  for (int i = 0; i < 256; ++i) {
+    const Rgb8 c = i < static_cast<int>(palette.size()) ? palette[i] : Rgb8{0, 0, 0};
+    rgba.insert(rgba.end(), {c.r, c.g, c.b, 255});
+  }
+  put_chunk(children, "RGBA", rgba);
+
+  std::vector<std::uint8_t> file;
+  put_tag(file, "VOX ");
+  put_u32(file, 200);
+  put_tag(file, "MAIN");
+  put_u32(file, 0);
+  put_u32(file, static_cast<std::uint32_t>(children.size()));
+  file.insert(file.end(), children.begin(), children.end());
+  return write_file_atomic(path, file);
+}
+
+}  // namespace voxdag

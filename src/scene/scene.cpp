@@ -1,0 +1,96 @@
+// Scene: an opened .vdag with its color decoder; queries and info.
+#include <nlohmann/json.hpp>
+
+#include "voxdag/scene.hpp"
+
+namespace voxdag {
+
+Result<Scene> Scene::from_contents(VdagContents contents) {
+  auto codec = find_codec(contents.codec);
+  if (!codec) return tl::unexpected(codec.error());
+  if (contents.color_count != contents.dag.slot_count()) {
+    return fail(ErrorCode::kCorrupt, "color count differs from the DAG's slot count");
+  }
+  auto decoder = (*codec)->open(contents.color_payload, contents.color_count);
+  if (!decoder) return tl::unexpected(decoder.error());
+  Scene s;
+  s.contents_ = std::move(contents);
+  s.decoder_ = std::move(*decoder);
+  return s;
+}
+
+Result<Scene> Scene::open(const std::filesystem::path& path) {
+  auto contents = read_vdag(path);
+  if (!contents) return tl::unexpected(contents.error());
+  auto scene = from_contents(std::move(*contents));
+  if (!scene) return tl::unexpected(with_file(scene.error(), path.string()));
+  return scene;
+}
+
+std::optional<Rgb8> Scene::color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const {
+  const auto i = dag().voxel_index(x, y, z);
+  if (!i) return std::nullopt;
+  return decoder_->at(*i);
+}
+
+std::optional<Rgb8> Scene::node_color(std::uint32_t level, std::uint32_t x, std::uint32_t y,
+                                      std::uint32_t z) const {
+  const auto i = dag().node_index(level, x, y, z);
+  if (!i) return std::nullopt;
+  return decoder_->at(*i);
+}
+
+VoxelSet Scene::voxels() const {
+  VoxelSet v;
+  v.levels = dag().levels();
+  v.codes.reserve(dag().voxel_count());
+  v.colors.reserve(dag().voxel_count());
+  dag().for_each_voxel([&](std::uint64_t code, std::uint64_t slot) {
+    v.codes.push_back(code);
+    v.colors.push_back(decoder_->at(slot));
+  });
+  return v;
+}
+
+SceneInfo Scene::info() const {
+  const Dag& d = dag();
+  SceneInfo i;
+  i.resolution = d.resolution();
+  i.levels = d.levels();
+  i.voxel_count = d.voxel_count();
+  i.node_count = d.node_count();
+  i.nodes_per_level = d.nodes_per_level();
+  i.bytes_per_level = d.bytes_per_level();
+  i.dag_bytes = d.byte_size();
+  i.color_count = contents_.color_count;
+  i.color_bytes = contents_.color_payload.size();
+  i.bits_per_voxel = i.voxel_count ? 8.0 * static_cast<double>(i.dag_bytes) / i.voxel_count : 0;
+  i.bits_per_color = i.color_count ? 8.0 * static_cast<double>(i.color_bytes) / i.color_count : 0;
+  i.codec = contents_.codec;
+  i.index = std::string(index_variant_name(d.index_variant()));
+  i.mips = d.mips();
+  return i;
+}
+
+std::string Scene::info_json() const {
+  const SceneInfo i = info();
+  nlohmann::json j;
+  j["resolution"] = i.resolution;
+  j["levels"] = i.levels;
+  j["voxel_count"] = i.voxel_count;
+  j["node_count"] = i.node_count;
+  j["nodes_per_level"] = i.nodes_per_level;
+  j["bytes_per_level"] = i.bytes_per_level;
+  j["dag_bytes"] = i.dag_bytes;
+  j["color_count"] = i.color_count;
+  j["color_bytes"] = i.color_bytes;
+  j["bits_per_voxel"] = i.bits_per_voxel;
+  j["bits_per_color"] = i.bits_per_color;
+  j["codec"] = i.codec;
+  j["index"] = i.index;
+  j["mips"] = i.mips;
+  j["metadata"] = nlohmann::json::parse(metadata_json(), nullptr, false);
+  return j.dump(2);
+}
+
+}  // namespace voxdag

@@ -1,0 +1,5 @@
+target_sources(voxdag PRIVATE
+  src/scene/build.cpp
+  src/scene/demo.cpp
+  src/scene/export.cpp
+  src/scene/scene.cpp)

@@ -1,0 +1,188 @@
+#include "commands.hpp"
+
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "progress_bar.hpp"
+#include "voxdag/format.hpp"
+
+namespace voxdag::cli {
+namespace {
+
+int report_error(const Error& e) {
+  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
+  return 1;
+}
+
+// 1234567 -> "1,234,567".
+std::string grouped(std::uint64_t v) {
+  std::string s = std::to_string(v);
+  for (int i = static_cast<int>(s.size()) - 3; i > 0; i -= 3)
+    s.insert(static_cast<std::size_t>(i), ",");
+  return s;
+}
+
+std::string human_bytes(std::uint64_t b) {
+  if (b < 10 * 1024) return fmt::format("{} B", b);
+  if (b < 10 * 1024 * 1024) return fmt::format("{:.1f} KiB", b / 1024.0);
+  if (b < 10ull * 1024 * 1024 * 1024) return fmt::format("{:.1f} MiB", b / (1024.0 * 1024));
+  return fmt::format("{:.2f} GiB", b / (1024.0 * 1024 * 1024));
+}
+
+void print_info(const std::string& file, const Scene& scene) {
+  const SceneInfo i = scene.info();
+  const auto meta = nlohmann::json::parse(scene.metadata_json(), nullptr, false);
+  fmt::print("file      {}\n", file);
+  if (meta.is_object() && meta.contains("source")) {
+    fmt::print("source    {}\n",
+               meta["source"].is_string() ? meta["source"].get<std::string>() : "");
+  }
+  fmt::print("grid      {}^3 ({} levels)\n", i.resolution, i.levels);
+  fmt::print("voxels    {}\n", grouped(i.voxel_count));
+  fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}\n", grouped(i.node_count),
+             human_bytes(i.dag_bytes), i.bits_per_voxel, i.index);
+  fmt::print("colors    {} {} ({}), codec {}, {:.2f} bits/color\n", grouped(i.color_count),
+             i.mips ? "slots at all levels" : "leaf colors", human_bytes(i.color_bytes), i.codec,
+             i.bits_per_color);
+  fmt::print("\nlevel  cell size        nodes        bytes\n");
+  for (std::size_t d = 0; d < i.nodes_per_level.size(); ++d) {
+    const bool brick = d + 1 == i.nodes_per_level.size();
+    fmt::print("{:>5}  {:>9}  {:>11}  {:>11}{}\n", d, 1ull << (i.levels - d),
+               grouped(i.nodes_per_level[d]), grouped(i.bytes_per_level[d]),
+               brick ? "  (4^3 bricks)" : "");
+  }
+}
+
+}  // namespace
+
+int run_build(const GlobalOptions& g, BuildOptions& o) {
+  auto index = parse_index_variant(o.index);
+  if (!index) return report_error(index.error());
+  o.settings.index = *index;
+  ProgressBar bar(!g.quiet);
+  o.settings.progress = bar.callback();
+  auto contents = build_from_file(o.input, o.settings);
+  bar.finish();
+  if (!contents) return report_error(contents.error());
+  if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
+  auto scene = Scene::from_contents(std::move(*contents));
+  if (!scene) return report_error(scene.error());
+  if (o.json) {
+    fmt::print("{}\n", scene->info_json());
+  } else {
+    print_info(o.output, *scene);
+  }
+  return 0;
+}
+
+int run_info(const GlobalOptions&, const InfoOptions& o) {
+  auto scene = Scene::open(o.file);
+  if (!scene) return report_error(scene.error());
+  if (o.json) {
+    fmt::print("{}\n", scene->info_json());
+  } else {
+    print_info(o.file, *scene);
+  }
+  return 0;
+}
+
+int run_query(const GlobalOptions&, const QueryOptions& o) {
+  auto scene = Scene::open(o.file);
+  if (!scene) return report_error(scene.error());
+  const Dag& dag = scene->dag();
+  const std::uint32_t level = o.level.value_or(dag.levels());
+  if (level > dag.levels()) {
+    return report_error(
+        Error{ErrorCode::kInvalidArgument,
+              fmt::format("level {} is past the voxel level {}", level, dag.levels()), o.file});
+  }
+  if (level < dag.levels() && !dag.mips()) {
+    return report_error(
+        Error{ErrorCode::kInvalidArgument,
+              "this file has leaf colors only; build with --mips to query inner levels", o.file});
+  }
+  const auto slot = dag.node_index(level, o.x, o.y, o.z);
+  nlohmann::json j{{"x", o.x}, {"y", o.y}, {"z", o.z}, {"level", level}};
+  if (!slot) {
+    j["empty"] = true;
+    if (o.json) {
+      fmt::print("{}\n", j.dump());
+    } else {
+      fmt::print("empty\n");
+    }
+    return 0;
+  }
+  const Rgb8 c = scene->colors().at(*slot);
+  if (o.json) {
+    j["empty"] = false;
+    j["slot"] = *slot;
+    j["rgb"] = {c.r, c.g, c.b};
+    j["hex"] = fmt::format("#{:02x}{:02x}{:02x}", c.r, c.g, c.b);
+    fmt::print("{}\n", j.dump());
+  } else {
+    fmt::print("{} {} {}  #{:02x}{:02x}{:02x}  (slot {})\n", c.r, c.g, c.b, c.r, c.g, c.b, *slot);
+  }
+  return 0;
+}
+
+int run_export(const GlobalOptions&, const ExportOptions& o) {
+  auto scene = Scene::open(o.file);
+  if (!scene) return report_error(scene.error());
+  std::string ext = std::filesystem::path(o.output).extension().string();
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (ext != ".ply" && ext != ".vox") {
+    return report_error(
+        Error{ErrorCode::kInvalidArgument, "output must end in .ply or .vox", o.output});
+  }
+  const VoxelSet voxels = scene->voxels();
+  auto r = ext == ".ply" ? export_ply(voxels, o.output, o.ascii) : export_vox(voxels, o.output);
+  if (!r) return report_error(r.error());
+  spdlog::info("wrote {} voxels to {}", grouped(voxels.size()), o.output);
+  return 0;
+}
+
+int run_demo(const GlobalOptions& g, const DemoOptions& o) {
+  if (o.resolution < 16 || o.resolution > 4096 || (o.resolution & (o.resolution - 1))) {
+    return report_error(Error{
+        ErrorCode::kInvalidArgument,
+        fmt::format("demo resolution {} must be a power of two in [16, 4096]", o.resolution)});
+  }
+  const auto levels = static_cast<std::uint32_t>(std::countr_zero(o.resolution));
+  spdlog::info("voxdag demo: a procedural terrain, sphere and torus at {}^3", o.resolution);
+  const VoxelSet voxels = demo_voxels(levels);
+  BuildSettings s;
+  s.mips = o.mips;
+  ProgressBar bar(!g.quiet);
+  s.progress = bar.callback();
+  auto contents = build_contents(voxels, s, "built-in demo scene");
+  bar.finish();
+  if (!contents) return report_error(contents.error());
+  if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
+  auto scene = Scene::from_contents(std::move(*contents));
+  if (!scene) return report_error(scene.error());
+  print_info(o.output, *scene);
+  // A few queries, as a user would make them.
+  fmt::print("\nsample queries (voxdag query {} X Y Z):\n", o.output);
+  const std::uint32_t n = o.resolution;
+  const std::uint32_t probes[][3] = {
+      {n / 2, n / 2, 0}, {n * 5 / 8, n * 7 / 16, n * 7 / 16}, {n - 1, n - 1, n - 1}};
+  for (const auto& p : probes) {
+    // Walk down from the top of the column to the first voxel, so the probe hits something.
+    std::optional<Rgb8> c;
+    std::uint32_t z = n;
+    while (z-- > 0 && !(c = scene->color(p[0], p[1], z))) {
+    }
+    if (c) {
+      fmt::print("  ({}, {}, {})  rgb {} {} {}\n", p[0], p[1], z, c->r, c->g, c->b);
+    } else {
+      fmt::print("  ({}, {}, *)  empty column\n", p[0], p[1]);
+    }
+  }
+  fmt::print("\nnext: voxdag info {} --json | voxdag export {} -o demo.ply\n", o.output, o.output);
+  return 0;
+}
+
+}  // namespace voxdag::cli

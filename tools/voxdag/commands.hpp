@@ -1,0 +1,51 @@
+// The subcommands of the voxdag tool: options structs filled by CLI11 and one run_* per command,
+// each returning the process exit code (0 success, 1 error, 2 usage).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "voxdag/scene.hpp"
+
+namespace voxdag::cli {
+
+struct GlobalOptions {
+  bool quiet = false, verbose = false;
+};
+
+struct BuildOptions {
+  std::string input, output, index = "counts";
+  BuildSettings settings;
+  bool json = false;
+};
+int run_build(const GlobalOptions& g, BuildOptions& o);
+
+struct InfoOptions {
+  std::string file;
+  bool json = false;
+};
+int run_info(const GlobalOptions& g, const InfoOptions& o);
+
+struct QueryOptions {
+  std::string file;
+  std::uint32_t x = 0, y = 0, z = 0;
+  std::optional<std::uint32_t> level;
+  bool json = false;
+};
+int run_query(const GlobalOptions& g, const QueryOptions& o);
+
+struct ExportOptions {
+  std::string file, output;
+  bool ascii = false;
+};
+int run_export(const GlobalOptions& g, const ExportOptions& o);
+
+struct DemoOptions {
+  std::string output = "demo.vdag";
+  std::uint32_t resolution = 256;
+  bool mips = false;
+};
+int run_demo(const GlobalOptions& g, const DemoOptions& o);
+
+}  // namespace voxdag::cli
