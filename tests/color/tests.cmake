@@ -1,1 +1,2 @@
 voxdag_test(voxdag_color_tests color/color_stream_test.cpp color/raw_codec_test.cpp)
+voxdag_test(voxdag_codec_tests color/vbr_test.cpp color/bc1_test.cpp color/metrics_test.cpp)

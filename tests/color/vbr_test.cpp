@@ -1,0 +1,429 @@
+// Tests of the vbr codec against a scalar reference decoder written from the layout description.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include "color/vbr_codec.hpp"
+#include "voxdag/codec.hpp"
+#include "voxdag/metrics.hpp"
+
+namespace voxdag {
+namespace {
+
+// ---- reference decoder: one bit reader, one field at a time, linear block search ---------------
+
+struct RefVbr {
+  const std::vector<std::uint8_t>& p;
+
+  std::uint64_t bits(std::uint64_t pos, int n) const {
+    std::uint64_t v = 0;
+    for (int k = 0; k < n; ++k) {
+      const std::uint64_t bit = pos + k;
+      v |= std::uint64_t((p.at(bit / 8) >> (bit % 8)) & 1) << k;
+    }
+    return v;
+  }
+  std::uint64_t count() const { return bits(8 * 8, 64); }
+  std::uint64_t blocks() const { return bits(16 * 8, 64); }
+
+  // Every color, block by block: for each block its start, width, offset and color fields.
+  std::vector<Rgb8> decode_all() const {
+    const std::uint64_t n = count(), nb = blocks();
+    const std::uint64_t macros = (n + 16383) / 16384;
+    const std::uint64_t macro_base = 40 * 8;
+    const std::uint64_t header_base = macro_base + macros * 128;
+    const std::uint64_t color_base = header_base + nb * 32;
+    const std::uint64_t weight_base = color_base + nb * 32;
+    auto expand = [](std::uint64_t v, std::uint64_t max) {
+      return static_cast<std::uint8_t>((v * 255 + max / 2) / max);
+    };
+    std::vector<Rgb8> out;
+    for (std::uint64_t m = 0; m < macros; ++m) {
+      const std::uint64_t first = bits(macro_base + m * 128, 64);
+      const std::uint64_t bit0 = bits(macro_base + m * 128 + 64, 64);
+      const std::uint64_t last = m + 1 < macros ? bits(macro_base + (m + 1) * 128, 64) : nb;
+      const std::uint64_t msize = std::min<std::uint64_t>(16384, n - m * 16384);
+      for (std::uint64_t b = first; b < last; ++b) {
+        const std::uint64_t hb = header_base + b * 32, cb = color_base + b * 32;
+        const std::uint64_t start = bits(hb, 14);
+        const std::uint64_t end = b + 1 < last ? bits(hb + 32, 14) : msize;
+        const int bpw = int(bits(hb + 14, 2)) + 1;
+        const std::uint64_t off = bits(hb + 16, 16);
+        for (std::uint64_t local = start; local < end; ++local) {
+          if (off == 0xFFFF) {
+            out.push_back({expand(bits(cb, 10), 1023), expand(bits(cb + 10, 12), 4095),
+                           expand(bits(cb + 22, 10), 1023)});
+            continue;
+          }
+          const std::uint64_t a[3] = {expand(bits(cb + 11, 5), 31), expand(bits(cb + 5, 6), 63),
+                                      expand(bits(cb, 5), 31)};
+          const std::uint64_t e[3] = {expand(bits(cb + 27, 5), 31), expand(bits(cb + 21, 6), 63),
+                                      expand(bits(cb + 16, 5), 31)};
+          const std::uint64_t w = bits(weight_base + bit0 + off + (local - start) * bpw, bpw);
+          const std::uint64_t mx = (1u << bpw) - 1;
+          std::uint8_t c[3];
+          for (int k = 0; k < 3; ++k)
+            c[k] = static_cast<std::uint8_t>((a[k] * (mx - w) + e[k] * w + mx / 2) / mx);
+          out.push_back({c[0], c[1], c[2]});
+        }
+      }
+    }
+    return out;
+  }
+};
+
+// ---- streams ------------------------------------------------------------------------------------
+
+Rgb8 clamp_rgb(double r, double g, double b) {
+  auto c = [](double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0l, 255l)); };
+  return {c(r), c(g), c(b)};
+}
+
+// Runs of constants, linear ramps, noisy ramps and noise, like surfaces in Morton order.
+std::vector<Rgb8> structured_stream(std::uint32_t seed, std::size_t n) {
+  std::mt19937 rng(seed);
+  std::vector<Rgb8> out;
+  out.reserve(n);
+  auto u = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  while (out.size() < n) {
+    const int kind = u(0, 4);
+    const std::size_t len = std::min<std::size_t>(n - out.size(), u(1, kind == 0 ? 3000 : 400));
+    const double a[3] = {double(u(0, 255)), double(u(0, 255)), double(u(0, 255))};
+    const double b[3] = {double(u(0, 255)), double(u(0, 255)), double(u(0, 255))};
+    const int noise = kind == 2 ? u(1, 12) : kind == 4 ? 0 : 0;
+    for (std::size_t i = 0; i < len; ++i) {
+      const double t = len > 1 ? double(i) / double(len - 1) : 0.0;
+      if (kind == 0) {
+        out.push_back(clamp_rgb(a[0], a[1], a[2]));
+      } else if (kind == 3) {
+        out.push_back(
+            Rgb8{std::uint8_t(u(0, 255)), std::uint8_t(u(0, 255)), std::uint8_t(u(0, 255))});
+      } else if (kind == 4) {
+        // Small jitter around one color: near-constant surfaces.
+        out.push_back(clamp_rgb(a[0] + u(-3, 3), a[1] + u(-3, 3), a[2] + u(-3, 3)));
+      } else {
+        out.push_back(clamp_rgb(a[0] + t * (b[0] - a[0]) + (noise ? u(-noise, noise) : 0),
+                                a[1] + t * (b[1] - a[1]) + (noise ? u(-noise, noise) : 0),
+                                a[2] + t * (b[2] - a[2]) + (noise ? u(-noise, noise) : 0)));
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<Rgb8> random_stream(std::uint32_t seed, std::size_t n) {
+  std::mt19937 rng(seed);
+  std::vector<Rgb8> out(n);
+  for (Rgb8& c : out) {
+    const std::uint32_t v = rng();
+    c = {std::uint8_t(v), std::uint8_t(v >> 8), std::uint8_t(v >> 16)};
+  }
+  return out;
+}
+
+std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors, std::string_view options) {
+  std::vector<std::uint8_t> out(vbr_codec().encode_bound(colors.size()));
+  auto n = vbr_codec().encode(colors, options, out);
+  EXPECT_TRUE(n) << n.error().to_string();
+  out.resize(n ? *n : 0);
+  return out;
+}
+
+std::unique_ptr<ColorDecoder> open_ok(std::vector<std::uint8_t> payload, std::uint64_t count) {
+  auto d = vbr_codec().open(std::move(payload), count);
+  EXPECT_TRUE(d) << d.error().to_string();
+  return d ? std::move(*d) : nullptr;
+}
+
+double euclid01(Rgb8 a, Rgb8 b) {
+  const double dr = a.r - b.r, dg = a.g - b.g, db = a.b - b.b;
+  return std::sqrt(dr * dr + dg * dg + db * db) / 255.0;
+}
+
+const double kThresholds[] = {0.0, 0.01, 0.03, 0.05, 0.12, 0.3};
+
+// Checks reference == random access == sequential on every index, and the error bound.
+void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t seed) {
+  const std::string opt = "threshold=" + std::to_string(thr);
+  std::vector<std::uint8_t> payload = encode(colors, opt);
+  RC_ASSERT(payload.size() <= vbr_codec().encode_bound(colors.size()));
+  const std::vector<std::uint8_t> copy = payload;
+  auto dec = open_ok(std::move(payload), colors.size());
+  RC_ASSERT(dec != nullptr);
+  RC_ASSERT(dec->size() == colors.size());
+  const std::vector<Rgb8> ref = RefVbr{copy}.decode_all();
+  RC_ASSERT(ref.size() == colors.size());
+  std::vector<Rgb8> seq(colors.size());
+  dec->decode(0, seq);
+  for (std::size_t i = 0; i < colors.size(); ++i) {
+    const Rgb8 r = ref[i];
+    RC_ASSERT(dec->at(i) == r);
+    RC_ASSERT(seq[i] == r);
+    RC_ASSERT(euclid01(r, colors[i]) <= thr + 1e-9);
+  }
+  // Sequential decoding from arbitrary starts, across block and macro boundaries.
+  std::mt19937 rng(seed);
+  for (int k = 0; k < 20 && !colors.empty(); ++k) {
+    const std::size_t first = rng() % colors.size();
+    const std::size_t len = rng() % (colors.size() - first + 1);
+    std::vector<Rgb8> part(len);
+    dec->decode(first, part);
+    for (std::size_t j = 0; j < len; ++j) RC_ASSERT(part[j] == seq[first + j]);
+  }
+}
+
+RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto n = *rc::gen::inRange<std::size_t>(0, 40000);
+  const double thr =
+      *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
+  check_stream(structured_stream(seed, n), thr, seed);
+}
+
+RC_GTEST_PROP(Vbr, RandomStreamsMatchReferenceWithinThreshold, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto n = *rc::gen::inRange<std::size_t>(0, 20000);
+  const double thr =
+      *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
+  check_stream(random_stream(seed, n), thr, seed);
+}
+
+TEST(Vbr, ThresholdZeroIsLossless) {
+  const auto colors = structured_stream(7, 50000);
+  auto dec = open_ok(encode(colors, "threshold=0"), colors.size());
+  ASSERT_TRUE(dec);
+  for (std::size_t i = 0; i < colors.size(); ++i) ASSERT_EQ(dec->at(i), colors[i]) << i;
+}
+
+TEST(Vbr, ConstantStreamUsesOneConstantBlockPerMacro) {
+  const std::vector<Rgb8> colors(100000, Rgb8{12, 200, 77});
+  auto payload = encode(colors, "");
+  auto st = vbr_payload_stats(payload, colors.size());
+  ASSERT_TRUE(st) << st.error().to_string();
+  EXPECT_EQ(st->blocks, 7u);  // ceil(100000 / 16384)
+  EXPECT_EQ(st->constant_colors, 100000u);
+  EXPECT_EQ(st->weight_bits, 0u);
+  EXPECT_EQ(payload.size(), 40u + 7 * 16 + 7 * 8 + 8);
+  auto dec = open_ok(payload, colors.size());
+  for (std::uint64_t i : {0ull, 16383ull, 16384ull, 99999ull}) EXPECT_EQ(dec->at(i), colors[0]);
+}
+
+TEST(Vbr, RampsUseWeightedBlocks) {
+  auto tri = [](int x) { return std::abs((x % 510) - 255); };  // 0..255..0
+  std::vector<Rgb8> colors;
+  for (int i = 0; i < 40000; ++i) colors.push_back(clamp_rgb(tri(i), tri(2 * i + 40) / 2.0, 90));
+  auto payload = encode(colors, "threshold=0.05");
+  auto st = vbr_payload_stats(payload, colors.size());
+  ASSERT_TRUE(st);
+  const std::uint64_t weighted =
+      st->blocks_by_bpw[1] + st->blocks_by_bpw[2] + st->blocks_by_bpw[3] + st->blocks_by_bpw[4];
+  std::printf("ramp: %.3f bits/color, blocks %llu (bpw0..4: %llu %llu %llu %llu %llu)\n",
+              bits_per_color(payload.size(), colors.size()), (unsigned long long)st->blocks,
+              (unsigned long long)st->blocks_by_bpw[0], (unsigned long long)st->blocks_by_bpw[1],
+              (unsigned long long)st->blocks_by_bpw[2], (unsigned long long)st->blocks_by_bpw[3],
+              (unsigned long long)st->blocks_by_bpw[4]);
+  EXPECT_GT(weighted, 0u);
+  EXPECT_LT(bits_per_color(payload.size(), colors.size()), 4.0);
+  auto dec = open_ok(payload, colors.size());
+  std::vector<Rgb8> out(colors.size());
+  dec->decode(0, out);
+  auto m = compare_colors(colors, out);
+  ASSERT_TRUE(m);
+  EXPECT_LE(m->max_euclidean_error, 0.05 + 1e-9);
+}
+
+TEST(Vbr, LooserThresholdNeverCostsMore) {
+  const auto colors = structured_stream(11, 60000);
+  std::size_t prev = SIZE_MAX;
+  for (double t : {0.0, 0.02, 0.05, 0.12, 0.3}) {
+    const std::size_t size = encode(colors, "threshold=" + std::to_string(t)).size();
+    EXPECT_LE(size, prev) << t;
+    prev = size;
+  }
+}
+
+TEST(Vbr, RegistryAndOptions) {
+  auto c = find_codec("vbr");
+  ASSERT_TRUE(c);
+  EXPECT_EQ((*c)->name(), "vbr");
+  const auto colors = structured_stream(3, 1000);
+  auto p = encode_colors(colors, "vbr:threshold=0.03");
+  ASSERT_TRUE(p) << p.error().to_string();
+  auto dec = (*c)->open(*p, colors.size());
+  ASSERT_TRUE(dec);
+  for (std::size_t i = 0; i < colors.size(); ++i)
+    EXPECT_LE(euclid01((*dec)->at(i), colors[i]), 0.03 + 1e-9);
+  for (const char* bad : {"vbr:foo=1", "vbr:threshold=abc", "vbr:threshold=-0.1", "vbr:threshold",
+                          "vbr:threshold=2", "vbr:threshold=0.03x", "vbr:threshold=nan"}) {
+    auto r = encode_colors(colors, bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
+  }
+  auto o = parse_vbr_options("threshold=0.08");
+  ASSERT_TRUE(o);
+  EXPECT_DOUBLE_EQ(o->threshold, 0.08);
+  EXPECT_DOUBLE_EQ(parse_vbr_options("")->threshold, 0.05);
+}
+
+TEST(Vbr, EmptyStream) {
+  auto payload = encode({}, "");
+  EXPECT_EQ(payload.size(), 40u + 8);
+  auto dec = open_ok(payload, 0);
+  ASSERT_TRUE(dec);
+  EXPECT_EQ(dec->size(), 0u);
+  EXPECT_FALSE(vbr_codec().open(payload, 1));
+}
+
+// ---- corrupted payloads
+// --------------------------------------------------------------------------
+
+struct Fixture {
+  std::vector<Rgb8> colors = structured_stream(5, 40000);  // three macro blocks
+  std::vector<std::uint8_t> payload = encode(colors, "threshold=0.03");
+  std::uint64_t blocks() const { return RefVbr{payload}.blocks(); }
+  std::size_t macro_off(std::uint64_t m) const { return 40 + m * 16; }
+  std::size_t header_off(std::uint64_t b) const { return 40 + 3 * 16 + b * 4; }
+  std::uint32_t header(std::uint64_t b) const {
+    std::uint32_t h;
+    std::memcpy(&h, payload.data() + header_off(b), 4);
+    return h;
+  }
+  void set_header(std::uint64_t b, std::uint32_t h) {
+    std::memcpy(payload.data() + header_off(b), &h, 4);
+  }
+  void set_u64(std::size_t off, std::uint64_t v) { std::memcpy(payload.data() + off, &v, 8); }
+};
+
+ErrorCode open_error(std::vector<std::uint8_t> p, std::uint64_t count) {
+  auto d = vbr_codec().open(std::move(p), count);
+  return d ? ErrorCode::kOk : d.error().code;
+}
+
+TEST(VbrCorrupt, Truncated) {
+  Fixture f;
+  ASSERT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kOk);
+  for (std::size_t cut : {std::size_t(0), std::size_t(39), std::size_t(41), std::size_t(100),
+                          f.payload.size() / 2, f.payload.size() - 9, f.payload.size() - 1}) {
+    std::vector<std::uint8_t> p(f.payload.begin(), f.payload.begin() + cut);
+    EXPECT_EQ(open_error(p, f.colors.size()), ErrorCode::kTruncated) << cut;
+  }
+  std::vector<std::uint8_t> longer = f.payload;
+  longer.push_back(0);
+  EXPECT_EQ(open_error(longer, f.colors.size()), ErrorCode::kCorrupt);
+}
+
+TEST(VbrCorrupt, WrongCount) {
+  Fixture f;
+  EXPECT_EQ(open_error(f.payload, f.colors.size() + 1), ErrorCode::kCorrupt);
+  EXPECT_EQ(open_error(f.payload, f.colors.size() - 1), ErrorCode::kCorrupt);
+  f.set_u64(8, f.colors.size() + 1);  // the header disagrees with the caller
+  EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+}
+
+TEST(VbrCorrupt, BlockStartOutOfOrder) {
+  Fixture f;
+  ASSERT_GT(f.blocks(), 4u);
+  // Block 2 starts at or before block 1.
+  const std::uint32_t h1 = f.header(1);
+  f.set_header(2, (f.header(2) & ~0x3FFFu) | (h1 & 0x3FFF));
+  EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+  Fixture g;
+  g.set_header(0, g.header(0) | 5);  // the first block must start at 0
+  EXPECT_EQ(open_error(g.payload, g.colors.size()), ErrorCode::kCorrupt);
+}
+
+TEST(VbrCorrupt, WeightOffsetPastTheEnd) {
+  Fixture f;
+  std::uint64_t b = 0;
+  while (b < f.blocks() && (f.header(b) >> 16) == 0xFFFF) ++b;
+  ASSERT_LT(b, f.blocks()) << "fixture needs a weighted block";
+  f.set_header(b, (f.header(b) & 0xFFFF) | 0xFFFEu << 16);
+  EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+}
+
+TEST(VbrCorrupt, MacroHeaderOutOfRange) {
+  {
+    Fixture f;
+    f.set_u64(f.macro_off(1), f.blocks() + 10);  // first block index past the table
+    EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+  }
+  {
+    Fixture f;
+    f.set_u64(f.macro_off(2) + 8, ~0ull);  // weight offset past the stream
+    EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+  }
+  {
+    Fixture f;
+    f.set_u64(f.macro_off(1), 0);  // macro 1 starts at block 0, overlapping macro 0
+    EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kCorrupt);
+  }
+  {
+    Fixture f;
+    f.set_u64(16, ~0ull);  // block count absurd
+    EXPECT_NE(open_error(f.payload, f.colors.size()), ErrorCode::kOk);
+    Fixture g;
+    g.set_u64(24, ~0ull);  // weight bit count absurd
+    EXPECT_NE(open_error(g.payload, g.colors.size()), ErrorCode::kOk);
+  }
+}
+
+TEST(VbrCorrupt, BadMagicAndVersion) {
+  Fixture f;
+  f.payload[0] ^= 1;
+  EXPECT_EQ(open_error(f.payload, f.colors.size()), ErrorCode::kBadMagic);
+  Fixture g;
+  g.payload[4] = 9;
+  EXPECT_EQ(open_error(g.payload, g.colors.size()), ErrorCode::kUnsupported);
+}
+
+// Any payload that open() accepts decodes every index without reading out of bounds (the sanitizer
+// build turns an out-of-bounds read into a failure).
+RC_GTEST_PROP(VbrCorrupt, MutatedPayloadsFailCleanlyOrStayInBounds, ()) {
+  static const std::vector<Rgb8> colors = structured_stream(9, 20000);
+  static const std::vector<std::uint8_t> good = encode(colors, "threshold=0.05");
+  std::vector<std::uint8_t> p = good;
+  const auto flips = *rc::gen::inRange(1, 8);
+  for (int k = 0; k < flips; ++k) {
+    const auto pos = *rc::gen::inRange<std::size_t>(0, p.size());
+    p[pos] ^= *rc::gen::inRange<int>(1, 256);
+  }
+  const std::uint64_t count = colors.size();
+  auto d = vbr_codec().open(std::move(p), count);
+  if (!d) {
+    RC_ASSERT(!d.error().message.empty());
+    return;
+  }
+  std::vector<Rgb8> all(count);
+  (*d)->decode(0, all);
+  for (std::uint64_t i = 0; i < count; ++i) RC_ASSERT((*d)->at(i) == all[i]);
+}
+
+RC_GTEST_PROP(VbrCorrupt, RandomBytesFailCleanlyOrStayInBounds, ()) {
+  auto bytes = *rc::gen::container<std::vector<std::uint8_t>>(*rc::gen::inRange(0, 300),
+                                                              rc::gen::arbitrary<std::uint8_t>());
+  const auto count = *rc::gen::inRange<std::uint64_t>(0, 2000);
+  if (bytes.size() >= 40 && *rc::gen::arbitrary<bool>()) {
+    // Give the header a chance to pass: right magic, version, count, small sizes.
+    const std::uint32_t magic = kVbrMagic, version = 1, zero = 0;
+    const std::uint64_t blocks = bytes[16] % 8, wbits = bytes[24] % 64;
+    std::memcpy(bytes.data(), &magic, 4);
+    std::memcpy(bytes.data() + 4, &version, 4);
+    std::memcpy(bytes.data() + 8, &count, 8);
+    std::memcpy(bytes.data() + 16, &blocks, 8);
+    std::memcpy(bytes.data() + 24, &wbits, 8);
+    std::memcpy(bytes.data() + 36, &zero, 4);
+  }
+  auto d = vbr_codec().open(std::move(bytes), count);
+  if (!d) return;
+  std::vector<Rgb8> all(count);
+  (*d)->decode(0, all);
+  for (std::uint64_t i = 0; i < count; ++i) RC_ASSERT((*d)->at(i) == all[i]);
+}
+
+}  // namespace
+}  // namespace voxdag
