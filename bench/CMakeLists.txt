@@ -1,1 +1,5 @@
 # benchmark programs are added here
+add_executable(voxdag_bench_codecs bench_codecs.cpp)
+target_link_libraries(voxdag_bench_codecs PRIVATE voxdag::voxdag fmt::fmt nlohmann_json::nlohmann_json)
+target_include_directories(voxdag_bench_codecs PRIVATE ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(voxdag_bench_codecs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

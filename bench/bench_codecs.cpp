@@ -1,0 +1,253 @@
+// voxdag_bench_codecs — size, quality and speed of the color codecs on real scenes.
+//
+//   voxdag_bench_codecs [--mips] [--runs N] [--json PATH] [--synthetic N] SCENE...
+//
+// Each scene is imported with import_file, its color stream built with build_color_stream (leaf
+// colors, or all levels with --mips), and encoded with raw, bc1 and vbr at thresholds
+// 0.02/0.03/0.05/0.08/0.12. Times are medians of N runs (default 5). --synthetic N adds a
+// generated stream of N colors (runs, ramps and noise) for machines without scenes.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "color/vbr_codec.hpp"
+#include "voxdag/codec.hpp"
+#include "voxdag/import.hpp"
+#include "voxdag/metrics.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+template <class F>
+double median_seconds(int runs, F&& f) {
+  std::vector<double> t;
+  for (int r = 0; r < runs; ++r) {
+    const auto t0 = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return median(t);
+}
+
+std::vector<voxdag::Rgb8> synthetic(std::size_t n) {
+  std::mt19937 rng(42);
+  std::vector<voxdag::Rgb8> out;
+  auto u = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  while (out.size() < n) {
+    const int kind = u(0, 3);
+    const int len = u(4, 600);
+    const int a[3] = {u(0, 255), u(0, 255), u(0, 255)}, b[3] = {u(0, 255), u(0, 255), u(0, 255)};
+    for (int i = 0; i < len && out.size() < n; ++i) {
+      const double t = double(i) / len;
+      auto ch = [&](int k) {
+        double v = kind == 0 ? a[k] : a[k] + t * (b[k] - a[k]);
+        if (kind >= 2) v += u(-4 * kind, 4 * kind);
+        return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0l, 255l));
+      };
+      out.push_back({ch(0), ch(1), ch(2)});
+    }
+  }
+  return out;
+}
+
+struct Row {
+  std::string scene, codec, setting;
+  std::uint64_t colors = 0, bytes = 0;
+  double bpc = 0, rgb_psnr = 0, y_psnr = 0, max_euclid = 0, const_share = -1;
+  int max_abs = 0;
+  double enc_mcps = 0, dec_mcps = 0, ra_mdps = 0;
+};
+
+double finite_or(double v, double alt) {
+  return std::isfinite(v) ? v : alt;
+}
+
+bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors, int runs,
+               std::vector<Row>& rows) {
+  struct Config {
+    std::string codec, options;
+  };
+  std::vector<Config> configs{{"raw", ""}, {"bc1", ""}};
+  for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
+    configs.push_back({"vbr", std::string("threshold=") + t});
+  // The same 1M random indices for every codec.
+  std::mt19937_64 rng(7);
+  std::vector<std::uint64_t> idx(1'000'000);
+  for (auto& i : idx) i = rng() % colors.size();
+
+  for (const Config& cfg : configs) {
+    auto codec = voxdag::find_codec(cfg.codec);
+    if (!codec) {
+      fmt::print(stderr, "{}\n", codec.error().to_string());
+      return false;
+    }
+    std::vector<std::uint8_t> buf((*codec)->encode_bound(colors.size()));
+    std::size_t bytes = 0;
+    bool ok = true;
+    const double enc = median_seconds(runs, [&] {
+      auto n = (*codec)->encode(colors, cfg.options, buf);
+      if (!n) {
+        fmt::print(stderr, "{}\n", n.error().to_string());
+        ok = false;
+      } else {
+        bytes = *n;
+      }
+    });
+    if (!ok) return false;
+    buf.resize(bytes);
+    Row row;
+    row.scene = scene;
+    row.codec = cfg.codec;
+    row.setting = cfg.options.empty() ? "-" : cfg.options;
+    row.colors = colors.size();
+    row.bytes = bytes;
+    row.bpc = voxdag::bits_per_color(bytes, colors.size());
+    if (cfg.codec == "vbr") {
+      auto st = voxdag::vbr_payload_stats(buf, colors.size());
+      if (st) row.const_share = double(st->constant_colors) / double(colors.size());
+    }
+    auto dec = (*codec)->open(buf, colors.size());
+    if (!dec) {
+      fmt::print(stderr, "{}\n", dec.error().to_string());
+      return false;
+    }
+    std::vector<voxdag::Rgb8> out(colors.size());
+    const double seq = median_seconds(runs, [&] { (*dec)->decode(0, out); });
+    std::uint64_t sink = 0;
+    const double ra = median_seconds(runs, [&] {
+      for (std::uint64_t i : idx) {
+        const voxdag::Rgb8 c = (*dec)->at(i);
+        sink += c.r + c.g + c.b;
+      }
+    });
+    if (sink == 42) std::puts("");  // keeps the loop
+    auto m = voxdag::compare_colors(colors, out);
+    if (!m) {
+      fmt::print(stderr, "{}\n", m.error().to_string());
+      return false;
+    }
+    row.rgb_psnr = m->rgb_psnr;
+    row.y_psnr = m->y_psnr;
+    row.max_abs = m->max_abs_error;
+    row.max_euclid = m->max_euclidean_error;
+    row.enc_mcps = colors.size() / enc / 1e6;
+    row.dec_mcps = colors.size() / seq / 1e6;
+    row.ra_mdps = idx.size() / ra / 1e6;
+    rows.push_back(row);
+    fmt::print(
+        "| {} | {} | {} | {:.3f} | {:.2f} | {:.2f} | {} / {:.4f} | {} | {:.2f} | {:.1f} | {:.1f} "
+        "|\n",
+        row.scene, row.codec, row.setting, row.bpc, finite_or(row.rgb_psnr, 999),
+        finite_or(row.y_psnr, 999), row.max_abs, row.max_euclid,
+        row.const_share < 0 ? std::string("-") : fmt::format("{:.1f}%", 100 * row.const_share),
+        row.enc_mcps, row.dec_mcps, row.ra_mdps);
+    std::fflush(stdout);
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool mips = false;
+  int runs = 5;
+  std::string json_path;
+  std::vector<std::string> scenes;
+  std::size_t synthetic_n = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--mips") {
+      mips = true;
+    } else if (a == "--runs" && i + 1 < argc) {
+      runs = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--json" && i + 1 < argc) {
+      json_path = argv[++i];
+    } else if (a == "--synthetic" && i + 1 < argc) {
+      synthetic_n = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--help" || a == "-h" || a.starts_with("--")) {
+      std::puts(
+          "usage: voxdag_bench_codecs [--mips] [--runs N] [--json PATH] [--synthetic N] SCENE...");
+      return a == "--help" || a == "-h" ? 0 : 2;
+    } else {
+      scenes.push_back(a);
+    }
+  }
+  if (scenes.empty() && synthetic_n == 0) {
+    std::fputs("no scene given (try --synthetic 1000000)\n", stderr);
+    return 2;
+  }
+  std::puts(
+      "| scene | codec | setting | bits/color | RGB-PSNR dB | Y-PSNR dB | max abs / euclid | const "
+      "| enc Mc/s | seq dec Mc/s | random Md/s |");
+  std::puts("|---|---|---|---|---|---|---|---|---|---|---|");
+  std::vector<Row> rows;
+  nlohmann::json scenes_json = nlohmann::json::array();
+  for (const std::string& path : scenes) {
+    auto voxels = voxdag::import_file(path, voxdag::ImportSettings{});
+    if (!voxels) {
+      fmt::print(stderr, "{}\n", voxels.error().to_string());
+      return 1;
+    }
+    const std::vector<voxdag::Rgb8> colors = voxdag::build_color_stream(*voxels, mips);
+    const std::string name = std::filesystem::path(path).filename().string();
+    scenes_json.push_back({{"scene", name},
+                           {"voxels", voxels->size()},
+                           {"levels", voxels->levels},
+                           {"colors", colors.size()}});
+    if (colors.empty()) continue;
+    if (!run_scene(name, colors, runs, rows)) return 1;
+  }
+  if (synthetic_n > 0) {
+    const auto colors = synthetic(synthetic_n);
+    scenes_json.push_back({{"scene", "synthetic"}, {"colors", colors.size()}});
+    if (!run_scene("synthetic", colors, runs, rows)) return 1;
+  }
+  if (!json_path.empty()) {
+    nlohmann::json j;
+    j["mips"] = mips;
+    j["runs"] = runs;
+    j["scenes"] = scenes_json;
+    j["results"] = nlohmann::json::array();
+    for (const Row& r : rows) {
+      nlohmann::json o{
+          {"scene", r.scene},
+          {"codec", r.codec},
+          {"setting", r.setting},
+          {"colors", r.colors},
+          {"bytes", r.bytes},
+          {"bits_per_color", r.bpc},
+          {"rgb_psnr", std::isfinite(r.rgb_psnr) ? nlohmann::json(r.rgb_psnr) : nullptr},
+          {"y_psnr", std::isfinite(r.y_psnr) ? nlohmann::json(r.y_psnr) : nullptr},
+          {"max_abs_error", r.max_abs},
+          {"max_euclidean_error", r.max_euclid},
+          {"encode_mcolors_per_s", r.enc_mcps},
+          {"decode_mcolors_per_s", r.dec_mcps},
+          {"random_mdecodes_per_s", r.ra_mdps}};
+      if (r.const_share >= 0) o["constant_share"] = r.const_share;
+      j["results"].push_back(o);
+    }
+    std::ofstream f(json_path);
+    f << j.dump(2) << "\n";
+    if (!f) {
+      fmt::print(stderr, "cannot write {}\n", json_path);
+      return 1;
+    }
+  }
+  return 0;
+}
