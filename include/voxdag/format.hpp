@@ -4,12 +4,21 @@
 // temporary file in the target folder that is synced and renamed, so a failed or interrupted write
 // never leaves a half-written file. Readers check every size, offset and checksum before use and
 // fail with an Error naming the file, the problem and the byte offset.
+//
+// Layout in one line: a 40-byte header, a table of 32-byte section entries, then the sections
+// META (JSON), DAGH (DAG header), NODE (u32 words), BRCK (u64 masks), BIGC (u64 escaped counts) and
+// COLR (codec name + payload), each 8-byte aligned, zero padded, little-endian, XXH3-64
+// checksummed.
+//
+// Thread safety: every function here is reentrant; none keeps state between calls.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "voxdag/dag.hpp"
@@ -27,18 +36,59 @@ struct VdagContents {
   std::string metadata_json = "{}";         // a JSON object: source, settings, counts, timings
 };
 
-// Serializes to bytes (deterministic: the same contents give the same bytes).
+// Serializes to bytes (deterministic: the same contents give the same bytes). Cost O(file size)
+// time, one allocation of the file size. Errors (kInvalidArgument): metadata_json is not a JSON
+// object, the codec name is empty, longer than 255 bytes or not printable ASCII, color_count
+// differs from dag.slot_count(), or the Dag's level arrays do not have levels-1 / levels-2 entries.
 Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& contents);
 
 // Parses bytes; `name` is used in error messages. Validates the DAG (Dag::from_parts) and that the
-// color count matches; does not decode colors.
+// color count matches; does not decode colors. Cost O(file size) time (checksums, copies);
+// allocates about the file size for the arrays, never more than the input justifies. Errors:
+// kBadMagic, kTruncated, kUnsupported (newer version, unknown required section or flag), kChecksum,
+// kCorrupt, kTooLarge; each names `name` and the byte offset of the offending field.
 Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string_view name);
 
 // Writes atomically (temporary file in the same folder, fsync, rename). kIo on failure, with the
-// temporary removed.
+// temporary removed; the serialize_vdag errors otherwise. Cost: serialize_vdag plus one write.
 Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& contents);
 
-// Reads and parses a file.
+// Reads and parses a file: read_file_bytes then parse_vdag. kIo when it cannot be read.
 Result<VdagContents> read_vdag(const std::filesystem::path& path);
+
+// ---- Lower level: the container, for tools (voxdag info), tests and fuzzers --------------------
+
+// One entry of the section table, as found in a file.
+struct VdagSection {
+  std::array<char, 4> tag{};   // e.g. {'N','O','D','E'}
+  std::uint32_t flags = 0;     // bit 0: optional (readers may skip it when they do not know it)
+  std::uint64_t offset = 0;    // byte offset of the section in the file
+  std::uint64_t size = 0;      // bytes, without the padding that follows
+  std::uint64_t checksum = 0;  // XXH3-64 (seed 0) of the section bytes
+
+  std::string_view tag_view() const { return {tag.data(), tag.size()}; }
+};
+
+// Header fields and section table of a file.
+struct VdagLayout {
+  std::uint32_t version = 0;
+  std::uint64_t file_size = 0;
+  std::vector<VdagSection> sections;  // in table (= file) order
+};
+
+// Checks the header and the section table (magic, version, sizes, table checksum, alignment,
+// overlaps, padding, section checksums) without interpreting any section. Cost O(file size) for the
+// checksums; allocates the table only. Errors as parse_vdag.
+Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::string_view name);
+
+// The checksum the format uses everywhere: XXH3_64bits with seed 0. Cost O(bytes), no allocation.
+std::uint64_t vdag_checksum(std::span<const std::uint8_t> bytes);
+
+// Recomputes every section checksum and then the table checksum of a file in place, leaving all
+// other bytes as they are. For tests and fuzzers that edit a file and still want to reach the
+// checks behind the checksums. Needs a readable header and table inside `bytes` (kTruncated /
+// kBadMagic / kCorrupt otherwise); sections that lie outside the buffer are left alone. No
+// allocation.
+Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes);
 
 }  // namespace voxdag

@@ -1,2 +1,3 @@
 target_sources(voxdag PRIVATE
-  src/format/vdag.cpp)
+  src/format/vdag_read.cpp
+  src/format/vdag_write.cpp)

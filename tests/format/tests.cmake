@@ -1,1 +1,2 @@
 # owned by the format work
+voxdag_test(voxdag_format_tests format/vdag_test.cpp format/golden_test.cpp)

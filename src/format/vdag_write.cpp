@@ -1,0 +1,145 @@
+// .vdag v1 writer: deterministic bytes, atomic file writes.
+#include <fmt/format.h>
+
+#include <cstring>
+
+#include "format/vdag_layout.hpp"
+#include "voxdag/format.hpp"
+#include "voxdag/io.hpp"
+
+namespace voxdag {
+namespace {
+
+using namespace vdag;
+
+struct PendingSection {
+  std::string_view tag;
+  std::uint64_t size = 0;
+  std::uint64_t offset = 0;
+};
+
+Result<void> check_contents(const VdagContents& c) {
+  const DagParts& p = c.dag.parts();
+  if (p.levels < kMinLevels || p.levels > kMaxLevels)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("DAG has {} levels, outside {}..{}", p.levels, kMinLevels, kMaxLevels));
+  if (p.level_nodes.size() != p.levels - 1)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("DAG has {} per-level node counts, expected {} for {} levels",
+                            p.level_nodes.size(), p.levels - 1, p.levels));
+  if (p.level_starts.size() != p.levels - 2)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("DAG has {} level starts, expected {} for {} levels",
+                            p.level_starts.size(), p.levels - 2, p.levels));
+  if (p.index != IndexVariant::kCounts && p.index != IndexVariant::kPrefix)
+    return fail(ErrorCode::kInvalidArgument, "DAG has an unknown index variant");
+  if (c.color_count != p.slot_count)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("color count {} does not match the DAG's {} color slots", c.color_count,
+                            p.slot_count));
+  if (!valid_codec_name(c.codec))
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("codec name '{}' must be 1..{} printable ASCII characters", c.codec,
+                            kMaxCodecName));
+  if (!is_json_object(c.metadata_json))
+    return fail(ErrorCode::kInvalidArgument, "metadata is not a JSON object");
+  return {};
+}
+
+}  // namespace
+
+Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
+  if (auto ok = check_contents(c); !ok) return tl::unexpected(ok.error());
+  const DagParts& p = c.dag.parts();
+
+  const std::uint64_t dagh_size =
+      sizeof(DagHeader) + 8 * (p.level_nodes.size() + p.level_starts.size());
+  const std::uint64_t name_padded = align8(c.codec.size());
+  PendingSection sections[kV1SectionCount] = {
+      {kTagMeta, c.metadata_json.size()},
+      {kTagDagHeader, dagh_size},
+      {kTagNodes, 4 * std::uint64_t{p.words.size()}},
+      {kTagBricks, 8 * std::uint64_t{p.bricks.size()}},
+      {kTagBigCounts, 8 * std::uint64_t{p.big_counts.size()}},
+      {kTagColors, sizeof(ColorHeader) + name_padded + c.color_payload.size()},
+  };
+  std::uint64_t pos = sizeof(FileHeader) + kV1SectionCount * sizeof(SectionEntry);
+  for (auto& s : sections) {
+    s.offset = pos;
+    pos = align8(pos + s.size);
+  }
+  const std::uint64_t file_size = pos;
+
+  std::vector<std::uint8_t> out(file_size, 0);  // zero fill = the padding
+  std::uint8_t* base = out.data();
+
+  // META
+  std::memcpy(base + sections[0].offset, c.metadata_json.data(), c.metadata_json.size());
+  // DAGH
+  {
+    std::uint8_t* d = base + sections[1].offset;
+    DagHeader h{};
+    h.levels = p.levels;
+    h.index_variant = static_cast<std::uint32_t>(p.index);
+    h.flags = p.mips ? kDagFlagMips : 0;
+    h.reserved = 0;
+    h.voxel_count = p.voxel_count;
+    h.slot_count = p.slot_count;
+    h.word_count = p.words.size();
+    h.brick_count = p.bricks.size();
+    h.big_count_count = p.big_counts.size();
+    encode_dag_header(d, h);
+    d += sizeof(DagHeader);
+    store_array_le<std::uint64_t>(d, p.level_nodes);
+    d += 8 * p.level_nodes.size();
+    store_array_le<std::uint64_t>(d, p.level_starts);
+  }
+  store_array_le<std::uint32_t>(base + sections[2].offset, p.words);
+  store_array_le<std::uint64_t>(base + sections[3].offset, p.bricks);
+  store_array_le<std::uint64_t>(base + sections[4].offset, p.big_counts);
+  // COLR
+  {
+    std::uint8_t* d = base + sections[5].offset;
+    ColorHeader h{};
+    h.color_count = c.color_count;
+    h.payload_size = c.color_payload.size();
+    h.codec_name_size = static_cast<std::uint32_t>(c.codec.size());
+    h.reserved = 0;
+    encode_color_header(d, h);
+    std::memcpy(d + sizeof(ColorHeader), c.codec.data(), c.codec.size());
+    if (!c.color_payload.empty())
+      std::memcpy(d + sizeof(ColorHeader) + name_padded, c.color_payload.data(),
+                  c.color_payload.size());
+  }
+
+  // Table, then the header with the checksum over header[0, 32) and the table.
+  for (std::size_t i = 0; i < kV1SectionCount; ++i) {
+    SectionEntry e{};
+    std::memcpy(e.tag, sections[i].tag.data(), 4);
+    e.flags = 0;  // every v1 section is required
+    e.offset = sections[i].offset;
+    e.size = sections[i].size;
+    e.checksum = vdag_checksum({base + e.offset, static_cast<std::size_t>(e.size)});
+    encode_section_entry(base + sizeof(FileHeader) + i * sizeof(SectionEntry), e);
+  }
+  FileHeader fh{};
+  std::memcpy(fh.magic, kMagic, 8);
+  fh.version = kVersion;
+  fh.flags = 0;
+  fh.section_count = static_cast<std::uint32_t>(kV1SectionCount);
+  fh.reserved = 0;
+  fh.file_size = file_size;
+  fh.table_checksum = 0;
+  encode_file_header(base, fh);
+  fh.table_checksum = table_checksum(base, fh.section_count);
+  encode_file_header(base, fh);
+  return out;
+}
+
+Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& contents) {
+  auto bytes = serialize_vdag(contents);
+  if (!bytes) return tl::unexpected(with_file(bytes.error(), path.string()));
+  return write_file_atomic(path, *bytes);
+}
+
+}  // namespace voxdag
