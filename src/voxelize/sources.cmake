@@ -1,0 +1,8 @@
+# owned by the voxelizer work
+find_package(assimp REQUIRED)
+target_sources(voxdag PRIVATE
+  src/voxelize/image_decode.cpp
+  src/voxelize/mesh_load.cpp
+  src/voxelize/triangle_box.cpp
+  src/voxelize/voxelize.cpp)
+target_link_libraries(voxdag PRIVATE assimp::assimp)
