@@ -1,4 +1,7 @@
 # benchmark programs are added here
+add_executable(voxdag_bench_dag bench_dag.cpp)
+target_link_libraries(voxdag_bench_dag PRIVATE voxdag::voxdag fmt::fmt nlohmann_json::nlohmann_json)
+set_target_properties(voxdag_bench_dag PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 add_executable(voxdag_bench_codecs bench_codecs.cpp)
 target_link_libraries(voxdag_bench_codecs PRIVATE voxdag::voxdag fmt::fmt nlohmann_json::nlohmann_json)
 target_include_directories(voxdag_bench_codecs PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -1,1 +1,2 @@
-# owned by the CLI work
+voxdag_test(voxdag_scene_tests cli/roundtrip_test.cpp cli/cli_test.cpp)
+add_dependencies(voxdag_scene_tests voxdag_cli)

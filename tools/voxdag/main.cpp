@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   CLI::App app{"voxdag: colored sparse voxel DAGs — build, inspect, query and export .vdag files",
                "voxdag"};
   app.require_subcommand(1);
+  app.fallthrough();  // global flags (-q, -v) may follow the subcommand
   app.set_version_flag("--version", "voxdag 0.1.0");
   app.footer(
       "Examples:\n"
