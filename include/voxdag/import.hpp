@@ -23,20 +23,50 @@ struct ImportSettings {
   std::uint32_t resolution = 0;
   // Color of voxels whose format carries none (binvox, PLY without colors).
   Rgb8 default_color{200, 200, 200};
+  // Most voxels a reader may produce before duplicates are resolved (.vox instances times model
+  // voxels, PLY vertices, filled binvox cells); kTooLarge above. Bounds memory for hostile input:
+  // about 40 bytes per voxel at the peak.
+  std::uint64_t max_voxels = 1ull << 28;
 };
 
-// MagicaVoxel .vox, versions 150 and 200 (see docs/import.md for the rules applied).
+// Common to the three parsers: `bytes` is the whole file, `name` is used as Error::file in every
+// error (may be empty). The result is normalized and translated so that the model's minimum corner
+// is at 0; levels is the smallest power of two holding the extent, or log2(settings.resolution)
+// when that is larger. Errors: kInvalidArgument when settings.resolution is not 0 or a power of
+// two in [4, 2^20], or (integer inputs) smaller than the extent; kTooLarge when the extent exceeds
+// 2^20 or more than settings.max_voxels voxels would be produced; format errors as listed below,
+// each with the byte offset. A valid file without voxels gives an empty set.
+
+// MagicaVoxel .vox, versions 150 and 200: models, RGBA palette (MagicaVoxel's default palette
+// when absent), scene graph (nTRN/nGRP/nSHP, LAYR hidden layers); duplicates: the last voxel in
+// traversal order wins. Axes as in the file (z up). Cost O(file size + voxels log voxels) time,
+// O(voxels) memory. Errors: kBadMagic, kUnsupported (version), kTruncated (a chunk past its
+// parent), kCorrupt (palette index 0, voxel outside its SIZE, XYZI without SIZE, bad scene graph:
+// unknown ids, cycles, depth > 64), kTooLarge (model side > 256). See docs/import.md.
 Result<VoxelSet> parse_vox(std::span<const std::uint8_t> bytes, std::string_view name,
                            const ImportSettings& settings);
-// PLY point clouds (ascii, binary_little_endian, binary_big_endian).
+
+// PLY point clouds (ascii, binary_little_endian, binary_big_endian 1.0): the `vertex` element's
+// x, y, z and optional red/green/blue (r/g/b, diffuse_*). Integer coordinates keep their grid;
+// float coordinates map their bounding cube onto a resolution^3 grid (1024 when 0). Duplicates
+// are averaged in linear light. Cost O(file size + points log points) time, O(points) memory.
+// Errors: kBadMagic, kUnsupported (format), kCorrupt (missing x/y/z, non-finite coordinate,
+// malformed number, bad header), kTruncated (data ends early), kTooLarge (vertex count beyond
+// what the file can hold, checked before allocating).
 Result<VoxelSet> parse_ply(std::span<const std::uint8_t> bytes, std::string_view name,
                            const ImportSettings& settings);
-// binvox (geometry only; every voxel gets settings.default_color).
+
+// binvox version 1 (geometry only; every voxel gets settings.default_color). binvox (x, y, z) map
+// to ours unchanged; the grid is the full dim^3 box. Cost O(file size + filled voxels log filled
+// voxels) time, O(filled voxels) memory. Errors: kBadMagic, kUnsupported (unequal dims, version),
+// kCorrupt (bad header, zero run, value not 0/1, runs summing past dim^3), kTruncated (runs
+// summing to less than dim^3), kTooLarge (dim above 2^20).
 Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
                               const ImportSettings& settings);
 
-// Reads a file and dispatches on its extension (.vox, .ply, .binvox, case-insensitive).
-// kUnsupported for other extensions.
+// Reads a file with read_file_bytes and dispatches on its extension (.vox, .ply, .binvox,
+// case-insensitive); every error carries the path as Error::file. kUnsupported for other
+// extensions, kIo when the file cannot be read, otherwise the parser's errors.
 Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings& settings);
 
 }  // namespace voxdag

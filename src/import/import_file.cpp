@@ -1,8 +1,39 @@
-// Placeholder until the importers land: dispatches nothing.
+// import_file: reads a file and dispatches to the reader chosen by its extension.
+#include <algorithm>
+#include <cctype>
+#include <string>
+
+#include <fmt/format.h>
+
 #include "voxdag/import.hpp"
+#include "voxdag/io.hpp"
 
 namespace voxdag {
-Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings&) {
-  return fail(ErrorCode::kUnsupported, "no importers built yet", path.string());
+
+Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings& settings) {
+  const std::string file = path.string();
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  using Parser =
+      Result<VoxelSet> (*)(std::span<const std::uint8_t>, std::string_view, const ImportSettings&);
+  Parser parser = nullptr;
+  if (ext == ".vox") {
+    parser = parse_vox;
+  } else if (ext == ".ply") {
+    parser = parse_ply;
+  } else if (ext == ".binvox") {
+    parser = parse_binvox;
+  } else {
+    return fail(ErrorCode::kUnsupported,
+                fmt::format("unsupported extension '{}' (.vox, .ply and .binvox are read)", ext),
+                file);
+  }
+  auto bytes = read_file_bytes(path);
+  if (!bytes) return tl::unexpected(with_file(bytes.error(), file));
+  auto result = parser(*bytes, file, settings);
+  if (!result) return tl::unexpected(with_file(result.error(), file));
+  return result;
 }
+
 }  // namespace voxdag

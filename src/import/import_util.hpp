@@ -1,0 +1,78 @@
+// Internal helpers shared by the importers: bounds-checked little/big-endian reads and the grid
+// size rule (see include/voxdag/import.hpp).
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include <fmt/format.h>
+
+#include "voxdag/error.hpp"
+#include "voxdag/import.hpp"
+#include "voxdag/voxels.hpp"
+
+namespace voxdag::detail {
+
+inline std::uint32_t load_u32le(const std::uint8_t* p) {
+  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 |
+         std::uint32_t(p[3]) << 24;
+}
+
+inline std::int32_t load_i32le(const std::uint8_t* p) {
+  return static_cast<std::int32_t>(load_u32le(p));
+}
+
+// Printable form of a 4-byte chunk id (non-printable bytes as \xNN).
+inline std::string chunk_id_string(const std::uint8_t* p) {
+  std::string s;
+  for (int i = 0; i < 4; ++i) {
+    if (p[i] >= 0x20 && p[i] < 0x7f && p[i] != '\'') {
+      s += static_cast<char>(p[i]);
+    } else {
+      s += fmt::format("\\x{:02x}", p[i]);
+    }
+  }
+  return s;
+}
+
+// Validates settings.resolution: 0, or a power of two in [2^kMinLevels, 2^kMaxLevels].
+inline Result<void> check_resolution(std::uint32_t resolution, std::string_view name) {
+  if (resolution == 0) return {};
+  const bool pow2 = (resolution & (resolution - 1)) == 0;
+  if (!pow2 || resolution < (1u << kMinLevels) || resolution > (1u << kMaxLevels)) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("resolution {} is not a power of two in [{}, {}]", resolution,
+                            1u << kMinLevels, 1u << kMaxLevels),
+                std::string(name));
+  }
+  return {};
+}
+
+inline std::uint32_t log2_pow2(std::uint32_t v) {
+  std::uint32_t l = 0;
+  while ((1u << l) < v) ++l;
+  return l;
+}
+
+// Grid levels for an integer extent (cells per axis) under settings.resolution: the smallest
+// power of two holding `extent`, or the requested resolution when larger. kTooLarge above 2^20,
+// kInvalidArgument when the requested resolution is smaller than the extent.
+inline Result<std::uint32_t> grid_levels(std::uint64_t extent, std::uint32_t resolution,
+                                         std::string_view name) {
+  if (auto ok = check_resolution(resolution, name); !ok) return tl::unexpected(ok.error());
+  auto native = levels_for_extent(extent);
+  if (!native) return tl::unexpected(with_file(native.error(), name));
+  if (resolution == 0) return *native;
+  if (resolution < extent) {
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("resolution {} is smaller than the model's extent {}", resolution, extent),
+        std::string(name));
+  }
+  return log2_pow2(resolution);
+}
+
+}  // namespace voxdag::detail
