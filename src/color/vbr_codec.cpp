@@ -343,6 +343,7 @@ std::uint32_t pack565(const double c[3]) {
 struct BlockFitter {
   const Rgb8* colors;
   std::int64_t limit2;  // largest allowed squared distance (0–255 scale)
+  bool inset = false;   // also try endpoints inset by half a weight step
 
   // Best weight of color c for endpoints e: the projection rounded, then w−1, w, w+1.
   std::uint32_t best_weight(const Ends& e, Rgb8 c, int bpw, int* err2) const {
@@ -446,11 +447,18 @@ struct BlockFitter {
       tmin = std::min(tmin, t);
       tmax = std::max(tmax, t);
     }
-    const double a[3] = {mean[0] + tmin * v[0], mean[1] + tmin * v[1], mean[2] + tmin * v[2]};
-    const double b[3] = {mean[0] + tmax * v[0], mean[1] + tmax * v[1], mean[2] + tmax * v[2]};
-    const std::uint32_t w = pack565(a) | pack565(b) << 16;
-    if (check(s, e, bpw, w)) return *word = w, true;
-    return false;
+    auto try_ends = [&](double t0, double t1) {
+      const double a[3] = {mean[0] + t0 * v[0], mean[1] + t0 * v[1], mean[2] + t0 * v[2]};
+      const double b[3] = {mean[0] + t1 * v[0], mean[1] + t1 * v[1], mean[2] + t1 * v[2]};
+      const std::uint32_t w = pack565(a) | pack565(b) << 16;
+      if (!check(s, e, bpw, w)) return false;
+      *word = w;
+      return true;
+    };
+    if (try_ends(tmin, tmax)) return true;
+    if (!inset) return false;
+    const double step = (tmax - tmin) / (2.0 * double(1u << bpw));
+    return try_ends(tmin + step, tmax - step);
   }
 };
 
@@ -504,8 +512,9 @@ struct MacroOut {
   std::uint64_t weight_bits = 0;
 };
 
-void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, MacroOut& out) {
-  const BlockFitter f{colors, limit2};
+void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset,
+                  MacroOut& out) {
+  const BlockFitter f{colors, limit2, inset};
   std::vector<Candidate> passes[5];
   std::vector<std::uint32_t> starts(n);
   for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
@@ -601,7 +610,7 @@ class VbrCodec final : public ColorCodec {
                         for (std::uint64_t m = r.begin(); m != r.end(); ++m)
                           encode_macro(colors.data() + m * kVbrMacroSize,
                                        static_cast<std::uint32_t>(macro_size(count, m)), limit2,
-                                       parts[m]);
+                                       opt->inset_endpoints, parts[m]);
                       });
     std::uint64_t blocks = 0, bits = 0;
     for (const MacroOut& p : parts) {
@@ -653,18 +662,27 @@ class VbrCodec final : public ColorCodec {
 
 Result<VbrOptions> parse_vbr_options(std::string_view options) {
   VbrOptions o;
-  while (!options.empty()) {
+  bool more = !options.empty();
+  while (more) {
     const std::size_t comma = options.find(',');
     const std::string_view item = options.substr(0, comma);
-    options = comma == std::string_view::npos ? std::string_view{} : options.substr(comma + 1);
+    more = comma != std::string_view::npos;
+    options = more ? options.substr(comma + 1) : std::string_view{};
     const std::size_t eq = item.find('=');
     const std::string_view key = item.substr(0, eq);
-    if (key != "threshold")
+    if (key != "threshold" && key != "endpoints")
       return fail(ErrorCode::kInvalidArgument,
-                  "unknown vbr option '" + std::string(key) + "' (known: threshold)");
+                  "unknown vbr option '" + std::string(key) + "' (known: threshold, endpoints)");
     if (eq == std::string_view::npos)
-      return fail(ErrorCode::kInvalidArgument, "vbr option threshold needs a value");
+      return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
     const std::string_view value = item.substr(eq + 1);
+    if (key == "endpoints") {
+      if (value != "extreme" && value != "inset")
+        return fail(ErrorCode::kInvalidArgument,
+                    "vbr endpoints '" + std::string(value) + "' is not extreme or inset");
+      o.inset_endpoints = value == "inset";
+      continue;
+    }
     double t = 0;
     const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), t);
     if (ec != std::errc{} || ptr != value.data() + value.size() || !std::isfinite(t) || t < 0 ||

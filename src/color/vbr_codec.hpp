@@ -40,10 +40,16 @@ struct VbrOptions {
   // Largest Euclidean RGB distance (channels on a 0-1 scale) between a color and its decoded
   // value; 0 makes the codec lossless. Valid range [0, sqrt(3)].
   double threshold = kVbrDefaultThreshold;
+  // Endpoint placement ("endpoints=extreme|inset"). extreme (default, as published): the extreme
+  // projections on the principal axis. inset: when the extreme endpoints fail, also try endpoints
+  // moved inwards by half a weight step (levels at the centers of 2^bpw equal bins of the
+  // projected range), which lets low-bpw blocks cover ranges up to (2^bpw)/(2^bpw-1) times longer.
+  bool inset_endpoints = false;
 };
 
-// Parses "key=value[,key=value]"; "" gives the defaults. kInvalidArgument for an unknown key, a
-// value that is not a number, or a threshold outside [0, sqrt(3)]. No allocation on success.
+// Parses "key=value[,key=value]" with keys threshold and endpoints; "" gives the defaults.
+// kInvalidArgument for an unknown key, a threshold that is not a number in [0, sqrt(3)], or an
+// endpoints value other than extreme / inset. No allocation on success.
 Result<VbrOptions> parse_vbr_options(std::string_view options);
 
 // What a vbr payload holds, for benchmarks and `info`.

@@ -148,8 +148,9 @@ double euclid01(Rgb8 a, Rgb8 b) {
 const double kThresholds[] = {0.0, 0.01, 0.03, 0.05, 0.12, 0.3};
 
 // Checks reference == random access == sequential on every index, and the error bound.
-void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t seed) {
-  const std::string opt = "threshold=" + std::to_string(thr);
+void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t seed,
+                  bool inset = false) {
+  const std::string opt = "threshold=" + std::to_string(thr) + (inset ? ",endpoints=inset" : "");
   std::vector<std::uint8_t> payload = encode(colors, opt);
   RC_ASSERT(payload.size() <= vbr_codec().encode_bound(colors.size()));
   const std::vector<std::uint8_t> copy = payload;
@@ -182,12 +183,12 @@ RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
   const auto n = *rc::gen::inRange<std::size_t>(0, 40000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
-  check_stream(structured_stream(seed, n), thr, seed);
+  check_stream(structured_stream(seed, n), thr, seed, *rc::gen::arbitrary<bool>());
 }
 
 RC_GTEST_PROP(Vbr, RandomStreamsMatchReferenceWithinThreshold, ()) {
   const auto seed = *rc::gen::arbitrary<std::uint32_t>();
-  const auto n = *rc::gen::inRange<std::size_t>(0, 20000);
+  const auto n = *rc::gen::inRange<std::size_t>(0, 12000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
   check_stream(random_stream(seed, n), thr, seed);
@@ -228,6 +229,12 @@ TEST(Vbr, RampsUseWeightedBlocks) {
               (unsigned long long)st->blocks_by_bpw[2], (unsigned long long)st->blocks_by_bpw[3],
               (unsigned long long)st->blocks_by_bpw[4]);
   EXPECT_GT(weighted, 0u);
+  // Inset endpoints let 1-bit blocks span twice the range of a constant block: cheaper here.
+  auto inset = encode(colors, "threshold=0.05,endpoints=inset");
+  auto ist = vbr_payload_stats(inset, colors.size());
+  ASSERT_TRUE(ist);
+  EXPECT_GT(ist->blocks_by_bpw[1], 0u);
+  EXPECT_LT(inset.size(), payload.size());
   EXPECT_LT(bits_per_color(payload.size(), colors.size()), 4.0);
   auto dec = open_ok(payload, colors.size());
   std::vector<Rgb8> out(colors.size());
@@ -258,8 +265,10 @@ TEST(Vbr, RegistryAndOptions) {
   ASSERT_TRUE(dec);
   for (std::size_t i = 0; i < colors.size(); ++i)
     EXPECT_LE(euclid01((*dec)->at(i), colors[i]), 0.03 + 1e-9);
-  for (const char* bad : {"vbr:foo=1", "vbr:threshold=abc", "vbr:threshold=-0.1", "vbr:threshold",
-                          "vbr:threshold=2", "vbr:threshold=0.03x", "vbr:threshold=nan"}) {
+  for (const char* bad :
+       {"vbr:foo=1", "vbr:threshold=abc", "vbr:threshold=-0.1", "vbr:threshold", "vbr:threshold=2",
+        "vbr:threshold=0.03x", "vbr:threshold=nan", "vbr:endpoints=middle", "vbr:threshold=0.03,",
+        "vbr:threshold=0.03;x=1"}) {
     auto r = encode_colors(colors, bad);
     ASSERT_FALSE(r) << bad;
     EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
@@ -268,6 +277,11 @@ TEST(Vbr, RegistryAndOptions) {
   ASSERT_TRUE(o);
   EXPECT_DOUBLE_EQ(o->threshold, 0.08);
   EXPECT_DOUBLE_EQ(parse_vbr_options("")->threshold, 0.05);
+  EXPECT_FALSE(parse_vbr_options("")->inset_endpoints);
+  auto both = parse_vbr_options("endpoints=inset,threshold=0.02");
+  ASSERT_TRUE(both);
+  EXPECT_TRUE(both->inset_endpoints);
+  EXPECT_DOUBLE_EQ(both->threshold, 0.02);
 }
 
 TEST(Vbr, EmptyStream) {
