@@ -3,12 +3,15 @@
 //
 // Usage: voxdag_bench_dag [--runs N] [--json OUT.json] [--demo 256,512,1024] [FILE ...]
 // Every figure is the median of N runs (default 5) in this process; build memory is the peak RSS
-// of a forked child that does one build, so scenes do not inherit each other's peaks.
+// of a forked child that does one build minus its resident size at the fork (what the build
+// adds, the input voxel set excluded).
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <chrono>
 #include <random>
 #include <string>
@@ -39,8 +42,21 @@ double time_s(F&& f) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Peak RSS (bytes) of a child process that builds the DAG once.
+// Resident bytes of this process now (/proc/self/statm).
+std::uint64_t current_rss() {
+  FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return 0;
+  unsigned long size = 0, resident = 0;
+  const int n = std::fscanf(f, "%lu %lu", &size, &resident);
+  std::fclose(f);
+  return n == 2 ? resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)) : 0;
+}
+
+// Memory a build adds at its peak (bytes): the peak RSS of a forked child that builds the DAG
+// once, less the resident size it started with (the parent's, shared at fork).
 std::uint64_t build_peak_rss(const VoxelSet& v, const DagBuildSettings& s) {
+  malloc_trim(0);  // return freed heap pages, so the child's growth is its own
+  const std::uint64_t base = current_rss();
   const pid_t pid = fork();
   if (pid == 0) {
     auto dag = Dag::build(v, s);
@@ -49,7 +65,8 @@ std::uint64_t build_peak_rss(const VoxelSet& v, const DagBuildSettings& s) {
   int status = 0;
   rusage u{};
   wait4(pid, &status, 0, &u);
-  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;
+  const std::uint64_t peak = static_cast<std::uint64_t>(u.ru_maxrss) * 1024;
+  return peak > base ? peak - base : 0;
 }
 
 struct Queries {
@@ -127,7 +144,7 @@ int main(int argc, char** argv) {
   nlohmann::json out = nlohmann::json::array();
   std::uint64_t sink = 0;
   fmt::print("{:<18} {:>6} {:>10} {:>7} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9}\n", "scene", "grid",
-             "voxels", "index", "nodes", "DAG KiB", "bits/vox", "Mvox/s", "peak MiB", "rand M/s");
+             "voxels", "index", "nodes", "DAG KiB", "bits/vox", "Mvox/s", "+MiB", "rand M/s");
   fmt::print("{:<18} {:>6} {:>10} {:>7} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9}\n", "", "", "", "", "",
              "", "", "build", "build", "coh M/s");
   for (const Scene& s : scenes) {
@@ -138,10 +155,10 @@ int main(int argc, char** argv) {
         ds.index = index;
         ds.mips = mips;
         std::vector<double> t;
+        const std::uint64_t rss = build_peak_rss(s.voxels, ds);
         Result<Dag> dag = Dag::build(s.voxels, ds);  // warm-up
         for (int r = 0; r < runs; ++r) t.push_back(time_s([&] { dag = Dag::build(s.voxels, ds); }));
         const double build_s = median(t);
-        const std::uint64_t rss = build_peak_rss(s.voxels, ds);
         const double rnd = lookups_per_s(*dag, q.random, runs, sink);
         const double coh = lookups_per_s(*dag, q.coherent, runs, sink);
         const double bpv = 8.0 * static_cast<double>(dag->byte_size()) / s.voxels.size();
@@ -164,7 +181,7 @@ int main(int argc, char** argv) {
                        {"bits_per_voxel", bpv},
                        {"build_seconds_median", build_s},
                        {"build_voxels_per_s", s.voxels.size() / build_s},
-                       {"build_peak_rss_bytes", rss},
+                       {"build_added_peak_rss_bytes", rss},
                        {"random_lookups_per_s", rnd},
                        {"coherent_lookups_per_s", coh},
                        {"runs", runs}});

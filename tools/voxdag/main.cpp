@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   b->add_option("--codec", build.settings.codec, "Color codec spec")->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
-  b->footer("Example: voxdag build ../shared/data/vox/mmmm/house.vox -o house.vdag --index prefix");
+  b->footer("Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
 
   InfoOptions info;
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
