@@ -272,6 +272,24 @@ TEST(VdagWriter, RejectsBadArguments) {
   EXPECT_TRUE(serialize_vdag(d).has_value());
 }
 
+TEST(VdagWriter, DefaultContentsAreRefused) {
+  auto r = serialize_vdag(VdagContents{});  // a default Dag has no level arrays
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(r.error().message.find("per-level node counts"), std::string::npos);
+}
+
+TEST(VdagWriter, DeeplyNestedMetadataIsCheckedWithoutRecursion) {
+  auto c = contents_from_voxels(test::fixture_one_brick(), IndexVariant::kCounts, false);
+  c.metadata_json = "{\"a\":" + std::string(200000, '[') + std::string(200000, ']') + "}";
+  const auto bytes = serialize_ok(c);
+  auto back = parse_vdag(bytes, "deep.vdag");
+  ASSERT_TRUE(back.has_value()) << back.error().to_string();
+  EXPECT_EQ(back->metadata_json, c.metadata_json);
+  c.metadata_json.pop_back();  // unbalanced: refused
+  EXPECT_FALSE(serialize_vdag(c).has_value());
+}
+
 TEST(VdagWriter, IoErrorsNameTheFile) {
   const auto good = contents_from_voxels(test::fixture_one_brick(), IndexVariant::kCounts, false);
   test::TempDir dir;
