@@ -1,11 +1,12 @@
 // voxdag_bench_codecs — size, quality and speed of the color codecs on real scenes.
 //
-//   voxdag_bench_codecs [--mips] [--runs N] [--json PATH] [--synthetic N] SCENE...
+//   voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N] SCENE...
 //
 // Each scene is imported with import_file, its color stream built with build_color_stream (leaf
 // colors, or all levels with --mips), and encoded with raw, bc1 and vbr at thresholds
 // 0.02/0.03/0.05/0.08/0.12. Times are medians of N runs (default 5). --synthetic N adds a
-// generated stream of N colors (runs, ramps and noise) for machines without scenes.
+// generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
+// vbr rows with endpoints=inset.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -71,6 +72,7 @@ struct Row {
   std::uint64_t colors = 0, bytes = 0;
   double bpc = 0, rgb_psnr = 0, y_psnr = 0, max_euclid = 0, const_share = -1;
   int max_abs = 0;
+  std::vector<std::uint64_t> blocks_by_bpw;  // vbr: blocks per bits-per-weight 0..4
   double enc_mcps = 0, dec_mcps = 0, ra_mdps = 0;
 };
 
@@ -79,13 +81,16 @@ double finite_or(double v, double alt) {
 }
 
 bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors, int runs,
-               std::vector<Row>& rows) {
+               bool inset, std::vector<Row>& rows) {
   struct Config {
     std::string codec, options;
   };
   std::vector<Config> configs{{"raw", ""}, {"bc1", ""}};
   for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
     configs.push_back({"vbr", std::string("threshold=") + t});
+  if (inset)
+    for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
+      configs.push_back({"vbr", std::string("threshold=") + t + ",endpoints=inset"});
   // The same 1M random indices for every codec.
   std::mt19937_64 rng(7);
   std::vector<std::uint64_t> idx(1'000'000);
@@ -120,7 +125,10 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     row.bpc = voxdag::bits_per_color(bytes, colors.size());
     if (cfg.codec == "vbr") {
       auto st = voxdag::vbr_payload_stats(buf, colors.size());
-      if (st) row.const_share = double(st->constant_colors) / double(colors.size());
+      if (st) {
+        row.const_share = double(st->constant_colors) / double(colors.size());
+        row.blocks_by_bpw.assign(std::begin(st->blocks_by_bpw), std::end(st->blocks_by_bpw));
+      }
     }
     auto dec = (*codec)->open(buf, colors.size());
     if (!dec) {
@@ -165,7 +173,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool mips = false;
+  bool mips = false, inset = false;
   int runs = 5;
   std::string json_path;
   std::vector<std::string> scenes;
@@ -174,6 +182,8 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--mips") {
       mips = true;
+    } else if (a == "--inset") {
+      inset = true;
     } else if (a == "--runs" && i + 1 < argc) {
       runs = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--json" && i + 1 < argc) {
@@ -182,7 +192,8 @@ int main(int argc, char** argv) {
       synthetic_n = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--help" || a == "-h" || a.starts_with("--")) {
       std::puts(
-          "usage: voxdag_bench_codecs [--mips] [--runs N] [--json PATH] [--synthetic N] SCENE...");
+          "usage: voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N] "
+          "SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
       scenes.push_back(a);
@@ -211,16 +222,17 @@ int main(int argc, char** argv) {
                            {"levels", voxels->levels},
                            {"colors", colors.size()}});
     if (colors.empty()) continue;
-    if (!run_scene(name, colors, runs, rows)) return 1;
+    if (!run_scene(name, colors, runs, inset, rows)) return 1;
   }
   if (synthetic_n > 0) {
     const auto colors = synthetic(synthetic_n);
     scenes_json.push_back({{"scene", "synthetic"}, {"colors", colors.size()}});
-    if (!run_scene("synthetic", colors, runs, rows)) return 1;
+    if (!run_scene("synthetic", colors, runs, inset, rows)) return 1;
   }
   if (!json_path.empty()) {
     nlohmann::json j;
     j["mips"] = mips;
+    j["inset"] = inset;
     j["runs"] = runs;
     j["scenes"] = scenes_json;
     j["results"] = nlohmann::json::array();
@@ -240,6 +252,7 @@ int main(int argc, char** argv) {
           {"decode_mcolors_per_s", r.dec_mcps},
           {"random_mdecodes_per_s", r.ra_mdps}};
       if (r.const_share >= 0) o["constant_share"] = r.const_share;
+      if (!r.blocks_by_bpw.empty()) o["blocks_by_bpw"] = r.blocks_by_bpw;
       j["results"].push_back(o);
     }
     std::ofstream f(json_path);

@@ -623,7 +623,7 @@ class VbrCodec final : public ColorCodec {
     store<std::uint64_t>(o + 8, count);
     store<std::uint64_t>(o + 16, blocks);
     store<std::uint64_t>(o + 24, bits);
-    store<float>(o + 32, static_cast<float>(opt->threshold));
+    store<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt->threshold * 1e6)));
     store<std::uint32_t>(o + 36, 0);
     std::uint8_t* mh = o + kVbrHeaderBytes;
     std::uint8_t* hd = mh + macros * 16;

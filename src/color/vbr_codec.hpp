@@ -12,13 +12,12 @@
 
 namespace voxdag {
 
-// ---- vbr: variable-bit-rate blocks (Dolonius et al., i3D 2017), the authors' layout
-// --------------
+// ---- vbr: variable-bit-rate blocks (Dolonius et al., i3D 2017), the authors' layout ----
 //
 // Payload (all little-endian):
 //   header, 40 bytes: u32 magic "VBR1", u32 version (1), u64 color count, u64 block count,
-//                     u64 weight bit count, f32 threshold used by the encoder (information only),
-//                     u32 reserved (0)
+//                     u64 weight bit count, u32 encoder threshold in millionths
+//                     (information only), u32 reserved (0)
 //   macro headers:    ceil(count / 16384) x {u64 index of its first block, u64 bit offset of its
 //                     first weight in the weight stream}
 //   block headers:    block count x u32: bits 0-13 start within the macro block, bits 14-15

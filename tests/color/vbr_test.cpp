@@ -180,7 +180,9 @@ void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t see
 
 RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
   const auto seed = *rc::gen::arbitrary<std::uint32_t>();
-  const auto n = *rc::gen::inRange<std::size_t>(0, 40000);
+  // Mostly short streams; one in five spans two or three macro blocks.
+  const auto n = *rc::gen::inRange(0, 5) == 0 ? *rc::gen::inRange<std::size_t>(16385, 40000)
+                                              : *rc::gen::inRange<std::size_t>(0, 3000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
   check_stream(structured_stream(seed, n), thr, seed, *rc::gen::arbitrary<bool>());
@@ -188,7 +190,8 @@ RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
 
 RC_GTEST_PROP(Vbr, RandomStreamsMatchReferenceWithinThreshold, ()) {
   const auto seed = *rc::gen::arbitrary<std::uint32_t>();
-  const auto n = *rc::gen::inRange<std::size_t>(0, 12000);
+  const auto n = *rc::gen::inRange(0, 10) == 0 ? *rc::gen::inRange<std::size_t>(16000, 20000)
+                                               : *rc::gen::inRange<std::size_t>(0, 2000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
   check_stream(random_stream(seed, n), thr, seed);
