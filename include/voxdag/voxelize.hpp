@@ -1,17 +1,19 @@
 // voxdag/voxelize.hpp — conservative surface voxelization of textured meshes.
 //
-// Every voxel that a triangle touches (closed boxes: touching a face or an edge counts) becomes a
-// voxel of the output, found with the exact triangle/box separating-axis test of Akenine-Möller
-// run over the triangle's voxel bounding box, column by column along the normal's dominant axis
-// with a plane test first. A voxel's color is the area-weighted mean, in linear light, of the
-// base color (factor × texture × vertex color, see voxdag/mesh.hpp) over the pieces of the
-// triangles inside it: each triangle is cut into n² equal sub-triangles (edge length below half a
-// voxel) whose centroids are the samples; the texture is fetched bilinearly from a box-filtered
-// linear-light mip chain, trilinearly between the two levels matching the sample spacing. A voxel
-// that a triangle touches but where none of its samples fell gets the color at the point of that
-// triangle nearest to the voxel center, with the weight of 1/1000 sample (so it matters only
-// where no sample of any triangle fell). Several triangles in one voxel: their colors are
-// averaged weighted by their areas inside it, as estimated by their samples. Zero-area triangles
+// Every voxel that a triangle touches becomes a voxel of the output, found with the exact
+// triangle/box separating-axis test of Akenine-Möller run over the triangle's voxel bounding box,
+// column by column along the normal's dominant axis (the plane test first). Cells are half-open,
+// [i, i+1) per axis, so a triangle lying exactly on a grid plane marks the cells above it only;
+// the last cell of an axis also owns the grid's upper face, so the default bounding cube loses
+// nothing. A voxel's color is the area-weighted mean, in linear light, of the base color
+// (factor × texture × vertex color, see voxdag/mesh.hpp) over the triangle pieces inside it:
+// the surface is sampled on a regular grid of half-voxel spacing in the plane perpendicular to
+// each triangle's dominant normal axis (every sample standing for the same area, so the samples
+// estimate each triangle's area inside each voxel); the texture is fetched bilinearly from a
+// box-filtered linear-light mip chain, trilinearly between the two levels matching one sample's
+// footprint. A voxel that triangles touch but where no sample of any of them fell gets the mean
+// of their colors at their points nearest to the voxel center. Several triangles in one voxel:
+// their colors are averaged weighted by their (sampled) areas inside it. Zero-area triangles
 // produce nothing. See docs/voxelize.md.
 // Thread safety: reentrant; one call uses up to `threads` TBB worker threads.
 #pragma once

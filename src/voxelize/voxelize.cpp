@@ -49,9 +49,8 @@ double length(const V3& a) {
 constexpr double kShift = 1e-7;
 // Slack added to candidate cell ranges so that rounding never drops a cell the SAT would accept.
 constexpr double kMargin = 1e-6;
-// Weight, in samples, of the color given to a touched cell where none of a triangle's samples
-// fell: small, so that it decides only where no other triangle put a sample.
-constexpr double kNearestWeight = 1e-3;
+// Spacing of the sample grid, in cells (below the voxel size even on a 45° slope).
+constexpr double kSpacing = 0.5;
 
 // ---------------------------------------------------------------- textures
 
@@ -224,6 +223,8 @@ struct Context {
   std::uint32_t n = 0;  // resolution
   V3 origin{};
   double scale = 1;  // grid cells per world unit
+  std::uint64_t max_pairs = 0;
+  mutable std::atomic<bool> overflow{false};  // set when a thread exceeded max_pairs
 };
 
 struct LocalVoxel {
@@ -248,8 +249,7 @@ class TriangleVoxelizer {
   void color_at(double b1, double b2, float out[3]) const;
   void enumerate();
   std::int64_t find(std::uint64_t code);
-  double sample(const std::array<double, 2>& b0, const std::array<double, 2>& b1,
-                const std::array<double, 2>& b2);
+  double sample();
 
   const Context& ctx_;
   Scratch& s_;
@@ -373,47 +373,49 @@ void TriangleVoxelizer::enumerate() {
         lv.z = static_cast<std::uint32_t>(cell[2]);
         lv.code = morton_encode3(lv.x, lv.y, lv.z);
         s_.voxels.push_back(lv);
+        if (s_.voxels.size() + s_.out.size() > ctx_.max_pairs) {
+          ctx_.overflow.store(true, std::memory_order_relaxed);
+          return;
+        }
       }
     }
   }
 }
 
-// Samples the part of the triangle with barycentric corners b0 b1 b2 (of corners 1 and 2): the
-// centroids of the n² sub-triangles of its regular split, edges below half a voxel, each
-// weighted by its area. Returns the weight of one sample.
-double TriangleVoxelizer::sample(const std::array<double, 2>& b0, const std::array<double, 2>& b1,
-                                 const std::array<double, 2>& b2) {
+// Samples the triangle on the grid of spacing kSpacing (in cells) of the plane perpendicular to
+// its normal's dominant axis: every grid point inside the projected triangle (and inside the
+// grid) is lifted onto the triangle; each stands for the same area, spacing² / |cos|, where
+// cos is the normal's dominant component. Points of neighbouring triangles never coincide, so
+// the samples are an even, shape-independent partition of the surface. A triangle holding no grid
+// point gets its centroid as one sample of its full area. Returns the weight of one sample.
+double TriangleVoxelizer::sample() {
   const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
-  auto pos = [&](double x, double y) { return add(q_[0], add(mul(e1, x), mul(e2, y))); };
-  const V3 p0 = pos(b0[0], b0[1]), p1 = pos(b1[0], b1[1]), p2 = pos(b2[0], b2[1]);
-  const V3 f1 = sub(p1, p0), f2 = sub(p2, p0);
-  const double area = 0.5 * length(cross(f1, f2));
-  const double longest = std::max({length(f1), length(f2), length(sub(p2, p1))});
-  const double nd = std::max(1.0, std::ceil(longest / 0.5));
-  // A piece inside the grid has edges below 2·sqrt(3)·65536, so n stays below 5e5.
-  const std::uint32_t n = static_cast<std::uint32_t>(std::min(nd, 1e6));
-  const double w_sample = area / (static_cast<double>(n) * n);
-  if (!(w_sample > 0)) return std::numeric_limits<double>::infinity();
+  const V3 nrm = cross(e1, e2);
+  int k = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(nrm[a]) > std::abs(nrm[k])) k = a;
+  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  const double det = nrm[k];  // = e1[u] * e2[v] - e1[v] * e2[u]
+  const double area = 0.5 * length(nrm);
+  const double w_grid = kSpacing * kSpacing * length(nrm) / std::abs(det);
+  const double nmax = static_cast<double>(ctx_.n);
+
   lod_ = 0;
   if (chain_) {
     const auto& uv = t_->uv;
     const Level& l0 = chain_->levels[0];
     const double du1 = (uv[1][0] - uv[0][0]) * l0.w, dv1 = (uv[1][1] - uv[0][1]) * l0.h;
     const double du2 = (uv[2][0] - uv[0][0]) * l0.w, dv2 = (uv[2][1] - uv[0][1]) * l0.h;
-    // Texels per voxel² of the whole triangle, times the area of one sample.
-    const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);
-    const double full = 0.5 * length(cross(e1, e2));
-    const double texels = uv_area / full * w_sample;
+    const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);  // texels²
+    // Texels covered by one sample: the footprint the mip level must match.
+    const double texels = uv_area / area * std::min(w_grid, area);
     if (texels > 0 && std::isfinite(texels)) lod_ = static_cast<float>(0.5 * std::log2(texels));
   }
-  const double nmax = static_cast<double>(ctx_.n);
-  const double inv = 1.0 / n;
-  const double g1[2] = {b1[0] - b0[0], b1[1] - b0[1]}, g2[2] = {b2[0] - b0[0], b2[1] - b0[1]};
+
   std::uint64_t last_code = ~0ull;
   std::int64_t last_idx = -1;
-  auto add_sample = [&](double s, double t) {
-    const double x = b0[0] + s * g1[0] + t * g2[0], y = b0[1] + s * g1[1] + t * g2[1];
-    const V3 p = pos(x, y);
+  auto add_sample = [&](double b1, double b2, double weight) {
+    const V3 p = add(q_[0], add(mul(e1, b1), mul(e2, b2)));
     std::uint32_t cell[3];
     for (int a = 0; a < 3; ++a) {
       if (!(p[a] >= 0) || p[a] > nmax) return;
@@ -426,20 +428,51 @@ double TriangleVoxelizer::sample(const std::array<double, 2>& b0, const std::arr
     }
     if (last_idx < 0) return;
     float col[3];
-    color_at(x, y, col);
+    color_at(b1, b2, col);
     LocalVoxel& lv = s_.voxels[static_cast<std::size_t>(last_idx)];
-    lv.w += w_sample;
-    lv.r += w_sample * col[0];
-    lv.g += w_sample * col[1];
-    lv.b += w_sample * col[2];
+    lv.w += weight;
+    lv.r += weight * col[0];
+    lv.g += weight * col[1];
+    lv.b += weight * col[2];
   };
-  for (std::uint32_t i = 0; i < n; ++i) {
-    for (std::uint32_t j = 0; i + j < n; ++j) {
-      add_sample((i + 1.0 / 3) * inv, (j + 1.0 / 3) * inv);                     // "up"
-      if (i + j + 1 < n) add_sample((i + 2.0 / 3) * inv, (j + 2.0 / 3) * inv);  // "down"
+
+  const double pu[3] = {q_[0][u], q_[1][u], q_[2][u]}, pv[3] = {q_[0][v], q_[1][v], q_[2][v]};
+  const double vlo = std::max(0.0, std::min({pv[0], pv[1], pv[2]}));
+  const double vhi = std::min(nmax, std::max({pv[0], pv[1], pv[2]}));
+  std::uint64_t inside = 0;
+  if (vlo <= vhi) {
+    const auto j0 = static_cast<std::int64_t>(std::ceil(vlo / kSpacing - 0.5));
+    const auto j1 = static_cast<std::int64_t>(std::floor(vhi / kSpacing - 0.5));
+    for (std::int64_t j = j0; j <= j1; ++j) {
+      const double vv = (static_cast<double>(j) + 0.5) * kSpacing;
+      double ulo = std::numeric_limits<double>::infinity(), uhi = -ulo;
+      for (int e = 0; e < 3; ++e) {
+        const int f = (e + 1) % 3;
+        if ((pv[e] - vv) * (pv[f] - vv) > 0 || pv[e] == pv[f]) continue;
+        const double x = pu[e] + (vv - pv[e]) / (pv[f] - pv[e]) * (pu[f] - pu[e]);
+        ulo = std::min(ulo, x);
+        uhi = std::max(uhi, x);
+      }
+      ulo = std::max(ulo, 0.0);
+      uhi = std::min(uhi, nmax);
+      if (!(ulo <= uhi)) continue;
+      const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
+      const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
+      for (std::int64_t i = i0; i <= i1; ++i) {
+        const double uu = (static_cast<double>(i) + 0.5) * kSpacing;
+        const double du = uu - pu[0], dv = vv - pv[0];
+        const double b1 = std::clamp((du * e2[v] - dv * e2[u]) / det, 0.0, 1.0);
+        const double b2 = std::clamp((e1[u] * dv - e1[v] * du) / det, 0.0, 1.0 - b1);
+        ++inside;
+        add_sample(b1, b2, w_grid);
+      }
     }
   }
-  return w_sample;
+  if (inside == 0) {
+    add_sample(1.0 / 3, 1.0 / 3, area);
+    return area;
+  }
+  return w_grid;
 }
 
 void TriangleVoxelizer::run(std::uint32_t tri_index) {
@@ -461,9 +494,10 @@ void TriangleVoxelizer::run(std::uint32_t tri_index) {
     const double mx = std::max({q_[0][a], q_[1][a], q_[2][a]});
     if (mx < -kShift || mn > nmax + kShift) return;  // outside the grid
   }
+  if (ctx_.overflow.load(std::memory_order_relaxed)) return;
   s_.voxels.clear();
   enumerate();
-  if (s_.voxels.empty()) return;
+  if (s_.voxels.empty() || ctx_.overflow.load(std::memory_order_relaxed)) return;
   use_map_ = s_.voxels.size() > 24;
   if (use_map_) {
     if (s_.index.bucket_count() > 4 * s_.voxels.size() + 1024) {
@@ -475,45 +509,7 @@ void TriangleVoxelizer::run(std::uint32_t tri_index) {
     for (std::uint32_t i = 0; i < s_.voxels.size(); ++i) s_.index.emplace(s_.voxels[i].code, i);
   }
 
-  // Samples over the part of the triangle inside the grid (clipped when it sticks out far).
-  double w_min_sample = std::numeric_limits<double>::infinity();
-  bool far = false;
-  for (int c = 0; c < 3; ++c)
-    for (int a = 0; a < 3; ++a) far |= q_[c][a] < -1 || q_[c][a] > nmax + 1;
-  if (!far) {
-    w_min_sample = sample({0, 0}, {1, 0}, {0, 1});
-  } else {
-    // Sutherland-Hodgman against the six grid faces, in barycentric coordinates.
-    std::vector<std::array<double, 2>> poly = {{0, 0}, {1, 0}, {0, 1}}, next;
-    auto pos = [&](const std::array<double, 2>& b) {
-      return add(q_[0], add(mul(e1, b[0]), mul(e2, b[1])));
-    };
-    for (int a = 0; a < 3 && !poly.empty(); ++a) {
-      for (int side = 0; side < 2 && !poly.empty(); ++side) {
-        auto inside = [&](const std::array<double, 2>& b) {
-          const double x = pos(b)[a];
-          return side == 0 ? x >= 0 : x <= nmax;
-        };
-        next.clear();
-        for (std::size_t i = 0; i < poly.size(); ++i) {
-          const auto& A = poly[i];
-          const auto& B = poly[(i + 1) % poly.size()];
-          const bool ia = inside(A), ib = inside(B);
-          if (ia) next.push_back(A);
-          if (ia != ib) {
-            const double xa = pos(A)[a], xb = pos(B)[a], plane = side == 0 ? 0.0 : nmax;
-            const double t = (plane - xa) / (xb - xa);
-            next.push_back({A[0] + t * (B[0] - A[0]), A[1] + t * (B[1] - A[1])});
-          }
-        }
-        poly.swap(next);
-      }
-    }
-    for (std::size_t i = 1; i + 1 < poly.size(); ++i) {
-      w_min_sample = std::min(w_min_sample, sample(poly[0], poly[i], poly[i + 1]));
-    }
-    if (!std::isfinite(w_min_sample)) w_min_sample = area;
-  }
+  sample();
   for (LocalVoxel& lv : s_.voxels) {
     Pair p;
     p.code = lv.code;
@@ -529,7 +525,7 @@ void TriangleVoxelizer::run(std::uint32_t tri_index) {
       const auto bc = closest_point_bary(center, q_[0], q_[1], q_[2]);
       float col[3];
       color_at(bc[0], bc[1], col);
-      p.weight = static_cast<float>(kNearestWeight * w_min_sample);
+      p.weight = 0;  // marks a fallback: used only where no sample of any triangle fell
       p.r = col[0];
       p.g = col[1];
       p.b = col[2];
@@ -593,6 +589,7 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
   ctx.n = settings.resolution;
   ctx.origin = bounds.min;
   ctx.scale = static_cast<double>(settings.resolution) / bounds.size;
+  ctx.max_pairs = settings.max_pairs;
   std::uint32_t levels = 0;
   while ((1u << levels) < settings.resolution) ++levels;
 
@@ -623,7 +620,7 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
     });
     std::uint64_t pairs = 0;
     for (const Scratch& s : scratch) pairs += s.out.size();
-    if (pairs > settings.max_pairs) {
+    if (pairs > settings.max_pairs || ctx.overflow.load()) {
       return fail(ErrorCode::kTooLarge,
                   fmt::format("more than {} triangle/voxel pairs (max_pairs); lower the resolution",
                               settings.max_pairs));
@@ -679,16 +676,19 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
       r /= w;
       g /= w;
       b /= w;
-    } else {  // weights underflowed: plain mean
+    } else {  // only fallback colors (no sample of any triangle fell here): their plain mean
       const double k = static_cast<double>(j - i);
       r = pr / k;
       g = pg / k;
       b = pb / k;
     }
+    // Non-finite colors can only come from a caller-built Mesh with NaN factors or vertex
+    // colors: black rather than undefined behaviour.
+    auto to8 = [](double x) {
+      return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
+    };
     out.codes.push_back(all[i].code);
-    out.colors.push_back(Rgb8{linear_to_srgb(static_cast<float>(r)),
-                              linear_to_srgb(static_cast<float>(g)),
-                              linear_to_srgb(static_cast<float>(b))});
+    out.colors.push_back(Rgb8{to8(r), to8(g), to8(b)});
     i = j;
   }
   if (!report(settings.progress, "merge", 1, 1)) {

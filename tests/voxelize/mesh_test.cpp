@@ -189,9 +189,9 @@ TEST(MeshReal, FuzeObjWithSpaceInTextureName) {
   EXPECT_TRUE(mesh->warnings.empty()) << mesh->warnings[0];
   ASSERT_EQ(mesh->images.size(), 1u);
   EXPECT_NE(mesh->images[0].name.find("fuze uv.jpg"), std::string::npos);
-  auto r = voxdag::voxelize(*mesh, res(128));
+  auto r = voxdag::voxelize(*mesh, res(64));
   ASSERT_TRUE(r) << r.error().to_string();
-  EXPECT_GT(r->size(), 10000u);
+  EXPECT_GT(r->size(), 3000u);
   EXPECT_GT(distinct_colors(*r), 100u);
 }
 
@@ -210,11 +210,13 @@ TEST(MeshReal, JungleScene) {
   ASSERT_TRUE(mesh) << mesh.error().to_string();
   EXPECT_GT(mesh->triangles.size(), 15000u);
   EXPECT_GE(mesh->images.size(), 14u);
-  auto r = voxdag::voxelize(*mesh, res(256));
+  auto r = voxdag::voxelize(*mesh, res(128));
   ASSERT_TRUE(r) << r.error().to_string();
-  // The scene's surface area is about 1/16 of what the 1024³ count (3.8 M) needs at 256³.
-  EXPECT_GT(r->size(), 150000u);
-  EXPECT_LT(r->size(), 400000u);
+  // Surface voxel counts grow with the square of the resolution: 3.8 M at 1024³ (measured
+  // independently), so about 3.8 M / 64 = 59 k at 128³ (a bit more: thin parts stay one voxel
+  // thick).
+  EXPECT_GT(r->size(), 50000u);
+  EXPECT_LT(r->size(), 90000u);
   EXPECT_GT(distinct_colors(*r), 1000u);
 }
 
@@ -224,8 +226,8 @@ TEST(MeshReal, SteampunkRobotMissingMapsWarns) {
   ASSERT_TRUE(mesh) << mesh.error().to_string();
   EXPECT_FALSE(mesh->warnings.empty());
   EXPECT_GE(mesh->images.size(), 1u);  // Body_baseColor.png is there
-  auto r = voxdag::voxelize(*mesh, res(128));
+  auto r = voxdag::voxelize(*mesh, res(64));
   ASSERT_TRUE(r) << r.error().to_string();
-  EXPECT_GT(r->size(), 10000u);
+  EXPECT_GT(r->size(), 3000u);
   EXPECT_GT(distinct_colors(*r), 100u);
 }
