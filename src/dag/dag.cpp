@@ -254,8 +254,7 @@ Result<void> Dag::validate() const {
   std::vector<std::uint32_t> below_starts;  // node starts of the level below (inner levels)
   const bool prefix = p_.index == IndexVariant::kPrefix;
   const std::uint64_t mip = p_.mips ? 1 : 0;
-  std::uint64_t big_used = 0;
-  std::vector<bool> big_seen(p_.big_counts.size(), false);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> escapes;  // (word offset, big-count index)
   for (int d = static_cast<int>(L) - 3; d >= 0; --d) {
     const std::uint64_t begin = p_.level_starts[d];
     const std::uint64_t end =
@@ -325,11 +324,10 @@ Result<void> Dag::validate() const {
         std::uint64_t stored = hdr >> 8;
         if (escaped) {
           const std::uint32_t bi = p_.words[w + 1];
-          if (bi >= p_.big_counts.size() || big_seen[bi]) {
+          if (bi >= p_.big_counts.size()) {
             return corrupt(fmt::format("dag: node at word {} has a bad big-count index {}", w, bi));
           }
-          big_seen[bi] = true;
-          ++big_used;
+          escapes.emplace_back(w, bi);
           stored = p_.big_counts[bi];
           if (stored < kCountEscape) {
             return corrupt(fmt::format("dag: node at word {} escapes a small count", w));
@@ -353,9 +351,17 @@ Result<void> Dag::validate() const {
     below_v = std::move(v);
     below_n = std::move(n);
   }
-  if (!prefix && big_used != p_.big_counts.size()) {
+  // Canonical: the escaped nodes use the side table in the order they appear in the words.
+  std::sort(escapes.begin(), escapes.end());
+  for (std::size_t k = 0; k < escapes.size(); ++k) {
+    if (escapes[k].second != k) {
+      return corrupt(fmt::format("dag: node at word {} uses big count {}, expected {} (word order)",
+                                 escapes[k].first, escapes[k].second, k));
+    }
+  }
+  if (escapes.size() != p_.big_counts.size()) {
     return corrupt(
-        fmt::format("dag: {} big counts stored, {} used", p_.big_counts.size(), big_used));
+        fmt::format("dag: {} big counts stored, {} used", p_.big_counts.size(), escapes.size()));
   }
   if (prefix && !p_.big_counts.empty()) return corrupt("dag: prefix variant with big counts");
   if (below_v.size() != 1) return corrupt("dag: the root level must hold exactly one node");

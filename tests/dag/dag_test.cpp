@@ -187,7 +187,16 @@ TEST(Dag, HugeCountsEscapeAndWidePrefixes) {
   for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
     auto dag = Dag::from_parts(full_grid(L, index, false));
     ASSERT_TRUE(dag) << dag.error().to_string();
-    if (index == IndexVariant::kCounts) EXPECT_FALSE(dag->big_counts().empty());
+    if (index == IndexVariant::kCounts) {
+      ASSERT_GE(dag->big_counts().size(), 2u);
+      // Escaped counts must be used in word order: swapping two indices is rejected.
+      DagParts swapped = dag->parts();
+      std::swap(swapped.words[1], swapped.words[11]);  // escape words of levels 0 and 1
+      std::swap(swapped.big_counts[0], swapped.big_counts[1]);
+      auto r = Dag::from_parts(std::move(swapped));
+      ASSERT_FALSE(r);
+      EXPECT_NE(r.error().message.find("word order"), std::string::npos) << r.error().message;
+    }
     for (int i = 0; i < 1000; ++i) {
       const std::uint32_t x = rng() % (1u << L), y = rng() % (1u << L), z = rng() % (1u << L);
       // In a full grid the leaf slot is the Morton code itself.
