@@ -4,8 +4,10 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "import/vox_writer.hpp"
 #include "test_util.hpp"
 #include "voxdag/import.hpp"
 
@@ -55,6 +57,71 @@ TEST(RejectCorpus, TruncatedPrefixesNeverCrash) {
       if (ext == ".ply") (void)parse_ply(prefix, "p", {});
       if (ext == ".binvox") (void)parse_binvox(prefix, "p", {});
     }
+  }
+}
+
+// Small valid files of each format: kind 0 .vox (scene graph), 1 binary PLY, 2 binvox.
+test::Bytes base_file(int kind) {
+  using namespace std::string_literals;
+  if (kind == 0) {
+    test::VoxModel m;
+    m.size[0] = 3, m.size[1] = 2, m.size[2] = 2;
+    m.voxels = {{0, 0, 0, 1}, {2, 1, 1, 7}};
+    test::Bytes scene = test::model_chunks(m);
+    test::append(scene, test::ntrn(0, 1, -1, {}));
+    test::append(scene, test::ngrp(1, {2}));
+    test::append(scene, test::ntrn(2, 3, 0, {{"_r", "17"}, {"_t", "1 2 3"}}));
+    test::append(scene, test::nshp(3, 0));
+    test::append(scene, test::layr(0, false));
+    return test::vox_file(scene, 200);
+  }
+  const std::string text =
+      kind == 1
+          ? "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int i\n"
+            "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+            "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+            "\x02\x01\0\0\0\x02\0\0\0"
+            "\0\0\0\0\0\0\x80\x3f\0\0\0\x40\x10\x20\x30"
+            "\0\0\x80\x3f\0\0\0\0\0\0\0\0\x40\x50\x60"s
+          : "#binvox 1\ndim 4 4 4\ndata\n\x01\x05\x00\x3b"s;
+  return test::Bytes(text.begin(), text.end());
+}
+
+Result<VoxelSet> parse_kind(int kind, const test::Bytes& b, const ImportSettings& s) {
+  if (kind == 0) return parse_vox(b, "m", s);
+  if (kind == 1) return parse_ply(b, "m", s);
+  return parse_binvox(b, "m", s);
+}
+
+TEST(RejectProperty, BaseFilesAreValid) {
+  const std::size_t voxels[3] = {2, 2, 5};
+  for (int kind = 0; kind < 3; ++kind) {
+    auto r = parse_kind(kind, base_file(kind), {});
+    ASSERT_TRUE(r) << r.error().to_string();
+    EXPECT_EQ(r->size(), voxels[kind]);
+  }
+}
+
+// Random byte edits of valid files are read or rejected with a one-line message, never a crash
+// (run under VOXDAG_SANITIZE=ON to catch out-of-bounds reads).
+RC_GTEST_PROP(RejectProperty, MutatedFilesNeverCrash, ()) {
+  const int kind = *rc::gen::inRange(0, 3);
+  test::Bytes b = base_file(kind);
+  const int edits = *rc::gen::inRange(1, 6);
+  for (int i = 0; i < edits; ++i) {
+    const auto at = *rc::gen::inRange<std::size_t>(0, b.size());
+    b[at] = *rc::gen::arbitrary<std::uint8_t>();
+  }
+  if (*rc::gen::arbitrary<bool>()) b.resize(*rc::gen::inRange<std::size_t>(0, b.size() + 1));
+  ImportSettings s;
+  s.max_voxels = 1 << 20;
+  auto r = parse_kind(kind, b, s);
+  if (r) {
+    RC_ASSERT(r->is_normalized());
+  } else {
+    RC_ASSERT(!r.error().message.empty());
+    RC_ASSERT(r.error().message.find('\n') == std::string::npos);
+    RC_ASSERT(r.error().file == "m");
   }
 }
 
