@@ -631,66 +631,83 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
   }
   ctx.mips.clear();
 
-  // Merge: all pairs sorted by (code, triangle), then area-weighted means per code.
+  // Merge: each worker's pairs sorted by (code, triangle), then a k-way merge in that order,
+  // area-weighted means per code. The order is total, so the result is deterministic.
   if (!report(settings.progress, "merge", 0, 1)) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }
-  std::vector<Pair> all;
-  {
-    std::size_t count = 0;
-    for (const Scratch& s : scratch) count += s.out.size();
-    all.reserve(count);
-    for (Scratch& s : scratch) {
-      all.insert(all.end(), s.out.begin(), s.out.end());
-      std::vector<Pair>().swap(s.out);
-    }
+  std::vector<std::vector<Pair>> lists;
+  for (Scratch& s : scratch) {
+    if (!s.out.empty()) lists.push_back(std::move(s.out));
   }
   scratch.clear();
-  if (all.empty()) return fail(ErrorCode::kEmpty, "no voxel touched by the mesh inside the bounds");
-  arena.execute([&] {
-    tbb::parallel_sort(all.begin(), all.end(), [](const Pair& a, const Pair& b) {
-      return a.code != b.code ? a.code < b.code : a.tri < b.tri;
-    });
-  });
+  if (lists.empty())
+    return fail(ErrorCode::kEmpty, "no voxel touched by the mesh inside the bounds");
+  auto less = [](const Pair& a, const Pair& b) {
+    return a.code != b.code ? a.code < b.code : a.tri < b.tri;
+  };
+  std::size_t total_pairs = 0;
+  for (auto& l : lists) {
+    total_pairs += l.size();
+    arena.execute([&] { tbb::parallel_sort(l.begin(), l.end(), less); });
+  }
+  // Heap of list heads, smallest (code, triangle) on top.
+  std::vector<std::size_t> pos(lists.size(), 0);
+  auto heap_less = [&](std::size_t x, std::size_t y) {
+    return less(lists[y][pos[y]], lists[x][pos[x]]);
+  };
+  std::vector<std::size_t> heap;
+  for (std::size_t k = 0; k < lists.size(); ++k) heap.push_back(k);
+  std::make_heap(heap.begin(), heap.end(), heap_less);
+  auto pop = [&]() -> const Pair* {  // next pair in order, nullptr at the end
+    if (heap.empty()) return nullptr;
+    std::pop_heap(heap.begin(), heap.end(), heap_less);
+    const std::size_t k = heap.back();
+    const Pair* p = &lists[k][pos[k]++];
+    if (pos[k] < lists[k].size()) {
+      std::push_heap(heap.begin(), heap.end(), heap_less);
+    } else {
+      heap.pop_back();
+    }
+    return p;
+  };
+
   VoxelSet out;
   out.levels = std::max(levels, kMinLevels);
-  std::size_t unique = 0;
-  for (std::size_t i = 0; i < all.size(); ++i) unique += (i == 0 || all[i].code != all[i - 1].code);
-  out.codes.reserve(unique);
-  out.colors.reserve(unique);
-  for (std::size_t i = 0; i < all.size();) {
-    std::size_t j = i;
+  out.codes.reserve(total_pairs);
+  out.colors.reserve(total_pairs);
+  // Non-finite colors can only come from a caller-built Mesh with NaN factors or vertex colors:
+  // black rather than undefined behaviour.
+  auto to8 = [](double x) {
+    return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
+  };
+  const Pair* p = pop();
+  while (p) {
+    const std::uint64_t code = p->code;
     double w = 0, r = 0, g = 0, b = 0, pr = 0, pg = 0, pb = 0;
-    while (j < all.size() && all[j].code == all[i].code) {
-      const Pair& p = all[j];
-      w += p.weight;
-      r += static_cast<double>(p.weight) * p.r;
-      g += static_cast<double>(p.weight) * p.g;
-      b += static_cast<double>(p.weight) * p.b;
-      pr += p.r;
-      pg += p.g;
-      pb += p.b;
-      ++j;
+    std::size_t n = 0;
+    for (; p && p->code == code; p = pop(), ++n) {
+      w += p->weight;
+      r += static_cast<double>(p->weight) * p->r;
+      g += static_cast<double>(p->weight) * p->g;
+      b += static_cast<double>(p->weight) * p->b;
+      pr += p->r;
+      pg += p->g;
+      pb += p->b;
     }
     if (w > 0) {
       r /= w;
       g /= w;
       b /= w;
     } else {  // only fallback colors (no sample of any triangle fell here): their plain mean
-      const double k = static_cast<double>(j - i);
-      r = pr / k;
-      g = pg / k;
-      b = pb / k;
+      r = pr / static_cast<double>(n);
+      g = pg / static_cast<double>(n);
+      b = pb / static_cast<double>(n);
     }
-    // Non-finite colors can only come from a caller-built Mesh with NaN factors or vertex
-    // colors: black rather than undefined behaviour.
-    auto to8 = [](double x) {
-      return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
-    };
-    out.codes.push_back(all[i].code);
+    out.codes.push_back(code);
     out.colors.push_back(Rgb8{to8(r), to8(g), to8(b)});
-    i = j;
   }
+  lists.clear();
   if (!report(settings.progress, "merge", 1, 1)) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }

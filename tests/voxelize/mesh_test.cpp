@@ -141,6 +141,30 @@ TEST(MeshLoad, BrokenInputsAreErrors) {
   }
 }
 
+TEST(MeshLoad, GarbageFilesAreErrorsNotCrashes) {
+  voxdag::test::TempDir dir;
+  const std::string junk[] = {"",
+                              "glTF",
+                              std::string("glTF\x02\0\0\0\xff\xff\xff\x7f", 12),
+                              "{\"asset\":{\"version\":\"2.0\"},\"meshes\":[{}]}",
+                              "{\"asset\":{\"version\":\"2.0\"}}",
+                              "v 1 2 3\nf 1 2 9\n",
+                              std::string(1000, '\xab')};
+  int i = 0;
+  for (const std::string& bytes : junk) {
+    for (const char* ext : {".glb", ".gltf", ".obj"}) {
+      const fs::path path = dir / ("junk" + std::to_string(i++) + ext);
+      std::ofstream(path, std::ios::binary) << bytes;
+      auto r = voxdag::load_mesh(path);
+      EXPECT_FALSE(r) << path << " " << bytes.size();
+      if (!r) {
+        EXPECT_NE(r.error().code, ErrorCode::kOk);
+        EXPECT_EQ(r.error().to_string().find('\n'), std::string::npos);
+      }
+    }
+  }
+}
+
 TEST(MeshLoad, IsMeshFile) {
   EXPECT_TRUE(voxdag::is_mesh_file("a/b/Model.GLB"));
   EXPECT_TRUE(voxdag::is_mesh_file("x.gltf"));
@@ -202,6 +226,16 @@ TEST(MeshReal, FuzePlyWithVertexColors) {
   ASSERT_TRUE(r) << r.error().to_string();
   EXPECT_GT(r->size(), 2000u);
   EXPECT_GT(distinct_colors(*r), 20u);
+  // cycloidal.ply: white vertex colors, the pattern is in face colors, which assimp does not
+  // read (docs/voxelize.md, "Not done"): every voxel white.
+  EXPECT_TRUE(voxdag::is_mesh_file(shared_mesh("small/cycloidal.ply")));
+  auto mesh = voxdag::load_mesh(shared_mesh("small/cycloidal.ply"));
+  ASSERT_TRUE(mesh) << mesh.error().to_string();
+  EXPECT_TRUE(mesh->images.empty());
+  r = voxdag::voxelize(*mesh, res(64));
+  ASSERT_TRUE(r) << r.error().to_string();
+  EXPECT_GT(r->size(), 2000u);
+  for (Rgb8 c : r->colors) ASSERT_EQ(c, (Rgb8{255, 255, 255}));
 }
 
 TEST(MeshReal, JungleScene) {
