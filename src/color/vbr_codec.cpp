@@ -230,10 +230,28 @@ class VbrDecoder final : public ColorDecoder {
     headers_ = b + l_.header_off;
     colors_ = b + l_.color_off;
     weights_ = b + l_.weight_off;
+    // Coarse index: for every 256 colors of a macro block, the block holding its first color
+    // (relative to the macro block's first block; at most 16383, so u16). It narrows the binary
+    // search to the blocks of one 256-color bucket. 128 bytes per macro block (< 0.07 bits per
+    // color), bounded by the payload's own macro headers (16 bytes each).
+    buckets_.resize(l_.macros * kBuckets);
+    for (std::uint64_t m = 0; m < l_.macros; ++m) {
+      const std::uint64_t first = load<std::uint64_t>(macros_ + m * 16);
+      const std::uint64_t last =
+          m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
+      std::uint64_t blk = first;
+      for (std::uint32_t k = 0; k < kBuckets; ++k) {
+        const std::uint32_t pos = k * kBucketSize;
+        while (blk + 1 < last && (header(blk + 1) & 0x3FFF) <= pos) ++blk;
+        buckets_[m * kBuckets + k] = static_cast<std::uint16_t>(blk - first);
+      }
+    }
   }
 
   std::uint64_t size() const override { return l_.count; }
-  std::size_t memory_bytes() const override { return payload_.size(); }
+  std::size_t memory_bytes() const override {
+    return payload_.size() + buckets_.size() * sizeof(std::uint16_t);
+  }
 
   Rgb8 at(std::uint64_t i) const override {
     const std::uint64_t m = i / kVbrMacroSize;
@@ -242,7 +260,13 @@ class VbrDecoder final : public ColorDecoder {
     const std::uint64_t bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
     const std::uint64_t last =
         m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-    return decode_in_block(find_block(first, last, local), bit0, local);
+    // The block holding `local` lies between the blocks holding the bucket's first color and
+    // the next bucket's first color (both inclusive).
+    const std::uint32_t k = local / kBucketSize;
+    const std::uint16_t* bk = buckets_.data() + m * kBuckets;
+    const std::uint64_t lo = first + bk[k];
+    const std::uint64_t hi = k + 1 < kBuckets ? std::min(last, first + bk[k + 1] + 1) : last;
+    return decode_in_block(find_block(lo, hi, local), bit0, local);
   }
 
   void decode(std::uint64_t first, std::span<Rgb8> out) const override {
@@ -310,8 +334,12 @@ class VbrDecoder final : public ColorDecoder {
     return lerp(unpack_ends(color), read_weight(weights_, bit, bpw), bpw);
   }
 
+  static constexpr std::uint32_t kBucketSize = 256;
+  static constexpr std::uint32_t kBuckets = kVbrMacroSize / kBucketSize;
+
   std::vector<std::uint8_t> payload_;
   Layout l_;
+  std::vector<std::uint16_t> buckets_;  // macros x kBuckets, see the constructor
   const std::uint8_t* macros_ = nullptr;
   const std::uint8_t* headers_ = nullptr;
   const std::uint8_t* colors_ = nullptr;
