@@ -233,10 +233,23 @@ struct LocalVoxel {
   double w = 0, r = 0, g = 0, b = 0;
 };
 
+// Morton codes of one surface share their low bits in long runs; std::hash is the identity, so
+// the codes are mixed (the murmur3 finalizer) before robin_map takes the low bits.
+struct CodeHash {
+  std::size_t operator()(std::uint64_t k) const {
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    k *= 0xc4ceb9fe1a85ec53ULL;
+    k ^= k >> 33;
+    return static_cast<std::size_t>(k);
+  }
+};
+
 // Scratch space reused across the triangles one thread processes.
 struct Scratch {
   std::vector<LocalVoxel> voxels;
-  tsl::robin_map<std::uint64_t, std::uint32_t> index;
+  tsl::robin_map<std::uint64_t, std::uint32_t, CodeHash> index;
   std::vector<Pair> out;
 };
 
@@ -344,6 +357,22 @@ void TriangleVoxelizer::enumerate() {
       vmax = std::max({vmax, va, vb});
     }
     if (vmin > vmax) continue;
+    // Also only where the plane is inside the grid along k: for fixed u the plane's k
+    // coordinate is linear in v, so the v values with k in [-1, N+1] over the strip are the hull
+    // of the intervals at its two edges. Keeps a huge triangle crossing a corner of the grid
+    // from visiting every column of its projection.
+    if (nrm[v] != 0) {
+      double wlo = std::numeric_limits<double>::infinity(), whi = -wlo;
+      for (const double uu : {s0, s1}) {
+        const double c = d - nrm[u] * uu;
+        const double a = (c - nrm[k] * (nmax + 1)) / nrm[v], b = (c + nrm[k]) / nrm[v];
+        wlo = std::min({wlo, a, b});
+        whi = std::max({whi, a, b});
+      }
+      vmin = std::max(vmin, wlo);
+      vmax = std::min(vmax, whi);
+      if (vmin > vmax) continue;
+    }
     const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin));
     const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax));
     for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
@@ -455,6 +484,17 @@ double TriangleVoxelizer::sample() {
       }
       ulo = std::max(ulo, 0.0);
       uhi = std::min(uhi, nmax);
+      // Only where the plane is inside the grid along k too (w = wa - wb·u on this row), so that
+      // a huge triangle crossing a corner of the grid costs what it covers.
+      const double wa = (dot(nrm, q_[0]) - nrm[v] * vv) / det, wb = nrm[u] / det;
+      if (wb == 0) {
+        if (wa < -1 || wa > nmax + 1) continue;
+      } else {
+        double ua = (wa + 1) / wb, ub = (wa - nmax - 1) / wb;  // w = -1 and w = N + 1
+        if (ua > ub) std::swap(ua, ub);
+        ulo = std::max(ulo, ua);
+        uhi = std::min(uhi, ub);
+      }
       if (!(ulo <= uhi)) continue;
       const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
       const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
@@ -501,7 +541,7 @@ void TriangleVoxelizer::run(std::uint32_t tri_index) {
   use_map_ = s_.voxels.size() > 24;
   if (use_map_) {
     if (s_.index.bucket_count() > 4 * s_.voxels.size() + 1024) {
-      tsl::robin_map<std::uint64_t, std::uint32_t>().swap(s_.index);
+      tsl::robin_map<std::uint64_t, std::uint32_t, CodeHash>().swap(s_.index);
     } else {
       s_.index.clear();
     }

@@ -279,6 +279,20 @@ TEST(Voxelize, TrianglesOutsideTheBoundsAreDropped) {
   r = voxdag::voxelize(m, s);
   ASSERT_TRUE(r) << r.error().to_string();
   EXPECT_EQ(r->size(), 64u);
+  // A huge triangle in the plane x + z = 0.01, crossing only an edge region of a 2048³ grid:
+  // its projection covers the whole y-z face, but the plane is inside the grid only for
+  // z < 0.01, and only that part is visited and sampled (not 2048² columns, 16 M samples).
+  s = unit_cube(2048);
+  m = one_material({tri({0.01, -1000, 0}, {0.01, 1000, 0}, {-999.99, 0, 1000})});
+  r = voxdag::voxelize(m, s);
+  ASSERT_TRUE(r) << r.error().to_string();
+  EXPECT_GT(r->size(), 2048u * 20);
+  EXPECT_LT(r->size(), 2048u * 21 * 3);
+  for (std::size_t i = 0; i < r->size(); i += 97) {
+    const auto c = voxdag::morton_decode3(r->codes[i]);
+    const double x = (c.x + 0.5) / 2048, z = (c.z + 0.5) / 2048;
+    ASSERT_NEAR(x + z, 0.01, 1.0 / 2048) << c.x << " " << c.z;
+  }
 }
 
 TEST(Voxelize, RejectsBadSettingsAndMeshes) {
