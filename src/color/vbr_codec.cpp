@@ -135,7 +135,7 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
   l.macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
   if (l.blocks > count || l.blocks < l.macros)
     return fail(ErrorCode::kCorrupt, "vbr block count out of range", {}, 16);
-  if (l.weight_bits / 4 > count)
+  if (l.weight_bits / 4 > count || (l.macros == 0 && l.weight_bits != 0))
     return fail(ErrorCode::kCorrupt, "vbr weight bit count exceeds 4 bits per color", {}, 24);
   // Every size below is now bounded: check each section fits before adding the next.
   const std::size_t n = p.size();
@@ -150,7 +150,8 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
                 static_cast<std::int64_t>(n));
   l.color_off = l.header_off + l.blocks * 4;
   l.weight_off = l.color_off + l.blocks * 4;
-  const std::uint64_t weight_bytes = (l.weight_bits + 7) / 8 + kVbrWeightPadding;
+  const std::uint64_t weight_bytes =
+      l.weight_bits / 8 + (l.weight_bits % 8 != 0) + kVbrWeightPadding;
   if (weight_bytes > n - l.weight_off)
     return fail(ErrorCode::kTruncated, "vbr payload ends inside the weights", {},
                 static_cast<std::int64_t>(n));

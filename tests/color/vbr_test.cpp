@@ -294,6 +294,11 @@ TEST(Vbr, EmptyStream) {
   ASSERT_TRUE(dec);
   EXPECT_EQ(dec->size(), 0u);
   EXPECT_FALSE(vbr_codec().open(payload, 1));
+  // No colors, yet weight bits: corrupt.
+  std::vector<std::uint8_t> bad = payload;
+  bad[24] = 3;
+  bad.push_back(0);
+  EXPECT_EQ(vbr_codec().open(bad, 0).error().code, ErrorCode::kCorrupt);
 }
 
 // ---- corrupted payloads
