@@ -32,7 +32,7 @@ pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 # The library: each module lists its own sources in src/<module>/sources.cmake.
 add_library(voxdag)
 add_library(voxdag::voxdag ALIAS voxdag)
-set(VOXDAG_MODULES core import voxelize dag color format scene CACHE STRING
+set(VOXDAG_MODULES core import voxelize dag color format scene render CACHE STRING
   "Library modules to compile (developers may build a subset while another module is mid-edit)")
 foreach(module ${VOXDAG_MODULES})
   include(src/${module}/sources.cmake)

@@ -48,4 +48,13 @@ struct DemoOptions {
 };
 int run_demo(const GlobalOptions& g, const DemoOptions& o);
 
+struct RenderOptions {
+  std::string file, output, camera, view = "iso", background, depth, normals;
+  std::uint32_t width = 1024, height = 768;
+  double fov = 50, lod = 0;
+  unsigned threads = 0;
+  bool json = false;
+};
+int run_render(const GlobalOptions& g, const RenderOptions& o);
+
 }  // namespace voxdag::cli

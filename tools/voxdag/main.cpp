@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
       "  voxdag build model.vox -o model.vdag --mips  build with colors at all levels\n"
       "  voxdag info model.vdag --json                sizes per level as JSON\n"
       "  voxdag query model.vdag 10 4 7               the color of voxel (10, 4, 7)\n"
-      "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n");
+      "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n"
+      "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n");
   GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
   app.add_flag("-v,--verbose", global.verbose, "Log each stage");
@@ -77,6 +78,28 @@ int main(int argc, char** argv) {
   d->add_option("-r,--resolution", demo.resolution, "Grid cells per axis")->default_str("256");
   d->add_flag("--mips", demo.mips, "Store colors at all levels");
 
+  RenderOptions rend;
+  auto* r = app.add_subcommand("render", "Ray-cast a PNG image of a .vdag on the CPU");
+  r->add_option("file", rend.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  r->add_option("-o,--output", rend.output, "Output .png")->required();
+  r->add_option("--width", rend.width, "Image width in pixels")->default_str("1024");
+  r->add_option("--height", rend.height, "Image height in pixels")->default_str("768");
+  r->add_option("--camera", rend.camera,
+                "Camera ex,ey,ez,tx,ty,tz,ux,uy,uz in voxel units (default: frame the scene)");
+  r->add_option("--fov", rend.fov, "Vertical field of view in degrees")->default_str("50");
+  r->add_option("--view", rend.view, "Automatic camera direction")
+      ->check(CLI::IsMember({"front", "iso", "top"}))
+      ->default_str("iso");
+  r->add_option("--lod", rend.lod,
+                "Stop at nodes smaller than this many pixels, shaded with their mip color "
+                "(needs a --mips file)");
+  r->add_option("--background", rend.background, "Background color r,g,b (0-255)");
+  r->add_option("--depth", rend.depth, "Also write depth as a 16-bit gray PNG");
+  r->add_option("--normals", rend.normals, "Also write face normals as an RGB PNG");
+  r->add_option("-j,--threads", rend.threads, "Worker threads (default: all cores)");
+  r->add_flag("--json", rend.json, "Print the figures as JSON");
+  r->footer("Example: voxdag render demo.vdag -o demo.png --view iso --width 800 --height 600");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
@@ -91,5 +114,6 @@ int main(int argc, char** argv) {
   if (*q) return run_query(global, query);
   if (*e) return run_export(global, exp);
   if (*d) return run_demo(global, demo);
+  if (*r) return run_render(global, rend);
   return 2;
 }

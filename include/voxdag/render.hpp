@@ -1,0 +1,444 @@
+// voxdag/render.hpp — CPU ray caster for colored DAGs, camera, shading and PNG output.
+//
+// World space is voxel space: voxel (x, y, z) fills the unit cube [x, x+1) x [y, y+1) x [z, z+1),
+// the whole grid is [0, N]^3 with N = Dag::resolution(). The scenes voxdag builds are z-up.
+//
+// The caster is a template over the DagView concept (DESIGN.md practice 9): a per-ray stack
+// traversal (Laine & Karras 2010, Kämpe et al. 2013 style) that
+//   - clips the ray against the root cube with a slab test,
+//   - visits children in front-to-back order by mirroring the child index with the ray's octant
+//     (child c is visited at step i = c ^ octant),
+//   - skips empty children with the 8-bit child mask,
+//   - tests the 4x4x4 bricks sub-cube by sub-cube and voxel by voxel with the 64-bit mask,
+//   - accumulates the color slot on the way down (both index variants, leaf colors and mips),
+//   - optionally stops at nodes whose projected size is below a pixel threshold (LOD, mips only).
+// The color of a hit is decoded once through ColorDecoder::at. render() spreads 16x16 tiles over
+// the cores with TBB.
+//
+// Ray convention (shared with the tests' brute-force reference): direction components whose
+// magnitude is below 1e-30 (zero included) are replaced by +/-1e-30, so a ray never divides by
+// zero and a ray lying exactly in a cell face plane belongs to the cells on the positive side.
+// A ray hits a box when max(tnear, 0) < tfar: it must pass through a piece of positive length,
+// so touching an edge or a corner, or leaving a face at t = 0, is no hit.
+//
+// Thread safety: every function here is reentrant; views are immutable.
+#pragma once
+
+#include <array>
+#include <bit>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "voxdag/codec.hpp"
+#include "voxdag/color.hpp"
+#include "voxdag/dag.hpp"
+#include "voxdag/error.hpp"
+
+namespace voxdag {
+
+using Vec3 = std::array<double, 3>;
+
+// ---------------------------------------------------------------------------------------------
+// DagView: what the ray caster needs from a DAG. Node handles are 32-bit: word offsets of inner
+// nodes, or brick indices for nodes of level levels()-2 (and for the root when levels() == 2).
+// `depth` is the node's level (0 = root).
+template <class V>
+concept DagView = requires(const V& v, std::uint32_t node, std::uint32_t depth,
+                           std::uint32_t rank) {
+  { v.levels() } -> std::same_as<std::uint32_t>;          // L: grid 2^L per axis
+  { v.empty() } -> std::same_as<bool>;                    // no voxels at all
+  { v.mips() } -> std::same_as<bool>;                     // color slots at every level
+  { v.root() } -> std::same_as<std::uint32_t>;            // handle of the root
+  { v.child_mask(node) } -> std::same_as<std::uint32_t>;  // 8-bit child mask of an inner node
+  // Handle of the child with the given rank among the existing children (rank < popcount(mask)).
+  { v.child(node, rank) } -> std::same_as<std::uint32_t>;
+  // Sum of the color slots of the existing children before the one with this rank.
+  { v.slots_before(node, depth, rank) } -> std::same_as<std::uint64_t>;
+  { v.brick(node) } -> std::same_as<std::uint64_t>;  // 64-bit mask of a brick
+};
+
+// DagView over a Dag built with IndexVariant::kCounts: slots_before loops over the preceding
+// siblings (O(rank)). Holds pointers into the Dag, which must outlive it. O(1) construction.
+class CountsView {
+ public:
+  explicit CountsView(const Dag& d)
+      : words_(d.words().data()),
+        bricks_(d.bricks().data()),
+        big_(d.big_counts().data()),
+        levels_(d.levels()),
+        mips_(d.mips()),
+        empty_(d.empty()) {}
+  std::uint32_t levels() const { return levels_; }
+  bool empty() const { return empty_; }
+  bool mips() const { return mips_; }
+  std::uint32_t root() const { return 0; }
+  std::uint32_t child_mask(std::uint32_t node) const { return words_[node] & 0xff; }
+  std::uint32_t child(std::uint32_t node, std::uint32_t rank) const {
+    return words_[first(node) + rank];
+  }
+  std::uint64_t slots_before(std::uint32_t node, std::uint32_t depth, std::uint32_t rank) const {
+    const std::uint32_t* p = words_ + first(node);
+    std::uint64_t sum = 0;
+    if (depth + 3 == levels_) {
+      for (std::uint32_t j = 0; j < rank; ++j) sum += brick_slots(bricks_[p[j]]);
+    } else {
+      for (std::uint32_t j = 0; j < rank; ++j) {
+        const std::uint32_t count = words_[p[j]] >> 8;
+        sum += count == kCountEscape ? big_[words_[p[j] + 1]] : count;
+      }
+    }
+    return sum;
+  }
+  std::uint64_t brick(std::uint32_t node) const { return bricks_[node]; }
+
+ private:
+  std::uint32_t first(std::uint32_t node) const {
+    return node + 1 + ((words_[node] >> 8) == kCountEscape ? 1 : 0);
+  }
+  std::uint64_t brick_slots(std::uint64_t mask) const {
+    auto v = static_cast<std::uint64_t>(std::popcount(mask));
+    if (mips_) {
+      v += 1;
+      for (int s = 0; s < 8; ++s) v += ((mask >> (8 * s)) & 0xff) != 0;
+    }
+    return v;
+  }
+  const std::uint32_t* words_;
+  const std::uint64_t* bricks_;
+  const std::uint64_t* big_;
+  std::uint32_t levels_;
+  bool mips_, empty_;
+};
+
+// DagView over a Dag built with IndexVariant::kPrefix: slots_before reads the stored prefix
+// (O(1)). Holds pointers into the Dag, which must outlive it. O(1) construction.
+class PrefixView {
+ public:
+  explicit PrefixView(const Dag& d)
+      : words_(d.words().data()),
+        bricks_(d.bricks().data()),
+        levels_(d.levels()),
+        mips_(d.mips()),
+        empty_(d.empty()) {}
+  std::uint32_t levels() const { return levels_; }
+  bool empty() const { return empty_; }
+  bool mips() const { return mips_; }
+  std::uint32_t root() const { return 0; }
+  std::uint32_t child_mask(std::uint32_t node) const { return words_[node] & 0xff; }
+  std::uint32_t child(std::uint32_t node, std::uint32_t rank) const {
+    return words_[entry(node, rank)];
+  }
+  std::uint64_t slots_before(std::uint32_t node, std::uint32_t, std::uint32_t rank) const {
+    const std::uint32_t e = entry(node, rank);
+    std::uint64_t v = words_[e + 1];
+    if ((words_[node] >> 8) & 1) v |= static_cast<std::uint64_t>(words_[e + 2]) << 32;
+    return v;
+  }
+  std::uint64_t brick(std::uint32_t node) const { return bricks_[node]; }
+
+ private:
+  std::uint32_t entry(std::uint32_t node, std::uint32_t rank) const {
+    return node + 1 + rank * (((words_[node] >> 8) & 1) ? 3 : 2);
+  }
+  const std::uint32_t* words_;
+  const std::uint64_t* bricks_;
+  std::uint32_t levels_;
+  bool mips_, empty_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Rays and hits.
+
+struct Ray {
+  Vec3 origin{0, 0, 0};
+  Vec3 dir{0, 0, 1};  // need not be unit length; t is measured in multiples of it
+};
+
+// A ray prepared for slab tests (see the ray convention at the top).
+struct RaySetup {
+  Vec3 origin{}, inv{};      // inv[a] = 1 / dir[a] after the tiny-component replacement
+  std::uint32_t octant = 0;  // bit a set when dir[a] < 0
+};
+
+// Prepares `ray` for slab tests. O(1).
+inline RaySetup make_ray_setup(const Ray& ray) {
+  RaySetup s;
+  s.origin = ray.origin;
+  for (int a = 0; a < 3; ++a) {
+    double d = ray.dir[a];
+    if (!(std::abs(d) >= 1e-30)) d = std::signbit(d) && d != 0 ? -1e-30 : 1e-30;
+    s.inv[a] = 1.0 / d;
+    if (d < 0) s.octant |= 1u << a;
+  }
+  return s;
+}
+
+// Slab test of the closed box [lo, lo + size]^3 (integer corner). Writes the entry and exit ray
+// parameters and the entry axis (the axis whose plane gives tnear). O(1).
+inline void slab_test(const RaySetup& s, std::uint32_t x, std::uint32_t y, std::uint32_t z,
+                      std::uint32_t size, double& tnear, double& tfar, std::uint32_t& axis) {
+  const std::uint32_t lo[3] = {x, y, z};
+  tnear = -INFINITY;
+  tfar = INFINITY;
+  axis = 0;
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    const double t0 = (static_cast<double>(lo[a]) - s.origin[a]) * s.inv[a];
+    const double t1 = (static_cast<double>(lo[a] + size) - s.origin[a]) * s.inv[a];
+    const double tn = t0 < t1 ? t0 : t1, tf = t0 < t1 ? t1 : t0;
+    if (tn > tnear) {
+      tnear = tn;
+      axis = a;
+    }
+    if (tf < tfar) tfar = tf;
+  }
+}
+
+// What a ray hit. For a voxel hit level == levels and (x, y, z) is the voxel; for an LOD hit
+// level < levels and (x, y, z) is the node cell's first voxel (cell size 2^(levels - level)).
+struct RayHit {
+  bool hit = false;
+  std::uint8_t axis = 0;   // axis of the face the ray entered the cell through (0 x, 1 y, 2 z)
+  std::int8_t normal = 0;  // outward normal of that face along `axis`: -1 or +1
+  std::uint8_t level = 0;  // tree level of the hit cell
+  std::uint32_t x = 0, y = 0, z = 0;
+  double t = 0;            // ray parameter of the hit, max(tnear, 0)
+  std::uint64_t slot = 0;  // color slot of the hit cell
+};
+
+// Options of one traversal.
+struct TraceOptions {
+  // LOD: stop at a node of cell size s (voxels) when s < lod_per_t * t, t the node's entry
+  // parameter. 0 disables LOD. Only used when the view has mips. For a pinhole camera with unit
+  // ray directions, lod_per_t = P * 2 * tan(fov/2) / height stops below P pixels.
+  double lod_per_t = 0;
+};
+
+namespace render_detail {
+
+template <DagView V>
+inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::uint32_t bx,
+                        std::uint32_t by, std::uint32_t bz, std::uint64_t base, double lod,
+                        RayHit& out) {
+  const bool mips = v.mips();
+  for (std::uint32_t i = 0; i < 8; ++i) {
+    const std::uint32_t sc = i ^ s.octant;
+    const auto sub = static_cast<std::uint32_t>((mask >> (8 * sc)) & 0xff);
+    if (!sub) continue;
+    const std::uint32_t sx = bx + (sc & 1) * 2, sy = by + ((sc >> 1) & 1) * 2,
+                        sz = bz + ((sc >> 2) & 1) * 2;
+    double tn, tf;
+    std::uint32_t axis;
+    slab_test(s, sx, sy, sz, 2, tn, tf, axis);
+    if (tn < 0) tn = 0;
+    if (!(tn < tf)) continue;
+    // Slot of this sub-cube (mips) or of its first voxel (leaf colors).
+    const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
+    std::uint64_t sub_base;
+    if (mips) {
+      sub_base = base + 1;
+      for (std::uint32_t k = 0; k < sc; ++k) {
+        const auto b = static_cast<std::uint32_t>((mask >> (8 * k)) & 0xff);
+        if (b) sub_base += 1 + static_cast<std::uint64_t>(std::popcount(b));
+      }
+      if (lod > 0 && 2.0 < lod * tn) {
+        out = {true,    static_cast<std::uint8_t>(axis),
+               0,       static_cast<std::uint8_t>(v.levels() - 1),
+               sx,      sy,
+               sz,      tn,
+               sub_base};
+        return true;
+      }
+    } else {
+      sub_base = base + static_cast<std::uint64_t>(std::popcount(before));
+    }
+    for (std::uint32_t j = 0; j < 8; ++j) {
+      const std::uint32_t vc = j ^ s.octant;
+      if (!((sub >> vc) & 1)) continue;
+      const std::uint32_t x = sx + (vc & 1), y = sy + ((vc >> 1) & 1), z = sz + ((vc >> 2) & 1);
+      slab_test(s, x, y, z, 1, tn, tf, axis);
+      if (tn < 0) tn = 0;
+      if (!(tn < tf)) continue;
+      const auto rank = static_cast<std::uint64_t>(std::popcount(sub & ((1u << vc) - 1)));
+      out = {
+          true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(v.levels()), x, y, z,
+          tn,   sub_base + (mips ? 1 : 0) + rank};
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace render_detail
+
+// Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
+// same t are broken by the front-to-back child order). O(L) stack frames on the C++ stack, no
+// allocation; cost proportional to the nodes the ray visits (counts variant: plus the sibling
+// loops on the path).
+template <DagView V>
+RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+  RayHit out;
+  if (v.empty()) return out;
+  const RaySetup s = make_ray_setup(ray);
+  const std::uint32_t L = v.levels();
+  const double lod = v.mips() ? opt.lod_per_t : 0;
+  double tn, tf;
+  std::uint32_t axis;
+  slab_test(s, 0, 0, 0, 1u << L, tn, tf, axis);
+  if (tn < 0) tn = 0;
+  if (!(tn < tf)) return out;
+  auto finish = [&](RayHit h) {
+    h.normal = (s.octant >> h.axis) & 1 ? 1 : -1;
+    return h;
+  };
+  if (lod > 0 && static_cast<double>(1u << L) < lod * tn) {
+    return finish({true, static_cast<std::uint8_t>(axis), 0, 0, 0, 0, 0, tn, 0});
+  }
+  if (L == 2) {
+    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, 0, lod, out))
+      return finish(out);
+    return out;
+  }
+  struct Frame {
+    std::uint32_t node, mask, x, y, z, next;
+    std::uint64_t base;
+  };
+  Frame stack[kMaxLevels];
+  int depth = 0;
+  stack[0] = {v.root(), v.child_mask(v.root()), 0, 0, 0, 0, 0};
+  const std::uint64_t mip = v.mips() ? 1 : 0;
+  while (depth >= 0) {
+    Frame& f = stack[depth];
+    if (f.next == 8) {
+      --depth;
+      continue;
+    }
+    const std::uint32_t c = f.next++ ^ s.octant;
+    if (!((f.mask >> c) & 1)) continue;
+    const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
+    const std::uint32_t cx = f.x + (c & 1) * half, cy = f.y + ((c >> 1) & 1) * half,
+                        cz = f.z + ((c >> 2) & 1) * half;
+    slab_test(s, cx, cy, cz, half, tn, tf, axis);
+    if (tn < 0) tn = 0;
+    if (!(tn < tf)) continue;
+    const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
+    const std::uint32_t child = v.child(f.node, rank);
+    const std::uint64_t base =
+        f.base + mip + v.slots_before(f.node, static_cast<std::uint32_t>(depth), rank);
+    const auto level = static_cast<std::uint32_t>(depth) + 1;
+    if (lod > 0 && static_cast<double>(half) < lod * tn) {
+      return finish({true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(level), cx,
+                     cy, cz, tn, base});
+    }
+    if (level + 2 == L) {
+      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, base, lod, out))
+        return finish(out);
+      continue;
+    }
+    stack[++depth] = {child, v.child_mask(child), cx, cy, cz, 0, base};
+  }
+  return out;
+}
+
+// Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
+RayHit trace_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
+
+// ---------------------------------------------------------------------------------------------
+// Camera and images.
+
+struct Camera {
+  Vec3 eye{0, 0, 0}, target{0, 0, 1}, up{0, 0, 1};
+  double fov_deg = 50;  // vertical field of view in degrees, (0, 180)
+};
+
+enum class ViewName : std::uint8_t { kFront, kIso, kTop };
+
+// Parses "front", "iso", "top"; kInvalidArgument otherwise.
+Result<ViewName> parse_view_name(std::string_view name);
+
+// Occupied bounds of a DAG in voxel units: [lo, hi) per axis. Exact for grids up to 2^(depth+2)
+// (it descends to bricks), else the bounds of the occupied nodes of level min(L - 2, 7).
+// Cost at most 8^7 node visits. An empty DAG gives empty = true and the whole grid.
+struct Bounds {
+  std::array<std::uint32_t, 3> lo{0, 0, 0}, hi{0, 0, 0};
+  bool empty = true;
+};
+Bounds occupied_bounds(const Dag& dag);
+
+// A camera framing `bounds` (whole grid when empty) from the named direction: front looks along
+// +y with z up, iso from the (+x, -y, +z) corner with z up, top down -z with y up. The eye is
+// the nearest one (plus 5%) whose frustum holds all 8 corners of the bounds. O(1).
+Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view, double fov_deg,
+                   double aspect);
+
+// Checks a camera: finite values, fov in (0, 180), eye != target, up not parallel to the view
+// direction. kInvalidArgument naming the problem.
+Result<void> validate_camera(const Camera& camera);
+
+// The primary ray through the center of pixel (px, py) of a width x height image (row 0 at the
+// top), with a unit direction. Precondition: validate_camera(camera). O(1).
+Ray camera_ray(const Camera& camera, std::uint32_t width, std::uint32_t height, std::uint32_t px,
+               std::uint32_t py);
+
+// Shading: albedo x (ambient + (1 - ambient) x Lambert) in linear light, with the fixed light
+// direction below and the hit face's axis normal. O(1).
+inline constexpr Vec3 kLightDir{0.3, -0.5, 0.8};  // towards the light, normalized when used
+inline constexpr double kAmbient = 0.3;
+Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal);
+
+struct RenderSettings {
+  std::uint32_t width = 1024, height = 768;  // each in [1, 16384]
+  std::optional<Camera> camera;              // none: auto_camera(occupied_bounds, view, fov)
+  ViewName view = ViewName::kIso;
+  double fov_deg = 50;    // used by the automatic camera
+  double lod_pixels = 0;  // > 0: stop at nodes projecting below this many pixels (needs mips)
+  Rgb8 background{40, 44, 52};
+  unsigned threads = 0;  // 0: all cores
+};
+
+struct RenderResult {
+  std::uint32_t width = 0, height = 0;
+  Camera camera;             // the camera used
+  std::vector<RayHit> hits;  // per pixel, row-major from the top-left
+  std::vector<Rgb8> albedo;  // decoded color per pixel (background where no hit)
+  std::vector<Rgb8> color;   // shaded color per pixel
+  double seconds = 0;        // wall time of tracing and shading
+  double mrays_per_second() const {
+    return seconds > 0 ? static_cast<double>(width) * height / seconds / 1e6 : 0;
+  }
+};
+
+// Renders `dag` with colors from `colors` (one color per slot: colors.size() must equal
+// dag.slot_count()). Tiles of 16x16 pixels run in parallel on `threads` threads. Allocates 38
+// bytes per pixel. Errors: kInvalidArgument for a bad size, camera or LOD without mips, kCorrupt
+// when the decoder's size differs from the slot count.
+Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors,
+                            const RenderSettings& settings);
+
+// ---------------------------------------------------------------------------------------------
+// PNG output (libpng), written atomically with write_file_atomic.
+
+// Encodes an 8- or 16-bit image with 1 (gray) or 3 (RGB) channels. `samples` holds
+// width * height * channels values, row-major from the top, each < 2^bit_depth. Errors:
+// kInvalidArgument for inconsistent sizes, kIo when libpng fails.
+Result<std::vector<std::uint8_t>> encode_png(std::span<const std::uint16_t> samples,
+                                             std::uint32_t width, std::uint32_t height,
+                                             std::uint32_t channels, std::uint32_t bit_depth);
+
+// Writes an 8-bit RGB PNG of `pixels` (width * height). kIo on failure.
+Result<void> write_png_rgb(const std::filesystem::path& path, std::span<const Rgb8> pixels,
+                           std::uint32_t width, std::uint32_t height);
+
+// The shaded image as 8-bit RGB PNG.
+Result<void> write_color_png(const std::filesystem::path& path, const RenderResult& r);
+// Depth as a 16-bit gray PNG: 65535 at the nearest hit, 1 at the farthest, 0 where no hit.
+Result<void> write_depth_png(const std::filesystem::path& path, const RenderResult& r);
+// Face normals as 8-bit RGB PNG: (n + 1) / 2 * 255 per axis, black where no hit.
+Result<void> write_normal_png(const std::filesystem::path& path, const RenderResult& r);
+
+}  // namespace voxdag

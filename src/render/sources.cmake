@@ -1,0 +1,3 @@
+target_sources(voxdag PRIVATE
+  src/render/png.cpp
+  src/render/render.cpp)

@@ -1,0 +1,54 @@
+// Brute-force reference for the ray caster: an Amanatides–Woo 3D-DDA over the full voxel grid that
+// asks Dag::voxel_index for every cell it passes. Slow (O(N) cells per ray, O(L) per cell) and
+// obviously correct; the DAG traversal is checked against it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "voxdag/codec.hpp"
+#include "voxdag/dag.hpp"
+#include "voxdag/render.hpp"
+#include "voxdag/voxels.hpp"
+
+namespace voxdag::test {
+
+struct RefHit {
+  bool hit = false;
+  std::uint32_t x = 0, y = 0, z = 0;
+  double t = 0;  // max(entry parameter of the hit cell, 0)
+  std::uint64_t slot = 0;
+};
+
+// Marches `ray` through every cell of the grid from where it enters the grid (or from its origin
+// when that is inside) and returns the first occupied cell the ray passes through for a positive
+// length at t >= 0. Uses the ray convention of render.hpp (tiny direction components become
+// +/-1e-30).
+RefHit reference_march(const Dag& dag, const Ray& ray);
+
+// Entry parameter max(tnear, 0) of the ray with the unit cell at (x, y, z), computed with the same
+// arithmetic as the reference; +inf when the ray misses the cell.
+double reference_cell_t(const Ray& ray, std::uint32_t x, std::uint32_t y, std::uint32_t z);
+
+// A ColorDecoder over a plain vector (the test's view of the color stream).
+class VectorDecoder final : public ColorDecoder {
+ public:
+  explicit VectorDecoder(std::vector<Rgb8> c) : c_(std::move(c)) {}
+  std::uint64_t size() const override { return c_.size(); }
+  Rgb8 at(std::uint64_t i) const override { return c_[i]; }
+  std::size_t memory_bytes() const override { return c_.size() * sizeof(Rgb8); }
+
+ private:
+  std::vector<Rgb8> c_;
+};
+
+// A DAG with its color stream, built from a voxel set (normalized here).
+struct TestScene {
+  VoxelSet voxels;
+  Dag dag;
+  std::unique_ptr<VectorDecoder> colors;
+};
+TestScene make_scene(VoxelSet voxels, IndexVariant index, bool mips);
+
+}  // namespace voxdag::test

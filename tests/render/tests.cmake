@@ -1,0 +1,2 @@
+voxdag_test(voxdag_render_tests render/render_test.cpp render/reference_marcher.cpp
+            render/golden_test.cpp)

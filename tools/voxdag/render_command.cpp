@@ -1,0 +1,124 @@
+// voxdag render: ray-casts a .vdag into a PNG (plus optional depth and normal PNGs).
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "voxdag/render.hpp"
+
+namespace voxdag::cli {
+namespace {
+
+int usage_error(const std::string& msg) {
+  fmt::print(stderr, "voxdag: error: {}\n", msg);
+  return 2;
+}
+
+int render_error(const Error& e) {
+  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
+  return 1;
+}
+
+// Splits "a,b,c" into exactly `count` finite numbers; nullopt otherwise.
+std::optional<std::vector<double>> parse_numbers(const std::string& text, std::size_t count) {
+  std::vector<double> out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string item = text.substr(pos, comma - pos);
+    if (item.empty()) return std::nullopt;
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(item, &used);
+    } catch (...) {
+      return std::nullopt;
+    }
+    if (used != item.size() || !std::isfinite(v)) return std::nullopt;
+    out.push_back(v);
+    pos = comma + 1;
+  }
+  if (out.size() != count) return std::nullopt;
+  return out;
+}
+
+}  // namespace
+
+int run_render(const GlobalOptions& g, const RenderOptions& o) {
+  RenderSettings s;
+  s.width = o.width;
+  s.height = o.height;
+  s.fov_deg = o.fov;
+  s.lod_pixels = o.lod;
+  s.threads = o.threads;
+  auto view = parse_view_name(o.view);
+  if (!view) return usage_error(view.error().message);
+  s.view = *view;
+  if (!o.camera.empty()) {
+    const auto v = parse_numbers(o.camera, 9);
+    if (!v)
+      return usage_error("--camera needs 9 comma-separated numbers ex,ey,ez,tx,ty,tz,ux,uy,uz");
+    const auto& n = *v;
+    s.camera = Camera{{n[0], n[1], n[2]}, {n[3], n[4], n[5]}, {n[6], n[7], n[8]}, o.fov};
+  }
+  if (!o.background.empty()) {
+    const auto v = parse_numbers(o.background, 3);
+    auto ok = [](double c) { return c >= 0 && c <= 255 && c == std::floor(c); };
+    if (!v || !ok((*v)[0]) || !ok((*v)[1]) || !ok((*v)[2])) {
+      return usage_error("--background needs r,g,b with integers 0-255");
+    }
+    s.background = {static_cast<std::uint8_t>((*v)[0]), static_cast<std::uint8_t>((*v)[1]),
+                    static_cast<std::uint8_t>((*v)[2])};
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto scene = Scene::open(o.file);
+  if (!scene) return render_error(scene.error());
+  const double open_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  auto image = render(scene->dag(), scene->colors(), s);
+  if (!image) return render_error(with_file(image.error(), o.file));
+  if (auto w = write_color_png(o.output, *image); !w) return render_error(w.error());
+  if (!o.depth.empty()) {
+    if (auto w = write_depth_png(o.depth, *image); !w) return render_error(w.error());
+  }
+  if (!o.normals.empty()) {
+    if (auto w = write_normal_png(o.normals, *image); !w) return render_error(w.error());
+  }
+  std::uint64_t hits = 0;
+  for (const RayHit& h : image->hits) hits += h.hit;
+  const Camera& c = image->camera;
+  const std::string camera = fmt::format(
+      "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", c.eye[0], c.eye[1],
+      c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1], c.up[2]);
+  if (o.json) {
+    nlohmann::json j{{"file", o.file},
+                     {"output", o.output},
+                     {"width", image->width},
+                     {"height", image->height},
+                     {"rays", static_cast<std::uint64_t>(image->width) * image->height},
+                     {"hits", hits},
+                     {"seconds", image->seconds},
+                     {"open_seconds", open_s},
+                     {"mrays_per_second", image->mrays_per_second()},
+                     {"camera", camera},
+                     {"fov", c.fov_deg},
+                     {"lod", o.lod}};
+    fmt::print("{}\n", j.dump());
+  } else if (!g.quiet) {
+    fmt::print("rendered  {}x{} ({} rays, {:.1f}% hit) -> {}\n", image->width, image->height,
+               static_cast<std::uint64_t>(image->width) * image->height,
+               100.0 * hits / image->hits.size(), o.output);
+    fmt::print("time      {:.3f} s render ({:.2f} Mrays/s), {:.3f} s open\n", image->seconds,
+               image->mrays_per_second(), open_s);
+    fmt::print("camera    --camera {} --fov {}\n", camera, c.fov_deg);
+  }
+  return 0;
+}
+
+}  // namespace voxdag::cli
