@@ -576,12 +576,18 @@ class VoxParser {
     return ok;
   }
 
+  // Scene graph placement: MagicaVoxel turns a model about the center of its cell floor(size/2),
+  // world = T + floor(R * (v + 1/2 - floor(size/2))); in integers, T + R * (v - floor(size/2))
+  // minus one on every axis whose row of R is negative.
   std::array<std::int64_t, 3> place(const Instance& inst, const Model& m,
                                     std::array<std::int64_t, 3> v) const {
-    if (inst.centered) {
-      for (int k = 0; k < 3; ++k) v[k] -= m.size[k] / 2;
+    if (!inst.centered) return inst.xform.apply(v);
+    for (int k = 0; k < 3; ++k) v[k] -= m.size[k] / 2;
+    auto out = inst.xform.apply(v);
+    for (int i = 0; i < 3; ++i) {
+      if (inst.xform.r[i][0] + inst.xform.r[i][1] + inst.xform.r[i][2] < 0) out[i] -= 1;
     }
-    return inst.xform.apply(v);
+    return out;
   }
 
   Result<VoxelSet> build() {

@@ -141,6 +141,31 @@ TEST(Vox, SceneGraphTranslationCentersModels) {
   EXPECT_EQ(test::to_map(*r), expect);
 }
 
+// MagicaVoxel turns a model about the grid vertex floor(size / 2): an even-sized model turned by
+// half a turn (_r = 52: rows -x, -y, +z) keeps its footprint. (T + R * (v - floor(size / 2))
+// would shift it by one cell along x and y.)
+TEST(Vox, HalfTurnOfAnEvenModelKeepsItsFootprint) {
+  VoxModel m;
+  m.size[0] = 2, m.size[1] = 2;
+  m.voxels = {{0, 0, 0, 1}, {1, 0, 0, 2}};
+  Bytes body = test::model_chunks(m);
+  append(body, test::ntrn(0, 1, -1, {}));
+  append(body, test::ngrp(1, {2, 4}));
+  append(body, test::ntrn(2, 3, 0, {{"_t", "0 0 0"}}));
+  append(body, test::nshp(3, 0));
+  append(body, test::ntrn(4, 5, 0, {{"_r", "52"}, {"_t", "0 0 1"}}));
+  append(body, test::nshp(5, 0));
+  append(body, test::rgba_chunk(gray_palette()));
+  auto r = parse(test::vox_file(body));
+  ASSERT_TRUE(r) << r.error().to_string();
+  // Bottom layer unturned; top layer: the same 2x2 footprint, voxels in the opposite corner.
+  const test::VoxelMap expect{{{0, 0, 0}, Rgb8{1, 7, 9}},
+                              {{1, 0, 0}, Rgb8{2, 7, 9}},
+                              {{1, 1, 1}, Rgb8{1, 7, 9}},
+                              {{0, 1, 1}, Rgb8{2, 7, 9}}};
+  EXPECT_EQ(test::to_map(*r), expect);
+}
+
 TEST(Vox, RotationByte17TurnsXIntoY) {
   // _r = 17: row 0 = (0, -1, 0), row 1 = (1, 0, 0), row 2 = (0, 0, 1): (x, y, z) -> (-y, x, z).
   VoxModel m;
@@ -197,8 +222,9 @@ TEST(Vox, NestedTransformsCompose) {
   append(body, test::nshp(7, 0));
   auto r = parse(test::vox_file(body));
   ASSERT_TRUE(r) << r.error().to_string();
-  // Inner voxel: R * (1, 0, 0) + (10, 0, 0) = (10, 1, 0); outer at (0, 0, 0).
-  const test::VoxelMap expect{{{0, 0, 0}, Rgb8{255, 255, 255}}, {{10, 1, 0}, Rgb8{255, 255, 255}}};
+  // Inner voxel: T = R * (1, 0, 0) + (10, 0, 0) = (10, 1, 0), and the cell turns about its
+  // center: floor(R * (1/2, 1/2, 1/2)) = (-1, 0, 0), so it lands at (9, 1, 0); outer at (0, 0, 0).
+  const test::VoxelMap expect{{{0, 0, 0}, Rgb8{255, 255, 255}}, {{9, 1, 0}, Rgb8{255, 255, 255}}};
   EXPECT_EQ(test::to_map(*r), expect);
   EXPECT_EQ(r->levels, 4u);
 }
@@ -507,6 +533,11 @@ TEST(VoxCorpus, EverySharedFileImportsWithAPlausibleCount) {
       }
       EXPECT_LE(r->size(), upper) << name;
       EXPECT_GT(r->size(), 0u) << name;
+      if (name == "test_multiple_model_scene.vox") {
+        // 104 parts of one assembly, 87 transforms with a rotation: placed right, no two overlap
+        // (the rule T + R * (v - floor(size / 2)) would overlap 440 voxels).
+        EXPECT_EQ(r->size(), upper);
+      }
       if (instances == 1) {  // a single placement: exactly the model's distinct cells
         std::set<std::array<std::uint8_t, 3>> cells;
         for (std::size_t m = 0; m < placed.size(); ++m)

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -131,9 +132,10 @@ inline std::vector<int> all_rotation_bytes() {
   return out;
 }
 
-// Slow reference placement: model voxel v lands at T + R * (v - size / 2) with R's row i holding
-// +-1 in column c_i (centered = false: at v). Later placements win; the result is translated by
-// the minimum over the placed SIZE boxes.
+// Slow reference placement, in floating point as MagicaVoxel describes it: the model turns about
+// the center of its cell floor(size / 2), so voxel v lands at T + floor(R * (v + 1/2 - size / 2))
+// with R's row i holding +-1 in column c_i (centered = false: at v). Later placements win; the
+// result is translated by the minimum over the placed SIZE boxes.
 struct RefInstance {
   int model = 0;
   int rotation = 4;  // identity
@@ -145,15 +147,15 @@ using VoxelMap = std::map<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t
 
 inline std::array<std::int64_t, 3> ref_place(const RefInstance& in, const VoxModel& m,
                                              std::array<std::int64_t, 3> v) {
-  if (in.centered) {
-    for (int k = 0; k < 3; ++k) v[k] -= m.size[k] / 2;
-  }
+  if (!in.centered) return v;
+  double local[3];
+  for (int k = 0; k < 3; ++k) local[k] = double(v[k]) + 0.5 - std::floor(m.size[k] / 2.0);
   const int col[3] = {in.rotation & 3, (in.rotation >> 2) & 3,
                       3 - (in.rotation & 3) - ((in.rotation >> 2) & 3)};
   std::array<std::int64_t, 3> out{};
   for (int i = 0; i < 3; ++i) {
-    const std::int64_t sign = (in.rotation >> (4 + i)) & 1 ? -1 : 1;
-    out[i] = sign * v[col[i]] + in.t[i];
+    const double sign = (in.rotation >> (4 + i)) & 1 ? -1.0 : 1.0;
+    out[i] = static_cast<std::int64_t>(std::floor(sign * local[col[i]])) + in.t[i];
   }
   return out;
 }
