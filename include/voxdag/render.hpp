@@ -221,24 +221,72 @@ struct TraceOptions {
 
 namespace render_detail {
 
+// Ray parameters at the axis planes of a cell: p[a][k] = t where the ray crosses coordinate
+// lo[a] + k * step. Computed with the same expression as slab_test, so results agree bit for bit.
+inline double plane_t(const RaySetup& s, std::uint32_t a, std::uint32_t coord) {
+  return (static_cast<double>(coord) - s.origin[a]) * s.inv[a];
+}
+
+// Entry/exit of the box spanning planes [k0, k0 + 1] (index per axis) of a plane table whose
+// rows hold increasing coordinates; `neg` = octant. Returns max(tnear, 0), tfar and the entry axis.
+template <std::size_t K>
+inline void box_from_planes(const double (&p)[3][K], const std::uint32_t k[3], std::uint32_t neg,
+                            double& tn, double& tf, std::uint32_t& axis) {
+  tn = -INFINITY;
+  tf = INFINITY;
+  axis = 0;
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    const bool n = (neg >> a) & 1;
+    const double near = n ? p[a][k[a] + 1] : p[a][k[a]];
+    const double far = n ? p[a][k[a]] : p[a][k[a] + 1];
+    if (near > tn) {
+      tn = near;
+      axis = a;
+    }
+    if (far < tf) tf = far;
+  }
+  if (tn < 0) tn = 0;
+}
+
+// Nearest voxel of a brick at (bx, by, bz) whose slot base is `base`; `lo`/`hi` are the plane
+// parameters of the brick's faces (index 0 and 4 of the brick plane table).
 template <DagView V>
 inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::uint32_t bx,
-                        std::uint32_t by, std::uint32_t bz, std::uint64_t base, double lod,
-                        RayHit& out) {
+                        std::uint32_t by, std::uint32_t bz, const double (&lo)[3],
+                        const double (&hi)[3], std::uint64_t base, double lod, RayHit& out) {
   const bool mips = v.mips();
+  const std::uint32_t b0[3] = {bx, by, bz};
+  double p[3][5];
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    p[a][0] = lo[a];
+    p[a][1] = plane_t(s, a, b0[a] + 1);
+    p[a][2] = plane_t(s, a, b0[a] + 2);
+    p[a][3] = plane_t(s, a, b0[a] + 3);
+    p[a][4] = hi[a];
+  }
   for (std::uint32_t i = 0; i < 8; ++i) {
     const std::uint32_t sc = i ^ s.octant;
     const auto sub = static_cast<std::uint32_t>((mask >> (8 * sc)) & 0xff);
     if (!sub) continue;
-    const std::uint32_t sx = bx + (sc & 1) * 2, sy = by + ((sc >> 1) & 1) * 2,
-                        sz = bz + ((sc >> 2) & 1) * 2;
+    const std::uint32_t sb[3] = {sc & 1, (sc >> 1) & 1, (sc >> 2) & 1};
+    // The 2x2x2 sub-cube spans planes 2*sb .. 2*sb + 2: test it through a 3-plane view.
+    double q[3][3];
+    for (std::uint32_t a = 0; a < 3; ++a) {
+      q[a][0] = p[a][2 * sb[a]];
+      q[a][1] = p[a][2 * sb[a] + 1];
+      q[a][2] = p[a][2 * sb[a] + 2];
+    }
     double tn, tf;
     std::uint32_t axis;
-    slab_test(s, sx, sy, sz, 2, tn, tf, axis);
-    if (tn < 0) tn = 0;
+    {
+      double e[3][2];
+      for (std::uint32_t a = 0; a < 3; ++a) e[a][0] = q[a][0], e[a][1] = q[a][2];
+      const std::uint32_t k0[3] = {0, 0, 0};
+      box_from_planes(e, k0, s.octant, tn, tf, axis);
+    }
     if (!(tn < tf)) continue;
+    const std::uint32_t sx = bx + 2 * sb[0], sy = by + 2 * sb[1], sz = bz + 2 * sb[2];
     // Slot of this sub-cube (mips) or of its first voxel (leaf colors).
-    const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
     std::uint64_t sub_base;
     if (mips) {
       sub_base = base + 1;
@@ -255,19 +303,25 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
         return true;
       }
     } else {
+      const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
       sub_base = base + static_cast<std::uint64_t>(std::popcount(before));
     }
     for (std::uint32_t j = 0; j < 8; ++j) {
       const std::uint32_t vc = j ^ s.octant;
       if (!((sub >> vc) & 1)) continue;
-      const std::uint32_t x = sx + (vc & 1), y = sy + ((vc >> 1) & 1), z = sz + ((vc >> 2) & 1);
-      slab_test(s, x, y, z, 1, tn, tf, axis);
-      if (tn < 0) tn = 0;
+      const std::uint32_t k[3] = {vc & 1, (vc >> 1) & 1, (vc >> 2) & 1};
+      box_from_planes(q, k, s.octant, tn, tf, axis);
       if (!(tn < tf)) continue;
       const auto rank = static_cast<std::uint64_t>(std::popcount(sub & ((1u << vc) - 1)));
-      out = {
-          true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(v.levels()), x, y, z,
-          tn,   sub_base + (mips ? 1 : 0) + rank};
+      out = {true,
+             static_cast<std::uint8_t>(axis),
+             0,
+             static_cast<std::uint8_t>(v.levels()),
+             sx + k[0],
+             sy + k[1],
+             sz + k[2],
+             tn,
+             sub_base + (mips ? 1 : 0) + rank};
       return true;
     }
   }
@@ -277,40 +331,61 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
 }  // namespace render_detail
 
 // Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
-// same t are broken by the front-to-back child order). O(L) stack frames on the C++ stack, no
-// allocation; cost proportional to the nodes the ray visits (counts variant: plus the sibling
-// loops on the path).
+// same t are broken by the front-to-back child order). Each stack frame keeps the ray parameters
+// at its node's three planes per axis, so a child's interval costs a few selects. O(L) frames on
+// the C++ stack, no allocation; cost proportional to the nodes the ray visits (counts variant:
+// plus the sibling loops on the path).
 template <DagView V>
 RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+  using render_detail::box_from_planes;
+  using render_detail::plane_t;
   RayHit out;
   if (v.empty()) return out;
   const RaySetup s = make_ray_setup(ray);
   const std::uint32_t L = v.levels();
+  const std::uint32_t n = 1u << L;
   const double lod = v.mips() ? opt.lod_per_t : 0;
-  double tn, tf;
-  std::uint32_t axis;
-  slab_test(s, 0, 0, 0, 1u << L, tn, tf, axis);
-  if (tn < 0) tn = 0;
-  if (!(tn < tf)) return out;
   auto finish = [&](RayHit h) {
     h.normal = (s.octant >> h.axis) & 1 ? 1 : -1;
     return h;
   };
-  if (lod > 0 && static_cast<double>(1u << L) < lod * tn) {
-    return finish({true, static_cast<std::uint8_t>(axis), 0, 0, 0, 0, 0, tn, 0});
-  }
-  if (L == 2) {
-    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, 0, lod, out))
-      return finish(out);
-    return out;
-  }
   struct Frame {
+    double p[3][3];  // ray parameter at the node's low, middle and high plane per axis
     std::uint32_t node, mask, x, y, z, next;
     std::uint64_t base;
   };
   Frame stack[kMaxLevels];
+  Frame& root = stack[0];
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    root.p[a][0] = plane_t(s, a, 0);
+    root.p[a][1] = plane_t(s, a, n / 2);
+    root.p[a][2] = plane_t(s, a, n);
+  }
+  double tn, tf;
+  std::uint32_t axis;
+  {
+    const double e[3][2] = {
+        {root.p[0][0], root.p[0][2]}, {root.p[1][0], root.p[1][2]}, {root.p[2][0], root.p[2][2]}};
+    const std::uint32_t k0[3] = {0, 0, 0};
+    box_from_planes(e, k0, s.octant, tn, tf, axis);
+  }
+  if (!(tn < tf)) return out;
+  if (lod > 0 && static_cast<double>(n) < lod * tn) {
+    return finish({true, static_cast<std::uint8_t>(axis), 0, 0, 0, 0, 0, tn, 0});
+  }
+  if (L == 2) {
+    const double lo[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
+    const double hi[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
+    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, lo, hi, 0, lod, out))
+      return finish(out);
+    return out;
+  }
+  root.node = v.root();
+  root.mask = v.child_mask(v.root());
+  root.x = root.y = root.z = 0;
+  root.next = 0;
+  root.base = 0;
   int depth = 0;
-  stack[0] = {v.root(), v.child_mask(v.root()), 0, 0, 0, 0, 0};
   const std::uint64_t mip = v.mips() ? 1 : 0;
   while (depth >= 0) {
     Frame& f = stack[depth];
@@ -320,12 +395,11 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     }
     const std::uint32_t c = f.next++ ^ s.octant;
     if (!((f.mask >> c) & 1)) continue;
-    const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
-    const std::uint32_t cx = f.x + (c & 1) * half, cy = f.y + ((c >> 1) & 1) * half,
-                        cz = f.z + ((c >> 2) & 1) * half;
-    slab_test(s, cx, cy, cz, half, tn, tf, axis);
-    if (tn < 0) tn = 0;
+    const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
+    box_from_planes(f.p, k, s.octant, tn, tf, axis);
     if (!(tn < tf)) continue;
+    const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
+    const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
     const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
     const std::uint32_t child = v.child(f.node, rank);
     const std::uint64_t base =
@@ -335,12 +409,27 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
       return finish({true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(level), cx,
                      cy, cz, tn, base});
     }
+    const double lo[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
+    const double hi[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
     if (level + 2 == L) {
-      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, base, lod, out))
+      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, lo, hi, base, lod, out))
         return finish(out);
       continue;
     }
-    stack[++depth] = {child, v.child_mask(child), cx, cy, cz, 0, base};
+    Frame& g = stack[++depth];
+    const std::uint32_t c0[3] = {cx, cy, cz};
+    for (std::uint32_t a = 0; a < 3; ++a) {
+      g.p[a][0] = lo[a];
+      g.p[a][1] = plane_t(s, a, c0[a] + half / 2);
+      g.p[a][2] = hi[a];
+    }
+    g.node = child;
+    g.mask = v.child_mask(child);
+    g.x = cx;
+    g.y = cy;
+    g.z = cz;
+    g.next = 0;
+    g.base = base;
   }
   return out;
 }

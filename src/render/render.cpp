@@ -171,19 +171,40 @@ Result<void> validate_camera(const Camera& c) {
   return {};
 }
 
+namespace {
+
+// The per-image part of camera_ray, computed once per render.
+struct CameraFrame {
+  Vec3 eye, fwd, right, up;
+  double th, aspect;
+};
+
+CameraFrame camera_frame(const Camera& c, std::uint32_t width, std::uint32_t height) {
+  CameraFrame f;
+  f.eye = c.eye;
+  f.fwd = normalize(sub(c.target, c.eye));
+  f.right = normalize(cross(f.fwd, c.up));
+  f.up = cross(f.right, f.fwd);
+  f.th = std::tan(0.5 * c.fov_deg * kPi / 180.0);
+  f.aspect = static_cast<double>(width) / height;
+  return f;
+}
+
+Ray frame_ray(const CameraFrame& f, std::uint32_t width, std::uint32_t height, std::uint32_t px,
+              std::uint32_t py) {
+  const double u = (2.0 * (px + 0.5) / width - 1.0) * f.th * f.aspect;
+  const double v = (1.0 - 2.0 * (py + 0.5) / height) * f.th;
+  Ray r;
+  r.origin = f.eye;
+  r.dir = normalize(add(f.fwd, add(scale(f.right, u), scale(f.up, v))));
+  return r;
+}
+
+}  // namespace
+
 Ray camera_ray(const Camera& c, std::uint32_t width, std::uint32_t height, std::uint32_t px,
                std::uint32_t py) {
-  const Vec3 fwd = normalize(sub(c.target, c.eye));
-  const Vec3 right = normalize(cross(fwd, c.up));
-  const Vec3 up = cross(right, fwd);
-  const double th = std::tan(0.5 * c.fov_deg * kPi / 180.0);
-  const double aspect = static_cast<double>(width) / height;
-  const double u = (2.0 * (px + 0.5) / width - 1.0) * th * aspect;
-  const double v = (1.0 - 2.0 * (py + 0.5) / height) * th;
-  Ray r;
-  r.origin = c.eye;
-  r.dir = normalize(add(fwd, add(scale(right, u), scale(up, v))));
-  return r;
+  return frame_ray(camera_frame(c, width, height), width, height, px, py);
 }
 
 Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal) {
@@ -231,6 +252,7 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
   TraceOptions opt;
   opt.lod_per_t = s.lod_pixels * 2.0 * std::tan(0.5 * r.camera.fov_deg * kPi / 180.0) / s.height;
 
+  const CameraFrame frame = camera_frame(r.camera, s.width, s.height);
   const auto start = std::chrono::steady_clock::now();
   tbb::task_arena arena(s.threads ? static_cast<int>(s.threads) : tbb::task_arena::automatic);
   with_view(dag, [&](const auto& view) {
@@ -241,8 +263,7 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
             for (std::uint32_t py = tile.rows().begin(); py < tile.rows().end(); ++py) {
               for (std::uint32_t px = tile.cols().begin(); px < tile.cols().end(); ++px) {
                 const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
-                const RayHit h =
-                    trace_ray(view, camera_ray(r.camera, s.width, s.height, px, py), opt);
+                const RayHit h = trace_ray(view, frame_ray(frame, s.width, s.height, px, py), opt);
                 r.hits[i] = h;
                 if (h.hit) {
                   const Rgb8 a = colors.at(h.slot);
