@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -47,6 +49,14 @@ std::optional<std::vector<double>> parse_numbers(const std::string& text, std::s
   return out;
 }
 
+// User + system CPU seconds of this process so far.
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 }  // namespace
 
 int run_render(const GlobalOptions& g, const RenderOptions& o) {
@@ -81,7 +91,9 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   if (!scene) return render_error(scene.error());
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu0 = cpu_seconds();
   auto image = render(scene->dag(), scene->colors(), s);
+  const double cpu = cpu_seconds() - cpu0;
   if (!image) return render_error(with_file(image.error(), o.file));
   if (auto w = write_color_png(o.output, *image); !w) return render_error(w.error());
   if (!o.depth.empty()) {
@@ -96,6 +108,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const std::string camera = fmt::format(
       "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", c.eye[0], c.eye[1],
       c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1], c.up[2]);
+  const auto rays = static_cast<double>(image->width) * image->height;
   if (o.json) {
     nlohmann::json j{{"file", o.file},
                      {"output", o.output},
@@ -105,6 +118,8 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
                      {"hits", hits},
                      {"seconds", image->seconds},
                      {"open_seconds", open_s},
+                     {"cpu_seconds", cpu},
+                     {"mrays_per_cpu_second", cpu > 0 ? rays / cpu / 1e6 : 0.0},
                      {"mrays_per_second", image->mrays_per_second()},
                      {"camera", camera},
                      {"fov", c.fov_deg},
@@ -114,8 +129,10 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
     fmt::print("rendered  {}x{} ({} rays, {:.1f}% hit) -> {}\n", image->width, image->height,
                static_cast<std::uint64_t>(image->width) * image->height,
                100.0 * hits / image->hits.size(), o.output);
-    fmt::print("time      {:.3f} s render ({:.2f} Mrays/s), {:.3f} s open\n", image->seconds,
-               image->mrays_per_second(), open_s);
+    fmt::print(
+        "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
+        "{:.3f} s open\n",
+        image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0, open_s);
     fmt::print("camera    --camera {} --fov {}\n", camera, c.fov_deg);
   }
   return 0;
