@@ -450,7 +450,7 @@ enum class ViewName : std::uint8_t { kFront, kIso, kTop };
 // Parses "front", "iso", "top"; kInvalidArgument otherwise.
 Result<ViewName> parse_view_name(std::string_view name);
 
-// Occupied bounds of a DAG in voxel units: [lo, hi) per axis. Exact for grids up to 2^(depth+2)
+// Occupied bounds of a DAG in voxel units: [lo, hi) per axis. Exact for grids up to 2^9
 // (it descends to bricks), else the bounds of the occupied nodes of level min(L - 2, 7).
 // Cost at most 8^7 node visits. An empty DAG gives empty = true and the whole grid.
 struct Bounds {
