@@ -13,6 +13,13 @@ option(VOXDAG_BUILD_TESTS "Build the test suite" ON)
 option(VOXDAG_BUILD_BENCH "Build the benchmark programs" ON)
 option(VOXDAG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
+# popcount is on every query path; x86-64-v2 (2009 and later CPUs) has the instruction, the
+# baseline does not and falls back to a libgcc call.
+option(VOXDAG_X86_64_V2 "Compile for x86-64-v2 (POPCNT, SSE4.2)" ON)
+if(VOXDAG_X86_64_V2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-march=x86-64-v2)
+endif()
+
 if(VOXDAG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)

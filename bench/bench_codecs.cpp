@@ -1,6 +1,7 @@
 // voxdag_bench_codecs — size, quality and speed of the color codecs on real scenes.
 //
-//   voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N] SCENE...
+//   voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N]
+//                       [--resolution N] SCENE...   (meshes are voxelized at N, default 1024)
 //
 // Each scene is imported with import_file, its color stream built with build_color_stream (leaf
 // colors, or all levels with --mips), and encoded with raw, bc1 and vbr at thresholds
@@ -24,6 +25,7 @@
 #include "color/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/import.hpp"
+#include "voxdag/scene.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace {
@@ -178,6 +180,7 @@ int main(int argc, char** argv) {
   std::string json_path;
   std::vector<std::string> scenes;
   std::size_t synthetic_n = 0;
+  std::uint32_t resolution = 0;  // meshes: voxelized at 1024 when 0
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--mips") {
@@ -188,12 +191,14 @@ int main(int argc, char** argv) {
       runs = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--json" && i + 1 < argc) {
       json_path = argv[++i];
+    } else if (a == "--resolution" && i + 1 < argc) {
+      resolution = static_cast<std::uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (a == "--synthetic" && i + 1 < argc) {
       synthetic_n = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--help" || a == "-h" || a.starts_with("--")) {
       std::puts(
           "usage: voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N] "
-          "SCENE...");
+          "[--resolution N] SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
       scenes.push_back(a);
@@ -210,7 +215,9 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   nlohmann::json scenes_json = nlohmann::json::array();
   for (const std::string& path : scenes) {
-    auto voxels = voxdag::import_file(path, voxdag::ImportSettings{});
+    voxdag::BuildSettings load;
+    load.resolution = resolution;
+    auto voxels = voxdag::load_voxels(path, load);
     if (!voxels) {
       fmt::print(stderr, "{}\n", voxels.error().to_string());
       return 1;

@@ -11,8 +11,8 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
         {fmt::format("demo-{}", r), demo_voxels(static_cast<std::uint32_t>(std::countr_zero(r)))});
   }
   for (const auto& f : files) {
-    auto v = import_file(f, {});
+    auto v = load_voxels(f, BuildSettings{});
     if (!v) {
       fmt::print(stderr, "skipping {}: {}\n", f, v.error().to_string());
       continue;

@@ -38,7 +38,11 @@ struct BuildSettings {
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds = 0);
 
-// Imports `input` (.vox, .ply, .binvox, or a mesh through the voxelizer) and builds contents.
+// Reads `input` into a normalized voxel set: meshes (is_mesh_file) through the voxelizer at
+// settings.resolution (1024 when 0), everything else through import_file. Errors name the file.
+Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSettings& settings);
+
+// load_voxels then build_contents.
 Result<VdagContents> build_from_file(const std::filesystem::path& input,
                                      const BuildSettings& settings);
 

@@ -129,7 +129,11 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
   }
   std::vector<std::uint32_t> ids(masks.size());
   {
-    tsl::robin_map<std::uint64_t, std::uint32_t> table(masks.size() / 2 + 16);
+    // std::hash of an integer is the identity, which clusters badly in a power-of-two table.
+    struct MaskHash {
+      std::size_t operator()(std::uint64_t m) const { return XXH3_64bits(&m, sizeof m); }
+    };
+    tsl::robin_map<std::uint64_t, std::uint32_t, MaskHash> table(masks.size() / 2 + 16);
     for (std::size_t i = 0; i < masks.size(); ++i) {
       const auto [it, inserted] =
           table.try_emplace(masks[i], static_cast<std::uint32_t>(p.bricks.size()));

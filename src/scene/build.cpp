@@ -75,9 +75,7 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
   return c;
 }
 
-Result<VdagContents> build_from_file(const std::filesystem::path& input,
-                                     const BuildSettings& settings) {
-  const auto t0 = Clock::now();
+Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSettings& settings) {
   Result<VoxelSet> voxels = [&]() -> Result<VoxelSet> {
     if (is_mesh_file(input)) {
       VoxelizeSettings vs;
@@ -91,6 +89,14 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
     return import_file(input, is);
   }();
   if (!voxels) return tl::unexpected(with_file(voxels.error(), input.string()));
+  return voxels;
+}
+
+Result<VdagContents> build_from_file(const std::filesystem::path& input,
+                                     const BuildSettings& settings) {
+  const auto t0 = Clock::now();
+  auto voxels = load_voxels(input, settings);
+  if (!voxels) return tl::unexpected(voxels.error());
   return build_contents(*voxels, settings, input.filename().string(), seconds_since(t0));
 }
 
