@@ -33,6 +33,7 @@
 #include <optional>
 #include <span>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "voxdag/codec.hpp"
@@ -330,11 +331,54 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
 
 }  // namespace render_detail
 
+namespace render_detail {
+
+// The children of a node the ray passes through, in ray order: the child containing the entry
+// point, then one more per middle plane crossed strictly inside (tn, tf), in increasing t.
+// kid[i] is a child index, t[i]..t[i+1] its ray interval, axis[i] its entry axis.
+struct ChildSequence {
+  double t[4 + 1];
+  std::uint8_t kid[4], axis[4];
+  std::uint32_t count;
+};
+
+inline void child_sequence(const double (&p)[3][3], double tn, double tf, std::uint32_t entry_axis,
+                           std::uint32_t neg, ChildSequence& q) {
+  std::uint32_t c = 0;
+  std::uint32_t cross[3], nc = 0;
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    const double tm = p[a][1];
+    const bool past = tm <= tn;  // the entry point lies beyond the middle plane
+    c |= (static_cast<std::uint32_t>(past) ^ ((neg >> a) & 1)) << a;
+    if (!past && tm < tf) cross[nc++] = a;
+  }
+  // Sort the (at most 3) crossings by t; equal t keep axis order.
+  for (std::uint32_t i = 1; i < nc; ++i) {
+    for (std::uint32_t j = i; j > 0 && p[cross[j]][1] < p[cross[j - 1]][1]; --j) {
+      std::swap(cross[j], cross[j - 1]);
+    }
+  }
+  q.t[0] = tn;
+  q.kid[0] = static_cast<std::uint8_t>(c);
+  q.axis[0] = static_cast<std::uint8_t>(entry_axis);
+  for (std::uint32_t i = 0; i < nc; ++i) {
+    c ^= 1u << cross[i];
+    q.t[i + 1] = p[cross[i]][1];
+    q.kid[i + 1] = static_cast<std::uint8_t>(c);
+    q.axis[i + 1] = static_cast<std::uint8_t>(cross[i]);
+  }
+  q.count = nc + 1;
+  q.t[nc + 1] = tf;
+}
+
+}  // namespace render_detail
+
 // Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
-// same t are broken by the front-to-back child order). Each stack frame keeps the ray parameters
-// at its node's three planes per axis, so a child's interval costs a few selects. O(L) frames on
-// the C++ stack, no allocation; cost proportional to the nodes the ray visits (counts variant:
-// plus the sibling loops on the path).
+// same t are broken by the visiting order). Each stack frame keeps the ray parameters at its
+// node's three planes per axis and the sequence of children the ray passes through, in ray order
+// (at most 4: the entry child, then one per middle plane crossed), so empty children cost a mask
+// test and missed children nothing. O(L) frames on the C++ stack, no allocation; cost
+// proportional to the nodes the ray visits (counts variant: plus the sibling loops on the path).
 template <DagView V>
 RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   using render_detail::box_from_planes;
@@ -351,6 +395,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   };
   struct Frame {
     double p[3][3];  // ray parameter at the node's low, middle and high plane per axis
+    render_detail::ChildSequence seq;
     std::uint32_t node, mask, x, y, z, next;
     std::uint64_t base;
   };
@@ -385,19 +430,23 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   root.x = root.y = root.z = 0;
   root.next = 0;
   root.base = 0;
+  render_detail::child_sequence(root.p, tn, tf, axis, s.octant, root.seq);
   int depth = 0;
   const std::uint64_t mip = v.mips() ? 1 : 0;
   while (depth >= 0) {
     Frame& f = stack[depth];
-    if (f.next == 8) {
+    if (f.next == f.seq.count) {
       --depth;
       continue;
     }
-    const std::uint32_t c = f.next++ ^ s.octant;
+    const std::uint32_t i = f.next++;
+    const std::uint32_t c = f.seq.kid[i];
     if (!((f.mask >> c) & 1)) continue;
-    const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
-    box_from_planes(f.p, k, s.octant, tn, tf, axis);
+    tn = f.seq.t[i];
+    tf = f.seq.t[i + 1];
     if (!(tn < tf)) continue;
+    axis = f.seq.axis[i];
+    const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
     const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
     const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
     const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
@@ -430,6 +479,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     g.z = cz;
     g.next = 0;
     g.base = base;
+    render_detail::child_sequence(g.p, tn, tf, axis, s.octant, g.seq);
   }
   return out;
 }
