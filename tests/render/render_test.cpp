@@ -1,6 +1,9 @@
 // Ray caster tests: the DAG traversal against the brute-force DDA reference on random scenes and
 // cameras, special rays (axis-parallel, grazing, starting inside), LOD slots, camera checks, PNG.
+#include <sys/wait.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <random>
 #include <unordered_map>
 
@@ -423,6 +426,52 @@ TEST(Render, PngRoundTrip) {
   EXPECT_FALSE(encode_png(std::vector<std::uint16_t>(5), 2, 2, 1, 8));
   EXPECT_FALSE(encode_png(std::vector<std::uint16_t>(4), 2, 2, 2, 8));
   EXPECT_FALSE(write_png_rgb(dir / "no" / "such" / "dir.png", px, 5, 3));
+}
+
+}  // namespace
+}  // namespace voxdag
+
+namespace voxdag {
+namespace {
+
+// Runs the voxdag CLI with `args`; returns the exit status.
+int run_cli(const std::string& args) {
+  const std::string cmd = std::string(VOXDAG_CLI) + " " + args + " >/dev/null 2>&1";
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(RenderCli, RendersADemoFileWithDepthAndNormals) {
+  test::TempDir dir;
+  const std::string vdag = (dir / "d.vdag").string();
+  ASSERT_EQ(run_cli("demo -q -r 32 --mips -o " + vdag), 0);
+  const std::string out = (dir / "a.png").string(), depth = (dir / "d.png").string(),
+                    normals = (dir / "n.png").string();
+  ASSERT_EQ(run_cli("render " + vdag + " -o " + out + " --width 40 --height 30 --view top --lod 2" +
+                    " --background 1,2,3 --depth " + depth + " --normals " + normals),
+            0);
+  int w = 0, h = 0, ch = 0;
+  for (const auto& p : {out, depth, normals}) {
+    ASSERT_TRUE(stbi_info(p.c_str(), &w, &h, &ch)) << p;
+    EXPECT_EQ(w, 40);
+    EXPECT_EQ(h, 30);
+  }
+  unsigned char* px = stbi_load(out.c_str(), &w, &h, &ch, 3);
+  ASSERT_NE(px, nullptr);
+  EXPECT_EQ(px[0], 1);  // a corner pixel shows the background
+  EXPECT_EQ(px[1], 2);
+  EXPECT_EQ(px[2], 3);
+  stbi_image_free(px);
+  ASSERT_EQ(run_cli("render " + vdag + " -o " + out + " --camera 40,-20,30,16,16,8,0,0,1 --fov 60"),
+            0);
+  // Usage errors exit 2, library errors 1, and leave no file behind.
+  const std::string bad = (dir / "bad.png").string();
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --background 1,2,256"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --view side"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 1);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 1);
+  EXPECT_FALSE(std::filesystem::exists(bad));
 }
 
 }  // namespace
