@@ -6,10 +6,11 @@
 // The caster is a template over the DagView concept (DESIGN.md practice 9): a per-ray stack
 // traversal (Laine & Karras 2010, Kämpe et al. 2013 style) that
 //   - clips the ray against the root cube with a slab test,
-//   - visits children in front-to-back order by mirroring the child index with the ray's octant
-//     (child c is visited at step i = c ^ octant),
+//   - visits only the children the ray passes through, front to back: the child holding the
+//     entry point (its bits mirrored by the ray octant), then one per middle plane crossed,
 //   - skips empty children with the 8-bit child mask,
-//   - tests the 4x4x4 bricks sub-cube by sub-cube and voxel by voxel with the 64-bit mask,
+//   - tests the 4x4x4 bricks sub-cube by sub-cube and voxel by voxel with the 64-bit mask, in
+//     the mirrored order c = i ^ octant,
 //   - accumulates the color slot on the way down (both index variants, leaf colors and mips),
 //   - optionally stops at nodes whose projected size is below a pixel threshold (LOD, mips only).
 // The color of a hit is decoded once through ColorDecoder::at. render() spreads 16x16 tiles over
@@ -180,8 +181,9 @@ inline RaySetup make_ray_setup(const Ray& ray) {
   return s;
 }
 
-// Slab test of the closed box [lo, lo + size]^3 (integer corner). Writes the entry and exit ray
-// parameters and the entry axis (the axis whose plane gives tnear). O(1).
+// Slab test of the box [lo, lo + size]^3 (integer corner). Writes the raw entry and exit ray
+// parameters (the ray hits when max(tnear, 0) < tfar) and the entry axis (the axis whose plane
+// gives tnear). O(1). The traversal uses the same arithmetic through plane tables.
 inline void slab_test(const RaySetup& s, std::uint32_t x, std::uint32_t y, std::uint32_t z,
                       std::uint32_t size, double& tnear, double& tfar, std::uint32_t& axis) {
   const std::uint32_t lo[3] = {x, y, z};
