@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
   b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
       ->check(CLI::IsMember({"counts", "prefix"}));
-  b->add_option("--codec", build.settings.codec, "Color codec spec")->default_str("raw");
+  b->add_option("--codec", build.settings.codec, "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable, see docs/codecs.md)")->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
   b->footer("Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
