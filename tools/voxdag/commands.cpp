@@ -8,6 +8,7 @@
 
 #include "progress_bar.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/render.hpp"
 
 namespace voxdag::cli {
 namespace {
@@ -181,7 +182,17 @@ int run_demo(const GlobalOptions& g, const DemoOptions& o) {
       fmt::print("  ({}, {}, *)  empty column\n", p[0], p[1]);
     }
   }
-  fmt::print("\nnext: voxdag info {} --json | voxdag export {} -o demo.ply\n", o.output, o.output);
+  // And a picture: the iso view, ray-cast from the DAG and its color stream.
+  const std::string png = std::filesystem::path(o.output).replace_extension(".png").string();
+  RenderSettings rs;
+  rs.width = 1024;
+  rs.height = 768;
+  auto image = render(scene->dag(), scene->colors(), rs);
+  if (!image) return report_error(image.error());
+  if (auto w = write_color_png(png, *image); !w) return report_error(w.error());
+  fmt::print("\nrendered {} ({}x{}, {:.2f} s)\n", png, rs.width, rs.height, image->seconds);
+  fmt::print("\nnext: voxdag info {} --json   voxdag render {} -o view.png --view top\n", o.output,
+             o.output);
   return 0;
 }
 
