@@ -15,16 +15,8 @@
 namespace voxdag {
 namespace {
 
-template <class T>
-inline T load(const std::uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-inline void store(std::uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
+using codec_bytes::load;
+using codec_bytes::store;
 
 inline int expand5(int v) {
   return (v << 3) | (v >> 2);

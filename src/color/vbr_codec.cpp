@@ -21,6 +21,9 @@ static_assert(std::endian::native == std::endian::little, "payload loads assume 
 
 namespace {
 
+using codec_bytes::load;
+using codec_bytes::store;
+
 // ---- shared decoding arithmetic (the encoder measures error with exactly these) ----------------
 
 constexpr std::array<std::uint8_t, 32> make_expand5() {
@@ -83,17 +86,6 @@ inline Rgb8 lerp(const Ends& e, std::uint32_t w, int bpw) {
   return {static_cast<std::uint8_t>(lerp_channel(e.a[0], e.b[0], w, bpw)),
           static_cast<std::uint8_t>(lerp_channel(e.a[1], e.b[1], w, bpw)),
           static_cast<std::uint8_t>(lerp_channel(e.a[2], e.b[2], w, bpw))};
-}
-
-template <class T>
-inline T load(const std::uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-inline void store(std::uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
 }
 
 inline std::uint32_t read_weight(const std::uint8_t* weights, std::uint64_t bit, int bpw) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <span>
 
 #include "voxdag/codec.hpp"
@@ -80,5 +81,20 @@ inline constexpr std::size_t kBc1HeaderBytes = 16;
 
 // The bc1 codec singleton ("bc1"). It takes no options ("" only).
 const ColorCodec& bc1_codec();
+
+// Unaligned native-endian (little-endian on every supported target) loads and stores of
+// payload fields, shared by the vbr and bc1 codecs.
+namespace codec_bytes {
+template <class T>
+inline T load(const std::uint8_t* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+template <class T>
+inline void store(std::uint8_t* p, T v) {
+  std::memcpy(p, &v, sizeof(T));
+}
+}  // namespace codec_bytes
 
 }  // namespace voxdag
