@@ -18,7 +18,7 @@ class RawDecoder final : public ColorDecoder {
     return {p[0], p[1], p[2]};
   }
   void decode(std::uint64_t first, std::span<Rgb8> out) const override {
-    std::memcpy(out.data(), bytes_.data() + 3 * first, 3 * out.size());
+    if (!out.empty()) std::memcpy(out.data(), bytes_.data() + 3 * first, 3 * out.size());
   }
   std::size_t memory_bytes() const override { return bytes_.capacity(); }
 
@@ -40,7 +40,7 @@ class RawCodec final : public ColorCodec {
     if (out.size() < 3 * colors.size()) {
       return fail(ErrorCode::kInvalidArgument, "output buffer smaller than encode_bound()");
     }
-    std::memcpy(out.data(), colors.data(), 3 * colors.size());
+    if (!colors.empty()) std::memcpy(out.data(), colors.data(), 3 * colors.size());
     return 3 * colors.size();
   }
   Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
