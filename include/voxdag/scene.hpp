@@ -78,6 +78,14 @@ class Scene {
   // Every voxel with its color, in Morton order, as a normalized VoxelSet.
   VoxelSet voxels() const;
 
+  // Every color slot decoded, in slot order. Cost O(slots), allocates 3 bytes per slot.
+  std::vector<Rgb8> decoded_colors() const;
+
+  // The same DAG with its colors decoded and re-encoded by the codec `spec` (e.g.
+  // "vbr:threshold=0.03"). The metadata records the previous codec. Errors: the codec's (unknown
+  // name, bad options).
+  Result<VdagContents> recode(const std::string& spec) const;
+
   SceneInfo info() const;
   // The info as a JSON object string (keys as in SceneInfo plus "metadata").
   std::string info_json() const;

@@ -52,6 +52,29 @@ VoxelSet Scene::voxels() const {
   return v;
 }
 
+std::vector<Rgb8> Scene::decoded_colors() const {
+  std::vector<Rgb8> out(decoder_->size());
+  decoder_->decode(0, out);
+  return out;
+}
+
+Result<VdagContents> Scene::recode(const std::string& spec) const {
+  const std::vector<Rgb8> colors = decoded_colors();
+  auto payload = encode_colors(colors, spec);
+  if (!payload) return tl::unexpected(payload.error());
+  VdagContents c;
+  c.dag = contents_.dag;
+  c.codec = parse_codec_spec(spec).name;
+  c.color_count = colors.size();
+  c.color_payload = std::move(*payload);
+  auto meta = nlohmann::json::parse(contents_.metadata_json, nullptr, false);
+  if (!meta.is_object()) meta = nlohmann::json::object();
+  meta["recoded"] = {{"from_codec", contents_.codec}, {"to_codec", spec}};
+  meta["settings"]["codec"] = spec;
+  c.metadata_json = meta.dump();
+  return c;
+}
+
 SceneInfo Scene::info() const {
   const Dag& d = dag();
   SceneInfo i;

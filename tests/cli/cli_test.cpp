@@ -82,6 +82,27 @@ TEST(Cli, DemoInfoQueryExport) {
   EXPECT_EQ(q["slot"], 0);  // the first voxel in Morton order owns the first leaf color
 }
 
+TEST(Cli, RecodeToVbrStaysWithinItsThreshold) {
+  test::TempDir dir;
+  const auto vdag = (dir / "demo.vdag").string();
+  ASSERT_EQ(run_cli("demo -q --resolution 64 -o " + vdag).code, 0);
+  const auto vbr = (dir / "vbr.vdag").string();
+  auto r = run_cli("recode --json " + vdag + " -o " + vbr + " --codec vbr:threshold=0.05");
+  ASSERT_EQ(r.code, 0);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["from_codec"], "raw");
+  EXPECT_LT(j["bytes_after"].get<std::uint64_t>(), j["bytes_before"].get<std::uint64_t>());
+  EXPECT_LE(j["max_euclidean_error"].get<double>(), 0.05 + 1e-9);
+  EXPECT_GT(j["rgb_psnr"].get<double>(), 30.0);
+  auto info = nlohmann::json::parse(run_cli("info --json " + vbr).out);
+  EXPECT_EQ(info["codec"], "vbr");
+  EXPECT_EQ(info["voxel_count"], j["colors"]);
+  // An unknown codec is an error and writes nothing.
+  EXPECT_EQ(run_cli("recode " + vdag + " -o " + (dir / "x.vdag").string() + " --codec nope").code,
+            1);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.vdag"));
+}
+
 TEST(Cli, BadInputFailsCleanly) {
   test::TempDir dir;
   // A .vox whose MAIN chunk claims more bytes than the file has.

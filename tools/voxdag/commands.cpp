@@ -8,6 +8,7 @@
 
 #include "progress_bar.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/metrics.hpp"
 #include "voxdag/render.hpp"
 
 namespace voxdag::cli {
@@ -142,6 +143,47 @@ int run_export(const GlobalOptions&, const ExportOptions& o) {
   auto r = ext == ".ply" ? export_ply(voxels, o.output, o.ascii) : export_vox(voxels, o.output);
   if (!r) return report_error(r.error());
   spdlog::info("wrote {} voxels to {}", grouped(voxels.size()), o.output);
+  return 0;
+}
+
+int run_recode(const GlobalOptions&, const RecodeOptions& o) {
+  auto scene = Scene::open(o.file);
+  if (!scene) return report_error(scene.error());
+  auto contents = scene->recode(o.codec);
+  if (!contents) return report_error(contents.error());
+  if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
+  auto out = Scene::from_contents(std::move(*contents));
+  if (!out) return report_error(out.error());
+  // Error of the new colors against the file's previous colors (the reference when it was raw).
+  const auto before = scene->decoded_colors();
+  const auto after = out->decoded_colors();
+  const std::uint64_t old_bytes = scene->contents().color_payload.size();
+  const std::uint64_t new_bytes = out->contents().color_payload.size();
+  nlohmann::json j{{"input", o.file},
+                   {"output", o.output},
+                   {"from_codec", scene->codec()},
+                   {"to_codec", o.codec},
+                   {"colors", after.size()},
+                   {"bytes_before", old_bytes},
+                   {"bytes_after", new_bytes},
+                   {"bits_per_color", bits_per_color(new_bytes, after.size())}};
+  auto err = compare_colors(before, after);
+  if (err) {
+    j["rgb_psnr"] = err->rgb_psnr;
+    j["y_psnr"] = err->y_psnr;
+    j["max_euclidean_error"] = err->max_euclidean_error;
+  }
+  if (o.json) {
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("{} -> {}: {} colors, {} -> {} ({:.3f} bits/color)\n", scene->codec(), o.codec,
+             grouped(after.size()), human_bytes(old_bytes), human_bytes(new_bytes),
+             bits_per_color(new_bytes, after.size()));
+  if (err) {
+    fmt::print("error vs. the previous colors: RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max {:.4f}\n",
+               err->rgb_psnr, err->y_psnr, err->max_euclidean_error);
+  }
   return 0;
 }
 

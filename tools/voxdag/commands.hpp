@@ -41,6 +41,12 @@ struct ExportOptions {
 };
 int run_export(const GlobalOptions& g, const ExportOptions& o);
 
+struct RecodeOptions {
+  std::string file, output, codec;
+  bool json = false;
+};
+int run_recode(const GlobalOptions& g, const RecodeOptions& o);
+
 struct DemoOptions {
   std::string output = "demo.vdag";
   std::uint32_t resolution = 256;

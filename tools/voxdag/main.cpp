@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
       "  voxdag info model.vdag --json                sizes per level as JSON\n"
       "  voxdag query model.vdag 10 4 7               the color of voxel (10, 4, 7)\n"
       "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n"
+      "  voxdag recode model.vdag -o small.vdag --codec vbr:threshold=0.03\n"
       "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n");
   GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
@@ -45,10 +46,14 @@ int main(int argc, char** argv) {
   b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
   b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
       ->check(CLI::IsMember({"counts", "prefix"}));
-  b->add_option("--codec", build.settings.codec, "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable, see docs/codecs.md)")->default_str("raw");
+  b->add_option("--codec", build.settings.codec,
+                "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable, see "
+                "docs/codecs.md)")
+      ->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
-  b->footer("Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
+  b->footer(
+      "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
 
   InfoOptions info;
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
@@ -71,6 +76,14 @@ int main(int argc, char** argv) {
   e->add_option("file", exp.file, ".vdag file")->required()->check(CLI::ExistingFile);
   e->add_option("-o,--output", exp.output, "Output .ply or .vox")->required();
   e->add_flag("--ascii", exp.ascii, "ASCII PLY instead of binary");
+
+  RecodeOptions recode;
+  auto* rc = app.add_subcommand("recode", "Re-encode the colors of a .vdag with another codec");
+  rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
+  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05]")->required();
+  rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
+  rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
   DemoOptions demo;
   auto* d = app.add_subcommand("demo", "Build the built-in procedural scene, save and inspect it");
@@ -114,6 +127,7 @@ int main(int argc, char** argv) {
   if (*q) return run_query(global, query);
   if (*e) return run_export(global, exp);
   if (*d) return run_demo(global, demo);
+  if (*rc) return run_recode(global, recode);
   if (*r) return run_render(global, rend);
   return 2;
 }
