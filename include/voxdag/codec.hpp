@@ -2,7 +2,7 @@
 //
 // The color stream is one Rgb8 per color slot of a Dag, in depth-first pre-order (see dag.hpp).
 // A ColorCodec turns a stream into a self-describing payload and opens a payload for random
-// access. Codecs are chosen at run time by name ("raw", later "vbr", "bc1", "image:...") and are
+// access. Codecs are chosen at run time by name ("raw", "vbr", "bc1"; see docs/codecs.md) and are
 // stateless singletons: every member is const and thread-safe. Decoders never trust the payload.
 #pragma once
 

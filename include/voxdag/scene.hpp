@@ -26,7 +26,7 @@ struct BuildSettings {
       0;  // 0: the input's native size (voxel files) or 1024 (meshes, floats)
   IndexVariant index = IndexVariant::kCounts;
   bool mips = false;          // colors at all levels
-  std::string codec = "raw";  // codec spec, e.g. "raw"
+  std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
   unsigned threads = 0;       // 0: all cores
   ImportSettings import;      // resolution is copied from `resolution`
   ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
