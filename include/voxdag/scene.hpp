@@ -27,7 +27,7 @@ struct BuildSettings {
   IndexVariant index = IndexVariant::kCounts;
   bool mips = false;          // colors at all levels
   std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
-  unsigned threads = 0;       // 0: all cores
+  unsigned threads = 0;       // bound for every stage (voxelize, DAG, encode); 0: all cores
   ImportSettings import;      // resolution is copied from `resolution`
   ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
 };

@@ -2,7 +2,9 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <optional>
 
+#include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
 #include "voxdag/scene.hpp"
@@ -27,6 +29,11 @@ std::uint64_t peak_rss_bytes() {
 
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds) {
+  // settings.threads bounds every stage (DAG build, color encoding), not only the DAG.
+  std::optional<tbb::global_control> threads;
+  if (settings.threads > 0) {
+    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
+  }
   DagBuildSettings ds;
   ds.index = settings.index;
   ds.mips = settings.mips;

@@ -87,6 +87,28 @@ TEST(Roundtrip, DemoSceneSurvivesThePipeline) {
   check_pipeline(demo_voxels(6), "demo");
 }
 
+TEST(Roundtrip, ThreadCountDoesNotChangeTheFile) {
+  // The same scene built on 1 and 2 threads gives identical bytes, apart from the timings and
+  // memory figures in META (blanked here; they differ run to run by nature).
+  const VoxelSet v = demo_voxels(7);
+  for (bool mips : {false, true}) {
+    std::vector<std::vector<std::uint8_t>> files;
+    for (unsigned threads : {1u, 2u}) {
+      BuildSettings s;
+      s.mips = mips;
+      s.threads = threads;
+      s.codec = "vbr:threshold=0.03";
+      auto contents = build_contents(v, s, "demo");
+      ASSERT_TRUE(contents) << contents.error().to_string();
+      contents->metadata_json = "{}";
+      auto bytes = serialize_vdag(*contents);
+      ASSERT_TRUE(bytes);
+      files.push_back(std::move(*bytes));
+    }
+    EXPECT_EQ(files[0], files[1]) << "mips " << mips;
+  }
+}
+
 TEST(Roundtrip, VoxExportReimportsExactly) {
   // Voxels touching the origin corner so the importer's shift to the minimum corner is a no-op.
   VoxelSet v;
