@@ -28,6 +28,7 @@
 // Thread safety: a built Dag is immutable; all const members may be called concurrently.
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -51,6 +52,17 @@ std::string_view index_variant_name(IndexVariant v);
 Result<IndexVariant> parse_index_variant(std::string_view name);
 
 inline constexpr std::uint32_t kCountEscape = 0xFFFFFF;
+
+// Color slots in the subgraph of a brick with this mask: its voxels, plus with mips the brick
+// itself and each non-empty 2x2x2 sub-cube. O(1), used on every query and ray.
+inline std::uint64_t brick_slot_count(std::uint64_t mask, bool mips) {
+  auto v = static_cast<std::uint64_t>(std::popcount(mask));
+  if (mips) {
+    v += 1;
+    for (int s = 0; s < 8; ++s) v += ((mask >> (8 * s)) & 0xff) != 0;
+  }
+  return v;
+}
 
 struct DagBuildSettings {
   IndexVariant index = IndexVariant::kCounts;
@@ -135,7 +147,7 @@ class Dag {
   std::span<const std::uint64_t> big_counts() const { return p_.big_counts; }
 
   // Slots in a brick's subgraph under this DAG's color mode.
-  std::uint64_t brick_slots(std::uint64_t mask) const;
+  std::uint64_t brick_slots(std::uint64_t mask) const { return brick_slot_count(mask, p_.mips); }
   // v of the inner node at word offset `node` (counts variant reads it; prefix variant sums).
   std::uint64_t node_slots(std::uint32_t node, std::uint32_t level) const;
 

@@ -103,14 +103,7 @@ class CountsView {
   std::uint32_t first(std::uint32_t node) const {
     return node + 1 + ((words_[node] >> 8) == kCountEscape ? 1 : 0);
   }
-  std::uint64_t brick_slots(std::uint64_t mask) const {
-    auto v = static_cast<std::uint64_t>(std::popcount(mask));
-    if (mips_) {
-      v += 1;
-      for (int s = 0; s < 8; ++s) v += ((mask >> (8 * s)) & 0xff) != 0;
-    }
-    return v;
-  }
+  std::uint64_t brick_slots(std::uint64_t mask) const { return brick_slot_count(mask, mips_); }
   const std::uint32_t* words_;
   const std::uint64_t* bricks_;
   const std::uint64_t* big_;

@@ -143,10 +143,10 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
   }
   masks = {};
   p.level_nodes[L - 2] = p.bricks.size();
-  Dag probe;  // only for brick_slots()
-  probe.p_.mips = settings.mips;
   std::vector<std::uint64_t> child_v(p.bricks.size());
-  for (std::size_t i = 0; i < p.bricks.size(); ++i) child_v[i] = probe.brick_slots(p.bricks[i]);
+  for (std::size_t i = 0; i < p.bricks.size(); ++i) {
+    child_v[i] = brick_slot_count(p.bricks[i], settings.mips);
+  }
 
   // Inner levels, bottom-up. unique[d] holds the distinct nodes of level d.
   std::vector<NodeList> unique(L - 2);

@@ -41,15 +41,6 @@ std::vector<std::uint64_t> Dag::bytes_per_level() const {
   return out;
 }
 
-std::uint64_t Dag::brick_slots(std::uint64_t mask) const {
-  std::uint64_t v = static_cast<std::uint64_t>(std::popcount(mask));
-  if (p_.mips) {
-    v += 1;
-    for (int s = 0; s < 8; ++s) v += ((mask >> (8 * s)) & 0xff) != 0;
-  }
-  return v;
-}
-
 std::uint64_t Dag::node_slots(std::uint32_t node, std::uint32_t level) const {
   const std::uint32_t hdr = p_.words[node];
   const std::uint32_t mask = hdr & 0xff;
