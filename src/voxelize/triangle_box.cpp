@@ -5,21 +5,12 @@
 #include <cmath>
 
 #include "voxdag/voxelize.hpp"
+#include "voxelize/vec3.hpp"
 
 namespace voxdag {
 namespace {
 
-using V3 = std::array<double, 3>;
-
-V3 sub(const V3& a, const V3& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-}
-V3 cross(const V3& a, const V3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const V3& a, const V3& b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
+using namespace vec3;
 
 // True when `axis` separates the triangle (already relative to the box center) from the box.
 bool separates(const V3& axis, const V3 (&t)[3], const V3& half) {

@@ -18,30 +18,12 @@
 
 #include "voxdag/color.hpp"
 #include "voxdag/morton.hpp"
+#include "voxelize/vec3.hpp"
 
 namespace voxdag {
 namespace {
 
-using V3 = std::array<double, 3>;
-
-V3 sub(const V3& a, const V3& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-}
-V3 add(const V3& a, const V3& b) {
-  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
-}
-V3 mul(const V3& a, double s) {
-  return {a[0] * s, a[1] * s, a[2] * s};
-}
-V3 cross(const V3& a, const V3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const V3& a, const V3& b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-double length(const V3& a) {
-  return std::sqrt(dot(a, a));
-}
+using namespace vec3;
 
 // Cells are half-open [i, i + 1): the test box of cell i is shifted down by kShift so that a
 // triangle lying exactly on a grid plane belongs to the cell above it only. The last cell of

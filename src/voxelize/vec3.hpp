@@ -1,0 +1,30 @@
+// Small double-precision 3-vector helpers shared by the voxelizer's sources (private header).
+#pragma once
+
+#include <array>
+#include <cmath>
+
+namespace voxdag::vec3 {
+
+using V3 = std::array<double, 3>;
+
+inline V3 sub(const V3& a, const V3& b) {
+  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+inline V3 add(const V3& a, const V3& b) {
+  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+}
+inline V3 mul(const V3& a, double s) {
+  return {a[0] * s, a[1] * s, a[2] * s};
+}
+inline V3 cross(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+inline double dot(const V3& a, const V3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+inline double length(const V3& a) {
+  return std::sqrt(dot(a, a));
+}
+
+}  // namespace voxdag::vec3
