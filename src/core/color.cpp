@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 namespace voxdag {
 namespace {
@@ -18,6 +20,37 @@ std::array<float, 256> make_srgb_table() {
 
 const std::array<float, 256> kSrgbToLinear = make_srgb_table();
 
+// The exact encoding (IEC 61966-2-1), rounded to the nearest byte; NaN and v <= 0 give 0.
+std::uint8_t linear_to_srgb_exact(float v) {
+  if (!(v > 0)) return 0;
+  const double c = std::min(static_cast<double>(v), 1.0);
+  const double s = c <= 0.0031308 ? c * 12.92 : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+  return static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
+}
+
+// kThreshold[k - 1] is the smallest positive float whose exact encoding is k or more, found by
+// bisection over the bit patterns of the floats in (0, 1] (ordered like the integers). Since
+// the encoding is monotonic, counting the thresholds <= v gives exactly linear_to_srgb_exact(v).
+std::array<float, 255> make_thresholds() {
+  std::array<float, 255> t{};
+  const std::uint32_t one = std::bit_cast<std::uint32_t>(1.0f);
+  for (int k = 1; k <= 255; ++k) {
+    std::uint32_t lo = 1, hi = one;  // encode(float(hi)) >= k always holds for k <= 255
+    while (lo < hi) {
+      const std::uint32_t mid = lo + (hi - lo) / 2;
+      if (linear_to_srgb_exact(std::bit_cast<float>(mid)) >= k) {
+        hi = mid;
+      } else {
+        lo = mid + 1;
+      }
+    }
+    t[k - 1] = std::bit_cast<float>(lo);
+  }
+  return t;
+}
+
+const std::array<float, 255> kThreshold = make_thresholds();
+
 }  // namespace
 
 float srgb_to_linear(std::uint8_t v) {
@@ -25,9 +58,9 @@ float srgb_to_linear(std::uint8_t v) {
 }
 
 std::uint8_t linear_to_srgb(float v) {
-  const double c = std::clamp(static_cast<double>(v), 0.0, 1.0);
-  const double s = c <= 0.0031308 ? c * 12.92 : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
-  return static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
+  if (!(v > 0)) return 0;  // also NaN
+  return static_cast<std::uint8_t>(std::upper_bound(kThreshold.begin(), kThreshold.end(), v) -
+                                   kThreshold.begin());
 }
 
 Rgb8 LinearAccumulator::mean() const {

@@ -1,3 +1,6 @@
+#include <algorithm>
+#include <cmath>
+
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
@@ -53,6 +56,36 @@ TEST(Color, SrgbRoundTripsEveryValue) {
     EXPECT_EQ(linear_to_srgb(srgb_to_linear(static_cast<std::uint8_t>(i))), i);
   }
   EXPECT_NEAR(srgb_to_linear(128), 0.2158605, 1e-6);
+}
+
+// The table-driven encoder against the formula, on random floats and on every float near the
+// 255 decision points.
+std::uint8_t encode_by_formula(float v) {
+  const double c = std::clamp(static_cast<double>(v), 0.0, 1.0);
+  const double s = c <= 0.0031308 ? c * 12.92 : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+  return static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
+}
+
+RC_GTEST_PROP(Color, LinearToSrgbMatchesTheFormula, ()) {
+  const float v = *rc::gen::map(rc::gen::inRange(-100000, 1200000),
+                                [](int i) { return static_cast<float>(i) / 1e6f; });
+  RC_ASSERT(linear_to_srgb(v) == encode_by_formula(v));
+}
+
+TEST(Color, LinearToSrgbAtEveryDecisionPoint) {
+  for (int k = 0; k < 255; ++k) {
+    // Linear value of the midpoint between codes k and k + 1, and its float neighbours.
+    const double s = (k + 0.5) / 255.0;
+    const double lin = s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4);
+    float v = static_cast<float>(lin);
+    for (int step = 0; step < 8; ++step) v = std::nextafter(v, 0.0f);
+    for (int step = 0; step < 16; ++step, v = std::nextafter(v, 1.0f)) {
+      ASSERT_EQ(linear_to_srgb(v), encode_by_formula(v)) << "v=" << v;
+    }
+  }
+  EXPECT_EQ(linear_to_srgb(std::nanf("")), 0);
+  EXPECT_EQ(linear_to_srgb(-1.0f), 0);
+  EXPECT_EQ(linear_to_srgb(2.0f), 255);
 }
 
 TEST(Color, AveragesInLinearLight) {
