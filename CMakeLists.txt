@@ -24,6 +24,13 @@ if(VOXDAG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer targets under fuzz/ (clang-19 only; scripts/fuzz.sh configures and runs them).
+option(VOXDAG_FUZZ "Build the libFuzzer targets (clang) with ASan+UBSan coverage instrumentation" OFF)
+if(VOXDAG_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(PkgConfig REQUIRED)
 find_package(fmt REQUIRED)
@@ -54,6 +61,9 @@ target_link_libraries(voxdag
           PkgConfig::PNG)
 
 add_subdirectory(tools/voxdag)
+if(VOXDAG_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(VOXDAG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
