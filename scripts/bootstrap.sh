@@ -11,6 +11,7 @@ packages=(
   libpng-dev libstb-dev libturbojpeg0-dev libwebp-dev libavif-dev libjxl-dev
   libassimp-dev libtinygltf-dev libmeshoptimizer-dev
   libgtest-dev libgmock-dev librapidcheck-dev libbenchmark-dev
+  libembree-dev
 )
 if [[ "${1:-}" == "--with-fuzz" ]]; then
   packages+=(clang-19 libclang-rt-19-dev)

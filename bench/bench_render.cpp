@@ -1,0 +1,670 @@
+// voxdag_bench_render — primary-ray throughput of the DAG ray caster against Embree 3 on the same
+// voxels, cameras and image size; memory of each; time to first image; raw vs vbr colors; LOD.
+//
+// Usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] [--md OUT.md]
+//                            FILE.vdag[=LABEL] ...
+//
+// Per file: four views at S x S pixels (front, iso, top from voxdag's automatic cameras, and
+// "close", the iso camera moved to 30% of its distance from the target).
+// The camera rays are computed once per view (camera_ray) and traced by
+//   - the DAG caster: trace_ray over the file's index variant (hit flag, voxel, t; no color);
+//   - Embree 3 over the exposed faces of the same voxels (one quad per face between an occupied
+//     and an empty cell, shared vertices, RTC_GEOMETRY_TYPE_QUAD, default build quality):
+//     rtcIntersect1 per ray and rtcIntersect8 / rtcIntersect16 packets of 4x2 / 4x4 pixels;
+// all of them over the same 16x16 tiles with TBB on T threads (default all cores). A pixel
+// agrees when both miss, or both hit the same voxel (Embree's primID is mapped back to its
+// voxel). Then full renders (render(): rays, traversal, color decode, shading) with the raw and
+// the vbr colors (the file's colors re-encoded in memory) and, for files with mips, with LOD at
+// 1 pixel. Every figure is the median of N runs (default 5), the variants interleaved in each run
+// so that load on a shared machine hits all of them alike.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <embree3/rtcore.h>
+#include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/blocked_range2d.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <tsl/robin_map.h>
+#include <xxhash.h>
+#include <nlohmann/json.hpp>
+
+#include "voxdag/io.hpp"
+#include "voxdag/morton.hpp"
+#include "voxdag/render.hpp"
+#include "voxdag/scene.hpp"
+
+namespace {
+
+using namespace voxdag;
+using Clock = std::chrono::steady_clock;
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Runs f(px, py) over 16x16 tiles of a width x height image on the arena's threads.
+template <class F>
+void for_tiles(tbb::task_arena& arena, std::uint32_t w, std::uint32_t h, std::uint32_t bw,
+               std::uint32_t bh, F&& f) {
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range2d<std::uint32_t>(0, h, 16, 0, w, 16),
+        [&](const tbb::blocked_range2d<std::uint32_t>& t) {
+          for (std::uint32_t py = t.rows().begin(); py < t.rows().end(); py += bh) {
+            for (std::uint32_t px = t.cols().begin(); px < t.cols().end(); px += bw) f(px, py);
+          }
+        },
+        tbb::simple_partitioner());
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Embree comparator.
+
+// Bytes Embree allocates through its device (BVH, build scratch): current and peak.
+struct MemoryCount {
+  std::atomic<std::int64_t> current{0}, peak{0};
+};
+
+bool count_memory(void* user, ssize_t bytes, bool /*post*/) {
+  auto* m = static_cast<MemoryCount*>(user);
+  const std::int64_t now = m->current.fetch_add(bytes) + bytes;
+  std::int64_t p = m->peak.load();
+  while (now > p && !m->peak.compare_exchange_weak(p, now)) {
+  }
+  return true;
+}
+
+struct EmbreeScene {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  MemoryCount memory;
+  std::vector<float> vertices;            // x, y, z per shared corner (+ 1 float of padding at end)
+  std::vector<std::uint32_t> quads;       // 4 vertex ids per face
+  std::vector<std::uint64_t> face_voxel;  // Morton code of the voxel owning each face
+  double extract_seconds = 0, build_seconds = 0;
+  std::int64_t bvh_bytes = 0, build_peak_bytes = 0;
+  ~EmbreeScene() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+  std::uint64_t geometry_bytes() const {
+    return vertices.size() * sizeof(float) + quads.size() * sizeof(std::uint32_t);
+  }
+};
+
+// One exposed face: the voxel and the direction (axis * 2 + (positive ? 1 : 0)).
+struct Face {
+  std::uint64_t code;
+  std::uint32_t dir;
+};
+
+// The faces of `voxels` whose neighbor cell is empty or outside the grid, in voxel order.
+std::vector<Face> exposed_faces(const Dag& dag, const std::vector<std::uint64_t>& codes,
+                                tbb::task_arena& arena) {
+  const std::size_t block = 1 << 16;
+  const std::size_t nblocks = (codes.size() + block - 1) / block;
+  std::vector<std::vector<Face>> parts(nblocks);
+  const std::uint32_t n = dag.resolution();
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, nblocks, [&](std::size_t b) {
+      auto& out = parts[b];
+      const std::size_t end = std::min(codes.size(), (b + 1) * block);
+      for (std::size_t i = b * block; i < end; ++i) {
+        const Coord3 c = morton_decode3(codes[i]);
+        const std::uint32_t p[3] = {c.x, c.y, c.z};
+        for (std::uint32_t dir = 0; dir < 6; ++dir) {
+          const std::uint32_t a = dir / 2;
+          const bool pos = dir & 1;
+          std::uint32_t q[3] = {p[0], p[1], p[2]};
+          bool exposed;
+          if (pos ? q[a] + 1 == n : q[a] == 0) {
+            exposed = true;
+          } else {
+            q[a] = pos ? q[a] + 1 : q[a] - 1;
+            exposed = !dag.contains(q[0], q[1], q[2]);
+          }
+          if (exposed) out.push_back({codes[i], dir});
+        }
+      }
+    });
+  });
+  std::size_t total = 0;
+  for (const auto& p : parts) total += p.size();
+  std::vector<Face> faces;
+  faces.reserve(total);
+  for (auto& p : parts) {
+    faces.insert(faces.end(), p.begin(), p.end());
+    std::vector<Face>().swap(p);
+  }
+  return faces;
+}
+
+std::unique_ptr<EmbreeScene> build_embree(const Dag& dag, const std::vector<std::uint64_t>& codes,
+                                          unsigned threads, tbb::task_arena& arena) {
+  auto e = std::make_unique<EmbreeScene>();
+  auto t0 = Clock::now();
+  const std::vector<Face> faces = exposed_faces(dag, codes, arena);
+  // Shared corners: key x | y << 21 | z << 42 (coordinates up to 2^20 inclusive), hashed with
+  // XXH3 (std::hash of an integer is the identity, which clusters these keys).
+  struct KeyHash {
+    std::size_t operator()(std::uint64_t k) const { return XXH3_64bits(&k, sizeof k); }
+  };
+  tsl::robin_map<std::uint64_t, std::uint32_t, KeyHash> corner_id;
+  corner_id.reserve(faces.size() + faces.size() / 4);
+  e->quads.reserve(4 * faces.size());
+  e->face_voxel.reserve(faces.size());
+  e->vertices.reserve(3 * faces.size() + 3);
+  auto corner = [&](std::uint32_t x, std::uint32_t y, std::uint32_t z) {
+    const std::uint64_t key = x | (std::uint64_t{y} << 21) | (std::uint64_t{z} << 42);
+    auto [it, inserted] =
+        corner_id.try_emplace(key, static_cast<std::uint32_t>(e->vertices.size() / 3));
+    if (inserted) {
+      e->vertices.push_back(static_cast<float>(x));
+      e->vertices.push_back(static_cast<float>(y));
+      e->vertices.push_back(static_cast<float>(z));
+    }
+    return it->second;
+  };
+  for (const Face& f : faces) {
+    const Coord3 c = morton_decode3(f.code);
+    const std::uint32_t a = f.dir / 2, b = (a + 1) % 3, d = (a + 2) % 3;
+    std::uint32_t p[3] = {c.x, c.y, c.z};
+    if (f.dir & 1) ++p[a];
+    // Corners (0,0), (1,0), (1,1), (0,1) in the face's (b, d) axes.
+    for (std::uint32_t k = 0; k < 4; ++k) {
+      std::uint32_t q[3] = {p[0], p[1], p[2]};
+      q[b] += (k == 1 || k == 2) ? 1 : 0;
+      q[d] += (k >= 2) ? 1 : 0;
+      e->quads.push_back(corner(q[0], q[1], q[2]));
+    }
+    e->face_voxel.push_back(f.code);
+  }
+  e->vertices.push_back(0);  // Embree reads 16 bytes at the last vertex
+  e->extract_seconds = seconds_since(t0);
+
+  const std::string config = fmt::format("threads={}", threads);
+  e->device = rtcNewDevice(config.c_str());
+  if (!e->device) return nullptr;
+  rtcSetDeviceMemoryMonitorFunction(e->device, count_memory, &e->memory);
+  t0 = Clock::now();
+  e->scene = rtcNewScene(e->device);
+  RTCGeometry g = rtcNewGeometry(e->device, RTC_GEOMETRY_TYPE_QUAD);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, e->vertices.data(), 0,
+                             3 * sizeof(float), (e->vertices.size() - 1) / 3);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4, e->quads.data(), 0,
+                             4 * sizeof(std::uint32_t), e->quads.size() / 4);
+  rtcCommitGeometry(g);
+  rtcAttachGeometry(e->scene, g);
+  rtcReleaseGeometry(g);
+  arena.execute([&] { rtcCommitScene(e->scene); });
+  e->build_seconds = seconds_since(t0);
+  e->bvh_bytes = e->memory.current.load();
+  e->build_peak_bytes = e->memory.peak.load();
+  return e;
+}
+
+// Hits of one image: primID per pixel (RTC_INVALID_GEOMETRY_ID for a miss) and t.
+struct EmbreeHits {
+  std::vector<std::uint32_t> prim;
+  std::vector<float> t;
+};
+
+struct FloatRays {
+  std::vector<float> org, dir;  // 3 per ray
+};
+
+void init_ray(RTCRayHit& r, const FloatRays& rays, std::size_t i) {
+  r.ray.org_x = rays.org[3 * i];
+  r.ray.org_y = rays.org[3 * i + 1];
+  r.ray.org_z = rays.org[3 * i + 2];
+  r.ray.dir_x = rays.dir[3 * i];
+  r.ray.dir_y = rays.dir[3 * i + 1];
+  r.ray.dir_z = rays.dir[3 * i + 2];
+  r.ray.tnear = 0;
+  r.ray.tfar = INFINITY;
+  r.ray.time = 0;
+  r.ray.mask = ~0u;
+  r.ray.id = 0;
+  r.ray.flags = 0;
+  r.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  r.hit.primID = RTC_INVALID_GEOMETRY_ID;
+}
+
+double embree_trace1(const EmbreeScene& e, const FloatRays& rays, std::uint32_t w, std::uint32_t h,
+                     tbb::task_arena& arena, EmbreeHits& out) {
+  const auto t0 = Clock::now();
+  for_tiles(arena, w, h, 1, 1, [&](std::uint32_t px, std::uint32_t py) {
+    const std::size_t i = static_cast<std::size_t>(py) * w + px;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit r;
+    init_ray(r, rays, i);
+    rtcIntersect1(e.scene, &ctx, &r);
+    const bool hit = r.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    out.prim[i] = hit ? r.hit.primID : RTC_INVALID_GEOMETRY_ID;
+    out.t[i] = hit ? r.ray.tfar : 0;
+  });
+  return seconds_since(t0);
+}
+
+template <int K>
+struct Packet;
+template <>
+struct Packet<8> {
+  using RayHit = RTCRayHit8;
+  static constexpr std::uint32_t bw = 4, bh = 2;
+  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, RayHit* r) {
+    rtcIntersect8(valid, s, c, r);
+  }
+};
+template <>
+struct Packet<16> {
+  using RayHit = RTCRayHit16;
+  static constexpr std::uint32_t bw = 4, bh = 4;
+  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, RayHit* r) {
+    rtcIntersect16(valid, s, c, r);
+  }
+};
+
+// Packets of K rays over bw x bh pixel blocks (tiles are multiples of the block size).
+template <int K>
+double embree_trace_packets(const EmbreeScene& e, const FloatRays& rays, std::uint32_t w,
+                            std::uint32_t h, tbb::task_arena& arena, EmbreeHits& out) {
+  using P = Packet<K>;
+  const auto t0 = Clock::now();
+  for_tiles(arena, w, h, P::bw, P::bh, [&](std::uint32_t px, std::uint32_t py) {
+    alignas(64) typename P::RayHit r;
+    alignas(64) int valid[K];
+    std::size_t idx[K];
+    for (int k = 0; k < K; ++k) {
+      const std::uint32_t x = px + k % P::bw, y = py + k / P::bw;
+      valid[k] = (x < w && y < h) ? -1 : 0;
+      const std::size_t i = valid[k] ? static_cast<std::size_t>(y) * w + x : 0;
+      idx[k] = i;
+      r.ray.org_x[k] = rays.org[3 * i];
+      r.ray.org_y[k] = rays.org[3 * i + 1];
+      r.ray.org_z[k] = rays.org[3 * i + 2];
+      r.ray.dir_x[k] = rays.dir[3 * i];
+      r.ray.dir_y[k] = rays.dir[3 * i + 1];
+      r.ray.dir_z[k] = rays.dir[3 * i + 2];
+      r.ray.tnear[k] = 0;
+      r.ray.tfar[k] = INFINITY;
+      r.ray.time[k] = 0;
+      r.ray.mask[k] = ~0u;
+      r.ray.id[k] = 0;
+      r.ray.flags[k] = 0;
+      r.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    P::intersect(valid, e.scene, &ctx, &r);
+    for (int k = 0; k < K; ++k) {
+      if (!valid[k]) continue;
+      const bool hit = r.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+      out.prim[idx[k]] = hit ? r.hit.primID[k] : RTC_INVALID_GEOMETRY_ID;
+      out.t[idx[k]] = hit ? r.ray.tfar[k] : 0;
+    }
+  });
+  return seconds_since(t0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// DAG side.
+
+template <class V>
+double dag_trace(const V& view, const std::vector<Ray>& rays, std::uint32_t w, std::uint32_t h,
+                 tbb::task_arena& arena, std::vector<RayHit>& out) {
+  const auto t0 = Clock::now();
+  for_tiles(arena, w, h, 1, 1, [&](std::uint32_t px, std::uint32_t py) {
+    const std::size_t i = static_cast<std::size_t>(py) * w + px;
+    out[i] = trace_ray(view, rays[i]);
+  });
+  return seconds_since(t0);
+}
+
+double dag_trace_any(const Dag& dag, const std::vector<Ray>& rays, std::uint32_t w, std::uint32_t h,
+                     tbb::task_arena& arena, std::vector<RayHit>& out) {
+  if (dag.index_variant() == IndexVariant::kPrefix) {
+    return dag_trace(PrefixView(dag), rays, w, h, arena, out);
+  }
+  return dag_trace(CountsView(dag), rays, w, h, arena, out);
+}
+
+struct Agreement {
+  double hit_miss = 0, voxel = 0;  // shares of pixels
+};
+
+Agreement compare(const Dag& dag, const std::vector<RayHit>& d, const EmbreeScene& e,
+                  const EmbreeHits& h) {
+  std::uint64_t same_flag = 0, same_voxel = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const bool eh = h.prim[i] != RTC_INVALID_GEOMETRY_ID;
+    if (eh != d[i].hit) continue;
+    ++same_flag;
+    if (!eh) {
+      ++same_voxel;
+      continue;
+    }
+    const Coord3 c = morton_decode3(e.face_voxel[h.prim[i]]);
+    if (d[i].level == dag.levels() && c.x == d[i].x && c.y == d[i].y && c.z == d[i].z) ++same_voxel;
+  }
+  const auto n = static_cast<double>(d.size());
+  return {same_flag / n, same_voxel / n};
+}
+
+struct View {
+  std::string name;
+  Camera camera;
+};
+
+std::vector<View> make_views(const Dag& dag, std::uint32_t size) {
+  const Bounds b = occupied_bounds(dag);
+  std::vector<View> v;
+  v.push_back({"front", auto_camera(b, dag.resolution(), ViewName::kFront, 50, 1.0)});
+  v.push_back({"iso", auto_camera(b, dag.resolution(), ViewName::kIso, 50, 1.0)});
+  v.push_back({"top", auto_camera(b, dag.resolution(), ViewName::kTop, 50, 1.0)});
+  Camera close = v[1].camera;
+  for (int a = 0; a < 3; ++a)
+    close.eye[a] = close.target[a] + 0.3 * (close.eye[a] - close.target[a]);
+  v.push_back({"close", close});
+  (void)size;
+  return v;
+}
+
+std::string camera_string(const Camera& c) {
+  return fmt::format("{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.0f},{:.0f},{:.0f}", c.eye[0],
+                     c.eye[1], c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1],
+                     c.up[2]);
+}
+
+double mib(double bytes) {
+  return bytes / (1024.0 * 1024.0);
+}
+
+int fail_with(const Error& e) {
+  fmt::print(stderr, "voxdag_bench_render: {}\n", e.to_string());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 5;
+  std::uint32_t size = 1024;
+  unsigned threads = 0;
+  std::string json_path, md_path;
+  std::vector<std::pair<std::string, std::string>> files;  // path, label
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--runs" && i + 1 < argc) {
+      runs = std::max(1, std::stoi(argv[++i]));
+    } else if (a == "--size" && i + 1 < argc) {
+      size = static_cast<std::uint32_t>(std::clamp(std::stoi(argv[++i]), 16, 8192));
+    } else if (a == "--threads" && i + 1 < argc) {
+      threads = static_cast<unsigned>(std::max(0, std::stoi(argv[++i])));
+    } else if (a == "--json" && i + 1 < argc) {
+      json_path = argv[++i];
+    } else if (a == "--md" && i + 1 < argc) {
+      md_path = argv[++i];
+    } else if (a == "--help" || a == "-h") {
+      fmt::print(
+          "usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] "
+          "[--md OUT.md] FILE.vdag[=LABEL] ...\n");
+      return 0;
+    } else if (!a.empty() && a[0] == '-') {
+      fmt::print(stderr, "voxdag_bench_render: unknown option {}\n", a);
+      return 2;
+    } else {
+      const std::size_t eq = a.find('=');
+      const std::string path = a.substr(0, eq);
+      files.emplace_back(path, eq == std::string::npos ? std::filesystem::path(path).stem().string()
+                                                       : a.substr(eq + 1));
+    }
+  }
+  if (files.empty()) {
+    fmt::print(stderr, "voxdag_bench_render: no .vdag file given (see --help)\n");
+    return 2;
+  }
+  tbb::task_arena arena(threads ? static_cast<int>(threads) : tbb::task_arena::automatic);
+  const unsigned nthreads = static_cast<unsigned>(arena.max_concurrency());
+  const std::uint32_t w = size, h = size;
+  const std::size_t npix = static_cast<std::size_t>(w) * h;
+  const auto first_png = std::filesystem::temp_directory_path() /
+                         fmt::format("voxdag_bench_render_{}.png", static_cast<long>(getpid()));
+
+  nlohmann::json out = nlohmann::json::array();
+  std::string md = fmt::format(
+      "# Ray casting: DAG caster vs Embree 3\n\n{}x{} primary rays, {} threads, medians of {} "
+      "runs; Mrays/s are wall clock.\n\n",
+      w, h, nthreads, runs);
+
+  for (const auto& [path, label] : files) {
+    // Time to first image: open the file, render the default (iso) view, write the PNG.
+    const auto t_first = Clock::now();
+    auto scene = Scene::open(path);
+    if (!scene) return fail_with(scene.error());
+    RenderSettings first;
+    first.width = w;
+    first.height = h;
+    first.threads = threads;
+    auto first_img = render(scene->dag(), scene->colors(), first);
+    if (!first_img) return fail_with(first_img.error());
+    if (auto ok = write_color_png(first_png, *first_img); !ok) return fail_with(ok.error());
+    const double first_image_s = seconds_since(t_first);
+    std::filesystem::remove(first_png);
+
+    const Dag& dag = scene->dag();
+    // Raw and vbr colors of the same DAG (re-encoded in memory when the file has another codec).
+    auto open_recoded = [&](const std::string& spec) -> Result<Scene> {
+      auto c = scene->recode(spec);
+      if (!c) return tl::unexpected(c.error());
+      return Scene::from_contents(std::move(*c));
+    };
+    std::optional<Scene> raw_scene, vbr_scene;
+    if (scene->codec() != "raw") {
+      auto s = open_recoded("raw");
+      if (!s) return fail_with(s.error());
+      raw_scene.emplace(std::move(*s));
+    }
+    if (scene->codec() != "vbr") {
+      auto s = open_recoded("vbr");
+      if (!s) return fail_with(s.error());
+      vbr_scene.emplace(std::move(*s));
+    }
+    const Scene& raw = raw_scene ? *raw_scene : *scene;
+    const Scene& vbr = vbr_scene ? *vbr_scene : *scene;
+
+    const std::vector<std::uint64_t> codes = scene->voxels().codes;
+    auto embree = build_embree(dag, codes, nthreads, arena);
+    if (!embree) {
+      fmt::print(stderr, "voxdag_bench_render: rtcNewDevice failed\n");
+      return 1;
+    }
+    const std::uint64_t nquads = embree->face_voxel.size();
+
+    nlohmann::json js{{"scene", label},
+                      {"file", path},
+                      {"resolution", dag.resolution()},
+                      {"voxels", dag.voxel_count()},
+                      {"index", dag.index_variant() == IndexVariant::kPrefix ? "prefix" : "counts"},
+                      {"mips", dag.mips()},
+                      {"width", w},
+                      {"height", h},
+                      {"threads", nthreads},
+                      {"runs", runs},
+                      {"dag_bytes", dag.byte_size()},
+                      {"raw_color_bytes", raw.colors().memory_bytes()},
+                      {"vbr_color_bytes", vbr.colors().memory_bytes()},
+                      {"embree_quads", nquads},
+                      {"embree_vertices", (embree->vertices.size() - 1) / 3},
+                      {"embree_geometry_bytes", embree->geometry_bytes()},
+                      {"embree_bvh_bytes", embree->bvh_bytes},
+                      {"embree_build_peak_bytes", embree->build_peak_bytes},
+                      {"embree_face_extraction_seconds", embree->extract_seconds},
+                      {"embree_bvh_build_seconds", embree->build_seconds},
+                      {"dag_first_image_seconds", first_image_s}};
+    const double dag_mem = static_cast<double>(dag.byte_size() + raw.colors().memory_bytes());
+    const double emb_mem = static_cast<double>(embree->geometry_bytes() + embree->bvh_bytes);
+    fmt::print(
+        "\n{}: {}^3, {} voxels, {} index{}; DAG {:.1f} MiB + colors raw {:.1f} / vbr {:.1f} MiB; "
+        "Embree {} quads: {:.1f} MiB quads+vertices + {:.1f} MiB BVH (peak {:.1f} MiB during "
+        "build), faces {:.2f} s, BVH build {:.2f} s; DAG time to first image {:.2f} s\n",
+        label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
+        dag.mips() ? "+mips" : "", mib(dag.byte_size()), mib(raw.colors().memory_bytes()),
+        mib(vbr.colors().memory_bytes()), nquads, mib(embree->geometry_bytes()),
+        mib(embree->bvh_bytes), mib(embree->build_peak_bytes), embree->extract_seconds,
+        embree->build_seconds, first_image_s);
+    md += fmt::format(
+        "## {} ({}³, {} voxels, {} index{})\n\n"
+        "| memory | MiB |\n|---|---|\n| DAG | {:.2f} |\n| colors raw | {:.2f} |\n"
+        "| colors vbr | {:.2f} |\n| DAG + raw colors | {:.2f} |\n"
+        "| Embree quads + vertices ({} quads) | {:.2f} |\n| Embree BVH | {:.2f} |\n"
+        "| Embree quads + BVH | {:.2f} |\n| Embree peak during build (BVH side) | {:.2f} |\n\n"
+        "Embree: face extraction {:.2f} s, BVH build {:.2f} s. DAG time to first image (open, "
+        "render iso, PNG written): {:.2f} s.\n\n",
+        label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
+        dag.mips() ? " + mips" : "", mib(dag.byte_size()), mib(raw.colors().memory_bytes()),
+        mib(vbr.colors().memory_bytes()), mib(dag_mem), nquads, mib(embree->geometry_bytes()),
+        mib(embree->bvh_bytes), mib(emb_mem), mib(embree->build_peak_bytes),
+        embree->extract_seconds, embree->build_seconds, first_image_s);
+
+    const char* head =
+        "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7}\n";
+    fmt::print(fmt::runtime(head), "view", "hit%", "DAG", "E-1", "E-8", "E-16", "DAG/E1",
+               "DAG/Ebst", "agree%", "rnd-raw", "rnd-vbr", "vbr+%", "rnd-lod");
+    md +=
+        "| view | hit % | DAG trace | Embree 1 | Embree 8 | Embree 16 | DAG / Embree 1 | DAG / "
+        "best Embree | same voxel % | same hit/miss % | render raw | render vbr | vbr over raw | "
+        "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+
+    nlohmann::json jviews = nlohmann::json::array();
+    for (const View& view : make_views(dag, size)) {
+      std::vector<Ray> rays(npix);
+      FloatRays frays;
+      frays.org.resize(3 * npix);
+      frays.dir.resize(3 * npix);
+      for (std::uint32_t py = 0; py < h; ++py) {
+        for (std::uint32_t px = 0; px < w; ++px) {
+          const std::size_t i = static_cast<std::size_t>(py) * w + px;
+          rays[i] = camera_ray(view.camera, w, h, px, py);
+          for (int a = 0; a < 3; ++a) {
+            frays.org[3 * i + a] = static_cast<float>(rays[i].origin[a]);
+            frays.dir[3 * i + a] = static_cast<float>(rays[i].dir[a]);
+          }
+        }
+      }
+      std::vector<RayHit> dhits(npix);
+      EmbreeHits e1{std::vector<std::uint32_t>(npix), std::vector<float>(npix)}, e8 = e1, e16 = e1;
+      RenderSettings rs;
+      rs.width = w;
+      rs.height = h;
+      rs.camera = view.camera;
+      rs.threads = threads;
+      RenderSettings lod = rs;
+      lod.lod_pixels = 1;
+      std::vector<double> t_dag, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod;
+      for (int r = 0; r < runs; ++r) {
+        t_dag.push_back(dag_trace_any(dag, rays, w, h, arena, dhits));
+        t_e1.push_back(embree_trace1(*embree, frays, w, h, arena, e1));
+        t_e8.push_back(embree_trace_packets<8>(*embree, frays, w, h, arena, e8));
+        t_e16.push_back(embree_trace_packets<16>(*embree, frays, w, h, arena, e16));
+        auto a = render(raw.dag(), raw.colors(), rs);
+        if (!a) return fail_with(a.error());
+        t_raw.push_back(a->seconds);
+        auto b = render(vbr.dag(), vbr.colors(), rs);
+        if (!b) return fail_with(b.error());
+        t_vbr.push_back(b->seconds);
+        if (dag.mips()) {
+          auto c = render(raw.dag(), raw.colors(), lod);
+          if (!c) return fail_with(c.error());
+          t_lod.push_back(c->seconds);
+        }
+      }
+      std::uint64_t hits = 0;
+      for (const RayHit& x : dhits) hits += x.hit;
+      const Agreement ag = compare(dag, dhits, *embree, e1);
+      const Agreement ag8 = compare(dag, dhits, *embree, e8);
+      const Agreement ag16 = compare(dag, dhits, *embree, e16);
+      const double mr = static_cast<double>(npix) / 1e6;
+      auto rate = [&](const std::vector<double>& t) { return t.empty() ? 0.0 : mr / median(t); };
+      const double dag_r = rate(t_dag), e1_r = rate(t_e1), e8_r = rate(t_e8), e16_r = rate(t_e16),
+                   raw_r = rate(t_raw), vbr_r = rate(t_vbr), lod_r = rate(t_lod);
+      const double best = std::max({e1_r, e8_r, e16_r});
+      const double vbr_over = median(t_vbr) / median(t_raw) - 1;
+      const double hit_pct = 100.0 * static_cast<double>(hits) / static_cast<double>(npix);
+      fmt::print(
+          "{:<6} {:>5.1f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} "
+          "{:>7.2f} {:>6.1f} {:>7}\n",
+          view.name, hit_pct, dag_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best, 100 * ag.voxel,
+          raw_r, vbr_r, 100 * vbr_over,
+          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
+      md += fmt::format(
+          "| {} | {:.1f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | "
+          "{:.2f} | {:.2f} | {:+.1f}% | {} |\n",
+          view.name, hit_pct, dag_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best, 100 * ag.voxel,
+          100 * ag.hit_miss, raw_r, vbr_r, 100 * vbr_over,
+          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
+      jviews.push_back({{"view", view.name},
+                        {"camera", camera_string(view.camera)},
+                        {"hit_share", hit_pct / 100},
+                        {"dag_trace_mrays", dag_r},
+                        {"embree1_mrays", e1_r},
+                        {"embree8_mrays", e8_r},
+                        {"embree16_mrays", e16_r},
+                        {"dag_over_embree1", dag_r / e1_r},
+                        {"dag_over_best_embree", dag_r / best},
+                        {"agree_voxel_embree1", ag.voxel},
+                        {"agree_hit_embree1", ag.hit_miss},
+                        {"agree_voxel_embree8", ag8.voxel},
+                        {"agree_voxel_embree16", ag16.voxel},
+                        {"render_raw_mrays", raw_r},
+                        {"render_vbr_mrays", vbr_r},
+                        {"vbr_over_raw", vbr_over},
+                        {"render_lod1_mrays", dag.mips() ? nlohmann::json(lod_r) : nullptr},
+                        {"seconds",
+                         {{"dag", t_dag},
+                          {"embree1", t_e1},
+                          {"embree8", t_e8},
+                          {"embree16", t_e16},
+                          {"render_raw", t_raw},
+                          {"render_vbr", t_vbr},
+                          {"render_lod1", t_lod}}}});
+    }
+    js["views"] = jviews;
+    out.push_back(js);
+    md += "\nMrays/s. Cameras (`--camera` of `voxdag render`, fov 50):\n\n";
+    for (const auto& v : jviews) {
+      md +=
+          fmt::format("- {}: `{}`\n", v["view"].get<std::string>(), v["camera"].get<std::string>());
+    }
+    md += "\n";
+  }
+  auto write_text = [](const std::string& p, const std::string& text) -> bool {
+    auto ok = write_file_atomic(
+        p, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    if (!ok) {
+      fmt::print(stderr, "voxdag_bench_render: {}\n", ok.error().to_string());
+      return false;
+    }
+    fmt::print("wrote {}\n", p);
+    return true;
+  };
+  if (!json_path.empty() && !write_text(json_path, out.dump(2) + "\n")) return 1;
+  if (!md_path.empty() && !write_text(md_path, md)) return 1;
+  return 0;
+}
