@@ -19,8 +19,9 @@ static_assert(sizeof(Rgb8) == 3);
 float srgb_to_linear(std::uint8_t v);
 
 // Nearest 8-bit sRGB component of a linear-light value; inputs are clamped to [0, 1] (NaN gives
-// 0). Exactly the rounded IEC 61966-2-1 encoding, computed without pow: a binary search over
-// the 255 thresholds where the result changes (found once, at static initialization).
+// 0). Exactly the rounded IEC 61966-2-1 encoding, computed without pow: a bucket table gives
+// the code near v, then the thresholds where the result changes (found once, on first use)
+// settle it.
 std::uint8_t linear_to_srgb(float v);
 
 // Accumulates colors in linear light; mean() converts back to sRGB. Sums are in double, so

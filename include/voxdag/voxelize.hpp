@@ -15,13 +15,24 @@
 // of their colors at their points nearest to the voxel center. Several triangles in one voxel:
 // their colors are averaged weighted by their (sampled) areas inside it. Zero-area triangles
 // produce nothing. See docs/voxelize.md.
+//
+// Streaming: the grid is cut into cubic sub-volumes ("chunks", 64³ cells by default). Each
+// triangle is binned to the chunks whose box it overlaps; each chunk is voxelized by one thread
+// into dense per-cell accumulators, several chunks at once, and the chunks are handed out in
+// Morton order of their positions. Since a chunk is an aligned cube, its voxels' Morton codes
+// form one contiguous run, so the concatenation of the chunks is the sorted voxel list. Every
+// cell sums its samples in the same order whatever the chunk size or thread count, so the
+// result is bit-identical for all of them. Memory: the bin list (8 bytes per triangle/chunk
+// pair), 24 bytes per chunk cell per worker, and the chunks in flight (2 per worker).
 // Thread safety: reentrant; one call uses up to `threads` TBB worker threads.
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
+#include <span>
 
 #include "voxdag/error.hpp"
 #include "voxdag/mesh.hpp"
@@ -40,23 +51,54 @@ struct VoxelizeSettings {
   std::uint32_t resolution = 256;     // cells per axis: a power of two in [4, 65536]
   std::optional<VoxelBounds> bounds;  // default: the mesh's bounding cube (see mesh_bounding_cube)
   std::uint32_t threads = 0;          // worker threads; 0 = all cores
-  ProgressFn progress;                // stage "voxelize" (triangles done / total), then "merge"
-  // Upper bound on (triangle, voxel) pairs, which is what memory is proportional to (32 bytes
-  // each); kTooLarge when exceeded. The default allows about 8 GiB.
-  std::uint64_t max_pairs = 1ull << 28;
+  // Chunk edge in cells: a power of two in [4, 128], at most the resolution, with at most 1024
+  // chunks per axis; 0 = min(resolution, 64). Does not change the result.
+  std::uint32_t chunk_size = 0;
+  // Stage "bin" (triangles binned, reported once done), then "voxelize" (triangle/chunk pairs
+  // done / total), reported from one thread at a time.
+  ProgressFn progress;
+  // voxelize() only: the most voxels it collects in memory (11 bytes each); kTooLarge beyond.
+  std::uint64_t max_voxels = 1ull << 32;
+};
+
+// The voxels of one chunk, handed to a ChunkSink: Morton codes (of the whole grid) increasing,
+// one color each. The spans are valid during the call only.
+struct VoxelChunk {
+  std::uint64_t chunk_code = 0;  // Morton code of the chunk in the grid of chunks
+  std::uint32_t chunk_size = 0;  // its edge in cells
+  std::span<const std::uint64_t> codes;
+  std::span<const Rgb8> colors;
+};
+
+// Receives the chunks in Morton order, one call at a time (from any thread). An error stops the
+// voxelization and is returned by voxelize_stream.
+using ChunkSink = std::function<Result<void>(const VoxelChunk&)>;
+
+struct VoxelizeStats {
+  std::uint32_t levels = 0;              // log2(resolution), at least kMinLevels
+  std::uint64_t voxels = 0;              // handed to the sink
+  std::uint64_t chunks = 0;              // non-empty chunks handed to the sink
+  std::uint64_t triangle_chunk_pairs = 0;
+  double bin_seconds = 0, voxelize_seconds = 0;
 };
 
 // The default grid cube of a mesh: min corner of its bounds, size = largest extent (1 when the
 // mesh is a single point). kEmpty for a mesh without triangles. O(triangles).
 Result<VoxelBounds> mesh_bounding_cube(const Mesh& mesh);
 
-// Voxelizes `mesh` into a normalized VoxelSet with levels = log2(resolution). Parts of the mesh
-// outside the bounds are dropped. Errors: kInvalidArgument for a bad resolution or bounds
-// (size not finite and positive); whatever Mesh::validate() reports; kTooLarge past max_pairs;
-// kInterrupted when progress returns false; kEmpty when no voxel results (e.g. all triangles
-// outside the bounds or of zero area).
-// Cost: O(covered voxels + samples), samples ≈ 4 × (triangle area in voxels²) + 1 per triangle;
-// memory O(triangle/voxel pairs) plus the mip chains (4/3 of the textures); no dense grids.
+// Voxelizes `mesh` chunk by chunk into `sink` (see the streaming note above). Parts of the mesh
+// outside the bounds are dropped. Errors: kInvalidArgument for a bad resolution, chunk size or
+// bounds (size not finite and positive); whatever Mesh::validate() reports; kInterrupted when
+// progress returns false; kEmpty when no voxel results (e.g. all triangles outside the bounds
+// or of zero area); the sink's error.
+// Cost: O(covered voxels + samples + triangle/chunk pairs), samples ≈ 4 × (triangle area in
+// voxels²) + 1 per triangle; memory as in the note above plus the mip chains (4/3 of the
+// textures).
+Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& settings,
+                                      const ChunkSink& sink);
+
+// voxelize_stream() collected into a normalized VoxelSet with levels = log2(resolution) (at
+// least kMinLevels). Same errors, and kTooLarge past settings.max_voxels.
 Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings);
 
 // load_mesh(path) then voxelize(). Same errors as both.

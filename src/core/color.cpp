@@ -28,7 +28,7 @@ std::uint8_t linear_to_srgb_exact(float v) {
   return static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
 }
 
-// kThreshold[k - 1] is the smallest positive float whose exact encoding is k or more, found by
+// t[k - 1] is the smallest positive float whose exact encoding is k or more, found by
 // bisection over the bit patterns of the floats in (0, 1] (ordered like the integers). Since
 // the encoding is monotonic, counting the thresholds <= v gives exactly linear_to_srgb_exact(v).
 std::array<float, 255> make_thresholds() {
@@ -49,7 +49,26 @@ std::array<float, 255> make_thresholds() {
   return t;
 }
 
-const std::array<float, 255> kThreshold = make_thresholds();
+// The thresholds and, per bucket [i, i + 1) / kBuckets of (0, 1), the code of its lower end:
+// the answer is that code plus the thresholds in the bucket (at most one or two).
+constexpr int kBuckets = 8192;
+struct EncodeTable {
+  std::array<float, 255> threshold = make_thresholds();
+  std::array<std::uint8_t, kBuckets + 1> bucket{};
+  EncodeTable() {
+    for (int i = 0; i <= kBuckets; ++i) {
+      const float v = static_cast<float>(i) / kBuckets;
+      bucket[i] = static_cast<std::uint8_t>(
+          std::upper_bound(threshold.begin(), threshold.end(), v) - threshold.begin());
+    }
+  }
+};
+
+// Built on first use: other files' static initializers may already encode colors.
+const EncodeTable& encode_table() {
+  static const EncodeTable t;
+  return t;
+}
 
 }  // namespace
 
@@ -59,8 +78,11 @@ float srgb_to_linear(std::uint8_t v) {
 
 std::uint8_t linear_to_srgb(float v) {
   if (!(v > 0)) return 0;  // also NaN
-  return static_cast<std::uint8_t>(std::upper_bound(kThreshold.begin(), kThreshold.end(), v) -
-                                   kThreshold.begin());
+  if (v >= 1) return 255;
+  const EncodeTable& t = encode_table();
+  unsigned k = t.bucket[static_cast<int>(v * kBuckets)];
+  while (k < 255 && v >= t.threshold[k]) ++k;
+  return static_cast<std::uint8_t>(k);
 }
 
 Rgb8 LinearAccumulator::mean() const {

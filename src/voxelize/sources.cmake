@@ -3,6 +3,7 @@ find_package(assimp REQUIRED)
 target_sources(voxdag PRIVATE
   src/voxelize/image_decode.cpp
   src/voxelize/mesh_load.cpp
+  src/voxelize/texture.cpp
   src/voxelize/triangle_box.cpp
   src/voxelize/voxelize.cpp)
 target_link_libraries(voxdag PRIVATE assimp::assimp)

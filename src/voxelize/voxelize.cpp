@@ -1,29 +1,37 @@
-// Surface voxelization: per-triangle voxel enumeration (SAT), colour sampling, parallel merge.
+// Surface voxelization streamed by sub-volume: the triangles are binned to the cubic sub-volumes
+// ("chunks") they touch; each chunk is voxelized on one thread into dense per-cell accumulators
+// (SAT enumeration of the covered cells, area samples of the color), several chunks at a time,
+// and the chunks are handed to the caller in Morton order.
 #include "voxdag/voxelize.hpp"
 
 #include <algorithm>
-#include <atomic>
+#include <bit>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <string>
 
 #include <fmt/format.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 #include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
-#include <tsl/robin_map.h>
 
 #include "voxdag/color.hpp"
 #include "voxdag/morton.hpp"
+#include "voxelize/texture.hpp"
 #include "voxelize/vec3.hpp"
 
 namespace voxdag {
 namespace {
 
 using namespace vec3;
+using texture::MipChain;
 
 // Cells are half-open [i, i + 1): the test box of cell i is shifted down by kShift so that a
 // triangle lying exactly on a grid plane belongs to the cell above it only. The last cell of
@@ -33,129 +41,12 @@ constexpr double kShift = 1e-7;
 constexpr double kMargin = 1e-6;
 // Spacing of the sample grid, in cells (below the voxel size even on a 45° slope).
 constexpr double kSpacing = 0.5;
-
-// ---------------------------------------------------------------- textures
-
-struct Level {
-  std::uint32_t w = 0, h = 0;
-  const std::uint8_t* rgba = nullptr;
-  std::vector<std::uint8_t> storage;  // levels >= 1 own their texels
-};
-
-struct MipChain {
-  std::vector<Level> levels;
-};
-
-float g_lin[256];  // sRGB byte -> linear, filled once (thread-safe static init below)
-
-void init_tables() {
-  static const bool done = [] {
-    for (int i = 0; i < 256; ++i) g_lin[i] = srgb_to_linear(static_cast<std::uint8_t>(i));
-    return true;
-  }();
-  (void)done;
-}
-
-// Box-filtered chain down to 1×1, averaged in linear light (alpha linearly). Odd sizes clamp
-// the 2×2 footprint at the last row/column.
-MipChain build_mips(const Image& img) {
-  MipChain chain;
-  Level base;
-  base.w = img.width;
-  base.h = img.height;
-  base.rgba = img.rgba.data();
-  chain.levels.push_back(std::move(base));
-  while (chain.levels.back().w > 1 || chain.levels.back().h > 1) {
-    const Level& src = chain.levels.back();
-    Level dst;
-    dst.w = std::max(1u, src.w / 2);
-    dst.h = std::max(1u, src.h / 2);
-    dst.storage.resize(std::size_t{dst.w} * dst.h * 4);
-    for (std::uint32_t y = 0; y < dst.h; ++y) {
-      const std::uint32_t y0 = std::min(2 * y, src.h - 1), y1 = std::min(2 * y + 1, src.h - 1);
-      for (std::uint32_t x = 0; x < dst.w; ++x) {
-        const std::uint32_t x0 = std::min(2 * x, src.w - 1), x1 = std::min(2 * x + 1, src.w - 1);
-        const std::uint8_t* t[4] = {src.rgba + (std::size_t{y0} * src.w + x0) * 4,
-                                    src.rgba + (std::size_t{y0} * src.w + x1) * 4,
-                                    src.rgba + (std::size_t{y1} * src.w + x0) * 4,
-                                    src.rgba + (std::size_t{y1} * src.w + x1) * 4};
-        std::uint8_t* o = dst.storage.data() + (std::size_t{y} * dst.w + x) * 4;
-        for (int c = 0; c < 3; ++c) {
-          const float s = g_lin[t[0][c]] + g_lin[t[1][c]] + g_lin[t[2][c]] + g_lin[t[3][c]];
-          o[c] = linear_to_srgb(0.25f * s);
-        }
-        o[3] = static_cast<std::uint8_t>((t[0][3] + t[1][3] + t[2][3] + t[3][3] + 2) / 4);
-      }
-    }
-    dst.rgba = dst.storage.data();
-    chain.levels.push_back(std::move(dst));
-  }
-  return chain;
-}
-
-// Brings a coordinate into a small range with the same wrapped result, so that integer
-// conversions below cannot overflow whatever the mesh's texture coordinates are.
-float reduce(float u, WrapMode m) {
-  switch (m) {
-    case WrapMode::kRepeat:
-      return u - std::floor(u);
-    case WrapMode::kMirror:
-      return u - 2.0f * std::floor(0.5f * u);
-    case WrapMode::kClamp:
-    default:
-      return std::clamp(u, -1.0f, 2.0f);
-  }
-}
-
-int wrap(int i, int n, WrapMode m) {
-  switch (m) {
-    case WrapMode::kRepeat:
-      return ((i % n) + n) % n;
-    case WrapMode::kMirror: {
-      const int p = ((i % (2 * n)) + 2 * n) % (2 * n);
-      return p < n ? p : 2 * n - 1 - p;
-    }
-    case WrapMode::kClamp:
-    default:
-      return std::clamp(i, 0, n - 1);
-  }
-}
-
-// Bilinear fetch of linear RGB at one level; u, v already reduced.
-void bilinear(const Level& l, WrapMode wu, WrapMode wv, float u, float v, float out[3]) {
-  const float x = u * static_cast<float>(l.w) - 0.5f, y = v * static_cast<float>(l.h) - 0.5f;
-  const float fx0 = std::floor(x), fy0 = std::floor(y);
-  const float fx = x - fx0, fy = y - fy0;
-  const int n = static_cast<int>(l.w), m = static_cast<int>(l.h);
-  const int x0 = wrap(static_cast<int>(fx0), n, wu), x1 = wrap(static_cast<int>(fx0) + 1, n, wu);
-  const int y0 = wrap(static_cast<int>(fy0), m, wv), y1 = wrap(static_cast<int>(fy0) + 1, m, wv);
-  const std::uint8_t* a = l.rgba + (std::size_t(y0) * l.w + x0) * 4;
-  const std::uint8_t* b = l.rgba + (std::size_t(y0) * l.w + x1) * 4;
-  const std::uint8_t* c = l.rgba + (std::size_t(y1) * l.w + x0) * 4;
-  const std::uint8_t* d = l.rgba + (std::size_t(y1) * l.w + x1) * 4;
-  const float wa = (1 - fx) * (1 - fy), wb = fx * (1 - fy), wc = (1 - fx) * fy, wd = fx * fy;
-  for (int k = 0; k < 3; ++k) {
-    out[k] = wa * g_lin[a[k]] + wb * g_lin[b[k]] + wc * g_lin[c[k]] + wd * g_lin[d[k]];
-  }
-}
-
-// Trilinear fetch: bilinear at the two levels around `lod`, blended.
-void fetch(const MipChain& chain, WrapMode wu, WrapMode wv, float u, float v, float lod,
-           float out[3]) {
-  u = reduce(u, wu);
-  v = reduce(v, wv);
-  const int top = static_cast<int>(chain.levels.size()) - 1;
-  lod = std::clamp(lod, 0.0f, static_cast<float>(top));
-  const int l0 = static_cast<int>(lod);
-  const int l1 = std::min(l0 + 1, top);
-  const float f = lod - static_cast<float>(l0);
-  bilinear(chain.levels[l0], wu, wv, u, v, out);
-  if (f > 1e-3f && l1 != l0) {
-    float o1[3];
-    bilinear(chain.levels[l1], wu, wv, u, v, o1);
-    for (int k = 0; k < 3; ++k) out[k] = (1 - f) * out[k] + f * o1[k];
-  }
-}
+// Default and largest chunk edge in cells. A worker holds 24 bytes per cell of its chunk:
+// 6 MiB at 64³, which stays in the caches while the chunk's triangles are drawn into it.
+constexpr std::uint32_t kDefaultChunk = 64;
+constexpr std::uint32_t kMaxChunk = 128;
+// Chunk codes take the upper 32 bits of a bin key, triangle indices the lower 32.
+constexpr std::uint32_t kMaxChunksPerAxis = 1024;
 
 // ---------------------------------------------------------------- geometry helpers
 
@@ -190,73 +81,129 @@ std::array<double, 2> closest_point_bary(const V3& p, const V3& a, const V3& b, 
   return {vb * denom, vc * denom};
 }
 
-// ---------------------------------------------------------------- the voxelizer
+// Index of the largest component of |n|.
+int dominant_axis(const V3& n) {
+  int k = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(n[a]) > std::abs(n[k])) k = a;
+  return k;
+}
 
-struct Pair {
-  std::uint64_t code;
-  std::uint32_t tri;
-  float weight;   // area of the triangle inside the voxel, in voxel units²
-  float r, g, b;  // mean linear color of that piece
-};
+// Cells whose (shifted) box can meet the coordinate range [mn, mx], with a margin for rounding;
+// the SAT decides.
+std::int64_t cell_lo(double mn, double nmax) {
+  return static_cast<std::int64_t>(
+      std::ceil(std::clamp(mn, -2.0, nmax + 2) + kShift - 1 - kMargin));
+}
+std::int64_t cell_hi(double mx, double nmax) {
+  return static_cast<std::int64_t>(std::floor(std::clamp(mx, -2.0, nmax + 2) + kShift + kMargin));
+}
+
+// ---------------------------------------------------------------- the chunk voxelizer
 
 struct Context {
   const Mesh* mesh = nullptr;
   std::vector<MipChain> mips;
   std::uint32_t n = 0;  // resolution
   V3 origin{};
-  double scale = 1;  // grid cells per world unit
-  std::uint64_t max_pairs = 0;
-  mutable std::atomic<bool> overflow{false};  // set when a thread exceeded max_pairs
-};
+  double scale = 1;         // grid cells per world unit
+  std::uint32_t chunk = 0;  // chunk edge in cells
+  std::uint32_t chunk_bits = 0;
 
-struct LocalVoxel {
-  std::uint64_t code;
-  std::uint32_t x, y, z;
-  double w = 0, r = 0, g = 0, b = 0;
-};
-
-// Morton codes of one surface share their low bits in long runs; std::hash is the identity, so
-// the codes are mixed (the murmur3 finalizer) before robin_map takes the low bits.
-struct CodeHash {
-  std::size_t operator()(std::uint64_t k) const {
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdULL;
-    k ^= k >> 33;
-    k *= 0xc4ceb9fe1a85ec53ULL;
-    k ^= k >> 33;
-    return static_cast<std::size_t>(k);
+  // Grid-space corners of triangle i; false when it has zero area (NaN-safe) or lies outside
+  // the grid.
+  bool grid_triangle(std::uint32_t i, V3 q[3]) const {
+    const MeshTriangle& t = mesh->triangles[i];
+    for (int c = 0; c < 3; ++c)
+      for (int a = 0; a < 3; ++a) q[c][a] = (static_cast<double>(t.p[c][a]) - origin[a]) * scale;
+    const double area = 0.5 * length(cross(sub(q[1], q[0]), sub(q[2], q[0])));
+    if (!(area > 1e-14)) return false;
+    const double nmax = static_cast<double>(n);
+    for (int a = 0; a < 3; ++a) {
+      const double mn = std::min({q[0][a], q[1][a], q[2][a]});
+      const double mx = std::max({q[0][a], q[1][a], q[2][a]});
+      if (mx < -kShift || mn > nmax + kShift) return false;
+    }
+    return true;
   }
 };
 
-// Scratch space reused across the triangles one thread processes.
-struct Scratch {
-  std::vector<LocalVoxel> voxels;
-  tsl::robin_map<std::uint64_t, std::uint32_t, CodeHash> index;
-  std::vector<Pair> out;
+// The voxels of one chunk, in Morton order.
+struct ChunkOutput {
+  std::uint64_t chunk_code = 0;
+  std::size_t first_key = 0, last_key = 0;  // its range of bin keys
+  std::vector<std::uint64_t> codes;
+  std::vector<Rgb8> colors;
 };
 
-class TriangleVoxelizer {
+// Voxelizes chunks, one at a time, on the thread that owns it. Per cell of the chunk (local
+// Morton index): the summed sample weight and weighted linear color, a mark saying which
+// triangle last enumerated (even) or sampled (odd) it, and an occupancy bit.
+class ChunkVoxelizer {
  public:
-  TriangleVoxelizer(const Context& ctx, Scratch& s) : ctx_(ctx), s_(s) {}
-  void run(std::uint32_t tri_index);
+  explicit ChunkVoxelizer(const Context& ctx)
+      : ctx_(ctx),
+        acc_(std::size_t{1} << 3 * ctx.chunk_bits),
+        mark_(acc_.size(), 0),
+        occ_((acc_.size() + 63) / 64, 0) {}
+
+  // Voxelizes the chunk `out.chunk_code` from the triangles of `keys` (low 32 bits) into
+  // out.codes / out.colors. Deterministic: triangles in key order, samples in grid order.
+  void run(std::span<const std::uint64_t> keys, ChunkOutput& out);
 
  private:
+  struct Acc {
+    float w = 0, r = 0, g = 0, b = 0;
+  };
+
+  bool setup(std::uint32_t tri);
   void color_at(double b1, double b2, float out[3]) const;
   void enumerate();
-  std::int64_t find(std::uint64_t code);
-  double sample();
+  template <class F>
+  std::uint64_t for_each_sample(const double lo[3], const double hi[3], F&& f) const;
+  void sample();
+  std::uint32_t local_index(const std::int64_t cell[3]) const {
+    return static_cast<std::uint32_t>(
+        morton_encode3(static_cast<std::uint32_t>(cell[0] - base_[0]),
+                       static_cast<std::uint32_t>(cell[1] - base_[1]),
+                       static_cast<std::uint32_t>(cell[2] - base_[2])));
+  }
+  void next_stamp() {
+    if (stamp_ >= 0x7FFFFFFEu) {  // marks would wrap: start over
+      std::fill(mark_.begin(), mark_.end(), 0u);
+      stamp_ = 0;
+    }
+    ++stamp_;
+  }
 
   const Context& ctx_;
-  Scratch& s_;
+  std::vector<Acc> acc_;
+  std::vector<std::uint32_t> mark_;
+  std::vector<std::uint64_t> occ_;
+  std::vector<std::uint32_t> cells_;  // cells the current triangle covers (local indices)
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> missing_;  // (cell, triangle) unsampled
+  std::uint32_t stamp_ = 0;            // marks 2·stamp (enumerated) and 2·stamp + 1 (sampled)
+  std::int64_t base_[3]{}, top_[3]{};  // the chunk's cells: base_ .. top_ inclusive
+
+  // The current triangle.
+  std::uint32_t tri_ = 0;
   const MeshTriangle* t_ = nullptr;
   const Material* mat_ = nullptr;
   const MipChain* chain_ = nullptr;
   V3 q_[3]{};
   float lod_ = 0;
-  bool use_map_ = false;
 };
 
-void TriangleVoxelizer::color_at(double b1, double b2, float out[3]) const {
+bool ChunkVoxelizer::setup(std::uint32_t tri) {
+  const Mesh& mesh = *ctx_.mesh;
+  tri_ = tri;
+  t_ = &mesh.triangles[tri];
+  mat_ = &mesh.materials[t_->material];
+  chain_ = mat_->texture >= 0 ? &ctx_.mips[static_cast<std::size_t>(mat_->texture)] : nullptr;
+  return ctx_.grid_triangle(tri, q_);
+}
+
+void ChunkVoxelizer::color_at(double b1, double b2, float out[3]) const {
   const float w1 = static_cast<float>(b1), w2 = static_cast<float>(b2), w0 = 1.0f - w1 - w2;
   const auto& c = t_->color;
   for (int k = 0; k < 3; ++k) {
@@ -267,45 +214,26 @@ void TriangleVoxelizer::color_at(double b1, double b2, float out[3]) const {
     const float u = w0 * uv[0][0] + w1 * uv[1][0] + w2 * uv[2][0];
     const float v = w0 * uv[0][1] + w1 * uv[1][1] + w2 * uv[2][1];
     float tex[3];
-    fetch(*chain_, mat_->wrap_u, mat_->wrap_v, u, v, lod_, tex);
+    texture::fetch(*chain_, mat_->wrap_u, mat_->wrap_v, u, v, lod_, tex);
     for (int k = 0; k < 3; ++k) out[k] *= tex[k];
   }
 }
 
-std::int64_t TriangleVoxelizer::find(std::uint64_t code) {
-  if (use_map_) {
-    auto it = s_.index.find(code);
-    return it == s_.index.end() ? -1 : it->second;
-  }
-  for (std::size_t i = 0; i < s_.voxels.size(); ++i)
-    if (s_.voxels[i].code == code) return static_cast<std::int64_t>(i);
-  return -1;
-}
-
-// Collects the cells the triangle overlaps into s_.voxels: over the columns along the normal's
-// dominant axis k, for each strip of the first other axis the range of the second that the
-// projected triangle covers, then the plane's range along k, each candidate checked by SAT.
-void TriangleVoxelizer::enumerate() {
+// Marks the cells of the chunk that the triangle overlaps and lists them in cells_: over the
+// columns along the normal's dominant axis k, for each strip of the first other axis the range
+// of the second that the projected triangle covers, then the plane's range along k, each
+// candidate checked by SAT.
+void ChunkVoxelizer::enumerate() {
   const double nmax = static_cast<double>(ctx_.n);
   const std::int64_t last = static_cast<std::int64_t>(ctx_.n) - 1;
   const V3 nrm = cross(sub(q_[1], q_[0]), sub(q_[2], q_[0]));
-  int k = 0;
-  for (int a = 1; a < 3; ++a)
-    if (std::abs(nrm[a]) > std::abs(nrm[k])) k = a;
+  const int k = dominant_axis(nrm);
   const int u = (k + 1) % 3, v = (k + 2) % 3;
-  // Cells whose (shifted) box can meet the coordinate range [mn, mx], with a margin for
-  // rounding; the SAT decides.
-  auto cell_lo = [&](double mn) {
-    return static_cast<std::int64_t>(
-        std::ceil(std::clamp(mn, -2.0, nmax + 2) + kShift - 1 - kMargin));
-  };
-  auto cell_hi = [&](double mx) {
-    return static_cast<std::int64_t>(std::floor(std::clamp(mx, -2.0, nmax + 2) + kShift + kMargin));
-  };
   std::int64_t lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
-    lo[a] = std::max<std::int64_t>(0, cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]})));
-    hi[a] = std::min<std::int64_t>(last, cell_hi(std::max({q_[0][a], q_[1][a], q_[2][a]})));
+    lo[a] = std::max(base_[a], cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    hi[a] = std::min(top_[a], cell_hi(std::max({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    if (lo[a] > hi[a]) return;
   }
   const double d = dot(nrm, q_[0]);
   auto cell_box = [&](std::int64_t i, double& c, double& h) {
@@ -315,6 +243,7 @@ void TriangleVoxelizer::enumerate() {
     h = 0.5 * (b - a);
   };
   const std::array<std::array<double, 3>, 3> tri = {q_[0], q_[1], q_[2]};
+  const std::uint32_t enumerated = 2 * stamp_;
   for (std::int64_t iu = lo[u]; iu <= hi[u]; ++iu) {
     // Range of v over the triangle within the strip u in [iu, iu + 1].
     const double s0 = static_cast<double>(iu) - kShift - kMargin;
@@ -339,15 +268,17 @@ void TriangleVoxelizer::enumerate() {
       vmax = std::max({vmax, va, vb});
     }
     if (vmin > vmax) continue;
-    // Also only where the plane is inside the grid along k: for fixed u the plane's k
-    // coordinate is linear in v, so the v values with k in [-1, N+1] over the strip are the hull
-    // of the intervals at its two edges. Keeps a huge triangle crossing a corner of the grid
-    // from visiting every column of its projection.
+    // Also only where the plane is inside the chunk along k (with one cell of slack): for fixed
+    // u the plane's k coordinate is linear in v, so the v values with k in range over the strip
+    // are the hull of the intervals at its two edges. Keeps a huge triangle crossing a corner of
+    // the chunk from visiting every column of its projection.
     if (nrm[v] != 0) {
+      const double k0 = static_cast<double>(base_[k]) - 1;
+      const double k1 = static_cast<double>(top_[k]) + 2;
       double wlo = std::numeric_limits<double>::infinity(), whi = -wlo;
       for (const double uu : {s0, s1}) {
         const double c = d - nrm[u] * uu;
-        const double a = (c - nrm[k] * (nmax + 1)) / nrm[v], b = (c + nrm[k]) / nrm[v];
+        const double a = (c - nrm[k] * k1) / nrm[v], b = (c - nrm[k] * k0) / nrm[v];
         wlo = std::min({wlo, a, b});
         whi = std::max({whi, a, b});
       }
@@ -355,8 +286,8 @@ void TriangleVoxelizer::enumerate() {
       vmax = std::min(vmax, whi);
       if (vmin > vmax) continue;
     }
-    const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin));
-    const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax));
+    const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin, nmax));
+    const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax, nmax));
     for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
       // Plane's range along k over the column's four corners.
       double wmin = std::numeric_limits<double>::infinity(), wmax = -wmin;
@@ -368,8 +299,8 @@ void TriangleVoxelizer::enumerate() {
           wmax = std::max(wmax, w);
         }
       }
-      const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin));
-      const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax));
+      const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
+      const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
       for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
         std::int64_t cell[3];
         cell[u] = iu;
@@ -378,35 +309,82 @@ void TriangleVoxelizer::enumerate() {
         std::array<double, 3> c, h;
         for (int a = 0; a < 3; ++a) cell_box(cell[a], c[a], h[a]);
         if (!triangle_box_overlap(c, h, tri)) continue;
-        LocalVoxel lv;
-        lv.x = static_cast<std::uint32_t>(cell[0]);
-        lv.y = static_cast<std::uint32_t>(cell[1]);
-        lv.z = static_cast<std::uint32_t>(cell[2]);
-        lv.code = morton_encode3(lv.x, lv.y, lv.z);
-        s_.voxels.push_back(lv);
-        if (s_.voxels.size() + s_.out.size() > ctx_.max_pairs) {
-          ctx_.overflow.store(true, std::memory_order_relaxed);
-          return;
-        }
+        const std::uint32_t idx = local_index(cell);
+        mark_[idx] = enumerated;
+        occ_[idx >> 6] |= 1ull << (idx & 63);
+        cells_.push_back(idx);
       }
     }
   }
 }
 
-// Samples the triangle on the grid of spacing kSpacing (in cells) of the plane perpendicular to
-// its normal's dominant axis: every grid point inside the projected triangle (and inside the
-// grid) is lifted onto the triangle; each stands for the same area, spacing² / |cos|, where
-// cos is the normal's dominant component. Points of neighbouring triangles never coincide, so
-// the samples are an even, shape-independent partition of the surface. A triangle holding no grid
-// point gets its centroid as one sample of its full area. Returns the weight of one sample.
-double TriangleVoxelizer::sample() {
+// Calls f(b1, b2) for every sample of the triangle whose projection lies in [lo, hi] on the two
+// axes other than the normal's dominant axis k, and whose plane point lies in [lo - 1, hi + 1]
+// on k; returns how many there were, stopping early when f returns false. The samples are the
+// points of the grid of spacing kSpacing (in cells) of the plane perpendicular to k that fall
+// inside the projected triangle, lifted onto it: they do not depend on the range, so the
+// samples of a chunk are exactly those of the whole grid that fall into it.
+template <class F>
+std::uint64_t ChunkVoxelizer::for_each_sample(const double lo[3], const double hi[3], F&& f) const {
   const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
   const V3 nrm = cross(e1, e2);
-  int k = 0;
-  for (int a = 1; a < 3; ++a)
-    if (std::abs(nrm[a]) > std::abs(nrm[k])) k = a;
+  const int k = dominant_axis(nrm);
   const int u = (k + 1) % 3, v = (k + 2) % 3;
   const double det = nrm[k];  // = e1[u] * e2[v] - e1[v] * e2[u]
+  const double pu[3] = {q_[0][u], q_[1][u], q_[2][u]}, pv[3] = {q_[0][v], q_[1][v], q_[2][v]};
+  const double vlo = std::max(lo[v], std::min({pv[0], pv[1], pv[2]}));
+  const double vhi = std::min(hi[v], std::max({pv[0], pv[1], pv[2]}));
+  std::uint64_t count = 0;
+  if (!(vlo <= vhi)) return 0;
+  const auto j0 = static_cast<std::int64_t>(std::ceil(vlo / kSpacing - 0.5));
+  const auto j1 = static_cast<std::int64_t>(std::floor(vhi / kSpacing - 0.5));
+  for (std::int64_t j = j0; j <= j1; ++j) {
+    const double vv = (static_cast<double>(j) + 0.5) * kSpacing;
+    double ulo = std::numeric_limits<double>::infinity(), uhi = -ulo;
+    for (int e = 0; e < 3; ++e) {
+      const int g = (e + 1) % 3;
+      if ((pv[e] - vv) * (pv[g] - vv) > 0 || pv[e] == pv[g]) continue;
+      const double x = pu[e] + (vv - pv[e]) / (pv[g] - pv[e]) * (pu[g] - pu[e]);
+      ulo = std::min(ulo, x);
+      uhi = std::max(uhi, x);
+    }
+    ulo = std::max(ulo, lo[u]);
+    uhi = std::min(uhi, hi[u]);
+    // Only where the plane is inside the range along k too (w = wa - wb·u on this row), so
+    // that a huge triangle crossing a corner of the range costs what it covers.
+    const double wa = (dot(nrm, q_[0]) - nrm[v] * vv) / det, wb = nrm[u] / det;
+    const double wl = lo[k] - 1, wh = hi[k] + 1;
+    if (wb == 0) {
+      if (wa < wl || wa > wh) continue;
+    } else {
+      double ua = (wa - wl) / wb, ub = (wa - wh) / wb;
+      if (ua > ub) std::swap(ua, ub);
+      ulo = std::max(ulo, ua);
+      uhi = std::min(uhi, ub);
+    }
+    if (!(ulo <= uhi)) continue;
+    const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
+    const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
+    for (std::int64_t i = i0; i <= i1; ++i) {
+      const double uu = (static_cast<double>(i) + 0.5) * kSpacing;
+      const double du = uu - pu[0], dv = vv - pv[0];
+      const double b1 = std::clamp((du * e2[v] - dv * e2[u]) / det, 0.0, 1.0);
+      const double b2 = std::clamp((e1[u] * dv - e1[v] * du) / det, 0.0, 1.0 - b1);
+      ++count;
+      if (!f(b1, b2)) return count;
+    }
+  }
+  return count;
+}
+
+// Adds the triangle's samples inside the chunk to the cells it covers, each weighted by the
+// area it stands for (spacing² / |cos| of the normal's dominant component), and marks those
+// cells sampled. A triangle holding no sample anywhere in the grid is one sample of its full
+// area at its centroid.
+void ChunkVoxelizer::sample() {
+  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
+  const V3 nrm = cross(e1, e2);
+  const double det = nrm[dominant_axis(nrm)];
   const double area = 0.5 * length(nrm);
   const double w_grid = kSpacing * kSpacing * length(nrm) / std::abs(det);
   const double nmax = static_cast<double>(ctx_.n);
@@ -414,7 +392,7 @@ double TriangleVoxelizer::sample() {
   lod_ = 0;
   if (chain_) {
     const auto& uv = t_->uv;
-    const Level& l0 = chain_->levels[0];
+    const texture::Level& l0 = chain_->levels[0];
     const double du1 = (uv[1][0] - uv[0][0]) * l0.w, dv1 = (uv[1][1] - uv[0][1]) * l0.h;
     const double du2 = (uv[2][0] - uv[0][0]) * l0.w, dv2 = (uv[2][1] - uv[0][1]) * l0.h;
     const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);  // texels²
@@ -423,136 +401,115 @@ double TriangleVoxelizer::sample() {
     if (texels > 0 && std::isfinite(texels)) lod_ = static_cast<float>(0.5 * std::log2(texels));
   }
 
-  std::uint64_t last_code = ~0ull;
-  std::int64_t last_idx = -1;
-  auto add_sample = [&](double b1, double b2, double weight) {
+  const std::uint32_t enumerated = 2 * stamp_, sampled = enumerated + 1;
+  auto accumulate = [&](double b1, double b2, double weight) {
     const V3 p = add(q_[0], add(mul(e1, b1), mul(e2, b2)));
-    std::uint32_t cell[3];
+    std::int64_t cell[3];
     for (int a = 0; a < 3; ++a) {
       if (!(p[a] >= 0) || p[a] > nmax) return;
-      cell[a] = std::min(static_cast<std::uint32_t>(p[a]), ctx_.n - 1);
+      cell[a] = std::min<std::int64_t>(static_cast<std::int64_t>(p[a]), ctx_.n - 1);
+      if (cell[a] < base_[a] || cell[a] > top_[a]) return;
     }
-    const std::uint64_t code = morton_encode3(cell[0], cell[1], cell[2]);
-    if (code != last_code) {
-      last_code = code;
-      last_idx = find(code);
-    }
-    if (last_idx < 0) return;
+    const std::uint32_t idx = local_index(cell);
+    if (mark_[idx] != enumerated && mark_[idx] != sampled) return;  // not covered (rounding)
+    mark_[idx] = sampled;
     float col[3];
     color_at(b1, b2, col);
-    LocalVoxel& lv = s_.voxels[static_cast<std::size_t>(last_idx)];
-    lv.w += weight;
-    lv.r += weight * col[0];
-    lv.g += weight * col[1];
-    lv.b += weight * col[2];
+    const auto wf = static_cast<float>(weight);
+    Acc& a = acc_[idx];
+    a.w += wf;
+    a.r += wf * col[0];
+    a.g += wf * col[1];
+    a.b += wf * col[2];
   };
 
-  const double pu[3] = {q_[0][u], q_[1][u], q_[2][u]}, pv[3] = {q_[0][v], q_[1][v], q_[2][v]};
-  const double vlo = std::max(0.0, std::min({pv[0], pv[1], pv[2]}));
-  const double vhi = std::min(nmax, std::max({pv[0], pv[1], pv[2]}));
-  std::uint64_t inside = 0;
-  if (vlo <= vhi) {
-    const auto j0 = static_cast<std::int64_t>(std::ceil(vlo / kSpacing - 0.5));
-    const auto j1 = static_cast<std::int64_t>(std::floor(vhi / kSpacing - 0.5));
-    for (std::int64_t j = j0; j <= j1; ++j) {
-      const double vv = (static_cast<double>(j) + 0.5) * kSpacing;
-      double ulo = std::numeric_limits<double>::infinity(), uhi = -ulo;
-      for (int e = 0; e < 3; ++e) {
-        const int f = (e + 1) % 3;
-        if ((pv[e] - vv) * (pv[f] - vv) > 0 || pv[e] == pv[f]) continue;
-        const double x = pu[e] + (vv - pv[e]) / (pv[f] - pv[e]) * (pu[f] - pu[e]);
-        ulo = std::min(ulo, x);
-        uhi = std::max(uhi, x);
-      }
-      ulo = std::max(ulo, 0.0);
-      uhi = std::min(uhi, nmax);
-      // Only where the plane is inside the grid along k too (w = wa - wb·u on this row), so that
-      // a huge triangle crossing a corner of the grid costs what it covers.
-      const double wa = (dot(nrm, q_[0]) - nrm[v] * vv) / det, wb = nrm[u] / det;
-      if (wb == 0) {
-        if (wa < -1 || wa > nmax + 1) continue;
-      } else {
-        double ua = (wa + 1) / wb, ub = (wa - nmax - 1) / wb;  // w = -1 and w = N + 1
-        if (ua > ub) std::swap(ua, ub);
-        ulo = std::max(ulo, ua);
-        uhi = std::min(uhi, ub);
-      }
-      if (!(ulo <= uhi)) continue;
-      const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
-      const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
-      for (std::int64_t i = i0; i <= i1; ++i) {
-        const double uu = (static_cast<double>(i) + 0.5) * kSpacing;
-        const double du = uu - pu[0], dv = vv - pv[0];
-        const double b1 = std::clamp((du * e2[v] - dv * e2[u]) / det, 0.0, 1.0);
-        const double b2 = std::clamp((e1[u] * dv - e1[v] * du) / det, 0.0, 1.0 - b1);
-        ++inside;
-        add_sample(b1, b2, w_grid);
-      }
-    }
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0.0, static_cast<double>(base_[a]) - 1);
+    hi[a] = std::min(nmax, static_cast<double>(top_[a]) + 2);
   }
-  if (inside == 0) {
-    add_sample(1.0 / 3, 1.0 / 3, area);
-    return area;
+  const std::uint64_t inside = for_each_sample(lo, hi, [&](double b1, double b2) {
+    accumulate(b1, b2, w_grid);
+    return true;
+  });
+  if (inside > 0) return;
+  // No sample near this chunk: is there one elsewhere in the grid?
+  const double glo[3] = {0, 0, 0}, ghi[3] = {nmax, nmax, nmax};
+  if (for_each_sample(glo, ghi, [](double, double) { return false; }) == 0) {
+    accumulate(1.0 / 3, 1.0 / 3, area);
   }
-  return w_grid;
 }
 
-void TriangleVoxelizer::run(std::uint32_t tri_index) {
-  const Mesh& mesh = *ctx_.mesh;
-  t_ = &mesh.triangles[tri_index];
-  mat_ = &mesh.materials[t_->material];
-  chain_ = mat_->texture >= 0 ? &ctx_.mips[static_cast<std::size_t>(mat_->texture)] : nullptr;
-  for (int c = 0; c < 3; ++c) {
-    for (int a = 0; a < 3; ++a) {
-      q_[c][a] = (static_cast<double>(t_->p[c][a]) - ctx_.origin[a]) * ctx_.scale;
+void ChunkVoxelizer::run(std::span<const std::uint64_t> keys, ChunkOutput& out) {
+  const std::uint32_t c = ctx_.chunk;
+  const auto [cx, cy, cz] = morton_decode3(out.chunk_code);
+  base_[0] = std::int64_t{cx} * c;
+  base_[1] = std::int64_t{cy} * c;
+  base_[2] = std::int64_t{cz} * c;
+  for (int a = 0; a < 3; ++a) top_[a] = base_[a] + c - 1;
+  missing_.clear();
+  for (const std::uint64_t key : keys) {
+    const auto tri = static_cast<std::uint32_t>(key);
+    if (!setup(tri)) continue;
+    next_stamp();
+    cells_.clear();
+    enumerate();
+    if (cells_.empty()) continue;
+    sample();
+    const std::uint32_t enumerated = 2 * stamp_;
+    for (const std::uint32_t idx : cells_) {
+      if (mark_[idx] == enumerated) missing_.emplace_back(idx, tri);
     }
   }
-  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
-  const double area = 0.5 * length(cross(e1, e2));
-  if (!(area > 1e-14)) return;  // zero-area: no surface (NaN-safe)
-  const double nmax = static_cast<double>(ctx_.n);
-  for (int a = 0; a < 3; ++a) {
-    const double mn = std::min({q_[0][a], q_[1][a], q_[2][a]});
-    const double mx = std::max({q_[0][a], q_[1][a], q_[2][a]});
-    if (mx < -kShift || mn > nmax + kShift) return;  // outside the grid
-  }
-  if (ctx_.overflow.load(std::memory_order_relaxed)) return;
-  s_.voxels.clear();
-  enumerate();
-  if (s_.voxels.empty() || ctx_.overflow.load(std::memory_order_relaxed)) return;
-  use_map_ = s_.voxels.size() > 24;
-  if (use_map_) {
-    if (s_.index.bucket_count() > 4 * s_.voxels.size() + 1024) {
-      tsl::robin_map<std::uint64_t, std::uint32_t, CodeHash>().swap(s_.index);
-    } else {
-      s_.index.clear();
+  // Cells without a sample of any triangle take the plain mean of the colors of their
+  // triangles at the points nearest to the cell center.
+  std::stable_sort(missing_.begin(), missing_.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::size_t m = 0;
+  const std::uint64_t high = out.chunk_code << 3 * ctx_.chunk_bits;
+  auto to8 = [](double x) {
+    return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
+  };
+  out.codes.clear();
+  out.colors.clear();
+  for (std::size_t word = 0; word < occ_.size(); ++word) {
+    std::uint64_t bits = occ_[word];
+    occ_[word] = 0;
+    while (bits) {
+      const auto idx = static_cast<std::uint32_t>(word * 64 + std::countr_zero(bits));
+      bits &= bits - 1;
+      Acc& a = acc_[idx];
+      double r = 0, g = 0, b = 0;
+      while (m < missing_.size() && missing_[m].first < idx) ++m;
+      if (a.w > 0) {
+        r = static_cast<double>(a.r) / a.w;
+        g = static_cast<double>(a.g) / a.w;
+        b = static_cast<double>(a.b) / a.w;
+      } else {
+        const auto [lx, ly, lz] = morton_decode3(idx);
+        const V3 center_global = {static_cast<double>(base_[0] + lx) + 0.5,
+                                  static_cast<double>(base_[1] + ly) + 0.5,
+                                  static_cast<double>(base_[2] + lz) + 0.5};
+        std::size_t count = 0;
+        for (; m < missing_.size() && missing_[m].first == idx; ++m, ++count) {
+          setup(missing_[m].second);
+          const auto bc = closest_point_bary(center_global, q_[0], q_[1], q_[2]);
+          float col[3];
+          color_at(bc[0], bc[1], col);
+          r += col[0];
+          g += col[1];
+          b += col[2];
+        }
+        if (count > 0) {
+          r /= static_cast<double>(count);
+          g /= static_cast<double>(count);
+          b /= static_cast<double>(count);
+        }
+      }
+      a = Acc{};
+      out.codes.push_back(high | idx);
+      out.colors.push_back(Rgb8{to8(r), to8(g), to8(b)});
     }
-    s_.index.reserve(s_.voxels.size());
-    for (std::uint32_t i = 0; i < s_.voxels.size(); ++i) s_.index.emplace(s_.voxels[i].code, i);
-  }
-
-  sample();
-  for (LocalVoxel& lv : s_.voxels) {
-    Pair p;
-    p.code = lv.code;
-    p.tri = tri_index;
-    if (lv.w > 0) {
-      p.weight = static_cast<float>(lv.w);
-      p.r = static_cast<float>(lv.r / lv.w);
-      p.g = static_cast<float>(lv.g / lv.w);
-      p.b = static_cast<float>(lv.b / lv.w);
-    } else {
-      // Touched but no sample inside: the color where the triangle comes nearest the center.
-      const V3 center = {lv.x + 0.5, lv.y + 0.5, lv.z + 0.5};
-      const auto bc = closest_point_bary(center, q_[0], q_[1], q_[2]);
-      float col[3];
-      color_at(bc[0], bc[1], col);
-      p.weight = 0;  // marks a fallback: used only where no sample of any triangle fell
-      p.r = col[0];
-      p.g = col[1];
-      p.b = col[2];
-    }
-    s_.out.push_back(p);
   }
 }
 
@@ -560,10 +517,70 @@ bool is_power_of_two(std::uint32_t v) {
   return v && !(v & (v - 1));
 }
 
+std::uint32_t log2u(std::uint32_t v) {
+  return static_cast<std::uint32_t>(std::countr_zero(v));
+}
+
 std::string lower_ext(const std::filesystem::path& p) {
   std::string e = p.extension().string();
   for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return e;
+}
+
+// Bin keys (chunk code << 32 | triangle), sorted: every triangle listed under every chunk whose
+// box it overlaps (SAT against the chunk box grown by a hundredth of a cell).
+std::vector<std::uint64_t> bin_triangles(const Context& ctx, tbb::task_arena& arena) {
+  const std::size_t total = ctx.mesh->triangles.size();
+  tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local;
+  const double nmax = static_cast<double>(ctx.n);
+  const std::int64_t last = static_cast<std::int64_t>(ctx.n) - 1;
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total, 1024), [&](const auto& r) {
+      auto& keys = local.local();
+      V3 q[3];
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        const auto tri = static_cast<std::uint32_t>(i);
+        if (!ctx.grid_triangle(tri, q)) continue;
+        std::int64_t lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::max<std::int64_t>(0, cell_lo(std::min({q[0][a], q[1][a], q[2][a]}), nmax));
+          hi[a] = std::min(last, cell_hi(std::max({q[0][a], q[1][a], q[2][a]}), nmax));
+          if (lo[a] > hi[a]) break;
+          lo[a] >>= ctx.chunk_bits;
+          hi[a] >>= ctx.chunk_bits;
+        }
+        if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+        const bool one = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+        const std::array<std::array<double, 3>, 3> t = {q[0], q[1], q[2]};
+        const double c = ctx.chunk;
+        const std::array<double, 3> half = {0.5 * c + 0.01, 0.5 * c + 0.01, 0.5 * c + 0.01};
+        for (std::int64_t z = lo[2]; z <= hi[2]; ++z) {
+          for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
+            for (std::int64_t x = lo[0]; x <= hi[0]; ++x) {
+              if (!one) {
+                const std::array<double, 3> center = {(x + 0.5) * c, (y + 0.5) * c, (z + 0.5) * c};
+                if (!triangle_box_overlap(center, half, t)) continue;
+              }
+              const std::uint64_t code =
+                  morton_encode3(static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y),
+                                 static_cast<std::uint32_t>(z));
+              keys.push_back(code << 32 | tri);
+            }
+          }
+        }
+      }
+    });
+  });
+  std::vector<std::uint64_t> keys;
+  std::size_t count = 0;
+  for (const auto& l : local) count += l.size();
+  keys.reserve(count);
+  for (auto& l : local) {
+    keys.insert(keys.end(), l.begin(), l.end());
+    l = {};
+  }
+  arena.execute([&] { tbb::parallel_sort(keys.begin(), keys.end()); });
+  return keys;
 }
 
 }  // namespace
@@ -581,12 +598,23 @@ Result<VoxelBounds> mesh_bounding_cube(const Mesh& mesh) {
   return out;
 }
 
-Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
-  if (!is_power_of_two(settings.resolution) || settings.resolution < 4 ||
-      settings.resolution > 65536) {
-    return fail(
-        ErrorCode::kInvalidArgument,
-        fmt::format("resolution {} is not a power of two in [4, 65536]", settings.resolution));
+Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& settings,
+                                      const ChunkSink& sink) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const std::uint32_t n = settings.resolution;
+  if (!is_power_of_two(n) || n < 4 || n > 65536) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("resolution {} is not a power of two in [4, 65536]", n));
+  }
+  const std::uint32_t chunk =
+      settings.chunk_size ? settings.chunk_size : std::min(n, kDefaultChunk);
+  if (!is_power_of_two(chunk) || chunk < 4 || chunk > std::min(n, kMaxChunk) ||
+      n / chunk > kMaxChunksPerAxis) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("chunk size {} is not a power of two in [4, min({}, {})] with at most "
+                            "{} chunks per axis",
+                            chunk, n, kMaxChunk, kMaxChunksPerAxis));
   }
   if (auto v = mesh.validate(); !v) return tl::unexpected(v.error());
   if (mesh.triangles.size() > std::numeric_limits<std::uint32_t>::max()) {
@@ -604,135 +632,125 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
     if (!b) return tl::unexpected(b.error());
     bounds = *b;
   }
-  init_tables();
 
   Context ctx;
   ctx.mesh = &mesh;
-  ctx.n = settings.resolution;
+  ctx.n = n;
   ctx.origin = bounds.min;
-  ctx.scale = static_cast<double>(settings.resolution) / bounds.size;
-  ctx.max_pairs = settings.max_pairs;
-  std::uint32_t levels = 0;
-  while ((1u << levels) < settings.resolution) ++levels;
+  ctx.scale = static_cast<double>(n) / bounds.size;
+  ctx.chunk = chunk;
+  ctx.chunk_bits = log2u(chunk);
+  VoxelizeStats stats;
+  stats.levels = std::max(log2u(n), kMinLevels);
 
   tbb::task_arena arena(settings.threads ? static_cast<int>(settings.threads)
                                          : tbb::task_arena::automatic);
+  const auto workers = static_cast<std::size_t>(arena.max_concurrency());
   ctx.mips.resize(mesh.images.size());
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, mesh.images.size(),
-                      [&](std::size_t i) { ctx.mips[i] = build_mips(mesh.images[i]); });
+                      [&](std::size_t i) { ctx.mips[i] = texture::build_mips(mesh.images[i]); });
   });
-
-  tbb::enumerable_thread_specific<Scratch> scratch;
-  const std::uint64_t total = mesh.triangles.size();
-  const std::uint64_t batch = std::max<std::uint64_t>(256, total / 200 + 1);
-  if (!report(settings.progress, "voxelize", 0, total)) {
+  const std::vector<std::uint64_t> keys = bin_triangles(ctx, arena);
+  stats.triangle_chunk_pairs = keys.size();
+  if (!report(settings.progress, "bin", 1, 1)) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }
-  for (std::uint64_t start = 0; start < total; start += batch) {
-    const std::uint64_t end = std::min(total, start + batch);
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::uint64_t>(start, end, 16),
-                        [&](const tbb::blocked_range<std::uint64_t>& r) {
-                          Scratch& s = scratch.local();
-                          TriangleVoxelizer tv(ctx, s);
-                          for (std::uint64_t i = r.begin(); i != r.end(); ++i)
-                            tv.run(static_cast<std::uint32_t>(i));
-                        });
-    });
-    std::uint64_t pairs = 0;
-    for (const Scratch& s : scratch) pairs += s.out.size();
-    if (pairs > settings.max_pairs || ctx.overflow.load()) {
-      return fail(ErrorCode::kTooLarge,
-                  fmt::format("more than {} triangle/voxel pairs (max_pairs); lower the resolution",
-                              settings.max_pairs));
-    }
-    if (!report(settings.progress, "voxelize", end, total)) {
-      return fail(ErrorCode::kInterrupted, "voxelization interrupted");
-    }
-  }
-  ctx.mips.clear();
+  const auto t1 = Clock::now();
+  stats.bin_seconds = std::chrono::duration<double>(t1 - t0).count();
 
-  // Merge: each worker's pairs sorted by (code, triangle), then a k-way merge in that order,
-  // area-weighted means per code. The order is total, so the result is deterministic.
-  if (!report(settings.progress, "merge", 0, 1)) {
+  // Chunks flow through a pipeline: taken in Morton order, voxelized in parallel, handed to the
+  // sink in the same order. Outputs are recycled, so memory stays at `tokens` chunks.
+  const std::size_t tokens = 2 * workers;
+  std::vector<ChunkOutput> pool(tokens);
+  std::vector<ChunkOutput*> free_list;
+  for (auto& o : pool) free_list.push_back(&o);
+  std::mutex free_mutex;
+  tbb::enumerable_thread_specific<std::unique_ptr<ChunkVoxelizer>> voxelizers;
+  std::size_t next = 0;
+  std::uint64_t reported = 0;
+  const std::uint64_t step = std::max<std::uint64_t>(1, keys.size() / 256);
+  std::optional<Error> error;
+  if (!report(settings.progress, "voxelize", 0, keys.size())) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }
-  std::vector<std::vector<Pair>> lists;
-  for (Scratch& s : scratch) {
-    if (!s.out.empty()) lists.push_back(std::move(s.out));
-  }
-  scratch.clear();
-  if (lists.empty())
+  arena.execute([&] {
+    tbb::parallel_pipeline(
+        tokens,
+        tbb::make_filter<void, ChunkOutput*>(tbb::filter_mode::serial_in_order,
+                                             [&](tbb::flow_control& fc) -> ChunkOutput* {
+                                               if (next >= keys.size() || error) {
+                                                 fc.stop();
+                                                 return nullptr;
+                                               }
+                                               ChunkOutput* out = nullptr;
+                                               {
+                                                 std::lock_guard lock(free_mutex);
+                                                 out = free_list.back();
+                                                 free_list.pop_back();
+                                               }
+                                               out->chunk_code = keys[next] >> 32;
+                                               out->first_key = next;
+                                               while (next < keys.size() &&
+                                                      (keys[next] >> 32) == out->chunk_code)
+                                                 ++next;
+                                               out->last_key = next;
+                                               return out;
+                                             }) &
+            tbb::make_filter<ChunkOutput*, ChunkOutput*>(
+                tbb::filter_mode::parallel,
+                [&](ChunkOutput* out) {
+                  auto& v = voxelizers.local();
+                  if (!v) v = std::make_unique<ChunkVoxelizer>(ctx);
+                  v->run(std::span(keys).subspan(out->first_key, out->last_key - out->first_key),
+                         *out);
+                  return out;
+                }) &
+            tbb::make_filter<ChunkOutput*, void>(
+                tbb::filter_mode::serial_in_order, [&](ChunkOutput* out) {
+                  if (!error && !out->codes.empty()) {
+                    VoxelChunk c;
+                    c.chunk_code = out->chunk_code;
+                    c.chunk_size = chunk;
+                    c.codes = out->codes;
+                    c.colors = out->colors;
+                    if (auto r = sink(c); !r) error = r.error();
+                    stats.voxels += out->codes.size();
+                    ++stats.chunks;
+                  }
+                  if (!error &&
+                      (out->last_key - reported >= step || out->last_key == keys.size())) {
+                    reported = out->last_key;
+                    if (!report(settings.progress, "voxelize", reported, keys.size())) {
+                      error = Error{ErrorCode::kInterrupted, "voxelization interrupted", "", -1};
+                    }
+                  }
+                  std::lock_guard lock(free_mutex);
+                  free_list.push_back(out);
+                }));
+  });
+  if (error) return tl::unexpected(*error);
+  if (stats.voxels == 0) {
     return fail(ErrorCode::kEmpty, "no voxel touched by the mesh inside the bounds");
-  auto less = [](const Pair& a, const Pair& b) {
-    return a.code != b.code ? a.code < b.code : a.tri < b.tri;
-  };
-  std::size_t total_pairs = 0;
-  for (auto& l : lists) {
-    total_pairs += l.size();
-    arena.execute([&] { tbb::parallel_sort(l.begin(), l.end(), less); });
   }
-  // Heap of list heads, smallest (code, triangle) on top.
-  std::vector<std::size_t> pos(lists.size(), 0);
-  auto heap_less = [&](std::size_t x, std::size_t y) {
-    return less(lists[y][pos[y]], lists[x][pos[x]]);
-  };
-  std::vector<std::size_t> heap;
-  for (std::size_t k = 0; k < lists.size(); ++k) heap.push_back(k);
-  std::make_heap(heap.begin(), heap.end(), heap_less);
-  auto pop = [&]() -> const Pair* {  // next pair in order, nullptr at the end
-    if (heap.empty()) return nullptr;
-    std::pop_heap(heap.begin(), heap.end(), heap_less);
-    const std::size_t k = heap.back();
-    const Pair* p = &lists[k][pos[k]++];
-    if (pos[k] < lists[k].size()) {
-      std::push_heap(heap.begin(), heap.end(), heap_less);
-    } else {
-      heap.pop_back();
-    }
-    return p;
-  };
+  stats.voxelize_seconds = std::chrono::duration<double>(Clock::now() - t1).count();
+  return stats;
+}
 
+Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings) {
   VoxelSet out;
-  out.levels = std::max(levels, kMinLevels);
-  out.codes.reserve(total_pairs);
-  out.colors.reserve(total_pairs);
-  // Non-finite colors can only come from a caller-built Mesh with NaN factors or vertex colors:
-  // black rather than undefined behaviour.
-  auto to8 = [](double x) {
-    return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
-  };
-  const Pair* p = pop();
-  while (p) {
-    const std::uint64_t code = p->code;
-    double w = 0, r = 0, g = 0, b = 0, pr = 0, pg = 0, pb = 0;
-    std::size_t n = 0;
-    for (; p && p->code == code; p = pop(), ++n) {
-      w += p->weight;
-      r += static_cast<double>(p->weight) * p->r;
-      g += static_cast<double>(p->weight) * p->g;
-      b += static_cast<double>(p->weight) * p->b;
-      pr += p->r;
-      pg += p->g;
-      pb += p->b;
+  auto stats = voxelize_stream(mesh, settings, [&](const VoxelChunk& c) -> Result<void> {
+    if (out.codes.size() + c.codes.size() > settings.max_voxels) {
+      return fail(ErrorCode::kTooLarge,
+                  fmt::format("more than {} voxels (max_voxels); lower the resolution",
+                              settings.max_voxels));
     }
-    if (w > 0) {
-      r /= w;
-      g /= w;
-      b /= w;
-    } else {  // only fallback colors (no sample of any triangle fell here): their plain mean
-      r = pr / static_cast<double>(n);
-      g = pg / static_cast<double>(n);
-      b = pb / static_cast<double>(n);
-    }
-    out.codes.push_back(code);
-    out.colors.push_back(Rgb8{to8(r), to8(g), to8(b)});
-  }
-  lists.clear();
-  if (!report(settings.progress, "merge", 1, 1)) {
-    return fail(ErrorCode::kInterrupted, "voxelization interrupted");
-  }
+    out.codes.insert(out.codes.end(), c.codes.begin(), c.codes.end());
+    out.colors.insert(out.colors.end(), c.colors.begin(), c.colors.end());
+    return {};
+  });
+  if (!stats) return tl::unexpected(stats.error());
+  out.levels = stats->levels;
   return out;
 }
 

@@ -313,10 +313,10 @@ TEST(Voxelize, RejectsBadSettingsAndMeshes) {
   bad.triangles[0].material = 3;
   EXPECT_EQ(voxdag::voxelize(bad, unit_cube(8)).error().code, voxdag::ErrorCode::kCorrupt);
   EXPECT_EQ(voxdag::voxelize(Mesh{}, unit_cube(8)).error().code, voxdag::ErrorCode::kEmpty);
-  // One triangle across a 1024² plane: a million voxels, refused past max_pairs before the
+  // One triangle across a 1024² plane: a million voxels, refused past max_voxels before the
   // memory is spent.
   auto big = unit_cube(1024);
-  big.max_pairs = 1000;
+  big.max_voxels = 1000;
   EXPECT_EQ(voxdag::voxelize(m, big).error().code, voxdag::ErrorCode::kTooLarge);
 }
 
