@@ -1,7 +1,6 @@
 // build_contents / build_from_file: the build pipeline with per-stage timings in the metadata.
 #include <sys/resource.h>
 
-#include <algorithm>
 #include <chrono>
 #include <optional>
 
@@ -90,9 +89,6 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
       vs.resolution = settings.resolution ? settings.resolution : 1024;
       vs.threads = settings.threads;
       vs.progress = settings.progress;
-      if (settings.import.max_memory) {  // 11 bytes per collected voxel (voxelize.hpp)
-        vs.max_voxels = std::min<std::uint64_t>(vs.max_voxels, settings.import.max_memory / 11);
-      }
       return voxelize_file(input, vs);
     }
     ImportSettings is = settings.import;
