@@ -2,8 +2,9 @@
 //
 // The color stream is one Rgb8 per color slot of a Dag, in depth-first pre-order (see dag.hpp).
 // A ColorCodec turns a stream into a self-describing payload and opens a payload for random
-// access. Codecs are chosen at run time by name ("raw", "vbr", "bc1"; see docs/codecs.md) and are
-// stateless singletons: every member is const and thread-safe. Decoders never trust the payload.
+// access. Codecs are chosen at run time by name ("raw", "vbr", "bc1", "image"; docs/codecs.md)
+// and are stateless singletons: every member is const and thread-safe. Decoders never trust the
+// payload.
 #pragma once
 
 #include <cstdint>
@@ -77,5 +78,14 @@ Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
 
 // The uncompressed codec: 3 bytes per color, r g b.
 const ColorCodec& raw_codec();
+
+// The 2D Morton layout image of a color stream, as the "image" codec encodes it (docs/codecs.md):
+// width x height pixels, rows top to bottom; padding pixels repeat the pixel above. Empty
+// streams give a 0 x 0 image. Cost O(n), allocates about 4 bytes per pixel.
+struct ColorLayoutImage {
+  std::uint32_t width = 0, height = 0;
+  std::vector<Rgb8> pixels;
+};
+ColorLayoutImage color_layout_image(std::span<const Rgb8> colors);
 
 }  // namespace voxdag

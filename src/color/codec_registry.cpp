@@ -4,14 +4,16 @@
 #include <fmt/format.h>
 
 #include "voxdag/codec.hpp"
+#include "image_codec.hpp"
 #include "vbr_codec.hpp"
 
 namespace voxdag {
 namespace {
 
 // Every codec, in the order `voxdag --help` lists them. Add new codecs here.
-const std::array<const ColorCodec*, 3>& registry() {
-  static const std::array<const ColorCodec*, 3> codecs{&raw_codec(), &vbr_codec(), &bc1_codec()};
+const std::array<const ColorCodec*, 4>& registry() {
+  static const std::array<const ColorCodec*, 4> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
+                                                       &image_codec()};
   return codecs;
 }
 

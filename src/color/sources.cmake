@@ -4,4 +4,10 @@ target_sources(voxdag PRIVATE
   src/color/raw_codec.cpp
   src/color/vbr_codec.cpp
   src/color/bc1_codec.cpp
+  src/color/image_codec.cpp
+  src/color/image_codec_formats.cpp
   src/color/metrics.cpp)
+# The image codec's format libraries (Debian: libwebp-dev libavif-dev libjxl-dev libturbojpeg0-dev).
+pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET libwebp libavif libjxl libjxl_threads
+                  libturbojpeg)
+target_link_libraries(voxdag PRIVATE PkgConfig::IMAGE_CODECS)

@@ -1,0 +1,100 @@
+// image_codec.hpp (private) — the "image" color codec: the stream laid on a 2D Morton curve and
+// encoded with a standard image format (PNG, WebP, AVIF, JPEG XL, JPEG).
+//
+// Reached at run time through find_codec("image"); this header gives the registry the singleton
+// and gives tests and benchmarks the layout, the options parser and the per-format backends.
+// docs/codecs.md is the byte-level description of the payload.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "voxdag/codec.hpp"
+
+namespace voxdag {
+
+// ---- payload, version 1 (all little-endian) ----------------------------------------------------
+//   0  u32 magic "VXIM"
+//   4  u16 version (1)
+//   6  u8  format (ImageFormat)
+//   7  u8  flags: bit 0 lossless, other bits 0
+//   8  u8  quality 0-100 (information only; 100 for lossless)
+//   9  u8  layout (0 = Morton tiles, the only one), 10 u16 reserved (0)
+//  12  u32 image width   (must equal image_layout(count).width)
+//  16  u32 image height  (must equal image_layout(count).height)
+//  20  u64 color count   (must equal open()'s count)
+//  28  u32 bitstream bytes B (the payload is exactly 32 + B bytes)
+//  32  the bitstream of the format, B bytes (empty when the count is 0)
+inline constexpr std::uint32_t kImageMagic = 0x4d495856u;  // "VXIM"
+inline constexpr std::uint16_t kImageVersion = 1;
+inline constexpr std::size_t kImageHeaderBytes = 32;
+// Streams longer than this are refused (the decoded image would need > 3 GiB).
+inline constexpr std::uint64_t kImageMaxColors = std::uint64_t(1) << 30;
+
+enum class ImageFormat : std::uint8_t { kPng = 1, kWebp = 2, kAvif = 3, kJxl = 4, kJpeg = 5 };
+
+// "png", "webp", ...; "?" for a value outside the enum.
+std::string_view image_format_name(ImageFormat f);
+
+// Settings of the image encoder, parsed from the options of "image:FORMAT[:q=Q][,effort=E]".
+struct ImageOptions {
+  ImageFormat format = ImageFormat::kWebp;
+  // Lossless coding: png always; webp and jxl when no q is given; never avif and jpeg.
+  bool lossless = true;
+  int quality = 100;  // 0-100, the format's own quality scale (cjxl's for jxl, see docs)
+  // Encoder effort: webp method 0-6 (default 4), avif speed 0-10 (default 6, higher is faster),
+  // jxl effort 1-9 (default 7); png and jpeg take none. -1 = the default.
+  int effort = -1;
+};
+
+// Parses "" (= "webp", lossless), "png", "webp", "webp:q=80", "avif" (q=60), "avif:q=50",
+// "jxl", "jxl:q=90", "jpeg" (q=90), "jpeg:q=85"; key=value items are separated by ':' or ','
+// (keys q and effort). webp and jxl are lossless exactly when no q is given; avif and jpeg are
+// always lossy. kInvalidArgument for an unknown format or key, a q outside 0-100, a q on png, or
+// an effort outside the format's range.
+Result<ImageOptions> parse_image_options(std::string_view options);
+
+// ---- layout
+// -------------------------------------------------------------------------------------- Color i of
+// a stream of n colors goes to pixel (x, y) of a width x height image:
+//   m = bits of n-1 (0 for n <= 1), k = floor(m / 2), width = 2^k;
+//   tile t = i >> 2k (0 or 1), j = i & (4^k - 1);
+//   x = the even bits of j compacted, y = t * 2^k + the odd bits of j compacted.
+// The image is one or two width x width Morton tiles stacked vertically, with the rows below the
+// last one a color falls into cut off, so height = 1 + max y over i < n (<= 2 * width).
+struct ImageLayout {
+  std::uint32_t width = 0, height = 0;  // 0 x 0 for an empty stream
+};
+ImageLayout image_layout(std::uint64_t count);
+
+// Pixel of color i in a layout of width `width` (a power of two), as y * width + x.
+std::uint64_t image_pixel_index(std::uint64_t i, std::uint32_t width);
+
+// The layout image: every color at its pixel, padding pixels (no color) copied from the pixel
+// above, or from the left in row 0, so padding adds no edges for the codec. Allocates
+// width * height pixels.
+std::vector<Rgb8> image_from_colors(std::span<const Rgb8> colors, ImageLayout layout);
+
+// The inverse gather: colors[i] = image[pixel(i)]. image.size() == width * height.
+void colors_from_image(std::span<const Rgb8> image, ImageLayout layout, std::span<Rgb8> colors);
+
+// ---- per-format backends (image_codec_formats.cpp) ---------------------------------------------
+// Encodes a width x height RGB image (rows top to bottom, r g b bytes) into `out` (cleared
+// first). Errors: kInvalidArgument when the format cannot hold the size (webp: 16383 per side,
+// jpeg: 65535), kIo when the library fails.
+Result<void> encode_image_bitstream(std::span<const Rgb8> image, ImageLayout layout,
+                                    const ImageOptions& options, std::vector<std::uint8_t>& out);
+
+// Decodes a bitstream into `image` (width * height pixels, allocated by the caller). The
+// bitstream's own dimensions are read and checked against `layout` before any pixel is
+// decoded; library errors and size mismatches give kCorrupt. Never trusts the bytes.
+Result<void> decode_image_bitstream(std::span<const std::uint8_t> bitstream, ImageFormat format,
+                                    ImageLayout layout, std::span<Rgb8> image);
+
+// The image codec singleton ("image").
+const ColorCodec& image_codec();
+
+}  // namespace voxdag
