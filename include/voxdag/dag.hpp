@@ -31,6 +31,7 @@
 #include <bit>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <vector>
@@ -152,8 +153,45 @@ class Dag {
   std::uint64_t node_slots(std::uint32_t node, std::uint32_t level) const;
 
  private:
+  friend class DagBuilder;
   explicit Dag(DagParts p) : p_(std::move(p)) {}
   DagParts p_;
+};
+
+// Builds a Dag from voxels handed over chunk by chunk: aligned cubes of 2^chunk_bits cells per
+// axis, in increasing Morton order of their positions (empty chunks may be skipped). Each chunk
+// is reduced to its root node right away, deduplicated against the per-level tables of all
+// chunks before it, so memory holds the unique nodes and never the voxels of more than one
+// chunk. Node ids are assigned in first-seen Morton order at every level, exactly as in one
+// pass: the result is byte-identical to Dag::build of the concatenated voxels, whatever the
+// chunk size. Not thread-safe; add_chunk uses settings.threads threads for large chunks.
+class DagBuilder {
+ public:
+  // levels in [kMinLevels, kMaxLevels]; chunk_bits in [2, levels]. kInvalidArgument otherwise.
+  static Result<DagBuilder> create(std::uint32_t levels, std::uint32_t chunk_bits,
+                                   const DagBuildSettings& settings);
+  DagBuilder(DagBuilder&&) noexcept;
+  DagBuilder& operator=(DagBuilder&&) noexcept;
+  ~DagBuilder();
+
+  // Adds the voxels of chunk `chunk_code` (Morton code of the chunk in the grid of chunks):
+  // `codes` are grid-wide Morton codes, strictly increasing, all inside that chunk, and chunk
+  // codes increase from call to call. kInvalidArgument when any of this does not hold;
+  // kInterrupted when settings.progress returns false (reported per level, stage "dag").
+  // Cost O(codes) plus hashing; no allocation beyond the new unique nodes and scratch.
+  Result<void> add_chunk(std::uint64_t chunk_code, std::span<const std::uint64_t> codes);
+
+  // Voxels added so far.
+  std::uint64_t voxel_count() const;
+
+  // Builds the levels above the chunks and lays the DAG out (see Dag::build). The builder is
+  // spent afterwards. kTooLarge when the DAG exceeds 2^32 words.
+  Result<Dag> finish();
+
+ private:
+  struct State;
+  explicit DagBuilder(std::unique_ptr<State> s);
+  std::unique_ptr<State> s_;
 };
 
 }  // namespace voxdag

@@ -5,7 +5,8 @@
 // + the ids of its children's unique nodes); candidates are hashed in parallel and deduplicated in
 // first-seen order. Since each candidate refers to unique children by id, equal ids mean equal
 // subtrees, so one table per level gives the exactly minimal DAG. The final layout is written
-// top-down.
+// top-down. DagBuilder runs the same steps chunk by chunk (each chunk up to its root, against
+// tables kept from chunk to chunk), then the levels above the chunks; Dag::build is one chunk.
 #include <bit>
 #include <cstring>
 
@@ -58,101 +59,78 @@ struct Equal {
   bool operator()(std::uint32_t id, const Key& k) const { return (*this)(k, id); }
 };
 
-// Deduplicates the nodes of one level. Returns, per candidate, the id of its unique node; fills
-// `unique` with the distinct nodes in first-seen order.
-std::vector<std::uint32_t> dedup_level(const NodeList& candidates, NodeList& unique) {
+// The unique nodes of one inner level and the table that finds them. Lives behind a pointer:
+// the table's functors point at the node list and hashes.
+struct LevelTable {
+  NodeList unique;
+  std::vector<std::uint64_t> hashes;  // of each unique node
+  std::vector<std::uint64_t> v;       // slots below each unique node
+  tsl::robin_set<std::uint32_t, Hash, Equal> table{16, Hash{&hashes}, Equal{&unique}};
+};
+
+// Deduplicates candidate nodes against `level` (adding the new ones in first-seen order);
+// returns, per candidate, the id of its unique node.
+std::vector<std::uint32_t> dedup_level(const NodeList& candidates, LevelTable& level) {
   const std::size_t n = candidates.size();
   std::vector<std::uint64_t> hashes(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) hashes[i] = hash_words(candidates.node(i));
-  });
-
-  std::vector<std::uint64_t> unique_hashes;
-  tsl::robin_set<std::uint32_t, Hash, Equal> table(n / 2 + 16, Hash{&unique_hashes},
-                                                   Equal{&unique});
-
+  auto hash_range = [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i != e; ++i) hashes[i] = hash_words(candidates.node(i));
+  };
+  if (n > 16384) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096),
+                      [&](const auto& r) { hash_range(r.begin(), r.end()); });
+  } else {
+    hash_range(0, n);
+  }
   std::vector<std::uint32_t> ids(n);
+  NodeList& unique = level.unique;
   for (std::size_t i = 0; i < n; ++i) {
     const auto words = candidates.node(i);
-    const auto it = table.find(Key{words}, hashes[i]);
-    if (it != table.end()) {
+    const auto it = level.table.find(Key{words}, hashes[i]);
+    if (it != level.table.end()) {
       ids[i] = *it;
       continue;
     }
     const auto id = static_cast<std::uint32_t>(unique.size());
     unique.content.insert(unique.content.end(), words.begin(), words.end());
     unique.offset.push_back(unique.content.size());
-    unique_hashes.push_back(hashes[i]);
-    table.insert(id);
+    level.hashes.push_back(hashes[i]);
+    level.table.insert(id);
     ids[i] = id;
   }
   return ids;
 }
 
+// std::hash of an integer is the identity, which clusters badly in a power-of-two table.
+struct MaskHash {
+  std::size_t operator()(std::uint64_t m) const { return XXH3_64bits(&m, sizeof m); }
+};
+
 }  // namespace
 
-Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings) {
-  if (!voxels.is_normalized()) {
-    return fail(ErrorCode::kInvalidArgument,
-                "voxel set is not normalized (sorted, unique, in grid)");
-  }
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0) {
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
-  }
-  const std::uint32_t L = voxels.levels;
+struct DagBuilder::State {
+  std::uint32_t levels = 0;
+  std::uint32_t chunk_level = 0;  // level of the chunk roots: levels - chunk_bits
+  DagBuildSettings settings;
   DagParts p;
-  p.levels = L;
-  p.index = settings.index;
-  p.mips = settings.mips;
-  p.voxel_count = voxels.size();
-  p.level_nodes.assign(L - 1, 0);
-  p.level_starts.assign(L - 2, 0);
-  if (voxels.empty()) return Dag(std::move(p));
+  tsl::robin_map<std::uint64_t, std::uint32_t, MaskHash> bricks{16};
+  std::vector<std::uint64_t> brick_v;              // slots per unique brick
+  std::vector<std::unique_ptr<LevelTable>> inner;  // levels 0 .. levels-3
+  std::vector<std::uint64_t> top_cells;            // chunk roots: codes at chunk_level
+  std::vector<std::uint32_t> top_ids;
+  bool any_chunk = false;
+  std::uint64_t last_chunk = 0;
+  std::uint64_t voxels = 0;
 
-  const auto& codes = voxels.codes;
-  const std::uint64_t total_steps = L;
-  if (!report(settings.progress, "dag", 0, total_steps)) {
-    return fail(ErrorCode::kInterrupted, "interrupted");
-  }
-
-  // Brick level: cell codes and masks, then unique masks.
-  std::vector<std::uint64_t> cells;  // cell codes of the current level's items
-  std::vector<std::uint64_t> masks;
-  for (std::size_t i = 0; i < codes.size(); ++i) {
-    const std::uint64_t cell = codes[i] >> 6;
-    if (cells.empty() || cells.back() != cell) {
-      cells.push_back(cell);
-      masks.push_back(0);
-    }
-    masks.back() |= 1ull << (codes[i] & 63);
-  }
-  std::vector<std::uint32_t> ids(masks.size());
-  {
-    // std::hash of an integer is the identity, which clusters badly in a power-of-two table.
-    struct MaskHash {
-      std::size_t operator()(std::uint64_t m) const { return XXH3_64bits(&m, sizeof m); }
-    };
-    tsl::robin_map<std::uint64_t, std::uint32_t, MaskHash> table(masks.size() / 2 + 16);
-    for (std::size_t i = 0; i < masks.size(); ++i) {
-      const auto [it, inserted] =
-          table.try_emplace(masks[i], static_cast<std::uint32_t>(p.bricks.size()));
-      if (inserted) p.bricks.push_back(masks[i]);
-      ids[i] = it->second;
-    }
-  }
-  masks = {};
-  p.level_nodes[L - 2] = p.bricks.size();
-  std::vector<std::uint64_t> child_v(p.bricks.size());
-  for (std::size_t i = 0; i < p.bricks.size(); ++i) {
-    child_v[i] = brick_slot_count(p.bricks[i], settings.mips);
+  // Slots below node `id` of level d (d = levels-2: a brick).
+  std::uint64_t slots(std::uint32_t d, std::uint32_t id) const {
+    return d + 2 == levels ? brick_v[id] : inner[d]->v[id];
   }
 
-  // Inner levels, bottom-up. unique[d] holds the distinct nodes of level d.
-  std::vector<NodeList> unique(L - 2);
-  std::vector<std::vector<std::uint64_t>> level_v(L - 1);
-  level_v[L - 2] = std::move(child_v);
-  for (int d = static_cast<int>(L) - 3; d >= 0; --d) {
+  // Groups the cells of level d + 1 (codes, increasing, with the ids of their unique nodes)
+  // into candidate nodes of level d, deduplicates them and computes the slots of the new
+  // nodes. Replaces cells / ids by those of level d.
+  void reduce(std::uint32_t d, std::vector<std::uint64_t>& cells, std::vector<std::uint32_t>& ids) {
     NodeList candidates;
     std::vector<std::uint64_t> parent_cells;
     candidates.content.reserve(cells.size() + cells.size() / 2);
@@ -170,25 +148,145 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
       candidates.content.push_back(ids[i]);
     }
     candidates.offset.push_back(candidates.content.size());
-    ids = dedup_level(candidates, unique[d]);
+    LevelTable& level = *inner[d];
+    const std::size_t before = level.unique.size();
+    ids = dedup_level(candidates, level);
     cells = std::move(parent_cells);
-
-    const NodeList& u = unique[d];
-    std::vector<std::uint64_t>& v = level_v[d];
-    v.resize(u.size());
-    const auto& below = level_v[d + 1];
-    for (std::size_t i = 0; i < u.size(); ++i) {
-      const auto w = u.node(i);
+    level.v.resize(level.unique.size());
+    for (std::size_t i = before; i < level.unique.size(); ++i) {
+      const auto w = level.unique.node(i);
       std::uint64_t sum = settings.mips ? 1 : 0;
-      for (std::size_t k = 1; k < w.size(); ++k) sum += below[w[k]];
-      v[i] = sum;
+      for (std::size_t k = 1; k < w.size(); ++k) sum += slots(d + 1, w[k]);
+      level.v[i] = sum;
     }
-    p.level_nodes[d] = u.size();
-    if (!report(settings.progress, "dag", L - 1 - d, total_steps)) {
+  }
+};
+
+DagBuilder::DagBuilder(std::unique_ptr<State> s) : s_(std::move(s)) {}
+DagBuilder::DagBuilder(DagBuilder&&) noexcept = default;
+DagBuilder& DagBuilder::operator=(DagBuilder&&) noexcept = default;
+DagBuilder::~DagBuilder() = default;
+
+Result<DagBuilder> DagBuilder::create(std::uint32_t levels, std::uint32_t chunk_bits,
+                                      const DagBuildSettings& settings) {
+  if (levels < kMinLevels || levels > kMaxLevels || chunk_bits < 2 || chunk_bits > levels) {
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("DagBuilder: levels {} / chunk bits {} out of range", levels, chunk_bits));
+  }
+  auto s = std::make_unique<State>();
+  s->levels = levels;
+  s->chunk_level = levels - chunk_bits;
+  s->settings = settings;
+  s->inner.resize(levels - 2);
+  for (auto& l : s->inner) l = std::make_unique<LevelTable>();
+  return DagBuilder(std::move(s));
+}
+
+std::uint64_t DagBuilder::voxel_count() const {
+  return s_->voxels;
+}
+
+Result<void> DagBuilder::add_chunk(std::uint64_t chunk_code, std::span<const std::uint64_t> codes) {
+  State& s = *s_;
+  const std::uint32_t L = s.levels;
+  const std::uint32_t shift = 3 * (L - s.chunk_level);
+  if (s.chunk_level > 0 && chunk_code >> 3 * s.chunk_level != 0) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("chunk code {} outside the grid", chunk_code));
+  }
+  if (s.chunk_level == 0 && chunk_code != 0) {
+    return fail(ErrorCode::kInvalidArgument, "the only chunk of a one-chunk build is 0");
+  }
+  if (codes.empty()) return {};
+  if (s.any_chunk && chunk_code <= s.last_chunk) {
+    return fail(ErrorCode::kInvalidArgument, "chunks must come in increasing Morton order");
+  }
+  for (std::size_t i = 0; i < codes.size(); ++i) {
+    if ((shift < 64 ? codes[i] >> shift : 0) != chunk_code || (i > 0 && codes[i] <= codes[i - 1])) {
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("voxel codes of chunk {} not increasing or outside it", chunk_code));
+    }
+  }
+  s.any_chunk = true;
+  s.last_chunk = chunk_code;
+  s.voxels += codes.size();
+  const std::uint64_t total_steps = L - s.chunk_level;
+  if (!report(s.settings.progress, "dag", 0, total_steps)) {
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  }
+
+  // Brick level: cell codes and masks, then unique masks.
+  std::vector<std::uint64_t> cells;
+  std::vector<std::uint64_t> masks;
+  for (const std::uint64_t code : codes) {
+    const std::uint64_t cell = code >> 6;
+    if (cells.empty() || cells.back() != cell) {
+      cells.push_back(cell);
+      masks.push_back(0);
+    }
+    masks.back() |= 1ull << (code & 63);
+  }
+  std::vector<std::uint32_t> ids(masks.size());
+  for (std::size_t i = 0; i < masks.size(); ++i) {
+    const auto [it, inserted] =
+        s.bricks.try_emplace(masks[i], static_cast<std::uint32_t>(s.p.bricks.size()));
+    if (inserted) {
+      s.p.bricks.push_back(masks[i]);
+      s.brick_v.push_back(brick_slot_count(masks[i], s.settings.mips));
+    }
+    ids[i] = it->second;
+  }
+  masks = {};
+  if (!report(s.settings.progress, "dag", 1, total_steps)) {
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  }
+  // Inner levels of the chunk, bottom-up, down to its root.
+  for (int d = static_cast<int>(L) - 3; d >= static_cast<int>(s.chunk_level); --d) {
+    s.reduce(static_cast<std::uint32_t>(d), cells, ids);
+    if (!report(s.settings.progress, "dag", L - 1 - static_cast<std::uint32_t>(d), total_steps)) {
       return fail(ErrorCode::kInterrupted, "interrupted");
     }
   }
-  p.slot_count = level_v[0][0];
+  s.top_cells.push_back(cells.front());
+  s.top_ids.push_back(ids.front());
+  return {};
+}
+
+Result<Dag> DagBuilder::finish() {
+  State& s = *s_;
+  const std::uint32_t L = s.levels;
+  const DagBuildSettings& settings = s.settings;
+  DagParts& p = s.p;
+  p.levels = L;
+  p.index = settings.index;
+  p.mips = settings.mips;
+  p.voxel_count = s.voxels;
+  p.level_nodes.assign(L - 1, 0);
+  p.level_starts.assign(L - 2, 0);
+  if (s.voxels == 0) {
+    p.bricks.clear();
+    return Dag(std::move(p));
+  }
+  // The levels above the chunks.
+  std::vector<std::uint64_t> cells = std::move(s.top_cells);
+  std::vector<std::uint32_t> ids = std::move(s.top_ids);
+  for (int d = static_cast<int>(s.chunk_level) - 1; d >= 0; --d) {
+    s.reduce(static_cast<std::uint32_t>(d), cells, ids);
+  }
+  s.bricks = {};
+  p.level_nodes[L - 2] = p.bricks.size();
+  for (std::uint32_t d = 0; d + 2 < L; ++d) p.level_nodes[d] = s.inner[d]->unique.size();
+  p.slot_count = s.slots(0, 0);
+  // The tables are done; only the node lists and slot counts are needed below.
+  std::vector<const NodeList*> unique_list(L - 2);
+  std::vector<const std::vector<std::uint64_t>*> level_v(L - 1);
+  for (std::uint32_t d = 0; d + 2 < L; ++d) {
+    s.inner[d]->table = {};
+    unique_list[d] = &s.inner[d]->unique;
+    level_v[d] = &s.inner[d]->v;
+  }
+  level_v[L - 2] = &s.brick_v;
 
   // Layout, top-down: node sizes give word offsets; then write headers, pointers and counts.
   const bool prefix = settings.index == IndexVariant::kPrefix;
@@ -196,7 +294,7 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
   std::uint64_t pos = 0;
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
     p.level_starts[d] = pos;
-    const NodeList& u = unique[d];
+    const NodeList& u = *unique_list[d];
     offsets[d].resize(u.size());
     for (std::size_t i = 0; i < u.size(); ++i) {
       if (pos > 0xFFFFFFFFull) {
@@ -204,23 +302,23 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
       }
       offsets[d][i] = static_cast<std::uint32_t>(pos);
       const std::uint64_t children = u.node(i).size() - 1;
-      const bool wide = level_v[d][i] > 0xFFFFFFFFull;
+      const bool wide = (*level_v[d])[i] > 0xFFFFFFFFull;
       if (prefix) {
         pos += 1 + children * (wide ? 3 : 2);
       } else {
-        pos += 1 + (level_v[d][i] >= kCountEscape ? 1 : 0) + children;
+        pos += 1 + ((*level_v[d])[i] >= kCountEscape ? 1 : 0) + children;
       }
     }
   }
   p.words.reserve(pos);
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
-    const NodeList& u = unique[d];
+    const NodeList& u = *unique_list[d];
     const bool last_inner = d + 3 == L;
-    const auto& below = level_v[d + 1];
+    const auto& below = *level_v[d + 1];
     for (std::size_t i = 0; i < u.size(); ++i) {
       const auto w = u.node(i);
       const std::uint32_t mask = w[0];
-      const std::uint64_t v = level_v[d][i];
+      const std::uint64_t v = (*level_v[d])[i];
       auto pointer = [&](std::uint32_t child) {
         return last_inner ? child : offsets[d + 1][child];
       };
@@ -246,8 +344,24 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
       }
     }
   }
-  report(settings.progress, "dag", total_steps, total_steps);
   return Dag(std::move(p));
+}
+
+Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings) {
+  if (!voxels.is_normalized()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "voxel set is not normalized (sorted, unique, in grid)");
+  }
+  std::optional<tbb::global_control> threads;
+  if (settings.threads > 0) {
+    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
+  }
+  auto builder = DagBuilder::create(voxels.levels, voxels.levels, settings);
+  if (!builder) return tl::unexpected(builder.error());
+  if (auto r = builder->add_chunk(0, voxels.codes); !r) return tl::unexpected(r.error());
+  auto dag = builder->finish();
+  if (dag) report(settings.progress, "dag", 1, 1);
+  return dag;
 }
 
 }  // namespace voxdag

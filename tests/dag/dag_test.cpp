@@ -92,6 +92,73 @@ RC_GTEST_PROP(DagProperty, MatchesNaiveReference, ()) {
   }
 }
 
+// DagBuilder over chunks of 2^bits cells per axis (in Morton order, empty ones skipped).
+Result<Dag> build_chunked(const VoxelSet& v, std::uint32_t bits, const DagBuildSettings& s) {
+  auto b = DagBuilder::create(v.levels, bits, s);
+  if (!b) return tl::unexpected(b.error());
+  const std::uint32_t shift = 3 * bits;
+  std::size_t i = 0;
+  while (i < v.codes.size()) {
+    const std::uint64_t chunk = shift < 64 ? v.codes[i] >> shift : 0;
+    std::size_t j = i;
+    while (j < v.codes.size() && (shift < 64 ? v.codes[j] >> shift : 0) == chunk) ++j;
+    if (auto r = b->add_chunk(chunk, std::span(v.codes).subspan(i, j - i)); !r) {
+      return tl::unexpected(r.error());
+    }
+    i = j;
+  }
+  return b->finish();
+}
+
+bool same_parts(const DagParts& a, const DagParts& b) {
+  return a.levels == b.levels && a.index == b.index && a.mips == b.mips &&
+         a.voxel_count == b.voxel_count && a.slot_count == b.slot_count &&
+         a.level_nodes == b.level_nodes && a.level_starts == b.level_starts && a.words == b.words &&
+         a.bricks == b.bricks && a.big_counts == b.big_counts;
+}
+
+RC_GTEST_PROP(DagProperty, ChunkedBuildEqualsOnePass, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 9);
+  const auto count = *rc::gen::inRange<std::size_t>(0, 3000);
+  const auto kind = *rc::gen::inRange(0, 3);
+  const auto bits = *rc::gen::inRange<std::uint32_t>(2, levels + 1);
+  const VoxelSet v = random_set(levels, count, kind, *rc::gen::arbitrary<std::uint64_t>());
+  for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
+    for (bool mips : {false, true}) {
+      DagBuildSettings s;
+      s.index = index;
+      s.mips = mips;
+      auto one = Dag::build(v, s);
+      auto chunked = build_chunked(v, bits, s);
+      RC_ASSERT(one.has_value() && chunked.has_value());
+      RC_ASSERT(same_parts(one->parts(), chunked->parts()));
+      RC_ASSERT(chunked->validate().has_value());
+    }
+  }
+}
+
+TEST(DagBuilder, RejectsBadChunks) {
+  EXPECT_FALSE(DagBuilder::create(1, 1, {}));
+  EXPECT_FALSE(DagBuilder::create(6, 1, {}));
+  EXPECT_FALSE(DagBuilder::create(6, 7, {}));
+  auto b = DagBuilder::create(6, 3, {});  // 8 chunks per axis of 8 cells
+  ASSERT_TRUE(b);
+  const std::uint64_t in5[] = {5ull << 9 | 1, 5ull << 9 | 7};
+  EXPECT_TRUE(b->add_chunk(5, in5));
+  EXPECT_EQ(b->add_chunk(5, in5).error().code, ErrorCode::kInvalidArgument);  // not increasing
+  const std::uint64_t unsorted[] = {9ull << 9 | 7, 9ull << 9 | 1};
+  EXPECT_EQ(b->add_chunk(9, unsorted).error().code, ErrorCode::kInvalidArgument);
+  const std::uint64_t elsewhere[] = {11ull << 9 | 1};
+  EXPECT_EQ(b->add_chunk(10, elsewhere).error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(b->add_chunk(512, {}).error().code, ErrorCode::kInvalidArgument);  // outside grid
+  EXPECT_TRUE(b->add_chunk(12, {}));                                           // empty: ignored
+  EXPECT_EQ(b->voxel_count(), 2u);
+  auto dag = b->finish();
+  ASSERT_TRUE(dag);
+  EXPECT_EQ(dag->voxel_count(), 2u);
+  EXPECT_TRUE(dag->validate());
+}
+
 TEST(Dag, EmptySetGivesEmptyDag) {
   VoxelSet v;
   v.levels = 5;
