@@ -401,5 +401,37 @@ TEST(ImageCodec, WorksThroughVdagFiles) {
   }
 }
 
+TEST(ImageCodec, CliExportImageWritesTheLayoutPng) {
+  test::TempDir dir;
+  BuildSettings s;
+  s.codec = "image:webp";
+  auto c = build_contents(demo_voxels(5), s, "demo");
+  ASSERT_TRUE(c);
+  const std::uint64_t n = c->color_count;
+  ASSERT_TRUE(write_vdag(dir / "a.vdag", *c));
+  const std::string png = (dir / "a.png").string();
+  const std::string cmd =
+      std::string(VOXDAG_CLI) + " -q export-image " + (dir / "a.vdag").string() + " -o " + png;
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto bytes = read_file_bytes(png);
+  ASSERT_TRUE(bytes);
+  ASSERT_GT(bytes->size(), 24u);
+  auto be32 = [&](std::size_t o) {
+    return std::uint32_t((*bytes)[o]) << 24 | std::uint32_t((*bytes)[o + 1]) << 16 |
+           std::uint32_t((*bytes)[o + 2]) << 8 | (*bytes)[o + 3];
+  };
+  EXPECT_EQ(be32(16), image_layout(n).width);
+  EXPECT_EQ(be32(20), image_layout(n).height);
+  // A missing input and an unwritable output are errors, not crashes.
+  EXPECT_NE(std::system((std::string(VOXDAG_CLI) + " -q export-image " +
+                         (dir / "none.vdag").string() + " -o " + png + " 2>/dev/null")
+                            .c_str()),
+            0);
+  EXPECT_NE(std::system((std::string(VOXDAG_CLI) + " -q export-image " + (dir / "a.vdag").string() +
+                         " -o " + (dir / "no" / "x.png").string() + " 2>/dev/null")
+                            .c_str()),
+            0);
+}
+
 }  // namespace
 }  // namespace voxdag

@@ -63,4 +63,10 @@ struct RenderOptions {
 };
 int run_render(const GlobalOptions& g, const RenderOptions& o);
 
+struct ExportImageOptions {
+  std::string file, output;
+  bool json = false;
+};
+int run_export_image(const GlobalOptions& g, const ExportImageOptions& o);
+
 }  // namespace voxdag::cli

@@ -47,8 +47,8 @@ int main(int argc, char** argv) {
   b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
       ->check(CLI::IsMember({"counts", "prefix"}));
   b->add_option("--codec", build.settings.codec,
-                "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable, see "
-                "docs/codecs.md)")
+                "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable), "
+                "image[:png|webp|avif|jxl|jpeg][:q=Q] (2D Morton image; see docs/codecs.md)")
       ->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
   auto* rc = app.add_subcommand("recode", "Re-encode the colors of a .vdag with another codec");
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
-  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05]")->required();
+  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")->required();
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -113,6 +113,14 @@ int main(int argc, char** argv) {
   r->add_flag("--json", rend.json, "Print the figures as JSON");
   r->footer("Example: voxdag render demo.vdag -o demo.png --view iso --width 800 --height 600");
 
+  ExportImageOptions eimg;
+  auto* ei = app.add_subcommand("export-image",
+                                "Write the color stream as its 2D Morton layout image (PNG)");
+  ei->add_option("file", eimg.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  ei->add_option("-o,--output", eimg.output, "Output .png")->required();
+  ei->add_flag("--json", eimg.json, "Print the figures as JSON");
+  ei->footer("Example: voxdag export-image scene.vdag -o colors.png (see docs/codecs.md, image)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
@@ -129,5 +137,6 @@ int main(int argc, char** argv) {
   if (*d) return run_demo(global, demo);
   if (*rc) return run_recode(global, recode);
   if (*r) return run_render(global, rend);
+  if (*ei) return run_export_image(global, eimg);
   return 2;
 }
