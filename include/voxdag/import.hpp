@@ -27,14 +27,23 @@ struct ImportSettings {
   // voxels, PLY vertices, filled binvox cells); kTooLarge above. Bounds memory for hostile input:
   // about 40 bytes per voxel at the peak.
   std::uint64_t max_voxels = 1ull << 28;
+  // Most bytes of memory the import may need, estimated from the counts the file declares before
+  // anything is allocated (kImportBytesPerVoxel per voxel); 0: no limit. kTooLarge above, naming
+  // the estimate and the limit (the CLI's --max-memory).
+  std::uint64_t max_memory = 0;
 };
+
+// Estimated peak bytes per voxel of an import and the DAG build that follows (the voxel set, its
+// sort permutation, the parsers' per-point arrays), used against ImportSettings::max_memory.
+inline constexpr std::uint64_t kImportBytesPerVoxel = 40;
 
 // Common to the three parsers: `bytes` is the whole file, `name` is used as Error::file in every
 // error (may be empty). The result is normalized and translated so that the model's minimum corner
 // is at 0; levels is the smallest power of two holding the extent, or log2(settings.resolution)
 // when that is larger. Errors: kInvalidArgument when settings.resolution is not 0 or a power of
 // two in [4, 2^20], or (integer inputs) smaller than the extent; kTooLarge when the extent exceeds
-// 2^20 or more than settings.max_voxels voxels would be produced; format errors as listed below,
+// 2^20 or more than settings.max_voxels voxels would be produced, or they would need more than
+// settings.max_memory bytes (checked before allocating); format errors as listed below,
 // each with the byte offset. A valid file without voxels gives an empty set.
 
 // MagicaVoxel .vox, versions 150 and 200: models, RGBA palette (MagicaVoxel's default palette

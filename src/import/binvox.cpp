@@ -183,6 +183,11 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
                 fmt::format("{} filled voxels exceed the limit {}", filled, settings.max_voxels),
                 file, static_cast<std::int64_t>(data_begin));
   }
+  if (auto ok = detail::check_memory_budget(filled, settings, file,
+                                            static_cast<std::int64_t>(data_begin));
+      !ok) {
+    return tl::unexpected(ok.error());
+  }
 
   VoxelSet out;
   out.levels = *levels;

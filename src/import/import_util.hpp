@@ -75,4 +75,20 @@ inline Result<std::uint32_t> grid_levels(std::uint64_t extent, std::uint32_t res
   return log2_pow2(resolution);
 }
 
+// Checks the memory an import of `voxels` voxels (a count the input declares) would need against
+// settings.max_memory before anything is allocated: kTooLarge naming both, at `offset` of `file`.
+inline Result<void> check_memory_budget(std::uint64_t voxels, const ImportSettings& settings,
+                                        std::string_view file, std::int64_t offset) {
+  if (settings.max_memory == 0) return {};
+  const std::uint64_t need = voxels > UINT64_MAX / kImportBytesPerVoxel
+                                 ? UINT64_MAX
+                                 : voxels * kImportBytesPerVoxel;
+  if (need <= settings.max_memory) return {};
+  return fail(ErrorCode::kTooLarge,
+              fmt::format("{} voxels need about {} bytes of memory, more than the limit of {} "
+                          "bytes (max memory)",
+                          voxels, need, settings.max_memory),
+              std::string(file), offset);
+}
+
 }  // namespace voxdag::detail

@@ -488,6 +488,9 @@ class PlyParser {
                  fmt::format("vertex count {} exceeds the limit {}", e.count, settings_.max_voxels),
                  e.offset);
     }
+    if (auto ok = detail::check_memory_budget(e.count, settings_, name_, e.offset); !ok) {
+      return tl::unexpected(ok.error());
+    }
     const auto n = static_cast<std::size_t>(e.count);
     std::vector<double> xyz(3 * n);
     std::vector<Rgb8> colors(n, settings_.default_color);

@@ -631,6 +631,9 @@ class VoxParser {
                              settings_.max_voxels),
                  -1);
     }
+    if (auto ok = detail::check_memory_budget(total, settings_, name_, -1); !ok) {
+      return tl::unexpected(ok.error());
+    }
     out.levels = *levels;
     out.codes.reserve(static_cast<std::size_t>(total));
     out.colors.reserve(static_cast<std::size_t>(total));

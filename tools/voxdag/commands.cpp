@@ -60,10 +60,22 @@ void print_info(const std::string& file, const Scene& scene) {
 
 }  // namespace
 
+int check_vdag_memory(const GlobalOptions& g, const std::string& file) {
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(file, ec);
+  if (g.max_memory == 0 || ec || size <= g.max_memory / 3) return 0;
+  return report_error(Error{ErrorCode::kTooLarge,
+                            fmt::format("opening a .vdag of {} bytes needs about {} bytes of "
+                                        "memory, more than --max-memory {} bytes",
+                                        size, 3 * size, g.max_memory),
+                            file, -1});
+}
+
 int run_build(const GlobalOptions& g, BuildOptions& o) {
   auto index = parse_index_variant(o.index);
   if (!index) return report_error(index.error());
   o.settings.index = *index;
+  o.settings.import.max_memory = g.max_memory;
   ProgressBar bar(!g.quiet);
   o.settings.progress = bar.callback();
   auto contents = build_from_file(o.input, o.settings);

@@ -12,7 +12,12 @@ namespace voxdag::cli {
 
 struct GlobalOptions {
   bool quiet = false, verbose = false;
+  std::uint64_t max_memory = 0;  // --max-memory in bytes, 0: no limit
 };
+
+// --max-memory for commands that open a .vdag: the file is read whole and its arrays copied,
+// about 3 times its size in memory. Prints the error and returns 1 when over the limit, else 0.
+int check_vdag_memory(const GlobalOptions& g, const std::string& file);
 
 struct BuildOptions {
   std::string input, output, index = "counts";

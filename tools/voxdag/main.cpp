@@ -3,6 +3,7 @@
 // A thin layer: each subcommand parses its options into the library's settings structs, calls the
 // library, and prints text or JSON. Errors print one line "voxdag: error: ..." and exit 1; usage
 // errors exit 2.
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -17,6 +18,9 @@
 int main(int argc, char** argv) {
   using namespace voxdag::cli;
   install_interrupt_handler();
+  // Past a file size limit (ulimit -f) a write fails with EFBIG and the temporary is removed,
+  // instead of SIGXFSZ killing the process and leaving it behind.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"voxdag: colored sparse voxel DAGs — build, inspect, query and export .vdag files",
                "voxdag"};
   app.require_subcommand(1);
@@ -34,6 +38,9 @@ int main(int argc, char** argv) {
   GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
   app.add_flag("-v,--verbose", global.verbose, "Log each stage");
+  app.add_option("--max-memory", global.max_memory,
+                 "Fail fast when an input would need more memory than this (e.g. 512M, 4G)")
+      ->transform(CLI::AsSizeValue(false));
 
   BuildOptions build;
   auto* b = app.add_subcommand("build", "Build a .vdag from a voxel, point or mesh file");
@@ -130,6 +137,10 @@ int main(int argc, char** argv) {
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
   spdlog::set_pattern("%v");
+  for (auto [cmd, file] : {std::pair{i, &info.file}, {q, &query.file}, {e, &exp.file},
+                           {rc, &recode.file}, {r, &rend.file}}) {
+    if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
+  }
   if (*b) return run_build(global, build);
   if (*i) return run_info(global, info);
   if (*q) return run_query(global, query);
