@@ -1,0 +1,2 @@
+voxdag_test(voxdag_robustness_tests robustness/no_data_lost_test.cpp robustness/limits_test.cpp)
+add_dependencies(voxdag_robustness_tests voxdag_cli)
