@@ -7,6 +7,7 @@
 // payload.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -26,6 +27,38 @@ namespace voxdag {
 // colors below it; the 2x2x2 sub-cubes of the last level get slots too. Cost O(n * L), one pass,
 // allocates the output only. Precondition: voxels.is_normalized().
 std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips);
+
+// build_color_stream() fed in pieces: voxels handed over in increasing Morton order, any number
+// per call (e.g. one sub-volume at a time); finish() returns exactly what build_color_stream
+// gives for all of them. Keeps one open node per level; O(1) amortized per voxel.
+class ColorStreamBuilder {
+ public:
+  // levels: the grid's (VoxelSet::levels); mips as in build_color_stream.
+  ColorStreamBuilder(std::uint32_t levels, bool mips);
+  // Appends voxels; codes.size() == colors.size(), codes continuing the increasing order
+  // (unchecked: the callers hand over a normalized set's codes).
+  void add(std::span<const std::uint64_t> codes, std::span<const Rgb8> colors);
+  // Colors so far (mips: including the slots of still-open nodes).
+  std::uint64_t size() const { return out_.size(); }
+  // Reserves room for `colors` colors, to avoid regrowing a large stream.
+  void reserve(std::uint64_t colors) { out_.reserve(colors); }
+  // Closes the open nodes and returns the stream. The builder is spent afterwards.
+  std::vector<Rgb8> finish();
+
+ private:
+  struct Open {
+    std::uint64_t slot = 0;
+    LinearAccumulator acc;
+  };
+  void close_to(std::uint32_t d);
+  std::uint32_t levels_;
+  bool mips_;
+  std::vector<Rgb8> out_;
+  std::array<Open, kMaxLevels + 1> open_{};
+  std::uint32_t depth_ = 0;  // levels 0 .. depth_-1 are open
+  std::uint64_t prev_ = 0;
+  bool any_ = false;
+};
 
 // Random access to a decoded or decodable color stream. Thread-safe for concurrent reads.
 class ColorDecoder {

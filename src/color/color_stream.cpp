@@ -1,49 +1,57 @@
-// build_color_stream — the depth-first color order, with optional mip colors.
-#include <array>
-
+// build_color_stream / ColorStreamBuilder — the depth-first color order, with optional mip colors.
 #include "voxdag/codec.hpp"
 
 namespace voxdag {
 
-std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips) {
-  if (!mips) return voxels.colors;
-  // One pass in Morton order with one open node per level 0..L-1 (L-1: the 2x2x2 sub-cube).
-  // Opening a node reserves its slot; closing it writes the mean and folds its sum into the parent.
-  const std::uint32_t L = voxels.levels;
-  std::vector<Rgb8> out;
-  struct Open {
-    std::uint64_t slot = 0;
-    LinearAccumulator acc;
-  };
-  std::array<Open, kMaxLevels + 1> open{};
-  std::uint32_t depth = 0;  // levels 0..depth-1 are open
-  auto close_to = [&](std::uint32_t d) {
-    while (depth > d) {
-      --depth;
-      out[open[depth].slot] = open[depth].acc.mean();
-      if (depth > 0) open[depth - 1].acc.add(open[depth].acc);
-    }
-  };
-  std::uint64_t prev = 0;
-  for (std::size_t i = 0; i < voxels.codes.size(); ++i) {
-    const std::uint64_t code = voxels.codes[i];
+// One pass in Morton order with one open node per level 0..L-1 (L-1: the 2x2x2 sub-cube).
+// Opening a node reserves its slot; closing it writes the mean and folds its sum into the parent.
+ColorStreamBuilder::ColorStreamBuilder(std::uint32_t levels, bool mips)
+    : levels_(levels), mips_(mips) {}
+
+void ColorStreamBuilder::close_to(std::uint32_t d) {
+  while (depth_ > d) {
+    --depth_;
+    out_[open_[depth_].slot] = open_[depth_].acc.mean();
+    if (depth_ > 0) open_[depth_ - 1].acc.add(open_[depth_].acc);
+  }
+}
+
+void ColorStreamBuilder::add(std::span<const std::uint64_t> codes, std::span<const Rgb8> colors) {
+  if (!mips_) {
+    out_.insert(out_.end(), colors.begin(), colors.end());
+    return;
+  }
+  const std::uint32_t L = levels_;
+  for (std::size_t i = 0; i < codes.size(); ++i) {
+    const std::uint64_t code = codes[i];
     std::uint32_t keep = 0;  // levels shared with the previous voxel
-    if (i > 0) {
-      while (keep < L && (code >> 3 * (L - keep)) == (prev >> 3 * (L - keep))) ++keep;
+    if (any_) {
+      while (keep < L && (code >> 3 * (L - keep)) == (prev_ >> 3 * (L - keep))) ++keep;
     }
     close_to(keep);
-    while (depth < L) {
-      open[depth].slot = out.size();
-      open[depth].acc = {};
-      out.push_back({});
-      ++depth;
+    while (depth_ < L) {
+      open_[depth_].slot = out_.size();
+      open_[depth_].acc = {};
+      out_.push_back({});
+      ++depth_;
     }
-    out.push_back(voxels.colors[i]);
-    open[L - 1].acc.add(voxels.colors[i]);
-    prev = code;
+    out_.push_back(colors[i]);
+    open_[L - 1].acc.add(colors[i]);
+    prev_ = code;
+    any_ = true;
   }
+}
+
+std::vector<Rgb8> ColorStreamBuilder::finish() {
   close_to(0);
-  return out;
+  return std::move(out_);
+}
+
+std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips) {
+  if (!mips) return voxels.colors;
+  ColorStreamBuilder b(voxels.levels, mips);
+  b.add(voxels.codes, voxels.colors);
+  return b.finish();
 }
 
 }  // namespace voxdag
