@@ -244,12 +244,70 @@ inline void box_from_planes(const double (&p)[3][K], const std::uint32_t k[3], s
   if (tn < 0) tn = 0;
 }
 
-// Nearest voxel of a brick at (bx, by, bz) whose slot base is `base`; `lo`/`hi` are the plane
-// parameters of the brick's faces (index 0 and 4 of the brick plane table).
+// Walks the children of a node that the ray passes through, in ray order: the child holding the
+// entry point (bit a set when the entry lies past the middle plane of axis a, mirrored by the
+// ray octant), then one more per middle plane crossed strictly inside (tn, tf), in increasing t
+// (equal t in axis order). `p` is the node's plane table (low, middle, high per axis).
+struct ChildCursor {
+  double t, tf;       // entry parameter of the next child; the node's exit parameter
+  std::uint8_t c;     // next child index
+  std::uint8_t axis;  // its entry axis
+  std::uint8_t rem;   // axes whose middle plane lies ahead
+  bool end;           // no child left
+};
+
+inline void cursor_start(const double (&p)[3][3], double tn, double tf, std::uint32_t entry_axis,
+                         std::uint32_t neg, ChildCursor& q) {
+  std::uint32_t c = 0, rem = 0;
+  for (std::uint32_t a = 0; a < 3; ++a) {
+    const bool past = p[a][1] <= tn;  // the entry point lies beyond the middle plane
+    c |= (static_cast<std::uint32_t>(past) ^ ((neg >> a) & 1)) << a;
+    rem |= static_cast<std::uint32_t>(!past) << a;
+  }
+  q.t = tn;
+  q.tf = tf;
+  q.c = static_cast<std::uint8_t>(c);
+  q.axis = static_cast<std::uint8_t>(entry_axis);
+  q.rem = static_cast<std::uint8_t>(rem);
+  q.end = false;
+}
+
+// The cursor's next child index with its interval [tn, tf] and entry axis; advances the cursor
+// (the next middle plane crossed before the exit, or the end). Precondition: !q.end. O(1).
+inline std::uint32_t cursor_next(const double (&p)[3][3], ChildCursor& q, double& tn, double& tf,
+                                 std::uint32_t& axis) {
+  const std::uint32_t c = q.c;
+  tn = q.t;
+  axis = q.axis;
+  double tm = (q.rem & 1) ? p[0][1] : INFINITY;
+  std::uint32_t a = 0;
+  const double ty = (q.rem & 2) ? p[1][1] : INFINITY;
+  const double tz = (q.rem & 4) ? p[2][1] : INFINITY;
+  if (ty < tm) tm = ty, a = 1;
+  if (tz < tm) tm = tz, a = 2;
+  if (tm < q.tf) {
+    tf = tm;
+    q.c = static_cast<std::uint8_t>(c ^ (1u << a));
+    q.t = tm;
+    q.axis = static_cast<std::uint8_t>(a);
+    q.rem = static_cast<std::uint8_t>(q.rem & ~(1u << a));
+  } else {
+    tf = q.tf;
+    q.end = true;
+  }
+  return c;
+}
+
+// Nearest voxel of a brick at (bx, by, bz) that the ray enters at tn (through `axis`) and leaves
+// at tf; `lo`/`hi` are the plane parameters of the brick's faces. The 2x2x2 sub-cubes the ray
+// passes through are visited in ray order (a ChildCursor over the brick's planes 0, 2, 4),
+// each non-empty one's voxels the same way. out.slot is relative to the brick's slot base. The
+// hit cell's t and entry axis come from its own box test, as for a ray starting inside it.
 template <DagView V>
 inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::uint32_t bx,
                         std::uint32_t by, std::uint32_t bz, const double (&lo)[3],
-                        const double (&hi)[3], std::uint64_t base, double lod, RayHit& out) {
+                        const double (&hi)[3], double tn, double tf, std::uint32_t axis, double lod,
+                        RayHit& out) {
   const bool mips = v.mips();
   const std::uint32_t b0[3] = {bx, by, bz};
   double p[3][5];
@@ -260,63 +318,73 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
     p[a][3] = plane_t(s, a, b0[a] + 3);
     p[a][4] = hi[a];
   }
-  for (std::uint32_t i = 0; i < 8; ++i) {
-    const std::uint32_t sc = i ^ s.octant;
+  const double q[3][3] = {
+      {p[0][0], p[0][2], p[0][4]}, {p[1][0], p[1][2], p[1][4]}, {p[2][0], p[2][2], p[2][4]}};
+  ChildCursor subs;
+  cursor_start(q, tn, tf, axis, s.octant, subs);
+  while (!subs.end) {
+    double stn, stf;
+    std::uint32_t sax;
+    const std::uint32_t sc = cursor_next(q, subs, stn, stf, sax);
     const auto sub = static_cast<std::uint32_t>((mask >> (8 * sc)) & 0xff);
     if (!sub) continue;
+    if (!(stn < stf)) continue;
     const std::uint32_t sb[3] = {sc & 1, (sc >> 1) & 1, (sc >> 2) & 1};
-    // The 2x2x2 sub-cube spans planes 2*sb .. 2*sb + 2: test it through a 3-plane view.
-    double q[3][3];
+    // The 2x2x2 sub-cube spans planes 2*sb .. 2*sb + 2.
+    double r[3][3];
     for (std::uint32_t a = 0; a < 3; ++a) {
-      q[a][0] = p[a][2 * sb[a]];
-      q[a][1] = p[a][2 * sb[a] + 1];
-      q[a][2] = p[a][2 * sb[a] + 2];
+      r[a][0] = p[a][2 * sb[a]];
+      r[a][1] = p[a][2 * sb[a] + 1];
+      r[a][2] = p[a][2 * sb[a] + 2];
     }
-    double tn, tf;
-    std::uint32_t axis;
-    {
-      double e[3][2];
-      for (std::uint32_t a = 0; a < 3; ++a) e[a][0] = q[a][0], e[a][1] = q[a][2];
-      const std::uint32_t k0[3] = {0, 0, 0};
-      box_from_planes(e, k0, s.octant, tn, tf, axis);
-    }
-    if (!(tn < tf)) continue;
     const std::uint32_t sx = bx + 2 * sb[0], sy = by + 2 * sb[1], sz = bz + 2 * sb[2];
-    // Slot of this sub-cube (mips) or of its first voxel (leaf colors).
+    // Slot of this sub-cube (mips) or of its first voxel (leaf colors), relative to the brick.
     std::uint64_t sub_base;
     if (mips) {
-      sub_base = base + 1;
+      sub_base = 1;
       for (std::uint32_t k = 0; k < sc; ++k) {
         const auto b = static_cast<std::uint32_t>((mask >> (8 * k)) & 0xff);
         if (b) sub_base += 1 + static_cast<std::uint64_t>(std::popcount(b));
       }
-      if (lod > 0 && 2.0 < lod * tn) {
-        out = {true,    static_cast<std::uint8_t>(axis),
+      if (lod > 0 && 2.0 < lod * stn) {
+        double e[3][2];
+        for (std::uint32_t a = 0; a < 3; ++a) e[a][0] = r[a][0], e[a][1] = r[a][2];
+        const std::uint32_t k0[3] = {0, 0, 0};
+        double htn, htf;
+        std::uint32_t hax;
+        box_from_planes(e, k0, s.octant, htn, htf, hax);
+        out = {true,    static_cast<std::uint8_t>(hax),
                0,       static_cast<std::uint8_t>(v.levels() - 1),
                sx,      sy,
-               sz,      tn,
+               sz,      htn,
                sub_base};
         return true;
       }
     } else {
       const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
-      sub_base = base + static_cast<std::uint64_t>(std::popcount(before));
+      sub_base = static_cast<std::uint64_t>(std::popcount(before));
     }
-    for (std::uint32_t j = 0; j < 8; ++j) {
-      const std::uint32_t vc = j ^ s.octant;
+    ChildCursor vox;
+    cursor_start(r, stn, stf, sax, s.octant, vox);
+    while (!vox.end) {
+      double vtn, vtf;
+      std::uint32_t vax;
+      const std::uint32_t vc = cursor_next(r, vox, vtn, vtf, vax);
       if (!((sub >> vc) & 1)) continue;
+      if (!(vtn < vtf)) continue;
       const std::uint32_t k[3] = {vc & 1, (vc >> 1) & 1, (vc >> 2) & 1};
-      box_from_planes(q, k, s.octant, tn, tf, axis);
-      if (!(tn < tf)) continue;
+      double htn, htf;
+      std::uint32_t hax;
+      box_from_planes(r, k, s.octant, htn, htf, hax);
       const auto rank = static_cast<std::uint64_t>(std::popcount(sub & ((1u << vc) - 1)));
       out = {true,
-             static_cast<std::uint8_t>(axis),
+             static_cast<std::uint8_t>(hax),
              0,
              static_cast<std::uint8_t>(v.levels()),
              sx + k[0],
              sy + k[1],
              sz + k[2],
-             tn,
+             htn,
              sub_base + (mips ? 1 : 0) + rank};
       return true;
     }
@@ -326,54 +394,14 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
 
 }  // namespace render_detail
 
-namespace render_detail {
-
-// The children of a node the ray passes through, in ray order: the child containing the entry
-// point, then one more per middle plane crossed strictly inside (tn, tf), in increasing t.
-// kid[i] is a child index, t[i]..t[i+1] its ray interval, axis[i] its entry axis.
-struct ChildSequence {
-  double t[4 + 1];
-  std::uint8_t kid[4], axis[4];
-  std::uint32_t count;
-};
-
-inline void child_sequence(const double (&p)[3][3], double tn, double tf, std::uint32_t entry_axis,
-                           std::uint32_t neg, ChildSequence& q) {
-  std::uint32_t c = 0;
-  std::uint32_t cross[3], nc = 0;
-  for (std::uint32_t a = 0; a < 3; ++a) {
-    const double tm = p[a][1];
-    const bool past = tm <= tn;  // the entry point lies beyond the middle plane
-    c |= (static_cast<std::uint32_t>(past) ^ ((neg >> a) & 1)) << a;
-    if (!past && tm < tf) cross[nc++] = a;
-  }
-  // Sort the (at most 3) crossings by t; equal t keep axis order.
-  for (std::uint32_t i = 1; i < nc; ++i) {
-    for (std::uint32_t j = i; j > 0 && p[cross[j]][1] < p[cross[j - 1]][1]; --j) {
-      std::swap(cross[j], cross[j - 1]);
-    }
-  }
-  q.t[0] = tn;
-  q.kid[0] = static_cast<std::uint8_t>(c);
-  q.axis[0] = static_cast<std::uint8_t>(entry_axis);
-  for (std::uint32_t i = 0; i < nc; ++i) {
-    c ^= 1u << cross[i];
-    q.t[i + 1] = p[cross[i]][1];
-    q.kid[i + 1] = static_cast<std::uint8_t>(c);
-    q.axis[i + 1] = static_cast<std::uint8_t>(cross[i]);
-  }
-  q.count = nc + 1;
-  q.t[nc + 1] = tf;
-}
-
-}  // namespace render_detail
-
 // Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
 // same t are broken by the visiting order). Each stack frame keeps the ray parameters at its
 // node's three planes per axis and the sequence of children the ray passes through, in ray order
 // (at most 4: the entry child, then one per middle plane crossed), so empty children cost a mask
-// test and missed children nothing. O(L) frames on the C++ stack, no allocation; cost
-// proportional to the nodes the ray visits (counts variant: plus the sibling loops on the path).
+// test and missed children nothing. The color slot is summed along the stack only once a hit is
+// found (each frame remembers the rank of the child it is visiting), so missed subtrees cost no
+// sibling loops. O(L) frames on the C++ stack, no allocation; cost proportional to the nodes the
+// ray visits, plus one slot sum over the path of the hit (counts variant: with sibling loops).
 template <DagView V>
 RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   using render_detail::box_from_planes;
@@ -390,9 +418,8 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   };
   struct Frame {
     double p[3][3];  // ray parameter at the node's low, middle and high plane per axis
-    render_detail::ChildSequence seq;
-    std::uint32_t node, mask, x, y, z, next;
-    std::uint64_t base;
+    render_detail::ChildCursor cur;           // the children still to visit
+    std::uint32_t node, mask, x, y, z, rank;  // rank: of the child being visited
   };
   Frame stack[kMaxLevels];
   Frame& root = stack[0];
@@ -416,48 +443,53 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   if (L == 2) {
     const double lo[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
     const double hi[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
-    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, lo, hi, 0, lod, out))
+    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, lo, hi, tn, tf, axis, lod,
+                                   out))
       return finish(out);
     return out;
   }
   root.node = v.root();
   root.mask = v.child_mask(v.root());
   root.x = root.y = root.z = 0;
-  root.next = 0;
-  root.base = 0;
-  render_detail::child_sequence(root.p, tn, tf, axis, s.octant, root.seq);
+  render_detail::cursor_start(root.p, tn, tf, axis, s.octant, root.cur);
   int depth = 0;
   const std::uint64_t mip = v.mips() ? 1 : 0;
+  // Slot base of the child being visited by the frame at `top`: the sum along the path.
+  auto path_base = [&](int top) {
+    std::uint64_t base = 0;
+    for (int d = 0; d <= top; ++d) {
+      base += mip + v.slots_before(stack[d].node, static_cast<std::uint32_t>(d), stack[d].rank);
+    }
+    return base;
+  };
   while (depth >= 0) {
     Frame& f = stack[depth];
-    if (f.next == f.seq.count) {
+    if (f.cur.end) {
       --depth;
       continue;
     }
-    const std::uint32_t i = f.next++;
-    const std::uint32_t c = f.seq.kid[i];
+    const std::uint32_t c = render_detail::cursor_next(f.p, f.cur, tn, tf, axis);
     if (!((f.mask >> c) & 1)) continue;
-    tn = f.seq.t[i];
-    tf = f.seq.t[i + 1];
     if (!(tn < tf)) continue;
-    axis = f.seq.axis[i];
     const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
     const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
     const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
     const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
+    f.rank = rank;
     const std::uint32_t child = v.child(f.node, rank);
-    const std::uint64_t base =
-        f.base + mip + v.slots_before(f.node, static_cast<std::uint32_t>(depth), rank);
     const auto level = static_cast<std::uint32_t>(depth) + 1;
     if (lod > 0 && static_cast<double>(half) < lod * tn) {
       return finish({true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(level), cx,
-                     cy, cz, tn, base});
+                     cy, cz, tn, path_base(depth)});
     }
     const double lo[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
     const double hi[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
     if (level + 2 == L) {
-      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, lo, hi, base, lod, out))
+      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, lo, hi, tn, tf, axis, lod,
+                                     out)) {
+        out.slot += path_base(depth);
         return finish(out);
+      }
       continue;
     }
     Frame& g = stack[++depth];
@@ -472,9 +504,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     g.x = cx;
     g.y = cy;
     g.z = cz;
-    g.next = 0;
-    g.base = base;
-    render_detail::child_sequence(g.p, tn, tf, axis, s.octant, g.seq);
+    render_detail::cursor_start(g.p, tn, tf, axis, s.octant, g.cur);
   }
   return out;
 }
