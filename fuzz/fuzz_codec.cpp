@@ -5,7 +5,7 @@
 //         whole stream and over a sub-range.
 //   odd:  encoder round trip — byte 1 picks the options, the rest are r g b colors. Encoding
 //         must fit encode_bound(), the payload must open, and decode within the codec's promise
-//         (raw and vbr:threshold=0 exact; vbr within its threshold).
+//         (raw, vbr:threshold=0 and lossless image exact; vbr within its threshold).
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -61,6 +61,12 @@ void encode_mode(Bytes& in) {
     threshold = kThresholds[pick % 5];
     options = "threshold=" + std::to_string(threshold);
     if (pick & 8) options += ",endpoints=inset";
+  } else if (name == "image") {
+    // Fast efforts keep executions short; png, webp and jxl without q are lossless.
+    static const char* const kOptions[] = {"png",       "webp:effort=0",       "jxl:effort=1",
+                                           "webp:q=50", "avif:q=60,effort=10", "jpeg:q=80"};
+    options = kOptions[pick % 6];
+    if (pick % 6 < 3) threshold = 0;
   }
   const auto rest = in.rest();
   std::vector<Rgb8> colors(rest.size() / 3);

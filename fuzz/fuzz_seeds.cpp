@@ -50,10 +50,14 @@ int main(int argc, char** argv) {
   for (const ColorCodec* codec : all_codecs()) {
     const auto out = dir / fmt::format("fuzz_codec_{}", codec->name());
     std::filesystem::create_directories(out);
-    const std::vector<std::string> specs =
-        codec->name() == "vbr" ? std::vector<std::string>{"vbr:threshold=0", "vbr",
-                                                          "vbr:threshold=0.2,endpoints=inset"}
-                               : std::vector<std::string>{std::string(codec->name())};
+    std::vector<std::string> specs{std::string(codec->name())};
+    if (codec->name() == "vbr")
+      specs = {"vbr:threshold=0", "vbr", "vbr:threshold=0.2,endpoints=inset"};
+    if (codec->name() == "image") {
+      specs = {"image:png",          "image:webp:effort=0",
+               "image:webp:q=50",    "image:avif:q=60,effort=10",
+               "image:jxl:effort=1", "image:jpeg:q=80"};
+    }
     int k = 0;
     for (const auto& colors : streams) {
       for (const auto& spec : specs) {

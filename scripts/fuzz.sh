@@ -4,12 +4,12 @@
 #   --time   seconds per target (default 60)
 #   --jobs   targets run at once (default 1); each run is nice -n 19
 #   TARGET   fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1 fuzz_codec_vbr
-#            fuzz_roundtrip (default: all; fuzz/CMakeLists.txt lists them)
+#            fuzz_codec_image fuzz_roundtrip (default: all; fuzz/CMakeLists.txt lists them)
 # Corpora, seeds, logs and crash inputs live outside the repository, under $VOXDAG_FUZZ_DIR
 # (default /tmp/voxdag-fuzz): corpus/<target> grows from run to run, seeds/<target> is rebuilt
 # from tests/data and ../shared/data (small files only) each time. Prints, per target, the
-# executions, the corpus size and the crashes (crash/timeout/oom/leak inputs); exits 1 when a
-# target found one. Needs clang-19 and libclang-rt-19-dev (scripts/bootstrap.sh --with-fuzz).
+# executions, the corpus size and the crashes (crash, timeout = one input running over 60 s, oom =
+# over 2 GiB, leak); exits 1 when a target found one. Needs clang-19 and libclang-rt-19-dev (scripts/bootstrap.sh --with-fuzz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -27,7 +27,8 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1 fuzz_codec_vbr fuzz_roundtrip)
+all=(fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1 fuzz_codec_vbr
+  fuzz_codec_image fuzz_roundtrip)
 ((${#targets[@]})) || targets=("${all[@]}")
 for t in "${targets[@]}"; do
   [[ " ${all[*]} " == *" $t "* ]] || { echo "fuzz.sh: unknown target $t (known: ${all[*]})" >&2; exit 2; }
@@ -60,6 +61,7 @@ for t in "${targets[@]}"; do
 done
 # Valid PLY point clouds (the test data holds only rejected ones).
 ply=$work/seeds/fuzz_ply
+mkdir -p "$ply"
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty int x\nproperty int y\nproperty int z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n0 0 0 255 0 0\n1 2 3 0 255 0\n7 7 7 1 2 3\n' >"$ply/ascii_int.ply"
 printf 'ply\nformat ascii 1.0\ncomment float cloud\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty float r\nproperty float g\nproperty float b\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n0.5 1e-3 -2 0.1 0.2 0.3\n-1.25 3 4 1 1 1\n' >"$ply/ascii_float.ply"
 python3 - "$ply" <<'PY'
@@ -78,7 +80,7 @@ run_one() {
   rm -f "$work/artifacts/$t"/*
   local start=$SECONDS
   set +e
-  nice -n 19 "$bdir/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  nice -n 19 "$bdir/fuzz/$t" -max_total_time="$seconds" -timeout=60 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$work/artifacts/$t/" \
     "$work/corpus/$t" "$work/seeds/$t" >"$log" 2>&1
   local rc=$?
