@@ -534,11 +534,23 @@ struct Bounds {
 };
 Bounds occupied_bounds(const Dag& dag);
 
-// A camera framing `bounds` (whole grid when empty) from the named direction: front looks along
-// +y with z up, iso from the (+x, -y, +z) corner with z up, top down -z with y up. The eye is
+// The scene's up axis: 0 = x, 1 = y, 2 = z. voxdag's own scenes and MagicaVoxel files are z-up;
+// glTF and OBJ are y-up, and mesh builds record "up_axis": "y" in the file's META.
+// Parses "x", "y", "z"; kInvalidArgument otherwise.
+Result<std::uint32_t> parse_up_axis(std::string_view name);
+
+// The "up_axis" key of a .vdag META JSON object ("x", "y" or "z"): nullopt when META has no such
+// key (or is not a JSON object). kCorrupt when the key holds anything else. O(size of META).
+Result<std::optional<std::uint32_t>> metadata_up_axis(std::string_view metadata_json);
+
+// A camera framing `bounds` (whole grid when empty) from the named direction. For z up: front
+// looks along +y (the eye on the -y side), iso from the (+x, -y, +z) corner, both with z up, top
+// down -z with y up. For another up axis the same views are rotated so that z goes to the up
+// axis: for y up a direction (a, b, c) becomes (a, c, -b) (front looks along -z from the +z
+// side, iso from the (+x, +y, +z) corner, top down -y with -z up), for x up (c, a, b). The eye is
 // the nearest one (plus 5%) whose frustum holds all 8 corners of the bounds. O(1).
 Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view, double fov_deg,
-                   double aspect);
+                   double aspect, std::uint32_t up_axis = 2);
 
 // Checks a camera: finite values, fov in (0, 180), eye != target, up not parallel to the view
 // direction. kInvalidArgument naming the problem.
@@ -559,8 +571,9 @@ struct RenderSettings {
   std::uint32_t width = 1024, height = 768;  // each in [1, 16384]
   std::optional<Camera> camera;              // none: auto_camera(occupied_bounds, view, fov)
   ViewName view = ViewName::kIso;
-  double fov_deg = 50;    // used by the automatic camera
-  double lod_pixels = 0;  // > 0: stop at nodes projecting below this many pixels (needs mips)
+  std::uint32_t up_axis = 2;  // of the automatic camera: 0 x, 1 y, 2 z (see auto_camera)
+  double fov_deg = 50;        // used by the automatic camera
+  double lod_pixels = 0;      // > 0: stop at nodes projecting below this many pixels (needs mips)
   Rgb8 background{40, 44, 52};
   unsigned threads = 0;  // 0: all cores
 };

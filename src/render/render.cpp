@@ -9,6 +9,7 @@
 #include <tbb/blocked_range2d.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <nlohmann/json.hpp>
 
 #include "voxdag/morton.hpp"
 
@@ -112,8 +113,27 @@ Bounds occupied_bounds(const Dag& dag) {
   return b;
 }
 
+Result<std::uint32_t> parse_up_axis(std::string_view name) {
+  if (name == "x") return 0u;
+  if (name == "y") return 1u;
+  if (name == "z") return 2u;
+  return fail(ErrorCode::kInvalidArgument,
+              fmt::format("unknown up axis '{}' (expected x, y or z)", name));
+}
+
+Result<std::optional<std::uint32_t>> metadata_up_axis(std::string_view metadata_json) {
+  const auto meta = nlohmann::json::parse(metadata_json, nullptr, /*allow_exceptions=*/false);
+  if (!meta.is_object() || !meta.contains("up_axis")) return std::optional<std::uint32_t>{};
+  const auto& v = meta["up_axis"];
+  if (v.is_string()) {
+    if (auto a = parse_up_axis(v.get<std::string>())) return std::optional<std::uint32_t>(*a);
+  }
+  return fail(ErrorCode::kCorrupt,
+              fmt::format("META: up_axis {} is not \"x\", \"y\" or \"z\"", v.dump()));
+}
+
 Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view, double fov_deg,
-                   double aspect) {
+                   double aspect, std::uint32_t up_axis) {
   Vec3 lo{0, 0, 0}, hi{double(resolution), double(resolution), double(resolution)};
   if (!bounds.empty) {
     for (int a = 0; a < 3; ++a) {
@@ -135,6 +155,14 @@ Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view
     dir = {0, 0, 1};
     cam.up = {0, 1, 0};
   }
+  // The views above are for z up; rotate them so that z goes to the up axis.
+  auto rotate = [up_axis](const Vec3& v) -> Vec3 {
+    if (up_axis == 1) return {v[0], v[2], -v[1]};
+    if (up_axis == 0) return {v[2], v[0], v[1]};
+    return v;
+  };
+  dir = rotate(dir);
+  cam.up = rotate(cam.up);
   // The nearest eye distance at which all 8 corners of the bounds are inside the frustum.
   const Vec3 right = normalize(cross(scale(dir, -1), cam.up));
   const Vec3 up = cross(right, scale(dir, -1));
@@ -240,8 +268,9 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
     if (!(s.fov_deg > 0 && s.fov_deg < 180)) {
       return bad(fmt::format("camera: fov {} outside (0, 180) degrees", s.fov_deg));
     }
+    if (s.up_axis > 2) return bad(fmt::format("render: up axis {} is not 0, 1 or 2", s.up_axis));
     r.camera = auto_camera(occupied_bounds(dag), dag.resolution(), s.view, s.fov_deg,
-                           static_cast<double>(s.width) / s.height);
+                           static_cast<double>(s.width) / s.height, s.up_axis);
   }
   if (auto ok = validate_camera(r.camera); !ok) return tl::unexpected(ok.error());
 

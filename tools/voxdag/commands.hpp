@@ -61,6 +61,7 @@ int run_demo(const GlobalOptions& g, const DemoOptions& o);
 
 struct RenderOptions {
   std::string file, output, camera, view = "iso", background, depth, normals;
+  std::string up;  // "x", "y", "z"; empty: META "up_axis" of the file, else z
   std::uint32_t width = 1024, height = 768;
   double fov = 50, lod = 0;
   unsigned threads = 0;

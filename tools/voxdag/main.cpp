@@ -110,6 +110,9 @@ int main(int argc, char** argv) {
   r->add_option("--view", rend.view, "Automatic camera direction")
       ->check(CLI::IsMember({"front", "iso", "top"}))
       ->default_str("iso");
+  r->add_option("--up", rend.up,
+                "Up axis of the automatic views (default: the file's META up_axis, else z)")
+      ->check(CLI::IsMember({"x", "y", "z"}));
   r->add_option("--lod", rend.lod,
                 "Stop at nodes smaller than this many pixels, shaded with their mip color "
                 "(needs a --mips file)");

@@ -89,6 +89,15 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   auto scene = Scene::open(o.file);
   if (!scene) return render_error(scene.error());
+  if (!o.up.empty()) {
+    auto up = parse_up_axis(o.up);
+    if (!up) return usage_error(up.error().message);
+    s.up_axis = *up;
+  } else {
+    auto up = metadata_up_axis(scene->metadata_json());
+    if (!up) return render_error(with_file(up.error(), o.file));
+    s.up_axis = up->value_or(2);
+  }
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu0 = cpu_seconds();
@@ -123,6 +132,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
                      {"mrays_per_second", image->mrays_per_second()},
                      {"camera", camera},
                      {"fov", c.fov_deg},
+                     {"up_axis", std::string(1, "xyz"[s.up_axis])},
                      {"lod", o.lod}};
     fmt::print("{}\n", j.dump());
   } else if (!g.quiet) {
