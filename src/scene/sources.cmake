@@ -2,4 +2,5 @@ target_sources(voxdag PRIVATE
   src/scene/build.cpp
   src/scene/demo.cpp
   src/scene/export.cpp
+  src/scene/mesh_build.cpp
   src/scene/scene.cpp)

@@ -348,3 +348,76 @@ TEST(Voxelize, ThreadCountDoesNotChangeTheResult) {
   EXPECT_EQ(a->codes, b->codes);
   EXPECT_TRUE(a->colors == b->colors);
 }
+
+// Random triangles with random vertex colors (some large, some tiny, some crossing the grid's
+// faces): every chunk size gives the very same voxels and colors as one chunk over the grid.
+RC_GTEST_PROP(Voxelize, ChunkSizeDoesNotChangeTheResult, ()) {
+  auto coord = [] {
+    return rc::gen::map(rc::gen::inRange(-3000, 35000), [](int v) { return v / 1000.0; });
+  };
+  std::vector<MeshTriangle> tris;
+  const int count = *rc::gen::inRange(1, 12);
+  for (int i = 0; i < count; ++i) {
+    V3 v[3];
+    for (auto& p : v)
+      for (auto& x : p) x = *coord();
+    if (*rc::gen::inRange(0, 3) == 0) {  // a small triangle near the first corner
+      for (int k = 1; k < 3; ++k)
+        for (int a = 0; a < 3; ++a) v[k][a] = v[0][a] + (v[k][a] - v[0][a]) * 0.03;
+    }
+    MeshTriangle t = tri(v[0], v[1], v[2]);
+    for (auto& c : t.color)
+      for (int a = 0; a < 3; ++a) c[a] = static_cast<float>(*rc::gen::inRange(0, 1001)) / 1000;
+    tris.push_back(t);
+  }
+  const Mesh m = one_material(tris);
+  voxdag::VoxelizeSettings s;
+  s.resolution = 32;
+  s.bounds = voxdag::VoxelBounds{{0, 0, 0}, 32.0};
+  s.chunk_size = 32;
+  const auto whole = voxdag::voxelize(m, s);
+  for (std::uint32_t chunk : {4u, 8u, 16u}) {
+    s.chunk_size = chunk;
+    s.threads = chunk == 8 ? 1 : 0;
+    const auto r = voxdag::voxelize(m, s);
+    RC_ASSERT(r.has_value() == whole.has_value());
+    if (!r) continue;
+    RC_ASSERT(r->codes == whole->codes);
+    RC_ASSERT(r->colors == whole->colors);
+  }
+}
+
+TEST(Voxelize, StreamHandsOverChunksInMortonOrder) {
+  Mesh m = one_material(box(0.1, 0.9));
+  auto s = unit_cube(64);
+  s.chunk_size = 8;
+  std::uint64_t last = 0, voxels = 0;
+  bool first = true, ordered = true, inside = true;
+  auto stats =
+      voxdag::voxelize_stream(m, s, [&](const voxdag::VoxelChunk& c) -> voxdag::Result<void> {
+        ordered = ordered && (first || c.chunk_code > last) && c.chunk_size == 8;
+        for (std::uint64_t code : c.codes) inside = inside && (code >> 9) == c.chunk_code;
+        first = false;
+        last = c.chunk_code;
+        voxels += c.codes.size();
+        return {};
+      });
+  ASSERT_TRUE(stats);
+  EXPECT_TRUE(ordered);
+  EXPECT_TRUE(inside);
+  EXPECT_EQ(stats->voxels, voxels);
+  EXPECT_EQ(voxels, voxdag::voxelize(m, unit_cube(64))->size());
+  EXPECT_GT(stats->chunks, 1u);
+  // The sink's error stops the stream and comes back.
+  auto failed =
+      voxdag::voxelize_stream(m, s, [](const voxdag::VoxelChunk&) -> voxdag::Result<void> {
+        return voxdag::fail(voxdag::ErrorCode::kIo, "disk full");
+      });
+  ASSERT_FALSE(failed);
+  EXPECT_EQ(failed.error().code, voxdag::ErrorCode::kIo);
+  // Chunk sizes outside [4, min(resolution, 128)] or not powers of two are refused.
+  for (std::uint32_t bad : {2u, 12u, 128u}) {
+    s.chunk_size = bad;
+    EXPECT_EQ(voxdag::voxelize(m, s).error().code, voxdag::ErrorCode::kInvalidArgument) << bad;
+  }
+}

@@ -1,0 +1,74 @@
+// stream_mesh: mesh → voxelize_stream → DagBuilder + ColorStreamBuilder (see mesh_build.hpp).
+#include "scene/mesh_build.hpp"
+
+#include <bit>
+#include <chrono>
+
+#include <fmt/format.h>
+
+#include "voxdag/mesh.hpp"
+
+namespace voxdag::detail {
+
+Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const BuildSettings& settings,
+                                 std::uint32_t chunk_size) {
+  using Clock = std::chrono::steady_clock;
+  auto t0 = Clock::now();
+  StreamedMesh out;
+  if (!report(settings.progress, "import", 0, 1)) {
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  }
+  auto mesh = load_mesh(input);
+  if (!mesh) return tl::unexpected(with_file(mesh.error(), input.string()));
+  out.load_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!report(settings.progress, "import", 1, 1)) {
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  }
+
+  VoxelizeSettings vs;
+  vs.resolution = settings.resolution ? settings.resolution : 1024;
+  vs.threads = settings.threads;
+  vs.progress = settings.progress;
+  vs.chunk_size = chunk_size ? chunk_size : std::min<std::uint32_t>(vs.resolution, 64);
+  out.chunk_size = vs.chunk_size;
+  // The grid has at least kMinLevels levels, like VoxelizeStats::levels.
+  const std::uint32_t levels = std::max<std::uint32_t>(
+      static_cast<std::uint32_t>(std::countr_zero(vs.resolution)), kMinLevels);
+  DagBuildSettings ds;
+  ds.index = settings.index;
+  ds.mips = settings.mips;
+  ds.threads = settings.threads;
+  // A bad resolution or chunk size is reported by voxelize_stream below, with its own message.
+  const bool valid = std::has_single_bit(vs.resolution) && std::has_single_bit(vs.chunk_size) &&
+                     vs.chunk_size >= 4 && vs.chunk_size <= vs.resolution;
+  auto builder = DagBuilder::create(
+      levels, valid ? static_cast<std::uint32_t>(std::countr_zero(vs.chunk_size)) : levels, ds);
+  if (!builder) return tl::unexpected(builder.error());
+  ColorStreamBuilder colors(levels, settings.mips);
+  const std::uint64_t max_bytes = settings.import.max_memory;
+
+  auto stats = voxelize_stream(*mesh, vs, [&](const VoxelChunk& c) -> Result<void> {
+    if (auto r = builder->add_chunk(c.chunk_code, c.codes); !r) return r;
+    colors.add(c.codes, c.colors);
+    if (max_bytes && colors.size() * sizeof(Rgb8) > max_bytes) {
+      return fail(ErrorCode::kTooLarge,
+                  fmt::format("the color stream passed {} bytes, the --max-memory limit, after {} "
+                              "voxels; lower the resolution",
+                              max_bytes, builder->voxel_count()));
+    }
+    return {};
+  });
+  if (!stats) return tl::unexpected(with_file(stats.error(), input.string()));
+  out.stats = *stats;
+  mesh = {};  // the triangles and textures are no longer needed
+
+  t0 = Clock::now();
+  auto dag = builder->finish();
+  if (!dag) return tl::unexpected(with_file(dag.error(), input.string()));
+  out.dag = std::move(*dag);
+  out.stream = colors.finish();
+  out.dag_finish_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace voxdag::detail
