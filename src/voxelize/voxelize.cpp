@@ -244,6 +244,19 @@ void ChunkVoxelizer::enumerate() {
   };
   const std::array<std::array<double, 3>, 3> tri = {q_[0], q_[1], q_[2]};
   const std::uint32_t enumerated = 2 * stamp_;
+  // Edge functions of the triangle projected along k, positive inside: a cell whose projected
+  // square lies inside with a margin overlaps the triangle exactly when it meets its plane (a
+  // plane point above the square is a triangle point), so only the plane test is needed there.
+  const double sign = nrm[k] > 0 ? 1.0 : -1.0;
+  double ea[3], eb[3], ec[3], etol[3];
+  for (int e = 0; e < 3; ++e) {
+    const V3& a = q_[e];
+    const V3& b = q_[(e + 1) % 3];
+    ea[e] = -sign * (b[v] - a[v]);
+    eb[e] = sign * (b[u] - a[u]);
+    ec[e] = sign * ((b[v] - a[v]) * a[u] - (b[u] - a[u]) * a[v]);
+    etol[e] = 1e-6 * (std::abs(ea[e]) + std::abs(eb[e])) * (1 + nmax);
+  }
   for (std::int64_t iu = lo[u]; iu <= hi[u]; ++iu) {
     // Range of v over the triangle within the strip u in [iu, iu + 1].
     const double s0 = static_cast<double>(iu) - kShift - kMargin;
@@ -301,14 +314,29 @@ void ChunkVoxelizer::enumerate() {
       }
       const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
       const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
+      std::array<double, 3> c, h;
+      cell_box(iu, c[u], h[u]);
+      cell_box(iv, c[v], h[v]);
+      bool interior = true;
+      for (int e = 0; e < 3 && interior; ++e) {
+        const double pu = ea[e] > 0 ? c[u] - h[u] : c[u] + h[u];
+        const double pv = eb[e] > 0 ? c[v] - h[v] : c[v] + h[v];
+        interior = ea[e] * pu + eb[e] * pv + ec[e] > etol[e];
+      }
       for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
         std::int64_t cell[3];
         cell[u] = iu;
         cell[v] = iv;
         cell[k] = iw;
-        std::array<double, 3> c, h;
-        for (int a = 0; a < 3; ++a) cell_box(cell[a], c[a], h[a]);
-        if (!triangle_box_overlap(c, h, tri)) continue;
+        cell_box(iw, c[k], h[k]);
+        if (interior) {
+          const double dist = nrm[0] * c[0] + nrm[1] * c[1] + nrm[2] * c[2] - d;
+          const double r =
+              h[0] * std::abs(nrm[0]) + h[1] * std::abs(nrm[1]) + h[2] * std::abs(nrm[2]);
+          if (std::abs(dist) > r) continue;
+        } else if (!triangle_box_overlap(c, h, tri)) {
+          continue;
+        }
         const std::uint32_t idx = local_index(cell);
         mark_[idx] = enumerated;
         occ_[idx >> 6] |= 1ull << (idx & 63);
