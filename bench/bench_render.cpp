@@ -2,7 +2,9 @@
 // voxels, cameras and image size; memory of each; time to first image; raw vs vbr colors; LOD.
 //
 // Usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] [--md OUT.md]
-//                            FILE.vdag[=LABEL] ...
+//                            [--up x|y|z|meta] FILE.vdag[=LABEL] ...
+// --up sets the up axis of the views for the files after it (default "meta": the file's META
+// up_axis, else z).
 //
 // Per file: four views at S x S pixels (front, iso, top from voxdag's automatic cameras, and
 // "close", the iso camera moved to 30% of its distance from the target).
@@ -372,17 +374,16 @@ struct View {
   Camera camera;
 };
 
-std::vector<View> make_views(const Dag& dag, std::uint32_t size) {
+std::vector<View> make_views(const Dag& dag, std::uint32_t up) {
   const Bounds b = occupied_bounds(dag);
   std::vector<View> v;
-  v.push_back({"front", auto_camera(b, dag.resolution(), ViewName::kFront, 50, 1.0)});
-  v.push_back({"iso", auto_camera(b, dag.resolution(), ViewName::kIso, 50, 1.0)});
-  v.push_back({"top", auto_camera(b, dag.resolution(), ViewName::kTop, 50, 1.0)});
+  v.push_back({"front", auto_camera(b, dag.resolution(), ViewName::kFront, 50, 1.0, up)});
+  v.push_back({"iso", auto_camera(b, dag.resolution(), ViewName::kIso, 50, 1.0, up)});
+  v.push_back({"top", auto_camera(b, dag.resolution(), ViewName::kTop, 50, 1.0, up)});
   Camera close = v[1].camera;
   for (int a = 0; a < 3; ++a)
     close.eye[a] = close.target[a] + 0.3 * (close.eye[a] - close.target[a]);
   v.push_back({"close", close});
-  (void)size;
   return v;
 }
 
@@ -408,7 +409,11 @@ int main(int argc, char** argv) {
   std::uint32_t size = 1024;
   unsigned threads = 0;
   std::string json_path, md_path;
-  std::vector<std::pair<std::string, std::string>> files;  // path, label
+  struct Input {
+    std::string path, label, up;  // up: "x", "y", "z", or empty for the file's META
+  };
+  std::vector<Input> files;
+  std::string up_option;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--runs" && i + 1 < argc) {
@@ -419,12 +424,15 @@ int main(int argc, char** argv) {
       threads = static_cast<unsigned>(std::max(0, std::stoi(argv[++i])));
     } else if (a == "--json" && i + 1 < argc) {
       json_path = argv[++i];
+    } else if (a == "--up" && i + 1 < argc) {
+      up_option = argv[++i];
+      if (up_option == "meta") up_option.clear();
     } else if (a == "--md" && i + 1 < argc) {
       md_path = argv[++i];
     } else if (a == "--help" || a == "-h") {
       fmt::print(
           "usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] "
-          "[--md OUT.md] FILE.vdag[=LABEL] ...\n");
+          "[--md OUT.md] [--up x|y|z|meta] FILE.vdag[=LABEL] ...\n");
       return 0;
     } else if (!a.empty() && a[0] == '-') {
       fmt::print(stderr, "voxdag_bench_render: unknown option {}\n", a);
@@ -432,8 +440,10 @@ int main(int argc, char** argv) {
     } else {
       const std::size_t eq = a.find('=');
       const std::string path = a.substr(0, eq);
-      files.emplace_back(path, eq == std::string::npos ? std::filesystem::path(path).stem().string()
-                                                       : a.substr(eq + 1));
+      files.push_back(
+          {path,
+           eq == std::string::npos ? std::filesystem::path(path).stem().string() : a.substr(eq + 1),
+           up_option});
     }
   }
   if (files.empty()) {
@@ -453,7 +463,7 @@ int main(int argc, char** argv) {
       "runs; Mrays/s are wall clock.\n\n",
       w, h, nthreads, runs);
 
-  for (const auto& [path, label] : files) {
+  for (const auto& [path, label, up_name] : files) {
     // Time to first image: open the file, render the default (iso) view, write the PNG.
     const auto t_first = Clock::now();
     auto scene = Scene::open(path);
@@ -462,6 +472,11 @@ int main(int argc, char** argv) {
     first.width = w;
     first.height = h;
     first.threads = threads;
+    if (!up_name.empty()) {
+      if (auto u = parse_up_axis(up_name)) first.up_axis = *u;
+    } else if (auto u = metadata_up_axis(scene->metadata_json()); u && *u) {
+      first.up_axis = **u;
+    }
     auto first_img = render(scene->dag(), scene->colors(), first);
     if (!first_img) return fail_with(first_img.error());
     if (auto ok = write_color_png(first_png, *first_img); !ok) return fail_with(ok.error());
@@ -469,6 +484,17 @@ int main(int argc, char** argv) {
     std::filesystem::remove(first_png);
 
     const Dag& dag = scene->dag();
+    // Up axis of the views: --up before the file, else the file's META, else z.
+    std::uint32_t up = 2;
+    if (!up_name.empty()) {
+      auto u = parse_up_axis(up_name);
+      if (!u) return fail_with(u.error());
+      up = *u;
+    } else {
+      auto u = metadata_up_axis(scene->metadata_json());
+      if (!u) return fail_with(with_file(u.error(), path));
+      up = u->value_or(2);
+    }
     // Raw and vbr colors of the same DAG (re-encoded in memory when the file has another codec).
     auto open_recoded = [&](const std::string& spec) -> Result<Scene> {
       auto c = scene->recode(spec);
@@ -502,6 +528,7 @@ int main(int argc, char** argv) {
                       {"resolution", dag.resolution()},
                       {"voxels", dag.voxel_count()},
                       {"index", dag.index_variant() == IndexVariant::kPrefix ? "prefix" : "counts"},
+                      {"up_axis", std::string(1, "xyz"[up])},
                       {"mips", dag.mips()},
                       {"width", w},
                       {"height", h},
@@ -521,27 +548,29 @@ int main(int argc, char** argv) {
     const double dag_mem = static_cast<double>(dag.byte_size() + raw.colors().memory_bytes());
     const double emb_mem = static_cast<double>(embree->geometry_bytes() + embree->bvh_bytes);
     fmt::print(
-        "\n{}: {}^3, {} voxels, {} index{}; DAG {:.1f} MiB + colors raw {:.1f} / vbr {:.1f} MiB; "
+        "\n{}: {}^3, {} voxels, {} index{}, up {}; DAG {:.3f} MiB + colors raw {:.1f} / vbr {:.1f} "
+        "MiB; "
         "Embree {} quads: {:.1f} MiB quads+vertices + {:.1f} MiB BVH (peak {:.1f} MiB during "
         "build), faces {:.2f} s, BVH build {:.2f} s; DAG time to first image {:.2f} s\n",
         label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
-        dag.mips() ? "+mips" : "", mib(dag.byte_size()), mib(raw.colors().memory_bytes()),
-        mib(vbr.colors().memory_bytes()), nquads, mib(embree->geometry_bytes()),
-        mib(embree->bvh_bytes), mib(embree->build_peak_bytes), embree->extract_seconds,
-        embree->build_seconds, first_image_s);
+        dag.mips() ? "+mips" : "", "xyz"[up], mib(dag.byte_size()),
+        mib(raw.colors().memory_bytes()), mib(vbr.colors().memory_bytes()), nquads,
+        mib(embree->geometry_bytes()), mib(embree->bvh_bytes), mib(embree->build_peak_bytes),
+        embree -> extract_seconds, embree -> build_seconds, first_image_s);
     md += fmt::format(
-        "## {} ({}³, {} voxels, {} index{})\n\n"
-        "| memory | MiB |\n|---|---|\n| DAG | {:.2f} |\n| colors raw | {:.2f} |\n"
+        "## {} ({}³, {} voxels, {} index{}, {} up)\n\n"
+        "| memory | MiB |\n|---|---|\n| DAG | {:.3f} |\n| colors raw | {:.2f} |\n"
         "| colors vbr | {:.2f} |\n| DAG + raw colors | {:.2f} |\n"
         "| Embree quads + vertices ({} quads) | {:.2f} |\n| Embree BVH | {:.2f} |\n"
         "| Embree quads + BVH | {:.2f} |\n| Embree peak during build (BVH side) | {:.2f} |\n\n"
         "Embree: face extraction {:.2f} s, BVH build {:.2f} s. DAG time to first image (open, "
         "render iso, PNG written): {:.2f} s.\n\n",
         label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
-        dag.mips() ? " + mips" : "", mib(dag.byte_size()), mib(raw.colors().memory_bytes()),
-        mib(vbr.colors().memory_bytes()), mib(dag_mem), nquads, mib(embree->geometry_bytes()),
-        mib(embree->bvh_bytes), mib(emb_mem), mib(embree->build_peak_bytes),
-        embree->extract_seconds, embree->build_seconds, first_image_s);
+        dag.mips() ? " + mips" : "", "xyz"[up], mib(dag.byte_size()),
+        mib(raw.colors().memory_bytes()), mib(vbr.colors().memory_bytes()), mib(dag_mem), nquads,
+        mib(embree->geometry_bytes()), mib(embree->bvh_bytes), mib(emb_mem),
+        mib(embree->build_peak_bytes), embree -> extract_seconds, embree -> build_seconds,
+        first_image_s);
 
     const char* head =
         "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7}\n";
@@ -553,7 +582,7 @@ int main(int argc, char** argv) {
         "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
     nlohmann::json jviews = nlohmann::json::array();
-    for (const View& view : make_views(dag, size)) {
+    for (const View& view : make_views(dag, up)) {
       std::vector<Ray> rays(npix);
       FloatRays frays;
       frays.org.resize(3 * npix);
