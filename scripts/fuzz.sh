@@ -75,12 +75,17 @@ for fmt, e in (("binary_little_endian", "<"), ("binary_big_endian", ">")):
     open(f"{d}/{fmt}.ply", "wb").write(head + body)
 PY
 
+find_crashes() {  # libFuzzer's crash, timeout, oom and leak inputs (not its slow-unit reports)
+  find "$work/artifacts/$1" -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' \
+    -o -name 'leak-*' \)
+}
+
 run_one() {
   local t=$1 log=$work/logs/$1.log
   rm -f "$work/artifacts/$t"/*
   local start=$SECONDS
   set +e
-  nice -n 19 "$bdir/fuzz/$t" -max_total_time="$seconds" -timeout=60 -rss_limit_mb=2048 \
+  nice -n 19 "$bdir/fuzz/$t" -max_total_time="$seconds" -timeout=60 -report_slow_units=60 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$work/artifacts/$t/" \
     "$work/corpus/$t" "$work/seeds/$t" >"$log" 2>&1
   local rc=$?
@@ -88,7 +93,7 @@ run_one() {
   local execs
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   local crashes
-  crashes=$(find "$work/artifacts/$t" -type f | wc -l)
+  crashes=$(find_crashes "$t" | wc -l)
   printf '%-16s %7d %12s %9d %8d %4d\n' "$t" $((SECONDS - start)) "${execs:-?}" \
     "$(find "$work/corpus/$t" -type f | wc -l)" "$crashes" "$rc" >"$work/logs/$t.row"
 }
@@ -109,9 +114,9 @@ printf '%-16s %7s %12s %9s %8s %4s\n' target seconds executions corpus crashes r
 status=0
 for t in "${targets[@]}"; do
   cat "$work/logs/$t.row"
-  if [[ -n "$(find "$work/artifacts/$t" -type f)" ]]; then
+  if [[ -n "$(find_crashes "$t")" ]]; then
     status=1
-    find "$work/artifacts/$t" -type f | sed 's/^/  crash input: /'
+    find_crashes "$t" | sed 's/^/  crash input: /'
     grep -m1 -E 'ERROR: |fuzz check failed|runtime error' "$work/logs/$t.log" | sed 's/^/  /' || true
   fi
 done
