@@ -17,6 +17,7 @@
 #include "voxdag/error.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/import.hpp"
+#include "voxdag/metrics.hpp"
 #include "voxdag/progress.hpp"
 
 namespace voxdag {
@@ -28,12 +29,15 @@ struct BuildSettings {
   bool mips = false;          // colors at all levels
   std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
   unsigned threads = 0;       // bound for every stage (voxelize, DAG, encode); 0: all cores
+  std::uint32_t chunk_size = 0;  // meshes: sub-volume edge in cells (voxelize.hpp); 0: 64
   ImportSettings import;      // resolution is copied from `resolution`
   ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
 };
 
 // Builds .vdag contents from a normalized voxel set. `source` names the input in the metadata.
-// Metadata JSON holds source, resolution, settings, counts, per-stage seconds and peak RSS.
+// Metadata JSON holds source, resolution, settings, counts, per-stage seconds, peak RSS and
+// "color_quality" (the encoded colors decoded and compared with the exact ones: RGB-PSNR,
+// Y-PSNR, max errors, bits per color; one extra decode of the payload).
 // Errors: those of Dag::build and the codec.
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds = 0);
@@ -54,7 +58,13 @@ struct SceneInfo {
   std::uint64_t dag_bytes = 0, color_count = 0, color_bytes = 0;
   double bits_per_voxel = 0, bits_per_color = 0;
   std::string codec, index;
+  std::string codec_spec;  // the full spec from the metadata (e.g. "image:avif:q=60"), else codec
   bool mips = false;
+  // Error of the stored colors as build / recode measured it (metadata "color_quality"); nullopt
+  // for files that do not record it. color_error_reference: "exact" (against the exact colors
+  // of the build) or "recoded-from" (against the colors of the lossy file it was recoded from).
+  std::optional<ColorErrorStats> color_error;
+  std::string color_error_reference;
 };
 
 class Scene {
@@ -82,8 +92,9 @@ class Scene {
   std::vector<Rgb8> decoded_colors() const;
 
   // The same DAG with its colors decoded and re-encoded by the codec `spec` (e.g.
-  // "vbr:threshold=0.03"). The metadata records the previous codec. Errors: the codec's (unknown
-  // name, bad options).
+  // "vbr:threshold=0.03"). The metadata records the previous codec and a new "color_quality",
+  // against the exact colors when this file's were exact, else against this file's colors.
+  // Errors: the codec's (unknown name, bad options).
   Result<VdagContents> recode(const std::string& spec) const;
 
   SceneInfo info() const;

@@ -7,6 +7,7 @@
 #include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
+#include "scene/color_quality.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -76,6 +77,9 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
                      {"dag", dag_s},
                      {"color_stream", stream_s},
                      {"color_encode", encode_s}};
+  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact");
+  if (!quality) return tl::unexpected(quality.error());
+  meta["color_quality"] = std::move(*quality);
   meta["peak_rss_bytes"] = peak_rss_bytes();
   c.metadata_json = meta.dump();
   c.dag = std::move(*dag);

@@ -1,9 +1,57 @@
 // Scene: an opened .vdag with its color decoder; queries and info.
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
+#include "scene/color_quality.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag {
+
+Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::string_view codec,
+                                          const std::vector<std::uint8_t>& payload,
+                                          std::string_view reference_kind) {
+  nlohmann::json j{{"reference", reference_kind}};
+  if (reference.empty()) return j;
+  auto c = find_codec(codec);
+  if (!c) return tl::unexpected(c.error());
+  auto dec = (*c)->open(payload, reference.size());
+  if (!dec) return tl::unexpected(dec.error());
+  std::vector<Rgb8> decoded(reference.size());
+  (*dec)->decode(0, decoded);
+  auto e = compare_colors(reference, decoded);
+  if (!e) return tl::unexpected(e.error());
+  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  j["rgb_psnr"] = finite(e->rgb_psnr);
+  j["y_psnr"] = finite(e->y_psnr);
+  j["mse"] = e->mse;
+  j["max_abs_error"] = e->max_abs_error;
+  j["max_euclidean_error"] = e->max_euclidean_error;
+  j["bits_per_color"] = bits_per_color(payload.size(), reference.size());
+  return j;
+}
+
+std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,
+                                                  std::string* reference_kind) {
+  if (!meta.is_object() || !meta.contains("color_quality")) return std::nullopt;
+  const auto& q = meta["color_quality"];
+  if (!q.is_object() || !q.contains("mse") || !q["mse"].is_number()) return std::nullopt;
+  auto num = [&](const char* key, double inf) {
+    return q.contains(key) && q[key].is_number() ? q[key].get<double>() : inf;
+  };
+  ColorErrorStats e;
+  e.mse = num("mse", 0);
+  e.rgb_psnr = num("rgb_psnr", INFINITY);
+  e.y_psnr = num("y_psnr", INFINITY);
+  e.max_abs_error = static_cast<int>(num("max_abs_error", 0));
+  e.max_euclidean_error = num("max_euclidean_error", 0);
+  if (reference_kind) {
+    *reference_kind = q.contains("reference") && q["reference"].is_string()
+                          ? q["reference"].get<std::string>()
+                          : "";
+  }
+  return e;
+}
 
 Result<Scene> Scene::from_contents(VdagContents contents) {
   auto codec = find_codec(contents.codec);
@@ -71,6 +119,16 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   if (!meta.is_object()) meta = nlohmann::json::object();
   meta["recoded"] = {{"from_codec", contents_.codec}, {"to_codec", spec}};
   meta["settings"]["codec"] = spec;
+  // Against the exact colors only when this file's colors were exact (lossless or raw); else
+  // against the colors this file held.
+  std::string previous_kind;
+  const auto previous = read_color_quality(meta, &previous_kind);
+  const bool exact =
+      contents_.codec == "raw" || (previous && previous_kind == "exact" && previous->mse == 0);
+  auto quality =
+      color_quality_json(colors, c.codec, c.color_payload, exact ? "exact" : "recoded-from");
+  if (!quality) return tl::unexpected(quality.error());
+  meta["color_quality"] = std::move(*quality);
   c.metadata_json = meta.dump();
   return c;
 }
@@ -90,6 +148,13 @@ SceneInfo Scene::info() const {
   i.bits_per_voxel = i.voxel_count ? 8.0 * static_cast<double>(i.dag_bytes) / i.voxel_count : 0;
   i.bits_per_color = i.color_count ? 8.0 * static_cast<double>(i.color_bytes) / i.color_count : 0;
   i.codec = contents_.codec;
+  const auto meta = nlohmann::json::parse(contents_.metadata_json, nullptr, false);
+  i.codec_spec = i.codec;
+  if (meta.is_object() && meta.contains("settings") && meta["settings"].is_object() &&
+      meta["settings"].contains("codec") && meta["settings"]["codec"].is_string()) {
+    i.codec_spec = meta["settings"]["codec"].get<std::string>();
+  }
+  i.color_error = read_color_quality(meta, &i.color_error_reference);
   i.index = std::string(index_variant_name(d.index_variant()));
   i.mips = d.mips();
   return i;
@@ -110,6 +175,15 @@ std::string Scene::info_json() const {
   j["bits_per_voxel"] = i.bits_per_voxel;
   j["bits_per_color"] = i.bits_per_color;
   j["codec"] = i.codec;
+  j["codec_spec"] = i.codec_spec;
+  if (i.color_error) {
+    auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+    j["color_error"] = {{"reference", i.color_error_reference},
+                        {"rgb_psnr", finite(i.color_error->rgb_psnr)},
+                        {"y_psnr", finite(i.color_error->y_psnr)},
+                        {"max_abs_error", i.color_error->max_abs_error},
+                        {"max_euclidean_error", i.color_error->max_euclidean_error}};
+  }
   j["index"] = i.index;
   j["mips"] = i.mips;
   j["metadata"] = nlohmann::json::parse(metadata_json(), nullptr, false);

@@ -391,12 +391,26 @@ TEST(ImageCodec, WorksThroughVdagFiles) {
         ASSERT_TRUE(col);
         EXPECT_EQ(*col, decoded[slot]);
       });
+      // info: the codec spec and the error against the exact colors recorded by build.
+      const SceneInfo info = scene->info();
+      EXPECT_EQ(info.codec_spec, spec);
+      ASSERT_TRUE(info.color_error);
+      EXPECT_EQ(info.color_error_reference, "exact");
+      auto exact = compare_colors(raw_scene->decoded_colors(), decoded);
+      ASSERT_TRUE(exact);
+      EXPECT_DOUBLE_EQ(info.color_error->mse, exact->mse);
+      EXPECT_EQ(info.color_error->max_abs_error, exact->max_abs_error);
+      EXPECT_EQ(lossless, info.color_error->mse == 0);
+      EXPECT_NE(scene->info_json().find("\"color_error\""), std::string::npos);
       // Recode back to raw keeps the decoded colors.
       auto back = scene->recode("raw");
       ASSERT_TRUE(back);
       auto raw_again = Scene::from_contents(std::move(*back));
       ASSERT_TRUE(raw_again);
       EXPECT_EQ(raw_again->decoded_colors(), decoded);
+      // ... measured against the exact colors only when this file's were exact.
+      EXPECT_EQ(raw_again->info().color_error_reference, lossless ? "exact" : "recoded-from");
+      EXPECT_EQ(raw_again->info().color_error->mse, 0);
     }
   }
 }

@@ -47,8 +47,19 @@ void print_info(const std::string& file, const Scene& scene) {
   fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}\n", grouped(i.node_count),
              human_bytes(i.dag_bytes), i.bits_per_voxel, i.index);
   fmt::print("colors    {} {} ({}), codec {}, {:.2f} bits/color\n", grouped(i.color_count),
-             i.mips ? "slots at all levels" : "leaf colors", human_bytes(i.color_bytes), i.codec,
-             i.bits_per_color);
+             i.mips ? "slots at all levels" : "leaf colors", human_bytes(i.color_bytes),
+             i.codec_spec, i.bits_per_color);
+  if (i.color_error && i.color_error->mse == 0) {
+    fmt::print("          lossless ({})\n", i.color_error_reference == "exact"
+                                                ? "identical to the exact colors"
+                                                : "identical to the colors it was recoded from");
+  } else if (i.color_error) {
+    fmt::print("          RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max error {} ({:.4f}) vs. {}\n",
+               i.color_error->rgb_psnr, i.color_error->y_psnr, i.color_error->max_abs_error,
+               i.color_error->max_euclidean_error,
+               i.color_error_reference == "exact" ? "the exact colors"
+                                                  : "the colors it was recoded from");
+  }
   fmt::print("\nlevel  cell size        nodes        bytes\n");
   for (std::size_t d = 0; d < i.nodes_per_level.size(); ++d) {
     const bool brick = d + 1 == i.nodes_per_level.size();
