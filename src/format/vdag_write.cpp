@@ -3,6 +3,8 @@
 
 #include <cstring>
 
+#include <xxhash.h>
+
 #include "format/vdag_layout.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
@@ -46,9 +48,15 @@ Result<void> check_contents(const VdagContents& c) {
   return {};
 }
 
-}  // namespace
+// The file up to the color payload: header, section table, every section before COLR, and
+// COLR's header and padded codec name; all checksums set (COLR's over its header, name and the
+// payload, hashed in place). The payload and then `padding` zero bytes complete the file.
+struct Prefix {
+  std::vector<std::uint8_t> bytes;
+  std::uint64_t padding = 0;
+};
 
-Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
+Result<Prefix> serialize_prefix(const VdagContents& c) {
   if (auto ok = check_contents(c); !ok) return tl::unexpected(ok.error());
   const DagParts& p = c.dag.parts();
 
@@ -69,9 +77,13 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
     pos = align8(pos + s.size);
   }
   const std::uint64_t file_size = pos;
+  constexpr std::size_t kColors = kV1SectionCount - 1;  // COLR is last
+  const std::uint64_t prefix_size = sections[kColors].offset + sizeof(ColorHeader) + name_padded;
 
-  std::vector<std::uint8_t> out(file_size, 0);  // zero fill = the padding
-  std::uint8_t* base = out.data();
+  Prefix out;
+  out.bytes.assign(prefix_size, 0);  // zero fill = the padding
+  out.padding = file_size - prefix_size - c.color_payload.size();
+  std::uint8_t* base = out.bytes.data();
 
   // META
   std::memcpy(base + sections[0].offset, c.metadata_json.data(), c.metadata_json.size());
@@ -97,9 +109,9 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
   store_array_le<std::uint32_t>(base + sections[2].offset, p.words);
   store_array_le<std::uint64_t>(base + sections[3].offset, p.bricks);
   store_array_le<std::uint64_t>(base + sections[4].offset, p.big_counts);
-  // COLR
+  // COLR header and codec name
   {
-    std::uint8_t* d = base + sections[5].offset;
+    std::uint8_t* d = base + sections[kColors].offset;
     ColorHeader h{};
     h.color_count = c.color_count;
     h.payload_size = c.color_payload.size();
@@ -107,9 +119,6 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
     h.reserved = 0;
     encode_color_header(d, h);
     std::memcpy(d + sizeof(ColorHeader), c.codec.data(), c.codec.size());
-    if (!c.color_payload.empty())
-      std::memcpy(d + sizeof(ColorHeader) + name_padded, c.color_payload.data(),
-                  c.color_payload.size());
   }
 
   // Table, then the header with the checksum over header[0, 32) and the table.
@@ -119,7 +128,16 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
     e.flags = 0;  // every v1 section is required
     e.offset = sections[i].offset;
     e.size = sections[i].size;
-    e.checksum = vdag_checksum({base + e.offset, static_cast<std::size_t>(e.size)});
+    if (i == kColors) {
+      XXH3_state_t* state = XXH3_createState();
+      XXH3_64bits_reset(state);
+      XXH3_64bits_update(state, base + e.offset, prefix_size - e.offset);
+      XXH3_64bits_update(state, c.color_payload.data(), c.color_payload.size());
+      e.checksum = XXH3_64bits_digest(state);
+      XXH3_freeState(state);
+    } else {
+      e.checksum = vdag_checksum({base + e.offset, static_cast<std::size_t>(e.size)});
+    }
     encode_section_entry(base + sizeof(FileHeader) + i * sizeof(SectionEntry), e);
   }
   FileHeader fh{};
@@ -136,10 +154,28 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
   return out;
 }
 
+}  // namespace
+
+Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
+  auto prefix = serialize_prefix(c);
+  if (!prefix) return tl::unexpected(prefix.error());
+  std::vector<std::uint8_t> out = std::move(prefix->bytes);
+  out.reserve(out.size() + c.color_payload.size() + prefix->padding);
+  out.insert(out.end(), c.color_payload.begin(), c.color_payload.end());
+  out.resize(out.size() + prefix->padding, 0);
+  return out;
+}
+
 Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& contents) {
-  auto bytes = serialize_vdag(contents);
-  if (!bytes) return tl::unexpected(with_file(bytes.error(), path.string()));
-  return write_file_atomic(path, *bytes);
+  // Streamed: the payload (most of a large file) is written from where it is, not copied.
+  auto prefix = serialize_prefix(contents);
+  if (!prefix) return tl::unexpected(with_file(prefix.error(), path.string()));
+  return write_file_atomic_stream(path, [&](const ByteSink& sink) -> Result<void> {
+    if (auto r = sink(prefix->bytes); !r) return r;
+    if (auto r = sink(contents.color_payload); !r) return r;
+    const std::uint8_t zeros[8] = {};
+    return sink(std::span<const std::uint8_t>(zeros, prefix->padding));
+  });
 }
 
 }  // namespace voxdag
