@@ -562,16 +562,17 @@ Ray camera_ray(const Camera& camera, std::uint32_t width, std::uint32_t height, 
                std::uint32_t py);
 
 // Shading: albedo x (ambient + (1 - ambient) x Lambert) in linear light, with the fixed light
-// direction below and the hit face's axis normal. O(1).
+// direction below (given for z up, rotated to `up_axis` like the views of auto_camera) and the
+// hit face's axis normal. O(1).
 inline constexpr Vec3 kLightDir{0.3, -0.5, 0.8};  // towards the light, normalized when used
 inline constexpr double kAmbient = 0.3;
-Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal);
+Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis = 2);
 
 struct RenderSettings {
   std::uint32_t width = 1024, height = 768;  // each in [1, 16384]
   std::optional<Camera> camera;              // none: auto_camera(occupied_bounds, view, fov)
   ViewName view = ViewName::kIso;
-  std::uint32_t up_axis = 2;  // of the automatic camera: 0 x, 1 y, 2 z (see auto_camera)
+  std::uint32_t up_axis = 2;  // the scene's: automatic camera and light (0 x, 1 y, 2 z)
   double fov_deg = 50;        // used by the automatic camera
   double lod_pixels = 0;      // > 0: stop at nodes projecting below this many pixels (needs mips)
   Rgb8 background{40, 44, 52};

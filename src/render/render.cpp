@@ -38,6 +38,13 @@ Vec3 normalize(const Vec3& a) {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// A direction given for z up, rotated so that z goes to `up_axis` (see auto_camera).
+Vec3 from_z_up(const Vec3& v, std::uint32_t up_axis) {
+  if (up_axis == 1) return {v[0], v[2], -v[1]};
+  if (up_axis == 0) return {v[2], v[0], v[1]};
+  return v;
+}
+
 // Bounds of the occupied cells, descending to `max_depth` (bricks give exact voxel bounds).
 template <DagView V>
 void collect_bounds(const V& v, std::uint32_t node, std::uint32_t depth, std::uint32_t x,
@@ -156,13 +163,8 @@ Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view
     cam.up = {0, 1, 0};
   }
   // The views above are for z up; rotate them so that z goes to the up axis.
-  auto rotate = [up_axis](const Vec3& v) -> Vec3 {
-    if (up_axis == 1) return {v[0], v[2], -v[1]};
-    if (up_axis == 0) return {v[2], v[0], v[1]};
-    return v;
-  };
-  dir = rotate(dir);
-  cam.up = rotate(cam.up);
+  dir = from_z_up(dir, up_axis);
+  cam.up = from_z_up(cam.up, up_axis);
   // The nearest eye distance at which all 8 corners of the bounds are inside the frustum.
   const Vec3 right = normalize(cross(scale(dir, -1), cam.up));
   const Vec3 up = cross(right, scale(dir, -1));
@@ -235,8 +237,10 @@ Ray camera_ray(const Camera& c, std::uint32_t width, std::uint32_t height, std::
   return frame_ray(camera_frame(c, width, height), width, height, px, py);
 }
 
-Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal) {
-  static const Vec3 light = normalize(kLightDir);
+Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis) {
+  static const Vec3 lights[3] = {from_z_up(normalize(kLightDir), 0),
+                                 from_z_up(normalize(kLightDir), 1), normalize(kLightDir)};
+  const Vec3& light = lights[up_axis < 3 ? up_axis : 2];
   const double lambert = std::max(0.0, light[axis % 3] * normal);
   const auto k = static_cast<float>(kAmbient + (1.0 - kAmbient) * lambert);
   return {linear_to_srgb(srgb_to_linear(albedo.r) * k),
@@ -297,7 +301,7 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
                 if (h.hit) {
                   const Rgb8 a = colors.at(h.slot);
                   r.albedo[i] = a;
-                  r.color[i] = shade(a, h.axis, h.normal);
+                  r.color[i] = shade(a, h.axis, h.normal, s.up_axis);
                 } else {
                   r.albedo[i] = s.background;
                   r.color[i] = s.background;

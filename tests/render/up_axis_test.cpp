@@ -114,6 +114,24 @@ TEST(RenderUp, IsoViewSeesTheTopFacesOfTheUpAxis) {
   EXPECT_FALSE(render(sc.dag, *sc.colors, s));
 }
 
+// The light turns with the up axis: the faces facing up are the brightest for every up axis.
+TEST(RenderUp, LightFollowsTheUpAxis) {
+  const Rgb8 c{200, 200, 200};
+  const Rgb8 top_z = shade(c, 2, 1, 2);
+  EXPECT_EQ(shade(c, 1, 1, 1), top_z);
+  EXPECT_EQ(shade(c, 0, 1, 0), top_z);
+  EXPECT_EQ(shade(c, 2, 1), top_z);  // z up by default
+  // With y up, glTF's front (+z) takes the light z-up scenes give their front (-y).
+  EXPECT_EQ(shade(c, 2, 1, 1), shade(c, 1, -1, 2));
+  for (const std::uint32_t up : {0u, 1u}) {
+    for (std::uint32_t axis = 0; axis < 3; ++axis) {
+      for (const int n : {-1, 1}) {
+        if (axis != up || n != 1) EXPECT_LT(shade(c, axis, n, up).r, top_z.r);
+      }
+    }
+  }
+}
+
 // Runs the CLI; returns its exit status and stdout.
 std::pair<int, std::string> run_cli_output(const std::string& args) {
   const std::string cmd = std::string(VOXDAG_CLI) + " " + args + " 2>/dev/null";
