@@ -1,6 +1,9 @@
-// build_contents / build_from_file: the build pipeline with per-stage timings in the metadata.
+// build_contents / build_from_file: the build pipeline with per-stage timings in the metadata;
+// meshes are streamed (scene/mesh_build.hpp).
 #include <sys/resource.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <optional>
 
@@ -8,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scene/color_quality.hpp"
+#include "scene/mesh_build.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -27,6 +31,50 @@ std::uint64_t peak_rss_bytes() {
   if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
   return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
 }
+
+namespace {
+
+// The part of a build after the DAG and the color stream exist: encoding, quality, metadata.
+// `meta` comes with the stage-specific entries (source, "seconds" so far, ...).
+Result<VdagContents> finish_contents(Dag dag, const std::vector<Rgb8>& stream,
+                                     const BuildSettings& settings, nlohmann::json meta) {
+  auto t0 = Clock::now();
+  if (!report(settings.progress, "colors", 1, 2))
+    return fail(ErrorCode::kInterrupted, "interrupted");
+  auto payload = encode_colors(stream, settings.codec);
+  if (!payload) return tl::unexpected(payload.error());
+  meta["seconds"]["color_encode"] = seconds_since(t0);
+  report(settings.progress, "colors", 2, 2);
+
+  VdagContents c;
+  c.codec = parse_codec_spec(settings.codec).name;
+  c.color_count = stream.size();
+  c.color_payload = std::move(*payload);
+  meta["generator"] = "voxdag 0.1.0";
+  meta["resolution"] = dag.resolution();
+  meta["settings"] = {{"index", index_variant_name(settings.index)},
+                      {"mips", settings.mips},
+                      {"codec", settings.codec},
+                      {"requested_resolution", settings.resolution}};
+  meta["voxel_count"] = dag.voxel_count();
+  meta["node_count"] = dag.node_count();
+  meta["color_count"] = c.color_count;
+  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact");
+  if (!quality) return tl::unexpected(quality.error());
+  meta["color_quality"] = std::move(*quality);
+  meta["peak_rss_bytes"] = peak_rss_bytes();
+  c.metadata_json = meta.dump();
+  c.dag = std::move(dag);
+  return c;
+}
+
+std::string lower_extension(const std::filesystem::path& p) {
+  std::string e = p.extension().string();
+  for (char& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return e;
+}
+
+}  // namespace
 
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds) {
@@ -49,41 +97,11 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
   if (!report(settings.progress, "colors", 0, 2))
     return fail(ErrorCode::kInterrupted, "interrupted");
   const std::vector<Rgb8> stream = build_color_stream(voxels, settings.mips);
-  const double stream_s = seconds_since(t0);
-  t0 = Clock::now();
-  if (!report(settings.progress, "colors", 1, 2))
-    return fail(ErrorCode::kInterrupted, "interrupted");
-  auto payload = encode_colors(stream, settings.codec);
-  if (!payload) return tl::unexpected(payload.error());
-  const double encode_s = seconds_since(t0);
-  report(settings.progress, "colors", 2, 2);
-
-  VdagContents c;
-  c.codec = parse_codec_spec(settings.codec).name;
-  c.color_count = stream.size();
-  c.color_payload = std::move(*payload);
   nlohmann::json meta;
-  meta["generator"] = "voxdag 0.1.0";
   meta["source"] = source;
-  meta["resolution"] = voxels.resolution();
-  meta["settings"] = {{"index", index_variant_name(settings.index)},
-                      {"mips", settings.mips},
-                      {"codec", settings.codec},
-                      {"requested_resolution", settings.resolution}};
-  meta["voxel_count"] = voxels.size();
-  meta["node_count"] = dag->node_count();
-  meta["color_count"] = c.color_count;
-  meta["seconds"] = {{"import", import_seconds},
-                     {"dag", dag_s},
-                     {"color_stream", stream_s},
-                     {"color_encode", encode_s}};
-  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact");
-  if (!quality) return tl::unexpected(quality.error());
-  meta["color_quality"] = std::move(*quality);
-  meta["peak_rss_bytes"] = peak_rss_bytes();
-  c.metadata_json = meta.dump();
-  c.dag = std::move(*dag);
-  return c;
+  meta["seconds"] = {
+      {"import", import_seconds}, {"dag", dag_s}, {"color_stream", seconds_since(t0)}};
+  return finish_contents(std::move(*dag), stream, settings, std::move(meta));
 }
 
 Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSettings& settings) {
@@ -93,6 +111,9 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
       vs.resolution = settings.resolution ? settings.resolution : 1024;
       vs.threads = settings.threads;
       vs.progress = settings.progress;
+      if (settings.import.max_memory) {  // 11 bytes per collected voxel (voxelize.hpp)
+        vs.max_voxels = std::min<std::uint64_t>(vs.max_voxels, settings.import.max_memory / 11);
+      }
       return voxelize_file(input, vs);
     }
     ImportSettings is = settings.import;
@@ -105,6 +126,27 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
 
 Result<VdagContents> build_from_file(const std::filesystem::path& input,
                                      const BuildSettings& settings) {
+  std::optional<tbb::global_control> threads;
+  if (settings.threads > 0) {
+    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
+  }
+  if (is_mesh_file(input)) {
+    // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
+    auto m = detail::stream_mesh(input, settings, settings.chunk_size);
+    if (!m) return tl::unexpected(m.error());
+    nlohmann::json meta;
+    meta["source"] = input.filename().string();
+    meta["chunk_size"] = m->chunk_size;
+    meta["triangle_chunk_pairs"] = m->stats.triangle_chunk_pairs;
+    // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
+    const std::string ext = lower_extension(input);
+    if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
+    meta["seconds"] = {{"load", m->load_seconds},
+                       {"bin", m->stats.bin_seconds},
+                       {"voxelize", m->stats.voxelize_seconds},
+                       {"dag_finish", m->dag_finish_seconds}};
+    return finish_contents(std::move(*m->dag), m->stream, settings, std::move(meta));
+  }
   const auto t0 = Clock::now();
   auto voxels = load_voxels(input, settings);
   if (!voxels) return tl::unexpected(voxels.error());

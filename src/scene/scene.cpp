@@ -1,5 +1,8 @@
 // Scene: an opened .vdag with its color decoder; queries and info.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -13,14 +16,46 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
                                           std::string_view reference_kind) {
   nlohmann::json j{{"reference", reference_kind}};
   if (reference.empty()) return j;
-  auto c = find_codec(codec);
-  if (!c) return tl::unexpected(c.error());
-  auto dec = (*c)->open(payload, reference.size());
-  if (!dec) return tl::unexpected(dec.error());
-  std::vector<Rgb8> decoded(reference.size());
-  (*dec)->decode(0, decoded);
-  auto e = compare_colors(reference, decoded);
-  if (!e) return tl::unexpected(e.error());
+  // Block by block, so that a multi-GiB stream is never decoded whole: the raw codec's payload
+  // is read in place (it is the colors), any other codec's through its decoder.
+  std::unique_ptr<ColorDecoder> decoder;
+  const bool raw = codec == raw_codec().name();
+  if (raw) {
+    if (payload.size() != reference.size() * sizeof(Rgb8)) {
+      return fail(ErrorCode::kCorrupt, "raw payload size does not match the color count");
+    }
+  } else {
+    auto c = find_codec(codec);
+    if (!c) return tl::unexpected(c.error());
+    auto dec = (*c)->open(payload, reference.size());
+    if (!dec) return tl::unexpected(dec.error());
+    decoder = std::move(*dec);
+  }
+  constexpr std::size_t kBlock = 1 << 20;
+  std::vector<Rgb8> decoded(std::min<std::size_t>(kBlock, reference.size()));
+  ColorErrorStats total;
+  double sq = 0, y_sq = 0;  // summed squared errors (all channels / luma)
+  for (std::size_t first = 0; first < reference.size(); first += kBlock) {
+    const std::size_t n = std::min(kBlock, reference.size() - first);
+    const std::span<Rgb8> block(decoded.data(), n);
+    if (raw) {
+      std::memcpy(block.data(), payload.data() + first * sizeof(Rgb8), n * sizeof(Rgb8));
+    } else {
+      decoder->decode(first, block);
+    }
+    auto e = compare_colors(reference.subspan(first, n), block);
+    if (!e) return tl::unexpected(e.error());
+    sq += e->mse * static_cast<double>(n);
+    // compare_colors reports luma as a PSNR; its mean squared error comes back from it.
+    if (std::isfinite(e->y_psnr)) y_sq += 255.0 * 255.0 / std::pow(10.0, e->y_psnr / 10) * n;
+    total.max_abs_error = std::max(total.max_abs_error, e->max_abs_error);
+    total.max_euclidean_error = std::max(total.max_euclidean_error, e->max_euclidean_error);
+  }
+  const auto count = static_cast<double>(reference.size());
+  total.mse = sq / count;
+  total.rgb_psnr = psnr_from_mse(total.mse);
+  total.y_psnr = psnr_from_mse(y_sq / count);
+  const ColorErrorStats* e = &total;
   auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
   j["rgb_psnr"] = finite(e->rgb_psnr);
   j["y_psnr"] = finite(e->y_psnr);

@@ -1,13 +1,17 @@
 // Round trips through the whole pipeline: import -> build -> .vdag bytes -> open -> export ->
 // import again, on generated scenes and on every MagicaVoxel file of the shared data.
+#include <cmath>
 #include <filesystem>
+#include <fstream>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
 #include "test_util.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/scene.hpp"
+#include "voxdag/voxelize.hpp"
 
 namespace voxdag {
 namespace {
@@ -106,6 +110,62 @@ TEST(Roundtrip, ThreadCountDoesNotChangeTheFile) {
       files.push_back(std::move(*bytes));
     }
     EXPECT_EQ(files[0], files[1]) << "mips " << mips;
+  }
+}
+
+// A mesh file is streamed through the voxelizer's chunks into the DAG and color builders; the
+// file is the same for every chunk size and thread count, and the same as voxelizing the whole
+// mesh into one voxel set and building from that (the single-pass path).
+TEST(Roundtrip, MeshBuildDoesNotDependOnChunkSizeOrThreads) {
+  test::TempDir dir;
+  const auto obj = dir.path / "colored.obj";
+  {
+    // A twisted, vertex-colored ribbon of 200 triangles across the whole cube.
+    std::string text;
+    const int n = 100;
+    for (int i = 0; i <= n; ++i) {
+      const double t = static_cast<double>(i) / n, a = 6.0 * t;
+      for (int side = 0; side < 2; ++side) {
+        const double r = side ? 0.45 : -0.45;
+        text += fmt::format("v {} {} {} {} {} {}\n", 0.5 + r * std::cos(a), t,
+                            0.5 + r * std::sin(a), t, side, 1 - t);
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      const int a = 2 * i + 1;
+      text += fmt::format("f {} {} {}\nf {} {} {}\n", a, a + 1, a + 3, a, a + 3, a + 2);
+    }
+    std::ofstream(obj) << text;
+  }
+  for (bool mips : {false, true}) {
+    std::vector<std::vector<std::uint8_t>> files;
+    auto add = [&](Result<VdagContents> contents) {
+      ASSERT_TRUE(contents) << contents.error().to_string();
+      contents->metadata_json = "{}";
+      auto bytes = serialize_vdag(*contents);
+      ASSERT_TRUE(bytes);
+      files.push_back(std::move(*bytes));
+    };
+    BuildSettings s;
+    s.resolution = 128;
+    s.mips = mips;
+    s.codec = "vbr:threshold=0.03";
+    for (std::uint32_t chunk : {8u, 32u, 128u}) {
+      s.chunk_size = chunk;
+      s.threads = chunk == 32 ? 1 : 0;
+      add(build_from_file(obj, s));
+    }
+    auto mesh = load_mesh(obj);
+    ASSERT_TRUE(mesh);
+    VoxelizeSettings vs;
+    vs.resolution = 128;
+    auto voxels = voxelize(*mesh, vs);
+    ASSERT_TRUE(voxels);
+    EXPECT_GT(voxels->size(), 10000u);
+    add(build_contents(*voxels, s, "colored.obj"));
+    for (std::size_t i = 1; i < files.size(); ++i) {
+      EXPECT_EQ(files[0], files[i]) << "mips " << mips << " variant " << i;
+    }
   }
 }
 

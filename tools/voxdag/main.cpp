@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
                 "image[:png|webp|avif|jxl|jpeg][:q=Q] (2D Morton image; see docs/codecs.md)")
       ->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
+  b->add_option("--chunk", build.settings.chunk_size,
+                "Meshes: sub-volume edge in cells, a power of two in [4, 128] (default 64); the "
+                "result does not depend on it");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
   b->footer(
       "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
