@@ -1,11 +1,17 @@
 // voxdag_bench_codecs — size, quality and speed of the color codecs on real scenes.
 //
-//   voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N]
-//                       [--resolution N] SCENE...   (meshes are voxelized at N, default 1024)
+//   voxdag_bench_codecs [--mips] [--inset] [--images] [--only SUBSTR] [--runs N] [--json PATH]
+//                       [--synthetic N] [--resolution N] SCENE...
 //
-// Each scene is imported with import_file, its color stream built with build_color_stream (leaf
-// colors, or all levels with --mips), and encoded with raw, bc1 and vbr at thresholds
-// 0.02/0.03/0.05/0.08/0.12. Times are medians of N runs (default 5). --synthetic N adds a
+// Each scene is imported with load_voxels (meshes voxelized at --resolution, default 1024; a
+// .vdag is opened and its voxels taken, so voxelized scenes can be cached), its color stream
+// built with build_color_stream (leaf colors, or all levels with --mips), and encoded with raw,
+// bc1 and vbr at thresholds 0.02/0.03/0.05/0.08/0.12. --images adds the image codec: png, webp,
+// jxl lossless and a quality sweep of webp, avif, jxl and jpeg. --only keeps the configurations
+// whose "codec setting" contains SUBSTR. open = ColorCodec::open (validation; for image the
+// whole bitstream decode), seq dec = decode(0, all) after open. Times are medians of N runs
+// (default 5), except image encoding (one run: AVIF takes tens of seconds on a 1024^3 scene)
+// and image open (min(N, 3) runs). --synthetic N adds a
 // generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
 // vbr rows with endpoints=inset.
 #include <algorithm>
@@ -25,8 +31,9 @@
 #include "color/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/import.hpp"
-#include "voxdag/scene.hpp"
+#include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
+#include "voxdag/scene.hpp"
 
 namespace {
 
@@ -75,7 +82,7 @@ struct Row {
   double bpc = 0, rgb_psnr = 0, y_psnr = 0, max_euclid = 0, const_share = -1;
   int max_abs = 0;
   std::vector<std::uint64_t> blocks_by_bpw;  // vbr: blocks per bits-per-weight 0..4
-  double enc_mcps = 0, dec_mcps = 0, ra_mdps = 0;
+  double enc_mcps = 0, open_mcps = 0, dec_mcps = 0, ra_mdps = 0;
 };
 
 double finite_or(double v, double alt) {
@@ -83,7 +90,7 @@ double finite_or(double v, double alt) {
 }
 
 bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors, int runs,
-               bool inset, std::vector<Row>& rows) {
+               bool inset, bool images, const std::string& only, std::vector<Row>& rows) {
   struct Config {
     std::string codec, options;
   };
@@ -93,7 +100,22 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
   if (inset)
     for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
       configs.push_back({"vbr", std::string("threshold=") + t + ",endpoints=inset"});
-  // The same 1M random indices for every codec.
+  if (images) {
+    for (const char* f : {"png", "webp", "jxl"}) configs.push_back({"image", f});
+    for (const char* q : {"30", "50", "70", "90"})
+      configs.push_back({"image", fmt::format("webp:q={}", q)});
+    for (const char* q : {"30", "45", "60", "75"})
+      configs.push_back({"image", fmt::format("avif:q={}", q)});
+    for (const char* q : {"30", "50", "70", "90"})
+      configs.push_back({"image", fmt::format("jxl:q={}", q)});
+    for (const char* q : {"30", "50", "70", "90"})
+      configs.push_back({"image", fmt::format("jpeg:q={}", q)});
+  }
+  if (!only.empty()) {
+    std::erase_if(configs, [&](const Config& c) {
+      return (c.codec + " " + c.options).find(only) == std::string::npos;
+    });
+  }  // The same 1M random indices for every codec.
   std::mt19937_64 rng(7);
   std::vector<std::uint64_t> idx(1'000'000);
   for (auto& i : idx) i = rng() % colors.size();
@@ -107,7 +129,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     std::vector<std::uint8_t> buf((*codec)->encode_bound(colors.size()));
     std::size_t bytes = 0;
     bool ok = true;
-    const double enc = median_seconds(runs, [&] {
+    const double enc = median_seconds(cfg.codec == "image" ? 1 : runs, [&] {
       auto n = (*codec)->encode(colors, cfg.options, buf);
       if (!n) {
         fmt::print(stderr, "{}\n", n.error().to_string());
@@ -133,6 +155,10 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
       }
     }
     auto dec = (*codec)->open(buf, colors.size());
+    const double open_s = median_seconds(cfg.codec == "image" ? std::min(runs, 3) : runs, [&] {
+      auto d = (*codec)->open(buf, colors.size());
+      if (!d) ok = false;
+    });
     if (!dec) {
       fmt::print(stderr, "{}\n", dec.error().to_string());
       return false;
@@ -157,16 +183,17 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     row.max_abs = m->max_abs_error;
     row.max_euclid = m->max_euclidean_error;
     row.enc_mcps = colors.size() / enc / 1e6;
+    row.open_mcps = colors.size() / open_s / 1e6;
     row.dec_mcps = colors.size() / seq / 1e6;
     row.ra_mdps = idx.size() / ra / 1e6;
     rows.push_back(row);
     fmt::print(
-        "| {} | {} | {} | {:.3f} | {:.2f} | {:.2f} | {} / {:.4f} | {} | {:.2f} | {:.1f} | {:.1f} "
-        "|\n",
+        "| {} | {} | {} | {:.3f} | {:.2f} | {:.2f} | {} / {:.4f} | {} | {:.2f} | {:.2f} | {:.1f} | "
+        "{:.1f} |\n",
         row.scene, row.codec, row.setting, row.bpc, finite_or(row.rgb_psnr, 999),
         finite_or(row.y_psnr, 999), row.max_abs, row.max_euclid,
         row.const_share < 0 ? std::string("-") : fmt::format("{:.1f}%", 100 * row.const_share),
-        row.enc_mcps, row.dec_mcps, row.ra_mdps);
+        row.enc_mcps, row.open_mcps, row.dec_mcps, row.ra_mdps);
     std::fflush(stdout);
   }
   return true;
@@ -175,7 +202,8 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool mips = false, inset = false;
+  bool mips = false, inset = false, images = false;
+  std::string only;
   int runs = 5;
   std::string json_path;
   std::vector<std::string> scenes;
@@ -187,6 +215,10 @@ int main(int argc, char** argv) {
       mips = true;
     } else if (a == "--inset") {
       inset = true;
+    } else if (a == "--images") {
+      images = true;
+    } else if (a == "--only" && i + 1 < argc) {
+      only = argv[++i];
     } else if (a == "--runs" && i + 1 < argc) {
       runs = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--json" && i + 1 < argc) {
@@ -197,8 +229,8 @@ int main(int argc, char** argv) {
       synthetic_n = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--help" || a == "-h" || a.starts_with("--")) {
       std::puts(
-          "usage: voxdag_bench_codecs [--mips] [--inset] [--runs N] [--json PATH] [--synthetic N] "
-          "[--resolution N] SCENE...");
+          "usage: voxdag_bench_codecs [--mips] [--inset] [--images] [--only SUBSTR] [--runs N] "
+          "[--json PATH] [--synthetic N] [--resolution N] SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
       scenes.push_back(a);
@@ -210,31 +242,39 @@ int main(int argc, char** argv) {
   }
   std::puts(
       "| scene | codec | setting | bits/color | RGB-PSNR dB | Y-PSNR dB | max abs / euclid | const "
-      "| enc Mc/s | seq dec Mc/s | random Md/s |");
-  std::puts("|---|---|---|---|---|---|---|---|---|---|---|");
+      "| enc Mc/s | open Mc/s | seq dec Mc/s | random Md/s |");
+  std::puts("|---|---|---|---|---|---|---|---|---|---|---|---|");
   std::vector<Row> rows;
   nlohmann::json scenes_json = nlohmann::json::array();
   for (const std::string& path : scenes) {
     voxdag::BuildSettings load;
     load.resolution = resolution;
-    auto voxels = voxdag::load_voxels(path, load);
+    auto voxels = [&]() -> voxdag::Result<voxdag::VoxelSet> {
+      if (std::filesystem::path(path).extension() == ".vdag") {  // a cached voxelization
+        auto s = voxdag::Scene::open(path);
+        if (!s) return tl::unexpected(s.error());
+        return s->voxels();
+      }
+      return voxdag::load_voxels(path, load);
+    }();
     if (!voxels) {
       fmt::print(stderr, "{}\n", voxels.error().to_string());
       return 1;
     }
     const std::vector<voxdag::Rgb8> colors = voxdag::build_color_stream(*voxels, mips);
-    const std::string name = std::filesystem::path(path).filename().string();
+    std::string name = std::filesystem::path(path).filename().string();
+    if (name.ends_with(".vdag")) name.resize(name.size() - 5);
     scenes_json.push_back({{"scene", name},
                            {"voxels", voxels->size()},
                            {"levels", voxels->levels},
                            {"colors", colors.size()}});
     if (colors.empty()) continue;
-    if (!run_scene(name, colors, runs, inset, rows)) return 1;
+    if (!run_scene(name, colors, runs, inset, images, only, rows)) return 1;
   }
   if (synthetic_n > 0) {
     const auto colors = synthetic(synthetic_n);
     scenes_json.push_back({{"scene", "synthetic"}, {"colors", colors.size()}});
-    if (!run_scene("synthetic", colors, runs, inset, rows)) return 1;
+    if (!run_scene("synthetic", colors, runs, inset, images, only, rows)) return 1;
   }
   if (!json_path.empty()) {
     nlohmann::json j;
@@ -256,16 +296,18 @@ int main(int argc, char** argv) {
           {"max_abs_error", r.max_abs},
           {"max_euclidean_error", r.max_euclid},
           {"encode_mcolors_per_s", r.enc_mcps},
+          {"open_mcolors_per_s", r.open_mcps},
           {"decode_mcolors_per_s", r.dec_mcps},
           {"random_mdecodes_per_s", r.ra_mdps}};
       if (r.const_share >= 0) o["constant_share"] = r.const_share;
       if (!r.blocks_by_bpw.empty()) o["blocks_by_bpw"] = r.blocks_by_bpw;
       j["results"].push_back(o);
     }
-    std::ofstream f(json_path);
-    f << j.dump(2) << "\n";
-    if (!f) {
-      fmt::print(stderr, "cannot write {}\n", json_path);
+    const std::string text = j.dump(2) + "\n";
+    if (auto w = voxdag::write_file_atomic(
+            json_path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+        !w) {
+      fmt::print(stderr, "{}\n", w.error().to_string());
       return 1;
     }
   }
