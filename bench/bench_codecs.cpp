@@ -1,6 +1,7 @@
 // voxdag_bench_codecs — size, quality and speed of the color codecs on real scenes.
 //
-//   voxdag_bench_codecs [--mips] [--inset] [--images] [--only SUBSTR] [--runs N] [--json PATH]
+//   voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] [--runs N] [--json
+//   PATH]
 //                       [--synthetic N] [--resolution N] SCENE...
 //
 // Each scene is imported with load_voxels (meshes voxelized at --resolution, default 1024; a
@@ -90,7 +91,8 @@ double finite_or(double v, double alt) {
 }
 
 bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors, int runs,
-               bool inset, bool images, const std::string& only, std::vector<Row>& rows) {
+               bool inset, bool refine, bool images, const std::string& only,
+               std::vector<Row>& rows) {
   struct Config {
     std::string codec, options;
   };
@@ -100,6 +102,9 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
   if (inset)
     for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
       configs.push_back({"vbr", std::string("threshold=") + t + ",endpoints=inset"});
+  if (refine)
+    for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
+      configs.push_back({"vbr", std::string("threshold=") + t + ",refine=1"});
   if (images) {
     for (const char* f : {"png", "webp", "jxl"}) configs.push_back({"image", f});
     for (const char* q : {"30", "50", "70", "90"})
@@ -202,7 +207,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool mips = false, inset = false, images = false;
+  bool mips = false, inset = false, images = false, refine = false;
   std::string only;
   int runs = 5;
   std::string json_path;
@@ -215,6 +220,8 @@ int main(int argc, char** argv) {
       mips = true;
     } else if (a == "--inset") {
       inset = true;
+    } else if (a == "--refine") {
+      refine = true;
     } else if (a == "--images") {
       images = true;
     } else if (a == "--only" && i + 1 < argc) {
@@ -229,7 +236,8 @@ int main(int argc, char** argv) {
       synthetic_n = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--help" || a == "-h" || a.starts_with("--")) {
       std::puts(
-          "usage: voxdag_bench_codecs [--mips] [--inset] [--images] [--only SUBSTR] [--runs N] "
+          "usage: voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] "
+          "[--runs N] "
           "[--json PATH] [--synthetic N] [--resolution N] SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
@@ -269,12 +277,12 @@ int main(int argc, char** argv) {
                            {"levels", voxels->levels},
                            {"colors", colors.size()}});
     if (colors.empty()) continue;
-    if (!run_scene(name, colors, runs, inset, images, only, rows)) return 1;
+    if (!run_scene(name, colors, runs, inset, refine, images, only, rows)) return 1;
   }
   if (synthetic_n > 0) {
     const auto colors = synthetic(synthetic_n);
     scenes_json.push_back({{"scene", "synthetic"}, {"colors", colors.size()}});
-    if (!run_scene("synthetic", colors, runs, inset, images, only, rows)) return 1;
+    if (!run_scene("synthetic", colors, runs, inset, refine, images, only, rows)) return 1;
   }
   if (!json_path.empty()) {
     nlohmann::json j;

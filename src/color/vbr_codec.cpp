@@ -366,6 +366,78 @@ struct BlockFitter {
   std::int64_t limit2;  // largest allowed squared distance (0–255 scale)
   bool inset = false;   // also try endpoints inset by half a weight step
 
+  // Squared error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within the bound.
+  std::int64_t sse(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+                   bool* valid) const {
+    std::int64_t sum = 0;
+    *valid = true;
+    const Ends en = unpack_ends(word);
+    const Rgb8 c = unpack_constant(word);
+    for (std::uint32_t i = s; i < e; ++i) {
+      int d = 0;
+      if (bpw == 0) {
+        d = dist2(colors[i], c);
+      } else {
+        best_weight(en, colors[i], bpw, &d);
+      }
+      *valid = *valid && d <= limit2;
+      sum += d;
+    }
+    return sum;
+  }
+
+  // refine=1: the block's word moved towards the least-squares optimum while every color stays
+  // within the bound. Constant: the mean on the 10-12-10 grid. Weighted: for the current weights,
+  // the endpoints minimizing the squared error (2x2 normal equations per channel), quantized to
+  // RGB565, weights recomputed; kept only when valid and strictly better; at most 3 rounds.
+  std::uint32_t refine(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word) const {
+    bool valid = true;
+    std::int64_t best = sse(s, e, bpw, word, &valid);
+    if (bpw == 0) {
+      double sum[3] = {0, 0, 0};
+      for (std::uint32_t i = s; i < e; ++i) {
+        sum[0] += colors[i].r;
+        sum[1] += colors[i].g;
+        sum[2] += colors[i].b;
+      }
+      const double n = e - s;
+      const std::uint32_t cand = pack_constant(sum[0] / n, sum[1] / n, sum[2] / n);
+      if (cand != word && sse(s, e, 0, cand, &valid) < best && valid) return cand;
+      return word;
+    }
+    const double m = double((1u << bpw) - 1);
+    for (int round = 0; round < 3; ++round) {
+      const Ends en = unpack_ends(word);
+      double s00 = 0, s01 = 0, s11 = 0, r0[3] = {0, 0, 0}, r1[3] = {0, 0, 0};
+      for (std::uint32_t i = s; i < e; ++i) {
+        int d = 0;
+        const double t = best_weight(en, colors[i], bpw, &d) / m, u = 1 - t;
+        const double c[3] = {double(colors[i].r), double(colors[i].g), double(colors[i].b)};
+        s00 += u * u;
+        s01 += u * t;
+        s11 += t * t;
+        for (int k = 0; k < 3; ++k) {
+          r0[k] += u * c[k];
+          r1[k] += t * c[k];
+        }
+      }
+      const double det = s00 * s11 - s01 * s01;
+      if (std::abs(det) < 1e-9) break;
+      double a[3], b[3];
+      for (int k = 0; k < 3; ++k) {
+        a[k] = (s11 * r0[k] - s01 * r1[k]) / det;
+        b[k] = (s00 * r1[k] - s01 * r0[k]) / det;
+      }
+      const std::uint32_t cand = pack565(a) | pack565(b) << 16;
+      if (cand == word) break;
+      const std::int64_t err = sse(s, e, bpw, cand, &valid);
+      if (!valid || err >= best) break;
+      best = err;
+      word = cand;
+    }
+    return word;
+  }
+
   // Best weight of color c for endpoints e: the projection rounded, then w−1, w, w+1.
   std::uint32_t best_weight(const Ends& e, Rgb8 c, int bpw, int* err2) const {
     const std::uint32_t m = (1u << bpw) - 1;
@@ -533,7 +605,7 @@ struct MacroOut {
   std::uint64_t weight_bits = 0;
 };
 
-void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset,
+void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset, bool refine,
                   MacroOut& out) {
   const BlockFitter f{colors, limit2, inset};
   std::vector<Candidate> passes[5];
@@ -583,7 +655,8 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
     if (bpw == 0 || out.weight_bits >= kVbrConstantOffset) {
       if (bpw == 0) {
         out.headers.push_back(cd->start | kVbrConstantOffset << 16);
-        out.colors.push_back(cd->word);
+        out.colors.push_back(refine ? f.refine(cd->start, cd->start + cd->len, 0, cd->word)
+                                    : cd->word);
       } else {
         for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
           out.headers.push_back(i | kVbrConstantOffset << 16);
@@ -594,8 +667,10 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
     }
     out.headers.push_back(cd->start | std::uint32_t(bpw - 1) << 14 |
                           static_cast<std::uint32_t>(out.weight_bits) << 16);
-    out.colors.push_back(cd->word);
-    const Ends e = unpack_ends(cd->word);
+    const std::uint32_t word =
+        refine ? f.refine(cd->start, cd->start + cd->len, bpw, cd->word) : cd->word;
+    out.colors.push_back(word);
+    const Ends e = unpack_ends(word);
     int err = 0;
     for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
       out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, colors[i], bpw, &err)));
@@ -631,7 +706,7 @@ class VbrCodec final : public ColorCodec {
                         for (std::uint64_t m = r.begin(); m != r.end(); ++m)
                           encode_macro(colors.data() + m * kVbrMacroSize,
                                        static_cast<std::uint32_t>(macro_size(count, m)), limit2,
-                                       opt->inset_endpoints, parts[m]);
+                                       opt->inset_endpoints, opt->refine, parts[m]);
                       });
     std::uint64_t blocks = 0, bits = 0;
     for (const MacroOut& p : parts) {
@@ -691,9 +766,9 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
     options = more ? options.substr(comma + 1) : std::string_view{};
     const std::size_t eq = item.find('=');
     const std::string_view key = item.substr(0, eq);
-    if (key != "threshold" && key != "endpoints")
-      return fail(ErrorCode::kInvalidArgument,
-                  "unknown vbr option '" + std::string(key) + "' (known: threshold, endpoints)");
+    if (key != "threshold" && key != "endpoints" && key != "refine")
+      return fail(ErrorCode::kInvalidArgument, "unknown vbr option '" + std::string(key) +
+                                                   "' (known: threshold, endpoints, refine)");
     if (eq == std::string_view::npos)
       return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
     const std::string_view value = item.substr(eq + 1);
@@ -702,6 +777,13 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
         return fail(ErrorCode::kInvalidArgument,
                     "vbr endpoints '" + std::string(value) + "' is not extreme or inset");
       o.inset_endpoints = value == "inset";
+      continue;
+    }
+    if (key == "refine") {
+      if (value != "0" && value != "1")
+        return fail(ErrorCode::kInvalidArgument,
+                    "vbr refine '" + std::string(value) + "' is not 0 or 1");
+      o.refine = value == "1";
       continue;
     }
     double t = 0;

@@ -45,11 +45,17 @@ struct VbrOptions {
   // moved inwards by half a weight step (levels at the centers of 2^bpw equal bins of the
   // projected range), which lets low-bpw blocks cover ranges up to (2^bpw)/(2^bpw-1) times longer.
   bool inset_endpoints = false;
+  // refine=1 (not in the paper): after the block cut is chosen, each block's colors are moved
+  // towards the least-squares fit of its colors (constant: the mean; weighted: endpoints solved
+  // for the chosen weights, weights recomputed) whenever the result is still within the
+  // threshold and has a lower squared error. Same blocks and bits, lower MSE.
+  bool refine = false;
 };
 
-// Parses "key=value[,key=value]" with keys threshold and endpoints; "" gives the defaults.
-// kInvalidArgument for an unknown key, a threshold that is not a number in [0, sqrt(3)], or an
-// endpoints value other than extreme / inset. No allocation on success.
+// Parses "key=value[,key=value]" with keys threshold, endpoints and refine; "" gives the
+// defaults. kInvalidArgument for an unknown key, a threshold that is not a number in
+// [0, sqrt(3)], an endpoints value other than extreme / inset, or a refine other than 0 / 1. No
+// allocation on success.
 Result<VbrOptions> parse_vbr_options(std::string_view options);
 
 // What a vbr payload holds, for benchmarks and `info`.

@@ -149,8 +149,9 @@ const double kThresholds[] = {0.0, 0.01, 0.03, 0.05, 0.12, 0.3};
 
 // Checks reference == random access == sequential on every index, and the error bound.
 void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t seed,
-                  bool inset = false) {
-  const std::string opt = "threshold=" + std::to_string(thr) + (inset ? ",endpoints=inset" : "");
+                  bool inset = false, bool refine = false) {
+  const std::string opt = "threshold=" + std::to_string(thr) + (inset ? ",endpoints=inset" : "") +
+                          (refine ? ",refine=1" : "");
   std::vector<std::uint8_t> payload = encode(colors, opt);
   RC_ASSERT(payload.size() <= vbr_codec().encode_bound(colors.size()));
   const std::vector<std::uint8_t> copy = payload;
@@ -185,7 +186,30 @@ RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
                                               : *rc::gen::inRange<std::size_t>(0, 3000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
-  check_stream(structured_stream(seed, n), thr, seed, *rc::gen::arbitrary<bool>());
+  check_stream(structured_stream(seed, n), thr, seed, *rc::gen::arbitrary<bool>(),
+               *rc::gen::arbitrary<bool>());
+}
+
+// refine=1 keeps the blocks (same payload size, same block headers) and the bound, and never
+// raises the squared error.
+RC_GTEST_PROP(Vbr, RefineKeepsSizeAndBoundAndLowersError, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto n = *rc::gen::inRange<std::size_t>(1, 20000);
+  const double thr =
+      *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
+  const auto colors = structured_stream(seed, n);
+  const std::string opt = "threshold=" + std::to_string(thr);
+  const auto plain = encode(colors, opt), refined = encode(colors, opt + ",refine=1");
+  RC_ASSERT(plain.size() == refined.size());
+  const auto a = RefVbr{plain}.decode_all(), b = RefVbr{refined}.decode_all();
+  RC_ASSERT(a.size() == n && b.size() == n);
+  double ea = 0, eb = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    RC_ASSERT(euclid01(b[i], colors[i]) <= thr + 1e-9);
+    ea += euclid01(a[i], colors[i]) * euclid01(a[i], colors[i]);
+    eb += euclid01(b[i], colors[i]) * euclid01(b[i], colors[i]);
+  }
+  RC_ASSERT(eb <= ea + 1e-9);
 }
 
 RC_GTEST_PROP(Vbr, RandomStreamsMatchReferenceWithinThreshold, ()) {
@@ -281,6 +305,10 @@ TEST(Vbr, RegistryAndOptions) {
   EXPECT_DOUBLE_EQ(o->threshold, 0.08);
   EXPECT_DOUBLE_EQ(parse_vbr_options("")->threshold, 0.05);
   EXPECT_FALSE(parse_vbr_options("")->inset_endpoints);
+  EXPECT_FALSE(parse_vbr_options("")->refine);
+  EXPECT_TRUE(parse_vbr_options("refine=1")->refine);
+  EXPECT_FALSE(parse_vbr_options("refine=2"));
+  EXPECT_FALSE(parse_vbr_options("refine"));
   auto both = parse_vbr_options("endpoints=inset,threshold=0.02");
   ASSERT_TRUE(both);
   EXPECT_TRUE(both->inset_endpoints);
