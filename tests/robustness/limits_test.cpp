@@ -97,30 +97,34 @@ TEST(MaxMemory, EachReaderChecksTheEstimateBeforeAllocating) {
   EXPECT_EQ(ok->size(), 4096u);
 }
 
-// Small files declaring huge contents fail in well under a second, before allocating.
+// Small files declaring huge contents are rejected before allocating, in time proportional to
+// the file (not to what it declares).
 TEST(HugeInputs, FailFast) {
+  // A .vox of 4 MiB placing 4096 x 70000 = 2.9e8 voxels (> max_voxels), the same idea under a
+  // memory limit, a PLY declaring 10^12 vertices in 120 bytes, a binvox of 1024^3 filled cells
+  // (2^30 voxels from 8 MiB).
+  const Bytes vox = vox_instanced(70000), vox_small = vox_instanced(500);
+  const Bytes ply = as_bytes(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
+      "property float x\nproperty float y\nproperty float z\nend_header\n");
+  const Bytes binvox = binvox_full(1024);
   const auto t0 = Clock::now();
-  ImportSettings s;
-  // A .vox of 16 KiB placing 4096 x 70000 = 2.9e8 voxels (> max_voxels), and the same under a
-  // memory limit.
-  const Bytes vox = vox_instanced(70000);
-  auto r = parse_vox(vox, "v.vox", s);
+  auto r = parse_vox(vox, "v.vox", {});
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kTooLarge) << r.error().to_string();
-  s.max_memory = 64 << 20;
-  expect_memory_error(parse_vox(vox_instanced(500), "v.vox", s));
-  // PLY declaring 10^12 vertices in a few bytes.
-  auto p = parse_ply(as_bytes("ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
-                              "property float x\nproperty float y\nproperty float z\nend_header\n"),
-                     "p.ply", {});
+  ImportSettings limited;
+  limited.max_memory = 64 << 20;
+  expect_memory_error(parse_vox(vox_small, "v.vox", limited));
+  auto p = parse_ply(ply, "p.ply", {});
   ASSERT_FALSE(p);
   EXPECT_EQ(p.error().code, ErrorCode::kTooLarge) << p.error().to_string();
-  // binvox 1024^3, all filled: 2^30 voxels from an 8 MiB file.
-  auto b = parse_binvox(binvox_full(1024), "b.binvox", {});
+  auto b = parse_binvox(binvox, "b.binvox", {});
   ASSERT_FALSE(b);
   EXPECT_EQ(b.error().code, ErrorCode::kTooLarge) << b.error().to_string();
+  // Optimized build: about 0.1 s; generous for sanitizer builds on a loaded machine.
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_LT(seconds, 5.0);
+  EXPECT_LT(seconds, 10.0);
+  RecordProperty("parse_seconds", std::to_string(seconds));
 }
 
 TEST(MaxMemory, CliFailsFastOnBuildAndOpen) {
