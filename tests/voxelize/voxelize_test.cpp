@@ -175,16 +175,20 @@ TEST(Voxelize, SphereWithinOneVoxelShell) {
 }
 
 // Completeness and soundness against a brute-force SAT over all cells of a 16³ grid.
+// Corners of a random triangle, each coordinate in [lo, hi) in steps of 0.001 (inside a
+// rapidcheck property).
+static std::array<V3, 3> random_corners(int lo, int hi) {
+  std::array<V3, 3> v;
+  for (auto& p : v)
+    for (auto& x : p) x = *rc::gen::inRange(lo * 1000, hi * 1000) / 1000.0;
+  return v;
+}
+
 RC_GTEST_PROP(Voxelize, MatchesBruteForceOverAllCells, ()) {
-  auto coord = [] {
-    return rc::gen::map(rc::gen::inRange(-2000, 18000), [](int v) { return v / 1000.0; });
-  };
   std::vector<MeshTriangle> tris;
   const int count = *rc::gen::inRange(1, 4);
   for (int i = 0; i < count; ++i) {
-    V3 v[3];
-    for (auto& p : v)
-      for (auto& x : p) x = *coord();
+    const auto v = random_corners(-2, 18);
     tris.push_back(tri(v[0], v[1], v[2]));
   }
   voxdag::VoxelizeSettings s;
@@ -352,15 +356,10 @@ TEST(Voxelize, ThreadCountDoesNotChangeTheResult) {
 // Random triangles with random vertex colors (some large, some tiny, some crossing the grid's
 // faces): every chunk size gives the very same voxels and colors as one chunk over the grid.
 RC_GTEST_PROP(Voxelize, ChunkSizeDoesNotChangeTheResult, ()) {
-  auto coord = [] {
-    return rc::gen::map(rc::gen::inRange(-3000, 35000), [](int v) { return v / 1000.0; });
-  };
   std::vector<MeshTriangle> tris;
   const int count = *rc::gen::inRange(1, 12);
   for (int i = 0; i < count; ++i) {
-    V3 v[3];
-    for (auto& p : v)
-      for (auto& x : p) x = *coord();
+    auto v = random_corners(-3, 35);
     if (*rc::gen::inRange(0, 3) == 0) {  // a small triangle near the first corner
       for (int k = 1; k < 3; ++k)
         for (int a = 0; a < 3; ++a) v[k][a] = v[0][a] + (v[k][a] - v[0][a]) * 0.03;
