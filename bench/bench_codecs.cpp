@@ -104,7 +104,8 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
       configs.push_back({"vbr", std::string("threshold=") + t + ",endpoints=inset"});
   if (refine)
     for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
-      configs.push_back({"vbr", std::string("threshold=") + t + ",refine=1"});
+      for (const char* v : {",refine=1", ",endpoints=lsq,refine=1"})
+        configs.push_back({"vbr", std::string("threshold=") + t + v});
   if (images) {
     for (const char* f : {"png", "webp", "jxl"}) configs.push_back({"image", f});
     for (const char* q : {"30", "50", "70", "90"})

@@ -365,6 +365,7 @@ struct BlockFitter {
   const Rgb8* colors;
   std::int64_t limit2;  // largest allowed squared distance (0–255 scale)
   bool inset = false;   // also try endpoints inset by half a weight step
+  bool lsq = false;     // also try least-squares endpoints for the extreme fit's weights
 
   // Squared error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within the bound.
   std::int64_t sse(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
@@ -549,9 +550,18 @@ struct BlockFitter {
       return true;
     };
     if (try_ends(tmin, tmax)) return true;
-    if (!inset) return false;
-    const double step = (tmax - tmin) / (2.0 * double(1u << bpw));
-    return try_ends(tmin + step, tmax - step);
+    if (inset) {
+      const double step = (tmax - tmin) / (2.0 * double(1u << bpw));
+      if (try_ends(tmin + step, tmax - step)) return true;
+    }
+    if (lsq) {
+      const double a[3] = {mean[0] + tmin * v[0], mean[1] + tmin * v[1], mean[2] + tmin * v[2]};
+      const double b[3] = {mean[0] + tmax * v[0], mean[1] + tmax * v[1], mean[2] + tmax * v[2]};
+      const std::uint32_t start = pack565(a) | pack565(b) << 16;
+      const std::uint32_t w = refine(s, e, bpw, start);
+      if (w != start && check(s, e, bpw, w)) return *word = w, true;
+    }
+    return false;
   }
 };
 
@@ -605,9 +615,9 @@ struct MacroOut {
   std::uint64_t weight_bits = 0;
 };
 
-void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset, bool refine,
-                  MacroOut& out) {
-  const BlockFitter f{colors, limit2, inset};
+void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset, bool lsq,
+                  bool refine, MacroOut& out) {
+  const BlockFitter f{colors, limit2, inset, lsq};
   std::vector<Candidate> passes[5];
   std::vector<std::uint32_t> starts(n);
   for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
@@ -706,7 +716,8 @@ class VbrCodec final : public ColorCodec {
                         for (std::uint64_t m = r.begin(); m != r.end(); ++m)
                           encode_macro(colors.data() + m * kVbrMacroSize,
                                        static_cast<std::uint32_t>(macro_size(count, m)), limit2,
-                                       opt->inset_endpoints, opt->refine, parts[m]);
+                                       opt->inset_endpoints, opt->lsq_endpoints, opt->refine,
+                                       parts[m]);
                       });
     std::uint64_t blocks = 0, bits = 0;
     for (const MacroOut& p : parts) {
@@ -773,10 +784,11 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
       return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
     const std::string_view value = item.substr(eq + 1);
     if (key == "endpoints") {
-      if (value != "extreme" && value != "inset")
+      if (value != "extreme" && value != "inset" && value != "lsq")
         return fail(ErrorCode::kInvalidArgument,
-                    "vbr endpoints '" + std::string(value) + "' is not extreme or inset");
+                    "vbr endpoints '" + std::string(value) + "' is not extreme, inset or lsq");
       o.inset_endpoints = value == "inset";
+      o.lsq_endpoints = value == "lsq";
       continue;
     }
     if (key == "refine") {

@@ -45,6 +45,9 @@ struct VbrOptions {
   // moved inwards by half a weight step (levels at the centers of 2^bpw equal bins of the
   // projected range), which lets low-bpw blocks cover ranges up to (2^bpw)/(2^bpw-1) times longer.
   bool inset_endpoints = false;
+  // endpoints=lsq (experiment): when the extreme endpoints fail, also try the least-squares
+  // endpoints for their weights (refine's solve, up to 3 rounds).
+  bool lsq_endpoints = false;
   // refine=1 (not in the paper): after the block cut is chosen, each block's colors are moved
   // towards the least-squares fit of its colors (constant: the mean; weighted: endpoints solved
   // for the chosen weights, weights recomputed) whenever the result is still within the

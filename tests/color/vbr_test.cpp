@@ -149,9 +149,9 @@ const double kThresholds[] = {0.0, 0.01, 0.03, 0.05, 0.12, 0.3};
 
 // Checks reference == random access == sequential on every index, and the error bound.
 void check_stream(const std::vector<Rgb8>& colors, double thr, std::uint32_t seed,
-                  bool inset = false, bool refine = false) {
-  const std::string opt = "threshold=" + std::to_string(thr) + (inset ? ",endpoints=inset" : "") +
-                          (refine ? ",refine=1" : "");
+                  const std::string& endpoints = "extreme", bool refine = false) {
+  const std::string opt =
+      "threshold=" + std::to_string(thr) + ",endpoints=" + endpoints + (refine ? ",refine=1" : "");
   std::vector<std::uint8_t> payload = encode(colors, opt);
   RC_ASSERT(payload.size() <= vbr_codec().encode_bound(colors.size()));
   const std::vector<std::uint8_t> copy = payload;
@@ -186,7 +186,8 @@ RC_GTEST_PROP(Vbr, StructuredStreamsMatchReferenceWithinThreshold, ()) {
                                               : *rc::gen::inRange<std::size_t>(0, 3000);
   const double thr =
       *rc::gen::elementOf(std::vector<double>(std::begin(kThresholds), std::end(kThresholds)));
-  check_stream(structured_stream(seed, n), thr, seed, *rc::gen::arbitrary<bool>(),
+  check_stream(structured_stream(seed, n), thr, seed,
+               *rc::gen::element<std::string>("extreme", "inset", "lsq"),
                *rc::gen::arbitrary<bool>());
 }
 
@@ -309,6 +310,8 @@ TEST(Vbr, RegistryAndOptions) {
   EXPECT_TRUE(parse_vbr_options("refine=1")->refine);
   EXPECT_FALSE(parse_vbr_options("refine=2"));
   EXPECT_FALSE(parse_vbr_options("refine"));
+  EXPECT_TRUE(parse_vbr_options("endpoints=lsq")->lsq_endpoints);
+  EXPECT_FALSE(parse_vbr_options("endpoints=lsq")->inset_endpoints);
   auto both = parse_vbr_options("endpoints=inset,threshold=0.02");
   ASSERT_TRUE(both);
   EXPECT_TRUE(both->inset_endpoints);
