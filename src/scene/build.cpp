@@ -145,6 +145,8 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
                        {"bin", m->stats.bin_seconds},
                        {"voxelize", m->stats.voxelize_seconds},
                        {"dag_finish", m->dag_finish_seconds}};
+    meta["peak_rss_bytes_after"] = {{"load", m->peak_rss_after_load},
+                                    {"voxelize", m->peak_rss_after_voxelize}};
     return finish_contents(std::move(*m->dag), m->stream, settings, std::move(meta));
   }
   const auto t0 = Clock::now();

@@ -21,6 +21,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   auto mesh = load_mesh(input);
   if (!mesh) return tl::unexpected(with_file(mesh.error(), input.string()));
   out.load_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.peak_rss_after_load = peak_rss_bytes();
   if (!report(settings.progress, "import", 1, 1)) {
     return fail(ErrorCode::kInterrupted, "interrupted");
   }
@@ -68,6 +69,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   out.dag = std::move(*dag);
   out.stream = colors.finish();
   out.dag_finish_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.peak_rss_after_voxelize = peak_rss_bytes();
   return out;
 }
 

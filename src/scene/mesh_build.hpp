@@ -20,6 +20,7 @@ struct StreamedMesh {
   std::uint32_t chunk_size = 0;
   double load_seconds = 0;        // reading and decoding the model and its textures
   double dag_finish_seconds = 0;  // the levels above the chunks and the layout
+  std::uint64_t peak_rss_after_load = 0, peak_rss_after_voxelize = 0;  // bytes (peak so far)
 };
 
 // Loads the mesh and streams it through voxelize_stream at settings.resolution (1024 when 0)

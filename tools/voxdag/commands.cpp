@@ -34,6 +34,37 @@ std::string human_bytes(std::uint64_t b) {
   return fmt::format("{:.2f} GiB", b / (1024.0 * 1024 * 1024));
 }
 
+// "build" lines: the seconds of each stage the metadata records, in pipeline order, and the peak
+// memory (after each stage where recorded).
+void print_build_costs(const nlohmann::json& meta) {
+  if (!meta.is_object()) return;
+  if (meta.contains("seconds") && meta["seconds"].is_object()) {
+    const auto& s = meta["seconds"];
+    std::string line;
+    for (const char* stage : {"import", "load", "bin", "voxelize", "dag", "dag_finish",
+                              "color_stream", "color_encode"}) {
+      if (!s.contains(stage) || !s[stage].is_number()) continue;
+      line += fmt::format("{}{} {:.2f} s", line.empty() ? "" : ", ", stage, s[stage].get<double>());
+    }
+    if (!line.empty()) fmt::print("build     {}\n", line);
+  }
+  if (meta.contains("peak_rss_bytes") && meta["peak_rss_bytes"].is_number_unsigned()) {
+    std::string after;
+    if (meta.contains("peak_rss_bytes_after") && meta["peak_rss_bytes_after"].is_object()) {
+      for (const char* stage : {"load", "voxelize"}) {
+        const auto& a = meta["peak_rss_bytes_after"];
+        if (a.contains(stage) && a[stage].is_number_unsigned()) {
+          after += fmt::format("{}{} {}", after.empty() ? " (after " : ", ", stage,
+                               human_bytes(a[stage].get<std::uint64_t>()));
+        }
+      }
+      if (!after.empty()) after += ")";
+    }
+    fmt::print("memory    peak {}{}\n", human_bytes(meta["peak_rss_bytes"].get<std::uint64_t>()),
+               after);
+  }
+}
+
 void print_info(const std::string& file, const Scene& scene) {
   const SceneInfo i = scene.info();
   const auto meta = nlohmann::json::parse(scene.metadata_json(), nullptr, false);
@@ -54,12 +85,13 @@ void print_info(const std::string& file, const Scene& scene) {
                                                 ? "identical to the exact colors"
                                                 : "identical to the colors it was recoded from");
   } else if (i.color_error) {
-    fmt::print("          RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max error {} ({:.4f}) vs. {}\n",
-               i.color_error->rgb_psnr, i.color_error->y_psnr, i.color_error->max_abs_error,
-               i.color_error->max_euclidean_error,
-               i.color_error_reference == "exact" ? "the exact colors"
-                                                  : "the colors it was recoded from");
+    fmt::print(
+        "          RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max error {} ({:.4f}) vs. {}\n",
+        i.color_error->rgb_psnr, i.color_error->y_psnr, i.color_error->max_abs_error,
+        i.color_error->max_euclidean_error,
+        i.color_error_reference == "exact" ? "the exact colors" : "the colors it was recoded from");
   }
+  print_build_costs(meta);
   fmt::print("\nlevel  cell size        nodes        bytes\n");
   for (std::size_t d = 0; d < i.nodes_per_level.size(); ++d) {
     const bool brick = d + 1 == i.nodes_per_level.size();
