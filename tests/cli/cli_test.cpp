@@ -152,5 +152,31 @@ TEST(Cli, BuildVoxFileWithBothIndexVariants) {
   EXPECT_GT(voxels, 0u);
 }
 
+TEST(Cli, MeshBuildRecordsItsStagesAndRejectsBadChunks) {
+  test::TempDir dir;
+  const auto input = (test::test_data() / "voxelize/checker_quad.gltf").string();
+  const auto out = (dir / "quad.vdag").string();
+  auto r = run_cli("build -q --json -r 64 --chunk 16 " + input + " -o " + out);
+  ASSERT_EQ(r.code, 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& meta = j["metadata"];
+  EXPECT_EQ(meta["chunk_size"], 16);
+  EXPECT_EQ(meta["up_axis"], "y");
+  for (const char* stage : {"load", "bin", "voxelize", "dag_finish", "color_encode"}) {
+    EXPECT_TRUE(meta["seconds"].contains(stage)) << stage;
+  }
+  EXPECT_TRUE(meta["peak_rss_bytes_after"].contains("voxelize"));
+  auto text = run_cli("info " + out);
+  EXPECT_NE(text.out.find("build     load "), std::string::npos);
+  EXPECT_NE(text.out.find("memory    peak "), std::string::npos);
+  // A chunk size that is not a power of two in [4, 128] is refused, naming it; no output.
+  const auto err = dir / "err.txt";
+  const auto bad = (dir / "bad.vdag").string();
+  r = run_cli("build -q -r 64 --chunk 12 " + input + " -o " + bad, err);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(slurp(err).find("chunk size 12"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(bad));
+}
+
 }  // namespace
 }  // namespace voxdag
