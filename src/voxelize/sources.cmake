@@ -1,6 +1,7 @@
 # owned by the voxelizer work
 find_package(assimp REQUIRED)
 target_sources(voxdag PRIVATE
+  src/voxelize/chunk_voxelizer.cpp
   src/voxelize/image_decode.cpp
   src/voxelize/mesh_load.cpp
   src/voxelize/texture.cpp

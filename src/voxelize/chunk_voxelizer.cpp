@@ -1,0 +1,405 @@
+// ChunkVoxelizer: SAT enumeration of a chunk's cells, area samples of the color, and the
+// fallback colors of cells no sample reached (see chunk_voxelizer.hpp and docs/voxelize.md).
+#include "voxelize/chunk_voxelizer.hpp"
+
+#include <array>
+#include <bit>
+#include <limits>
+
+#include "voxdag/color.hpp"
+#include "voxdag/voxelize.hpp"
+
+namespace voxdag::voxelizer {
+namespace {
+
+using namespace vec3;
+
+// Barycentric coordinates (of corners 1 and 2) of the point of triangle a b c nearest to p,
+// following the Voronoi regions of the vertices, edges and face.
+std::array<double, 2> closest_point_bary(const V3& p, const V3& a, const V3& b, const V3& c) {
+  const V3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return {0, 0};
+  const V3 bp = sub(p, b);
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return {1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double t = d1 / (d1 - d3);
+    return {t, 0};
+  }
+  const V3 cp = sub(p, c);
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double t = d2 / (d2 - d6);
+    return {0, t};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {1 - t, t};
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  return {vb * denom, vc * denom};
+}
+
+}  // namespace
+
+// Index of the largest component of |n|.
+int dominant_axis(const V3& n) {
+  int k = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(n[a]) > std::abs(n[k])) k = a;
+  return k;
+}
+
+bool ChunkVoxelizer::setup(std::uint32_t tri) {
+  const Mesh& mesh = *ctx_.mesh;
+  tri_ = tri;
+  t_ = &mesh.triangles[tri];
+  mat_ = &mesh.materials[t_->material];
+  chain_ = mat_->texture >= 0 ? &ctx_.mips[static_cast<std::size_t>(mat_->texture)] : nullptr;
+  return ctx_.grid_triangle(tri, q_);
+}
+
+void ChunkVoxelizer::color_at(double b1, double b2, float out[3]) const {
+  const float w1 = static_cast<float>(b1), w2 = static_cast<float>(b2), w0 = 1.0f - w1 - w2;
+  const auto& c = t_->color;
+  for (int k = 0; k < 3; ++k) {
+    out[k] = mat_->base_color[k] * (w0 * c[0][k] + w1 * c[1][k] + w2 * c[2][k]);
+  }
+  if (chain_) {
+    const auto& uv = t_->uv;
+    const float u = w0 * uv[0][0] + w1 * uv[1][0] + w2 * uv[2][0];
+    const float v = w0 * uv[0][1] + w1 * uv[1][1] + w2 * uv[2][1];
+    float tex[3];
+    texture::fetch(*chain_, mat_->wrap_u, mat_->wrap_v, u, v, lod_, tex);
+    for (int k = 0; k < 3; ++k) out[k] *= tex[k];
+  }
+}
+
+// Marks the cells of the chunk that the triangle overlaps and lists them in cells_: over the
+// columns along the normal's dominant axis k, for each strip of the first other axis the range
+// of the second that the projected triangle covers, then the plane's range along k, each
+// candidate checked by SAT.
+void ChunkVoxelizer::enumerate() {
+  const double nmax = static_cast<double>(ctx_.n);
+  const std::int64_t last = static_cast<std::int64_t>(ctx_.n) - 1;
+  const V3 nrm = cross(sub(q_[1], q_[0]), sub(q_[2], q_[0]));
+  const int k = dominant_axis(nrm);
+  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  std::int64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(base_[a], cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    hi[a] = std::min(top_[a], cell_hi(std::max({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    if (lo[a] > hi[a]) return;
+  }
+  const double d = dot(nrm, q_[0]);
+  auto cell_box = [&](std::int64_t i, double& c, double& h) {
+    const double a = static_cast<double>(i) - kShift;
+    const double b = i == last ? nmax + kShift : static_cast<double>(i + 1) - kShift;
+    c = 0.5 * (a + b);
+    h = 0.5 * (b - a);
+  };
+  const std::array<std::array<double, 3>, 3> tri = {q_[0], q_[1], q_[2]};
+  const std::uint32_t enumerated = 2 * stamp_;
+  // Edge functions of the triangle projected along k, positive inside: a cell whose projected
+  // square lies inside with a margin overlaps the triangle exactly when it meets its plane (a
+  // plane point above the square is a triangle point), so only the plane test is needed there.
+  const double sign = nrm[k] > 0 ? 1.0 : -1.0;
+  double ea[3], eb[3], ec[3], etol[3];
+  for (int e = 0; e < 3; ++e) {
+    const V3& a = q_[e];
+    const V3& b = q_[(e + 1) % 3];
+    ea[e] = -sign * (b[v] - a[v]);
+    eb[e] = sign * (b[u] - a[u]);
+    ec[e] = sign * ((b[v] - a[v]) * a[u] - (b[u] - a[u]) * a[v]);
+    etol[e] = 1e-6 * (std::abs(ea[e]) + std::abs(eb[e])) * (1 + nmax);
+  }
+  for (std::int64_t iu = lo[u]; iu <= hi[u]; ++iu) {
+    // Range of v over the triangle within the strip u in [iu, iu + 1].
+    const double s0 = static_cast<double>(iu) - kShift - kMargin;
+    const double s1 = static_cast<double>(iu + 1) + kMargin;
+    double vmin = std::numeric_limits<double>::infinity(), vmax = -vmin;
+    for (int e = 0; e < 3; ++e) {
+      const V3& a = q_[e];
+      const V3& b = q_[(e + 1) % 3];
+      const double du = b[u] - a[u];
+      double t0 = 0, t1 = 1;
+      if (du == 0) {
+        if (a[u] < s0 || a[u] > s1) continue;
+      } else {
+        double ta = (s0 - a[u]) / du, tb = (s1 - a[u]) / du;
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(0.0, ta);
+        t1 = std::min(1.0, tb);
+        if (t0 > t1) continue;
+      }
+      const double va = a[v] + t0 * (b[v] - a[v]), vb = a[v] + t1 * (b[v] - a[v]);
+      vmin = std::min({vmin, va, vb});
+      vmax = std::max({vmax, va, vb});
+    }
+    if (vmin > vmax) continue;
+    // Also only where the plane is inside the chunk along k (with one cell of slack): for fixed
+    // u the plane's k coordinate is linear in v, so the v values with k in range over the strip
+    // are the hull of the intervals at its two edges. Keeps a huge triangle crossing a corner of
+    // the chunk from visiting every column of its projection.
+    if (nrm[v] != 0) {
+      const double k0 = static_cast<double>(base_[k]) - 1;
+      const double k1 = static_cast<double>(top_[k]) + 2;
+      double wlo = std::numeric_limits<double>::infinity(), whi = -wlo;
+      for (const double uu : {s0, s1}) {
+        const double c = d - nrm[u] * uu;
+        const double a = (c - nrm[k] * k1) / nrm[v], b = (c - nrm[k] * k0) / nrm[v];
+        wlo = std::min({wlo, a, b});
+        whi = std::max({whi, a, b});
+      }
+      vmin = std::max(vmin, wlo);
+      vmax = std::min(vmax, whi);
+      if (vmin > vmax) continue;
+    }
+    const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin, nmax));
+    const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax, nmax));
+    for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
+      // Plane's range along k over the column's four corners.
+      double wmin = std::numeric_limits<double>::infinity(), wmax = -wmin;
+      for (int cu = 0; cu < 2; ++cu) {
+        for (int cv = 0; cv < 2; ++cv) {
+          const double xu = static_cast<double>(iu + cu), xv = static_cast<double>(iv + cv);
+          const double w = (d - nrm[u] * xu - nrm[v] * xv) / nrm[k];
+          wmin = std::min(wmin, w);
+          wmax = std::max(wmax, w);
+        }
+      }
+      const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
+      const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
+      std::array<double, 3> c, h;
+      cell_box(iu, c[u], h[u]);
+      cell_box(iv, c[v], h[v]);
+      bool interior = true;
+      for (int e = 0; e < 3 && interior; ++e) {
+        const double pu = ea[e] > 0 ? c[u] - h[u] : c[u] + h[u];
+        const double pv = eb[e] > 0 ? c[v] - h[v] : c[v] + h[v];
+        interior = ea[e] * pu + eb[e] * pv + ec[e] > etol[e];
+      }
+      for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
+        std::int64_t cell[3];
+        cell[u] = iu;
+        cell[v] = iv;
+        cell[k] = iw;
+        cell_box(iw, c[k], h[k]);
+        if (interior) {
+          const double dist = nrm[0] * c[0] + nrm[1] * c[1] + nrm[2] * c[2] - d;
+          const double r =
+              h[0] * std::abs(nrm[0]) + h[1] * std::abs(nrm[1]) + h[2] * std::abs(nrm[2]);
+          if (std::abs(dist) > r) continue;
+        } else if (!triangle_box_overlap(c, h, tri)) {
+          continue;
+        }
+        const std::uint32_t idx = local_index(cell);
+        mark_[idx] = enumerated;
+        occ_[idx >> 6] |= 1ull << (idx & 63);
+        cells_.push_back(idx);
+      }
+    }
+  }
+}
+
+// Calls f(b1, b2) for every sample of the triangle whose projection lies in [lo, hi] on the two
+// axes other than the normal's dominant axis k, and whose plane point lies in [lo - 1, hi + 1]
+// on k; returns how many there were, stopping early when f returns false. The samples are the
+// points of the grid of spacing kSpacing (in cells) of the plane perpendicular to k that fall
+// inside the projected triangle, lifted onto it: they do not depend on the range, so the
+// samples of a chunk are exactly those of the whole grid that fall into it.
+template <class F>
+std::uint64_t ChunkVoxelizer::for_each_sample(const double lo[3], const double hi[3], F&& f) const {
+  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
+  const V3 nrm = cross(e1, e2);
+  const int k = dominant_axis(nrm);
+  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  const double det = nrm[k];  // = e1[u] * e2[v] - e1[v] * e2[u]
+  const double pu[3] = {q_[0][u], q_[1][u], q_[2][u]}, pv[3] = {q_[0][v], q_[1][v], q_[2][v]};
+  const double vlo = std::max(lo[v], std::min({pv[0], pv[1], pv[2]}));
+  const double vhi = std::min(hi[v], std::max({pv[0], pv[1], pv[2]}));
+  std::uint64_t count = 0;
+  if (!(vlo <= vhi)) return 0;
+  const auto j0 = static_cast<std::int64_t>(std::ceil(vlo / kSpacing - 0.5));
+  const auto j1 = static_cast<std::int64_t>(std::floor(vhi / kSpacing - 0.5));
+  for (std::int64_t j = j0; j <= j1; ++j) {
+    const double vv = (static_cast<double>(j) + 0.5) * kSpacing;
+    double ulo = std::numeric_limits<double>::infinity(), uhi = -ulo;
+    for (int e = 0; e < 3; ++e) {
+      const int g = (e + 1) % 3;
+      if ((pv[e] - vv) * (pv[g] - vv) > 0 || pv[e] == pv[g]) continue;
+      const double x = pu[e] + (vv - pv[e]) / (pv[g] - pv[e]) * (pu[g] - pu[e]);
+      ulo = std::min(ulo, x);
+      uhi = std::max(uhi, x);
+    }
+    ulo = std::max(ulo, lo[u]);
+    uhi = std::min(uhi, hi[u]);
+    // Only where the plane is inside the range along k too (w = wa - wb·u on this row), so
+    // that a huge triangle crossing a corner of the range costs what it covers.
+    const double wa = (dot(nrm, q_[0]) - nrm[v] * vv) / det, wb = nrm[u] / det;
+    const double wl = lo[k] - 1, wh = hi[k] + 1;
+    if (wb == 0) {
+      if (wa < wl || wa > wh) continue;
+    } else {
+      double ua = (wa - wl) / wb, ub = (wa - wh) / wb;
+      if (ua > ub) std::swap(ua, ub);
+      ulo = std::max(ulo, ua);
+      uhi = std::min(uhi, ub);
+    }
+    if (!(ulo <= uhi)) continue;
+    const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
+    const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
+    for (std::int64_t i = i0; i <= i1; ++i) {
+      const double uu = (static_cast<double>(i) + 0.5) * kSpacing;
+      const double du = uu - pu[0], dv = vv - pv[0];
+      const double b1 = std::clamp((du * e2[v] - dv * e2[u]) / det, 0.0, 1.0);
+      const double b2 = std::clamp((e1[u] * dv - e1[v] * du) / det, 0.0, 1.0 - b1);
+      ++count;
+      if (!f(b1, b2)) return count;
+    }
+  }
+  return count;
+}
+
+// Adds the triangle's samples inside the chunk to the cells it covers, each weighted by the
+// area it stands for (spacing² / |cos| of the normal's dominant component), and marks those
+// cells sampled. A triangle holding no sample anywhere in the grid is one sample of its full
+// area at its centroid.
+void ChunkVoxelizer::sample() {
+  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
+  const V3 nrm = cross(e1, e2);
+  const double det = nrm[dominant_axis(nrm)];
+  const double area = 0.5 * length(nrm);
+  const double w_grid = kSpacing * kSpacing * length(nrm) / std::abs(det);
+  const double nmax = static_cast<double>(ctx_.n);
+
+  lod_ = 0;
+  if (chain_) {
+    const auto& uv = t_->uv;
+    const texture::Level& l0 = chain_->levels[0];
+    const double du1 = (uv[1][0] - uv[0][0]) * l0.w, dv1 = (uv[1][1] - uv[0][1]) * l0.h;
+    const double du2 = (uv[2][0] - uv[0][0]) * l0.w, dv2 = (uv[2][1] - uv[0][1]) * l0.h;
+    const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);  // texels²
+    // Texels covered by one sample: the footprint the mip level must match.
+    const double texels = uv_area / area * std::min(w_grid, area);
+    if (texels > 0 && std::isfinite(texels)) lod_ = static_cast<float>(0.5 * std::log2(texels));
+  }
+
+  const std::uint32_t enumerated = 2 * stamp_, sampled = enumerated + 1;
+  auto accumulate = [&](double b1, double b2, double weight) {
+    const V3 p = add(q_[0], add(mul(e1, b1), mul(e2, b2)));
+    std::int64_t cell[3];
+    for (int a = 0; a < 3; ++a) {
+      if (!(p[a] >= 0) || p[a] > nmax) return;
+      cell[a] = std::min<std::int64_t>(static_cast<std::int64_t>(p[a]), ctx_.n - 1);
+      if (cell[a] < base_[a] || cell[a] > top_[a]) return;
+    }
+    const std::uint32_t idx = local_index(cell);
+    if (mark_[idx] != enumerated && mark_[idx] != sampled) return;  // not covered (rounding)
+    mark_[idx] = sampled;
+    float col[3];
+    color_at(b1, b2, col);
+    const auto wf = static_cast<float>(weight);
+    Acc& a = acc_[idx];
+    a.w += wf;
+    a.r += wf * col[0];
+    a.g += wf * col[1];
+    a.b += wf * col[2];
+  };
+
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0.0, static_cast<double>(base_[a]) - 1);
+    hi[a] = std::min(nmax, static_cast<double>(top_[a]) + 2);
+  }
+  const std::uint64_t inside = for_each_sample(lo, hi, [&](double b1, double b2) {
+    accumulate(b1, b2, w_grid);
+    return true;
+  });
+  if (inside > 0) return;
+  // No sample near this chunk: is there one elsewhere in the grid?
+  const double glo[3] = {0, 0, 0}, ghi[3] = {nmax, nmax, nmax};
+  if (for_each_sample(glo, ghi, [](double, double) { return false; }) == 0) {
+    accumulate(1.0 / 3, 1.0 / 3, area);
+  }
+}
+
+void ChunkVoxelizer::run(std::span<const std::uint64_t> keys, ChunkOutput& out) {
+  const std::uint32_t c = ctx_.chunk;
+  const auto [cx, cy, cz] = morton_decode3(out.chunk_code);
+  base_[0] = std::int64_t{cx} * c;
+  base_[1] = std::int64_t{cy} * c;
+  base_[2] = std::int64_t{cz} * c;
+  for (int a = 0; a < 3; ++a) top_[a] = base_[a] + c - 1;
+  missing_.clear();
+  for (const std::uint64_t key : keys) {
+    const auto tri = static_cast<std::uint32_t>(key);
+    if (!setup(tri)) continue;
+    next_stamp();
+    cells_.clear();
+    enumerate();
+    if (cells_.empty()) continue;
+    sample();
+    const std::uint32_t enumerated = 2 * stamp_;
+    for (const std::uint32_t idx : cells_) {
+      if (mark_[idx] == enumerated) missing_.emplace_back(idx, tri);
+    }
+  }
+  // Cells without a sample of any triangle take the plain mean of the colors of their
+  // triangles at the points nearest to the cell center.
+  std::stable_sort(missing_.begin(), missing_.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::size_t m = 0;
+  const std::uint64_t high = out.chunk_code << 3 * ctx_.chunk_bits;
+  auto to8 = [](double x) {
+    return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
+  };
+  out.codes.clear();
+  out.colors.clear();
+  for (std::size_t word = 0; word < occ_.size(); ++word) {
+    std::uint64_t bits = occ_[word];
+    occ_[word] = 0;
+    while (bits) {
+      const auto idx = static_cast<std::uint32_t>(word * 64 + std::countr_zero(bits));
+      bits &= bits - 1;
+      Acc& a = acc_[idx];
+      double r = 0, g = 0, b = 0;
+      while (m < missing_.size() && missing_[m].first < idx) ++m;
+      if (a.w > 0) {
+        r = static_cast<double>(a.r) / a.w;
+        g = static_cast<double>(a.g) / a.w;
+        b = static_cast<double>(a.b) / a.w;
+      } else {
+        const auto [lx, ly, lz] = morton_decode3(idx);
+        const V3 center_global = {static_cast<double>(base_[0] + lx) + 0.5,
+                                  static_cast<double>(base_[1] + ly) + 0.5,
+                                  static_cast<double>(base_[2] + lz) + 0.5};
+        std::size_t count = 0;
+        for (; m < missing_.size() && missing_[m].first == idx; ++m, ++count) {
+          setup(missing_[m].second);
+          const auto bc = closest_point_bary(center_global, q_[0], q_[1], q_[2]);
+          float col[3];
+          color_at(bc[0], bc[1], col);
+          r += col[0];
+          g += col[1];
+          b += col[2];
+        }
+        if (count > 0) {
+          r /= static_cast<double>(count);
+          g /= static_cast<double>(count);
+          b /= static_cast<double>(count);
+        }
+      }
+      a = Acc{};
+      out.codes.push_back(high | idx);
+      out.colors.push_back(Rgb8{to8(r), to8(g), to8(b)});
+    }
+  }
+}
+
+}  // namespace voxdag::voxelizer
