@@ -21,7 +21,9 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
                                                   std::uint64_t max_bytes = 1ull << 40);
 
 // Writes `bytes` to `path` atomically (temporary "<path>.tmp.<pid>.<n>", fsync, rename).
-// kIo naming the file on any failure, with the temporary removed.
+// kIo naming the file on any failure, with the temporary removed. A symbolic link is followed
+// (the link is kept, its target replaced atomically); an existing path that is not a regular
+// file (/dev/null, a FIFO) is written in place, without a temporary; a directory is an error.
 Result<void> write_file_atomic(const std::filesystem::path& path,
                                std::span<const std::uint8_t> bytes);
 

@@ -58,19 +58,12 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
   return out;
 }
 
-Result<void> write_file_atomic_stream(const std::filesystem::path& path,
-                                      const std::function<Result<void>(const ByteSink&)>& produce) {
-  const std::string name = path.string();
-  const std::string tmp =
-      fmt::format("{}.tmp.{}.{}", name, static_cast<long>(::getpid()), g_tmp_counter++);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) return fail(ErrorCode::kIo, "cannot create output: " + errno_text(), name);
+namespace {
+
+// Writes everything `produce` gives to an open descriptor; `name` for messages.
+Result<void> write_all(int fd, const std::string& name,
+                       const std::function<Result<void>(const ByteSink&)>& produce) {
   std::uint64_t written = 0;
-  auto cleanup = [&](Error e) -> Result<void> {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return tl::unexpected<Error>(std::move(e));
-  };
   const ByteSink sink = [&](std::span<const std::uint8_t> chunk) -> Result<void> {
     const std::uint8_t* p = chunk.data();
     std::size_t left = chunk.size();
@@ -87,7 +80,51 @@ Result<void> write_file_atomic_stream(const std::filesystem::path& path,
     }
     return {};
   };
-  if (auto r = produce(sink); !r) return cleanup(with_file(r.error(), name));
+  if (auto r = produce(sink); !r) return tl::unexpected(with_file(r.error(), name));
+  return {};
+}
+
+}  // namespace
+
+Result<void> write_file_atomic_stream(const std::filesystem::path& path,
+                                      const std::function<Result<void>(const ByteSink&)>& produce) {
+  // A symlink is followed, so the link stays and its target gets the bytes; something that is
+  // not a regular file (/dev/null, a FIFO) is written in place, never replaced by a rename.
+  std::error_code ec;
+  std::filesystem::path target = path;
+  for (int hops = 0; std::filesystem::is_symlink(std::filesystem::symlink_status(target, ec));
+       ++hops) {
+    const std::filesystem::path next = std::filesystem::read_symlink(target, ec);
+    if (ec || hops == 40) {
+      return fail(ErrorCode::kIo,
+                  ec ? "cannot read the symbolic link: " + ec.message() : "too many symbolic links",
+                  path.string());
+    }
+    target = next.is_absolute() ? next : target.parent_path() / next;
+  }
+  const std::string name = target.string();
+  const auto st = std::filesystem::status(target, ec);
+  if (std::filesystem::is_directory(st)) {
+    return fail(ErrorCode::kIo, "the output is a directory", name);
+  }
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) {
+    const int fd = ::open(name.c_str(), O_WRONLY | O_CLOEXEC);
+    if (fd < 0) return fail(ErrorCode::kIo, "cannot open output: " + errno_text(), name);
+    auto r = write_all(fd, name, produce);
+    if (::close(fd) != 0 && r) return fail(ErrorCode::kIo, "close failed: " + errno_text(), name);
+    return r;
+  }
+
+  const std::string tmp =
+      fmt::format("{}.tmp.{}.{}", name, static_cast<long>(::getpid()), g_tmp_counter++);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) return fail(ErrorCode::kIo, "cannot create output: " + errno_text(), name);
+  auto cleanup = [&](Error e) -> Result<void> {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return tl::unexpected<Error>(std::move(e));
+  };
+  if (auto r = write_all(fd, name, produce); !r) return cleanup(r.error());
   if (::fsync(fd) != 0)
     return cleanup(Error{ErrorCode::kIo, "fsync failed: " + errno_text(), name});
   if (::close(fd) != 0) {

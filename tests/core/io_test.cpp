@@ -40,6 +40,35 @@ TEST(Io, FailedProducerLeavesPreviousFileIntact) {
   EXPECT_EQ(files_in(dir.path), 1u);
 }
 
+TEST(Io, SymlinkIsFollowedAndKept) {
+  test::TempDir dir;
+  const std::vector<std::uint8_t> old{9}, bytes{1, 2, 3};
+  ASSERT_TRUE(write_file_atomic(dir / "real.bin", old));
+  std::filesystem::create_directory(dir / "sub");
+  std::filesystem::create_symlink("../real.bin", dir / "sub/link.bin");
+  ASSERT_TRUE(write_file_atomic(dir / "sub/link.bin", bytes));
+  EXPECT_TRUE(std::filesystem::is_symlink(dir / "sub/link.bin"));
+  EXPECT_EQ(*read_file_bytes(dir / "real.bin"), bytes);
+  EXPECT_EQ(files_in(dir.path), 2u);  // real.bin and sub/: no temporary left
+  EXPECT_EQ(files_in(dir / "sub"), 1u);
+  // A dangling link: the file it names is created.
+  std::filesystem::create_symlink("new.bin", dir / "dangling");
+  ASSERT_TRUE(write_file_atomic(dir / "dangling", bytes));
+  EXPECT_TRUE(std::filesystem::is_symlink(dir / "dangling"));
+  EXPECT_EQ(*read_file_bytes(dir / "new.bin"), bytes);
+}
+
+TEST(Io, DeviceIsWrittenInPlaceNotReplaced) {
+  if (!std::filesystem::is_character_file("/dev/null")) GTEST_SKIP() << "no /dev/null";
+  const std::vector<std::uint8_t> bytes(100000, 7);
+  ASSERT_TRUE(write_file_atomic("/dev/null", bytes));
+  EXPECT_TRUE(std::filesystem::is_character_file("/dev/null"));
+  test::TempDir dir;
+  auto r = write_file_atomic(dir.path, bytes);  // a directory
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kIo);
+}
+
 TEST(Io, MissingFolderAndFileAreIoErrors) {
   test::TempDir dir;
   auto w = write_file_atomic(dir / "no/such/dir/a.bin", std::vector<std::uint8_t>{1});
