@@ -36,14 +36,13 @@
 #include "voxdag/metrics.hpp"
 #include "voxdag/scene.hpp"
 
+#include "bench_util.hpp"
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
+using voxdag::bench::median;
 
 template <class F>
 double median_seconds(int runs, F&& f) {

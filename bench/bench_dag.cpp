@@ -25,15 +25,14 @@
 #include "voxdag/io.hpp"
 #include "voxdag/scene.hpp"
 
+#include "bench_util.hpp"
+
 namespace {
 
 using namespace voxdag;
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
+using bench::median;
 
 template <class F>
 double time_s(F&& f) {

@@ -44,15 +44,14 @@
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 
+#include "bench_util.hpp"
+
 namespace {
 
 using namespace voxdag;
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
+using bench::median;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
