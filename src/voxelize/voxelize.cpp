@@ -5,6 +5,7 @@
 #include "voxdag/voxelize.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cctype>
 #include <chrono>
@@ -202,33 +203,33 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
   std::size_t next = 0;
   std::uint64_t reported = 0;
   const std::uint64_t step = std::max<std::uint64_t>(1, keys.size() / 256);
-  std::optional<Error> error;
+  std::optional<Error> error;     // written by the output stage only
+  std::atomic<bool> stop{false};  // set with it, read by the input stage (another thread)
   if (!report(settings.progress, "voxelize", 0, keys.size())) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }
   arena.execute([&] {
     tbb::parallel_pipeline(
         tokens,
-        tbb::make_filter<void, ChunkOutput*>(tbb::filter_mode::serial_in_order,
-                                             [&](tbb::flow_control& fc) -> ChunkOutput* {
-                                               if (next >= keys.size() || error) {
-                                                 fc.stop();
-                                                 return nullptr;
-                                               }
-                                               ChunkOutput* out = nullptr;
-                                               {
-                                                 std::lock_guard lock(free_mutex);
-                                                 out = free_list.back();
-                                                 free_list.pop_back();
-                                               }
-                                               out->chunk_code = keys[next] >> 32;
-                                               out->first_key = next;
-                                               while (next < keys.size() &&
-                                                      (keys[next] >> 32) == out->chunk_code)
-                                                 ++next;
-                                               out->last_key = next;
-                                               return out;
-                                             }) &
+        tbb::make_filter<void, ChunkOutput*>(
+            tbb::filter_mode::serial_in_order,
+            [&](tbb::flow_control& fc) -> ChunkOutput* {
+              if (next >= keys.size() || stop.load(std::memory_order_relaxed)) {
+                fc.stop();
+                return nullptr;
+              }
+              ChunkOutput* out = nullptr;
+              {
+                std::lock_guard lock(free_mutex);
+                out = free_list.back();
+                free_list.pop_back();
+              }
+              out->chunk_code = keys[next] >> 32;
+              out->first_key = next;
+              while (next < keys.size() && (keys[next] >> 32) == out->chunk_code) ++next;
+              out->last_key = next;
+              return out;
+            }) &
             tbb::make_filter<ChunkOutput*, ChunkOutput*>(
                 tbb::filter_mode::parallel,
                 [&](ChunkOutput* out) {
@@ -246,7 +247,10 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                     c.chunk_size = chunk;
                     c.codes = out->codes;
                     c.colors = out->colors;
-                    if (auto r = sink(c); !r) error = r.error();
+                    if (auto r = sink(c); !r) {
+                      error = r.error();
+                      stop = true;
+                    }
                     stats.voxels += out->codes.size();
                     ++stats.chunks;
                   }
@@ -255,6 +259,7 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                     reported = out->last_key;
                     if (!report(settings.progress, "voxelize", reported, keys.size())) {
                       error = Error{ErrorCode::kInterrupted, "voxelization interrupted", "", -1};
+                      stop = true;
                     }
                   }
                   std::lock_guard lock(free_mutex);
