@@ -20,6 +20,9 @@ namespace voxdag {
 Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
                                                   std::uint64_t max_bytes = 1ull << 40);
 
+// The extension of `path` in lower case, with its dot (".gltf"); "" when there is none.
+std::string lower_extension(const std::filesystem::path& path);
+
 // Writes `bytes` to `path` atomically (temporary "<path>.tmp.<pid>.<n>", fsync, rename).
 // kIo naming the file on any failure, with the temporary removed. A symbolic link is followed
 // (the link is kept, its target replaced atomically); an existing path that is not a regular

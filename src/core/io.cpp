@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -137,6 +138,12 @@ Result<void> write_file_atomic_stream(const std::filesystem::path& path,
     return fail(ErrorCode::kIo, msg, name);
   }
   return {};
+}
+
+std::string lower_extension(const std::filesystem::path& path) {
+  std::string e = path.extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
 }
 
 Result<void> write_file_atomic(const std::filesystem::path& path,

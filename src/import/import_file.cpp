@@ -1,6 +1,5 @@
 // import_file: reads a file and dispatches to the reader chosen by its extension.
 #include <algorithm>
-#include <cctype>
 #include <string>
 
 #include <fmt/format.h>
@@ -12,9 +11,7 @@ namespace voxdag {
 
 Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings& settings) {
   const std::string file = path.string();
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = lower_extension(path);
   using Parser =
       Result<VoxelSet> (*)(std::span<const std::uint8_t>, std::string_view, const ImportSettings&);
   Parser parser = nullptr;

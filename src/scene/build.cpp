@@ -3,7 +3,6 @@
 #include <sys/resource.h>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <optional>
 
@@ -12,6 +11,7 @@
 
 #include "scene/color_quality.hpp"
 #include "scene/mesh_build.hpp"
+#include "voxdag/io.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -66,12 +66,6 @@ Result<VdagContents> finish_contents(Dag dag, const std::vector<Rgb8>& stream,
   c.metadata_json = meta.dump();
   c.dag = std::move(dag);
   return c;
-}
-
-std::string lower_extension(const std::filesystem::path& p) {
-  std::string e = p.extension().string();
-  for (char& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return e;
 }
 
 }  // namespace

@@ -1,6 +1,5 @@
 // Mesh loading through assimp: scene graph flattening, materials, texture decoding.
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -26,12 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr unsigned kMaxNodeDepth = 512;
-
-std::string lower_ext(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
 
 // One line: assimp messages sometimes carry newlines.
 std::string one_line(std::string s) {
@@ -200,7 +193,7 @@ struct TextureJob {
 class Loader {
  public:
   Loader(const fs::path& path, const MeshLoadSettings& s) : path_(path), settings_(s) {
-    const std::string e = lower_ext(path);
+    const std::string e = lower_extension(path);
     gltf_ = e == ".gltf" || e == ".glb";
   }
 

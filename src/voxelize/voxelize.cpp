@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <atomic>
 #include <bit>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -24,6 +23,7 @@
 #include <tbb/task_arena.h>
 
 #include "voxdag/color.hpp"
+#include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/chunk_voxelizer.hpp"
 #include "voxelize/texture.hpp"
@@ -52,12 +52,6 @@ bool is_power_of_two(std::uint32_t v) {
 
 std::uint32_t log2u(std::uint32_t v) {
   return static_cast<std::uint32_t>(std::countr_zero(v));
-}
-
-std::string lower_ext(const std::filesystem::path& p) {
-  std::string e = p.extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
 }
 
 // Bin keys (chunk code << 32 | triangle), sorted: every triangle listed under every chunk whose
@@ -301,7 +295,7 @@ Result<VoxelSet> voxelize_file(const std::filesystem::path& path,
 }
 
 bool is_mesh_file(const std::filesystem::path& path) {
-  const std::string e = lower_ext(path);
+  const std::string e = lower_extension(path);
   static const char* const kMesh[] = {".gltf", ".glb", ".obj", ".fbx",
                                       ".dae",  ".3ds", ".stl", ".off"};
   for (const char* m : kMesh)

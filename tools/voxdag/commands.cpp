@@ -8,6 +8,7 @@
 
 #include "progress_bar.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/render.hpp"
 
@@ -188,8 +189,7 @@ int run_query(const GlobalOptions&, const QueryOptions& o) {
 int run_export(const GlobalOptions&, const ExportOptions& o) {
   auto scene = Scene::open(o.file);
   if (!scene) return report_error(scene.error());
-  std::string ext = std::filesystem::path(o.output).extension().string();
-  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  const std::string ext = lower_extension(o.output);
   if (ext != ".ply" && ext != ".vox") {
     return report_error(
         Error{ErrorCode::kInvalidArgument, "output must end in .ply or .vox", o.output});
