@@ -66,6 +66,7 @@ struct VoxelizeSettings {
 struct VoxelChunk {
   std::uint64_t chunk_code = 0;  // Morton code of the chunk in the grid of chunks
   std::uint32_t chunk_size = 0;  // its edge in cells
+  std::uint32_t levels = 0;      // of the grid: log2(resolution), at least kMinLevels
   std::span<const std::uint64_t> codes;
   std::span<const Rgb8> colors;
 };
@@ -75,9 +76,9 @@ struct VoxelChunk {
 using ChunkSink = std::function<Result<void>(const VoxelChunk&)>;
 
 struct VoxelizeStats {
-  std::uint32_t levels = 0;              // log2(resolution), at least kMinLevels
-  std::uint64_t voxels = 0;              // handed to the sink
-  std::uint64_t chunks = 0;              // non-empty chunks handed to the sink
+  std::uint32_t levels = 0;  // log2(resolution), at least kMinLevels
+  std::uint64_t voxels = 0;  // handed to the sink
+  std::uint64_t chunks = 0;  // non-empty chunks handed to the sink
   std::uint64_t triangle_chunk_pairs = 0;
   double bin_seconds = 0, voxelize_seconds = 0;
 };

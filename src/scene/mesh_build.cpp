@@ -3,6 +3,7 @@
 
 #include <bit>
 #include <chrono>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -30,28 +31,28 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   vs.resolution = settings.resolution ? settings.resolution : 1024;
   vs.threads = settings.threads;
   vs.progress = settings.progress;
-  vs.chunk_size = chunk_size ? chunk_size : std::min<std::uint32_t>(vs.resolution, 64);
-  out.chunk_size = vs.chunk_size;
-  // The grid has at least kMinLevels levels, like VoxelizeStats::levels.
-  const std::uint32_t levels = std::max<std::uint32_t>(
-      static_cast<std::uint32_t>(std::countr_zero(vs.resolution)), kMinLevels);
+  vs.chunk_size = chunk_size;
   DagBuildSettings ds;
   ds.index = settings.index;
   ds.mips = settings.mips;
   ds.threads = settings.threads;
-  // A bad resolution or chunk size is reported by voxelize_stream below, with its own message.
-  const bool valid = std::has_single_bit(vs.resolution) && std::has_single_bit(vs.chunk_size) &&
-                     vs.chunk_size >= 4 && vs.chunk_size <= vs.resolution;
-  auto builder = DagBuilder::create(
-      levels, valid ? static_cast<std::uint32_t>(std::countr_zero(vs.chunk_size)) : levels, ds);
-  if (!builder) return tl::unexpected(builder.error());
-  ColorStreamBuilder colors(levels, settings.mips);
   const std::uint64_t max_bytes = settings.import.max_memory;
+  // Both builders take the grid and chunk sizes voxelize_stream settled on, from its first chunk.
+  std::optional<DagBuilder> builder;
+  std::optional<ColorStreamBuilder> colors;
 
   auto stats = voxelize_stream(*mesh, vs, [&](const VoxelChunk& c) -> Result<void> {
+    if (!builder) {
+      auto b = DagBuilder::create(c.levels,
+                                  static_cast<std::uint32_t>(std::countr_zero(c.chunk_size)), ds);
+      if (!b) return tl::unexpected(b.error());
+      builder.emplace(std::move(*b));
+      colors.emplace(c.levels, settings.mips);
+      out.chunk_size = c.chunk_size;
+    }
     if (auto r = builder->add_chunk(c.chunk_code, c.codes); !r) return r;
-    colors.add(c.codes, c.colors);
-    if (max_bytes && colors.size() * sizeof(Rgb8) > max_bytes) {
+    colors->add(c.codes, c.colors);
+    if (max_bytes && colors->size() * sizeof(Rgb8) > max_bytes) {
       return fail(ErrorCode::kTooLarge,
                   fmt::format("the color stream passed {} bytes, the --max-memory limit, after {} "
                               "voxels; lower the resolution",
@@ -67,7 +68,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   auto dag = builder->finish();
   if (!dag) return tl::unexpected(with_file(dag.error(), input.string()));
   out.dag = std::move(*dag);
-  out.stream = colors.finish();
+  out.stream = colors->finish();
   out.dag_finish_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   out.peak_rss_after_voxelize = peak_rss_bytes();
   return out;

@@ -239,6 +239,7 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                     VoxelChunk c;
                     c.chunk_code = out->chunk_code;
                     c.chunk_size = chunk;
+                    c.levels = stats.levels;
                     c.codes = out->codes;
                     c.colors = out->colors;
                     if (auto r = sink(c); !r) {
