@@ -6,6 +6,8 @@
 #include <set>
 #include <string>
 
+#include <assimp/DefaultIOSystem.h>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -17,12 +19,14 @@
 
 #include "voxdag/io.hpp"
 #include "voxdag/mesh.hpp"
+#include "voxelize/gltf_meshopt.hpp"
 #include "voxelize/image_decode.hpp"
 
 namespace voxdag {
 namespace {
 
 namespace fs = std::filesystem;
+using detail::uri_decode;
 
 constexpr unsigned kMaxNodeDepth = 512;
 
@@ -45,22 +49,6 @@ std::string trim(std::string s) {
 float srgb_to_linear_f(float c) {
   c = std::clamp(c, 0.0f, 1.0f);
   return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
-
-// Decodes %XX escapes of a URI path; returns the input unchanged when it has none or bad ones.
-std::string uri_decode(const std::string& s) {
-  std::string out;
-  out.reserve(s.size());
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
-      i += 2;
-    } else {
-      out.push_back(s[i]);
-    }
-  }
-  return out;
 }
 
 WrapMode to_wrap(aiTextureMapMode m) {
@@ -175,6 +163,26 @@ Result<void> check_gltf_faces(const fs::path& path, const aiScene* scene, std::u
   }
   return {};
 }
+
+// Serves one file from memory (a glTF rewritten without EXT_meshopt_compression /
+// KHR_mesh_quantization) and every other from disk, so that the buffers and images it names
+// resolve against the original file's folder.
+class OverlayIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  OverlayIOSystem(std::string name, std::vector<std::uint8_t> bytes)
+      : name_(std::move(name)), bytes_(std::move(bytes)) {}
+  bool Exists(const char* file) const override {
+    return name_ == file || Assimp::DefaultIOSystem::Exists(file);
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (name_ == file) return new Assimp::MemoryIOStream(bytes_.data(), bytes_.size());
+    return Assimp::DefaultIOSystem::Open(file, mode);
+  }
+
+ private:
+  std::string name_;
+  std::vector<std::uint8_t> bytes_;
+};
 
 struct MaterialInfo {
   unsigned uv_channel = 0;
@@ -492,10 +500,23 @@ Result<Mesh> Loader::run() {
                               aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS |
                                   aiComponent_ANIMATIONS | aiComponent_BONEWEIGHTS |
                                   aiComponent_LIGHTS | aiComponent_CAMERAS);
+  // EXT_meshopt_compression / KHR_mesh_quantization: assimp reads a plain rewrite, served from
+  // memory under a name beside the original (files without them are read as they are).
+  std::string read_name = file;
+  if (gltf_ && detail::gltf_mentions_extensions(path_, settings_.max_file_bytes)) {
+    auto bytes = read_file_bytes(path_, settings_.max_file_bytes);
+    if (!bytes) return tl::unexpected(bytes.error());
+    auto plain = detail::rewrite_gltf(*bytes, path_, settings_.max_file_bytes);
+    if (!plain) return tl::unexpected(plain.error());
+    if (*plain) {
+      read_name = file + ".plain.glb";
+      importer.SetIOHandler(new OverlayIOSystem(read_name, std::move(**plain)));
+    }
+  }
   const aiScene* scene = nullptr;
   try {
-    scene = importer.ReadFile(
-        file, aiProcess_Triangulate | aiProcess_RemoveComponent | aiProcess_ValidateDataStructure);
+    scene = importer.ReadFile(read_name, aiProcess_Triangulate | aiProcess_RemoveComponent |
+                                             aiProcess_ValidateDataStructure);
   } catch (const std::exception& e) {
     return fail(ErrorCode::kCorrupt, fmt::format("assimp: {}", one_line(e.what())), file);
   }
