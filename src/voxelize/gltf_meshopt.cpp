@@ -223,7 +223,13 @@ Result<std::span<const std::uint8_t>> Rewriter::buffer_bytes(std::uint64_t index
                               who, what),
                   file_);
     }
-    auto r = read_file_bytes(dir_ / uri_decode(u), max_bytes_);
+    const fs::path bin = dir_ / uri_decode(u);
+    std::error_code ec;
+    if (fs::exists(bin, ec) && !fs::is_regular_file(bin, ec)) {  // a FIFO would block
+      return fail(ErrorCode::kIo, fmt::format("{} reads {}: not a regular file", who, what),
+                  bin.string());
+    }
+    auto r = read_file_bytes(bin, max_bytes_);
     if (!r) return tl::unexpected(r.error());
     bytes = loaded_.emplace(index, std::move(*r)).first->second;
   }
@@ -556,7 +562,7 @@ void Rewriter::drop_extension_names() {
 }
 
 Bytes Rewriter::glb() const {
-  std::string text = j_.dump();
+  std::string text = j_.dump(-1, ' ', false, json::error_handler_t::replace);
   text.resize((text.size() + 3) / 4 * 4, ' ');
   const std::size_t bin = (out_.size() + 3) / 4 * 4;
   Bytes g;
@@ -576,6 +582,8 @@ Bytes Rewriter::glb() const {
 
 Result<std::optional<Bytes>> Rewriter::run() {
   if (!j_.is_object()) return corrupt("glTF JSON is not an object");
+  for (const char* key : {"buffers", "bufferViews", "accessors", "meshes"})
+    if (j_.contains(key) && !j_[key].is_array()) return corrupt("glTF {} is not an array", key);
   const json no_array = json::array();
   const json& views =
       j_.contains("bufferViews") && j_["bufferViews"].is_array() ? j_["bufferViews"] : no_array;
@@ -669,7 +677,11 @@ Result<std::optional<Bytes>> rewrite_gltf(std::span<const std::uint8_t> file,
   if (!c) return tl::unexpected(c.error());
   json j = json::parse(c->json.begin(), c->json.end(), nullptr, false);
   if (j.is_discarded()) return fail(ErrorCode::kCorrupt, "glTF JSON does not parse", name);
-  return Rewriter(std::move(j), c->bin, path, max_bytes).run();
+  try {
+    return Rewriter(std::move(j), c->bin, path, max_bytes).run();
+  } catch (const json::exception& e) {  // a JSON shape the checks above missed: still an error
+    return fail(ErrorCode::kCorrupt, fmt::format("glTF JSON: {}", e.what()), name);
+  }
 }
 
 }  // namespace voxdag::detail

@@ -399,6 +399,13 @@ TEST(Meshopt, CompressedTwinsVoxelizeLikeThePlainFile) {
     save(test_converter(height_field(false, c.embed), c.o), dir / c.name);
     expect_same(want, voxelize(dir / c.name), c.colors, c.name);
   }
+  // A rewrite is plain: rewriting it again finds nothing to do.
+  const fs::path glb = dir / "mo_triangles.glb";
+  auto once = voxdag::detail::rewrite_gltf(read_bytes(glb), glb, 1 << 20);
+  ASSERT_TRUE(once && *once) << (once ? "nothing rewritten" : once.error().to_string());
+  auto twice = voxdag::detail::rewrite_gltf(**once, glb, 1 << 20);
+  ASSERT_TRUE(twice) << twice.error().to_string();
+  EXPECT_FALSE(*twice);
   // The plain file is not rewritten at all.
   EXPECT_FALSE(voxdag::detail::gltf_mentions_extensions(dir / "plain.gltf", 1 << 20));
   const Bytes mo = read_bytes(dir / "mo_triangles.glb");
@@ -445,6 +452,18 @@ TEST(Meshopt, SparseQuantizedPositions) {
                                     {"values", {{"bufferView", vv}}}};
   save(q, dir / "sparse.gltf");
   expect_same(want, voxelize(dir / "sparse.gltf"), true, "sparse.gltf");
+}
+
+// A compressed and quantized GLB kept in tests/data (also a fuzz seed): made once by this
+// test's converter, so that a change of the encoder cannot hide a decoder regression.
+// VOXDAG_REGENERATE=1 rewrites it.
+TEST(Meshopt, GoldenFileDecodes) {
+  const fs::path golden = voxdag::test::test_data() / "voxelize" / "meshopt_quantized.glb";
+  if (std::getenv("VOXDAG_REGENERATE")) save(test_converter(height_field(true, true)), golden);
+  voxdag::test::TempDir dir;
+  save(height_field(false, false), dir / "plain.gltf");
+  expect_same(voxelize(dir / "plain.gltf"), voxelize(golden), true, golden.string());
+  EXPECT_TRUE(voxdag::detail::gltf_mentions_extensions(golden, 1 << 20));
 }
 
 // ------------------------------------------------------------------------------ rejects
