@@ -468,11 +468,15 @@ TEST(Meshopt, GoldenFileDecodes) {
 
 // ------------------------------------------------------------------------------ rejects
 
-TEST(Meshopt, HostileFilesAreClearErrors) {
-  voxdag::test::TempDir dir;
-  const Asset good = test_converter(height_field(true, true));
-  save(good, dir / "good.glb");
-  ASSERT_GT(voxelize(dir / "good.glb").size(), 1000u);
+// Edits of a compressed GLB (good: test_converter's quantized height field) that must be
+// rejected: the error code and words of each.
+struct Hostile {
+  const char* name;
+  std::function<void(Asset&)> edit;
+  ErrorCode code;
+  std::string words;
+};
+std::vector<Hostile> hostile_edits(const Asset& good) {
   // The first compressed view (POSITION, ATTRIBUTES) and the index view (TRIANGLES).
   std::size_t attr = 0, attr4 = 0, tri = 0;
   for (std::size_t v = 0; v < good.j["bufferViews"].size(); ++v) {
@@ -483,75 +487,78 @@ TEST(Meshopt, HostileFilesAreClearErrors) {
     if (mode == "ATTRIBUTES" && e["EXT_meshopt_compression"]["byteStride"] == 4) attr4 = v;
     if (mode == "TRIANGLES") tri = v + 1;
   }
-  ASSERT_TRUE(attr && tri);
+  EXPECT_TRUE(attr && tri);
   --attr, --tri;
-  struct Case {
-    const char* name;
-    std::function<void(Asset&)> edit;
-    ErrorCode code;
-    std::string words;
-  };
   auto ext = [](Asset& a, std::size_t v) -> json& {
     return a.j["bufferViews"][v]["extensions"]["EXT_meshopt_compression"];
   };
   const std::string av = fmt::format("bufferView {}", attr), tv = fmt::format("bufferView {}", tri);
-  std::vector<Case> cases = {
+  return {
       {"truncated_view",
-       [&](Asset& a) { ext(a, attr)["byteLength"] = ext(a, attr)["byteLength"].get<int>() - 20; },
+       [=](Asset& a) { ext(a, attr)["byteLength"] = ext(a, attr)["byteLength"].get<int>() - 20; },
        ErrorCode::kCorrupt, av},
-      {"past_buffer", [&](Asset& a) { ext(a, attr)["byteOffset"] = a.bin.size() - 8; },
+      {"past_buffer", [=](Asset& a) { ext(a, attr)["byteOffset"] = a.bin.size() - 8; },
        ErrorCode::kCorrupt, av + ": compressed bytes"},
-      {"huge_offset", [&](Asset& a) { ext(a, attr)["byteOffset"] = ~std::uint64_t{0}; },
+      {"huge_offset", [=](Asset& a) { ext(a, attr)["byteOffset"] = ~std::uint64_t{0}; },
        ErrorCode::kCorrupt, "past the end of buffer"},
-      {"bad_mode", [&](Asset& a) { ext(a, attr)["mode"] = "STRIPS"; }, ErrorCode::kCorrupt,
+      {"bad_mode", [=](Asset& a) { ext(a, attr)["mode"] = "STRIPS"; }, ErrorCode::kCorrupt,
        "mode 'STRIPS'"},
-      {"bad_filter", [&](Asset& a) { ext(a, attr)["filter"] = "LZMA"; }, ErrorCode::kCorrupt,
+      {"bad_filter", [=](Asset& a) { ext(a, attr)["filter"] = "LZMA"; }, ErrorCode::kCorrupt,
        "filter 'LZMA'"},
-      {"filter_on_indices", [&](Asset& a) { ext(a, tri)["filter"] = "OCTAHEDRAL"; },
+      {"filter_on_indices", [=](Asset& a) { ext(a, tri)["filter"] = "OCTAHEDRAL"; },
        ErrorCode::kCorrupt, tv + ": filter OCTAHEDRAL with mode TRIANGLES"},
-      {"quaternion_stride", [&](Asset& a) { ext(a, attr4)["filter"] = "QUATERNION"; },
+      {"quaternion_stride", [=](Asset& a) { ext(a, attr4)["filter"] = "QUATERNION"; },
        ErrorCode::kCorrupt, "filter QUATERNION with byteStride 4"},
-      {"odd_stride", [&](Asset& a) { ext(a, attr)["byteStride"] = 6; }, ErrorCode::kCorrupt,
+      {"odd_stride", [=](Asset& a) { ext(a, attr)["byteStride"] = 6; }, ErrorCode::kCorrupt,
        "byteStride 6 is not a multiple of 4"},
-      {"stride_300", [&](Asset& a) { ext(a, attr)["byteStride"] = 300; }, ErrorCode::kCorrupt,
+      {"stride_300", [=](Asset& a) { ext(a, attr)["byteStride"] = 300; }, ErrorCode::kCorrupt,
        "byteStride 300"},
-      {"index_stride_1", [&](Asset& a) { ext(a, tri)["byteStride"] = 1; }, ErrorCode::kCorrupt,
+      {"index_stride_1", [=](Asset& a) { ext(a, tri)["byteStride"] = 1; }, ErrorCode::kCorrupt,
        "TRIANGLES byteStride 1 is not 2 or 4"},
       {"count_not_3n",
-       [&](Asset& a) { ext(a, tri)["count"] = ext(a, tri)["count"].get<int>() - 1; },
+       [=](Asset& a) { ext(a, tri)["count"] = ext(a, tri)["count"].get<int>() - 1; },
        ErrorCode::kCorrupt, "not a multiple of 3"},
-      {"count_zero", [&](Asset& a) { ext(a, attr)["count"] = 0; }, ErrorCode::kCorrupt,
+      {"count_zero", [=](Asset& a) { ext(a, attr)["count"] = 0; }, ErrorCode::kCorrupt,
        "count is 0"},
-      {"count_overflow", [&](Asset& a) { ext(a, attr)["count"] = std::uint64_t{1} << 62; },
+      {"count_overflow", [=](Asset& a) { ext(a, attr)["count"] = std::uint64_t{1} << 62; },
        ErrorCode::kTooLarge, "count 4611686018427387904 times byteStride 8"},
       {"count_mismatch",
-       [&](Asset& a) { ext(a, attr)["count"] = ext(a, attr)["count"].get<int>() + 16; },
+       [=](Asset& a) { ext(a, attr)["count"] = ext(a, attr)["count"].get<int>() + 16; },
        ErrorCode::kCorrupt, "is not count"},
-      {"negative_length", [&](Asset& a) { ext(a, attr)["byteLength"] = -5; }, ErrorCode::kCorrupt,
+      {"negative_length", [=](Asset& a) { ext(a, attr)["byteLength"] = -5; }, ErrorCode::kCorrupt,
        "byteLength is not a non-negative integer"},
-      {"missing_count", [&](Asset& a) { ext(a, attr).erase("count"); }, ErrorCode::kCorrupt,
+      {"missing_count", [=](Asset& a) { ext(a, attr).erase("count"); }, ErrorCode::kCorrupt,
        "has no count"},
-      {"bad_buffer", [&](Asset& a) { ext(a, attr)["buffer"] = 7; }, ErrorCode::kCorrupt,
+      {"bad_buffer", [=](Asset& a) { ext(a, attr)["buffer"] = 7; }, ErrorCode::kCorrupt,
        "refers to buffers 7, which does not exist"},
-      {"from_fallback", [&](Asset& a) { ext(a, attr)["buffer"] = 1; }, ErrorCode::kCorrupt,
+      {"from_fallback", [=](Asset& a) { ext(a, attr)["buffer"] = 1; }, ErrorCode::kCorrupt,
        "which has no uri"},
       {"corrupt_header",
-       [&](Asset& a) { a.bin[ext(a, attr)["byteOffset"].get<std::size_t>()] = 0x55; },
+       [=](Asset& a) { a.bin[ext(a, attr)["byteOffset"].get<std::size_t>()] = 0x55; },
        ErrorCode::kCorrupt, av + ": ATTRIBUTES data does not decode"},
       {"newer_codec",
-       [&](Asset& a) { a.bin[ext(a, attr)["byteOffset"].get<std::size_t>()] = 0xa1; },
+       [=](Asset& a) { a.bin[ext(a, attr)["byteOffset"].get<std::size_t>()] = 0xa1; },
        ErrorCode::kCorrupt, "codec version 1 is newer"},
       {"corrupt_indices",
-       [&](Asset& a) { a.bin[ext(a, tri)["byteOffset"].get<std::size_t>()] = 0x00; },
+       [=](Asset& a) { a.bin[ext(a, tri)["byteOffset"].get<std::size_t>()] = 0x00; },
        ErrorCode::kCorrupt, tv + ": TRIANGLES data does not decode"},
-      {"plain_view_of_fallback", [&](Asset& a) { a.j["bufferViews"].back()["buffer"] = 1; },
+      {"plain_view_of_fallback", [=](Asset& a) { a.j["bufferViews"].back()["buffer"] = 1; },
        ErrorCode::kCorrupt, "reads buffer 1, which has no uri"},
-      {"bad_component_type", [&](Asset& a) { a.j["accessors"][0]["componentType"] = 5130; },
+      {"bad_component_type", [=](Asset& a) { a.j["accessors"][0]["componentType"] = 5130; },
        ErrorCode::kCorrupt, "accessor 0: componentType 5130"},
-      {"accessor_past_view", [&](Asset& a) { a.j["accessors"][0]["byteOffset"] = 4000; },
+      {"accessor_past_view", [=](Asset& a) { a.j["accessors"][0]["byteOffset"] = 4000; },
        ErrorCode::kCorrupt, "lie past the end of bufferView"},
   };
-  for (const Case& c : cases) {
+}
+
+TEST(Meshopt, HostileFilesAreClearErrors) {
+  voxdag::test::TempDir dir;
+  const Asset good = test_converter(height_field(true, true));
+  save(good, dir / "good.glb");
+  ASSERT_GT(voxelize(dir / "good.glb").size(), 1000u);
+  const std::vector<Hostile> cases = hostile_edits(good);
+  EXPECT_EQ(cases.size(), 24u);
+  for (const Hostile& c : cases) {
     SCOPED_TRACE(c.name);
     Asset a = good;
     c.edit(a);
@@ -577,6 +584,42 @@ TEST(Meshopt, HostileFilesAreClearErrors) {
   r = voxdag::load_mesh(dir / "cut.glb");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kTruncated) << r.error().to_string();
+}
+
+// The mesh rejection corpus, tests/data/voxelize/reject_meshopt/: a few of the hostile edits
+// kept as files (made by VOXDAG_REGENERATE=1 from the golden asset), each failing as
+// expected.json says.
+TEST(Meshopt, RejectCorpus) {
+  const fs::path dir = voxdag::test::test_data() / "voxelize" / "reject_meshopt";
+  if (std::getenv("VOXDAG_REGENERATE")) {
+    fs::create_directories(dir);
+    const Asset good = test_converter(height_field(true, true));
+    json manifest = json::object();
+    for (const Hostile& h : hostile_edits(good)) {
+      const std::string name = h.name;
+      if (name != "truncated_view" && name != "bad_mode" && name != "count_overflow" &&
+          name != "corrupt_header" && name != "plain_view_of_fallback")
+        continue;
+      Asset a = good;
+      h.edit(a);
+      save(a, dir / ("meshopt_" + name + ".glb"));
+      manifest["meshopt_" + name + ".glb"] = {{"code", voxdag::error_code_name(h.code)},
+                                              {"message", h.words}};
+    }
+    write_text(dir / "expected.json", manifest.dump(2) + "\n");
+  }
+  const Bytes text = read_bytes(dir / "expected.json");
+  const json manifest = json::parse(text.begin(), text.end());
+  ASSERT_EQ(manifest.size(), 5u);
+  for (const auto& [name, want] : manifest.items()) {
+    SCOPED_TRACE(name);
+    auto r = voxdag::load_mesh(dir / name);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(voxdag::error_code_name(r.error().code), want["code"].get<std::string>());
+    EXPECT_NE(r.error().message.find(want["message"].get<std::string>()), std::string::npos)
+        << r.error().to_string();
+    EXPECT_EQ(r.error().file, (dir / name).string());
+  }
 }
 
 // Random damage to the compressed file: rewrite_gltf and load_mesh answer, never crash.
