@@ -5,6 +5,7 @@
 // allocation-free and thread-safe.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 namespace voxdag {
@@ -23,6 +24,26 @@ float srgb_to_linear(std::uint8_t v);
 // the code near v, then the thresholds where the result changes (found once, on first use)
 // settle it.
 std::uint8_t linear_to_srgb(float v);
+
+// The tables behind linear_to_srgb, for loops that encode many values: take the table once,
+// then linear_to_srgb(table, v) is inline. threshold[k - 1] is the smallest float whose
+// encoding is k or more; bucket[i] the encoding of i / kBuckets.
+struct SrgbEncodeTable {
+  static constexpr int kBuckets = 8192;
+  std::array<float, 255> threshold{};
+  std::array<std::uint8_t, kBuckets + 1> bucket{};
+  SrgbEncodeTable();
+};
+// Built on first use (thread-safe).
+const SrgbEncodeTable& srgb_encode_table();
+// linear_to_srgb(v), with the table at hand.
+inline std::uint8_t linear_to_srgb(const SrgbEncodeTable& t, float v) {
+  if (!(v > 0)) return 0;  // also NaN
+  if (v >= 1) return 255;
+  unsigned k = t.bucket[static_cast<int>(v * SrgbEncodeTable::kBuckets)];
+  while (k < 255 && v >= t.threshold[k]) ++k;
+  return static_cast<std::uint8_t>(k);
+}
 
 // Accumulates colors in linear light; mean() converts back to sRGB. Sums are in double, so
 // billions of additions stay exact enough for 8-bit output.

@@ -49,40 +49,30 @@ std::array<float, 255> make_thresholds() {
   return t;
 }
 
-// The thresholds and, per bucket [i, i + 1) / kBuckets of (0, 1), the code of its lower end:
-// the answer is that code plus the thresholds in the bucket (at most one or two).
-constexpr int kBuckets = 8192;
-struct EncodeTable {
-  std::array<float, 255> threshold = make_thresholds();
-  std::array<std::uint8_t, kBuckets + 1> bucket{};
-  EncodeTable() {
-    for (int i = 0; i <= kBuckets; ++i) {
-      const float v = static_cast<float>(i) / kBuckets;
-      bucket[i] = static_cast<std::uint8_t>(
-          std::upper_bound(threshold.begin(), threshold.end(), v) - threshold.begin());
-    }
-  }
-};
+}  // namespace
 
-// Built on first use: other files' static initializers may already encode colors.
-const EncodeTable& encode_table() {
-  static const EncodeTable t;
-  return t;
+// Per bucket [i, i + 1) / kBuckets of (0, 1), the code of its lower end: the answer is that code
+// plus the thresholds in the bucket (at most one or two).
+SrgbEncodeTable::SrgbEncodeTable() : threshold(make_thresholds()) {
+  for (int i = 0; i <= kBuckets; ++i) {
+    const float v = static_cast<float>(i) / kBuckets;
+    bucket[i] = static_cast<std::uint8_t>(std::upper_bound(threshold.begin(), threshold.end(), v) -
+                                          threshold.begin());
+  }
 }
 
-}  // namespace
+// Built on first use: other files' static initializers may already encode colors.
+const SrgbEncodeTable& srgb_encode_table() {
+  static const SrgbEncodeTable t;
+  return t;
+}
 
 float srgb_to_linear(std::uint8_t v) {
   return kSrgbToLinear[v];
 }
 
 std::uint8_t linear_to_srgb(float v) {
-  if (!(v > 0)) return 0;  // also NaN
-  if (v >= 1) return 255;
-  const EncodeTable& t = encode_table();
-  unsigned k = t.bucket[static_cast<int>(v * kBuckets)];
-  while (k < 255 && v >= t.threshold[k]) ++k;
-  return static_cast<std::uint8_t>(k);
+  return linear_to_srgb(srgb_encode_table(), v);
 }
 
 Rgb8 LinearAccumulator::mean() const {

@@ -1,5 +1,6 @@
-// ChunkVoxelizer: SAT enumeration of a chunk's cells, area samples of the color, and the
-// fallback colors of cells no sample reached (see chunk_voxelizer.hpp and docs/voxelize.md).
+// ChunkVoxelizer: SAT enumeration of a chunk's cells, the triangle's piece in each (clipped
+// exactly) and its color there, and the fallback colors of cells touched without area (see
+// chunk_voxelizer.hpp and docs/voxelize.md).
 #include "voxelize/chunk_voxelizer.hpp"
 
 #include <array>
@@ -61,7 +62,30 @@ bool ChunkVoxelizer::setup(std::uint32_t tri) {
   t_ = &mesh.triangles[tri];
   mat_ = &mesh.materials[t_->material];
   chain_ = mat_->texture >= 0 ? &ctx_.mips[static_cast<std::size_t>(mat_->texture)] : nullptr;
-  return ctx_.grid_triangle(tri, q_);
+  if (!ctx_.grid_triangle(tri, q_)) return false;
+  e1_ = sub(q_[1], q_[0]);
+  e2_ = sub(q_[2], q_[0]);
+  const V3 nrm = cross(e1_, e2_);
+  k_ = dominant_axis(nrm);
+  u_ = (k_ + 1) % 3;
+  v_ = (k_ + 2) % 3;
+  det_ = nrm[k_];  // = e1[u] * e2[v] - e1[v] * e2[u]
+  const double len = length(nrm);
+  area_scale_ = len / std::abs(det_);
+  lod_ = 0;
+  if (chain_) {
+    const auto& uv = t_->uv;
+    const texture::Level& l0 = chain_->levels[0];
+    const double du1 = (uv[1][0] - uv[0][0]) * l0.w, dv1 = (uv[1][1] - uv[0][1]) * l0.h;
+    const double du2 = (uv[2][0] - uv[0][0]) * l0.w, dv2 = (uv[2][1] - uv[0][1]) * l0.h;
+    const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);  // texels²
+    const double area = 0.5 * len;                                 // cells²
+    // Texels under one voxel's piece of the triangle (a whole column's worth of surface, or
+    // the whole triangle when it is smaller): the footprint the mip level must match.
+    const double texels = uv_area / area * std::min(area_scale_, area);
+    if (texels > 0 && std::isfinite(texels)) lod_ = static_cast<float>(0.5 * std::log2(texels));
+  }
+  return true;
 }
 
 void ChunkVoxelizer::color_at(double b1, double b2, float out[3]) const {
@@ -80,16 +104,40 @@ void ChunkVoxelizer::color_at(double b1, double b2, float out[3]) const {
   }
 }
 
-// Marks the cells of the chunk that the triangle overlaps and lists them in cells_: over the
+// Adds the color of the triangle at the centroid (cu, cv) of its piece in cell idx, weighted by
+// the piece's area (`projected` is the area of its projection along k); a piece of no area (the
+// triangle only touches the cell) is listed for the fallback. The centroid is in the
+// coordinates of its column, whose corner is (iu, iv).
+void ChunkVoxelizer::add_piece(std::uint32_t idx, double projected, double cu, double cv, double iu,
+                               double iv) {
+  const double area = projected * area_scale_;
+  if (!(area > 0)) {
+    missing_.emplace_back(idx, tri_);
+    return;
+  }
+  const double du = iu + cu - q_[0][u_], dv = iv + cv - q_[0][v_];
+  const double b1 = std::clamp((du * e2_[v_] - dv * e2_[u_]) / det_, 0.0, 1.0);
+  const double b2 = std::clamp((e1_[u_] * dv - e1_[v_] * du) / det_, 0.0, 1.0 - b1);
+  float col[3];
+  color_at(b1, b2, col);
+  const auto wf = static_cast<float>(area);
+  Acc& a = acc_[idx];
+  a.w += wf;
+  a.r += wf * col[0];
+  a.g += wf * col[1];
+  a.b += wf * col[2];
+}
+
+// Finds the cells of the chunk that the triangle overlaps and adds its piece in each: over the
 // columns along the normal's dominant axis k, for each strip of the first other axis the range
 // of the second that the projected triangle covers, then the plane's range along k, each
-// candidate checked by SAT.
-void ChunkVoxelizer::enumerate() {
+// candidate checked by SAT. The piece of a cell is the projected triangle clipped to the
+// column's square and to the slab of the cell's k range.
+void ChunkVoxelizer::cover() {
   const double nmax = static_cast<double>(ctx_.n);
   const std::int64_t last = static_cast<std::int64_t>(ctx_.n) - 1;
-  const V3 nrm = cross(sub(q_[1], q_[0]), sub(q_[2], q_[0]));
-  const int k = dominant_axis(nrm);
-  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  const V3 nrm = cross(e1_, e2_);
+  const int k = k_, u = u_, v = v_;
   std::int64_t lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = std::max(base_[a], cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]}), nmax));
@@ -104,7 +152,6 @@ void ChunkVoxelizer::enumerate() {
     h = 0.5 * (b - a);
   };
   const std::array<std::array<double, 3>, 3> tri = {q_[0], q_[1], q_[2]};
-  const std::uint32_t enumerated = 2 * stamp_;
   // Edge functions of the triangle projected along k, positive inside: a cell whose projected
   // square lies inside with a margin overlaps the triangle exactly when it meets its plane (a
   // plane point above the square is a triangle point), so only the plane test is needed there.
@@ -118,6 +165,7 @@ void ChunkVoxelizer::enumerate() {
     ec[e] = sign * ((b[v] - a[v]) * a[u] - (b[u] - a[u]) * a[v]);
     etol[e] = 1e-6 * (std::abs(ea[e]) + std::abs(eb[e])) * (1 + nmax);
   }
+  Polygon2 column, half, piece;
   for (std::int64_t iu = lo[u]; iu <= hi[u]; ++iu) {
     // Range of v over the triangle within the strip u in [iu, iu + 1].
     const double s0 = static_cast<double>(iu) - kShift - kMargin;
@@ -163,12 +211,12 @@ void ChunkVoxelizer::enumerate() {
     const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin, nmax));
     const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax, nmax));
     for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
+      const double fu = static_cast<double>(iu), fv = static_cast<double>(iv);
       // Plane's range along k over the column's four corners.
       double wmin = std::numeric_limits<double>::infinity(), wmax = -wmin;
       for (int cu = 0; cu < 2; ++cu) {
         for (int cv = 0; cv < 2; ++cv) {
-          const double xu = static_cast<double>(iu + cu), xv = static_cast<double>(iv + cv);
-          const double w = (d - nrm[u] * xu - nrm[v] * xv) / nrm[k];
+          const double w = (d - nrm[u] * (fu + cu) - nrm[v] * (fv + cv)) / nrm[k];
           wmin = std::min(wmin, w);
           wmax = std::max(wmax, w);
         }
@@ -184,6 +232,12 @@ void ChunkVoxelizer::enumerate() {
         const double pv = eb[e] > 0 ? c[v] - h[v] : c[v] + h[v];
         interior = ea[e] * pu + eb[e] * pv + ec[e] > etol[e];
       }
+      // The projected triangle inside the column's unit square, in the column's coordinates,
+      // with its area, centroid and range along k; made on the first cell that needs it.
+      bool have_column = false;
+      double col_area = 0, col_cu = 0, col_cv = 0, col_kmin = 0, col_kmax = 0;
+      // The plane's k over the column: k(u', v') = (d' - n_u·u' - n_v·v') / n_k.
+      const double dl = d - nrm[u] * fu - nrm[v] * fv;
       for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
         std::int64_t cell[3];
         cell[u] = iu;
@@ -199,133 +253,53 @@ void ChunkVoxelizer::enumerate() {
           continue;
         }
         const std::uint32_t idx = local_index(cell);
-        mark_[idx] = enumerated;
+        __builtin_prefetch(&acc_[idx], 1);
         occ_[idx >> 6] |= 1ull << (idx & 63);
-        cells_.push_back(idx);
+        if (!have_column) {
+          have_column = true;
+          if (interior) {  // the whole square: its k range is the corners' range
+            column.n = 4;
+            const double su[4] = {0, 1, 1, 0}, sv[4] = {0, 0, 1, 1};
+            std::copy(su, su + 4, column.u);
+            std::copy(sv, sv + 4, column.v);
+            col_area = 1;
+            col_cu = col_cv = 0.5;
+            col_kmin = wmin;
+            col_kmax = wmax;
+          } else {
+            Polygon2 t;
+            t.n = 3;
+            for (int i = 0; i < 3; ++i) {
+              t.u[i] = q_[i][u] - fu;
+              t.v[i] = q_[i][v] - fv;
+            }
+            clip_half_plane(t, 1, 0, 0, half);        // u' >= 0
+            clip_half_plane(half, -1, 0, 1, piece);   // u' <= 1
+            clip_half_plane(piece, 0, 1, 0, half);    // v' >= 0
+            clip_half_plane(half, 0, -1, 1, column);  // v' <= 1
+            col_area = polygon_area_centroid(column, col_cu, col_cv);
+            col_kmin = std::numeric_limits<double>::infinity();
+            col_kmax = -col_kmin;
+            for (int i = 0; i < column.n; ++i) {
+              const double w = (dl - nrm[u] * column.u[i] - nrm[v] * column.v[i]) / nrm[k];
+              col_kmin = std::min(col_kmin, w);
+              col_kmax = std::max(col_kmax, w);
+            }
+          }
+        }
+        const double fw = static_cast<double>(iw);
+        if (col_kmin >= fw && col_kmax <= fw + 1) {  // the whole column's piece is in this cell
+          add_piece(idx, col_area, col_cu, col_cv, fu, fv);
+          continue;
+        }
+        // The slab iw <= k <= iw + 1, with both sides multiplied by sign(n_k).
+        clip_half_plane(column, -sign * nrm[u], -sign * nrm[v], sign * (dl - nrm[k] * fw), half);
+        clip_half_plane(half, sign * nrm[u], sign * nrm[v], sign * (nrm[k] * (fw + 1) - dl), piece);
+        double cu, cv;
+        const double projected = polygon_area_centroid(piece, cu, cv);
+        add_piece(idx, projected, cu, cv, fu, fv);
       }
     }
-  }
-}
-
-// Calls f(b1, b2) for every sample of the triangle whose projection lies in [lo, hi] on the two
-// axes other than the normal's dominant axis k, and whose plane point lies in [lo - 1, hi + 1]
-// on k; returns how many there were, stopping early when f returns false. The samples are the
-// points of the grid of spacing kSpacing (in cells) of the plane perpendicular to k that fall
-// inside the projected triangle, lifted onto it: they do not depend on the range, so the
-// samples of a chunk are exactly those of the whole grid that fall into it.
-template <class F>
-std::uint64_t ChunkVoxelizer::for_each_sample(const double lo[3], const double hi[3], F&& f) const {
-  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
-  const V3 nrm = cross(e1, e2);
-  const int k = dominant_axis(nrm);
-  const int u = (k + 1) % 3, v = (k + 2) % 3;
-  const double det = nrm[k];  // = e1[u] * e2[v] - e1[v] * e2[u]
-  const double pu[3] = {q_[0][u], q_[1][u], q_[2][u]}, pv[3] = {q_[0][v], q_[1][v], q_[2][v]};
-  const double vlo = std::max(lo[v], std::min({pv[0], pv[1], pv[2]}));
-  const double vhi = std::min(hi[v], std::max({pv[0], pv[1], pv[2]}));
-  std::uint64_t count = 0;
-  if (!(vlo <= vhi)) return 0;
-  const auto j0 = static_cast<std::int64_t>(std::ceil(vlo / kSpacing - 0.5));
-  const auto j1 = static_cast<std::int64_t>(std::floor(vhi / kSpacing - 0.5));
-  for (std::int64_t j = j0; j <= j1; ++j) {
-    const double vv = (static_cast<double>(j) + 0.5) * kSpacing;
-    double ulo = std::numeric_limits<double>::infinity(), uhi = -ulo;
-    for (int e = 0; e < 3; ++e) {
-      const int g = (e + 1) % 3;
-      if ((pv[e] - vv) * (pv[g] - vv) > 0 || pv[e] == pv[g]) continue;
-      const double x = pu[e] + (vv - pv[e]) / (pv[g] - pv[e]) * (pu[g] - pu[e]);
-      ulo = std::min(ulo, x);
-      uhi = std::max(uhi, x);
-    }
-    ulo = std::max(ulo, lo[u]);
-    uhi = std::min(uhi, hi[u]);
-    // Only where the plane is inside the range along k too (w = wa - wb·u on this row), so
-    // that a huge triangle crossing a corner of the range costs what it covers.
-    const double wa = (dot(nrm, q_[0]) - nrm[v] * vv) / det, wb = nrm[u] / det;
-    const double wl = lo[k] - 1, wh = hi[k] + 1;
-    if (wb == 0) {
-      if (wa < wl || wa > wh) continue;
-    } else {
-      double ua = (wa - wl) / wb, ub = (wa - wh) / wb;
-      if (ua > ub) std::swap(ua, ub);
-      ulo = std::max(ulo, ua);
-      uhi = std::min(uhi, ub);
-    }
-    if (!(ulo <= uhi)) continue;
-    const auto i0 = static_cast<std::int64_t>(std::ceil(ulo / kSpacing - 0.5));
-    const auto i1 = static_cast<std::int64_t>(std::floor(uhi / kSpacing - 0.5));
-    for (std::int64_t i = i0; i <= i1; ++i) {
-      const double uu = (static_cast<double>(i) + 0.5) * kSpacing;
-      const double du = uu - pu[0], dv = vv - pv[0];
-      const double b1 = std::clamp((du * e2[v] - dv * e2[u]) / det, 0.0, 1.0);
-      const double b2 = std::clamp((e1[u] * dv - e1[v] * du) / det, 0.0, 1.0 - b1);
-      ++count;
-      if (!f(b1, b2)) return count;
-    }
-  }
-  return count;
-}
-
-// Adds the triangle's samples inside the chunk to the cells it covers, each weighted by the
-// area it stands for (spacing² / |cos| of the normal's dominant component), and marks those
-// cells sampled. A triangle holding no sample anywhere in the grid is one sample of its full
-// area at its centroid.
-void ChunkVoxelizer::sample() {
-  const V3 e1 = sub(q_[1], q_[0]), e2 = sub(q_[2], q_[0]);
-  const V3 nrm = cross(e1, e2);
-  const double det = nrm[dominant_axis(nrm)];
-  const double area = 0.5 * length(nrm);
-  const double w_grid = kSpacing * kSpacing * length(nrm) / std::abs(det);
-  const double nmax = static_cast<double>(ctx_.n);
-
-  lod_ = 0;
-  if (chain_) {
-    const auto& uv = t_->uv;
-    const texture::Level& l0 = chain_->levels[0];
-    const double du1 = (uv[1][0] - uv[0][0]) * l0.w, dv1 = (uv[1][1] - uv[0][1]) * l0.h;
-    const double du2 = (uv[2][0] - uv[0][0]) * l0.w, dv2 = (uv[2][1] - uv[0][1]) * l0.h;
-    const double uv_area = 0.5 * std::abs(du1 * dv2 - du2 * dv1);  // texels²
-    // Texels covered by one sample: the footprint the mip level must match.
-    const double texels = uv_area / area * std::min(w_grid, area);
-    if (texels > 0 && std::isfinite(texels)) lod_ = static_cast<float>(0.5 * std::log2(texels));
-  }
-
-  const std::uint32_t enumerated = 2 * stamp_, sampled = enumerated + 1;
-  auto accumulate = [&](double b1, double b2, double weight) {
-    const V3 p = add(q_[0], add(mul(e1, b1), mul(e2, b2)));
-    std::int64_t cell[3];
-    for (int a = 0; a < 3; ++a) {
-      if (!(p[a] >= 0) || p[a] > nmax) return;
-      cell[a] = std::min<std::int64_t>(static_cast<std::int64_t>(p[a]), ctx_.n - 1);
-      if (cell[a] < base_[a] || cell[a] > top_[a]) return;
-    }
-    const std::uint32_t idx = local_index(cell);
-    if (mark_[idx] != enumerated && mark_[idx] != sampled) return;  // not covered (rounding)
-    mark_[idx] = sampled;
-    float col[3];
-    color_at(b1, b2, col);
-    const auto wf = static_cast<float>(weight);
-    Acc& a = acc_[idx];
-    a.w += wf;
-    a.r += wf * col[0];
-    a.g += wf * col[1];
-    a.b += wf * col[2];
-  };
-
-  double lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = std::max(0.0, static_cast<double>(base_[a]) - 1);
-    hi[a] = std::min(nmax, static_cast<double>(top_[a]) + 2);
-  }
-  const std::uint64_t inside = for_each_sample(lo, hi, [&](double b1, double b2) {
-    accumulate(b1, b2, w_grid);
-    return true;
-  });
-  if (inside > 0) return;
-  // No sample near this chunk: is there one elsewhere in the grid?
-  const double glo[3] = {0, 0, 0}, ghi[3] = {nmax, nmax, nmax};
-  if (for_each_sample(glo, ghi, [](double, double) { return false; }) == 0) {
-    accumulate(1.0 / 3, 1.0 / 3, area);
   }
 }
 
@@ -338,26 +312,17 @@ void ChunkVoxelizer::run(std::span<const std::uint64_t> keys, ChunkOutput& out) 
   for (int a = 0; a < 3; ++a) top_[a] = base_[a] + c - 1;
   missing_.clear();
   for (const std::uint64_t key : keys) {
-    const auto tri = static_cast<std::uint32_t>(key);
-    if (!setup(tri)) continue;
-    next_stamp();
-    cells_.clear();
-    enumerate();
-    if (cells_.empty()) continue;
-    sample();
-    const std::uint32_t enumerated = 2 * stamp_;
-    for (const std::uint32_t idx : cells_) {
-      if (mark_[idx] == enumerated) missing_.emplace_back(idx, tri);
-    }
+    if (setup(static_cast<std::uint32_t>(key))) cover();
   }
-  // Cells without a sample of any triangle take the plain mean of the colors of their
+  // Cells that no triangle covers with any area take the plain mean of the colors of their
   // triangles at the points nearest to the cell center.
   std::stable_sort(missing_.begin(), missing_.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   std::size_t m = 0;
   const std::uint64_t high = out.chunk_code << 3 * ctx_.chunk_bits;
-  auto to8 = [](double x) {
-    return linear_to_srgb(std::isfinite(x) ? static_cast<float>(x) : 0.0f);
+  const SrgbEncodeTable& srgb = srgb_encode_table();
+  auto to8 = [&srgb](double x) {
+    return linear_to_srgb(srgb, std::isfinite(x) ? static_cast<float>(x) : 0.0f);
   };
   out.codes.clear();
   out.colors.clear();

@@ -29,8 +29,6 @@ using vec3::V3;
 constexpr double kShift = 1e-7;
 // Slack added to candidate cell ranges so that rounding never drops a cell the SAT would accept.
 constexpr double kMargin = 1e-6;
-// Spacing of the sample grid, in cells (below the voxel size even on a 45° slope).
-constexpr double kSpacing = 0.5;
 // Index of the largest component of |n|.
 int dominant_axis(const V3& n);
 
@@ -80,19 +78,69 @@ struct ChunkOutput {
   std::vector<Rgb8> colors;
 };
 
+// A polygon in the plane, clipped from a projected triangle: at most 3 + 6 corners.
+struct Polygon2 {
+  int n = 0;
+  double u[12], v[12];
+};
+
+// The part of `in` where a·u + b·v + c >= 0 (Sutherland-Hodgman against one half-plane).
+inline void clip_half_plane(const Polygon2& in, double a, double b, double c, Polygon2& out) {
+  out.n = 0;
+  for (int i = 0; i < in.n; ++i) {
+    const int j = i + 1 == in.n ? 0 : i + 1;
+    const double di = a * in.u[i] + b * in.v[i] + c, dj = a * in.u[j] + b * in.v[j] + c;
+    if (di >= 0) {
+      out.u[out.n] = in.u[i];
+      out.v[out.n] = in.v[i];
+      ++out.n;
+    }
+    if ((di >= 0) != (dj >= 0)) {
+      const double t = di / (di - dj);
+      out.u[out.n] = in.u[i] + t * (in.u[j] - in.u[i]);
+      out.v[out.n] = in.v[i] + t * (in.v[j] - in.v[i]);
+      ++out.n;
+    }
+  }
+}
+
+// Area and centroid of a simple polygon (shoelace); for a sliver (area below 1e-12) whose
+// centroid is unstable, the mean of its corners.
+inline double polygon_area_centroid(const Polygon2& p, double& cu, double& cv) {
+  double a2 = 0, su = 0, sv = 0;
+  for (int i = 0; i < p.n; ++i) {
+    const int j = i + 1 == p.n ? 0 : i + 1;
+    const double x = p.u[i] * p.v[j] - p.u[j] * p.v[i];
+    a2 += x;
+    su += (p.u[i] + p.u[j]) * x;
+    sv += (p.v[i] + p.v[j]) * x;
+  }
+  if (std::abs(a2) > 1e-12) {
+    cu = su / (3 * a2);
+    cv = sv / (3 * a2);
+  } else {  // a sliver: its corners' mean is a point of it, the centroid formula is not stable
+    cu = cv = 0;
+    for (int i = 0; i < p.n; ++i) {
+      cu += p.u[i];
+      cv += p.v[i];
+    }
+    if (p.n > 0) {
+      cu /= p.n;
+      cv /= p.n;
+    }
+  }
+  return 0.5 * std::abs(a2);
+}
+
 // Voxelizes chunks, one at a time, on the thread that owns it. Per cell of the chunk (local
-// Morton index): the summed sample weight and weighted linear color, a mark saying which
-// triangle last enumerated (even) or sampled (odd) it, and an occupancy bit.
+// Morton index): the summed piece area and area-weighted linear color, and an occupancy bit.
 class ChunkVoxelizer {
  public:
   explicit ChunkVoxelizer(const Context& ctx)
-      : ctx_(ctx),
-        acc_(std::size_t{1} << 3 * ctx.chunk_bits),
-        mark_(acc_.size(), 0),
-        occ_((acc_.size() + 63) / 64, 0) {}
+      : ctx_(ctx), acc_(std::size_t{1} << 3 * ctx.chunk_bits), occ_((acc_.size() + 63) / 64, 0) {}
 
   // Voxelizes the chunk `out.chunk_code` from the triangles of `keys` (low 32 bits) into
-  // out.codes / out.colors. Deterministic: triangles in key order, samples in grid order.
+  // out.codes / out.colors. Deterministic: each cell sums its pieces in triangle key order.
   void run(std::span<const std::uint64_t> keys, ChunkOutput& out);
 
  private:
@@ -102,31 +150,19 @@ class ChunkVoxelizer {
 
   bool setup(std::uint32_t tri);
   void color_at(double b1, double b2, float out[3]) const;
-  void enumerate();
-  template <class F>
-  std::uint64_t for_each_sample(const double lo[3], const double hi[3], F&& f) const;
-  void sample();
+  void cover();
+  void add_piece(std::uint32_t idx, double projected, double cu, double cv, double iu, double iv);
   std::uint32_t local_index(const std::int64_t cell[3]) const {
     return static_cast<std::uint32_t>(
         morton_encode3(static_cast<std::uint32_t>(cell[0] - base_[0]),
                        static_cast<std::uint32_t>(cell[1] - base_[1]),
                        static_cast<std::uint32_t>(cell[2] - base_[2])));
   }
-  void next_stamp() {
-    if (stamp_ >= 0x7FFFFFFEu) {  // marks would wrap: start over
-      std::fill(mark_.begin(), mark_.end(), 0u);
-      stamp_ = 0;
-    }
-    ++stamp_;
-  }
 
   const Context& ctx_;
   std::vector<Acc> acc_;
-  std::vector<std::uint32_t> mark_;
   std::vector<std::uint64_t> occ_;
-  std::vector<std::uint32_t> cells_;  // cells the current triangle covers (local indices)
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> missing_;  // (cell, triangle) unsampled
-  std::uint32_t stamp_ = 0;            // marks 2·stamp (enumerated) and 2·stamp + 1 (sampled)
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> missing_;  // (cell, triangle): no area
   std::int64_t base_[3]{}, top_[3]{};  // the chunk's cells: base_ .. top_ inclusive
 
   // The current triangle.
@@ -136,6 +172,11 @@ class ChunkVoxelizer {
   const texture::MipChain* chain_ = nullptr;
   V3 q_[3]{};
   float lod_ = 0;
+  // Its projection along the normal's dominant axis k: corner 0 and the edges, for barycentric
+  // coordinates, and the factor from projected to true area.
+  int k_ = 0, u_ = 1, v_ = 2;
+  double det_ = 1, area_scale_ = 1;
+  V3 e1_{}, e2_{};
 };
 
 }  // namespace voxdag::voxelizer

@@ -249,12 +249,80 @@ TEST(Voxelize, VertexColorsTimesFactorAreaWeighted) {
     } else if (c.x + c.y > 7) {
       EXPECT_EQ(col, (Rgb8{0, half, 0}));
     } else {
-      // Diagonal cell: half of it each side, areas as estimated by the samples.
-      const int want = voxdag::linear_to_srgb(0.25f);
-      EXPECT_NEAR(col.r, want, 10) << c.x << " " << c.y;
-      EXPECT_NEAR(col.g, want, 10) << c.x << " " << c.y;
+      // Diagonal cell: exactly half of its area each side.
+      const std::uint8_t quarter = voxdag::linear_to_srgb(0.25f);
+      EXPECT_EQ(col, (Rgb8{quarter, quarter, 0})) << c.x << " " << c.y;
     }
   }
+}
+
+// The color oracle: a voxel's color is the area-weighted mean, over the pieces of all
+// triangles inside it, of the (linear) vertex colors. The reference cuts each triangle into
+// M² equal sub-triangles and drops each at its centroid; with vertex colors linear over the
+// triangle, the voxelizer's exact pieces must agree up to the reference's discretization.
+RC_GTEST_PROP(Voxelize, ColorsAreAreaWeightedMeansOverExactPieces, ()) {
+  constexpr int kRes = 8, kM = 160;
+  std::vector<MeshTriangle> tris;
+  const int count = *rc::gen::inRange(1, 4);
+  for (int i = 0; i < count; ++i) {
+    const auto v = random_corners(0, kRes);
+    MeshTriangle t = tri(v[0], v[1], v[2]);
+    for (auto& c : t.color)
+      for (int k = 0; k < 3; ++k) c[k] = *rc::gen::inRange(0, 1001) / 1000.0f;
+    tris.push_back(t);
+  }
+  voxdag::VoxelizeSettings s;
+  s.resolution = kRes;
+  s.bounds = voxdag::VoxelBounds{{0, 0, 0}, double{kRes}};
+  auto r = voxdag::voxelize(one_material(tris), s);
+  if (!r) {
+    RC_ASSERT(r.error().code == voxdag::ErrorCode::kEmpty);
+    return;
+  }
+  // Reference: per cell, summed area and area-weighted linear color.
+  std::vector<std::array<double, 4>> ref(kRes * kRes * kRes, {0, 0, 0, 0});
+  for (const MeshTriangle& t : tris) {
+    V3 p[3];
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i) p[k][i] = t.p[k][i];
+    const V3 e1{p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]};
+    const V3 e2{p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]};
+    const double area = 0.5 * std::sqrt(std::pow(e1[1] * e2[2] - e1[2] * e2[1], 2) +
+                                        std::pow(e1[2] * e2[0] - e1[0] * e2[2], 2) +
+                                        std::pow(e1[0] * e2[1] - e1[1] * e2[0], 2));
+    const double w = area / (kM * kM);
+    auto drop = [&](double b1, double b2) {
+      int cell[3];
+      for (int a = 0; a < 3; ++a) {
+        const double x = p[0][a] + b1 * e1[a] + b2 * e2[a];
+        cell[a] = std::clamp(static_cast<int>(std::floor(x)), 0, kRes - 1);
+      }
+      auto& acc = ref[voxdag::morton_encode3(cell[0], cell[1], cell[2])];
+      const double b0 = 1 - b1 - b2;
+      acc[3] += w;
+      for (int k = 0; k < 3; ++k)
+        acc[k] += w * (b0 * t.color[0][k] + b1 * t.color[1][k] + b2 * t.color[2][k]);
+    };
+    for (int i = 0; i < kM; ++i) {
+      for (int j = 0; i + j < kM; ++j) {
+        drop((i + 1.0 / 3) / kM, (j + 1.0 / 3) / kM);                      // upright sub-triangle
+        if (i + j + 1 < kM) drop((i + 2.0 / 3) / kM, (j + 2.0 / 3) / kM);  // inverted one
+      }
+    }
+  }
+  std::size_t compared = 0;
+  for (std::size_t i = 0; i < r->size(); ++i) {
+    const auto& acc = ref[r->codes[i]];
+    if (acc[3] < 0.05) continue;  // pieces too small for the reference to resolve
+    ++compared;
+    const Rgb8 got = r->colors[i];
+    const std::uint8_t g[3] = {got.r, got.g, got.b};
+    for (int k = 0; k < 3; ++k) {
+      const double want = acc[k] / acc[3];
+      RC_ASSERT(std::abs(voxdag::srgb_to_linear(g[k]) - want) < 0.012);
+    }
+  }
+  RC_TAG(compared > 0 ? "compared" : "nothing large enough");
 }
 
 TEST(Voxelize, UniformTextureGivesItsColorExactly) {
