@@ -252,7 +252,8 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                   if (!error &&
                       (out->last_key - reported >= step || out->last_key == keys.size())) {
                     reported = out->last_key;
-                    if (!report(settings.progress, "voxelize", reported, keys.size())) {
+                    if (!report_count(settings.progress, "voxels", stats.voxels) ||
+                        !report(settings.progress, "voxelize", reported, keys.size())) {
                       error = Error{ErrorCode::kInterrupted, "voxelization interrupted", "", -1};
                       stop = true;
                     }

@@ -395,14 +395,22 @@ TEST(Voxelize, RejectsBadSettingsAndMeshes) {
 TEST(Voxelize, ProgressAndInterruption) {
   Mesh m = one_material(box(0.1, 0.9));
   auto s = unit_cube(16);
-  std::uint64_t calls = 0;
-  s.progress = [&](std::string_view, std::uint64_t done, std::uint64_t total) {
-    EXPECT_LE(done, total);
+  std::uint64_t calls = 0, voxels = 0;
+  s.progress = [&](std::string_view stage, std::uint64_t done, std::uint64_t total) {
+    if (total == 0) {  // a count report: voxels made so far
+      EXPECT_EQ(stage, "voxels");
+      EXPECT_GE(done, voxels);
+      voxels = done;
+    } else {
+      EXPECT_LE(done, total);
+    }
     ++calls;
     return true;
   };
-  ASSERT_TRUE(voxdag::voxelize(m, s));
+  auto r = voxdag::voxelize(m, s);
+  ASSERT_TRUE(r);
   EXPECT_GE(calls, 3u);
+  EXPECT_EQ(voxels, r->size());  // the last count report comes after the last chunk
   s.progress = [](std::string_view, std::uint64_t, std::uint64_t) { return false; };
   EXPECT_EQ(voxdag::voxelize(m, s).error().code, voxdag::ErrorCode::kInterrupted);
 }

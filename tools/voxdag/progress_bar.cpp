@@ -46,9 +46,16 @@ void ProgressBar::finish() {
 
 bool ProgressBar::update(std::string_view stage, std::uint64_t done, std::uint64_t total) {
   const auto now = std::chrono::steady_clock::now();
+  if (total == 0) {  // a count within the current stage: shown as a rate on the next draw
+    unit_ = std::string(stage);
+    count_ = done;
+    return true;
+  }
   if (stage != stage_) {
     stage_ = std::string(stage);
     stage_start_ = now;
+    unit_.clear();
+    count_ = 0;
   } else if (now - last_draw_ < std::chrono::milliseconds(100) && done < total) {
     return true;
   }
@@ -61,8 +68,12 @@ bool ProgressBar::update(std::string_view stage, std::uint64_t done, std::uint64
   if (frac > 0.02 && frac < 1.0 && elapsed > 0.5) {
     eta = fmt::format(" ETA {:.0f}s", elapsed * (1 - frac) / frac);
   }
-  fmt::print(stderr, "\r\033[K{:<9} [{}{}] {:3.0f}%  {:.1f}s{}", stage_, std::string(filled, '#'),
-             std::string(width - filled, '.'), 100 * frac, elapsed, eta);
+  std::string rate;
+  if (!unit_.empty() && elapsed > 0.2) {
+    rate = fmt::format("  {:.1f} M {}/s", static_cast<double>(count_) / elapsed / 1e6, unit_);
+  }
+  fmt::print(stderr, "\r\033[K{:<9} [{}{}] {:3.0f}%  {:.1f}s{}{}", stage_, std::string(filled, '#'),
+             std::string(width - filled, '.'), 100 * frac, elapsed, eta, rate);
   std::fflush(stderr);
   drawn_ = true;
   return true;

@@ -1,5 +1,7 @@
 // A terminal progress bar for library ProgressFn callbacks: one line on stderr, redrawn at most
 // ten times a second, only when stderr is a terminal and the user did not ask for quiet output.
+// It shows the stage, the fraction done, the elapsed time, an ETA and, for stages that report a
+// count (total == 0, see progress.hpp), its rate, e.g. "12.3 M voxels/s".
 #pragma once
 
 #include <chrono>
@@ -30,6 +32,8 @@ class ProgressBar {
   bool enabled_;
   bool drawn_ = false;
   std::string stage_;
+  std::string unit_;  // what the current stage counts ("voxels"), if it reports a count
+  std::uint64_t count_ = 0;
   std::chrono::steady_clock::time_point stage_start_, last_draw_;
 };
 
