@@ -156,6 +156,7 @@ void ChunkVoxelizer::cover() {
   // square lies inside with a margin overlaps the triangle exactly when it meets its plane (a
   // plane point above the square is a triangle point), so only the plane test is needed there.
   const double sign = nrm[k] > 0 ? 1.0 : -1.0;
+  const double inv_nk = 1.0 / nrm[k], gu = -nrm[u] * inv_nk, gv = -nrm[v] * inv_nk;
   double ea[3], eb[3], ec[3], etol[3];
   for (int e = 0; e < 3; ++e) {
     const V3& a = q_[e];
@@ -212,15 +213,12 @@ void ChunkVoxelizer::cover() {
     const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax, nmax));
     for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
       const double fu = static_cast<double>(iu), fv = static_cast<double>(iv);
-      // Plane's range along k over the column's four corners.
-      double wmin = std::numeric_limits<double>::infinity(), wmax = -wmin;
-      for (int cu = 0; cu < 2; ++cu) {
-        for (int cv = 0; cv < 2; ++cv) {
-          const double w = (d - nrm[u] * (fu + cu) - nrm[v] * (fv + cv)) / nrm[k];
-          wmin = std::min(wmin, w);
-          wmax = std::max(wmax, w);
-        }
-      }
+      // The plane's k over the column: k(u', v') = w00 + gu·u' + gv·v', and its range over the
+      // column's four corners (rounding is covered by cell_lo/cell_hi's margin).
+      const double dl = d - nrm[u] * fu - nrm[v] * fv;
+      const double w00 = dl * inv_nk;
+      const double wmin = w00 + std::min(0.0, gu) + std::min(0.0, gv);
+      const double wmax = w00 + std::max(0.0, gu) + std::max(0.0, gv);
       const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
       const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
       std::array<double, 3> c, h;
@@ -236,8 +234,6 @@ void ChunkVoxelizer::cover() {
       // with its area, centroid and range along k; made on the first cell that needs it.
       bool have_column = false;
       double col_area = 0, col_cu = 0, col_cv = 0, col_kmin = 0, col_kmax = 0;
-      // The plane's k over the column: k(u', v') = (d' - n_u·u' - n_v·v') / n_k.
-      const double dl = d - nrm[u] * fu - nrm[v] * fv;
       for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
         std::int64_t cell[3];
         cell[u] = iu;
@@ -281,7 +277,7 @@ void ChunkVoxelizer::cover() {
             col_kmin = std::numeric_limits<double>::infinity();
             col_kmax = -col_kmin;
             for (int i = 0; i < column.n; ++i) {
-              const double w = (dl - nrm[u] * column.u[i] - nrm[v] * column.v[i]) / nrm[k];
+              const double w = w00 + gu * column.u[i] + gv * column.v[i];
               col_kmin = std::min(col_kmin, w);
               col_kmax = std::max(col_kmax, w);
             }
