@@ -9,7 +9,10 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -17,6 +20,8 @@
 
 #include "voxdag/color.hpp"
 #include "voxdag/error.hpp"
+#include "voxdag/io.hpp"
+#include "voxdag/spill.hpp"
 #include "voxdag/voxels.hpp"
 
 namespace voxdag {
@@ -28,21 +33,66 @@ namespace voxdag {
 // allocates the output only. Precondition: voxels.is_normalized().
 std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips);
 
+// A color stream as a build produces it: in memory as blocks of kBlockColors colors (so that a
+// multi-GiB stream never needs one contiguous buffer or a regrowth copy), or spilled to an
+// unnamed temporary file (SpillFile) when a memory budget asked for it. Copies share the data;
+// reads are const and thread-safe.
+class ColorStream {
+ public:
+  static constexpr std::uint64_t kBlockColors = std::uint64_t{1} << 20;
+  ColorStream() = default;
+  explicit ColorStream(std::vector<Rgb8> colors);  // in memory
+  std::uint64_t size() const { return size_; }
+  bool spilled() const { return file_ != nullptr; }
+  // Colors per block (kBlockColors unless a builder was given another size).
+  std::uint64_t block_colors() const { return block_; }
+  // Bytes of the stream in its temporary file (0 when in memory).
+  std::uint64_t spilled_bytes() const;
+  // Calls fn(first, colors) for consecutive pieces of block_colors() colors (the last shorter)
+  // covering the stream. In memory the pieces are the stream's own blocks (no copy); spilled,
+  // each is read into one reused buffer. Errors: fn's, kIo reading the file.
+  Result<void> for_each_block(
+      const std::function<Result<void>(std::uint64_t first, std::span<const Rgb8>)>& fn) const;
+  // The whole stream in one vector (reads the file when spilled). Cost O(size), allocates it.
+  Result<std::vector<Rgb8>> to_vector() const;
+
+ private:
+  friend class ColorStreamBuilder;
+  std::vector<std::vector<Rgb8>> blocks_;  // in memory; each full but the last
+  std::shared_ptr<SpillFile> file_;        // spilled: 3 bytes per color, in order
+  std::uint64_t size_ = 0, block_ = kBlockColors;
+};
+
 // build_color_stream() fed in pieces: voxels handed over in increasing Morton order, any number
 // per call (e.g. one sub-volume at a time); finish() returns exactly what build_color_stream
 // gives for all of them. Keeps one open node per level; O(1) amortized per voxel.
+//
+// spill() moves the stream to a temporary file: from then on the builder holds one block of
+// ColorStream::kBlockColors colors in memory and appends each full block to the file; a mip slot
+// of a still-open node (at most `levels` of them) that is already in the file is written in place
+// when the node closes. The bytes are the same as in memory (tests/color/color_stream_test.cpp).
 class ColorStreamBuilder {
  public:
-  // levels: the grid's (VoxelSet::levels); mips as in build_color_stream.
-  ColorStreamBuilder(std::uint32_t levels, bool mips);
+  // levels: the grid's (VoxelSet::levels); mips as in build_color_stream. block_colors: colors
+  // per block of the stream, rounded up to a multiple of 16384 (tests use small blocks).
+  ColorStreamBuilder(std::uint32_t levels, bool mips,
+                     std::uint64_t block_colors = ColorStream::kBlockColors);
   // Appends voxels; codes.size() == colors.size(), codes continuing the increasing order
-  // (unchecked: the callers hand over a normalized set's codes).
-  void add(std::span<const std::uint64_t> codes, std::span<const Rgb8> colors);
+  // (unchecked: the callers hand over a normalized set's codes). kIo only when spilled and a
+  // write to the temporary file failed (then the builder is unusable).
+  Result<void> add(std::span<const std::uint64_t> codes, std::span<const Rgb8> colors);
   // Colors so far (mips: including the slots of still-open nodes).
-  std::uint64_t size() const { return out_.size(); }
-  // Reserves room for `colors` colors, to avoid regrowing a large stream.
-  void reserve(std::uint64_t colors) { out_.reserve(colors); }
-  // Closes the open nodes and returns the stream. The builder is spent afterwards.
+  std::uint64_t size() const { return size_; }
+  // From now on keeps the stream in an unnamed temporary file in `dir` ("" : $TMPDIR or /tmp).
+  // kIo when the file cannot be created or written. No-op when already spilled.
+  Result<void> spill(const std::filesystem::path& dir);
+  bool spilled() const { return file_ != nullptr; }
+  // Bytes the builder holds in memory for the stream.
+  std::uint64_t memory_bytes() const;
+  // Closes the open nodes and returns the stream, in memory or spilled. The builder is spent
+  // afterwards. kIo when spilled and a write failed.
+  Result<ColorStream> finish_stream();
+  // finish_stream() for a builder that never spilled, as one vector.
   std::vector<Rgb8> finish();
 
  private:
@@ -51,9 +101,16 @@ class ColorStreamBuilder {
     LinearAccumulator acc;
   };
   void close_to(std::uint32_t d);
+  void push(Rgb8 c);
+  void set(std::uint64_t slot, Rgb8 c);
+  Result<void> flush_full_blocks();
   std::uint32_t levels_;
   bool mips_;
-  std::vector<Rgb8> out_;
+  std::uint64_t block_;
+  std::vector<std::vector<Rgb8>> blocks_;  // blocks [0, flushed_) are in file_ (and empty here)
+  std::uint64_t size_ = 0, flushed_ = 0;
+  std::shared_ptr<SpillFile> file_;
+  Error error_;  // the first failed write, when spilled
   std::array<Open, kMaxLevels + 1> open_{};
   std::uint32_t depth_ = 0;  // levels 0 .. depth_-1 are open
   std::uint64_t prev_ = 0;
@@ -108,6 +165,52 @@ std::span<const ColorCodec* const> all_codecs();
 // Encodes with the codec named by `spec` into a new buffer sized to fit.
 Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
                                                 std::string_view spec);
+
+// An encoded payload as consecutive pieces, each in memory, borrowed from a ColorStream (the raw
+// codec's payload is the stream itself) or in a temporary file. A ByteSource for write_vdag.
+class EncodedPayload final : public ByteSource {
+ public:
+  std::uint64_t size() const override;
+  Result<void> read(const ByteSink& sink) const override;
+  // Bytes held in temporary files (a spilled stream borrowed by raw included).
+  std::uint64_t spilled_bytes() const;
+  // The payload in one vector when it is a single owned in-memory piece (moved out; the payload
+  // is then empty), else nullopt.
+  std::optional<std::vector<std::uint8_t>> take_buffer();
+
+ private:
+  friend Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream>,
+                                                    const struct StreamEncodeSettings&);
+  struct Piece {
+    std::vector<std::uint8_t> bytes;            // owned bytes, or
+    std::shared_ptr<SpillFile> file;            // a whole temporary file, or
+    std::shared_ptr<const ColorStream> colors;  // a stream's colors as bytes
+  };
+  std::vector<Piece> pieces_;
+};
+
+struct StreamEncodeSettings {
+  std::string spec = "raw";  // codec spec as encode_colors takes it
+  // Keep the vbr / bc1 payload in temporary files in `spill_dir` ("" : $TMPDIR or /tmp) instead
+  // of memory.
+  bool spill = false;
+  std::filesystem::path spill_dir;
+  // Called in stream order for each block of the stream (ColorStream::for_each_block) with the
+  // exact colors and the colors the payload decodes to, e.g. to measure the error block by block.
+  // Optional; its error stops the encoding.
+  std::function<Result<void>(std::span<const Rgb8> exact, std::span<const Rgb8> decoded)> compare;
+};
+
+// Encodes a color stream, in memory or spilled, without ever holding the whole stream or payload
+// in one buffer: the payload is byte-identical to encode_colors() on the same colors. raw: the
+// stream itself (no copy). vbr, bc1: encoded ColorStream::kBlockColors colors at a time (whole
+// vbr macro blocks, whole bc1 blocks) and the pieces stitched into one payload (in memory, or
+// in temporary files when settings.spill). image: needs the stream in memory (kInvalidArgument
+// for a spilled stream: the codec encodes one image of all colors). Memory: one block of colors
+// and its encoding, plus the vbr macro headers (16 bytes per 16384 colors) and, in memory, the
+// payload. Errors: the codec's, kIo from temporary files.
+Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> colors,
+                                           const StreamEncodeSettings& settings);
 
 // The uncompressed codec: 3 bytes per color, r g b.
 const ColorCodec& raw_codec();

@@ -16,6 +16,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -23,6 +24,7 @@
 
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
+#include "voxdag/io.hpp"
 
 namespace voxdag {
 
@@ -34,6 +36,18 @@ struct VdagContents {
   std::uint64_t color_count = 0;            // == dag.slot_count()
   std::vector<std::uint8_t> color_payload;  // the codec's payload
   std::string metadata_json = "{}";         // a JSON object: source, settings, counts, timings
+  // Set instead of color_payload (which is then empty) by builds that keep the payload out of
+  // one buffer: a spilled build's temporary files, or a raw payload that is the color stream
+  // itself. Writers stream it from there; parse_vdag never sets it.
+  std::shared_ptr<const ByteSource> payload_source;
+
+  // Bytes of the payload, wherever it is.
+  std::uint64_t payload_size() const {
+    return payload_source ? payload_source->size() : color_payload.size();
+  }
+  // Moves payload_source's bytes into color_payload (cost: one read of the source, allocates
+  // its size). kIo from the source.
+  Result<void> load_payload();
 };
 
 // Serializes to bytes (deterministic: the same contents give the same bytes). Cost O(file size)
@@ -51,6 +65,7 @@ Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string
 
 // Writes atomically (temporary file in the same folder, fsync, rename). kIo on failure, with the
 // temporary removed; the serialize_vdag errors otherwise. Cost: serialize_vdag plus one write.
+// A payload_source is read twice (checksum, then the write), in bounded pieces, never whole.
 Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& contents);
 
 // Reads and parses a file: read_file_bytes then parse_vdag. kIo when it cannot be read.

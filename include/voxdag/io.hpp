@@ -36,4 +36,16 @@ using ByteSink = std::function<Result<void>(std::span<const std::uint8_t>)>;
 Result<void> write_file_atomic_stream(const std::filesystem::path& path,
                                       const std::function<Result<void>(const ByteSink&)>& produce);
 
+// A byte sequence that is produced piecewise rather than held in one buffer (e.g. an encoded
+// payload kept in temporary files): size() bytes, handed to a sink in bounded pieces, in order.
+// read() may be called any number of times and gives the same bytes each time.
+class ByteSource {
+ public:
+  virtual ~ByteSource() = default;
+  virtual std::uint64_t size() const = 0;
+  // Calls `sink` with consecutive pieces covering all size() bytes; stops at the first error
+  // (the sink's, or kIo reading a temporary file).
+  virtual Result<void> read(const ByteSink& sink) const = 0;
+};
+
 }  // namespace voxdag

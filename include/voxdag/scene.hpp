@@ -30,6 +30,14 @@ struct BuildSettings {
   std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
   unsigned threads = 0;       // bound for every stage (voxelize, DAG, encode); 0: all cores
   std::uint32_t chunk_size = 0;  // meshes: sub-volume edge in cells (voxelize.hpp); 0: 64
+  // Meshes: memory budget in bytes (0: none). When the process's resident memory reaches it
+  // during voxelization, the color stream moves to a temporary file in spill_dir, and the
+  // encoded payload is kept in temporary files too; the .vdag's DAG and colors are the same
+  // bytes as without a budget. The mesh, the voxelizer and the DAG's nodes stay in memory, so a
+  // budget below what they need is not met (the build still completes). The image codec cannot
+  // spill: kInvalidArgument when it would have to. docs/voxelize.md, "Memory budget".
+  std::uint64_t memory_budget = 0;
+  std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
   ImportSettings import;      // resolution is copied from `resolution`
   ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
 };
@@ -67,9 +75,15 @@ struct SceneInfo {
   std::string color_error_reference;
 };
 
+// The info of contents that need not be opened (e.g. a build's result whose payload is in
+// temporary files): no color is decoded. Scene::info() / info_json() are these.
+SceneInfo scene_info(const VdagContents& contents);
+std::string scene_info_json(const VdagContents& contents);
+
 class Scene {
  public:
-  // Opens contents: decodes/opens the color payload with its codec. Errors from the codec's open.
+  // Opens contents: decodes/opens the color payload with its codec (a payload_source is first
+  // read into color_payload). Errors from the codec's open, kIo from the payload source.
   static Result<Scene> from_contents(VdagContents contents);
   // read_vdag then from_contents.
   static Result<Scene> open(const std::filesystem::path& path);

@@ -2,4 +2,5 @@ target_sources(voxdag PRIVATE
   src/core/color.cpp
   src/core/error.cpp
   src/core/io.cpp
+  src/core/spill.cpp
   src/core/voxels.cpp)

@@ -59,6 +59,7 @@ struct Prefix {
 Result<Prefix> serialize_prefix(const VdagContents& c) {
   if (auto ok = check_contents(c); !ok) return tl::unexpected(ok.error());
   const DagParts& p = c.dag.parts();
+  const std::uint64_t payload_size = c.payload_size();
 
   const std::uint64_t dagh_size =
       sizeof(DagHeader) + 8 * (p.level_nodes.size() + p.level_starts.size());
@@ -69,7 +70,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
       {kTagNodes, 4 * std::uint64_t{p.words.size()}},
       {kTagBricks, 8 * std::uint64_t{p.bricks.size()}},
       {kTagBigCounts, 8 * std::uint64_t{p.big_counts.size()}},
-      {kTagColors, sizeof(ColorHeader) + name_padded + c.color_payload.size()},
+      {kTagColors, sizeof(ColorHeader) + name_padded + payload_size},
   };
   std::uint64_t pos = sizeof(FileHeader) + kV1SectionCount * sizeof(SectionEntry);
   for (auto& s : sections) {
@@ -82,7 +83,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
 
   Prefix out;
   out.bytes.assign(prefix_size, 0);  // zero fill = the padding
-  out.padding = file_size - prefix_size - c.color_payload.size();
+  out.padding = file_size - prefix_size - payload_size;
   std::uint8_t* base = out.bytes.data();
 
   // META
@@ -114,7 +115,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
     std::uint8_t* d = base + sections[kColors].offset;
     ColorHeader h{};
     h.color_count = c.color_count;
-    h.payload_size = c.color_payload.size();
+    h.payload_size = payload_size;
     h.codec_name_size = static_cast<std::uint32_t>(c.codec.size());
     h.reserved = 0;
     encode_color_header(d, h);
@@ -132,9 +133,18 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
       XXH3_state_t* state = XXH3_createState();
       XXH3_64bits_reset(state);
       XXH3_64bits_update(state, base + e.offset, prefix_size - e.offset);
-      XXH3_64bits_update(state, c.color_payload.data(), c.color_payload.size());
+      Result<void> hashed = {};
+      if (c.payload_source) {
+        hashed = c.payload_source->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+          XXH3_64bits_update(state, b.data(), b.size());
+          return {};
+        });
+      } else {
+        XXH3_64bits_update(state, c.color_payload.data(), c.color_payload.size());
+      }
       e.checksum = XXH3_64bits_digest(state);
       XXH3_freeState(state);
+      if (!hashed) return tl::unexpected(hashed.error());
     } else {
       e.checksum = vdag_checksum({base + e.offset, static_cast<std::size_t>(e.size)});
     }
@@ -156,12 +166,34 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
 
 }  // namespace
 
+Result<void> VdagContents::load_payload() {
+  if (!payload_source) return {};
+  std::vector<std::uint8_t> bytes;
+  bytes.reserve(payload_source->size());
+  auto r = payload_source->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+    bytes.insert(bytes.end(), b.begin(), b.end());
+    return {};
+  });
+  if (!r) return r;
+  color_payload = std::move(bytes);
+  payload_source.reset();
+  return {};
+}
+
 Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
   auto prefix = serialize_prefix(c);
   if (!prefix) return tl::unexpected(prefix.error());
   std::vector<std::uint8_t> out = std::move(prefix->bytes);
-  out.reserve(out.size() + c.color_payload.size() + prefix->padding);
-  out.insert(out.end(), c.color_payload.begin(), c.color_payload.end());
+  out.reserve(out.size() + c.payload_size() + prefix->padding);
+  if (c.payload_source) {
+    auto r = c.payload_source->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+      out.insert(out.end(), b.begin(), b.end());
+      return {};
+    });
+    if (!r) return tl::unexpected(r.error());
+  } else {
+    out.insert(out.end(), c.color_payload.begin(), c.color_payload.end());
+  }
   out.resize(out.size() + prefix->padding, 0);
   return out;
 }
@@ -172,7 +204,11 @@ Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& c
   if (!prefix) return tl::unexpected(with_file(prefix.error(), path.string()));
   return write_file_atomic_stream(path, [&](const ByteSink& sink) -> Result<void> {
     if (auto r = sink(prefix->bytes); !r) return r;
-    if (auto r = sink(contents.color_payload); !r) return r;
+    if (contents.payload_source) {
+      if (auto r = contents.payload_source->read(sink); !r) return r;
+    } else if (auto r = sink(contents.color_payload); !r) {
+      return r;
+    }
     const std::uint8_t zeros[8] = {};
     return sink(std::span<const std::uint8_t>(zeros, prefix->padding));
   });

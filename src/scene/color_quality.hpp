@@ -23,6 +23,21 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
                                           const std::vector<std::uint8_t>& payload,
                                           std::string_view reference_kind);
 
+// The same figures accumulated block by block (blocks in stream order; color_quality_json uses
+// blocks of ColorStream::kBlockColors colors, and the same blocks give the same JSON).
+class ColorQualityAccumulator {
+ public:
+  // Adds one block; reference.size() == decoded.size(). Errors: compare_colors'.
+  Result<void> add(std::span<const Rgb8> reference, std::span<const Rgb8> decoded);
+  // The "color_quality" object for `payload_bytes` of payload; as color_quality_json.
+  nlohmann::json json(std::string_view reference_kind, std::uint64_t payload_bytes) const;
+
+ private:
+  std::uint64_t count_ = 0;
+  ColorErrorStats total_;
+  double sq_ = 0, y_sq_ = 0;  // summed squared errors (all channels / luma)
+};
+
 // The figures of a metadata object's "color_quality", nullopt when absent or malformed;
 // `reference_kind` receives its "reference".
 std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,

@@ -11,11 +11,45 @@
 
 namespace voxdag {
 
+Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
+                                          std::span<const Rgb8> decoded) {
+  if (reference.empty()) return {};
+  auto e = compare_colors(reference, decoded);
+  if (!e) return tl::unexpected(e.error());
+  const auto n = static_cast<double>(reference.size());
+  sq_ += e->mse * n;
+  // compare_colors reports luma as a PSNR; its mean squared error comes back from it.
+  if (std::isfinite(e->y_psnr)) y_sq_ += 255.0 * 255.0 / std::pow(10.0, e->y_psnr / 10) * n;
+  total_.max_abs_error = std::max(total_.max_abs_error, e->max_abs_error);
+  total_.max_euclidean_error = std::max(total_.max_euclidean_error, e->max_euclidean_error);
+  count_ += reference.size();
+  return {};
+}
+
+nlohmann::json ColorQualityAccumulator::json(std::string_view reference_kind,
+                                             std::uint64_t payload_bytes) const {
+  nlohmann::json j{{"reference", reference_kind}};
+  if (count_ == 0) return j;
+  ColorErrorStats total = total_;
+  const auto count = static_cast<double>(count_);
+  total.mse = sq_ / count;
+  total.rgb_psnr = psnr_from_mse(total.mse);
+  total.y_psnr = psnr_from_mse(y_sq_ / count);
+  const ColorErrorStats* e = &total;
+  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  j["rgb_psnr"] = finite(e->rgb_psnr);
+  j["y_psnr"] = finite(e->y_psnr);
+  j["mse"] = e->mse;
+  j["max_abs_error"] = e->max_abs_error;
+  j["max_euclidean_error"] = e->max_euclidean_error;
+  j["bits_per_color"] = bits_per_color(payload_bytes, count_);
+  return j;
+}
+
 Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::string_view codec,
                                           const std::vector<std::uint8_t>& payload,
                                           std::string_view reference_kind) {
-  nlohmann::json j{{"reference", reference_kind}};
-  if (reference.empty()) return j;
+  if (reference.empty()) return nlohmann::json{{"reference", reference_kind}};
   // Block by block, so that a multi-GiB stream is never decoded whole: the raw codec's payload
   // is read in place (it is the colors), any other codec's through its decoder.
   std::unique_ptr<ColorDecoder> decoder;
@@ -31,10 +65,9 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
     if (!dec) return tl::unexpected(dec.error());
     decoder = std::move(*dec);
   }
-  constexpr std::size_t kBlock = 1 << 20;
+  constexpr std::size_t kBlock = ColorStream::kBlockColors;
   std::vector<Rgb8> decoded(std::min<std::size_t>(kBlock, reference.size()));
-  ColorErrorStats total;
-  double sq = 0, y_sq = 0;  // summed squared errors (all channels / luma)
+  ColorQualityAccumulator acc;
   for (std::size_t first = 0; first < reference.size(); first += kBlock) {
     const std::size_t n = std::min(kBlock, reference.size() - first);
     const std::span<Rgb8> block(decoded.data(), n);
@@ -43,27 +76,9 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
     } else {
       decoder->decode(first, block);
     }
-    auto e = compare_colors(reference.subspan(first, n), block);
-    if (!e) return tl::unexpected(e.error());
-    sq += e->mse * static_cast<double>(n);
-    // compare_colors reports luma as a PSNR; its mean squared error comes back from it.
-    if (std::isfinite(e->y_psnr)) y_sq += 255.0 * 255.0 / std::pow(10.0, e->y_psnr / 10) * n;
-    total.max_abs_error = std::max(total.max_abs_error, e->max_abs_error);
-    total.max_euclidean_error = std::max(total.max_euclidean_error, e->max_euclidean_error);
+    if (auto r = acc.add(reference.subspan(first, n), block); !r) return tl::unexpected(r.error());
   }
-  const auto count = static_cast<double>(reference.size());
-  total.mse = sq / count;
-  total.rgb_psnr = psnr_from_mse(total.mse);
-  total.y_psnr = psnr_from_mse(y_sq / count);
-  const ColorErrorStats* e = &total;
-  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  j["rgb_psnr"] = finite(e->rgb_psnr);
-  j["y_psnr"] = finite(e->y_psnr);
-  j["mse"] = e->mse;
-  j["max_abs_error"] = e->max_abs_error;
-  j["max_euclidean_error"] = e->max_euclidean_error;
-  j["bits_per_color"] = bits_per_color(payload.size(), reference.size());
-  return j;
+  return acc.json(reference_kind, payload.size());
 }
 
 std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,
@@ -89,6 +104,7 @@ std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,
 }
 
 Result<Scene> Scene::from_contents(VdagContents contents) {
+  if (auto r = contents.load_payload(); !r) return tl::unexpected(r.error());
   auto codec = find_codec(contents.codec);
   if (!codec) return tl::unexpected(codec.error());
   if (contents.color_count != contents.dag.slot_count()) {
@@ -169,7 +185,15 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
 }
 
 SceneInfo Scene::info() const {
-  const Dag& d = dag();
+  return scene_info(contents_);
+}
+
+std::string Scene::info_json() const {
+  return scene_info_json(contents_);
+}
+
+SceneInfo scene_info(const VdagContents& contents) {
+  const Dag& d = contents.dag;
   SceneInfo i;
   i.resolution = d.resolution();
   i.levels = d.levels();
@@ -178,12 +202,12 @@ SceneInfo Scene::info() const {
   i.nodes_per_level = d.nodes_per_level();
   i.bytes_per_level = d.bytes_per_level();
   i.dag_bytes = d.byte_size();
-  i.color_count = contents_.color_count;
-  i.color_bytes = contents_.color_payload.size();
+  i.color_count = contents.color_count;
+  i.color_bytes = contents.payload_size();
   i.bits_per_voxel = i.voxel_count ? 8.0 * static_cast<double>(i.dag_bytes) / i.voxel_count : 0;
   i.bits_per_color = i.color_count ? 8.0 * static_cast<double>(i.color_bytes) / i.color_count : 0;
-  i.codec = contents_.codec;
-  const auto meta = nlohmann::json::parse(contents_.metadata_json, nullptr, false);
+  i.codec = contents.codec;
+  const auto meta = nlohmann::json::parse(contents.metadata_json, nullptr, false);
   i.codec_spec = i.codec;
   if (meta.is_object() && meta.contains("settings") && meta["settings"].is_object() &&
       meta["settings"].contains("codec") && meta["settings"]["codec"].is_string()) {
@@ -195,8 +219,8 @@ SceneInfo Scene::info() const {
   return i;
 }
 
-std::string Scene::info_json() const {
-  const SceneInfo i = info();
+std::string scene_info_json(const VdagContents& contents) {
+  const SceneInfo i = scene_info(contents);
   nlohmann::json j;
   j["resolution"] = i.resolution;
   j["levels"] = i.levels;
@@ -221,7 +245,7 @@ std::string Scene::info_json() const {
   }
   j["index"] = i.index;
   j["mips"] = i.mips;
-  j["metadata"] = nlohmann::json::parse(metadata_json(), nullptr, false);
+  j["metadata"] = nlohmann::json::parse(contents.metadata_json, nullptr, false);
   return j.dump(2);
 }
 

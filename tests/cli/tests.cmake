@@ -1,2 +1,2 @@
-voxdag_test(voxdag_scene_tests cli/roundtrip_test.cpp cli/cli_test.cpp)
+voxdag_test(voxdag_scene_tests cli/roundtrip_test.cpp cli/cli_test.cpp cli/memory_budget_test.cpp)
 add_dependencies(voxdag_scene_tests voxdag_cli)

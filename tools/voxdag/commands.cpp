@@ -64,11 +64,25 @@ void print_build_costs(const nlohmann::json& meta) {
     fmt::print("memory    peak {}{}\n", human_bytes(meta["peak_rss_bytes"].get<std::uint64_t>()),
                after);
   }
+  // --memory builds: the budget and what went to temporary files.
+  if (meta.contains("memory") && meta["memory"].is_object()) {
+    const auto& m = meta["memory"];
+    auto num = [&](const char* k) {
+      return m.contains(k) && m[k].is_number_unsigned() ? m[k].get<std::uint64_t>() : 0;
+    };
+    if (num("budget_bytes")) {
+      fmt::print("          budget {}, spilled {} to temporary files{}\n",
+                 human_bytes(num("budget_bytes")), human_bytes(num("spilled_bytes")),
+                 num("spilled_after_colors")
+                     ? fmt::format(" (from color {})", grouped(num("spilled_after_colors")))
+                     : "");
+    }
+  }
 }
 
-void print_info(const std::string& file, const Scene& scene) {
-  const SceneInfo i = scene.info();
-  const auto meta = nlohmann::json::parse(scene.metadata_json(), nullptr, false);
+void print_info(const std::string& file, const VdagContents& contents) {
+  const SceneInfo i = scene_info(contents);
+  const auto meta = nlohmann::json::parse(contents.metadata_json, nullptr, false);
   fmt::print("file      {}\n", file);
   if (meta.is_object() && meta.contains("source")) {
     fmt::print("source    {}\n",
@@ -122,16 +136,20 @@ int run_build(const GlobalOptions& g, BuildOptions& o) {
   o.settings.import.max_memory = g.max_memory;
   ProgressBar bar(!g.quiet);
   o.settings.progress = bar.callback();
+  // Temporary files of a --memory build go beside the output unless --spill-dir says otherwise.
+  if (o.settings.spill_dir.empty()) {
+    o.settings.spill_dir = std::filesystem::absolute(o.output).parent_path();
+  }
   auto contents = build_from_file(o.input, o.settings);
   bar.finish();
   if (!contents) return report_error(contents.error());
   if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
-  auto scene = Scene::from_contents(std::move(*contents));
-  if (!scene) return report_error(scene.error());
+  // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
+  // the color stream itself, and is never copied for this.
   if (o.json) {
-    fmt::print("{}\n", scene->info_json());
+    fmt::print("{}\n", scene_info_json(*contents));
   } else {
-    print_info(o.output, *scene);
+    print_info(o.output, *contents);
   }
   return 0;
 }
@@ -142,7 +160,7 @@ int run_info(const GlobalOptions&, const InfoOptions& o) {
   if (o.json) {
     fmt::print("{}\n", scene->info_json());
   } else {
-    print_info(o.file, *scene);
+    print_info(o.file, scene->contents());
   }
   return 0;
 }
@@ -261,7 +279,7 @@ int run_demo(const GlobalOptions& g, const DemoOptions& o) {
   if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
   auto scene = Scene::from_contents(std::move(*contents));
   if (!scene) return report_error(scene.error());
-  print_info(o.output, *scene);
+  print_info(o.output, scene->contents());
   // A few queries, as a user would make them.
   fmt::print("\nsample queries (voxdag query {} X Y Z):\n", o.output);
   const std::uint32_t n = o.resolution;

@@ -61,6 +61,12 @@ int main(int argc, char** argv) {
   b->add_option("--chunk", build.settings.chunk_size,
                 "Meshes: sub-volume edge in cells, a power of two in [4, 128] (default 64); the "
                 "result does not depend on it");
+  b->add_option("--memory", build.settings.memory_budget,
+                "Meshes: memory budget (e.g. 2G, 512M); past it the color stream and the encoded "
+                "colors go to temporary files, same output (default: no budget)")
+      ->transform(CLI::AsSizeValue(false));
+  b->add_option("--spill-dir", build.settings.spill_dir,
+                "Folder for --memory's temporary files (default: the output's folder)");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
   b->footer(
       "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
