@@ -27,7 +27,8 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
 // blocks of ColorStream::kBlockColors colors, and the same blocks give the same JSON).
 class ColorQualityAccumulator {
  public:
-  // Adds one block; reference.size() == decoded.size(). Errors: compare_colors'.
+  // Adds one block; reference.size() == decoded.size(). Errors: compare_colors'. The same span
+  // twice (raw: the payload is the stream) counts as identical without comparing.
   Result<void> add(std::span<const Rgb8> reference, std::span<const Rgb8> decoded);
   // The "color_quality" object for `payload_bytes` of payload; as color_quality_json.
   nlohmann::json json(std::string_view reference_kind, std::uint64_t payload_bytes) const;

@@ -14,6 +14,10 @@ namespace voxdag {
 Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
                                           std::span<const Rgb8> decoded) {
   if (reference.empty()) return {};
+  if (reference.data() == decoded.data() && reference.size() == decoded.size()) {
+    count_ += reference.size();  // the same colors (a raw payload): no error, nothing to add
+    return {};
+  }
   auto e = compare_colors(reference, decoded);
   if (!e) return tl::unexpected(e.error());
   const auto n = static_cast<double>(reference.size());

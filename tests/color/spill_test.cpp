@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
+#include "scene/color_quality.hpp"
 #include "test_util.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/spill.hpp"
@@ -162,6 +163,18 @@ TEST(EncodeColorStream, SameBytesAsEncodeColors) {
     }
   }
   EXPECT_TRUE(std::filesystem::is_empty(dir.path));
+}
+
+// The raw shortcut (the same span twice counts as identical) gives the figures of a real compare.
+TEST(EncodeColorStream, IdenticalBlocksGiveTheComparedQuality) {
+  const auto colors = smooth_colors(5000, 3);
+  const std::vector<Rgb8> copy = colors;
+  ColorQualityAccumulator same, compared;
+  ASSERT_TRUE(same.add(colors, colors).has_value());
+  ASSERT_TRUE(compared.add(colors, copy).has_value());
+  EXPECT_EQ(same.json("exact", 15000).dump(), compared.json("exact", 15000).dump());
+  EXPECT_EQ(same.json("exact", 15000).dump(),
+            color_quality_json(colors, "raw", *encode_colors(colors, "raw"), "exact")->dump());
 }
 
 TEST(EncodeColorStream, ImageCodecRefusesASpilledStream) {
