@@ -8,3 +8,4 @@ target_link_libraries(voxelize_measure PRIVATE voxdag::voxdag)
 # encoder, so this executable links the library itself.
 voxdag_test(voxdag_meshopt_tests voxelize/meshopt_test.cpp)
 target_link_libraries(voxdag_meshopt_tests PRIVATE meshoptimizer::meshoptimizer)
+add_dependencies(voxdag_meshopt_tests voxdag_cli)  # CliBuildsACompressedGlb runs the voxdag binary
