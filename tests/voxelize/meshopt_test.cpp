@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "test_util.hpp"
+#include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/voxelize.hpp"
 #include "voxelize/gltf_meshopt.hpp"
@@ -661,7 +662,15 @@ TEST(Meshopt, CliBuildsACompressedGlb) {
                     (dir / in).string(), (dir / in).string(), (dir / "err.txt").string());
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }
-  EXPECT_EQ(read_bytes(dir / "x.glb.vdag").size(), read_bytes(dir / "plain.gltf.vdag").size());
+  // The same DAG and colors (the files differ in META: source name, timings).
+  auto got = voxdag::read_vdag(dir / "x.glb.vdag"),
+       want = voxdag::read_vdag(dir / "plain.gltf.vdag");
+  ASSERT_TRUE(got && want);
+  EXPECT_GT(want->dag.voxel_count(), 1000u);
+  EXPECT_EQ(got->dag.voxel_count(), want->dag.voxel_count());
+  EXPECT_EQ(got->dag.nodes_per_level(), want->dag.nodes_per_level());
+  EXPECT_EQ(got->dag.byte_size(), want->dag.byte_size());
+  EXPECT_TRUE(got->color_payload == want->color_payload);
 }
 
 // The shared models, converted by test_converter, voxelize to the same voxels at 256³ (the
