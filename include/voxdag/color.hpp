@@ -27,21 +27,25 @@ std::uint8_t linear_to_srgb(float v);
 
 // The tables behind linear_to_srgb, for loops that encode many values: take the table once,
 // then linear_to_srgb(table, v) is inline. threshold[k - 1] is the smallest float whose
-// encoding is k or more; bucket[i] the encoding of i / kBuckets.
+// encoding is k or more (padded with 2.0 past 255); bucket[i] the encoding of i / kBuckets;
+// steps the most thresholds inside one bucket (1 at 8192 buckets, checked when built).
 struct SrgbEncodeTable {
   static constexpr int kBuckets = 8192;
-  std::array<float, 255> threshold{};
+  static constexpr int kMaxSteps = 4;
+  std::array<float, 255 + kMaxSteps> threshold{};
   std::array<std::uint8_t, kBuckets + 1> bucket{};
+  int steps = 0;
   SrgbEncodeTable();
 };
 // Built on first use (thread-safe).
 const SrgbEncodeTable& srgb_encode_table();
-// linear_to_srgb(v), with the table at hand.
+// linear_to_srgb(v), with the table at hand: the bucket's code, then a branch-free step over
+// each threshold the bucket may hold.
 inline std::uint8_t linear_to_srgb(const SrgbEncodeTable& t, float v) {
   if (!(v > 0)) return 0;  // also NaN
   if (v >= 1) return 255;
   unsigned k = t.bucket[static_cast<int>(v * SrgbEncodeTable::kBuckets)];
-  while (k < 255 && v >= t.threshold[k]) ++k;
+  for (int s = 0; s < t.steps; ++s) k += v >= t.threshold[k] ? 1u : 0u;
   return static_cast<std::uint8_t>(k);
 }
 

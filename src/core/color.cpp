@@ -5,6 +5,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 
 namespace voxdag {
 namespace {
@@ -52,13 +53,18 @@ std::array<float, 255> make_thresholds() {
 }  // namespace
 
 // Per bucket [i, i + 1) / kBuckets of (0, 1), the code of its lower end: the answer is that code
-// plus the thresholds in the bucket (at most one or two).
-SrgbEncodeTable::SrgbEncodeTable() : threshold(make_thresholds()) {
+// plus the thresholds inside the bucket, at most `steps` of them.
+SrgbEncodeTable::SrgbEncodeTable() {
+  const std::array<float, 255> t = make_thresholds();
+  std::copy(t.begin(), t.end(), threshold.begin());
+  std::fill(threshold.begin() + 255, threshold.end(), 2.0f);  // above every input that gets here
   for (int i = 0; i <= kBuckets; ++i) {
-    const float v = static_cast<float>(i) / kBuckets;
-    bucket[i] = static_cast<std::uint8_t>(std::upper_bound(threshold.begin(), threshold.end(), v) -
-                                          threshold.begin());
+    const float lo = static_cast<float>(i) / kBuckets, hi = static_cast<float>(i + 1) / kBuckets;
+    bucket[i] = static_cast<std::uint8_t>(std::upper_bound(t.begin(), t.end(), lo) - t.begin());
+    const auto inside = std::lower_bound(t.begin(), t.end(), hi) - t.begin() - bucket[i];
+    steps = std::max(steps, static_cast<int>(inside));
   }
+  if (steps > kMaxSteps) std::abort();  // cannot happen: sRGB needs under 3300 codes per unit
 }
 
 // Built on first use: other files' static initializers may already encode colors.

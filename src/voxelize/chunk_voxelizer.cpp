@@ -221,6 +221,20 @@ void ChunkVoxelizer::cover() {
       const double wmax = w00 + std::max(0.0, gu) + std::max(0.0, gv);
       const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
       const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
+      if (iv < v_hi) {  // the next column's accumulators, while this one is worked on
+        const double wn = w00 + gv;
+        const std::int64_t n_lo =
+            std::max(lo[k], cell_lo(wn + std::min(0.0, gu) + std::min(0.0, gv), nmax));
+        const std::int64_t n_hi =
+            std::min(hi[k], cell_hi(wn + std::max(0.0, gu) + std::max(0.0, gv), nmax));
+        std::int64_t cell[3];
+        cell[u] = iu;
+        cell[v] = iv + 1;
+        for (std::int64_t iw = n_lo; iw <= n_hi; ++iw) {
+          cell[k] = iw;
+          __builtin_prefetch(&acc_[local_index(cell)], 1);
+        }
+      }
       std::array<double, 3> c, h;
       cell_box(iu, c[u], h[u]);
       cell_box(iv, c[v], h[v]);
@@ -249,7 +263,6 @@ void ChunkVoxelizer::cover() {
           continue;
         }
         const std::uint32_t idx = local_index(cell);
-        __builtin_prefetch(&acc_[idx], 1);
         occ_[idx >> 6] |= 1ull << (idx & 63);
         if (!have_column) {
           have_column = true;

@@ -88,6 +88,20 @@ TEST(Color, LinearToSrgbAtEveryDecisionPoint) {
   EXPECT_EQ(linear_to_srgb(2.0f), 255);
 }
 
+// The bucket table takes one branch-free step per bucket; around every bucket edge the result
+// is still the formula's.
+TEST(Color, LinearToSrgbAtEveryBucketEdge) {
+  const SrgbEncodeTable& t = srgb_encode_table();
+  EXPECT_EQ(t.steps, 1);
+  for (int i = 1; i <= SrgbEncodeTable::kBuckets; ++i) {
+    float v = static_cast<float>(i) / SrgbEncodeTable::kBuckets;
+    for (int step = 0; step < 3; ++step) v = std::nextafter(v, 0.0f);
+    for (int step = 0; step < 6; ++step, v = std::nextafter(v, 2.0f)) {
+      ASSERT_EQ(linear_to_srgb(t, v), encode_by_formula(v)) << "v=" << v;
+    }
+  }
+}
+
 TEST(Color, AveragesInLinearLight) {
   LinearAccumulator acc;
   acc.add(Rgb8{0, 0, 0});
