@@ -7,23 +7,21 @@
 // the last cell of an axis also owns the grid's upper face, so the default bounding cube loses
 // nothing. A voxel's color is the area-weighted mean, in linear light, of the base color
 // (factor × texture × vertex color, see voxdag/mesh.hpp) over the triangle pieces inside it:
-// the surface is sampled on a regular grid of half-voxel spacing in the plane perpendicular to
-// each triangle's dominant normal axis (every sample standing for the same area, so the samples
-// estimate each triangle's area inside each voxel); the texture is fetched bilinearly from a
-// box-filtered linear-light mip chain, trilinearly between the two levels matching one sample's
-// footprint. A voxel that triangles touch but where no sample of any of them fell gets the mean
-// of their colors at their points nearest to the voxel center. Several triangles in one voxel:
-// their colors are averaged weighted by their (sampled) areas inside it. Zero-area triangles
-// produce nothing. See docs/voxelize.md.
+// each (triangle, voxel) piece is clipped exactly (the triangle projected along its dominant
+// normal axis, cut to the voxel's column and to the slab of its cell), weighted by its area and
+// colored at its centroid, the texture fetched bilinearly from a box-filtered linear-light mip
+// chain, trilinearly between the two levels matching a voxel's piece of the surface. A voxel
+// that triangles only touch (pieces of zero area) gets the mean of their colors at their points
+// nearest to the voxel center. Zero-area triangles produce nothing. See docs/voxelize.md.
 //
 // Streaming: the grid is cut into cubic sub-volumes ("chunks", 64³ cells by default). Each
 // triangle is binned to the chunks whose box it overlaps; each chunk is voxelized by one thread
 // into dense per-cell accumulators, several chunks at once, and the chunks are handed out in
 // Morton order of their positions. Since a chunk is an aligned cube, its voxels' Morton codes
 // form one contiguous run, so the concatenation of the chunks is the sorted voxel list. Every
-// cell sums its samples in the same order whatever the chunk size or thread count, so the
+// cell sums its pieces in the same order whatever the chunk size or thread count, so the
 // result is bit-identical for all of them. Memory: the bin list (8 bytes per triangle/chunk
-// pair), 24 bytes per chunk cell per worker, and the chunks in flight (2 per worker).
+// pair), 16 bytes per chunk cell per worker, and the chunks in flight (2 per worker).
 // Thread safety: reentrant; one call uses up to `threads` TBB worker threads.
 #pragma once
 
@@ -92,9 +90,8 @@ Result<VoxelBounds> mesh_bounding_cube(const Mesh& mesh);
 // bounds (size not finite and positive); whatever Mesh::validate() reports; kInterrupted when
 // progress returns false; kEmpty when no voxel results (e.g. all triangles outside the bounds
 // or of zero area); the sink's error.
-// Cost: O(covered voxels + samples + triangle/chunk pairs), samples ≈ 4 × (triangle area in
-// voxels²) + 1 per triangle; memory as in the note above plus the mip chains (4/3 of the
-// textures).
+// Cost: O(triangle/voxel pairs + triangle/chunk pairs), one clipped piece and one color per
+// triangle/voxel pair; memory as in the note above plus the mip chains (4/3 of the textures).
 Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& settings,
                                       const ChunkSink& sink);
 

@@ -1,6 +1,6 @@
 // Surface voxelization streamed by sub-volume: the triangles are binned to the cubic sub-volumes
 // ("chunks") they touch; each chunk is voxelized on one thread into dense per-cell accumulators
-// (SAT enumeration of the covered cells, area samples of the color), several chunks at a time,
+// (SAT enumeration of the covered cells, exact pieces and their colors), several chunks at a time,
 // and the chunks are handed to the caller in Morton order.
 #include "voxdag/voxelize.hpp"
 
@@ -39,8 +39,8 @@ using voxelizer::ChunkOutput;
 using voxelizer::ChunkVoxelizer;
 using voxelizer::Context;
 
-// Default and largest chunk edge in cells. A worker holds 24 bytes per cell of its chunk:
-// 6 MiB at 64³, which stays in the caches while the chunk's triangles are drawn into it.
+// Default and largest chunk edge in cells. A worker holds 16 bytes per cell of its chunk:
+// 4 MiB at 64³, which stays in the caches while the chunk's triangles are drawn into it.
 constexpr std::uint32_t kDefaultChunk = 64;
 constexpr std::uint32_t kMaxChunk = 128;
 // Chunk codes take the upper 32 bits of a bin key, triangle indices the lower 32.
