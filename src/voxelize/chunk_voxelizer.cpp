@@ -65,12 +65,12 @@ bool ChunkVoxelizer::setup(std::uint32_t tri) {
   if (!ctx_.grid_triangle(tri, q_)) return false;
   e1_ = sub(q_[1], q_[0]);
   e2_ = sub(q_[2], q_[0]);
-  const V3 nrm = cross(e1_, e2_);
-  k_ = dominant_axis(nrm);
+  nrm_ = cross(e1_, e2_);
+  k_ = dominant_axis(nrm_);
   u_ = (k_ + 1) % 3;
   v_ = (k_ + 2) % 3;
-  det_ = nrm[k_];  // = e1[u] * e2[v] - e1[v] * e2[u]
-  const double len = length(nrm);
+  det_ = nrm_[k_];  // = e1[u] * e2[v] - e1[v] * e2[u]
+  const double len = length(nrm_);
   area_scale_ = len / std::abs(det_);
   lod_ = 0;
   if (chain_) {
@@ -136,7 +136,7 @@ void ChunkVoxelizer::add_piece(std::uint32_t idx, double projected, double cu, d
 void ChunkVoxelizer::cover() {
   const double nmax = static_cast<double>(ctx_.n);
   const std::int64_t last = static_cast<std::int64_t>(ctx_.n) - 1;
-  const V3 nrm = cross(e1_, e2_);
+  const V3& nrm = nrm_;
   const int k = k_, u = u_, v = v_;
   std::int64_t lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {

@@ -172,11 +172,11 @@ class ChunkVoxelizer {
   const texture::MipChain* chain_ = nullptr;
   V3 q_[3]{};
   float lod_ = 0;
-  // Its projection along the normal's dominant axis k: corner 0 and the edges, for barycentric
-  // coordinates, and the factor from projected to true area.
+  // Its edges from corner 0 and normal (e1 × e2), the projection along the normal's dominant
+  // axis k, for barycentric coordinates, and the factor from projected to true area.
   int k_ = 0, u_ = 1, v_ = 2;
   double det_ = 1, area_scale_ = 1;
-  V3 e1_{}, e2_{};
+  V3 e1_{}, e2_{}, nrm_{};
 };
 
 }  // namespace voxdag::voxelizer
