@@ -29,7 +29,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "color/vbr_codec.hpp"
+#include "color/vbr/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/io.hpp"

@@ -1,10 +1,13 @@
 // voxdag/codec.hpp — the color stream and the color codec interface.
 //
 // The color stream is one Rgb8 per color slot of a Dag, in depth-first pre-order (see dag.hpp).
-// A ColorCodec turns a stream into a self-describing payload and opens a payload for random
-// access. Codecs are chosen at run time by name ("raw", "vbr", "bc1", "image"; docs/codecs.md)
-// and are stateless singletons: every member is const and thread-safe. Decoders never trust the
-// payload.
+// A ColorCodec turns a stream into a self-describing payload (encode, or encode_stream for a
+// ColorStream block by block) and opens a payload for random access, borrowing its bytes.
+// Codecs are chosen at run time by name ("raw", "vbr", "bc1", "image"; docs/codecs.md specifies
+// every payload layout) and are stateless singletons: every member is const and thread-safe.
+// Callers ask a codec what it can do (capabilities()), never which codec it is. Decoders never
+// trust the payload. Adding a codec: a folder under src/color/ with its ColorCodec, one line in
+// src/color/codec_registry.cpp, its tests, and its layout in docs/codecs.md.
 #pragma once
 
 #include <array>
@@ -40,6 +43,9 @@ std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips);
 class ColorStream {
  public:
   static constexpr std::uint64_t kBlockColors = std::uint64_t{1} << 20;
+  // Every block size is a multiple of this (block codecs' blocks divide it: vbr macro blocks of
+  // 16384 colors, bc1 blocks of 16), so blocks encode as whole codec blocks.
+  static constexpr std::uint64_t kMinBlockColors = 16384;
   ColorStream() = default;
   explicit ColorStream(std::vector<Rgb8> colors);  // in memory
   std::uint64_t size() const { return size_; }
@@ -74,7 +80,8 @@ class ColorStream {
 class ColorStreamBuilder {
  public:
   // levels: the grid's (VoxelSet::levels); mips as in build_color_stream. block_colors: colors
-  // per block of the stream, rounded up to a multiple of 16384 (tests use small blocks).
+  // per block of the stream, rounded up to a multiple of ColorStream::kMinBlockColors (tests use
+  // small blocks).
   ColorStreamBuilder(std::uint32_t levels, bool mips,
                      std::uint64_t block_colors = ColorStream::kBlockColors);
   // Appends voxels; codes.size() == colors.size(), codes continuing the increasing order
@@ -128,8 +135,66 @@ class ColorDecoder {
   // Colors [first, first + out.size()) into out; precondition first + out.size() <= size().
   // The default calls at() per color; codecs override it with a sequential decoder.
   virtual void decode(std::uint64_t first, std::span<Rgb8> out) const;
-  // Bytes this decoder keeps in memory (payload and tables).
+  // Bytes this decoder reads: the borrowed payload plus the tables or decoded colors it owns.
   virtual std::size_t memory_bytes() const = 0;
+};
+
+// An encoded payload as consecutive pieces, each in memory, borrowed from a ColorStream (the raw
+// codec's payload is the stream itself) or in a temporary file. A ByteSource for write_vdag.
+class EncodedPayload final : public ByteSource {
+ public:
+  // Appends a piece: owned bytes, a whole temporary file, or a stream's colors as bytes (3 per
+  // color, shared, not copied). For the codecs' encode_stream.
+  void append(std::vector<std::uint8_t> bytes);
+  void append(std::shared_ptr<SpillFile> file);
+  void append(std::shared_ptr<const ColorStream> colors);
+  std::uint64_t size() const override;
+  Result<void> read(const ByteSink& sink) const override;
+  // Bytes held in temporary files (a spilled stream borrowed by raw included).
+  std::uint64_t spilled_bytes() const;
+  // Whether a piece is `colors` itself (borrowed, not copied).
+  bool borrows(const ColorStream& colors) const;
+  // The payload in one vector when it is a single owned in-memory piece (moved out; the payload
+  // is then empty), else nullopt.
+  std::optional<std::vector<std::uint8_t>> take_buffer();
+
+ private:
+  struct Piece {
+    std::vector<std::uint8_t> bytes;            // owned bytes, or
+    std::shared_ptr<SpillFile> file;            // a whole temporary file, or
+    std::shared_ptr<const ColorStream> colors;  // a stream's colors as bytes
+  };
+  std::vector<Piece> pieces_;
+};
+
+// How encode_stream runs: the codec spec, where the payload may spill, and an observer of the
+// decoded colors.
+struct StreamEncodeSettings {
+  std::string spec = "raw";  // codec spec as encode_colors takes it (encode_color_stream only)
+  // Spill policy: keep the payload in temporary files in `spill_dir` ("" : $TMPDIR or /tmp)
+  // instead of memory. Only codecs with capabilities().streams honour it.
+  bool spill = false;
+  std::filesystem::path spill_dir;
+  // Called in stream order for each block of the stream (ColorStream::for_each_block) with the
+  // exact colors and the colors the payload decodes to, e.g. to measure the error block by block.
+  // Optional; its error stops the encoding. Lossless codecs may pass the same span twice.
+  std::function<Result<void>(std::span<const Rgb8> exact, std::span<const Rgb8> decoded)> compare;
+};
+
+// What a codec can do; callers decide on these, never on a codec's name.
+struct CodecCapabilities {
+  // at(i) decodes one color from the payload in O(1) or O(log) without decoding the stream at
+  // open: the decoder's memory is the borrowed payload plus small tables.
+  bool random_access = false;
+  // encode_stream holds one block of colors at a time and can spill its payload to temporary
+  // files, so it encodes a spilled stream under a memory budget.
+  bool streams = false;
+  // Decodes to exactly the encoded colors under every option (a lossy codec may still be
+  // lossless under some options, e.g. vbr:threshold=0).
+  bool lossless = false;
+  // The payload can be uploaded as it is and decoded per color on a GPU (the viewer must
+  // transcode the others).
+  bool gpu_decodable = false;
 };
 
 class ColorCodec {
@@ -137,17 +202,33 @@ class ColorCodec {
   virtual ~ColorCodec() = default;
   // Stable name used on the command line and in .vdag files, e.g. "raw".
   virtual std::string_view name() const = 0;
+  // What this codec can do (the same answer every call).
+  virtual CodecCapabilities capabilities() const = 0;
   // Upper bound of the payload size in bytes for `count` colors under any options.
   virtual std::size_t encode_bound(std::uint64_t count) const = 0;
   // Encodes `colors` into `out` (out.size() >= encode_bound(colors.size())); returns the bytes
   // written. `options` is the codec-specific part of a spec ("" for defaults), e.g. for
-  // "vbr:threshold=0.05" the string "threshold=0.05"; kInvalidArgument when it does not parse.
+  // "vbr:threshold=0.03" the string "threshold=0.03"; kInvalidArgument when it does not parse.
   virtual Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                                      std::span<std::uint8_t> out) const = 0;
-  // Opens a payload holding `count` colors. Takes ownership of the bytes. kCorrupt / kTruncated
-  // when the payload is inconsistent with itself or with `count`.
-  virtual Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
+  // Encodes a whole ColorStream (in memory or spilled) into the payload encode() gives for the
+  // same colors, byte for byte, calling settings.compare per block. Codecs that stream
+  // (capabilities().streams) hold one block at a time and honour settings.spill; the default
+  // gathers the stream into one vector and calls encode(), and fails with kInvalidArgument for
+  // a spilled stream. Errors: the codec's, kIo from temporary files, compare's.
+  virtual Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                               std::string_view options,
+                                               const StreamEncodeSettings& settings) const;
+  // Opens a payload holding `count` colors. Borrows the bytes: the caller keeps them alive and
+  // unchanged while the decoder lives (a Scene keeps its file mapping or buffer). Checks the
+  // payload's own structure (headers, sizes, tables) before returning, so that every later
+  // at()/decode() stays inside it; kCorrupt / kTruncated when the payload is inconsistent with
+  // itself or with `count`. Cost and memory: the codec's (docs/codecs.md).
+  virtual Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                                      std::uint64_t count) const = 0;
+  // A temporary buffer would be freed while the decoder borrows it.
+  Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t>&&,
+                                             std::uint64_t) const = delete;
 };
 
 // A codec spec "name" or "name:options" split at the first ':'.
@@ -166,49 +247,11 @@ std::span<const ColorCodec* const> all_codecs();
 Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
                                                 std::string_view spec);
 
-// An encoded payload as consecutive pieces, each in memory, borrowed from a ColorStream (the raw
-// codec's payload is the stream itself) or in a temporary file. A ByteSource for write_vdag.
-class EncodedPayload final : public ByteSource {
- public:
-  std::uint64_t size() const override;
-  Result<void> read(const ByteSink& sink) const override;
-  // Bytes held in temporary files (a spilled stream borrowed by raw included).
-  std::uint64_t spilled_bytes() const;
-  // The payload in one vector when it is a single owned in-memory piece (moved out; the payload
-  // is then empty), else nullopt.
-  std::optional<std::vector<std::uint8_t>> take_buffer();
-
- private:
-  friend Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream>,
-                                                    const struct StreamEncodeSettings&);
-  struct Piece {
-    std::vector<std::uint8_t> bytes;            // owned bytes, or
-    std::shared_ptr<SpillFile> file;            // a whole temporary file, or
-    std::shared_ptr<const ColorStream> colors;  // a stream's colors as bytes
-  };
-  std::vector<Piece> pieces_;
-};
-
-struct StreamEncodeSettings {
-  std::string spec = "raw";  // codec spec as encode_colors takes it
-  // Keep the vbr / bc1 payload in temporary files in `spill_dir` ("" : $TMPDIR or /tmp) instead
-  // of memory.
-  bool spill = false;
-  std::filesystem::path spill_dir;
-  // Called in stream order for each block of the stream (ColorStream::for_each_block) with the
-  // exact colors and the colors the payload decodes to, e.g. to measure the error block by block.
-  // Optional; its error stops the encoding.
-  std::function<Result<void>(std::span<const Rgb8> exact, std::span<const Rgb8> decoded)> compare;
-};
-
-// Encodes a color stream, in memory or spilled, without ever holding the whole stream or payload
-// in one buffer: the payload is byte-identical to encode_colors() on the same colors. raw: the
-// stream itself (no copy). vbr, bc1: encoded ColorStream::kBlockColors colors at a time (whole
-// vbr macro blocks, whole bc1 blocks) and the pieces stitched into one payload (in memory, or
-// in temporary files when settings.spill). image: needs the stream in memory (kInvalidArgument
-// for a spilled stream: the codec encodes one image of all colors). Memory: one block of colors
-// and its encoding, plus the vbr macro headers (16 bytes per 16384 colors) and, in memory, the
-// payload. Errors: the codec's, kIo from temporary files.
+// Encodes a color stream, in memory or spilled, with the codec named by settings.spec
+// (ColorCodec::encode_stream): the payload is byte-identical to encode_colors() on the same
+// colors. raw: the stream itself (no copy); vbr, bc1: block by block, in memory or in temporary
+// files when settings.spill; image: needs the stream in memory. Memory: one block of colors and
+// its encoding plus the codec's per-block tables and, unless spilled, the payload.
 Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> colors,
                                            const StreamEncodeSettings& settings);
 

@@ -3,7 +3,8 @@
 // A .vdag holds one Dag, one encoded color stream, and JSON metadata. Writers go through a
 // temporary file in the target folder that is synced and renamed, so a failed or interrupted write
 // never leaves a half-written file. Readers check every size, offset and checksum before use and
-// fail with an Error naming the file, the problem and the byte offset.
+// fail with an Error naming the file, the problem and the byte offset; open_vdag maps the file
+// and leaves the color payload's checksum for later (verify_vdag_colors).
 //
 // Layout in one line: a 40-byte header, a table of 32-byte section entries, then the sections
 // META (JSON), DAGH (DAG header), NODE (u32 words), BRCK (u64 masks), BIGC (u64 escaped counts) and
@@ -36,9 +37,11 @@ struct VdagContents {
   std::uint64_t color_count = 0;            // == dag.slot_count()
   std::vector<std::uint8_t> color_payload;  // the codec's payload
   std::string metadata_json = "{}";         // a JSON object: source, settings, counts, timings
-  // Set instead of color_payload (which is then empty) by builds that keep the payload out of
-  // one buffer: a spilled build's temporary files, or a raw payload that is the color stream
-  // itself. Writers stream it from there; parse_vdag never sets it.
+  // Set instead of color_payload (which is then empty) where the payload is not one owned
+  // buffer: a spilled build's temporary files, a raw payload that is the color stream itself,
+  // or (open_vdag) the payload borrowed from the file's mapping, which the source keeps alive
+  // (ByteSource::contiguous() gives its bytes). Writers stream it from there; parse_vdag never
+  // sets it.
   std::shared_ptr<const ByteSource> payload_source;
 
   // Bytes of the payload, wherever it is.
@@ -68,8 +71,35 @@ Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string
 // A payload_source is read twice (checksum, then the write), in bounded pieces, never whole.
 Result<void> write_vdag(const std::filesystem::path& path, const VdagContents& contents);
 
-// Reads and parses a file: read_file_bytes then parse_vdag. kIo when it cannot be read.
+// Reads and parses a file: read_file_bytes then parse_vdag (every checksum checked, the payload
+// copied into color_payload). kIo when it cannot be read.
 Result<VdagContents> read_vdag(const std::filesystem::path& path);
+
+struct VdagOpenSettings {
+  // Check the COLR section's checksum at open (reads every payload byte). Off, it is checked
+  // only by verify_vdag_colors (voxdag --verify); the codec's open still checks the payload's
+  // structure, so an unverified corrupt payload gives wrong colors, never an out-of-bounds read.
+  bool verify_colors = false;
+  // Map the file (FileBytes); false, or a file that cannot be mapped (a pipe), reads it.
+  bool map = true;
+};
+
+// Opens a file for reading in place: maps it (FileBytes::open), runs every check of parse_vdag
+// except the COLR checksum unless settings.verify_colors (header, table, padding, the checksums
+// of META, DAGH, NODE, BRCK and BIGC, section contents, Dag::from_parts, the color count), copies
+// the DAG and the metadata out, and leaves the payload in the mapping: payload_source borrows it
+// (contiguous() is its bytes) and keeps the mapping alive. Cost: O(DAG + metadata) reads and
+// memory; the payload's pages are read only when decoded. Errors as parse_vdag, naming the path;
+// kIo when the file cannot be opened. The mapping's guarantees: FileBytes (a file truncated in
+// place by another program while open can raise SIGBUS on a later color access).
+Result<VdagContents> open_vdag(const std::filesystem::path& path,
+                               const VdagOpenSettings& settings = {});
+
+// The COLR checksum of contents from open_vdag without verify_colors, checked now: kChecksum
+// naming the file and the section's offset on a mismatch. Success without work for any other
+// contents (their payload was checked when read, or built). Cost O(payload), no allocation.
+// Thread-safe.
+Result<void> verify_vdag_colors(const VdagContents& contents);
 
 // ---- Lower level: the container, for tools (voxdag info), tests and fuzzers --------------------
 

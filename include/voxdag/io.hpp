@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -19,6 +21,42 @@ namespace voxdag {
 // larger than `max_bytes`.
 Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
                                                   std::uint64_t max_bytes = 1ull << 40);
+
+// A whole file's bytes, read-only: mapped (mmap, MAP_PRIVATE, PROT_READ) when the file is a
+// regular file that can be mapped, else read into memory (pipes, FIFOs, /proc files, empty
+// files, or when mmap fails). Owners of spans into bytes() keep the FileBytes alive (share it).
+// Mapped, pages are read only when touched, and a reader pays memory only for those.
+// Guarantee and its limit: the mapping shows the file as it was opened as long as nobody
+// modifies the file in place; voxdag's writers never do (they rename a new file over the old
+// one, which leaves the mapped inode intact). A file truncated in place by another program
+// while mapped makes a later access past the new end raise SIGBUS; that is the one case where
+// a mapped reader can crash, and `read` (mapped = false) avoids it. Thread-safe (const).
+class FileBytes {
+ public:
+  // Opens `path`. map = false forces the read fallback. kIo naming the file when it cannot be
+  // opened or read; kTooLarge when it is larger than max_bytes. Cost: mapped O(1) (no page
+  // read), else one read of the file.
+  static Result<std::shared_ptr<const FileBytes>> open(const std::filesystem::path& path,
+                                                       bool map = true,
+                                                       std::uint64_t max_bytes = 1ull << 40);
+  ~FileBytes();
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+
+  std::span<const std::uint8_t> bytes() const { return {data_, size_}; }
+  bool mapped() const { return map_ != nullptr; }
+  // Hints that bytes [offset, offset + size) will not be needed soon: mapped, their whole pages
+  // leave this process's resident memory (they are read again from the file if touched); read,
+  // a no-op. No effect on the bytes' values.
+  void release(std::uint64_t offset, std::uint64_t size) const;
+
+ private:
+  FileBytes() = default;
+  void* map_ = nullptr;  // the mapping, or null
+  std::vector<std::uint8_t> read_;
+  const std::uint8_t* data_ = nullptr;
+  std::size_t size_ = 0;
+};
 
 // The extension of `path` in lower case, with its dot (".gltf"); "" when there is none.
 std::string lower_extension(const std::filesystem::path& path);
@@ -46,6 +84,9 @@ class ByteSource {
   // Calls `sink` with consecutive pieces covering all size() bytes; stops at the first error
   // (the sink's, or kIo reading a temporary file).
   virtual Result<void> read(const ByteSink& sink) const = 0;
+  // All size() bytes as one span when the source holds them in one piece in memory (valid as
+  // long as the source lives), else nullopt (the default).
+  virtual std::optional<std::span<const std::uint8_t>> contiguous() const { return std::nullopt; }
 };
 
 }  // namespace voxdag

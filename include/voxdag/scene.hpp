@@ -1,8 +1,8 @@
 // voxdag/scene.hpp — the whole pipeline: input file -> voxels -> DAG + encoded colors -> .vdag,
 // and an opened scene answering color queries.
 //
-// This is the layer the CLI calls. A Scene owns a Dag and a ColorDecoder; its queries are const
-// and thread-safe.
+// This is the layer the CLI calls. A Scene owns a Dag, the color payload's bytes (a buffer or the
+// file's mapping) and a ColorDecoder that borrows them; its queries are const and thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -26,27 +26,31 @@ struct BuildSettings {
   std::uint32_t resolution =
       0;  // 0: the input's native size (voxel files) or 1024 (meshes, floats)
   IndexVariant index = IndexVariant::kCounts;
-  bool mips = false;          // colors at all levels
-  std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
-  unsigned threads = 0;       // bound for every stage (voxelize, DAG, encode); 0: all cores
+  bool mips = false;             // colors at all levels
+  std::string codec = "raw";     // codec spec: "raw", "bc1", "vbr:threshold=0.03"
+  unsigned threads = 0;          // bound for every stage (voxelize, DAG, encode); 0: all cores
   std::uint32_t chunk_size = 0;  // meshes: sub-volume edge in cells (voxelize.hpp); 0: 64
-  // Meshes: memory budget in bytes (0: none). When the process's resident memory reaches it
-  // during voxelization, the color stream moves to a temporary file in spill_dir, and the
-  // encoded payload is kept in temporary files too; the .vdag's DAG and colors are the same
-  // bytes as without a budget. The mesh, the voxelizer and the DAG's nodes stay in memory, so a
-  // budget below what they need is not met (the build still completes). The image codec cannot
-  // spill: kInvalidArgument when it would have to. docs/voxelize.md, "Memory budget".
+  // Memory budget in bytes (0: none), for meshes and voxel files alike (one build path). When
+  // the process's resident memory reaches it while the DAG and the color stream are built, the
+  // color stream moves to a temporary file in spill_dir, and the encoded payload is kept in
+  // temporary files too; the .vdag's DAG and colors are the same bytes as without a budget. The
+  // input (mesh and voxelizer, or a voxel file's voxel set) and the DAG's nodes stay in memory,
+  // so a budget below what they need is not met (the build still completes). A codec that
+  // cannot stream (capabilities().streams false: image) fails with kInvalidArgument when it
+  // would have to spill. docs/voxelize.md, "Memory budget".
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
-  ImportSettings import;      // resolution is copied from `resolution`
-  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+  ImportSettings import;            // resolution is copied from `resolution`
+  ProgressFn progress;              // stages "import", "voxelize", "dag", "colors"
 };
 
-// Builds .vdag contents from a normalized voxel set. `source` names the input in the metadata.
-// Metadata JSON holds source, resolution, settings, counts, per-stage seconds, peak RSS and
-// "color_quality" (the encoded colors decoded and compared with the exact ones: RGB-PSNR,
-// Y-PSNR, max errors, bits per color; one extra decode of the payload).
-// Errors: those of Dag::build and the codec.
+// Builds .vdag contents from a normalized voxel set, through the same streaming builder and
+// streaming encoder as meshes (chunks of 64^3 cells; settings.memory_budget applies). `source`
+// names the input in the metadata. Metadata JSON holds source, resolution, settings, counts,
+// per-stage seconds, peak RSS, "memory" and "color_quality" (the encoded colors decoded block by
+// block and compared with the exact ones: RGB-PSNR, Y-PSNR, max errors, bits per color). The
+// payload is color_payload, or payload_source when it stayed in temporary files or is the color
+// stream itself (raw). Errors: those of DagBuilder and the codec, kIo from temporary files.
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds = 0);
 
@@ -82,11 +86,19 @@ std::string scene_info_json(const VdagContents& contents);
 
 class Scene {
  public:
-  // Opens contents: decodes/opens the color payload with its codec (a payload_source is first
-  // read into color_payload). Errors from the codec's open, kIo from the payload source.
+  // Opens contents: the codec opens the color payload in place, borrowing color_payload or a
+  // contiguous payload_source (a file mapping), which the Scene keeps; any other payload_source
+  // (temporary files) is first read into color_payload. Errors from the codec's open, kIo from
+  // the payload source.
   static Result<Scene> from_contents(VdagContents contents);
-  // read_vdag then from_contents.
-  static Result<Scene> open(const std::filesystem::path& path);
+  // open_vdag (the file mapped, the DAG checked and copied, the payload borrowed, its checksum
+  // checked only with settings.verify_colors) then from_contents. Errors name the file.
+  static Result<Scene> open(const std::filesystem::path& path,
+                            const VdagOpenSettings& settings = {});
+
+  // Checks the color payload against its checksum now (verify_vdag_colors): kChecksum when a
+  // file opened without verify_colors holds a corrupt payload. Cost O(payload).
+  Result<void> verify_colors() const;
 
   const Dag& dag() const { return contents_.dag; }
   const ColorDecoder& colors() const { return *decoder_; }
@@ -116,7 +128,7 @@ class Scene {
   std::string info_json() const;
 
  private:
-  VdagContents contents_;
+  VdagContents contents_;  // owns the payload's bytes (or the mapping) the decoder borrows
   std::unique_ptr<ColorDecoder> decoder_;
 };
 

@@ -3,14 +3,16 @@
 
 #include <fmt/format.h>
 
+#include "bc1/bc1_codec.hpp"
+#include "image/image_codec.hpp"
+#include "vbr/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
-#include "image_codec.hpp"
-#include "vbr_codec.hpp"
 
 namespace voxdag {
 namespace {
 
-// Every codec, in the order `voxdag --help` lists them. Add new codecs here.
+// Every codec, in the order `voxdag --help` lists them. A new codec is one line here (its folder
+// under src/color/ and its line in src/color/sources.cmake aside).
 const std::array<const ColorCodec*, 4>& registry() {
   static const std::array<const ColorCodec*, 4> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
                                                        &image_codec()};

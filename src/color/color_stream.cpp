@@ -71,7 +71,9 @@ Result<std::vector<Rgb8>> ColorStream::to_vector() const {
 ColorStreamBuilder::ColorStreamBuilder(std::uint32_t levels, bool mips, std::uint64_t block_colors)
     : levels_(levels),
       mips_(mips),
-      block_(std::max<std::uint64_t>(1, (block_colors + 16383) / 16384) * 16384) {}
+      block_(std::max<std::uint64_t>(1, (block_colors + ColorStream::kMinBlockColors - 1) /
+                                            ColorStream::kMinBlockColors) *
+             ColorStream::kMinBlockColors) {}
 
 void ColorStreamBuilder::push(Rgb8 c) {
   if (blocks_.empty() || blocks_.back().size() == block_) {

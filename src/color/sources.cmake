@@ -2,12 +2,15 @@ target_sources(voxdag PRIVATE
   src/color/codec_registry.cpp
   src/color/color_stream.cpp
   src/color/stream_encode.cpp
-  src/color/raw_codec.cpp
-  src/color/vbr_codec.cpp
-  src/color/bc1_codec.cpp
-  src/color/image_codec.cpp
-  src/color/image_codec_formats.cpp
-  src/color/metrics.cpp)
+  src/color/color_quality.cpp
+  src/color/metrics.cpp
+  # one folder per codec
+  src/color/raw/raw_codec.cpp
+  src/color/vbr/vbr_codec.cpp
+  src/color/vbr/vbr_stream.cpp
+  src/color/bc1/bc1_codec.cpp
+  src/color/image/image_codec.cpp
+  src/color/image/image_codec_formats.cpp)
 # The image codec's format libraries (Debian: libwebp-dev libavif-dev libjxl-dev libturbojpeg0-dev).
 pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET libwebp libavif libjxl libjxl_threads
                   libturbojpeg)

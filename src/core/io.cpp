@@ -1,8 +1,11 @@
 #include "voxdag/io.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cerrno>
@@ -22,11 +25,12 @@ std::atomic<unsigned> g_tmp_counter{0};
 
 }  // namespace
 
-Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
-                                                  std::uint64_t max_bytes) {
-  const std::string name = path.string();
-  const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return fail(ErrorCode::kIo, "cannot open: " + errno_text(), name);
+namespace {
+
+// Reads an open file from its current position to its end and closes it. Errors as
+// read_file_bytes.
+Result<std::vector<std::uint8_t>> read_fd(int fd, const std::string& name,
+                                          std::uint64_t max_bytes) {
   std::vector<std::uint8_t> out;
   const off_t end = ::lseek(fd, 0, SEEK_END);
   if (end > 0 && static_cast<std::uint64_t>(end) > max_bytes) {
@@ -57,6 +61,65 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
   }
   ::close(fd);
   return out;
+}
+
+}  // namespace
+
+Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& path,
+                                                  std::uint64_t max_bytes) {
+  const std::string name = path.string();
+  const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return fail(ErrorCode::kIo, "cannot open: " + errno_text(), name);
+  return read_fd(fd, name, max_bytes);
+}
+
+Result<std::shared_ptr<const FileBytes>> FileBytes::open(const std::filesystem::path& path,
+                                                         bool map, std::uint64_t max_bytes) {
+  const std::string name = path.string();
+  std::shared_ptr<FileBytes> out(new FileBytes());
+  const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return fail(ErrorCode::kIo, "cannot open: " + errno_text(), name);
+  struct stat st {};
+  if (map && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    const auto size = static_cast<std::uint64_t>(st.st_size);
+    if (size > max_bytes) {
+      ::close(fd);
+      return fail(ErrorCode::kTooLarge,
+                  fmt::format("file is {} bytes, more than the limit of {}", size, max_bytes),
+                  name);
+    }
+    void* m = ::mmap(nullptr, static_cast<std::size_t>(size), PROT_READ, MAP_PRIVATE, fd, 0);
+    if (m != MAP_FAILED) {
+      ::close(fd);  // the mapping keeps the file
+      out->map_ = m;
+      out->data_ = static_cast<const std::uint8_t*>(m);
+      out->size_ = static_cast<std::size_t>(size);
+      return std::shared_ptr<const FileBytes>(std::move(out));
+    }
+  }
+  // Not mappable (a pipe, a FIFO, an empty file, a failed mmap): read this descriptor, so that
+  // a FIFO's writer is not waited for twice.
+  auto bytes = read_fd(fd, name, max_bytes);
+  if (!bytes) return tl::unexpected(bytes.error());
+  out->read_ = std::move(*bytes);
+  out->data_ = out->read_.data();
+  out->size_ = out->read_.size();
+  return std::shared_ptr<const FileBytes>(std::move(out));
+}
+
+FileBytes::~FileBytes() {
+  if (map_) ::munmap(map_, size_);
+}
+
+void FileBytes::release(std::uint64_t offset, std::uint64_t size) const {
+  if (!map_ || offset >= size_) return;
+  const auto page = static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
+  const std::uint64_t end = std::min<std::uint64_t>(size_, offset + size);
+  const std::uint64_t first = (offset + page - 1) / page * page;  // whole pages inside only
+  const std::uint64_t last = end == size_ ? end : end / page * page;
+  if (last <= first) return;
+  ::madvise(static_cast<std::uint8_t*>(map_) + first, static_cast<std::size_t>(last - first),
+            MADV_DONTNEED);
 }
 
 namespace {

@@ -72,7 +72,11 @@ std::uint64_t vdag_checksum(std::span<const std::uint8_t> bytes) {
   return XXH3_64bits(bytes.data(), bytes.size());
 }
 
-Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::string_view name_sv) {
+namespace {
+
+// read_vdag_layout; the COLR section's checksum is checked only when `check_colors`.
+Result<VdagLayout> read_layout(std::span<const std::uint8_t> bytes, std::string_view name_sv,
+                               bool check_colors) {
   const std::string name(name_sv);
   const std::uint64_t n = bytes.size();
   const std::uint8_t* base = bytes.data();
@@ -210,6 +214,7 @@ Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::st
   if (auto z = check_zero(prev_end, n); !z) return tl::unexpected(z.error());
 
   for (const VdagSection& s : layout.sections) {
+    if (!check_colors && s.tag_view() == kTagColors) continue;
     const std::uint64_t sum = vdag_checksum(bytes.subspan(s.offset, s.size));
     if (sum != s.checksum)
       return fail(ErrorCode::kChecksum,
@@ -218,6 +223,12 @@ Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::st
                   name, at(s.offset));
   }
   return layout;
+}
+
+}  // namespace
+
+Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::string_view name) {
+  return read_layout(bytes, name, true);
 }
 
 Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes) {
@@ -245,9 +256,20 @@ Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes) {
   return {};
 }
 
-Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string_view name_sv) {
+namespace {
+
+// A parsed file whose payload is still in the input bytes.
+struct Parsed {
+  VdagContents contents;  // without the payload
+  std::span<const std::uint8_t> payload;
+  VdagSection colors;  // the COLR section's table entry
+};
+
+// parse_vdag without copying the payload; COLR's checksum checked only when `check_colors`.
+Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_sv,
+                     bool check_colors) {
   const std::string name(name_sv);
-  auto layout_or = read_vdag_layout(bytes, name);
+  auto layout_or = read_layout(bytes, name, check_colors);
   if (!layout_or) return tl::unexpected(layout_or.error());
   const VdagLayout& layout = *layout_or;
   const std::uint8_t* base = bytes.data();
@@ -482,20 +504,87 @@ Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string
                             ch.color_count, dag->slot_count()),
                 name, at(colr.offset, offsetof(ColorHeader, color_count)));
 
-  VdagContents out;
-  out.dag = std::move(*dag);
-  out.codec = codec;
-  out.color_count = ch.color_count;
-  const std::uint8_t* pp = base + colr.offset + payload_off;
-  out.color_payload.assign(pp, pp + ch.payload_size);
-  out.metadata_json.assign(meta_text);
+  Parsed out;
+  out.contents.dag = std::move(*dag);
+  out.contents.codec = codec;
+  out.contents.color_count = ch.color_count;
+  out.contents.metadata_json.assign(meta_text);
+  out.payload = bytes.subspan(colr.offset + payload_off, ch.payload_size);
+  out.colors = colr;
   return out;
+}
+
+// The color payload of an opened file, borrowed from the file's bytes (a mapping or a read).
+class FilePayload final : public ByteSource {
+ public:
+  FilePayload(std::shared_ptr<const FileBytes> file, std::span<const std::uint8_t> payload,
+              VdagSection colors, std::string name, bool verified)
+      : file_(std::move(file)),
+        payload_(payload),
+        colors_(colors),
+        name_(std::move(name)),
+        verified_(verified) {}
+  std::uint64_t size() const override { return payload_.size(); }
+  Result<void> read(const ByteSink& sink) const override {
+    constexpr std::size_t kPiece = 4 << 20;
+    for (std::size_t at = 0; at < payload_.size(); at += kPiece) {
+      auto r = sink(payload_.subspan(at, std::min(kPiece, payload_.size() - at)));
+      if (!r) return r;
+    }
+    return {};
+  }
+  std::optional<std::span<const std::uint8_t>> contiguous() const override { return payload_; }
+  Result<void> verify() const {
+    if (verified_) return {};
+    const std::uint64_t sum = vdag_checksum(file_->bytes().subspan(colors_.offset, colors_.size));
+    if (sum != colors_.checksum)
+      return fail(ErrorCode::kChecksum,
+                  fmt::format("section 'COLR' checksum mismatch: stored {:016x}, computed {:016x}",
+                              colors_.checksum, sum),
+                  name_, at(colors_.offset));
+    return {};
+  }
+
+ private:
+  std::shared_ptr<const FileBytes> file_;
+  std::span<const std::uint8_t> payload_;
+  VdagSection colors_;
+  std::string name_;
+  bool verified_;
+};
+
+}  // namespace
+
+Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string_view name) {
+  auto p = parse(bytes, name, true);
+  if (!p) return tl::unexpected(p.error());
+  p->contents.color_payload.assign(p->payload.begin(), p->payload.end());
+  return std::move(p->contents);
 }
 
 Result<VdagContents> read_vdag(const std::filesystem::path& path) {
   auto bytes = read_file_bytes(path);
   if (!bytes) return tl::unexpected(bytes.error());
   return parse_vdag(*bytes, path.string());
+}
+
+Result<VdagContents> open_vdag(const std::filesystem::path& path,
+                               const VdagOpenSettings& settings) {
+  auto file = FileBytes::open(path, settings.map);
+  if (!file) return tl::unexpected(file.error());
+  const std::span<const std::uint8_t> bytes = (*file)->bytes();
+  auto p = parse(bytes, path.string(), settings.verify_colors);
+  if (!p) return tl::unexpected(p.error());
+  // The DAG and META were copied out: their pages need not stay resident.
+  (*file)->release(0, p->colors.offset);
+  p->contents.payload_source = std::make_shared<const FilePayload>(
+      *file, p->payload, p->colors, path.string(), settings.verify_colors);
+  return std::move(p->contents);
+}
+
+Result<void> verify_vdag_colors(const VdagContents& contents) {
+  const auto* file = dynamic_cast<const FilePayload*>(contents.payload_source.get());
+  return file ? file->verify() : Result<void>{};
 }
 
 }  // namespace voxdag

@@ -1,5 +1,5 @@
-// build_contents / build_from_file: the build pipeline with per-stage timings in the metadata;
-// meshes are streamed (scene/mesh_build.hpp).
+// build_contents / build_from_file: the build pipeline with per-stage timings in the metadata.
+// Voxel sets and meshes take the same streaming path (scene/stream_build.hpp).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -9,8 +9,8 @@
 #include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
-#include "scene/color_quality.hpp"
 #include "scene/mesh_build.hpp"
+#include "scene/stream_build.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
@@ -32,101 +32,6 @@ std::uint64_t peak_rss_bytes() {
   return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
 }
 
-namespace {
-
-// The settings and counts every build records.
-void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& settings,
-                    std::uint64_t color_count) {
-  meta["generator"] = "voxdag 0.1.0";
-  meta["resolution"] = dag.resolution();
-  meta["settings"] = {{"index", index_variant_name(settings.index)},
-                      {"mips", settings.mips},
-                      {"codec", settings.codec},
-                      {"requested_resolution", settings.resolution}};
-  meta["voxel_count"] = dag.voxel_count();
-  meta["node_count"] = dag.node_count();
-  meta["color_count"] = color_count;
-}
-
-// The part of a build after the DAG and the color stream exist: encoding, quality, metadata.
-// `meta` comes with the stage-specific entries (source, "seconds" so far, ...).
-Result<VdagContents> finish_contents(Dag dag, const std::vector<Rgb8>& stream,
-                                     const BuildSettings& settings, nlohmann::json meta) {
-  auto t0 = Clock::now();
-  if (!report(settings.progress, "colors", 1, 2))
-    return fail(ErrorCode::kInterrupted, "interrupted");
-  auto payload = encode_colors(stream, settings.codec);
-  if (!payload) return tl::unexpected(payload.error());
-  meta["seconds"]["color_encode"] = seconds_since(t0);
-  report(settings.progress, "colors", 2, 2);
-
-  VdagContents c;
-  c.codec = parse_codec_spec(settings.codec).name;
-  c.color_count = stream.size();
-  c.color_payload = std::move(*payload);
-  describe_build(meta, dag, settings, c.color_count);
-  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact");
-  if (!quality) return tl::unexpected(quality.error());
-  meta["color_quality"] = std::move(*quality);
-  meta["peak_rss_bytes"] = peak_rss_bytes();
-  c.metadata_json = meta.dump();
-  c.dag = std::move(dag);
-  return c;
-}
-
-// finish_contents for a streamed mesh build: the stream (in memory blocks or spilled) is encoded
-// block by block (encode_color_stream), its error measured on the way, and the payload left
-// where it is: the stream itself for raw, temporary files when the build spilled, else one
-// buffer.
-Result<VdagContents> finish_streamed_contents(Dag dag, std::shared_ptr<const ColorStream> stream,
-                                              const BuildSettings& settings, nlohmann::json meta,
-                                              std::uint64_t spilled_after_colors) {
-  auto t0 = Clock::now();
-  const std::uint64_t count = stream->size();
-  if (!report(settings.progress, "colors", 0, count))
-    return fail(ErrorCode::kInterrupted, "interrupted");
-  StreamEncodeSettings es;
-  es.spec = settings.codec;
-  es.spill_dir = settings.spill_dir;
-  // The payload goes to temporary files with the stream, or when holding it (at most about a
-  // byte per color for vbr and bc1) would pass the budget.
-  es.spill = stream->spilled() || (settings.memory_budget &&
-                                   detail::current_rss_bytes() + count > settings.memory_budget);
-  ColorQualityAccumulator quality;
-  std::uint64_t done = 0;
-  es.compare = [&](std::span<const Rgb8> exact, std::span<const Rgb8> decoded) -> Result<void> {
-    if (auto r = quality.add(exact, decoded); !r) return r;
-    done += exact.size();
-    if (!report(settings.progress, "colors", done, count))
-      return fail(ErrorCode::kInterrupted, "interrupted");
-    return {};
-  };
-  auto payload = encode_color_stream(stream, es);
-  if (!payload) return tl::unexpected(payload.error());
-  meta["seconds"]["color_encode"] = seconds_since(t0);
-
-  VdagContents c;
-  c.codec = parse_codec_spec(settings.codec).name;
-  c.color_count = count;
-  describe_build(meta, dag, settings, count);
-  meta["color_quality"] = quality.json("exact", payload->size());
-  meta["memory"] = {{"budget_bytes", settings.memory_budget},
-                    {"spilled_bytes",
-                     payload->spilled_bytes() + (c.codec == "raw" ? 0 : stream->spilled_bytes())},
-                    {"spilled_after_colors", spilled_after_colors}};
-  meta["peak_rss_bytes"] = peak_rss_bytes();
-  c.metadata_json = meta.dump();
-  if (auto buffer = payload->take_buffer()) {
-    c.color_payload = std::move(*buffer);
-  } else {
-    c.payload_source = std::make_shared<const EncodedPayload>(std::move(*payload));
-  }
-  c.dag = std::move(dag);
-  return c;
-}
-
-}  // namespace
-
 Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
                                     const std::string& source, double import_seconds) {
   // settings.threads bounds every stage (DAG build, color encoding), not only the DAG.
@@ -134,25 +39,14 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
   if (settings.threads > 0) {
     threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
   }
-  DagBuildSettings ds;
-  ds.index = settings.index;
-  ds.mips = settings.mips;
-  ds.threads = settings.threads;
-  ds.progress = settings.progress;
-  auto t0 = Clock::now();
-  auto dag = Dag::build(voxels, ds);
-  if (!dag) return tl::unexpected(dag.error());
-  const double dag_s = seconds_since(t0);
-
-  t0 = Clock::now();
-  if (!report(settings.progress, "colors", 0, 2))
-    return fail(ErrorCode::kInterrupted, "interrupted");
-  const std::vector<Rgb8> stream = build_color_stream(voxels, settings.mips);
+  // The same path as meshes (scene/stream_build.hpp): the set goes in chunk by chunk, so that a
+  // memory budget spills the color stream and payload of voxel files too.
+  auto built = detail::stream_voxels(voxels, settings);
+  if (!built) return tl::unexpected(built.error());
   nlohmann::json meta;
   meta["source"] = source;
-  meta["seconds"] = {
-      {"import", import_seconds}, {"dag", dag_s}, {"color_stream", seconds_since(t0)}};
-  return finish_contents(std::move(*dag), stream, settings, std::move(meta));
+  meta["seconds"] = {{"import", import_seconds}, {"dag", built->dag_seconds}};
+  return detail::finish_contents(std::move(*built), settings, std::move(meta));
 }
 
 Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSettings& settings) {
@@ -198,8 +92,7 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
                        {"dag_finish", m->dag_finish_seconds}};
     meta["peak_rss_bytes_after"] = {{"load", m->peak_rss_after_load},
                                     {"voxelize", m->peak_rss_after_voxelize}};
-    return finish_streamed_contents(std::move(*m->dag), std::move(m->stream), settings,
-                                    std::move(meta), m->spilled_after_colors);
+    return detail::finish_contents(std::move(*m->built), settings, std::move(meta));
   }
   const auto t0 = Clock::now();
   auto voxels = load_voxels(input, settings);

@@ -1,7 +1,7 @@
 // Streaming build of a mesh file (private to the scene module): the voxelizer's chunks go
-// straight into a DagBuilder and a ColorStreamBuilder, so the voxel list of the whole scene is
-// never held in memory, only the unique DAG nodes and the color stream (spilled to a temporary
-// file under a memory budget).
+// straight into the build's SceneStreamBuilder (stream_build.hpp), so the voxel list of the whole
+// scene is never held in memory, only the unique DAG nodes and the color stream (spilled to a
+// temporary file under a memory budget).
 #pragma once
 
 #include <filesystem>
@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "scene/stream_build.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
@@ -16,14 +17,12 @@
 namespace voxdag::detail {
 
 struct StreamedMesh {
-  std::optional<Dag> dag;
-  std::shared_ptr<const ColorStream> stream;  // leaf or mip colors, as build_color_stream gives
+  std::optional<SceneStreamBuilder::Built> built;  // the DAG and the color stream
   VoxelizeStats stats;
   std::uint32_t chunk_size = 0;
   double load_seconds = 0;        // reading and decoding the model and its textures
   double dag_finish_seconds = 0;  // the levels above the chunks and the layout
   std::uint64_t peak_rss_after_load = 0, peak_rss_after_voxelize = 0;  // bytes (peak so far)
-  std::uint64_t spilled_after_colors = 0;  // colors in the stream when it was spilled (or 0)
 };
 
 // Loads the mesh and streams it through voxelize_stream at settings.resolution (1024 when 0)
@@ -32,11 +31,8 @@ struct StreamedMesh {
 // resident memory reaches the budget (checked at the first chunk and whenever the stream has
 // grown by a block). Errors: load_mesh's, voxelize_stream's (named with the file), kTooLarge when
 // the in-memory color stream would exceed settings.import.max_memory (when set), kIo from the
-// temporary file, kInvalidArgument when the image codec would need a spilled stream.
+// temporary file, kInvalidArgument when a codec that cannot stream would need a spilled stream.
 Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const BuildSettings& settings,
                                  std::uint32_t chunk_size);
-
-// Resident memory of this process now, in bytes (/proc/self/statm), 0 when unknown.
-std::uint64_t current_rss_bytes();
 
 }  // namespace voxdag::detail

@@ -6,124 +6,39 @@
 
 #include <nlohmann/json.hpp>
 
-#include "scene/color_quality.hpp"
+#include "color/color_quality.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag {
 
-Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
-                                          std::span<const Rgb8> decoded) {
-  if (reference.empty()) return {};
-  if (reference.data() == decoded.data() && reference.size() == decoded.size()) {
-    count_ += reference.size();  // the same colors (a raw payload): no error, nothing to add
-    return {};
-  }
-  auto e = compare_colors(reference, decoded);
-  if (!e) return tl::unexpected(e.error());
-  const auto n = static_cast<double>(reference.size());
-  sq_ += e->mse * n;
-  // compare_colors reports luma as a PSNR; its mean squared error comes back from it.
-  if (std::isfinite(e->y_psnr)) y_sq_ += 255.0 * 255.0 / std::pow(10.0, e->y_psnr / 10) * n;
-  total_.max_abs_error = std::max(total_.max_abs_error, e->max_abs_error);
-  total_.max_euclidean_error = std::max(total_.max_euclidean_error, e->max_euclidean_error);
-  count_ += reference.size();
-  return {};
-}
-
-nlohmann::json ColorQualityAccumulator::json(std::string_view reference_kind,
-                                             std::uint64_t payload_bytes) const {
-  nlohmann::json j{{"reference", reference_kind}};
-  if (count_ == 0) return j;
-  ColorErrorStats total = total_;
-  const auto count = static_cast<double>(count_);
-  total.mse = sq_ / count;
-  total.rgb_psnr = psnr_from_mse(total.mse);
-  total.y_psnr = psnr_from_mse(y_sq_ / count);
-  const ColorErrorStats* e = &total;
-  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  j["rgb_psnr"] = finite(e->rgb_psnr);
-  j["y_psnr"] = finite(e->y_psnr);
-  j["mse"] = e->mse;
-  j["max_abs_error"] = e->max_abs_error;
-  j["max_euclidean_error"] = e->max_euclidean_error;
-  j["bits_per_color"] = bits_per_color(payload_bytes, count_);
-  return j;
-}
-
-Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::string_view codec,
-                                          const std::vector<std::uint8_t>& payload,
-                                          std::string_view reference_kind) {
-  if (reference.empty()) return nlohmann::json{{"reference", reference_kind}};
-  // Block by block, so that a multi-GiB stream is never decoded whole: the raw codec's payload
-  // is read in place (it is the colors), any other codec's through its decoder.
-  std::unique_ptr<ColorDecoder> decoder;
-  const bool raw = codec == raw_codec().name();
-  if (raw) {
-    if (payload.size() != reference.size() * sizeof(Rgb8)) {
-      return fail(ErrorCode::kCorrupt, "raw payload size does not match the color count");
-    }
-  } else {
-    auto c = find_codec(codec);
-    if (!c) return tl::unexpected(c.error());
-    auto dec = (*c)->open(payload, reference.size());
-    if (!dec) return tl::unexpected(dec.error());
-    decoder = std::move(*dec);
-  }
-  constexpr std::size_t kBlock = ColorStream::kBlockColors;
-  std::vector<Rgb8> decoded(std::min<std::size_t>(kBlock, reference.size()));
-  ColorQualityAccumulator acc;
-  for (std::size_t first = 0; first < reference.size(); first += kBlock) {
-    const std::size_t n = std::min(kBlock, reference.size() - first);
-    const std::span<Rgb8> block(decoded.data(), n);
-    if (raw) {
-      std::memcpy(block.data(), payload.data() + first * sizeof(Rgb8), n * sizeof(Rgb8));
-    } else {
-      decoder->decode(first, block);
-    }
-    if (auto r = acc.add(reference.subspan(first, n), block); !r) return tl::unexpected(r.error());
-  }
-  return acc.json(reference_kind, payload.size());
-}
-
-std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,
-                                                  std::string* reference_kind) {
-  if (!meta.is_object() || !meta.contains("color_quality")) return std::nullopt;
-  const auto& q = meta["color_quality"];
-  if (!q.is_object() || !q.contains("mse") || !q["mse"].is_number()) return std::nullopt;
-  auto num = [&](const char* key, double inf) {
-    return q.contains(key) && q[key].is_number() ? q[key].get<double>() : inf;
-  };
-  ColorErrorStats e;
-  e.mse = num("mse", 0);
-  e.rgb_psnr = num("rgb_psnr", INFINITY);
-  e.y_psnr = num("y_psnr", INFINITY);
-  e.max_abs_error = static_cast<int>(num("max_abs_error", 0));
-  e.max_euclidean_error = num("max_euclidean_error", 0);
-  if (reference_kind) {
-    *reference_kind = q.contains("reference") && q["reference"].is_string()
-                          ? q["reference"].get<std::string>()
-                          : "";
-  }
-  return e;
-}
-
 Result<Scene> Scene::from_contents(VdagContents contents) {
-  if (auto r = contents.load_payload(); !r) return tl::unexpected(r.error());
+  if (contents.payload_source && !contents.payload_source->contiguous()) {
+    if (auto r = contents.load_payload(); !r) return tl::unexpected(r.error());
+  }
   auto codec = find_codec(contents.codec);
   if (!codec) return tl::unexpected(codec.error());
   if (contents.color_count != contents.dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, "color count differs from the DAG's slot count");
   }
-  auto decoder = (*codec)->open(contents.color_payload, contents.color_count);
-  if (!decoder) return tl::unexpected(decoder.error());
+  // The bytes stay where they are (the vector's buffer or the source's) when the contents move
+  // into the Scene, so the decoder may borrow them before.
   Scene s;
   s.contents_ = std::move(contents);
+  const std::span<const std::uint8_t> payload =
+      s.contents_.payload_source ? *s.contents_.payload_source->contiguous()
+                                 : std::span<const std::uint8_t>(s.contents_.color_payload);
+  auto decoder = (*codec)->open(payload, s.contents_.color_count);
+  if (!decoder) return tl::unexpected(decoder.error());
   s.decoder_ = std::move(*decoder);
   return s;
 }
 
-Result<Scene> Scene::open(const std::filesystem::path& path) {
-  auto contents = read_vdag(path);
+Result<void> Scene::verify_colors() const {
+  return verify_vdag_colors(contents_);
+}
+
+Result<Scene> Scene::open(const std::filesystem::path& path, const VdagOpenSettings& settings) {
+  auto contents = open_vdag(path, settings);
   if (!contents) return tl::unexpected(contents.error());
   auto scene = from_contents(std::move(*contents));
   if (!scene) return tl::unexpected(with_file(scene.error(), path.string()));
@@ -178,10 +93,15 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   // against the colors this file held.
   std::string previous_kind;
   const auto previous = read_color_quality(meta, &previous_kind);
-  const bool exact =
-      contents_.codec == "raw" || (previous && previous_kind == "exact" && previous->mse == 0);
-  auto quality =
-      color_quality_json(colors, c.codec, c.color_payload, exact ? "exact" : "recoded-from");
+  auto from = find_codec(contents_.codec);
+  const bool exact = (from && (*from)->capabilities().lossless) ||
+                     (previous && previous_kind == "exact" && previous->mse == 0);
+  auto to = find_codec(c.codec);
+  if (!to) return tl::unexpected(to.error());
+  auto decoder = (*to)->open(c.color_payload, c.color_count);
+  if (!decoder) return tl::unexpected(decoder.error());
+  auto quality = color_quality_json(colors, **decoder, c.color_payload.size(),
+                                    exact ? "exact" : "recoded-from");
   if (!quality) return tl::unexpected(quality.error());
   meta["color_quality"] = std::move(*quality);
   c.metadata_json = meta.dump();

@@ -3,4 +3,5 @@ target_sources(voxdag PRIVATE
   src/scene/demo.cpp
   src/scene/export.cpp
   src/scene/mesh_build.cpp
-  src/scene/scene.cpp)
+  src/scene/scene.cpp
+  src/scene/stream_build.cpp)

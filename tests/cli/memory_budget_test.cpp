@@ -78,6 +78,28 @@ TEST(MemoryBudget, SpilledMeshBuildGivesTheSameFile) {
   }
 }
 
+// Voxel files take the meshes' path: --memory spills their color stream and payload too (it used
+// to be ignored), with the same file as a build without a budget.
+TEST(MemoryBudget, SpilledVoxelFileBuildGivesTheSameFile) {
+  test::TempDir dir;
+  const auto demo = dir / "demo.vdag", ply = dir / "demo.ply";
+  ASSERT_EQ(run("demo -r 64 -o " + demo.string()), 0);
+  ASSERT_EQ(run("export " + demo.string() + " -o " + ply.string()), 0);
+  for (const char* codec : {"raw", "vbr", "bc1"}) {
+    SCOPED_TRACE(codec);
+    const auto plain = dir / "plain.vdag", spilled = dir / "spilled.vdag";
+    const std::string common = std::string("build -q --codec ") + codec + " " + ply.string() + " -o ";
+    ASSERT_EQ(run(common + plain.string()), 0);
+    std::string out;
+    ASSERT_EQ(run(common + spilled.string() + " --memory 1 --json", &out), 0) << out;
+    expect_same_file(plain, spilled);
+    const auto meta = nlohmann::json::parse(out)["metadata"];
+    EXPECT_EQ(meta["memory"]["budget_bytes"], 1);
+    EXPECT_GT(meta["memory"]["spilled_bytes"].get<std::uint64_t>(), 0u);
+    EXPECT_GT(meta["memory"]["spilled_after_colors"].get<std::uint64_t>(), 0u);
+  }
+}
+
 TEST(MemoryBudget, ImageCodecAndBadFoldersAreClearErrors) {
   test::TempDir dir;
   const auto input = (test::test_data() / "voxelize/checker_quad.gltf").string();

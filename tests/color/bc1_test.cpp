@@ -8,7 +8,8 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
-#include "color/vbr_codec.hpp"
+#include "color/bc1/bc1_codec.hpp"
+#include "color/owned_decoder.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/metrics.hpp"
 
@@ -48,11 +49,8 @@ std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors) {
   return out;
 }
 
-std::unique_ptr<ColorDecoder> open_ok(const std::vector<std::uint8_t>& payload,
-                                      std::uint64_t count) {
-  auto d = bc1_codec().open(payload, count);
-  EXPECT_TRUE(d) << d.error().to_string();
-  return d ? std::move(*d) : nullptr;
+test::OwnedDecoder open_ok(std::vector<std::uint8_t> payload, std::uint64_t count) {
+  return test::open_owned(bc1_codec(), std::move(payload), count);
 }
 
 RC_GTEST_PROP(Bc1, DecodersMatchReference, ()) {
@@ -168,7 +166,7 @@ TEST(Bc1, RegistryOptionsAndCorruption) {
   EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
 
   auto err = [&](std::vector<std::uint8_t> q, std::uint64_t n) {
-    auto d = (*c)->open(std::move(q), n);
+    auto d = (*c)->open(q, n);
     return d ? ErrorCode::kOk : d.error().code;
   };
   EXPECT_EQ(err(*p, 40), ErrorCode::kOk);
@@ -200,7 +198,7 @@ RC_GTEST_PROP(Bc1, RandomBytesFailCleanlyOrStayInBounds, ()) {
     std::memcpy(bytes.data() + 4, &version, 4);
     std::memcpy(bytes.data() + 8, &count, 8);
   }
-  auto d = bc1_codec().open(std::move(bytes), count);
+  auto d = bc1_codec().open(bytes, count);
   if (!d) return;
   std::vector<Rgb8> all(count);
   (*d)->decode(0, all);

@@ -15,7 +15,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
-#include "color/image_codec.hpp"
+#include "color/image/image_codec.hpp"
 #include "test_util.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/format.hpp"
@@ -180,7 +180,7 @@ std::vector<Rgb8> round_trip(std::span<const Rgb8> colors, const std::string& sp
   EXPECT_TRUE(payload) << spec << ": " << payload.error().to_string();
   if (!payload) return {};
   EXPECT_LE(payload->size(), image_codec().encode_bound(colors.size()));
-  auto dec = image_codec().open(std::move(*payload), colors.size());
+  auto dec = image_codec().open(*payload, colors.size());
   EXPECT_TRUE(dec) << spec << ": " << dec.error().to_string();
   if (!dec) return {};
   std::vector<Rgb8> out((*dec)->size());
@@ -282,7 +282,7 @@ TEST(ImageCodec, GoldenPayloadsDecode) {
 
 void expect_rejected(std::vector<std::uint8_t> p, std::uint64_t count, ErrorCode code,
                      std::string_view msg) {
-  auto r = image_codec().open(std::move(p), count);
+  auto r = image_codec().open(p, count);
   ASSERT_FALSE(r) << msg;
   EXPECT_EQ(r.error().code, code) << r.error().to_string();
   EXPECT_NE(r.error().message.find(msg), std::string::npos) << r.error().to_string();
@@ -339,7 +339,7 @@ TEST(ImageCodec, DamagedBitstreamsNeverCrash) {
       auto p = std::vector<std::uint8_t>(good->begin(), good->end() - cut);
       const std::uint32_t len = static_cast<std::uint32_t>(p.size() - kImageHeaderBytes);
       std::memcpy(p.data() + 28, &len, 4);
-      auto r = image_codec().open(std::move(p), colors.size());
+      auto r = image_codec().open(p, colors.size());
       EXPECT_FALSE(r) << "cut " << cut;
       if (!r) EXPECT_EQ(r.error().code, ErrorCode::kCorrupt) << r.error().to_string();
     }
@@ -349,7 +349,7 @@ TEST(ImageCodec, DamagedBitstreamsNeverCrash) {
       for (int k = 0; k < 4; ++k)
         p[kImageHeaderBytes + rng() % (p.size() - kImageHeaderBytes)] ^=
             std::uint8_t(1 + rng() % 255);
-      auto r = image_codec().open(std::move(p), colors.size());
+      auto r = image_codec().open(p, colors.size());
       if (!r) EXPECT_EQ(r.error().code, ErrorCode::kCorrupt) << r.error().to_string();
     }
   }

@@ -22,10 +22,11 @@ RC_GTEST_PROP(RawCodec, RoundTrips, (const std::vector<std::uint8_t>& bytes)) {
 }
 
 TEST(RawCodec, RejectsWrongSizeAndOptions) {
-  auto dec = raw_codec().open(std::vector<std::uint8_t>(7), 2);
+  const std::vector<std::uint8_t> seven(7), three(3);
+  auto dec = raw_codec().open(seven, 2);
   ASSERT_FALSE(dec);
   EXPECT_EQ(dec.error().code, ErrorCode::kCorrupt);
-  auto huge = raw_codec().open(std::vector<std::uint8_t>(3), 1ull << 63);
+  auto huge = raw_codec().open(three, 1ull << 63);
   ASSERT_FALSE(huge);
   auto bad = encode_colors(std::vector<Rgb8>(2), "raw:fast");
   ASSERT_FALSE(bad);

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
-#include "scene/color_quality.hpp"
+#include "color/color_quality.hpp"
 #include "test_util.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/spill.hpp"
@@ -173,8 +173,47 @@ TEST(EncodeColorStream, IdenticalBlocksGiveTheComparedQuality) {
   ASSERT_TRUE(same.add(colors, colors).has_value());
   ASSERT_TRUE(compared.add(colors, copy).has_value());
   EXPECT_EQ(same.json("exact", 15000).dump(), compared.json("exact", 15000).dump());
+  const auto payload = *encode_colors(colors, "raw");
+  auto decoder = raw_codec().open(payload, colors.size());
+  ASSERT_TRUE(decoder.has_value());
   EXPECT_EQ(same.json("exact", 15000).dump(),
-            color_quality_json(colors, "raw", *encode_colors(colors, "raw"), "exact")->dump());
+            color_quality_json(colors, **decoder, payload.size(), "exact")->dump());
+}
+
+// Capabilities, not names: every codec that says it streams encodes a spilled stream, block by
+// block, to encode()'s bytes; the others refuse a spilled stream and encode one in memory.
+TEST(EncodeColorStream, CapabilitiesSayWhoStreams) {
+  test::TempDir dir;
+  const auto colors = smooth_colors(40000, 5);
+  for (const ColorCodec* c : all_codecs()) {
+    SCOPED_TRACE(std::string(c->name()));
+    const std::string spec = c->name() == "image" ? "png" : "";
+    const auto expected = *encode_colors(
+        colors, spec.empty() ? std::string(c->name()) : std::string(c->name()) + ":" + spec);
+    StreamEncodeSettings es;
+    es.spill = true;
+    es.spill_dir = dir.path;
+    auto spilled = c->encode_stream(
+        std::make_shared<const ColorStream>(stream_of(colors, true, dir.path)), spec, es);
+    EXPECT_EQ(spilled.has_value(), c->capabilities().streams);
+    if (spilled) EXPECT_EQ(payload_bytes(*spilled), expected);
+    es.spill = false;
+    auto in_memory = c->encode_stream(
+        std::make_shared<const ColorStream>(stream_of(colors, false, dir.path)), spec, es);
+    ASSERT_TRUE(in_memory.has_value()) << in_memory.error().to_string();
+    EXPECT_EQ(payload_bytes(*in_memory), expected);
+    // Lossless codecs decode to the colors; random-access codecs' decoders hold at most the
+    // borrowed payload plus small tables.
+    auto dec = c->open(expected, colors.size());
+    ASSERT_TRUE(dec.has_value());
+    if (c->capabilities().lossless) {
+      std::vector<Rgb8> back(colors.size());
+      (*dec)->decode(0, back);
+      EXPECT_EQ(back, colors);
+    }
+    if (c->capabilities().random_access)
+      EXPECT_LE((*dec)->memory_bytes(), expected.size() + colors.size() / 64);
+  }
 }
 
 TEST(EncodeColorStream, ImageCodecRefusesASpilledStream) {

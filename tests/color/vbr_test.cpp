@@ -8,7 +8,8 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
-#include "color/vbr_codec.hpp"
+#include "color/owned_decoder.hpp"
+#include "color/vbr/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/metrics.hpp"
 
@@ -134,10 +135,8 @@ std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors, std::string_vi
   return out;
 }
 
-std::unique_ptr<ColorDecoder> open_ok(std::vector<std::uint8_t> payload, std::uint64_t count) {
-  auto d = vbr_codec().open(std::move(payload), count);
-  EXPECT_TRUE(d) << d.error().to_string();
-  return d ? std::move(*d) : nullptr;
+test::OwnedDecoder open_ok(std::vector<std::uint8_t> payload, std::uint64_t count) {
+  return test::open_owned(vbr_codec(), std::move(payload), count);
 }
 
 double euclid01(Rgb8 a, Rgb8 b) {
@@ -353,7 +352,7 @@ struct Fixture {
 };
 
 ErrorCode open_error(std::vector<std::uint8_t> p, std::uint64_t count) {
-  auto d = vbr_codec().open(std::move(p), count);
+  auto d = vbr_codec().open(p, count);
   return d ? ErrorCode::kOk : d.error().code;
 }
 
@@ -446,7 +445,7 @@ RC_GTEST_PROP(VbrCorrupt, MutatedPayloadsFailCleanlyOrStayInBounds, ()) {
     p[pos] ^= *rc::gen::inRange<int>(1, 256);
   }
   const std::uint64_t count = colors.size();
-  auto d = vbr_codec().open(std::move(p), count);
+  auto d = vbr_codec().open(p, count);
   if (!d) {
     RC_ASSERT(!d.error().message.empty());
     return;
@@ -471,7 +470,7 @@ RC_GTEST_PROP(VbrCorrupt, RandomBytesFailCleanlyOrStayInBounds, ()) {
     std::memcpy(bytes.data() + 24, &wbits, 8);
     std::memcpy(bytes.data() + 36, &zero, 4);
   }
-  auto d = vbr_codec().open(std::move(bytes), count);
+  auto d = vbr_codec().open(bytes, count);
   if (!d) return;
   std::vector<Rgb8> all(count);
   (*d)->decode(0, all);

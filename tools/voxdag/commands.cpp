@@ -155,7 +155,7 @@ int run_build(const GlobalOptions& g, BuildOptions& o) {
 }
 
 int run_info(const GlobalOptions&, const InfoOptions& o) {
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = o.verify});
   if (!scene) return report_error(scene.error());
   if (o.json) {
     fmt::print("{}\n", scene->info_json());
@@ -166,7 +166,7 @@ int run_info(const GlobalOptions&, const InfoOptions& o) {
 }
 
 int run_query(const GlobalOptions&, const QueryOptions& o) {
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = o.verify});
   if (!scene) return report_error(scene.error());
   const Dag& dag = scene->dag();
   const std::uint32_t level = o.level.value_or(dag.levels());
@@ -205,7 +205,7 @@ int run_query(const GlobalOptions&, const QueryOptions& o) {
 }
 
 int run_export(const GlobalOptions&, const ExportOptions& o) {
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = true});  // reads every color anyway
   if (!scene) return report_error(scene.error());
   const std::string ext = lower_extension(o.output);
   if (ext != ".ply" && ext != ".vox") {
@@ -220,7 +220,7 @@ int run_export(const GlobalOptions&, const ExportOptions& o) {
 }
 
 int run_recode(const GlobalOptions&, const RecodeOptions& o) {
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = true});  // reads every color anyway
   if (!scene) return report_error(scene.error());
   auto contents = scene->recode(o.codec);
   if (!contents) return report_error(contents.error());
@@ -230,8 +230,8 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
   // Error of the new colors against the file's previous colors (the reference when it was raw).
   const auto before = scene->decoded_colors();
   const auto after = out->decoded_colors();
-  const std::uint64_t old_bytes = scene->contents().color_payload.size();
-  const std::uint64_t new_bytes = out->contents().color_payload.size();
+  const std::uint64_t old_bytes = scene->contents().payload_size();
+  const std::uint64_t new_bytes = out->contents().payload_size();
   nlohmann::json j{{"input", o.file},
                    {"output", o.output},
                    {"from_codec", scene->codec()},

@@ -29,6 +29,7 @@ int run_build(const GlobalOptions& g, BuildOptions& o);
 struct InfoOptions {
   std::string file;
   bool json = false;
+  bool verify = false;  // check the color payload's checksum too
 };
 int run_info(const GlobalOptions& g, const InfoOptions& o);
 
@@ -37,6 +38,7 @@ struct QueryOptions {
   std::uint32_t x = 0, y = 0, z = 0;
   std::optional<std::uint32_t> level;
   bool json = false;
+  bool verify = false;  // check the color payload's checksum too
 };
 int run_query(const GlobalOptions& g, const QueryOptions& o);
 

@@ -10,7 +10,7 @@
 namespace voxdag::cli {
 
 int run_export_image(const GlobalOptions&, const ExportImageOptions& o) {
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = true});
   if (!scene) {
     fmt::print(stderr, "voxdag: error: {}\n", scene.error().to_string());
     return 1;

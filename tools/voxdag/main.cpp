@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
                 "Meshes: sub-volume edge in cells, a power of two in [4, 128] (default 64); the "
                 "result does not depend on it");
   b->add_option("--memory", build.settings.memory_budget,
-                "Meshes: memory budget (e.g. 2G, 512M); past it the color stream and the encoded "
+                "Memory budget (e.g. 2G, 512M); past it the color stream and the encoded "
                 "colors go to temporary files, same output (default: no budget)")
       ->transform(CLI::AsSizeValue(false));
   b->add_option("--spill-dir", build.settings.spill_dir,
@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
   i->add_option("file", info.file, ".vdag file")->required()->check(CLI::ExistingFile);
   i->add_flag("--json", info.json, "Print JSON instead of a table");
+  i->add_flag("--verify", info.verify,
+              "Also check the color payload's checksum (reads the whole payload)");
 
   QueryOptions query;
   auto* q = app.add_subcommand("query", "The color of one voxel (or one node with --level)");
@@ -86,6 +88,8 @@ int main(int argc, char** argv) {
   q->add_option("--level", query.level,
                 "Tree level: 0 = root ... levels = voxels (inner levels need --mips files)");
   q->add_flag("--json", query.json, "Print JSON");
+  q->add_flag("--verify", query.verify,
+              "Also check the color payload's checksum (reads the whole payload)");
 
   ExportOptions exp;
   auto* e = app.add_subcommand("export", "Write every colored voxel to .ply or .vox");
@@ -97,7 +101,9 @@ int main(int argc, char** argv) {
   auto* rc = app.add_subcommand("recode", "Re-encode the colors of a .vdag with another codec");
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
-  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")->required();
+  rc->add_option("--codec", recode.codec,
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")
+      ->required();
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -149,8 +155,11 @@ int main(int argc, char** argv) {
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
   spdlog::set_pattern("%v");
-  for (auto [cmd, file] : {std::pair{i, &info.file}, {q, &query.file}, {e, &exp.file},
-                           {rc, &recode.file}, {r, &rend.file}}) {
+  for (auto [cmd, file] : {std::pair{i, &info.file},
+                           {q, &query.file},
+                           {e, &exp.file},
+                           {rc, &recode.file},
+                           {r, &rend.file}}) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);

@@ -87,7 +87,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   }
 
   const auto t0 = std::chrono::steady_clock::now();
-  auto scene = Scene::open(o.file);
+  auto scene = Scene::open(o.file, {.verify_colors = true});
   if (!scene) return render_error(scene.error());
   if (!o.up.empty()) {
     auto up = parse_up_axis(o.up);

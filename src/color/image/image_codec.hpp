@@ -12,22 +12,12 @@
 #include <string_view>
 #include <vector>
 
+#include "color/payload_bytes.hpp"
 #include "voxdag/codec.hpp"
 
 namespace voxdag {
 
-// ---- payload, version 1 (all little-endian) ----------------------------------------------------
-//   0  u32 magic "VXIM"
-//   4  u16 version (1)
-//   6  u8  format (ImageFormat)
-//   7  u8  flags: bit 0 lossless, other bits 0
-//   8  u8  quality 0-100 (information only; 100 for lossless)
-//   9  u8  layout (0 = Morton tiles, the only one), 10 u16 reserved (0)
-//  12  u32 image width   (must equal image_layout(count).width)
-//  16  u32 image height  (must equal image_layout(count).height)
-//  20  u64 color count   (must equal open()'s count)
-//  28  u32 bitstream bytes B (the payload is exactly 32 + B bytes)
-//  32  the bitstream of the format, B bytes (empty when the count is 0)
+// Layout constants (docs/codecs.md, "image — payload").
 inline constexpr std::uint32_t kImageMagic = 0x4d495856u;  // "VXIM"
 inline constexpr std::uint16_t kImageVersion = 1;
 inline constexpr std::size_t kImageHeaderBytes = 32;
@@ -57,14 +47,8 @@ struct ImageOptions {
 // an effort outside the format's range.
 Result<ImageOptions> parse_image_options(std::string_view options);
 
-// ---- layout
-// -------------------------------------------------------------------------------------- Color i of
-// a stream of n colors goes to pixel (x, y) of a width x height image:
-//   m = bits of n-1 (0 for n <= 1), k = floor(m / 2), width = 2^k;
-//   tile t = i >> 2k (0 or 1), j = i & (4^k - 1);
-//   x = the even bits of j compacted, y = t * 2^k + the odd bits of j compacted.
-// The image is one or two width x width Morton tiles stacked vertically, with the rows below the
-// last one a color falls into cut off, so height = 1 + max y over i < n (<= 2 * width).
+// ---- the 2D Morton layout of the stream (docs/codecs.md: color i goes to pixel (x, y) of one
+// or two width x width Morton tiles stacked vertically, rows below the last color cut off) ----
 struct ImageLayout {
   std::uint32_t width = 0, height = 0;  // 0 x 0 for an empty stream
 };

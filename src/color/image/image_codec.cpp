@@ -10,7 +10,6 @@
 
 #include <fmt/format.h>
 
-#include "vbr_codec.hpp"  // codec_bytes::load / store
 #include "voxdag/morton.hpp"
 
 namespace voxdag {
@@ -83,6 +82,10 @@ class ImageDecoder final : public ColorDecoder {
 class ImageCodec final : public ColorCodec {
  public:
   std::string_view name() const override { return "image"; }
+  // Decodes the whole image at open (3 bytes per color) and encodes one image of all colors.
+  CodecCapabilities capabilities() const override {
+    return {.random_access = false, .streams = false, .lossless = false, .gpu_decodable = false};
+  }
 
   // A lossless coder may expand incompressible data; every format here stays well under raw
   // size plus a fixed container overhead for 8-bit RGB, but the bound also covers the padding.
@@ -130,7 +133,7 @@ class ImageCodec final : public ColorCodec {
     return total;
   }
 
-  Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
+  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     const std::uint8_t* p = payload.data();
     if (payload.size() < kImageHeaderBytes) {

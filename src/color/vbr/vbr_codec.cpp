@@ -216,8 +216,7 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
 
 class VbrDecoder final : public ColorDecoder {
  public:
-  VbrDecoder(std::vector<std::uint8_t> payload, const Layout& l)
-      : payload_(std::move(payload)), l_(l) {
+  VbrDecoder(std::span<const std::uint8_t> payload, const Layout& l) : payload_(payload), l_(l) {
     const std::uint8_t* b = payload_.data();
     macros_ = b + l_.macro_off;
     headers_ = b + l_.header_off;
@@ -330,7 +329,7 @@ class VbrDecoder final : public ColorDecoder {
   static constexpr std::uint32_t kBucketSize = 256;
   static constexpr std::uint32_t kBuckets = kVbrMacroSize / kBucketSize;
 
-  std::vector<std::uint8_t> payload_;
+  std::span<const std::uint8_t> payload_;  // borrowed
   Layout l_;
   std::vector<std::uint16_t> buckets_;  // macros x kBuckets, see the constructor
   const std::uint8_t* macros_ = nullptr;
@@ -693,6 +692,9 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
 class VbrCodec final : public ColorCodec {
  public:
   std::string_view name() const override { return "vbr"; }
+  CodecCapabilities capabilities() const override {
+    return {.random_access = true, .streams = true, .lossless = false, .gpu_decodable = true};
+  }
 
   std::size_t encode_bound(std::uint64_t count) const override {
     const std::uint64_t macros = count / kVbrMacroSize + 1;
@@ -757,11 +759,17 @@ class VbrCodec final : public ColorCodec {
     return static_cast<std::size_t>(wt + weight_bytes - o);
   }
 
-  Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
+  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                       std::string_view options,
+                                       const StreamEncodeSettings& settings) const override {
+    return vbr_encode_stream(*this, std::move(colors), options, settings);
+  }
+
+  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     auto l = validate(payload, count);
     if (!l) return tl::unexpected(l.error());
-    return std::unique_ptr<ColorDecoder>(new VbrDecoder(std::move(payload), *l));
+    return std::unique_ptr<ColorDecoder>(new VbrDecoder(payload, *l));
   }
 };
 

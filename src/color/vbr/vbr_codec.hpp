@@ -1,32 +1,20 @@
-// vbr_codec.hpp (private) — the vbr and bc1 color codecs and their payload layouts.
+// vbr_codec.hpp (private) — the vbr color codec (variable-bit-rate blocks, Dolonius et al.,
+// i3D 2017, the authors' layout).
 //
-// Both codecs are reached at run time through find_codec("vbr") / find_codec("bc1"); this header
-// gives the registry the singletons and gives tests and benchmarks the layout constants and
-// payload statistics. docs/codecs.md is the byte-level description.
+// Reached at run time through find_codec("vbr"); this header gives the registry the singleton
+// and gives tests and benchmarks the layout constants, the options parser and payload
+// statistics. The payload layout is specified in docs/codecs.md ("vbr — payload, version 1").
 #pragma once
 
 #include <cstdint>
-#include <cstring>
 #include <span>
 
+#include "color/payload_bytes.hpp"
 #include "voxdag/codec.hpp"
 
 namespace voxdag {
 
-// ---- vbr: variable-bit-rate blocks (Dolonius et al., i3D 2017), the authors' layout ----
-//
-// Payload (all little-endian):
-//   header, 40 bytes: u32 magic "VBR1", u32 version (1), u64 color count, u64 block count,
-//                     u64 weight bit count, u32 encoder threshold in millionths
-//                     (information only), u32 reserved (0)
-//   macro headers:    ceil(count / 16384) x {u64 index of its first block, u64 bit offset of its
-//                     first weight in the weight stream}
-//   block headers:    block count x u32: bits 0-13 start within the macro block, bits 14-15
-//                     bits-per-weight - 1, bits 16-31 weight bit offset within the macro block's
-//                     weights, 0xFFFF = constant block (then bits 14-15 are 0)
-//   block colors:     block count x u32: two RGB565 endpoints a (bits 0-15) and b (bits 16-31),
-//                     or for a constant block one color r10 | g12 << 10 | b10 << 22
-//   weights:          ceil(weight bits / 8) bytes, LSB-first, then 8 zero bytes of padding
+// Layout constants (docs/codecs.md).
 inline constexpr std::uint32_t kVbrMagic = 0x31524256u;  // "VBR1"
 inline constexpr std::uint32_t kVbrVersion = 1;
 inline constexpr std::uint32_t kVbrMacroSize = 16384;
@@ -78,32 +66,12 @@ Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::u
 // The vbr codec singleton ("vbr").
 const ColorCodec& vbr_codec();
 
-// ---- bc1: DXT1-style blocks of 16 consecutive colors --------------------------------------------
-//
-// Payload: u32 magic "BC1S", u32 version (1), u64 color count, then ceil(count / 16) blocks of
-// 8 bytes: u16 endpoint c0 (RGB565), u16 c1, u32 indices (2 bits per color, color k at bits
-// 2k..2k+1). c0 > c1: 4-color mode {c0, c1, (2c0+c1)/3, (c0+2c1)/3}; c0 <= c1: 3-color mode
-// {c0, c1, (c0+c1)/2, black}. The last partial block's unused indices are 0.
-inline constexpr std::uint32_t kBc1Magic = 0x53314342u;  // "BC1S"
-inline constexpr std::uint32_t kBc1Version = 1;
-inline constexpr std::size_t kBc1HeaderBytes = 16;
-
-// The bc1 codec singleton ("bc1"). It takes no options ("" only).
-const ColorCodec& bc1_codec();
-
-// Unaligned native-endian (little-endian on every supported target) loads and stores of
-// payload fields, shared by the vbr and bc1 codecs.
-namespace codec_bytes {
-template <class T>
-inline T load(const std::uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-inline void store(std::uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
-}  // namespace codec_bytes
+// vbr's streaming encoder (vbr_stream.cpp): each block of the stream encoded as a standalone
+// payload of whole macro blocks, whose macro headers are rebased and whose block headers,
+// block colors and weight bits are appended to the whole payload's sections.
+Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
+                                         std::shared_ptr<const ColorStream> colors,
+                                         std::string_view options,
+                                         const StreamEncodeSettings& settings);
 
 }  // namespace voxdag

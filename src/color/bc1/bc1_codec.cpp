@@ -1,5 +1,5 @@
 // The bc1 color codec: DXT1-style blocks of 16 consecutive colors, the fixed-rate baseline
-// (4 bits per color plus a 16-byte header). See vbr_codec.hpp for the payload.
+// (4 bits per color plus a 16-byte header). Payload layout: docs/codecs.md.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,7 +10,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include "vbr_codec.hpp"
+#include "bc1_codec.hpp"
+#include "color/block_stitch.hpp"
 
 namespace voxdag {
 namespace {
@@ -204,8 +205,8 @@ constexpr std::uint64_t blocks_of(std::uint64_t count) {
 
 class Bc1Decoder final : public ColorDecoder {
  public:
-  Bc1Decoder(std::vector<std::uint8_t> payload, std::uint64_t count)
-      : payload_(std::move(payload)), count_(count) {}
+  Bc1Decoder(std::span<const std::uint8_t> payload, std::uint64_t count)
+      : payload_(payload), count_(count) {}
   std::uint64_t size() const override { return count_; }
   std::size_t memory_bytes() const override { return payload_.size(); }
 
@@ -229,13 +230,41 @@ class Bc1Decoder final : public ColorDecoder {
   }
 
  private:
-  std::vector<std::uint8_t> payload_;
+  std::span<const std::uint8_t> payload_;  // borrowed
   std::uint64_t count_;
+};
+
+// The header of the first standalone payload (its count patched at the end) and the blocks of
+// all of them, in order.
+class Bc1Stitcher final : public detail::Stitcher {
+ public:
+  Result<void> open(bool spill, const std::filesystem::path& dir) override {
+    return blocks_.open(spill, dir);
+  }
+  Result<void> add(std::span<const std::uint8_t> part, std::uint64_t) override {
+    if (header_.empty()) header_.assign(part.begin(), part.begin() + kBc1HeaderBytes);
+    return blocks_.append(part.data() + kBc1HeaderBytes, part.size() - kBc1HeaderBytes);
+  }
+  Result<void> finish(std::uint64_t count, std::vector<std::uint8_t>& header,
+                      std::vector<detail::PayloadSection*>& sections) override {
+    header = header_;
+    store<std::uint64_t>(header.data() + 8, count);
+    if (auto r = blocks_.flush(); !r) return r;
+    sections = {&blocks_};
+    return {};
+  }
+
+ private:
+  std::vector<std::uint8_t> header_;
+  detail::PayloadSection blocks_;
 };
 
 class Bc1Codec final : public ColorCodec {
  public:
   std::string_view name() const override { return "bc1"; }
+  CodecCapabilities capabilities() const override {
+    return {.random_access = true, .streams = true, .lossless = false, .gpu_decodable = true};
+  }
   std::size_t encode_bound(std::uint64_t count) const override {
     return kBc1HeaderBytes + blocks_of(count) * 8;
   }
@@ -270,7 +299,14 @@ class Bc1Codec final : public ColorCodec {
     return need;
   }
 
-  Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
+  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                       std::string_view options,
+                                       const StreamEncodeSettings& settings) const override {
+    Bc1Stitcher stitcher;
+    return detail::encode_blocks_stitched(*this, std::move(colors), options, settings, stitcher);
+  }
+
+  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     if (payload.size() < kBc1HeaderBytes)
       return fail(ErrorCode::kTruncated, "bc1 payload shorter than its 16-byte header", {},
@@ -293,7 +329,7 @@ class Bc1Codec final : public ColorCodec {
     if (body != blocks * 8)
       return fail(ErrorCode::kCorrupt, "bc1 payload has trailing bytes", {},
                   static_cast<std::int64_t>(kBc1HeaderBytes + blocks * 8));
-    return std::unique_ptr<ColorDecoder>(new Bc1Decoder(std::move(payload), count));
+    return std::unique_ptr<ColorDecoder>(new Bc1Decoder(payload, count));
   }
 };
 

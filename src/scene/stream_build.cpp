@@ -1,0 +1,197 @@
+// SceneStreamBuilder, stream_voxels and finish_contents: the one build path (stream_build.hpp).
+#include "scene/stream_build.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include <fmt/format.h>
+
+#include "color/color_quality.hpp"
+#include "voxdag/morton.hpp"
+
+namespace voxdag::detail {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+Result<void> interrupted() {
+  return fail(ErrorCode::kInterrupted, "interrupted");
+}
+
+// The settings and counts every build records.
+void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& settings,
+                    std::uint64_t color_count) {
+  meta["generator"] = "voxdag 0.1.0";
+  meta["resolution"] = dag.resolution();
+  meta["settings"] = {{"index", index_variant_name(settings.index)},
+                      {"mips", settings.mips},
+                      {"codec", settings.codec},
+                      {"requested_resolution", settings.resolution}};
+  meta["voxel_count"] = dag.voxel_count();
+  meta["node_count"] = dag.node_count();
+  meta["color_count"] = color_count;
+}
+
+}  // namespace
+
+std::uint64_t current_rss_bytes() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return 0;
+  unsigned long long size = 0, resident = 0;
+  const int n = std::fscanf(f, "%llu %llu", &size, &resident);
+  std::fclose(f);
+  if (n != 2) return 0;
+  return resident * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
+}
+
+Result<SceneStreamBuilder> SceneStreamBuilder::create(const BuildSettings& settings) {
+  auto codec = find_codec(parse_codec_spec(settings.codec).name);
+  if (!codec) return tl::unexpected(codec.error());
+  return SceneStreamBuilder(settings, (*codec)->capabilities().streams);
+}
+
+Result<void> SceneStreamBuilder::start(std::uint32_t levels, std::uint32_t chunk_bits) {
+  DagBuildSettings ds;
+  ds.index = settings_->index;
+  ds.mips = settings_->mips;
+  ds.threads = settings_->threads;
+  auto b = DagBuilder::create(levels, chunk_bits, ds);
+  if (!b) return tl::unexpected(b.error());
+  dag_.emplace(std::move(*b));
+  colors_.emplace(levels, settings_->mips);
+  return {};
+}
+
+Result<void> SceneStreamBuilder::add_chunk(std::uint64_t chunk_code,
+                                           std::span<const std::uint64_t> codes,
+                                           std::span<const Rgb8> colors) {
+  auto t0 = Clock::now();
+  if (auto r = dag_->add_chunk(chunk_code, codes); !r) return r;
+  auto t1 = Clock::now();
+  dag_seconds_ += std::chrono::duration<double>(t1 - t0).count();
+  if (auto r = colors_->add(codes, colors); !r) return r;
+  color_seconds_ += seconds_since(t1);
+  const std::uint64_t budget = settings_->memory_budget;
+  if (budget && !colors_->spilled() && colors_->size() >= next_check_) {
+    next_check_ = colors_->size() + ColorStream::kBlockColors;
+    if (current_rss_bytes() >= budget) {
+      if (!can_spill_) {
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("the memory budget of {} bytes was reached after {} colors, and "
+                                "the {} codec needs the whole color stream in memory; use raw, vbr "
+                                "or bc1, or raise --memory",
+                                budget, colors_->size(), parse_codec_spec(settings_->codec).name));
+      }
+      if (auto r = colors_->spill(settings_->spill_dir); !r) return r;
+      spilled_after_ = colors_->size();
+    }
+  }
+  const std::uint64_t max_bytes = settings_->import.max_memory;
+  if (max_bytes && !colors_->spilled() && colors_->size() * sizeof(Rgb8) > max_bytes) {
+    return fail(ErrorCode::kTooLarge,
+                fmt::format("the color stream passed {} bytes, the --max-memory limit, after {} "
+                            "voxels; lower the resolution, or give --memory to let it spill to "
+                            "disk",
+                            max_bytes, dag_->voxel_count()));
+  }
+  return {};
+}
+
+Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
+  auto t0 = Clock::now();
+  auto dag = dag_->finish();
+  if (!dag) return tl::unexpected(dag.error());
+  auto t1 = Clock::now();
+  auto stream = colors_->finish_stream();
+  if (!stream) return tl::unexpected(stream.error());
+  return Built{std::move(*dag), std::make_shared<const ColorStream>(std::move(*stream)),
+               spilled_after_, dag_seconds_ + std::chrono::duration<double>(t1 - t0).count(),
+               color_seconds_ + seconds_since(t1)};
+}
+
+Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
+                                                const BuildSettings& settings) {
+  if (!voxels.is_normalized()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "voxel set is not normalized (sorted, unique, in grid)");
+  }
+  auto b = SceneStreamBuilder::create(settings);
+  if (!b) return tl::unexpected(b.error());
+  const std::uint32_t chunk_bits = std::min<std::uint32_t>(voxels.levels, 6);
+  if (auto r = b->start(voxels.levels, chunk_bits); !r) return tl::unexpected(r.error());
+  // A chunk is the run of codes that share the bits above the chunk's 3 * chunk_bits.
+  const unsigned shift = 3 * chunk_bits;
+  const std::span<const std::uint64_t> codes(voxels.codes);
+  const std::span<const Rgb8> colors(voxels.colors);
+  for (std::size_t first = 0; first < codes.size();) {
+    const std::uint64_t chunk = shift >= 64 ? 0 : codes[first] >> shift;
+    std::size_t end = first + 1;
+    while (end < codes.size() && (shift >= 64 ? 0 : codes[end] >> shift) == chunk) ++end;
+    auto r =
+        b->add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
+    if (!r) return tl::unexpected(r.error());
+    if (!report(settings.progress, "dag", end, codes.size()))
+      return tl::unexpected(interrupted().error());
+    first = end;
+  }
+  return b->finish();
+}
+
+Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
+                                     nlohmann::json meta) {
+  const std::shared_ptr<const ColorStream> stream = std::move(built.stream);
+  meta["seconds"]["color_stream"] = built.color_stream_seconds;
+  auto t0 = Clock::now();
+  const std::uint64_t count = stream->size();
+  if (!report(settings.progress, "colors", 0, count)) return tl::unexpected(interrupted().error());
+  const CodecSpec spec = parse_codec_spec(settings.codec);
+  auto codec = find_codec(spec.name);
+  if (!codec) return tl::unexpected(codec.error());
+  StreamEncodeSettings es;
+  es.spec = settings.codec;
+  es.spill_dir = settings.spill_dir;
+  // The payload goes to temporary files with the stream, or when holding it (at most about a
+  // byte per color for vbr and bc1) would pass the budget.
+  es.spill = stream->spilled() ||
+             (settings.memory_budget && current_rss_bytes() + count > settings.memory_budget);
+  ColorQualityAccumulator quality;
+  std::uint64_t done = 0;
+  es.compare = [&](std::span<const Rgb8> exact, std::span<const Rgb8> decoded) -> Result<void> {
+    if (auto r = quality.add(exact, decoded); !r) return r;
+    done += exact.size();
+    if (!report(settings.progress, "colors", done, count)) return interrupted();
+    return {};
+  };
+  auto payload = (*codec)->encode_stream(stream, spec.options, es);
+  if (!payload) return tl::unexpected(payload.error());
+  meta["seconds"]["color_encode"] = seconds_since(t0);
+
+  VdagContents c;
+  c.codec = spec.name;
+  c.color_count = count;
+  describe_build(meta, built.dag, settings, count);
+  meta["color_quality"] = quality.json("exact", payload->size());
+  // A payload that borrows the spilled stream (raw) counts its file once.
+  const std::uint64_t stream_file = payload->borrows(*stream) ? 0 : stream->spilled_bytes();
+  meta["memory"] = {{"budget_bytes", settings.memory_budget},
+                    {"spilled_bytes", payload->spilled_bytes() + stream_file},
+                    {"spilled_after_colors", built.spilled_after_colors}};
+  meta["peak_rss_bytes"] = peak_rss_bytes();
+  c.metadata_json = meta.dump();
+  if (auto buffer = payload->take_buffer()) {
+    c.color_payload = std::move(*buffer);
+  } else {
+    c.payload_source = std::make_shared<const EncodedPayload>(std::move(*payload));
+  }
+  c.dag = std::move(built.dag);
+  return c;
+}
+
+}  // namespace voxdag::detail
