@@ -41,8 +41,10 @@
 
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
+#include "voxdag/up_axis.hpp"
 
 #include "bench_util.hpp"
 

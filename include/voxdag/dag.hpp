@@ -15,15 +15,11 @@
 //   all levels  (mips == true):  one slot per node at every level, in pre-order; v(brick) =
 //                                1 + (non-empty bytes of the mask) + popcount(mask).
 //
-// Word layout of one inner node (all words little-endian uint32, see docs/format.md):
-//   counts variant:  [mask | count<<8] [escape index]? [child pointer] x popcount(mask)
-//       count is v of the node when below 0xFFFFFF; the value 0xFFFFFF means "escaped": the next
-//       word indexes big_counts(), which holds the 64-bit v.
-//   prefix variant:  [mask | wide<<8]  ([child pointer] [prefix lo] [prefix hi]?) x popcount(mask)
-//       prefix = sum of v over the preceding existing siblings; 2 words when wide == 1 (the node's
-//       v does not fit in 32 bits), else 1 word.
-// A child pointer is the word offset of the child node in words(), or for nodes of level L-3 the
-// index of the child brick in bricks(). For L == 2 the root is bricks()[0].
+// Word layout of one inner node: see node_layout.hpp (the one place that encodes and decodes
+// it; docs/format.md has the bytes). A child pointer is the word offset of the child node in
+// words(), or for nodes of level L-3 the index of the child brick in bricks(). For L == 2 the
+// root is bricks()[0]. The read-only views of these arrays (CountsView, PrefixView) and the
+// queries as templates over them are in dag_view.hpp; Dag's query members forward to those.
 //
 // Thread safety: a built Dag is immutable; all const members may be called concurrently.
 #pragma once
@@ -37,6 +33,7 @@
 #include <vector>
 
 #include "voxdag/error.hpp"
+#include "voxdag/node_layout.hpp"
 #include "voxdag/progress.hpp"
 #include "voxdag/voxels.hpp"
 
@@ -51,19 +48,6 @@ enum class IndexVariant : std::uint8_t {
 std::string_view index_variant_name(IndexVariant v);
 // Parses "counts" / "prefix"; fails with kInvalidArgument otherwise.
 Result<IndexVariant> parse_index_variant(std::string_view name);
-
-inline constexpr std::uint32_t kCountEscape = 0xFFFFFF;
-
-// Color slots in the subgraph of a brick with this mask: its voxels, plus with mips the brick
-// itself and each non-empty 2x2x2 sub-cube. O(1), used on every query and ray.
-inline std::uint64_t brick_slot_count(std::uint64_t mask, bool mips) {
-  auto v = static_cast<std::uint64_t>(std::popcount(mask));
-  if (mips) {
-    v += 1;
-    for (int s = 0; s < 8; ++s) v += ((mask >> (8 * s)) & 0xff) != 0;
-  }
-  return v;
-}
 
 struct DagBuildSettings {
   IndexVariant index = IndexVariant::kCounts;
@@ -124,6 +108,7 @@ class Dag {
   // Color slot of the voxel at (x, y, z), or nullopt when that cell is empty or outside the grid.
   // Leaf colors: the voxel's rank in Morton order. All levels: its pre-order position.
   // Cost O(L) node visits (counts variant: plus the preceding siblings), no allocation.
+  // Forwards to voxdag::voxel_index over the matching view (dag_view.hpp).
   std::optional<std::uint64_t> voxel_index(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;
 
   // Color slot of the node at `level` (0 = root ... levels() = voxel) whose cell, in units of that

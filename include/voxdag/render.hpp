@@ -1,9 +1,10 @@
-// voxdag/render.hpp — CPU ray caster for colored DAGs, camera, shading and PNG output.
+// voxdag/render.hpp — CPU ray caster for colored DAGs: traversal, shading, the tiled render loop.
 //
-// World space is voxel space: voxel (x, y, z) fills the unit cube [x, x+1) x [y, y+1) x [z, z+1),
-// the whole grid is [0, N]^3 with N = Dag::resolution(). The scenes voxdag builds are z-up.
+// World space is voxel space (see camera.hpp, which also holds Ray and the cameras; PNG output is
+// in png.hpp, the up axis of META in up_axis.hpp).
 //
-// The caster is a template over the DagView concept (DESIGN.md practice 9): a per-ray stack
+// The caster is a template over the DagView concept of dag_view.hpp (DESIGN.md practice 9): a
+// per-ray stack
 // traversal (Laine & Karras 2010, Kämpe et al. 2013 style) that
 //   - clips the ray against the root cube with a slab test,
 //   - visits only the children the ray passes through, front to back: the child holding the
@@ -25,135 +26,23 @@
 // Thread safety: every function here is reentrant; views are immutable.
 #pragma once
 
-#include <array>
 #include <bit>
 #include <cmath>
-#include <concepts>
 #include <cstdint>
-#include <filesystem>
 #include <optional>
-#include <span>
-#include <string_view>
-#include <utility>
 #include <vector>
 
+#include "voxdag/camera.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/color.hpp"
 #include "voxdag/dag.hpp"
+#include "voxdag/dag_view.hpp"
 #include "voxdag/error.hpp"
 
 namespace voxdag {
 
-using Vec3 = std::array<double, 3>;
-
-// ---------------------------------------------------------------------------------------------
-// DagView: what the ray caster needs from a DAG. Node handles are 32-bit: word offsets of inner
-// nodes, or brick indices for nodes of level levels()-2 (and for the root when levels() == 2).
-// `depth` is the node's level (0 = root).
-template <class V>
-concept DagView = requires(const V& v, std::uint32_t node, std::uint32_t depth,
-                           std::uint32_t rank) {
-  { v.levels() } -> std::same_as<std::uint32_t>;          // L: grid 2^L per axis
-  { v.empty() } -> std::same_as<bool>;                    // no voxels at all
-  { v.mips() } -> std::same_as<bool>;                     // color slots at every level
-  { v.root() } -> std::same_as<std::uint32_t>;            // handle of the root
-  { v.child_mask(node) } -> std::same_as<std::uint32_t>;  // 8-bit child mask of an inner node
-  // Handle of the child with the given rank among the existing children (rank < popcount(mask)).
-  { v.child(node, rank) } -> std::same_as<std::uint32_t>;
-  // Sum of the color slots of the existing children before the one with this rank.
-  { v.slots_before(node, depth, rank) } -> std::same_as<std::uint64_t>;
-  { v.brick(node) } -> std::same_as<std::uint64_t>;  // 64-bit mask of a brick
-};
-
-// DagView over a Dag built with IndexVariant::kCounts: slots_before loops over the preceding
-// siblings (O(rank)). Holds pointers into the Dag, which must outlive it. O(1) construction.
-class CountsView {
- public:
-  explicit CountsView(const Dag& d)
-      : words_(d.words().data()),
-        bricks_(d.bricks().data()),
-        big_(d.big_counts().data()),
-        levels_(d.levels()),
-        mips_(d.mips()),
-        empty_(d.empty()) {}
-  std::uint32_t levels() const { return levels_; }
-  bool empty() const { return empty_; }
-  bool mips() const { return mips_; }
-  std::uint32_t root() const { return 0; }
-  std::uint32_t child_mask(std::uint32_t node) const { return words_[node] & 0xff; }
-  std::uint32_t child(std::uint32_t node, std::uint32_t rank) const {
-    return words_[first(node) + rank];
-  }
-  std::uint64_t slots_before(std::uint32_t node, std::uint32_t depth, std::uint32_t rank) const {
-    const std::uint32_t* p = words_ + first(node);
-    std::uint64_t sum = 0;
-    if (depth + 3 == levels_) {
-      for (std::uint32_t j = 0; j < rank; ++j) sum += brick_slots(bricks_[p[j]]);
-    } else {
-      for (std::uint32_t j = 0; j < rank; ++j) {
-        const std::uint32_t count = words_[p[j]] >> 8;
-        sum += count == kCountEscape ? big_[words_[p[j] + 1]] : count;
-      }
-    }
-    return sum;
-  }
-  std::uint64_t brick(std::uint32_t node) const { return bricks_[node]; }
-
- private:
-  std::uint32_t first(std::uint32_t node) const {
-    return node + 1 + ((words_[node] >> 8) == kCountEscape ? 1 : 0);
-  }
-  std::uint64_t brick_slots(std::uint64_t mask) const { return brick_slot_count(mask, mips_); }
-  const std::uint32_t* words_;
-  const std::uint64_t* bricks_;
-  const std::uint64_t* big_;
-  std::uint32_t levels_;
-  bool mips_, empty_;
-};
-
-// DagView over a Dag built with IndexVariant::kPrefix: slots_before reads the stored prefix
-// (O(1)). Holds pointers into the Dag, which must outlive it. O(1) construction.
-class PrefixView {
- public:
-  explicit PrefixView(const Dag& d)
-      : words_(d.words().data()),
-        bricks_(d.bricks().data()),
-        levels_(d.levels()),
-        mips_(d.mips()),
-        empty_(d.empty()) {}
-  std::uint32_t levels() const { return levels_; }
-  bool empty() const { return empty_; }
-  bool mips() const { return mips_; }
-  std::uint32_t root() const { return 0; }
-  std::uint32_t child_mask(std::uint32_t node) const { return words_[node] & 0xff; }
-  std::uint32_t child(std::uint32_t node, std::uint32_t rank) const {
-    return words_[entry(node, rank)];
-  }
-  std::uint64_t slots_before(std::uint32_t node, std::uint32_t, std::uint32_t rank) const {
-    const std::uint32_t e = entry(node, rank);
-    std::uint64_t v = words_[e + 1];
-    if ((words_[node] >> 8) & 1) v |= static_cast<std::uint64_t>(words_[e + 2]) << 32;
-    return v;
-  }
-  std::uint64_t brick(std::uint32_t node) const { return bricks_[node]; }
-
- private:
-  std::uint32_t entry(std::uint32_t node, std::uint32_t rank) const {
-    return node + 1 + rank * (((words_[node] >> 8) & 1) ? 3 : 2);
-  }
-  const std::uint32_t* words_;
-  const std::uint64_t* bricks_;
-  std::uint32_t levels_;
-  bool mips_, empty_;
-};
-
 // ---------------------------------------------------------------------------------------------
 // Rays and hits.
-
-struct Ray {
-  Vec3 origin{0, 0, 0};
-  Vec3 dir{0, 0, 1};  // need not be unit length; t is measured in multiples of it
-};
 
 // A ray prepared for slab tests (see the ray convention at the top).
 struct RaySetup {
@@ -353,11 +242,14 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
         double htn, htf;
         std::uint32_t hax;
         box_from_planes(e, k0, s.octant, htn, htf, hax);
-        out = {true,    static_cast<std::uint8_t>(hax),
-               0,       static_cast<std::uint8_t>(v.levels() - 1),
-               sx,      sy,
-               sz,      htn,
-               sub_base};
+        out = RayHit{.hit = true,
+                     .axis = static_cast<std::uint8_t>(hax),
+                     .level = static_cast<std::uint8_t>(v.levels() - 1),
+                     .x = sx,
+                     .y = sy,
+                     .z = sz,
+                     .t = htn,
+                     .slot = sub_base};
         return true;
       }
     } else {
@@ -377,15 +269,14 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
       std::uint32_t hax;
       box_from_planes(r, k, s.octant, htn, htf, hax);
       const auto rank = static_cast<std::uint64_t>(std::popcount(sub & ((1u << vc) - 1)));
-      out = {true,
-             static_cast<std::uint8_t>(hax),
-             0,
-             static_cast<std::uint8_t>(v.levels()),
-             sx + k[0],
-             sy + k[1],
-             sz + k[2],
-             htn,
-             sub_base + (mips ? 1 : 0) + rank};
+      out = RayHit{.hit = true,
+                   .axis = static_cast<std::uint8_t>(hax),
+                   .level = static_cast<std::uint8_t>(v.levels()),
+                   .x = sx + k[0],
+                   .y = sy + k[1],
+                   .z = sz + k[2],
+                   .t = htn,
+                   .slot = sub_base + (mips ? 1 : 0) + rank};
       return true;
     }
   }
@@ -418,8 +309,9 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   };
   struct Frame {
     double p[3][3];  // ray parameter at the node's low, middle and high plane per axis
-    render_detail::ChildCursor cur;           // the children still to visit
-    std::uint32_t node, mask, x, y, z, rank;  // rank: of the child being visited
+    render_detail::ChildCursor cur;     // the children still to visit
+    typename V::Node node;              // the node
+    std::uint32_t mask, x, y, z, rank;  // rank: of the child being visited
   };
   Frame stack[kMaxLevels];
   Frame& root = stack[0];
@@ -438,7 +330,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   }
   if (!(tn < tf)) return out;
   if (lod > 0 && static_cast<double>(n) < lod * tn) {
-    return finish({true, static_cast<std::uint8_t>(axis), 0, 0, 0, 0, 0, tn, 0});
+    return finish(RayHit{.hit = true, .axis = static_cast<std::uint8_t>(axis), .t = tn});
   }
   if (L == 2) {
     const double lo[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
@@ -476,11 +368,17 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
     const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
     f.rank = rank;
-    const std::uint32_t child = v.child(f.node, rank);
+    const typename V::Node child = v.child(f.node, rank);
     const auto level = static_cast<std::uint32_t>(depth) + 1;
     if (lod > 0 && static_cast<double>(half) < lod * tn) {
-      return finish({true, static_cast<std::uint8_t>(axis), 0, static_cast<std::uint8_t>(level), cx,
-                     cy, cz, tn, path_base(depth)});
+      return finish(RayHit{.hit = true,
+                           .axis = static_cast<std::uint8_t>(axis),
+                           .level = static_cast<std::uint8_t>(level),
+                           .x = cx,
+                           .y = cy,
+                           .z = cz,
+                           .t = tn,
+                           .slot = path_base(depth)});
     }
     const double lo[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
     const double hi[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
@@ -513,53 +411,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
 RayHit trace_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
 
 // ---------------------------------------------------------------------------------------------
-// Camera and images.
-
-struct Camera {
-  Vec3 eye{0, 0, 0}, target{0, 0, 1}, up{0, 0, 1};
-  double fov_deg = 50;  // vertical field of view in degrees, (0, 180)
-};
-
-enum class ViewName : std::uint8_t { kFront, kIso, kTop };
-
-// Parses "front", "iso", "top"; kInvalidArgument otherwise.
-Result<ViewName> parse_view_name(std::string_view name);
-
-// Occupied bounds of a DAG in voxel units: [lo, hi) per axis. Exact for grids up to 2^9
-// (it descends to bricks), else the bounds of the occupied nodes of level min(L - 2, 7).
-// Cost at most 8^7 node visits. An empty DAG gives empty = true and the whole grid.
-struct Bounds {
-  std::array<std::uint32_t, 3> lo{0, 0, 0}, hi{0, 0, 0};
-  bool empty = true;
-};
-Bounds occupied_bounds(const Dag& dag);
-
-// The scene's up axis: 0 = x, 1 = y, 2 = z. voxdag's own scenes and MagicaVoxel files are z-up;
-// glTF and OBJ are y-up, and mesh builds record "up_axis": "y" in the file's META.
-// Parses "x", "y", "z"; kInvalidArgument otherwise.
-Result<std::uint32_t> parse_up_axis(std::string_view name);
-
-// The "up_axis" key of a .vdag META JSON object ("x", "y" or "z"): nullopt when META has no such
-// key (or is not a JSON object). kCorrupt when the key holds anything else. O(size of META).
-Result<std::optional<std::uint32_t>> metadata_up_axis(std::string_view metadata_json);
-
-// A camera framing `bounds` (whole grid when empty) from the named direction. For z up: front
-// looks along +y (the eye on the -y side), iso from the (+x, -y, +z) corner, both with z up, top
-// down -z with y up. For another up axis the same views are rotated so that z goes to the up
-// axis: for y up a direction (a, b, c) becomes (a, c, -b) (front looks along -z from the +z
-// side, iso from the (+x, +y, +z) corner, top down -y with -z up), for x up (c, a, b). The eye is
-// the nearest one (plus 5%) whose frustum holds all 8 corners of the bounds. O(1).
-Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view, double fov_deg,
-                   double aspect, std::uint32_t up_axis = 2);
-
-// Checks a camera: finite values, fov in (0, 180), eye != target, up not parallel to the view
-// direction. kInvalidArgument naming the problem.
-Result<void> validate_camera(const Camera& camera);
-
-// The primary ray through the center of pixel (px, py) of a width x height image (row 0 at the
-// top), with a unit direction. Precondition: validate_camera(camera). O(1).
-Ray camera_ray(const Camera& camera, std::uint32_t width, std::uint32_t height, std::uint32_t px,
-               std::uint32_t py);
+// Images: shading and the tiled render loop (cameras in camera.hpp, PNG output in png.hpp).
 
 // Shading: albedo x (ambient + (1 - ambient) x Lambert) in linear light, with the fixed light
 // direction below (given for z up, rotated to `up_axis` like the views of auto_camera) and the
@@ -597,26 +449,5 @@ struct RenderResult {
 // when the decoder's size differs from the slot count.
 Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors,
                             const RenderSettings& settings);
-
-// ---------------------------------------------------------------------------------------------
-// PNG output (libpng), written atomically with write_file_atomic.
-
-// Encodes an 8- or 16-bit image with 1 (gray) or 3 (RGB) channels. `samples` holds
-// width * height * channels values, row-major from the top, each < 2^bit_depth. Errors:
-// kInvalidArgument for inconsistent sizes, kIo when libpng fails.
-Result<std::vector<std::uint8_t>> encode_png(std::span<const std::uint16_t> samples,
-                                             std::uint32_t width, std::uint32_t height,
-                                             std::uint32_t channels, std::uint32_t bit_depth);
-
-// Writes an 8-bit RGB PNG of `pixels` (width * height). kIo on failure.
-Result<void> write_png_rgb(const std::filesystem::path& path, std::span<const Rgb8> pixels,
-                           std::uint32_t width, std::uint32_t height);
-
-// The shaded image as 8-bit RGB PNG.
-Result<void> write_color_png(const std::filesystem::path& path, const RenderResult& r);
-// Depth as a 16-bit gray PNG: 65535 at the nearest hit, 1 at the farthest, 0 where no hit.
-Result<void> write_depth_png(const std::filesystem::path& path, const RenderResult& r);
-// Face normals as 8-bit RGB PNG: (n + 1) / 2 * 255 per axis, black where no hit.
-Result<void> write_normal_png(const std::filesystem::path& path, const RenderResult& r);
 
 }  // namespace voxdag

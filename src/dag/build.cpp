@@ -301,13 +301,10 @@ Result<Dag> DagBuilder::finish() {
         return fail(ErrorCode::kTooLarge, "DAG exceeds 2^32 words (16 GiB); 32-bit pointers");
       }
       offsets[d][i] = static_cast<std::uint32_t>(pos);
-      const std::uint64_t children = u.node(i).size() - 1;
-      const bool wide = (*level_v[d])[i] > 0xFFFFFFFFull;
-      if (prefix) {
-        pos += 1 + children * (wide ? 3 : 2);
-      } else {
-        pos += 1 + ((*level_v[d])[i] >= kCountEscape ? 1 : 0) + children;
-      }
+      const auto children = static_cast<std::uint32_t>(u.node(i).size() - 1);
+      const std::uint64_t v = (*level_v[d])[i];
+      pos += prefix ? node_layout::prefix_node_words(children, v)
+                    : node_layout::counts_node_words(children, v);
     }
   }
   p.words.reserve(pos);
@@ -323,22 +320,22 @@ Result<Dag> DagBuilder::finish() {
         return last_inner ? child : offsets[d + 1][child];
       };
       if (prefix) {
-        const bool wide = v > 0xFFFFFFFFull;
-        p.words.push_back(mask | (wide ? 1u << 8 : 0u));
+        const std::uint32_t header = node_layout::prefix_header(mask, v);
+        p.words.push_back(header);
         std::uint64_t run = 0;
         for (std::size_t k = 1; k < w.size(); ++k) {
           p.words.push_back(pointer(w[k]));
           p.words.push_back(static_cast<std::uint32_t>(run));
-          if (wide) p.words.push_back(static_cast<std::uint32_t>(run >> 32));
+          if (node_layout::prefix_wide(header)) {
+            p.words.push_back(static_cast<std::uint32_t>(run >> 32));
+          }
           run += below[w[k]];
         }
       } else {
-        if (v >= kCountEscape) {
-          p.words.push_back(mask | kCountEscape << 8);
+        p.words.push_back(node_layout::counts_header(mask, v));
+        if (node_layout::count_needs_escape(v)) {
           p.words.push_back(static_cast<std::uint32_t>(p.big_counts.size()));
           p.big_counts.push_back(v);
-        } else {
-          p.words.push_back(mask | static_cast<std::uint32_t>(v) << 8);
         }
         for (std::size_t k = 1; k < w.size(); ++k) p.words.push_back(pointer(w[k]));
       }

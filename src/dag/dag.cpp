@@ -1,5 +1,6 @@
 // Dag queries (color index by path, node slots, traversal) and structural validation.
 #include "voxdag/dag.hpp"
+#include "voxdag/dag_view.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -42,93 +43,23 @@ std::vector<std::uint64_t> Dag::bytes_per_level() const {
 }
 
 std::uint64_t Dag::node_slots(std::uint32_t node, std::uint32_t level) const {
+  namespace nl = node_layout;
   const std::uint32_t hdr = p_.words[node];
-  const std::uint32_t mask = hdr & 0xff;
   if (p_.index == IndexVariant::kCounts) {
-    const std::uint32_t count = hdr >> 8;
-    return count == kCountEscape ? p_.big_counts[p_.words[node + 1]] : count;
+    return nl::count_escaped(hdr) ? p_.big_counts[p_.words[node + nl::kEscapeWord]]
+                                  : nl::count_field(hdr);
   }
   // Prefix variant: the last child's prefix plus that child's slots.
-  const bool wide = (hdr >> 8) & 1;
-  const std::uint32_t stride = wide ? 3 : 2;
-  const auto k = static_cast<std::uint32_t>(std::popcount(mask));
-  const std::uint32_t e = node + 1 + (k - 1) * stride;
-  std::uint64_t prefix = p_.words[e + 1];
-  if (wide) prefix |= static_cast<std::uint64_t>(p_.words[e + 2]) << 32;
-  const std::uint32_t child = p_.words[e];
+  const std::uint32_t* e = &p_.words[node + nl::prefix_entry(hdr, nl::child_count(hdr) - 1)];
+  const std::uint32_t child = *e;
   const std::uint64_t last =
       level + 3 == p_.levels ? brick_slots(p_.bricks[child]) : node_slots(child, level + 1);
-  return prefix + last + (p_.mips ? 1 : 0);
+  return nl::prefix_value(hdr, e) + last + (p_.mips ? 1 : 0);
 }
-
-namespace {
-
-// Child index at depth d (0 = root's children) for a voxel coordinate in a 2^L grid.
-inline std::uint32_t child_at(std::uint32_t x, std::uint32_t y, std::uint32_t z,
-                              std::uint32_t shift) {
-  return ((x >> shift) & 1) | ((y >> shift) & 1) << 1 | ((z >> shift) & 1) << 2;
-}
-
-}  // namespace
 
 std::optional<std::uint64_t> Dag::node_index(std::uint32_t level, std::uint32_t x, std::uint32_t y,
                                              std::uint32_t z) const {
-  const std::uint32_t L = p_.levels;
-  if (empty() || level > L) return std::nullopt;
-  if (level < L && !p_.mips) return std::nullopt;
-  const std::uint32_t cells = 1u << level;
-  if (x >= cells || y >= cells || z >= cells) return std::nullopt;
-  // Work in voxel coordinates: the target cell's first voxel.
-  const std::uint32_t up = L - level;
-  x <<= up;
-  y <<= up;
-  z <<= up;
-  const std::uint64_t mip = p_.mips ? 1 : 0;
-  std::uint64_t idx = 0;
-  std::uint32_t node = 0;  // word offset, or brick index at the brick level
-  for (std::uint32_t d = 0; d + 2 < L; ++d) {
-    if (d == level) return idx;
-    const std::uint32_t hdr = p_.words[node];
-    const std::uint32_t mask = hdr & 0xff;
-    const std::uint32_t c = child_at(x, y, z, L - 1 - d);
-    if (!((mask >> c) & 1)) return std::nullopt;
-    idx += mip;
-    const auto rank = static_cast<std::uint32_t>(std::popcount(mask & ((1u << c) - 1)));
-    const bool to_bricks = d + 3 == L;
-    if (p_.index == IndexVariant::kCounts) {
-      const std::uint32_t base = node + 1 + ((hdr >> 8) == kCountEscape ? 1 : 0);
-      for (std::uint32_t j = 0; j < rank; ++j) {
-        const std::uint32_t sib = p_.words[base + j];
-        idx += to_bricks ? brick_slots(p_.bricks[sib]) : node_slots(sib, d + 1);
-      }
-      node = p_.words[base + rank];
-    } else {
-      const bool wide = (hdr >> 8) & 1;
-      const std::uint32_t e = node + 1 + rank * (wide ? 3 : 2);
-      idx += p_.words[e + 1];
-      if (wide) idx += static_cast<std::uint64_t>(p_.words[e + 2]) << 32;
-      node = p_.words[e];
-    }
-  }
-  // Brick level L-2.
-  if (level == L - 2) return idx;
-  const std::uint64_t mask = p_.bricks[node];
-  const auto local = static_cast<std::uint32_t>(morton_encode3(x & 3, y & 3, z & 3));
-  const std::uint32_t sub = local >> 3;
-  const std::uint32_t sub_mask = (mask >> (8 * sub)) & 0xff;
-  if (sub_mask == 0) return std::nullopt;
-  if (!p_.mips) {
-    if (!((mask >> local) & 1)) return std::nullopt;
-    return idx + static_cast<std::uint64_t>(std::popcount(mask & ((1ull << local) - 1)));
-  }
-  idx += 1;  // the brick's own slot
-  for (std::uint32_t s = 0; s < sub; ++s) {
-    const std::uint32_t b = (mask >> (8 * s)) & 0xff;
-    if (b) idx += 1 + static_cast<std::uint64_t>(std::popcount(b));
-  }
-  if (level == L - 1) return idx;
-  if (!((mask >> local) & 1)) return std::nullopt;
-  return idx + 1 + static_cast<std::uint64_t>(std::popcount(sub_mask & ((1u << (local & 7)) - 1)));
+  return visit_view(*this, [&](const auto& v) { return voxdag::node_index(v, level, x, y, z); });
 }
 
 std::optional<std::uint64_t> Dag::voxel_index(std::uint32_t x, std::uint32_t y,
@@ -138,63 +69,7 @@ std::optional<std::uint64_t> Dag::voxel_index(std::uint32_t x, std::uint32_t y,
 
 void Dag::for_each_voxel(
     const std::function<void(std::uint64_t code, std::uint64_t slot)>& fn) const {
-  if (empty()) return;
-  const std::uint32_t L = p_.levels;
-  std::uint64_t slot = 0;
-  const std::uint64_t mip = p_.mips ? 1 : 0;
-  auto visit_brick = [&](std::uint64_t mask, std::uint64_t prefix) {
-    slot += mip;
-    for (std::uint32_t s = 0; s < 8; ++s) {
-      std::uint32_t b = (mask >> (8 * s)) & 0xff;
-      if (!b) continue;
-      slot += mip;
-      while (b) {
-        const auto bit = static_cast<std::uint32_t>(std::countr_zero(b));
-        b &= b - 1;
-        fn(prefix << 6 | s << 3 | bit, slot++);
-      }
-    }
-  };
-  // Explicit stack: (word offset, depth, code prefix, next child to visit).
-  struct Frame {
-    std::uint32_t node, depth;
-    std::uint64_t prefix;
-    std::uint32_t remaining;  // mask bits not yet visited
-  };
-  if (L == 2) {
-    visit_brick(p_.bricks[0], 0);
-    return;
-  }
-  std::vector<Frame> stack;
-  stack.reserve(L);
-  stack.push_back({0, 0, 0, p_.words[0] & 0xff});
-  slot += mip;
-  while (!stack.empty()) {
-    Frame& f = stack.back();
-    if (f.remaining == 0) {
-      stack.pop_back();
-      continue;
-    }
-    const auto c = static_cast<std::uint32_t>(std::countr_zero(f.remaining));
-    f.remaining &= f.remaining - 1;
-    const std::uint32_t hdr = p_.words[f.node];
-    const std::uint32_t mask = hdr & 0xff;
-    const auto rank = static_cast<std::uint32_t>(std::popcount(mask & ((1u << c) - 1)));
-    std::uint32_t child;
-    if (p_.index == IndexVariant::kCounts) {
-      child = p_.words[f.node + 1 + ((hdr >> 8) == kCountEscape ? 1 : 0) + rank];
-    } else {
-      child = p_.words[f.node + 1 + rank * (((hdr >> 8) & 1) ? 3 : 2)];
-    }
-    const std::uint64_t prefix = f.prefix << 3 | c;
-    if (f.depth + 3 == L) {
-      visit_brick(p_.bricks[child], prefix);
-    } else {
-      const std::uint32_t depth = f.depth + 1;
-      stack.push_back({child, depth, prefix, p_.words[child] & 0xff});
-      slot += mip;
-    }
-  }
+  visit_view(*this, [&](const auto& v) { voxdag::for_each_voxel(v, fn); });
 }
 
 Result<Dag> Dag::from_parts(DagParts parts) {
@@ -204,6 +79,7 @@ Result<Dag> Dag::from_parts(DagParts parts) {
 }
 
 Result<void> Dag::validate() const {
+  namespace nl = node_layout;
   const std::uint32_t L = p_.levels;
   auto corrupt = [](std::string msg) { return fail(ErrorCode::kCorrupt, std::move(msg)); };
   if (L < kMinLevels || L > kMaxLevels) {
@@ -265,21 +141,25 @@ Result<void> Dag::validate() const {
                                    d, p_.level_nodes[d], w));
       }
       const std::uint32_t hdr = p_.words[w];
-      const std::uint32_t mask = hdr & 0xff;
-      if (mask == 0) return corrupt(fmt::format("dag: node at word {} has no children", w));
-      const auto k = static_cast<std::uint32_t>(std::popcount(mask));
-      const bool escaped = !prefix && (hdr >> 8) == kCountEscape;
-      const bool wide = prefix && ((hdr >> 8) & 1);
-      if (prefix && (hdr >> 9) != 0) {
+      if (nl::mask(hdr) == 0)
+        return corrupt(fmt::format("dag: node at word {} has no children", w));
+      const std::uint32_t k = nl::child_count(hdr);
+      const bool escaped = !prefix && nl::count_escaped(hdr);
+      const bool wide = prefix && nl::prefix_wide(hdr);
+      if (prefix && nl::prefix_unknown_flags(hdr)) {
         return corrupt(fmt::format("dag: node at word {} has unknown flag bits", w));
       }
-      const std::uint64_t size = prefix ? 1 + k * (wide ? 3 : 2) : 1 + (escaped ? 1 : 0) + k;
+      // Node size and entry offsets, from the header alone (the escape or width is checked
+      // against the children's sum below).
+      const std::uint64_t size = prefix ? 1 + std::uint64_t{k} * nl::prefix_stride(hdr)
+                                        : std::uint64_t{nl::counts_first_child(hdr)} + k;
       if (w + size > end) {
         return corrupt(fmt::format("dag: node at word {} runs past the end of level {}", w, d));
       }
       std::uint64_t sum_v = mip, sum_n = 0;
       for (std::uint32_t j = 0; j < k; ++j) {
-        const std::uint64_t e = prefix ? w + 1 + j * (wide ? 3 : 2) : w + 1 + (escaped ? 1 : 0) + j;
+        const std::uint64_t e =
+            w + (prefix ? nl::prefix_entry(hdr, j) : nl::counts_first_child(hdr) + j);
         const std::uint32_t ptr = p_.words[e];
         std::size_t child;
         if (to_bricks) {
@@ -297,8 +177,7 @@ Result<void> Dag::validate() const {
           child = static_cast<std::size_t>(it - below_starts.begin());
         }
         if (prefix) {
-          std::uint64_t pre = p_.words[e + 1];
-          if (wide) pre |= static_cast<std::uint64_t>(p_.words[e + 2]) << 32;
+          const std::uint64_t pre = nl::prefix_value(hdr, &p_.words[e]);
           if (pre != sum_v - mip) {
             return corrupt(fmt::format("dag: node at word {}: prefix {} of child {} should be {}",
                                        w, pre, j, sum_v - mip));
@@ -308,19 +187,19 @@ Result<void> Dag::validate() const {
         sum_n += below_n[child];
       }
       if (prefix) {
-        if (wide != (sum_v > 0xFFFFFFFFull)) {
+        if (wide != nl::prefix_needs_wide(sum_v)) {
           return corrupt(fmt::format("dag: node at word {} has the wrong prefix width", w));
         }
       } else {
-        std::uint64_t stored = hdr >> 8;
+        std::uint64_t stored = nl::count_field(hdr);
         if (escaped) {
-          const std::uint32_t bi = p_.words[w + 1];
+          const std::uint32_t bi = p_.words[w + nl::kEscapeWord];
           if (bi >= p_.big_counts.size()) {
             return corrupt(fmt::format("dag: node at word {} has a bad big-count index {}", w, bi));
           }
           escapes.emplace_back(w, bi);
           stored = p_.big_counts[bi];
-          if (stored < kCountEscape) {
+          if (!nl::count_needs_escape(stored)) {
             return corrupt(fmt::format("dag: node at word {} escapes a small count", w));
           }
         }

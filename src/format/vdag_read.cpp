@@ -15,6 +15,7 @@
 #include "format/vdag_layout.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
+#include "voxdag/node_layout.hpp"
 
 namespace voxdag {
 
@@ -404,11 +405,11 @@ Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string
                             "BRCK holds {} bricks",
                             parts.level_nodes[L - 2], dh.brick_count),
                 name, at(nodes_off, 8 * std::uint64_t{L - 2}));
-  if (inner_nodes > dh.word_count / 2)
+  if (inner_nodes > dh.word_count / node_layout::kMinNodeWords)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("node count does not add up: {} inner nodes need at least {} words, "
                             "NODE holds {}",
-                            inner_nodes, 2 * inner_nodes, dh.word_count),
+                            inner_nodes, node_layout::kMinNodeWords * inner_nodes, dh.word_count),
                 name, at(dagh.offset, offsetof(DagHeader, word_count)));
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
     const std::uint64_t s = parts.level_starts[d];

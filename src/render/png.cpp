@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "voxdag/io.hpp"
-#include "voxdag/render.hpp"
+#include "voxdag/png.hpp"
 
 namespace voxdag {
 namespace {

@@ -1,4 +1,5 @@
-// Small double-precision 3-vector helpers shared by the voxelizer's sources (private header).
+// Small double-precision 3-vector helpers shared by the voxelizer's and the renderer's sources
+// (private header).
 #pragma once
 
 #include <array>
@@ -25,6 +26,11 @@ inline double dot(const V3& a, const V3& b) {
 }
 inline double length(const V3& a) {
   return std::sqrt(dot(a, a));
+}
+// a / |a|, or a itself when it is zero.
+inline V3 normalize(const V3& a) {
+  const double n = length(a);
+  return n > 0 ? mul(a, 1.0 / n) : a;
 }
 
 }  // namespace voxdag::vec3

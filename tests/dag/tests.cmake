@@ -1,1 +1,2 @@
 voxdag_test(voxdag_dag_tests dag/dag_test.cpp dag/naive_dag.cpp)
+voxdag_test(voxdag_dag_view_tests dag/dag_view_test.cpp dag/naive_dag.cpp)

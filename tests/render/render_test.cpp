@@ -16,6 +16,7 @@
 #include "render/reference_marcher.hpp"
 #include "test_util.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 

@@ -11,6 +11,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
+#include "voxdag/up_axis.hpp"
 
 namespace voxdag {
 namespace {

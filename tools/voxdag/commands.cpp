@@ -10,6 +10,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
+#include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
 
 namespace voxdag::cli {

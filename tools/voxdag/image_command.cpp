@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "voxdag/render.hpp"
+#include "voxdag/png.hpp"
 
 namespace voxdag::cli {
 

@@ -11,7 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/up_axis.hpp"
 
 namespace voxdag::cli {
 namespace {
