@@ -3,7 +3,12 @@
 # Usage: scripts/test.sh              optimized build (preset release)
 #        scripts/test.sh --sanitize   AddressSanitizer + UndefinedBehaviorSanitizer build (preset asan)
 # CI (.ci/run) runs both.
+# Property tests (rapidcheck) run on one fixed seed so that a run is reproducible: set RC_PARAMS
+# to override it (e.g. RC_PARAMS="seed=123 max_success=1000"); rapidcheck prints the
+# configuration it used and, on failure, the RC_PARAMS="reproduce=..." line that replays the
+# failing case. scripts/property_seeds.sh N runs the properties on N random seeds.
 set -euo pipefail
+export RC_PARAMS="${RC_PARAMS:-seed=1612202601}"
 cd "$(dirname "$0")/.."
 preset=release
 if [[ "${1:-}" == "--sanitize" ]]; then

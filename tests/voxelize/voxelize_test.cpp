@@ -1,6 +1,7 @@
 // voxelize(): exact voxel sets of simple meshes, completeness against a brute-force SAT over
 // every cell, colors from factors, vertex colors and textures.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 
@@ -9,6 +10,7 @@
 
 #include "test_util.hpp"
 #include "voxdag/voxelize.hpp"
+#include "voxelize/chunk_voxelizer.hpp"
 
 namespace {
 
@@ -256,12 +258,77 @@ TEST(Voxelize, VertexColorsTimesFactorAreaWeighted) {
   }
 }
 
+// Area and area-integrated linear color of the triangles' parts inside the closed box [lo, hi],
+// by Sutherland-Hodgman clipping in double and fan triangulation.
+struct CellPieces {
+  double area = 0;
+  std::array<double, 3> color{0, 0, 0};
+};
+static CellPieces clip_to_box(const std::vector<MeshTriangle>& tris, const V3& lo, const V3& hi) {
+  CellPieces out;
+  for (const MeshTriangle& t : tris) {
+    V3 p[3];
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) p[k][a] = t.p[k][a];
+    const V3 e1{p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]};
+    const V3 e2{p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]};
+    auto dot = [](const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+    const double g11 = dot(e1, e1), g12 = dot(e1, e2), g22 = dot(e2, e2);
+    const double det = g11 * g22 - g12 * g12;
+    if (!(det > 0)) continue;  // degenerate: no area
+    std::vector<V3> poly(p, p + 3);
+    for (int a = 0; a < 3 && !poly.empty(); ++a) {
+      for (int side = 0; side < 2 && !poly.empty(); ++side) {
+        const double b = side == 0 ? lo[a] : hi[a];
+        auto inside = [&](const V3& q) { return side == 0 ? q[a] >= b : q[a] <= b; };
+        std::vector<V3> next;
+        for (std::size_t k = 0; k < poly.size(); ++k) {
+          const V3& u = poly[k];
+          const V3& v = poly[(k + 1) % poly.size()];
+          if (inside(u)) next.push_back(u);
+          if (inside(u) != inside(v)) {
+            const double f = (b - u[a]) / (v[a] - u[a]);
+            V3 x;
+            for (int i = 0; i < 3; ++i) x[i] = u[i] + f * (v[i] - u[i]);
+            x[a] = b;
+            next.push_back(x);
+          }
+        }
+        poly = std::move(next);
+      }
+    }
+    for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+      const V3 &q0 = poly[0], &q1 = poly[k], &q2 = poly[k + 1];
+      const V3 a{q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]};
+      const V3 b{q2[0] - q0[0], q2[1] - q0[1], q2[2] - q0[2]};
+      const V3 x{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+      const double area = 0.5 * std::sqrt(dot(x, x));
+      // Barycentric coordinates of the fan triangle's centroid in the input triangle.
+      V3 d;
+      for (int i = 0; i < 3; ++i) d[i] = (q0[i] + q1[i] + q2[i]) / 3 - p[0][i];
+      const double r1 = dot(d, e1), r2 = dot(d, e2);
+      const double b1 = (g22 * r1 - g12 * r2) / det, b2 = (g11 * r2 - g12 * r1) / det;
+      const double b0 = 1 - b1 - b2;
+      out.area += area;
+      for (int i = 0; i < 3; ++i)
+        out.color[i] += area * (b0 * t.color[0][i] + b1 * t.color[1][i] + b2 * t.color[2][i]);
+    }
+  }
+  return out;
+}
+
+// The sRGB transfer function of a linear value, clamped to [0, 1], without rounding.
+static double srgb_exact(double lin) {
+  const double c = std::clamp(lin, 0.0, 1.0);
+  return c <= 0.0031308 ? c * 12.92 : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055;
+}
+
 // The color oracle: a voxel's color is the area-weighted mean, over the pieces of all
-// triangles inside it, of the (linear) vertex colors. The reference cuts each triangle into
-// M² equal sub-triangles and drops each at its centroid; with vertex colors linear over the
-// triangle, the voxelizer's exact pieces must agree up to the reference's discretization.
+// triangles inside it, of the (linear) vertex colors. The reference clips every triangle to
+// the cell exactly (clip_to_box); the tolerance follows from the math, nothing is tuned: the
+// cell's kShift ambiguity (outer minus inner area), the float accumulation, half an sRGB code.
 RC_GTEST_PROP(Voxelize, ColorsAreAreaWeightedMeansOverExactPieces, ()) {
-  constexpr int kRes = 8, kM = 160;
+  constexpr std::uint32_t kRes = 8;
   std::vector<MeshTriangle> tris;
   const int count = *rc::gen::inRange(1, 4);
   for (int i = 0; i < count; ++i) {
@@ -279,47 +346,39 @@ RC_GTEST_PROP(Voxelize, ColorsAreAreaWeightedMeansOverExactPieces, ()) {
     RC_ASSERT(r.error().code == voxdag::ErrorCode::kEmpty);
     return;
   }
-  // Reference: per cell, summed area and area-weighted linear color.
-  std::vector<std::array<double, 4>> ref(kRes * kRes * kRes, {0, 0, 0, 0});
-  for (const MeshTriangle& t : tris) {
-    V3 p[3];
-    for (int k = 0; k < 3; ++k)
-      for (int i = 0; i < 3; ++i) p[k][i] = t.p[k][i];
-    const V3 e1{p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]};
-    const V3 e2{p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]};
-    const double area = 0.5 * std::sqrt(std::pow(e1[1] * e2[2] - e1[2] * e2[1], 2) +
-                                        std::pow(e1[2] * e2[0] - e1[0] * e2[2], 2) +
-                                        std::pow(e1[0] * e2[1] - e1[1] * e2[0], 2));
-    const double w = area / (kM * kM);
-    auto drop = [&](double b1, double b2) {
-      int cell[3];
-      for (int a = 0; a < 3; ++a) {
-        const double x = p[0][a] + b1 * e1[a] + b2 * e2[a];
-        cell[a] = std::clamp(static_cast<int>(std::floor(x)), 0, kRes - 1);
-      }
-      auto& acc = ref[voxdag::morton_encode3(cell[0], cell[1], cell[2])];
-      const double b0 = 1 - b1 - b2;
-      acc[3] += w;
-      for (int k = 0; k < 3; ++k)
-        acc[k] += w * (b0 * t.color[0][k] + b1 * t.color[1][k] + b2 * t.color[2][k]);
-    };
-    for (int i = 0; i < kM; ++i) {
-      for (int j = 0; i + j < kM; ++j) {
-        drop((i + 1.0 / 3) / kM, (j + 1.0 / 3) / kM);                      // upright sub-triangle
-        if (i + j + 1 < kM) drop((i + 2.0 / 3) / kM, (j + 2.0 / 3) / kM);  // inverted one
-      }
-    }
-  }
+  // Oracle: per cell, the triangles clipped exactly (Sutherland-Hodgman, double) to two boxes,
+  // the cell shrunk and grown by the voxelizer's kShift: the voxelizer's half-open cell
+  // [i - kShift, i + 1 - kShift) lies between them, so its pieces hold the inner pieces and lie
+  // in the outer ones. Colors are linear over a triangle, so a piece's mean color is its color
+  // at the centroid (fan triangles, area-weighted).
+  const double shift = voxdag::voxelizer::kShift;
   std::size_t compared = 0;
   for (std::size_t i = 0; i < r->size(); ++i) {
-    const auto& acc = ref[r->codes[i]];
-    if (acc[3] < 0.05) continue;  // pieces too small for the reference to resolve
+    const auto c = voxdag::morton_decode3(r->codes[i]);
+    const std::uint32_t cell[3] = {c.x, c.y, c.z};
+    V3 in_lo, in_hi, out_lo, out_hi;
+    for (int a = 0; a < 3; ++a) {
+      in_lo[a] = cell[a];
+      in_hi[a] = cell[a] + 1 - shift;
+      out_lo[a] = cell[a] - shift;
+      out_hi[a] = cell[a] + 1 + (cell[a] + 1 == kRes ? shift : 0);  // the last cell owns the top face
+    }
+    const CellPieces in = clip_to_box(tris, in_lo, in_hi);
+    const CellPieces out = clip_to_box(tris, out_lo, out_hi);
+    if (!(in.area > 1e-9)) continue;  // only touched, or only inside the kShift shell
     ++compared;
+    // The voxelizer's set S of pieces: inner <= S <= outer, colors in [0, 1], so its mean is
+    // within (outer - inner area) / inner area of the inner mean (|mu_S - mu_in| <= |S\in|/|S|).
+    // Its float accumulation (<= 3 pieces, float color_at and sums) adds < 16 ulp of 1.
+    const double eps = (out.area - in.area) / in.area + 16 * 0x1p-24;
     const Rgb8 got = r->colors[i];
     const std::uint8_t g[3] = {got.r, got.g, got.b};
     for (int k = 0; k < 3; ++k) {
-      const double want = acc[k] / acc[3];
-      RC_ASSERT(std::abs(voxdag::srgb_to_linear(g[k]) - want) < 0.012);
+      const double want = in.color[k] / in.area;
+      // Rounding to the nearest 8-bit sRGB code adds half a code, no more.
+      const double lo = 255 * srgb_exact(want - eps) - 0.5, hi = 255 * srgb_exact(want + eps) + 0.5;
+      RC_ASSERT(g[k] >= lo);
+      RC_ASSERT(g[k] <= hi);
     }
   }
   RC_TAG(compared > 0 ? "compared" : "nothing large enough");
