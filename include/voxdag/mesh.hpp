@@ -38,11 +38,20 @@ struct Image {
 // How texture coordinates outside [0, 1] are mapped (glTF sampler wrapS / wrapT).
 enum class WrapMode : std::uint8_t { kRepeat, kClamp, kMirror };
 
+// How a material's alpha (base_color[3] x texture alpha x vertex alpha) decides which surface
+// is voxelized (docs/voxelize.md, "Alpha"): kOpaque ignores it; kMask keeps a triangle's piece
+// in a voxel where its alpha, filtered over the piece at the voxel's texture level (so: the
+// opaque fraction of the piece), is >= alpha_cutoff; kBlend does the same with
+// VoxelizeSettings::blend_cutoff. Kept pieces weigh area x alpha in the voxel's color.
+enum class AlphaMode : std::uint8_t { kOpaque, kMask, kBlend };
+
 struct Material {
   std::string name;
   std::array<float, 4> base_color{1, 1, 1, 1};  // linear RGBA factor
   std::int32_t texture = -1;                    // index into Mesh::images, -1 when none
   WrapMode wrap_u = WrapMode::kRepeat, wrap_v = WrapMode::kRepeat;
+  AlphaMode alpha_mode = AlphaMode::kOpaque;  // glTF alphaMode; OBJ/MTL d < 1: kBlend
+  float alpha_cutoff = 0.5f;                  // kMask: glTF alphaCutoff
 };
 
 struct MeshTriangle {

@@ -55,6 +55,9 @@ struct VoxelizeSettings {
   // Stage "bin" (triangles binned, reported once done), then "voxelize" (triangle/chunk pairs
   // done / total), reported from one thread at a time.
   ProgressFn progress;
+  // Materials with AlphaMode::kBlend: a triangle's piece in a voxel is kept where its filtered
+  // alpha is >= this (in [0, 1]; 0 keeps every piece, as opaque). kMask uses the material's cutoff.
+  float blend_cutoff = 0.5f;
   // voxelize() only: the most voxels it collects in memory (11 bytes each); kTooLarge beyond.
   std::uint64_t max_voxels = 1ull << 32;
 };

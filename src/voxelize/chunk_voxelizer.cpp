@@ -62,6 +62,9 @@ bool ChunkVoxelizer::setup(std::uint32_t tri) {
   t_ = &mesh.triangles[tri];
   mat_ = &mesh.materials[t_->material];
   chain_ = mat_->texture >= 0 ? &ctx_.mips[static_cast<std::size_t>(mat_->texture)] : nullptr;
+  alpha_cut_ = mat_->alpha_mode == AlphaMode::kMask    ? mat_->alpha_cutoff
+               : mat_->alpha_mode == AlphaMode::kBlend ? ctx_.blend_cutoff
+                                                       : -1.0f;
   if (!ctx_.grid_triangle(tri, q_)) return false;
   e1_ = sub(q_[1], q_[0]);
   e2_ = sub(q_[2], q_[0]);
@@ -88,19 +91,19 @@ bool ChunkVoxelizer::setup(std::uint32_t tri) {
   return true;
 }
 
-void ChunkVoxelizer::color_at(double b1, double b2, float out[3]) const {
+void ChunkVoxelizer::color_at(double b1, double b2, float out[4]) const {
   const float w1 = static_cast<float>(b1), w2 = static_cast<float>(b2), w0 = 1.0f - w1 - w2;
   const auto& c = t_->color;
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 4; ++k) {
     out[k] = mat_->base_color[k] * (w0 * c[0][k] + w1 * c[1][k] + w2 * c[2][k]);
   }
   if (chain_) {
     const auto& uv = t_->uv;
     const float u = w0 * uv[0][0] + w1 * uv[1][0] + w2 * uv[2][0];
     const float v = w0 * uv[0][1] + w1 * uv[1][1] + w2 * uv[2][1];
-    float tex[3];
+    float tex[4];
     texture::fetch(*chain_, mat_->wrap_u, mat_->wrap_v, u, v, lod_, tex);
-    for (int k = 0; k < 3; ++k) out[k] *= tex[k];
+    for (int k = 0; k < 4; ++k) out[k] *= tex[k];
   }
 }
 
@@ -118,9 +121,15 @@ void ChunkVoxelizer::add_piece(std::uint32_t idx, double projected, double cu, d
   const double du = iu + cu - q_[0][u_], dv = iv + cv - q_[0][v_];
   const double b1 = std::clamp((du * e2_[v_] - dv * e2_[u_]) / det_, 0.0, 1.0);
   const double b2 = std::clamp((e1_[u_] * dv - e1_[v_] * du) / det_, 0.0, 1.0 - b1);
-  float col[3];
+  float col[4];
   color_at(b1, b2, col);
-  const auto wf = static_cast<float>(area);
+  // Alpha-tested materials: a piece less opaque than the cutoff is no surface; kept ones weigh
+  // their coverage too.
+  float wf = static_cast<float>(area);
+  if (alpha_cut_ >= 0) {
+    if (!(col[3] >= alpha_cut_) || !(col[3] > 0)) return;
+    wf *= std::min(col[3], 1.0f);
+  }
   Acc& a = acc_[idx];
   a.w += wf;
   a.r += wf * col[0];
@@ -357,17 +366,23 @@ void ChunkVoxelizer::run(std::span<const std::uint64_t> keys, ChunkOutput& out) 
         for (; m < missing_.size() && missing_[m].first == idx; ++m, ++count) {
           setup(missing_[m].second);
           const auto bc = closest_point_bary(center_global, q_[0], q_[1], q_[2]);
-          float col[3];
+          float col[4];
           color_at(bc[0], bc[1], col);
+          if (alpha_cut_ >= 0 && !(col[3] >= alpha_cut_ && col[3] > 0)) {
+            --count;  // transparent there: no surface
+            continue;
+          }
           r += col[0];
           g += col[1];
           b += col[2];
         }
-        if (count > 0) {
-          r /= static_cast<double>(count);
-          g /= static_cast<double>(count);
-          b /= static_cast<double>(count);
+        if (count == 0) {  // only transparent pieces: the cell holds no surface
+          a = Acc{};
+          continue;
         }
+        r /= static_cast<double>(count);
+        g /= static_cast<double>(count);
+        b /= static_cast<double>(count);
       }
       a = Acc{};
       out.codes.push_back(high | idx);

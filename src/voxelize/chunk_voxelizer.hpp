@@ -51,6 +51,7 @@ struct Context {
   double scale = 1;         // grid cells per world unit
   std::uint32_t chunk = 0;  // chunk edge in cells
   std::uint32_t chunk_bits = 0;
+  float blend_cutoff = 0.5f;  // VoxelizeSettings::blend_cutoff
 
   // Grid-space corners of triangle i; false when it has zero area (NaN-safe) or lies outside
   // the grid.
@@ -149,7 +150,7 @@ class ChunkVoxelizer {
   };
 
   bool setup(std::uint32_t tri);
-  void color_at(double b1, double b2, float out[3]) const;
+  void color_at(double b1, double b2, float out[4]) const;
   void cover();
   void add_piece(std::uint32_t idx, double projected, double cu, double cv, double iu, double iv);
   std::uint32_t local_index(const std::int64_t cell[3]) const {
@@ -172,6 +173,7 @@ class ChunkVoxelizer {
   const texture::MipChain* chain_ = nullptr;
   V3 q_[3]{};
   float lod_ = 0;
+  float alpha_cut_ = -1;  // pieces with alpha below this are dropped; < 0: opaque material
   // Its edges from corner 0 and normal (e1 × e2), the projection along the normal's dominant
   // axis k, for barycentric coordinates, and the factor from projected to true area.
   int k_ = 0, u_ = 1, v_ = 2;

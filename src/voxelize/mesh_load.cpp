@@ -7,6 +7,7 @@
 #include <string>
 
 #include <assimp/DefaultIOSystem.h>
+#include <assimp/GltfMaterial.h>
 #include <assimp/MemoryIOWrapper.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -213,6 +214,7 @@ class Loader {
     mesh_.warnings.push_back(std::move(msg));
   }
   void load_materials(const aiScene* scene);
+  void load_alpha(const aiMaterial* am, Material& mat);
   void decode_textures();
   Result<void> walk(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
                     unsigned depth);
@@ -226,6 +228,46 @@ class Loader {
   std::vector<TextureJob> jobs_;
   std::map<std::string, std::size_t> job_index_;
 };
+
+// The material's alpha mode (mesh.hpp, AlphaMode): glTF alphaMode and alphaCutoff; OBJ/MTL's
+// dissolve d < 1 (assimp's opacity) makes a kBlend material of alpha d, and an opacity map
+// (map_d) that is the diffuse texture itself a kBlend one of the texture's alpha. Another map_d
+// file is not merged into the base color's alpha: a warning says so.
+void Loader::load_alpha(const aiMaterial* am, Material& mat) {
+  if (gltf_) {
+    aiString mode;
+    if (am->Get(AI_MATKEY_GLTF_ALPHAMODE, mode) != AI_SUCCESS) return;
+    const std::string m = mode.C_Str();
+    if (m == "MASK") {
+      mat.alpha_mode = AlphaMode::kMask;
+      float cutoff = 0.5f;
+      if (am->Get(AI_MATKEY_GLTF_ALPHACUTOFF, cutoff) == AI_SUCCESS && std::isfinite(cutoff)) {
+        mat.alpha_cutoff = std::clamp(cutoff, 0.0f, 1.0f);
+      }
+    } else if (m == "BLEND") {
+      mat.alpha_mode = AlphaMode::kBlend;
+    }
+    return;
+  }
+  float d = 1;
+  if (am->Get(AI_MATKEY_OPACITY, d) == AI_SUCCESS && std::isfinite(d) && d < 1) {
+    mat.base_color[3] = std::clamp(d, 0.0f, 1.0f);
+    mat.alpha_mode = AlphaMode::kBlend;
+  }
+  aiString opacity, diffuse;
+  if (am->GetTexture(aiTextureType_OPACITY, 0, &opacity) == AI_SUCCESS) {
+    const bool same = am->GetTexture(aiTextureType_DIFFUSE, 0, &diffuse) == AI_SUCCESS &&
+                      trim(opacity.C_Str()) == trim(diffuse.C_Str());
+    if (same) {
+      mat.alpha_mode = AlphaMode::kBlend;
+    } else {
+      warn(
+          fmt::format("opacity map '{}' of material '{}' is not applied (only a map_d that is "
+                      "the diffuse texture itself, or d, give alpha)",
+                      trim(opacity.C_Str()), mat.name));
+    }
+  }
+}
 
 void Loader::load_materials(const aiScene* scene) {
   const fs::path dir = path_.parent_path();
@@ -256,6 +298,7 @@ void Loader::load_materials(const aiScene* scene) {
       for (float& f : mat.base_color)
         if (!std::isfinite(f)) f = 1;
     }
+    load_alpha(am, mat);
     aiTextureType type = aiTextureType_NONE;
     if (am->GetTextureCount(aiTextureType_BASE_COLOR) > 0) {
       type = aiTextureType_BASE_COLOR;

@@ -8,9 +8,10 @@
 
 namespace voxdag::texture {
 
-MipChain build_mips(const Image& img) {
+MipChain build_mips(const Image& img, bool alpha_weighted) {
   const float* lin = detail::linear_table();
   MipChain chain;
+  chain.alpha_weighted = alpha_weighted;
   Level base;
   base.w = img.width;
   base.h = img.height;
@@ -31,7 +32,15 @@ MipChain build_mips(const Image& img) {
                                     src.rgba + (std::size_t{y1} * src.w + x0) * 4,
                                     src.rgba + (std::size_t{y1} * src.w + x1) * 4};
         std::uint8_t* o = dst.storage.data() + (std::size_t{y} * dst.w + x) * 4;
+        const int asum = t[0][3] + t[1][3] + t[2][3] + t[3][3];
+        const bool equal = t[0][3] == t[1][3] && t[1][3] == t[2][3] && t[2][3] == t[3][3];
         for (int c = 0; c < 3; ++c) {
+          if (alpha_weighted && !equal) {
+            float s = 0;
+            for (int k = 0; k < 4; ++k) s += lin[t[k][c]] * static_cast<float>(t[k][3]);
+            o[c] = linear_to_srgb(s / static_cast<float>(asum));  // asum > 0: not all equal
+            continue;
+          }
           const float s = lin[t[0][c]] + lin[t[1][c]] + lin[t[2][c]] + lin[t[3][c]];
           o[c] = linear_to_srgb(0.25f * s);
         }

@@ -22,11 +22,15 @@ struct Level {
 // Level 0 points into the Image it was built from, which must outlive the chain.
 struct MipChain {
   std::vector<Level> levels;
+  bool alpha_weighted = false;  // colors are means over the texels' alpha (see build_mips)
 };
 
 // Box-filtered chain down to 1×1, averaged in linear light (alpha linearly). Odd sizes clamp
-// the 2×2 footprint at the last row/column. O(texels).
-MipChain build_mips(const Image& img);
+// the 2×2 footprint at the last row/column. With `alpha_weighted` (the image of an alpha-tested
+// material) a coarser texel's color is the alpha-weighted mean of its four, so transparent
+// texels' colors do not bleed into the opaque ones; four equal alphas give the plain mean.
+// O(texels).
+MipChain build_mips(const Image& img, bool alpha_weighted = false);
 
 namespace detail {
 
@@ -71,9 +75,9 @@ inline int wrap(int i, int n, WrapMode m) {
   }
 }
 
-// Bilinear fetch of linear RGB at one level; u, v already reduced.
-inline void bilinear(const float* lin, const Level& l, WrapMode wu, WrapMode wv, float u, float v,
-                     float out[3]) {
+// Bilinear fetch of linear RGB and alpha (0-1) at one level; u, v already reduced.
+inline void bilinear(const float* lin, const Level& l, bool weighted, WrapMode wu, WrapMode wv,
+                     float u, float v, float out[4]) {
   const float x = u * static_cast<float>(l.w) - 0.5f, y = v * static_cast<float>(l.h) - 0.5f;
   const float fx0 = std::floor(x), fy0 = std::floor(y);
   const float fx = x - fx0, fy = y - fy0;
@@ -92,7 +96,15 @@ inline void bilinear(const float* lin, const Level& l, WrapMode wu, WrapMode wv,
   const std::uint8_t* b = l.rgba + (std::size_t(y0) * l.w + x1) * 4;
   const std::uint8_t* c = l.rgba + (std::size_t(y1) * l.w + x0) * 4;
   const std::uint8_t* d = l.rgba + (std::size_t(y1) * l.w + x1) * 4;
-  const float wa = (1 - fx) * (1 - fy), wb = fx * (1 - fy), wc = (1 - fx) * fy, wd = fx * fy;
+  float wa = (1 - fx) * (1 - fy), wb = fx * (1 - fy), wc = (1 - fx) * fy, wd = fx * fy;
+  out[3] = (wa * a[3] + wb * b[3] + wc * c[3] + wd * d[3]) * (1.0f / 255);
+  // Alpha-weighted chains: the color of the opaque part of the footprint (plain when opaque).
+  if (weighted && (a[3] & b[3] & c[3] & d[3]) != 255) {
+    const float s = wa * a[3] + wb * b[3] + wc * c[3] + wd * d[3];
+    if (s > 0) {
+      wa *= a[3] / s, wb *= b[3] / s, wc *= c[3] / s, wd *= d[3] / s;
+    }
+  }
   for (int k = 0; k < 3; ++k) {
     out[k] = wa * lin[a[k]] + wb * lin[b[k]] + wc * lin[c[k]] + wd * lin[d[k]];
   }
@@ -100,11 +112,12 @@ inline void bilinear(const float* lin, const Level& l, WrapMode wu, WrapMode wv,
 
 }  // namespace detail
 
-// Linear RGB at texture coordinates (u, v), bilinear at the two levels around `lod` (log2 of the
-// footprint in level-0 texels) and blended between them. Any finite u, v; no allocation.
+// Linear RGB and alpha (out[3], 0-1: the mean coverage over the footprint, since the levels
+// average alpha) at texture coordinates (u, v), bilinear at the two levels around `lod` (log2 of
+// the footprint in level-0 texels) and blended between them. Any finite u, v; no allocation.
 // Inline: the voxelizer calls it once per (triangle, voxel) piece.
 inline void fetch(const MipChain& chain, WrapMode wu, WrapMode wv, float u, float v, float lod,
-                  float out[3]) {
+                  float out[4]) {
   u = detail::reduce(u, wu);
   v = detail::reduce(v, wv);
   const int top = static_cast<int>(chain.levels.size()) - 1;
@@ -113,11 +126,11 @@ inline void fetch(const MipChain& chain, WrapMode wu, WrapMode wv, float u, floa
   const int l1 = std::min(l0 + 1, top);
   const float f = lod - static_cast<float>(l0);
   const float* lin = detail::linear_table();
-  detail::bilinear(lin, chain.levels[l0], wu, wv, u, v, out);
+  detail::bilinear(lin, chain.levels[l0], chain.alpha_weighted, wu, wv, u, v, out);
   if (f > 1e-3f && l1 != l0) {
-    float o1[3];
-    detail::bilinear(lin, chain.levels[l1], wu, wv, u, v, o1);
-    for (int k = 0; k < 3; ++k) out[k] = (1 - f) * out[k] + f * o1[k];
+    float o1[4];
+    detail::bilinear(lin, chain.levels[l1], chain.alpha_weighted, wu, wv, u, v, o1);
+    for (int k = 0; k < 4; ++k) out[k] = (1 - f) * out[k] + f * o1[k];
   }
 }
 

@@ -167,6 +167,7 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
   ctx.scale = static_cast<double>(n) / bounds.size;
   ctx.chunk = chunk;
   ctx.chunk_bits = log2u(chunk);
+  ctx.blend_cutoff = settings.blend_cutoff;
   VoxelizeStats stats;
   stats.levels = std::max(log2u(n), kMinLevels);
 
@@ -174,9 +175,18 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                                          : tbb::task_arena::automatic);
   const auto workers = static_cast<std::size_t>(arena.max_concurrency());
   ctx.mips.resize(mesh.images.size());
+  // Images of alpha-tested materials get alpha-weighted colors (texture.hpp, build_mips).
+  std::vector<char> weighted(mesh.images.size(), 0);
+  for (const Material& m : mesh.materials) {
+    if (m.alpha_mode != AlphaMode::kOpaque && m.texture >= 0 &&
+        static_cast<std::size_t>(m.texture) < weighted.size()) {
+      weighted[static_cast<std::size_t>(m.texture)] = 1;
+    }
+  }
   arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, mesh.images.size(),
-                      [&](std::size_t i) { ctx.mips[i] = texture::build_mips(mesh.images[i]); });
+    tbb::parallel_for(std::size_t{0}, mesh.images.size(), [&](std::size_t i) {
+      ctx.mips[i] = texture::build_mips(mesh.images[i], weighted[i] != 0);
+    });
   });
   const std::vector<std::uint64_t> keys = bin_triangles(ctx, arena);
   stats.triangle_chunk_pairs = keys.size();

@@ -14,11 +14,18 @@ def png(path, w, h, pixel):
 # 64x64 checker of 16-texel blocks: red where (bx + by) is even, blue elsewhere.
 png('checker.png', 64, 64,
     lambda x, y: (255, 0, 0, 255) if ((x // 16) + (y // 16)) % 2 == 0 else (0, 0, 255, 255))
+# Cut-outs (alphaMode MASK): 64x64, the left half opaque red, the right half transparent blue
+# (the color a transparent texel holds must not show).
+png('cutout.png', 64, 64, lambda x, y: (255, 0, 0, 255) if x < 32 else (0, 0, 255, 0))
+# 64x64 alpha checker of single texels (opaque green, transparent black): half covered at any
+# level coarser than the texels.
+png('alpha_checker.png', 64, 64,
+    lambda x, y: (0, 255, 0, 255) if (x + y) % 2 == 0 else (0, 0, 0, 0))
 # 8x8: the left half green, the right half yellow (for KHR_texture_transform).
 png('halves.png', 8, 8, lambda x, y: (0, 255, 0, 255) if x < 4 else (255, 255, 0, 255))
 
 def gltf(name, pos, uv, idx, image=None, transform=None, bin_name=None, bin_cut=0,
-         extra_index=None, factor=(1, 1, 1, 1)):
+         extra_index=None, factor=(1, 1, 1, 1), alpha_mode=None, alpha_cutoff=None):
     vb = struct.pack('%df' % len(pos), *pos)
     ub = struct.pack('%df' % len(uv), *uv)
     ib = struct.pack('%dH' % len(idx), *idx)
@@ -46,6 +53,10 @@ def gltf(name, pos, uv, idx, image=None, transform=None, bin_name=None, bin_cut=
          "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2,
                                      "material": 0}]}],
          "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}], "scene": 0}
+    if alpha_mode:
+        g["materials"][0]["alphaMode"] = alpha_mode
+    if alpha_cutoff is not None:
+        g["materials"][0]["alphaCutoff"] = alpha_cutoff
     if image:
         g["images"] = [{"uri": image}]
         g["samplers"] = [{"wrapS": 33071, "wrapT": 33071}]
@@ -75,3 +86,11 @@ gltf('missing_bin.gltf', quad, quad_uv, quad_idx, bin_name='missing_bin.bin', bi
 gltf('truncated_bin.gltf', quad, quad_uv, quad_idx, bin_name='truncated_bin.bin', bin_cut=20)
 gltf('nan_vertex.gltf', [0, 0, 0, 1, float('nan'), 0, 1, 1, 0, 0, 1, 0], quad_uv, quad_idx)
 gltf('index_out_of_range.gltf', quad, quad_uv, [0, 1, 2, 0, 2, 9])
+# The cut-out quad: MASK with the default cutoff (0.5), and the half-covered checker with
+# cutoffs 0.4 (kept) and 0.6 (dropped); a BLEND quad of alpha 0.3 (kept from --blend-cutoff 0.3).
+gltf('cutout_quad.gltf', quad, quad_uv, quad_idx, image='cutout.png', alpha_mode='MASK')
+gltf('alpha_checker_04.gltf', quad, quad_uv, quad_idx, image='alpha_checker.png',
+     alpha_mode='MASK', alpha_cutoff=0.4)
+gltf('alpha_checker_06.gltf', quad, quad_uv, quad_idx, image='alpha_checker.png',
+     alpha_mode='MASK', alpha_cutoff=0.6)
+gltf('blend_quad.gltf', quad, quad_uv, quad_idx, alpha_mode='BLEND', factor=(1, 1, 1, 0.3))
