@@ -1,8 +1,12 @@
 // Shared helpers for the test suite: paths to test data and the shared models.
 #pragma once
 
+#include <cstdio>
 #include <filesystem>
 #include <string>
+#include <utility>
+
+#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 
@@ -28,6 +32,19 @@ struct TempDir {
   }
   std::filesystem::path operator/(const std::string& name) const { return path / name; }
 };
+
+// Runs `command` with /bin/sh, capturing its stdout: {exit code (-1 if it did not exit), stdout}.
+inline std::pair<int, std::string> run_shell(const std::string& command) {
+  std::pair<int, std::string> r{-1, ""};
+  FILE* p = popen(command.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.second.append(buf, n);
+  const int status = pclose(p);
+  r.first = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
 
 }  // namespace voxdag::test
 

@@ -39,6 +39,11 @@ struct BuildSettings {
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
   ImportSettings import;      // resolution is copied from `resolution`
+  // Up axis recorded in META "up_axis" (0 x, 1 y, 2 z) for the renderer's views; the voxels
+  // are not rotated. Unset: "y" for glTF and OBJ, none (z) for the rest.
+  std::optional<std::uint32_t> up_axis;
+  // Meshes: VoxelizeSettings::blend_cutoff, the alpha from which a BLEND surface is kept.
+  float blend_cutoff = 0.5f;
   ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
 };
 

@@ -23,7 +23,9 @@ Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSett
     parser = parse_binvox;
   } else {
     return fail(ErrorCode::kUnsupported,
-                fmt::format("unsupported extension '{}' (.vox, .ply and .binvox are read)", ext),
+                fmt::format("unsupported extension '{}' (voxel and point files: .vox .ply .binvox; "
+                            "meshes: .gltf .glb .obj .fbx .dae .3ds .stl .off, .ply with faces)",
+                            ext),
                 file);
   }
   auto bytes = read_file_bytes(path);

@@ -46,6 +46,10 @@ void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& s
   meta["voxel_count"] = dag.voxel_count();
   meta["node_count"] = dag.node_count();
   meta["color_count"] = color_count;
+  // build --up: the user's word over the format's convention (set by the mesh path).
+  if (settings.up_axis && *settings.up_axis < 3) {
+    meta["up_axis"] = std::string(1, "xyz"[*settings.up_axis]);
+  }
 }
 
 // The part of a build after the DAG and the color stream exist: encoding, quality, metadata.
@@ -161,6 +165,7 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
       VoxelizeSettings vs;
       vs.resolution = settings.resolution ? settings.resolution : 1024;
       vs.threads = settings.threads;
+  vs.blend_cutoff = settings.blend_cutoff;
       vs.progress = settings.progress;
       if (settings.import.max_memory) {  // 11 bytes per collected voxel (voxelize.hpp)
         vs.max_voxels = std::min<std::uint64_t>(vs.max_voxels, settings.import.max_memory / 11);
@@ -192,6 +197,9 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
     // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
     const std::string ext = lower_extension(input);
     if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
+    // What the loader worked around (a missing texture leaves a white model): kept in the file.
+    if (!m->warnings.empty()) meta["warnings"] = m->warnings;
+    meta["blend_cutoff"] = settings.blend_cutoff;
     meta["seconds"] = {{"load", m->load_seconds},
                        {"bin", m->stats.bin_seconds},
                        {"voxelize", m->stats.voxelize_seconds},

@@ -35,6 +35,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   auto mesh = load_mesh(input);
   if (!mesh) return tl::unexpected(with_file(mesh.error(), input.string()));
   out.load_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.warnings = mesh->warnings;
   out.peak_rss_after_load = peak_rss_bytes();
   if (!report(settings.progress, "import", 1, 1)) {
     return fail(ErrorCode::kInterrupted, "interrupted");
@@ -43,6 +44,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   VoxelizeSettings vs;
   vs.resolution = settings.resolution ? settings.resolution : 1024;
   vs.threads = settings.threads;
+  vs.blend_cutoff = settings.blend_cutoff;
   vs.progress = settings.progress;
   vs.chunk_size = chunk_size;
   DagBuildSettings ds;

@@ -24,6 +24,7 @@ struct StreamedMesh {
   double dag_finish_seconds = 0;  // the levels above the chunks and the layout
   std::uint64_t peak_rss_after_load = 0, peak_rss_after_voxelize = 0;  // bytes (peak so far)
   std::uint64_t spilled_after_colors = 0;  // colors in the stream when it was spilled (or 0)
+  std::vector<std::string> warnings;       // the mesh loader's (Mesh::warnings)
 };
 
 // Loads the mesh and streams it through voxelize_stream at settings.resolution (1024 when 0)

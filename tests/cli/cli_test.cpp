@@ -22,16 +22,9 @@ struct Run {
 
 // Runs the CLI with `args` (shell syntax), capturing stdout; stderr goes to `err_file` if given.
 Run run_cli(const std::string& args, const std::filesystem::path& err_file = "/dev/null") {
-  const std::string cmd = std::string(VOXDAG_CLI) + " " + args + " 2>" + err_file.string();
-  Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const auto [code, out] =
+      test::run_shell(std::string(VOXDAG_CLI) + " " + args + " 2>" + err_file.string());
+  return Run{code, out};
 }
 
 std::string slurp(const std::filesystem::path& p) {
@@ -97,9 +90,9 @@ TEST(Cli, RecodeToVbrStaysWithinItsThreshold) {
   auto info = nlohmann::json::parse(run_cli("info --json " + vbr).out);
   EXPECT_EQ(info["codec"], "vbr");
   EXPECT_EQ(info["voxel_count"], j["colors"]);
-  // An unknown codec is an error and writes nothing.
+  // An unknown codec is a usage error and writes nothing.
   EXPECT_EQ(run_cli("recode " + vdag + " -o " + (dir / "x.vdag").string() + " --codec nope").code,
-            1);
+            2);
   EXPECT_FALSE(std::filesystem::exists(dir / "x.vdag"));
 }
 
@@ -173,7 +166,7 @@ TEST(Cli, MeshBuildRecordsItsStagesAndRejectsBadChunks) {
   const auto err = dir / "err.txt";
   const auto bad = (dir / "bad.vdag").string();
   r = run_cli("build -q -r 64 --chunk 12 " + input + " -o " + bad, err);
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(slurp(err).find("chunk size 12"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(bad));
 }

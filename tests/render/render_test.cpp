@@ -469,8 +469,8 @@ TEST(RenderCli, RendersADemoFileWithDepthAndNormals) {
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --background 1,2,256"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --view side"), 2);
-  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 1);
-  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 1);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 2);  // usage errors
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 2);
   EXPECT_FALSE(std::filesystem::exists(bad));
 }
 

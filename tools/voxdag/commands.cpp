@@ -1,6 +1,12 @@
 #include "commands.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -8,17 +14,13 @@
 
 #include "progress_bar.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/inspect.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/render.hpp"
 
 namespace voxdag::cli {
 namespace {
-
-int report_error(const Error& e) {
-  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
-  return 1;
-}
 
 // 1234567 -> "1,234,567".
 std::string grouped(std::uint64_t v) {
@@ -80,6 +82,33 @@ void print_build_costs(const nlohmann::json& meta) {
   }
 }
 
+// "bounds    x 3-60, y 0-63, z 10-41 (58 x 64 x 32)" or "bounds    empty".
+void print_bounds(const Dag& dag) {
+  const auto b = voxel_box(dag);
+  if (!b) {
+    fmt::print("bounds    empty\n");
+    return;
+  }
+  fmt::print("bounds    x {}-{}, y {}-{}, z {}-{} ({} x {} x {} voxels)\n", b->min.x, b->max.x,
+             b->min.y, b->max.y, b->min.z, b->max.z, b->max.x - b->min.x + 1,
+             b->max.y - b->min.y + 1, b->max.z - b->min.z + 1);
+}
+
+// {"min": [x, y, z], "max": [x, y, z]} (inclusive), null when empty.
+nlohmann::json bounds_json(const Dag& dag) {
+  const auto b = voxel_box(dag);
+  if (!b) return nullptr;
+  return {{"min", {b->min.x, b->min.y, b->min.z}}, {"max", {b->max.x, b->max.y, b->max.z}}};
+}
+
+// META "warnings" (what the mesh loader worked around), one line each.
+void print_warnings(const nlohmann::json& meta) {
+  if (!meta.is_object() || !meta.contains("warnings") || !meta["warnings"].is_array()) return;
+  for (const auto& w : meta["warnings"]) {
+    fmt::print("warning   {}\n", w.is_string() ? w.get<std::string>() : w.dump());
+  }
+}
+
 void print_info(const std::string& file, const VdagContents& contents) {
   const SceneInfo i = scene_info(contents);
   const auto meta = nlohmann::json::parse(contents.metadata_json, nullptr, false);
@@ -90,6 +119,7 @@ void print_info(const std::string& file, const VdagContents& contents) {
   }
   fmt::print("grid      {}^3 ({} levels)\n", i.resolution, i.levels);
   fmt::print("voxels    {}\n", grouped(i.voxel_count));
+  print_bounds(contents.dag);
   fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}\n", grouped(i.node_count),
              human_bytes(i.dag_bytes), i.bits_per_voxel, i.index);
   fmt::print("colors    {} {} ({}), codec {}, {:.2f} bits/color\n", grouped(i.color_count),
@@ -107,6 +137,7 @@ void print_info(const std::string& file, const VdagContents& contents) {
         i.color_error_reference == "exact" ? "the exact colors" : "the colors it was recoded from");
   }
   print_build_costs(meta);
+  print_warnings(meta);
   fmt::print("\nlevel  cell size        nodes        bytes\n");
   for (std::size_t d = 0; d < i.nodes_per_level.size(); ++d) {
     const bool brick = d + 1 == i.nodes_per_level.size();
@@ -116,7 +147,116 @@ void print_info(const std::string& file, const VdagContents& contents) {
   }
 }
 
+// Parses "x y z" (non-negative integers, blank-separated, nothing else but a trailing comment
+// after '#'); nullopt otherwise.
+std::optional<std::array<std::uint32_t, 3>> parse_point(const std::string& line) {
+  std::istringstream in(line.substr(0, line.find('#')));
+  std::array<std::int64_t, 3> v{};
+  if (!(in >> v[0] >> v[1] >> v[2])) return std::nullopt;
+  std::string rest;
+  if (in >> rest) return std::nullopt;
+  std::array<std::uint32_t, 3> out{};
+  for (int k = 0; k < 3; ++k) {
+    if (v[k] < 0 || v[k] > 0xffffffffLL) return std::nullopt;
+    out[k] = static_cast<std::uint32_t>(v[k]);
+  }
+  return out;
+}
+
+bool is_blank(const std::string& line) {
+  return line.substr(0, line.find('#')).find_first_not_of(" \t\r") == std::string::npos;
+}
+
+// One query (x, y, z at `level`), printed as run_query documents. Returns the exit code:
+// 2 when the cell lies outside the grid at that level.
+int query_one(const Scene& scene, std::uint32_t level, std::uint32_t x, std::uint32_t y,
+              std::uint32_t z, bool json, const std::string& where) {
+  const Dag& dag = scene.dag();
+  const std::uint64_t cells = 1ull << level;
+  if (x >= cells || y >= cells || z >= cells) {
+    return usage_error(
+        fmt::format("{}({}, {}, {}) is outside the grid: level {} has {}^3 cells, "
+                    "coordinates 0-{}",
+                    where, x, y, z, level, cells, cells - 1));
+  }
+  const auto slot = dag.node_index(level, x, y, z);
+  nlohmann::json j{{"x", x}, {"y", y}, {"z", z}, {"level", level}};
+  if (!slot) {
+    j["empty"] = true;
+    fmt::print("{}\n", json ? j.dump() : "empty");
+    return 0;
+  }
+  const Rgb8 c = scene.colors().at(*slot);
+  if (json) {
+    j["empty"] = false;
+    j["slot"] = *slot;
+    j["rgb"] = {c.r, c.g, c.b};
+    j["hex"] = fmt::format("#{:02x}{:02x}{:02x}", c.r, c.g, c.b);
+    fmt::print("{}\n", j.dump());
+  } else {
+    fmt::print("{} {} {}  #{:02x}{:02x}{:02x}  (slot {})\n", c.r, c.g, c.b, c.r, c.g, c.b, *slot);
+  }
+  return 0;
+}
+
+// The .vdag path for `input` when building into the folder `dir`: dir/<stem>.vdag.
+std::string output_in_folder(const std::string& dir, const std::string& input) {
+  return (std::filesystem::path(dir) / std::filesystem::path(input).stem()).string() + ".vdag";
+}
+
+int build_one(const GlobalOptions& g, const BuildOptions& o, const std::string& input,
+              const std::string& output) {
+  BuildSettings settings = o.settings;
+  ProgressBar bar(!g.quiet);
+  settings.progress = bar.callback();
+  // Temporary files of a --memory build go beside the output unless --spill-dir says otherwise.
+  if (settings.spill_dir.empty()) {
+    settings.spill_dir = std::filesystem::absolute(output).parent_path();
+  }
+  auto contents = build_from_file(input, settings);
+  bar.finish();
+  if (!contents) return report_error(contents.error());
+  if (auto w = write_vdag(output, *contents); !w) return report_error(w.error());
+  // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
+  // the color stream itself, and is never copied for this.
+  if (o.json) {
+    auto j = nlohmann::json::parse(scene_info_json(*contents));
+    j["file"] = output;
+    j["occupied_bounds"] = bounds_json(contents->dag);
+    fmt::print("{}\n", j.dump());
+  } else {
+    print_info(output, *contents);
+  }
+  return 0;
+}
+
 }  // namespace
+
+int report_error(const Error& e) {
+  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
+  return e.code == ErrorCode::kInvalidArgument ? 2 : 1;
+}
+
+int usage_error(const std::string& msg) {
+  fmt::print(stderr, "voxdag: error: {}\n", msg);
+  return 2;
+}
+
+int check_output(const std::string& path, const char* what, std::vector<std::string> exts,
+                 bool stdout_ok) {
+  if (path == "-") {
+    if (stdout_ok) return 0;
+    return usage_error(fmt::format("{} -: this output cannot go to stdout; name a file", what));
+  }
+  if (exts.empty()) return 0;
+  const std::string ext = lower_extension(path);
+  for (const std::string& e : exts)
+    if (ext == e) return 0;
+  std::string list;
+  for (const std::string& e : exts) list += (list.empty() ? "" : ", ") + e;
+  return usage_error(fmt::format("{} {}: the file name must end in {}{}", what, path, list,
+                                 stdout_ok ? " (or be - for stdout)" : ""));
+}
 
 int check_vdag_memory(const GlobalOptions& g, const std::string& file) {
   std::error_code ec;
@@ -134,31 +274,43 @@ int run_build(const GlobalOptions& g, BuildOptions& o) {
   if (!index) return report_error(index.error());
   o.settings.index = *index;
   o.settings.import.max_memory = g.max_memory;
-  ProgressBar bar(!g.quiet);
-  o.settings.progress = bar.callback();
-  // Temporary files of a --memory build go beside the output unless --spill-dir says otherwise.
-  if (o.settings.spill_dir.empty()) {
-    o.settings.spill_dir = std::filesystem::absolute(o.output).parent_path();
+  if (!o.up.empty()) {
+    auto up = parse_up_axis(o.up);
+    if (!up) return usage_error(up.error().message);
+    o.settings.up_axis = *up;
   }
-  auto contents = build_from_file(o.input, o.settings);
-  bar.finish();
-  if (!contents) return report_error(contents.error());
-  if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
-  // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
-  // the color stream itself, and is never copied for this.
-  if (o.json) {
-    fmt::print("{}\n", scene_info_json(*contents));
-  } else {
-    print_info(o.output, *contents);
+  std::error_code ec;
+  const bool folder =
+      o.inputs.size() > 1 || o.output.ends_with('/') || std::filesystem::is_directory(o.output, ec);
+  if (!folder) {
+    if (int c = check_output(o.output, "build -o", {".vdag"}); c != 0) return c;
+    return build_one(g, o, o.inputs[0], o.output);
   }
-  return 0;
+  if (o.output == "-") return check_output(o.output, "build -o", {});
+  // Several inputs into a folder: each one's errors are reported and the others still built.
+  std::filesystem::create_directories(o.output, ec);
+  if (ec) {
+    return report_error(Error{ErrorCode::kIo,
+                              fmt::format("cannot create the output folder: {}", ec.message()),
+                              o.output});
+  }
+  int worst = 0;
+  for (const std::string& input : o.inputs) {
+    const std::string out = output_in_folder(o.output, input);
+    if (!g.quiet && !o.json)
+      fmt::print("{}== {} -> {}\n", &input == &o.inputs[0] ? "" : "\n", input, out);
+    worst = std::max(worst, build_one(g, o, input, out));
+  }
+  return worst;
 }
 
 int run_info(const GlobalOptions&, const InfoOptions& o) {
   auto scene = Scene::open(o.file);
   if (!scene) return report_error(scene.error());
   if (o.json) {
-    fmt::print("{}\n", scene->info_json());
+    auto j = nlohmann::json::parse(scene->info_json());
+    j["occupied_bounds"] = bounds_json(scene->dag());
+    fmt::print("{}\n", j.dump());
   } else {
     print_info(o.file, scene->contents());
   }
@@ -180,38 +332,34 @@ int run_query(const GlobalOptions&, const QueryOptions& o) {
         Error{ErrorCode::kInvalidArgument,
               "this file has leaf colors only; build with --mips to query inner levels", o.file});
   }
-  const auto slot = dag.node_index(level, o.x, o.y, o.z);
-  nlohmann::json j{{"x", o.x}, {"y", o.y}, {"z", o.z}, {"level", level}};
-  if (!slot) {
-    j["empty"] = true;
-    if (o.json) {
-      fmt::print("{}\n", j.dump());
-    } else {
-      fmt::print("empty\n");
+  if (o.points.empty()) return query_one(*scene, level, o.x, o.y, o.z, o.json, "");
+  // Batch: one output line per input line; a bad line stops with a usage error naming it.
+  std::ifstream file;
+  if (o.points != "-") {
+    file.open(o.points);
+    if (!file) {
+      return report_error(Error{ErrorCode::kIo, "cannot open the points file", o.points});
     }
-    return 0;
   }
-  const Rgb8 c = scene->colors().at(*slot);
-  if (o.json) {
-    j["empty"] = false;
-    j["slot"] = *slot;
-    j["rgb"] = {c.r, c.g, c.b};
-    j["hex"] = fmt::format("#{:02x}{:02x}{:02x}", c.r, c.g, c.b);
-    fmt::print("{}\n", j.dump());
-  } else {
-    fmt::print("{} {} {}  #{:02x}{:02x}{:02x}  (slot {})\n", c.r, c.g, c.b, c.r, c.g, c.b, *slot);
+  std::istream& in = o.points == "-" ? std::cin : file;
+  const std::string name = o.points == "-" ? "stdin" : o.points;
+  std::string line;
+  for (std::uint64_t n = 1; std::getline(in, line); ++n) {
+    if (is_blank(line)) continue;
+    const auto p = parse_point(line);
+    if (!p) return usage_error(fmt::format("{}:{}: expected 'x y z', got '{}'", name, n, line));
+    const int c = query_one(*scene, level, (*p)[0], (*p)[1], (*p)[2], o.json,
+                            fmt::format("{}:{}: ", name, n));
+    if (c != 0) return c;
   }
   return 0;
 }
 
 int run_export(const GlobalOptions&, const ExportOptions& o) {
+  if (int c = check_output(o.output, "export -o", {".ply", ".vox"}); c != 0) return c;
   auto scene = Scene::open(o.file);
   if (!scene) return report_error(scene.error());
   const std::string ext = lower_extension(o.output);
-  if (ext != ".ply" && ext != ".vox") {
-    return report_error(
-        Error{ErrorCode::kInvalidArgument, "output must end in .ply or .vox", o.output});
-  }
   const VoxelSet voxels = scene->voxels();
   auto r = ext == ".ply" ? export_ply(voxels, o.output, o.ascii) : export_vox(voxels, o.output);
   if (!r) return report_error(r.error());
@@ -220,6 +368,7 @@ int run_export(const GlobalOptions&, const ExportOptions& o) {
 }
 
 int run_recode(const GlobalOptions&, const RecodeOptions& o) {
+  if (int c = check_output(o.output, "recode -o", {".vdag"}); c != 0) return c;
   auto scene = Scene::open(o.file);
   if (!scene) return report_error(scene.error());
   auto contents = scene->recode(o.codec);
@@ -261,10 +410,10 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
 }
 
 int run_demo(const GlobalOptions& g, const DemoOptions& o) {
+  if (int c = check_output(o.output, "demo -o", {".vdag"}); c != 0) return c;
   if (o.resolution < 16 || o.resolution > 4096 || (o.resolution & (o.resolution - 1))) {
-    return report_error(Error{
-        ErrorCode::kInvalidArgument,
-        fmt::format("demo resolution {} must be a power of two in [16, 4096]", o.resolution)});
+    return usage_error(
+        fmt::format("demo resolution {} must be a power of two in [16, 4096]", o.resolution));
   }
   const auto levels = static_cast<std::uint32_t>(std::countr_zero(o.resolution));
   spdlog::info("voxdag demo: a procedural terrain, sphere and torus at {}^3", o.resolution);
@@ -308,6 +457,53 @@ int run_demo(const GlobalOptions& g, const DemoOptions& o) {
   fmt::print("\nrendered {} ({}x{}, {:.2f} s)\n", png, rs.width, rs.height, image->seconds);
   fmt::print("\nnext: voxdag info {} --json   voxdag render {} -o view.png --view top\n", o.output,
              o.output);
+  return 0;
+}
+
+int run_diff(const GlobalOptions&, const DiffOptions& o) {
+  auto a = Scene::open(o.a);
+  if (!a) return report_error(a.error());
+  auto b = Scene::open(o.b);
+  if (!b) return report_error(b.error());
+  auto d = diff_scenes(*a, *b);
+  if (!d) return report_error(d.error());
+  if (o.json) {
+    nlohmann::json j{{"a", o.a},
+                     {"b", o.b},
+                     {"resolution_a", d->resolution_a},
+                     {"resolution_b", d->resolution_b},
+                     {"common", d->common},
+                     {"only_a", d->only_a},
+                     {"only_b", d->only_b},
+                     {"same_voxels", d->same_voxels()},
+                     {"identical", d->identical()}};
+    if (d->colors) {
+      // +inf PSNR (identical colors) is not JSON: null.
+      auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+      j["rgb_psnr"] = num(d->colors->rgb_psnr);
+      j["y_psnr"] = num(d->colors->y_psnr);
+      j["max_abs_error"] = d->colors->max_abs_error;
+      j["max_euclidean_error"] = d->colors->max_euclidean_error;
+    }
+    fmt::print("{}\n", j.dump());
+    return 0;
+  }
+  if (d->resolution_a != d->resolution_b) {
+    fmt::print("grids     differ: {}^3 vs {}^3 (no voxel compared)\n", d->resolution_a,
+               d->resolution_b);
+  }
+  fmt::print("voxels    {}: {} in both, {} only in {}, {} only in {}\n",
+             d->same_voxels() ? "same" : "differ", grouped(d->common), grouped(d->only_a), o.a,
+             grouped(d->only_b), o.b);
+  if (d->colors && d->colors->mse == 0) {
+    fmt::print("colors    identical over the {} common voxels\n", grouped(d->common));
+  } else if (d->colors) {
+    fmt::print(
+        "colors    RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max error {} ({:.4f}) over the {} "
+        "common voxels\n",
+        d->colors->rgb_psnr, d->colors->y_psnr, d->colors->max_abs_error,
+        d->colors->max_euclidean_error, grouped(d->common));
+  }
   return 0;
 }
 

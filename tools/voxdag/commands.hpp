@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "voxdag/scene.hpp"
 
@@ -15,12 +16,24 @@ struct GlobalOptions {
   std::uint64_t max_memory = 0;  // --max-memory in bytes, 0: no limit
 };
 
+// Prints "voxdag: error: <e>" to stderr and returns the exit code: 2 for kInvalidArgument (a
+// setting the user gave is out of range: a usage error), else 1.
+int report_error(const Error& e);
+// Prints "voxdag: error: <msg>" to stderr and returns 2.
+int usage_error(const std::string& msg);
+// Checks an output path of `what` (e.g. "render -o"): "-" only where `stdout_ok`, and an
+// extension among `exts` (lower case, with the dot; empty: any). Returns 0 or usage_error's 2.
+int check_output(const std::string& path, const char* what, std::vector<std::string> exts,
+                 bool stdout_ok = false);
+
 // --max-memory for commands that open a .vdag: the file is read whole and its arrays copied,
 // about 3 times its size in memory. Prints the error and returns 1 when over the limit, else 0.
 int check_vdag_memory(const GlobalOptions& g, const std::string& file);
 
 struct BuildOptions {
-  std::string input, output, index = "counts";
+  std::vector<std::string> inputs;
+  std::string output, index = "counts";
+  std::string up;  // "x", "y", "z"; empty: the format's convention
   BuildSettings settings;
   bool json = false;
 };
@@ -36,6 +49,7 @@ struct QueryOptions {
   std::string file;
   std::uint32_t x = 0, y = 0, z = 0;
   std::optional<std::uint32_t> level;
+  std::string points;  // a file of "x y z" lines, "-" for stdin; empty: the x y z arguments
   bool json = false;
 };
 int run_query(const GlobalOptions& g, const QueryOptions& o);
@@ -68,6 +82,12 @@ struct RenderOptions {
   bool json = false;
 };
 int run_render(const GlobalOptions& g, const RenderOptions& o);
+
+struct DiffOptions {
+  std::string a, b;
+  bool json = false;
+};
+int run_diff(const GlobalOptions& g, const DiffOptions& o);
 
 struct ExportImageOptions {
   std::string file, output;

@@ -10,6 +10,7 @@
 namespace voxdag::cli {
 
 int run_export_image(const GlobalOptions&, const ExportImageOptions& o) {
+  if (int c = check_output(o.output, "export-image -o", {".png"}); c != 0) return c;
   auto scene = Scene::open(o.file);
   if (!scene) {
     fmt::print(stderr, "voxdag: error: {}\n", scene.error().to_string());

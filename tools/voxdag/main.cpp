@@ -6,14 +6,40 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
 #include "progress_bar.hpp"
+
+namespace {
+
+// The first word of the command line that is neither a global flag nor a global option's
+// value, when it names no subcommand of `app`; nullopt otherwise (CLI11 then reports the rest).
+std::optional<std::string> unknown_subcommand(CLI::App& app, int argc, char** argv) {
+  for (int k = 1; k < argc; ++k) {
+    const std::string a = argv[k];
+    if (a == "--max-memory") {
+      ++k;  // its value
+      continue;
+    }
+    if (a.empty() || a[0] == '-') continue;
+    try {
+      app.get_subcommand(a);
+      return std::nullopt;
+    } catch (const CLI::OptionNotFound&) {
+      return a;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace voxdag::cli;
@@ -26,6 +52,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();  // global flags (-q, -v) may follow the subcommand
   app.set_version_flag("--version", "voxdag 0.1.0");
+  // Diagnostics (warnings, progress notes) go to stderr: stdout holds results only (--json).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("voxdag"));
   app.footer(
       "Examples:\n"
       "  voxdag demo                                  build the built-in scene into demo.vdag\n"
@@ -34,20 +62,32 @@ int main(int argc, char** argv) {
       "  voxdag query model.vdag 10 4 7               the color of voxel (10, 4, 7)\n"
       "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n"
       "  voxdag recode model.vdag -o small.vdag --codec vbr:threshold=0.03\n"
-      "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n");
+      "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n"
+      "  voxdag diff a.vdag b.vdag                    same voxels? color PSNR of b against a\n");
   GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
   app.add_flag("-v,--verbose", global.verbose, "Log each stage");
   app.add_option("--max-memory", global.max_memory,
-                 "Fail fast when an input would need more memory than this (e.g. 512M, 4G)")
+                 "Refuse, before loading, an input whose estimated needs (a .vdag: 3x its size; "
+                 "voxel files: their voxel count; meshes: the voxels and color stream) exceed this "
+                 "(e.g. 512M, 4G). A check, not a cap on the process (see build --memory)")
       ->transform(CLI::AsSizeValue(false));
 
   BuildOptions build;
   auto* b = app.add_subcommand("build", "Build a .vdag from a voxel, point or mesh file");
-  b->add_option("input", build.input, "Input: .vox .ply .binvox, or a mesh (.gltf .glb .obj ...)")
+  b->add_option("input", build.inputs,
+                "Inputs: .vox .ply .binvox, or meshes (.gltf .glb .obj .fbx .dae ...); several "
+                "inputs need -o to name a folder")
       ->required()
       ->check(CLI::ExistingFile);
-  b->add_option("-o,--output", build.output, "Output .vdag file")->required();
+  b->add_option("-o,--output", build.output,
+                "Output .vdag file, or a folder (existing, ending in '/', or with several "
+                "inputs) that receives <input stem>.vdag per input")
+      ->required();
+  b->add_option("--up", build.up,
+                "Up axis recorded in the file for the renderer's views (default: y for glTF and "
+                "OBJ, else z); the voxels are not rotated")
+      ->check(CLI::IsMember({"x", "y", "z"}));
   b->add_option("-r,--resolution", build.settings.resolution,
                 "Grid cells per axis, a power of two (default: the input's own size; meshes 1024)");
   b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
@@ -67,6 +107,11 @@ int main(int argc, char** argv) {
       ->transform(CLI::AsSizeValue(false));
   b->add_option("--spill-dir", build.settings.spill_dir,
                 "Folder for --memory's temporary files (default: the output's folder)");
+  b->add_option("--blend-cutoff", build.settings.blend_cutoff,
+                "Meshes: a BLEND (semi-transparent) surface is voxelized where its alpha is at "
+                "least this (0-1; 0 keeps all, as opaque). MASK materials use their alphaCutoff")
+      ->check(CLI::Range(0.0f, 1.0f))
+      ->default_str("0.5");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
   b->footer(
       "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
@@ -79,10 +124,12 @@ int main(int argc, char** argv) {
   QueryOptions query;
   auto* q = app.add_subcommand("query", "The color of one voxel (or one node with --level)");
   q->add_option("file", query.file, ".vdag file")->required()->check(CLI::ExistingFile);
-  q->add_option("x", query.x, "x")->required();
-  q->add_option("y", query.y, "y")->required();
-  q->add_option("z", query.z, "z (coordinates of a cell at --level, default the voxel level)")
-      ->required();
+  q->add_option("x", query.x, "x");
+  q->add_option("y", query.y, "y");
+  q->add_option("z", query.z, "z (coordinates of a cell at --level, default the voxel level)");
+  q->add_option("--points", query.points,
+                "Query every 'x y z' line of this file ('-': stdin) instead; one output line "
+                "each, in the same format");
   q->add_option("--level", query.level,
                 "Tree level: 0 = root ... levels = voxels (inner levels need --mips files)");
   q->add_flag("--json", query.json, "Print JSON");
@@ -97,7 +144,9 @@ int main(int argc, char** argv) {
   auto* rc = app.add_subcommand("recode", "Re-encode the colors of a .vdag with another codec");
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
-  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")->required();
+  rc->add_option("--codec", recode.codec,
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")
+      ->required();
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -132,6 +181,13 @@ int main(int argc, char** argv) {
   r->add_flag("--json", rend.json, "Print the figures as JSON");
   r->footer("Example: voxdag render demo.vdag -o demo.png --view iso --width 800 --height 600");
 
+  DiffOptions diff;
+  auto* df = app.add_subcommand(
+      "diff", "Compare two .vdag files: same voxels? color PSNR of the second against the first");
+  df->add_option("a", diff.a, "Reference .vdag")->required()->check(CLI::ExistingFile);
+  df->add_option("b", diff.b, ".vdag compared with it")->required()->check(CLI::ExistingFile);
+  df->add_flag("--json", diff.json, "Print JSON");
+
   ExportImageOptions eimg;
   auto* ei = app.add_subcommand("export-image",
                                 "Write the color stream as its 2D Morton layout image (PNG)");
@@ -140,17 +196,38 @@ int main(int argc, char** argv) {
   ei->add_flag("--json", eimg.json, "Print the figures as JSON");
   ei->footer("Example: voxdag export-image scene.vdag -o colors.png (see docs/codecs.md, image)");
 
+  if (const auto unknown = unknown_subcommand(app, argc, argv)) {
+    std::string names;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    fmt::print(stderr, "voxdag: error: unknown subcommand '{}' (one of: {}; see voxdag --help)\n",
+               *unknown, names);
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
-    const int code = app.exit(err);
-    return code == 0 ? 0 : 2;
+    if (err.get_exit_code() == 0) return app.exit(err);  // --help, --version
+    fmt::print(stderr, "voxdag: error: {}\nRun with --help for more information.\n", err.what());
+    return 2;
   }
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
   spdlog::set_pattern("%v");
-  for (auto [cmd, file] : {std::pair{i, &info.file}, {q, &query.file}, {e, &exp.file},
-                           {rc, &recode.file}, {r, &rend.file}}) {
+  if (*q && query.points.empty() && q->count("z") == 0) {
+    return usage_error("query needs x y z, or --points FILE");
+  }
+  if (*q && !query.points.empty() && q->count("x") != 0) {
+    return usage_error("query takes x y z or --points, not both");
+  }
+  for (auto [cmd, file] : {std::pair{i, &info.file},
+                           {q, &query.file},
+                           {e, &exp.file},
+                           {rc, &recode.file},
+                           {r, &rend.file},
+                           {df, &diff.a},
+                           {df, &diff.b}}) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);
@@ -161,5 +238,6 @@ int main(int argc, char** argv) {
   if (*rc) return run_recode(global, recode);
   if (*r) return run_render(global, rend);
   if (*ei) return run_export_image(global, eimg);
+  if (*df) return run_diff(global, diff);
   return 2;
 }

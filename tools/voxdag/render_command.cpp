@@ -2,6 +2,7 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -16,14 +17,17 @@
 namespace voxdag::cli {
 namespace {
 
-int usage_error(const std::string& msg) {
-  fmt::print(stderr, "voxdag: error: {}\n", msg);
-  return 2;
-}
-
-int render_error(const Error& e) {
-  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
-  return 1;
+// The shaded image as PNG bytes on stdout (render -o -).
+Result<void> write_color_png_to_stdout(const RenderResult& r) {
+  std::vector<std::uint16_t> samples;
+  samples.reserve(r.color.size() * 3);
+  for (const Rgb8& c : r.color) samples.insert(samples.end(), {c.r, c.g, c.b});
+  auto png = encode_png(samples, r.width, r.height, 3, 8);
+  if (!png) return tl::unexpected(png.error());
+  if (std::fwrite(png->data(), 1, png->size(), stdout) != png->size() || std::fflush(stdout) != 0) {
+    return tl::unexpected(Error{ErrorCode::kIo, "writing the PNG to stdout failed", "-"});
+  }
+  return {};
 }
 
 // Splits "a,b,c" into exactly `count` finite numbers; nullopt otherwise.
@@ -60,6 +64,16 @@ double cpu_seconds() {
 }  // namespace
 
 int run_render(const GlobalOptions& g, const RenderOptions& o) {
+  // PNG only; "-" writes it to stdout (the report then goes to stderr).
+  if (int c = check_output(o.output, "render -o", {".png"}, true); c != 0) return c;
+  if (!o.depth.empty()) {
+    if (int c = check_output(o.depth, "render --depth", {".png"}); c != 0) return c;
+  }
+  if (!o.normals.empty()) {
+    if (int c = check_output(o.normals, "render --normals", {".png"}); c != 0) return c;
+  }
+  const bool to_stdout = o.output == "-";
+  std::FILE* report = to_stdout ? stderr : stdout;
   RenderSettings s;
   s.width = o.width;
   s.height = o.height;
@@ -88,14 +102,14 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
 
   const auto t0 = std::chrono::steady_clock::now();
   auto scene = Scene::open(o.file);
-  if (!scene) return render_error(scene.error());
+  if (!scene) return report_error(scene.error());
   if (!o.up.empty()) {
     auto up = parse_up_axis(o.up);
     if (!up) return usage_error(up.error().message);
     s.up_axis = *up;
   } else {
     auto up = metadata_up_axis(scene->metadata_json());
-    if (!up) return render_error(with_file(up.error(), o.file));
+    if (!up) return report_error(with_file(up.error(), o.file));
     s.up_axis = up->value_or(2);
   }
   const double open_s =
@@ -103,13 +117,16 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const double cpu0 = cpu_seconds();
   auto image = render(scene->dag(), scene->colors(), s);
   const double cpu = cpu_seconds() - cpu0;
-  if (!image) return render_error(with_file(image.error(), o.file));
-  if (auto w = write_color_png(o.output, *image); !w) return render_error(w.error());
+  if (!image) return report_error(with_file(image.error(), o.file));
+  if (auto w = to_stdout ? write_color_png_to_stdout(*image) : write_color_png(o.output, *image);
+      !w) {
+    return report_error(w.error());
+  }
   if (!o.depth.empty()) {
-    if (auto w = write_depth_png(o.depth, *image); !w) return render_error(w.error());
+    if (auto w = write_depth_png(o.depth, *image); !w) return report_error(w.error());
   }
   if (!o.normals.empty()) {
-    if (auto w = write_normal_png(o.normals, *image); !w) return render_error(w.error());
+    if (auto w = write_normal_png(o.normals, *image); !w) return report_error(w.error());
   }
   std::uint64_t hits = 0;
   for (const RayHit& h : image->hits) hits += h.hit;
@@ -134,16 +151,17 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
                      {"fov", c.fov_deg},
                      {"up_axis", std::string(1, "xyz"[s.up_axis])},
                      {"lod", o.lod}};
-    fmt::print("{}\n", j.dump());
+    fmt::print(report, "{}\n", j.dump());
   } else if (!g.quiet) {
-    fmt::print("rendered  {}x{} ({} rays, {:.1f}% hit) -> {}\n", image->width, image->height,
-               static_cast<std::uint64_t>(image->width) * image->height,
+    fmt::print(report, "rendered  {}x{} ({} rays, {:.1f}% hit) -> {}\n", image->width,
+               image->height, static_cast<std::uint64_t>(image->width) * image->height,
                100.0 * hits / image->hits.size(), o.output);
-    fmt::print(
-        "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
-        "{:.3f} s open\n",
-        image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0, open_s);
-    fmt::print("camera    --camera {} --fov {}\n", camera, c.fov_deg);
+    fmt::print(report,
+               "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
+               "{:.3f} s open\n",
+               image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0,
+               open_s);
+    fmt::print(report, "camera    --camera {} --fov {}\n", camera, c.fov_deg);
   }
   return 0;
 }
