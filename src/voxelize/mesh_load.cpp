@@ -230,7 +230,8 @@ class Loader {
 };
 
 // The material's alpha mode (mesh.hpp, AlphaMode): glTF alphaMode and alphaCutoff; OBJ/MTL's
-// dissolve d < 1 (assimp's opacity) makes a kBlend material of alpha d, and an opacity map
+// dissolve 0 < d < 1 (assimp's opacity) makes a kBlend material of alpha d (opacity 0 is taken
+// for the MTL Tr ambiguity and ignored with a warning), and an opacity map
 // (map_d) that is the diffuse texture itself a kBlend one of the texture's alpha. Another map_d
 // file is not merged into the base color's alpha: a warning says so.
 void Loader::load_alpha(const aiMaterial* am, Material& mat) {
@@ -251,8 +252,14 @@ void Loader::load_alpha(const aiMaterial* am, Material& mat) {
   }
   float d = 1;
   if (am->Get(AI_MATKEY_OPACITY, d) == AI_SUCCESS && std::isfinite(d) && d < 1) {
-    mat.base_color[3] = std::clamp(d, 0.0f, 1.0f);
-    mat.alpha_mode = AlphaMode::kBlend;
+    if (d > 0) {
+      mat.base_color[3] = d;
+      mat.alpha_mode = AlphaMode::kBlend;
+    } else {
+      // MTL's "Tr" means transparency to some exporters and opacity to others (MeshLab writes
+      // "Tr 1" for opaque): a wholly invisible material is taken for that mistake.
+      warn(fmt::format("material '{}' has opacity 0 (MTL d 0 or Tr 1); taken as opaque", mat.name));
+    }
   }
   aiString opacity, diffuse;
   if (am->GetTexture(aiTextureType_OPACITY, 0, &opacity) == AI_SUCCESS) {

@@ -85,7 +85,7 @@ TEST(MemoryBudget, ImageCodecAndBadFoldersAreClearErrors) {
   std::string text;
   EXPECT_EQ(
       run("build -q -r 64 --codec image:png --memory 1 " + input + " -o " + out.string(), &text),
-      1);
+      2);  // settings that cannot go together: a usage error
   EXPECT_NE(text.find("image codec needs the whole color stream"), std::string::npos) << text;
   // A generous budget never spills, so the image codec works under it.
   EXPECT_EQ(

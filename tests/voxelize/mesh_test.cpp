@@ -210,7 +210,11 @@ TEST(MeshReal, FuzeObjWithSpaceInTextureName) {
   VOXDAG_REQUIRE_SHARED_DATA();
   auto mesh = voxdag::load_mesh(shared_mesh("small/fuze.obj"));
   ASSERT_TRUE(mesh) << mesh.error().to_string();
-  EXPECT_TRUE(mesh->warnings.empty()) << mesh->warnings[0];
+  // MeshLab's "Tr 1" (opaque to MeshLab, opacity 0 to assimp) is taken as opaque, with a note;
+  // nothing else is worked around.
+  ASSERT_EQ(mesh->warnings.size(), 1u);
+  EXPECT_NE(mesh->warnings[0].find("opacity 0"), std::string::npos) << mesh->warnings[0];
+  EXPECT_EQ(mesh->materials[0].alpha_mode, voxdag::AlphaMode::kOpaque);
   ASSERT_EQ(mesh->images.size(), 1u);
   EXPECT_NE(mesh->images[0].name.find("fuze uv.jpg"), std::string::npos);
   auto r = voxdag::voxelize(*mesh, res(64));
