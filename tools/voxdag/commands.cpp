@@ -17,7 +17,9 @@
 #include "voxdag/inspect.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
+#include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/up_axis.hpp"
 
 namespace voxdag::cli {
 namespace {
