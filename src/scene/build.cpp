@@ -55,6 +55,7 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
       VoxelizeSettings vs;
       vs.resolution = settings.resolution ? settings.resolution : 1024;
       vs.threads = settings.threads;
+      vs.blend_cutoff = settings.blend_cutoff;
       vs.progress = settings.progress;
       if (settings.import.max_memory) {  // 11 bytes per collected voxel (voxelize.hpp)
         vs.max_voxels = std::min<std::uint64_t>(vs.max_voxels, settings.import.max_memory / 11);
@@ -86,6 +87,9 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
     // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
     const std::string ext = lower_extension(input);
     if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
+    // What the loader worked around (a missing texture leaves a white model): kept in the file.
+    if (!m->warnings.empty()) meta["warnings"] = m->warnings;
+    meta["blend_cutoff"] = settings.blend_cutoff;
     meta["seconds"] = {{"load", m->load_seconds},
                        {"bin", m->stats.bin_seconds},
                        {"voxelize", m->stats.voxelize_seconds},
