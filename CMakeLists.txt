@@ -12,6 +12,8 @@ endif()
 option(VOXDAG_BUILD_TESTS "Build the test suite" ON)
 option(VOXDAG_BUILD_BENCH "Build the benchmark programs" ON)
 option(VOXDAG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The Python module (python/): ON when pybind11, the Python headers and numpy are found.
+option(VOXDAG_PYTHON "Build the Python module (pybind11) when its packages are found" ON)
 
 # popcount is on every query path; x86-64-v2 (2009 and later CPUs) has the instruction, the
 # baseline does not and falls back to a libgcc call.
@@ -55,6 +57,8 @@ target_include_directories(voxdag
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(voxdag PRIVATE -Wall -Wextra -Wpedantic)
+# Position-independent, so that the static library also links into the Python extension.
+set_target_properties(voxdag PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(voxdag
   PUBLIC tl::expected fmt::fmt
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json tsl::robin_map TBB::tbb PkgConfig::XXHASH
@@ -70,6 +74,9 @@ if(VOXDAG_BUILD_TESTS)
 endif()
 if(VOXDAG_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(VOXDAG_PYTHON)
+  add_subdirectory(python)  # after enable_testing(): registers the pytest suite with ctest
 endif()
 
 # Install and package config: find_package(voxdag) gives voxdag::voxdag.

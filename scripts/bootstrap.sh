@@ -12,6 +12,7 @@ packages=(
   libassimp-dev libtinygltf-dev libmeshoptimizer-dev
   libgtest-dev libgmock-dev librapidcheck-dev libbenchmark-dev
   libembree-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 if [[ "${1:-}" == "--with-fuzz" ]]; then
   packages+=(clang-19 libclang-rt-19-dev)

@@ -1,4 +1,5 @@
 target_sources(voxdag PRIVATE
+  src/scene/batch.cpp
   src/scene/build.cpp
   src/scene/demo.cpp
   src/scene/export.cpp

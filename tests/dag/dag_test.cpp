@@ -6,38 +6,14 @@
 #include <rapidcheck/gtest.h>
 
 #include "dag/naive_dag.hpp"
+#include "random_voxels.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/dag.hpp"
 
 namespace voxdag {
 namespace {
 
-// A random voxel set: uniform, clustered (coherent) or repeated-pattern (many merges).
-VoxelSet random_set(std::uint32_t levels, std::size_t count, int kind, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  VoxelSet v;
-  v.levels = levels;
-  const std::uint32_t n = 1u << levels;
-  std::uniform_int_distribution<std::uint32_t> coord(0, n - 1);
-  std::uniform_int_distribution<int> byte(0, 255);
-  for (std::size_t i = 0; i < count; ++i) {
-    std::uint32_t x = coord(rng), y = coord(rng), z = coord(rng);
-    if (kind == 1) {  // clustered around the centre
-      x = (x / 4 + n / 3) % n;
-      y = (y / 4 + n / 3) % n;
-      z = (z / 4 + n / 3) % n;
-    } else if (kind == 2) {  // a pattern repeated in every 8^3 block
-      x = (x & ~7u) | (x & 1);
-      y = (y & ~7u) | 3;
-      z = (z & ~7u) | ((x >> 3) & 1);
-    }
-    v.add(x, y, z,
-          Rgb8{static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng)),
-               static_cast<std::uint8_t>(byte(rng))});
-  }
-  EXPECT_TRUE(v.normalize(DuplicateRule::kLast).has_value());
-  return v;
-}
+using test::random_set;
 
 void check_against_naive(const VoxelSet& v, IndexVariant index, bool mips) {
   DagBuildSettings s;
