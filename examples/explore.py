@@ -70,8 +70,9 @@ def main() -> None:
     t0 = time.perf_counter()
     colors, occupied = scene.colors(xyz)
     dt = time.perf_counter() - t0
-    first = np.concatenate([c for c, _ in zip(scene.voxels(chunk=1000), range(1))])[0]
-    sample = scene.colors(first[None])[0][0]
+    coords, rgb = next(iter(scene.voxels(chunk=1000)))  # the first 1000 voxels, Morton order
+    first, sample = coords[0], scene.colors(coords[:1])[0][0]
+    assert (sample == rgb[0]).all()
     print(f"colors(): {len(xyz)} random cells in {dt * 1e3:.1f} ms, {occupied.mean():.2%} "
           f"occupied; voxel {tuple(first)} has color {tuple(sample)}")
 
@@ -88,8 +89,11 @@ def main() -> None:
             except voxdag.Error as e:
                 print(f"{spec}: {e}")
                 continue
-            points.append((err["bits_per_color"], err["color_error"]["rgb_psnr"], spec))
-            print(f"{spec:<22} {points[-1][0]:6.2f} bits/color  {points[-1][1]:6.2f} dB RGB-PSNR")
+            psnr = err["color_error"]["rgb_psnr"]  # None (JSON null) when lossless
+            print(f"{spec:<22} {err['bits_per_color']:6.2f} bits/color  "
+                  + (f"{psnr:6.2f} dB RGB-PSNR" if psnr is not None else "lossless"))
+            if psnr is not None:
+                points.append((err["bits_per_color"], psnr, spec))
         curves[family] = points
 
     fig, (ax_img, ax_rd) = plt.subplots(1, 2, figsize=(12, 4.6),
