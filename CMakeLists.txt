@@ -57,8 +57,13 @@ target_include_directories(voxdag
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(voxdag PRIVATE -Wall -Wextra -Wpedantic)
-# Position-independent, so that the static library also links into the Python extension.
+# Position-independent, so that the static library also links into the Python extension;
+# without semantic interposition, so that -fPIC keeps inlining and direct calls between the
+# library's own functions (the code of the CLI and benchmarks stays what it was without -fPIC).
 set_target_properties(voxdag PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(voxdag PRIVATE -fno-semantic-interposition)
+endif()
 target_link_libraries(voxdag
   PUBLIC tl::expected fmt::fmt
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json tsl::robin_map TBB::tbb PkgConfig::XXHASH

@@ -203,11 +203,16 @@ class VoxelIterator {
     py::array_t<std::uint8_t> colors = new_colors(n);
     std::span<std::uint32_t> xs(reinterpret_cast<std::uint32_t*>(xyz.mutable_data()), 3 * n);
     std::span<Rgb8> cs(reinterpret_cast<Rgb8*>(colors.mutable_data()), n);
+    // The GIL is released below: a second thread calling next() meanwhile must not touch the
+    // cursor (checked and set while holding the GIL).
+    if (busy_) throw py::value_error("VoxelIterator: next() called from two threads at once");
+    busy_ = true;
     {
       py::gil_scoped_release release;
       const std::size_t got = cursor_.next(n, xs, cs);
       (void)got;  // == n: remaining() voxels are always there
     }
+    busy_ = false;
     return py::make_tuple(std::move(xyz), std::move(colors));
   }
   std::uint64_t remaining() const { return cursor_.remaining(); }
@@ -215,6 +220,7 @@ class VoxelIterator {
  private:
   VoxelCursor cursor_;
   std::size_t chunk_;
+  bool busy_ = false;
 };
 
 // ---- settings --------------------------------------------------------------------------------

@@ -312,3 +312,28 @@ def test_stub_names_exist() -> None:
                     if isinstance(item, ast.FunctionDef) and not item.name.startswith("__"):
                         assert hasattr(getattr(_voxdag, node.name), item.name), item.name
     assert (pathlib.Path(voxdag.__file__).with_name("py.typed")).exists()
+
+
+def test_lookups_release_the_gil() -> None:
+    """While one thread is inside scene.colors, this thread keeps running Python code."""
+    scene = voxdag.open(GOLDEN / "checker64_prefix.vdag")
+    xyz = np.random.default_rng(2).integers(0, 64, size=(3_000_000, 3))
+    inside = threading.Event()
+    done = threading.Event()
+
+    def work() -> None:
+        inside.set()
+        scene.colors(xyz)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    inside.wait()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+    t.join()
+    # Holding the GIL, the call would allow at most a few iterations (one switch interval
+    # before it starts); released, this loop spins for the whole call.
+    assert ticks > 1000, ticks
+
