@@ -9,7 +9,7 @@ and raw with --mips):
 - lookup: 10^6 coordinates (half voxels of the scene, half uniform in the grid), timed as
   scene.colors(xyz) in Python and, on the very same coordinates (written to a file), as a C++
   loop of Scene::color and as lookup_colors in voxdag_bench_lookup; ratio Python / C++ loop;
-- streaming: every voxel through scene.voxels(chunk=2^20) in Python vs VoxelCursor and
+- streaming: every voxel through scene.voxels() (pieces of 65536) in Python vs VoxelCursor and
   Dag::for_each_voxel in C++, in M voxels/s.
 Medians over --rounds alternating rounds (C++ program, then Python) of --runs runs each. The
 machine's load average is printed with the results.
@@ -73,7 +73,7 @@ def measure(path: pathlib.Path, bench: pathlib.Path, runs: int, rounds: int,
             capture_output=True, text=True).stdout))
         py_colors.append(median_time(runs, lambda: scene.colors(xyz)))
         py_stream.append(median_time(runs, lambda: sum(len(c) for c, _ in
-                                                       scene.voxels(chunk=1 << 20))))
+                                                       scene.voxels())))
     med = lambda v: sorted(v)[len(v) // 2]  # noqa: E731
     cpp = {k: med([c[k] for c in cpp_runs]) for k in cpp_runs[0] if k.endswith("_per_s")}
     cpp["found"] = cpp_runs[0]["found"]

@@ -540,10 +540,12 @@ PYBIND11_MODULE(_voxdag, m) {
             if (chunk == 0) raise_error(ErrorCode::kInvalidArgument, "chunk must be positive");
             return VoxelIterator(s, chunk);
           },
-          py::arg("chunk") = std::size_t{1} << 20, py::keep_alive<0, 1>(),
+          py::arg("chunk") = std::size_t{1} << 16, py::keep_alive<0, 1>(),
           "Every voxel in Morton order, as an iterator of (coords, colors) pairs of at most "
           "`chunk` voxels: coords an (n, 3) int32 array, colors (n, 3) uint8. Memory holds one "
-          "piece at a time, so scenes of any size stream. Each piece releases the GIL.")
+          "piece at a time, so scenes of any size stream. Each piece releases the GIL. The default of "
+          "65536 voxels (1 MB per piece) streams fastest: much larger pieces are fresh "
+          "allocations the kernel must zero.")
       .def(
           "save",
           [](const Scene& s, const std::filesystem::path& path) {

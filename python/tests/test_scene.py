@@ -194,7 +194,7 @@ def test_lookup_agrees_with_a_dense_oracle(sphere) -> None:
 
 # ---- voxels() streaming -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("chunk", [1, 7, 64, 1000, 1 << 20])
+@pytest.mark.parametrize("chunk", [1, 7, 64, 1000, 1 << 16, 1 << 20])
 def test_voxels_chunks(sphere, chunk: int) -> None:
     scene, xyz, rgb = sphere
     it = scene.voxels(chunk=chunk)

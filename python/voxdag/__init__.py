@@ -4,7 +4,7 @@
     scene = voxdag.open("model.vdag")
     scene.info["bits_per_voxel"]
     colors, occupied = scene.colors(xyz)           # xyz: (N, 3) integers
-    for coords, rgb in scene.voxels(chunk=1 << 20):   # Morton order, bounded memory
+    for coords, rgb in scene.voxels():                # Morton order, 65536 at a time
         ...
     image = scene.render(view="iso", width=800, height=600)   # (600, 800, 3) uint8
     small = scene.recode("vbr:threshold=0.03")

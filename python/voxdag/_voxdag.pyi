@@ -56,8 +56,8 @@ class Scene:
         node cells (needs mips)."""
     def contains(self, xyz: _Coords, level: Optional[int] = None) -> npt.NDArray[np.bool_]:
         """(N,) bool occupancy; nothing decoded."""
-    def voxels(self, chunk: int = 1048576) -> VoxelIterator:
-        """Every voxel in Morton order, in pieces of `chunk` voxels."""
+    def voxels(self, chunk: int = 65536) -> VoxelIterator:
+        """Every voxel in Morton order, in pieces of `chunk` voxels (65536: fastest)."""
     def save(self, path: _Path) -> None:
         """Writes a .vdag atomically."""
     def recode(self, codec: str) -> Scene:
