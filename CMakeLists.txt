@@ -51,6 +51,11 @@ set(VOXDAG_MODULES core import voxelize dag color format scene render CACHE STRI
 foreach(module ${VOXDAG_MODULES})
   include(src/${module}/sources.cmake)
 endforeach()
+# The browser viewer (src/web/) sits on scene and render; it is not in VOXDAG_MODULES so that
+# build folders configured before it existed pick it up.
+if("scene" IN_LIST VOXDAG_MODULES AND "render" IN_LIST VOXDAG_MODULES)
+  include(src/web/sources.cmake)
+endif()
 target_include_directories(voxdag
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

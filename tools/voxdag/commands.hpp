@@ -75,4 +75,17 @@ struct ExportImageOptions {
 };
 int run_export_image(const GlobalOptions& g, const ExportImageOptions& o);
 
+struct ViewOptions {
+  std::string file, host = "127.0.0.1";
+  std::uint16_t port = 8080;
+};
+// Serves the browser viewer of a file until SIGINT/SIGTERM.
+int run_view(const GlobalOptions& g, const ViewOptions& o);
+
+struct ExportWebOptions {
+  std::string file, output;
+};
+// Writes the viewer and a file's data as a static folder.
+int run_export_web(const GlobalOptions& g, const ExportWebOptions& o);
+
 }  // namespace voxdag::cli

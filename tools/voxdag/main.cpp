@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
       "  voxdag query model.vdag 10 4 7               the color of voxel (10, 4, 7)\n"
       "  voxdag export model.vdag -o model.ply        all colored voxels as PLY\n"
       "  voxdag recode model.vdag -o small.vdag --codec vbr:threshold=0.03\n"
-      "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n");
+      "  voxdag render model.vdag -o view.png         ray-cast an image of the scene\n"
+      "  voxdag view model.vdag                       fly through it in the browser (WebGL2)\n");
   GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "No progress bars or log messages");
   app.add_flag("-v,--verbose", global.verbose, "Log each stage");
@@ -140,6 +141,20 @@ int main(int argc, char** argv) {
   ei->add_flag("--json", eimg.json, "Print the figures as JSON");
   ei->footer("Example: voxdag export-image scene.vdag -o colors.png (see docs/codecs.md, image)");
 
+  ViewOptions view;
+  auto* vw = app.add_subcommand("view", "Serve an interactive WebGL2 viewer of a .vdag (browser)");
+  vw->add_option("file", view.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  vw->add_option("--port", view.port, "TCP port (0: any free port)")->default_str("8080");
+  vw->add_option("--host", view.host, "Address to listen on (default: loopback only)")
+      ->default_str("127.0.0.1");
+  vw->footer("Example: voxdag view demo.vdag, then open the printed URL (docs/web.md)");
+
+  ExportWebOptions eweb;
+  auto* ew = app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
+  ew->add_option("file", eweb.file, ".vdag file")->required()->check(CLI::ExistingFile);
+  ew->add_option("-o,--output", eweb.output, "Output folder")->required();
+  ew->footer("Example: voxdag export-web demo.vdag -o site && python3 -m http.server -d site");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
@@ -150,7 +165,8 @@ int main(int argc, char** argv) {
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
   spdlog::set_pattern("%v");
   for (auto [cmd, file] : {std::pair{i, &info.file}, {q, &query.file}, {e, &exp.file},
-                           {rc, &recode.file}, {r, &rend.file}}) {
+                           {rc, &recode.file}, {r, &rend.file},
+                           {vw, &view.file}, {ew, &eweb.file}}) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);
@@ -161,5 +177,7 @@ int main(int argc, char** argv) {
   if (*rc) return run_recode(global, recode);
   if (*r) return run_render(global, rend);
   if (*ei) return run_export_image(global, eimg);
+  if (*vw) return run_view(global, view);
+  if (*ew) return run_export_web(global, eweb);
   return 2;
 }
