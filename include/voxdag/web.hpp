@@ -89,13 +89,15 @@ Result<void> export_web_site(const WebSite& site, const std::filesystem::path& d
 struct ViewServerSettings {
   std::string host = "127.0.0.1";  // address to bind: loopback unless asked otherwise
   std::uint16_t port = 8080;       // 0: any free port (see ViewServer::port)
-  // Requests larger than these are refused: 413 for a body over max_body_bytes (the viewer
-  // sends none), 414 for a request line or header over the library's 8 KiB.
+  // Requests larger than these are refused: 413 for a declared body over max_body_bytes or any
+  // chunked body (the viewer sends none; bodies are never read), 414 for a request line over
+  // 8 KiB, and a header line over 8 KiB closes the connection (httplib's limits).
   std::size_t max_body_bytes = 1024;
 };
 
-// An HTTP server (cpp-httplib) answering GET/HEAD for the site's paths (200 with the bytes;
-// Cache-Control: no-store for data), 404 for every other path, 405 for other methods.
+// An HTTP server (cpp-httplib) answering GET/HEAD for the site's paths (200 with the bytes,
+// Cache-Control: no-store), 404 for every other path, 405 for other methods. The socket gets
+// SO_REUSEADDR only (no SO_REUSEPORT: no second server can share the port).
 class ViewServer {
  public:
   // Binds host:port and starts serving on background threads. kIo when the address cannot be

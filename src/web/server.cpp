@@ -1,5 +1,8 @@
 // The `voxdag view` HTTP server: cpp-httplib answering from a WebSite's fixed table.
+#include <sys/socket.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <mutex>
 #include <thread>
 
@@ -23,9 +26,19 @@ namespace {
 
 // Every request is answered here, before httplib's own routing (which has no routes: no mount
 // point, so no request path can reach the filesystem).
-httplib::Server::HandlerResponse answer(const WebSite& site, const httplib::Request& req,
-                                        httplib::Response& res) {
+httplib::Server::HandlerResponse answer(const WebSite& site, std::size_t max_body,
+                                        const httplib::Request& req, httplib::Response& res) {
   res.set_header("X-Content-Type-Options", "nosniff");
+  // This handler runs before httplib reads a body (it never does here): refuse large ones.
+  const std::string length = req.get_header_value("Content-Length");
+  if (length.size() > 18 ||
+      (!length.empty() && std::strtoull(length.c_str(), nullptr, 10) > max_body) ||
+      req.has_header("Transfer-Encoding")) {
+    res.status = 413;
+    res.set_header("Connection", "close");
+    res.set_content("request too large\n", "text/plain");
+    return httplib::Server::HandlerResponse::Handled;
+  }
   if (req.method != "GET" && req.method != "HEAD") {
     res.status = 405;
     res.set_header("Allow", "GET, HEAD");
@@ -58,9 +71,13 @@ httplib::Server::HandlerResponse answer(const WebSite& site, const httplib::Requ
 
 ViewServer::ViewServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
-ViewServer::~ViewServer() { stop(); }
+ViewServer::~ViewServer() {
+  stop();
+}
 
-std::uint16_t ViewServer::port() const { return impl_->port; }
+std::uint16_t ViewServer::port() const {
+  return impl_->port;
+}
 
 void ViewServer::stop() {
   std::lock_guard lock(impl_->mutex);
@@ -78,9 +95,17 @@ Result<std::unique_ptr<ViewServer>> ViewServer::start(std::shared_ptr<const WebS
   svr.set_payload_max_length(settings.max_body_bytes);
   svr.set_read_timeout(10, 0);
   svr.set_write_timeout(30, 0);
+  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which would let a second process
+  // bind the same port and take a share of the connections.
+  svr.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   const WebSite* s = impl->site.get();
-  svr.set_pre_routing_handler(
-      [s](const httplib::Request& req, httplib::Response& res) { return answer(*s, req, res); });
+  const std::size_t max_body = settings.max_body_bytes;
+  svr.set_pre_routing_handler([s, max_body](const httplib::Request& req, httplib::Response& res) {
+    return answer(*s, max_body, req, res);
+  });
   int port = settings.port;
   if (settings.port == 0) {
     port = svr.bind_to_any_port(settings.host);

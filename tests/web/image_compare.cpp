@@ -2,8 +2,8 @@
 // channel differs by at most TOLERANCE (0-255) between two images of the same size. Prints one
 // JSON line; exit 0 when the share is at least MIN_FRACTION, 1 when below, 2 on bad input
 // (missing file, different sizes). Used by tests/web/browser_test.sh (viewer vs voxdag render).
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -39,9 +39,10 @@ int main(int argc, char** argv) {
     max_diff = std::max(max_diff, d);
   }
   const double share = n ? static_cast<double>(within) / n : 1.0;
-  std::printf("{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"tolerance\": %d, "
-              "\"within\": %.5f, \"exact\": %.5f, \"max_diff\": %d, \"required\": %.4f}\n",
-              argv[1], argv[2], wa, ha, tol, share, n ? double(exact) / n : 1.0, max_diff, need);
+  std::printf(
+      "{\"a\": \"%s\", \"b\": \"%s\", \"width\": %d, \"height\": %d, \"tolerance\": %d, "
+      "\"within\": %.5f, \"exact\": %.5f, \"max_diff\": %d, \"required\": %.4f}\n",
+      argv[1], argv[2], wa, ha, tol, share, n ? double(exact) / n : 1.0, max_diff, need);
   stbi_image_free(a);
   stbi_image_free(b);
   return share >= need ? 0 : 1;

@@ -26,8 +26,7 @@ Result<std::shared_ptr<const WebSite>> open_site(const GlobalOptions& g, const s
                             std::filesystem::path(file).filename().string());
   if (!site) return tl::unexpected(with_file(site.error(), file));
   if ((*site)->transcoded() && !g.quiet) {
-    fmt::print("colors    {} is not decoded on the GPU: transcoded to raw for the viewer\n",
-               codec);
+    fmt::print("colors    {} is not decoded on the GPU: transcoded to raw for the viewer\n", codec);
   }
   return site;
 }
@@ -43,8 +42,7 @@ int run_view(const GlobalOptions& g, const ViewOptions& o) {
   s.port = o.port;
   auto server = ViewServer::start(*site, s);
   if (!server) return web_error(server.error());
-  const double ready =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double ready = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool v6 = o.host.find(':') != std::string::npos;
   fmt::print("serving   {} at http://{}{}{}:{}/ (ready in {:.2f} s; Ctrl-C stops)\n", o.file,
              v6 ? "[" : "", o.host, v6 ? "]" : "", (*server)->port(), ready);
@@ -60,9 +58,10 @@ int run_export_web(const GlobalOptions& g, const ExportWebOptions& o) {
   if (!site) return web_error(site.error());
   if (auto w = export_web_site(**site, o.output); !w) return web_error(w.error());
   if (!g.quiet) {
-    fmt::print("exported  {} -> {}/ ({} files; serve it with any static server, e.g. "
-               "python3 -m http.server -d {})\n",
-               o.file, o.output, (*site)->files().size(), o.output);
+    fmt::print(
+        "exported  {} -> {}/ ({} files; serve it with any static server, e.g. "
+        "python3 -m http.server -d {})\n",
+        o.file, o.output, (*site)->files().size(), o.output);
   }
   return 0;
 }
