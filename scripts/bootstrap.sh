@@ -12,7 +12,12 @@ packages=(
   libassimp-dev libtinygltf-dev libmeshoptimizer-dev
   libgtest-dev libgmock-dev librapidcheck-dev libbenchmark-dev
   libembree-dev
+  libcpp-httplib-dev
+  chromium nodejs python3
 )
+# libcpp-httplib-dev: the `voxdag view` server. chromium (headless, SwiftShader WebGL2), nodejs
+# (the DevTools-protocol driver tests/web/cdp_shot.mjs, no npm packages) and python3 (a plain
+# static server for export-web) only run the browser tests, which skip without them.
 if [[ "${1:-}" == "--with-fuzz" ]]; then
   packages+=(clang-19 libclang-rt-19-dev)
 fi

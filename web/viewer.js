@@ -94,7 +94,8 @@ async function main() {
       times.push(ms);
       if (times.length > 30) times.shift();
       const avg = times.reduce((a, b) => a + b, 0) / times.length;
-      $('stats').textContent = `${(1000 / avg).toFixed(1)} fps  ${avg.toFixed(1)} ms/frame  ` +
+      const fps = 1000 / avg;
+      $('stats').textContent = `${fps.toFixed(fps < 10 ? 2 : 1)} fps  ${avg.toFixed(1)} ms/frame  ` +
           `${canvas.width}×${canvas.height}`;
       updateHash();
       dirty = false;

@@ -6,6 +6,11 @@ add_dependencies(voxdag_web_tests voxdag_cli)  # the CLI cases run the voxdag bi
 # They skip (exit 77) without chromium or node, and in the sanitizer build, whose instrumented
 # server is not what they test (the server's own tests above run there).
 add_executable(voxdag_image_compare web/image_compare.cpp)
+find_program(VOXDAG_NODE node)
+if(VOXDAG_NODE)
+  add_test(NAME web_modules COMMAND ${VOXDAG_NODE} ${PROJECT_SOURCE_DIR}/tests/web/modules_test.mjs
+                                    $<TARGET_FILE:voxdag_cli>)
+endif()
 foreach(suite demo shared export)
   add_test(NAME web_browser_${suite}
            COMMAND ${PROJECT_SOURCE_DIR}/tests/web/browser_test.sh $<TARGET_FILE:voxdag_cli>
