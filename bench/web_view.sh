@@ -3,6 +3,7 @@
 # the first frame, and N frames at WIDTHxHEIGHT in headless chromium (SwiftShader unless the
 # browser finds a GPU), plus a screenshot with the overlay.
 #   bench/web_view.sh FILE.vdag [WIDTH HEIGHT FRAMES OUT.png] (defaults 1280 720 10 viewer.png)
+# at full resolution (res=1); VIEW_HASH adds to the URL hash, e.g. VIEW_HASH='camera=...&fov=50'.
 # Prints one JSON line per stage; docs/web.md has the figures.
 set -euo pipefail
 file=$1 W=${2:-1280} H=${3:-720} N=${4:-10} out=${5:-viewer.png}
@@ -21,7 +22,7 @@ until [[ -n "$url" ]]; do
 done
 t1=$(date +%s.%N)
 echo "{\"file\": \"$file\", \"server_ready_s\": $(echo "$t1 - $t0" | bc), \"log\": \"$(head -2 "$tmp/view.log" | tr '\n' ' ')\"}"
-printf '{"width": %d, "height": %d, "timeout_s": 300, "jobs": [{"url": "%s", "out": "%s", "bench": %d}]}\n' \
-  "$W" "$H" "$url" "$out" "$N" >"$tmp/jobs.json"
+printf '{"width": %d, "height": %d, "timeout_s": 300, "jobs": [{"url": "%s#res=1%s", "out": "%s", "bench": %d}]}\n' \
+  "$W" "$H" "$url" "${VIEW_HASH:+&$VIEW_HASH}" "$out" "$N" >"$tmp/jobs.json"
 node "$here/tests/web/cdp_shot.mjs" "$tmp/jobs.json"
 echo "{\"load_average\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}"

@@ -108,7 +108,10 @@ export class Renderer {
       const macros = Math.ceil(count / 16384);
       const macroWord = 10, headerWord = macroWord + 4 * macros, colorWord = headerWord + blocks;
       const weightByte = 4 * (colorWord + blocks);
-      if (weightByte >= 2 ** 32 || blocks >= 2 ** 32) throw new SceneDoesNotFit('vbr payload over 4 GiB');
+      // The shader's bit offsets are 32-bit: weight bits (u64 at word 6) must stay below 2^32.
+      if (weightByte >= 2 ** 32 || blocks >= 2 ** 32 || colors[7] !== 0) {
+        throw new SceneDoesNotFit('vbr payload with 2^32 weight bits or more (the shader addresses 32 bits)');
+      }
       gl.uniform4ui(this.u.uVbr, macroWord, headerWord, colorWord, weightByte);
       gl.uniform2ui(this.u.uVbrCounts, macros, blocks);
     }

@@ -43,7 +43,13 @@ async function main() {
   }
   mark('uploaded');
   const worldUp = renderer.worldUp;
-  const settings = { res: opts.res > 0 ? opts.res : 1, lod: opts.lod > 0 ? opts.lod : 0, mode: opts.mode };
+  // Software WebGL (SwiftShader, llvmpipe) starts at half resolution unless the hash says res=.
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const gpuName = info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+  const software = /swiftshader|llvmpipe|software/i.test(gpuName);
+  state.gpu = gpuName;
+  const settings = { res: opts.res > 0 ? Math.min(opts.res, 1) : software ? 0.5 : 1,
+    lod: opts.lod > 0 ? opts.lod : 0, mode: opts.mode };
   let camera = opts.camera;
   if (opts.cameraError) console.warn(opts.cameraError);
   const defaultCamera = () => cam.autoCamera(meta.bounds, meta.resolution, opts.view, opts.fov,
@@ -96,7 +102,7 @@ async function main() {
       const avg = times.reduce((a, b) => a + b, 0) / times.length;
       const fps = 1000 / avg;
       $('stats').textContent = `${fps.toFixed(fps < 10 ? 2 : 1)} fps  ${avg.toFixed(1)} ms/frame  ` +
-          `${canvas.width}×${canvas.height}`;
+          `${canvas.width}×${canvas.height}  ${gpuName}${software ? ' (software)' : ''}`;
       updateHash();
       dirty = false;
       state.frames += 1;

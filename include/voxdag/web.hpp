@@ -3,7 +3,8 @@
 //
 // The viewer (web/: index.html, ES modules, GLSL; compiled into the library at build time) ray
 // casts the DAG in a WebGL2 fragment shader from four arrays it fetches:
-//   data/scene.json   levels, index variant, mips, counts, codec, up axis, occupied bounds, sizes
+//   data/scene.json   levels, index variant, mips, counts, codec, up axis, occupied bounds, sizes,
+//                     and the file's META object as "metadata"
 //   data/nodes.bin    the DAG's u32 words (docs/format.md), little-endian
 //   data/bricks.bin   the u64 brick masks, little-endian
 //   data/big.bin      the u64 escaped counts (counts variant; may be empty)

@@ -54,6 +54,8 @@ Result<std::string> scene_json(const Scene& scene, std::string_view name, std::s
       {"color_bytes", info.color_bytes},
       {"bits_per_voxel", info.bits_per_voxel},
       {"bits_per_color", info.bits_per_color}};
+  // The file's META as it is (parse_vdag checked that it is a JSON object).
+  j["metadata"] = nlohmann::json::parse(scene.metadata_json(), nullptr, false);
   return j.dump(1);
 }
 

@@ -49,7 +49,7 @@ add_job() {
   cam=$("$voxdag" render "$file" -o "$tmp/$name.auto.png" --width "$W" --height "$H" --json |
     node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>{const j=JSON.parse(s);console.log(j.camera+" "+j.fov)})')
   local camera=${cam% *} fov=${cam#* }
-  local extra=() hash="camera=$camera&fov=$fov&ui=0"
+  local extra=() hash="camera=$camera&fov=$fov&ui=0&res=1"
   if [[ "$lod" != 0 ]]; then extra=(--lod "$lod"); hash+="&lod=$lod"; fi
   "$voxdag" -q render "$file" -o "$tmp/$name.ref.png" --width "$W" --height "$H" \
     --camera "$camera" --fov "$fov" "${extra[@]}"

@@ -12,7 +12,8 @@
 // every job rendered without errors, 1 otherwise, 77 when chromium is missing (ctest: skipped).
 //
 // WebGL2 on SwiftShader in headless chromium needs: --headless=new --use-angle=swiftshader
-// --enable-unsafe-swiftshader (docs/web.md). CHROMIUM overrides the browser path.
+// --enable-unsafe-swiftshader (docs/web.md); --no-sandbox is passed too. CHROMIUM overrides the
+// browser path.
 import { spawn, execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -37,7 +38,9 @@ const args = [
   '--no-first-run', '--no-default-browser-check', '--disable-extensions', '--hide-scrollbars',
   '--mute-audio', '--disable-background-timer-throttling', '--disable-renderer-backgrounding',
   '--disable-dev-shm-usage', 'about:blank'];
-if (process.getuid && process.getuid() === 0) args.unshift('--no-sandbox');
+// No sandbox: it fails as root and in many containers, and this browser only loads the test's
+// own local pages.
+args.unshift('--no-sandbox');
 const browser = spawn(browserPath, args, { stdio: ['ignore', 'ignore', 'pipe', 'pipe', 'pipe'] });
 let stderr = '';
 browser.stderr.on('data', (d) => { stderr += d; if (stderr.length > 1 << 16) stderr = stderr.slice(-(1 << 15)); });
@@ -101,7 +104,7 @@ async function runJob(job) {
   while (Date.now() - t0 < timeoutMs) {
     const r = await s('Runtime.evaluate', {
       expression: 'JSON.stringify(window.voxdag ? { ready: voxdag.ready, frames: voxdag.frames, ' +
-          'error: voxdag.error, timeline: voxdag.timeline, gpuBytes: voxdag.gpuBytes, renderer: voxdag.renderer } : null)',
+          'error: voxdag.error, gpu: voxdag.gpu, timeline: voxdag.timeline, gpuBytes: voxdag.gpuBytes, renderer: voxdag.renderer } : null)',
       returnByValue: true });
     status = r.result.value ? JSON.parse(r.result.value) : null;
     if (status && (status.error || status.ready)) break;
@@ -138,7 +141,8 @@ const watchdog = setTimeout(() => {
   process.exit(1);
 }, timeoutMs * (spec.jobs.length + 1));
 try {
-  await send('Target.setDiscoverTargets', { discover: false });
+  await Promise.race([send('Target.setDiscoverTargets', { discover: false }),
+    sleep(60000).then(() => { throw new Error('chromium did not answer within 60 s'); })]);
   for (const job of spec.jobs) {
     const r = await runJob(job);
     if (r.errors.length) ok = false;

@@ -73,6 +73,7 @@ TEST(WebSite, ServesTheScenesArraysAndTheAssets) {
   EXPECT_TRUE(j["transcoded_from"].is_null());
   EXPECT_EQ(j["index"], "counts");
   EXPECT_EQ(j["up_axis"], 2);
+  EXPECT_EQ(j["metadata"], nlohmann::json::parse(scene->metadata_json()));
   EXPECT_FALSE(site->transcoded());
 }
 
