@@ -1,4 +1,4 @@
-// Camera math shared with `voxdag render` (src/render/render.cpp): the pinhole frame, the
+// Camera math shared with `voxdag render` (src/render/camera.cpp, include/voxdag/camera.hpp): the pinhole frame, the
 // automatic views, and the URL hash format "camera=ex,ey,ez,tx,ty,tz,ux,uy,uz&fov=50", which is
 // `voxdag render --camera ... --fov ...` verbatim.
 

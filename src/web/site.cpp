@@ -4,8 +4,9 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "voxdag/camera.hpp"
 #include "voxdag/io.hpp"
-#include "voxdag/render.hpp"
+#include "voxdag/up_axis.hpp"
 #include "voxdag/web.hpp"
 
 namespace voxdag {
