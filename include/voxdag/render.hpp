@@ -102,6 +102,9 @@ struct TraceOptions {
   // parameter. 0 disables LOD. Only used when the view has mips. For a pinhole camera with unit
   // ray directions, lod_per_t = P * 2 * tan(fov/2) / height stops below P pixels.
   double lod_per_t = 0;
+  // Range: cells entered at or after t_max (ray parameter) are not hit; the traversal stops at
+  // the first cell it would enter there. INFINITY: the whole ray. Shadow and AO rays use it.
+  double t_max = INFINITY;
 };
 
 namespace render_detail {
@@ -196,7 +199,7 @@ template <DagView V>
 inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::uint32_t bx,
                         std::uint32_t by, std::uint32_t bz, const double (&lo)[3],
                         const double (&hi)[3], double tn, double tf, std::uint32_t axis, double lod,
-                        RayHit& out) {
+                        double t_max, RayHit& out) {
   const bool mips = v.mips();
   const std::uint32_t b0[3] = {bx, by, bz};
   double p[3][5];
@@ -218,6 +221,7 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
     const auto sub = static_cast<std::uint32_t>((mask >> (8 * sc)) & 0xff);
     if (!sub) continue;
     if (!(stn < stf)) continue;
+    if (stn >= t_max) return false;  // cells come in increasing t: none left in range
     const std::uint32_t sb[3] = {sc & 1, (sc >> 1) & 1, (sc >> 2) & 1};
     // The 2x2x2 sub-cube spans planes 2*sb .. 2*sb + 2.
     double r[3][3];
@@ -264,6 +268,7 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
       const std::uint32_t vc = cursor_next(r, vox, vtn, vtf, vax);
       if (!((sub >> vc) & 1)) continue;
       if (!(vtn < vtf)) continue;
+      if (vtn >= t_max) return false;
       const std::uint32_t k[3] = {vc & 1, (vc >> 1) & 1, (vc >> 2) & 1};
       double htn, htf;
       std::uint32_t hax;
@@ -329,6 +334,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     box_from_planes(e, k0, s.octant, tn, tf, axis);
   }
   if (!(tn < tf)) return out;
+  if (tn >= opt.t_max) return out;
   if (lod > 0 && static_cast<double>(n) < lod * tn) {
     return finish(RayHit{.hit = true, .axis = static_cast<std::uint8_t>(axis), .t = tn});
   }
@@ -336,7 +342,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     const double lo[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
     const double hi[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
     if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, lo, hi, tn, tf, axis, lod,
-                                   out))
+                                   opt.t_max, out))
       return finish(out);
     return out;
   }
@@ -363,6 +369,8 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     const std::uint32_t c = render_detail::cursor_next(f.p, f.cur, tn, tf, axis);
     if (!((f.mask >> c) & 1)) continue;
     if (!(tn < tf)) continue;
+    // Children come in increasing entry t over the whole traversal: past t_max nothing is left.
+    if (tn >= opt.t_max) return out;
     const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
     const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
     const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
@@ -384,7 +392,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     const double hi[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
     if (level + 2 == L) {
       if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, lo, hi, tn, tf, axis, lod,
-                                     out)) {
+                                     opt.t_max, out)) {
         out.slot += path_base(depth);
         return finish(out);
       }
@@ -409,6 +417,18 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
 
 // Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
 RayHit trace_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
+
+// Any-hit query for shadow and AO rays: whether the ray passes through an occupied cell (a
+// voxel, or an LOD node when opt.lod_per_t > 0) entered before opt.t_max, by the same rules as
+// trace_ray. Today it is trace_ray(...).hit (the nearest hit is found and its slot summed); a
+// faster any-hit traversal may replace it with the same answers. Same cost bounds, no allocation.
+template <DagView V>
+bool occluded_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+  return trace_ray(v, ray, opt).hit;
+}
+
+// occluded_ray on `dag`, dispatching on its index variant.
+bool occluded_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
 
 // ---------------------------------------------------------------------------------------------
 // Images: shading and the tiled render loop (cameras in camera.hpp, PNG output in png.hpp).

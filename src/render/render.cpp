@@ -24,6 +24,10 @@ RayHit trace_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt) {
   return visit_view(dag, [&](const auto& v) { return trace_ray(v, ray, opt); });
 }
 
+bool occluded_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt) {
+  return visit_view(dag, [&](const auto& v) { return occluded_ray(v, ray, opt); });
+}
+
 Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis) {
   static const Vec3 lights[3] = {from_z_up(vec3::normalize(kLightDir), 0),
                                  from_z_up(vec3::normalize(kLightDir), 1),

@@ -109,4 +109,26 @@ TestScene make_scene(VoxelSet voxels, IndexVariant index, bool mips) {
   return sc;
 }
 
+std::vector<Ray> axis_parallel_rays(double n) {
+  std::vector<Ray> out;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (double sign : {-1.0, 1.0}) {
+      for (double u = -0.5; u <= n + 0.5; u += 0.5) {
+        for (double v = -0.5; v <= n + 0.5; v += 0.5) {
+          for (double start : {-3.0, 7.25, 8.0}) {
+            Ray r;
+            r.dir = {0, 0, 0};
+            r.dir[axis] = sign;
+            r.origin[axis] = sign > 0 ? start : n - start;
+            r.origin[(axis + 1) % 3] = u;
+            r.origin[(axis + 2) % 3] = v;
+            out.push_back(r);
+          }
+        }
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace voxdag::test

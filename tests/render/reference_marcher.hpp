@@ -31,6 +31,10 @@ RefHit reference_march(const Dag& dag, const Ray& ray);
 // arithmetic as the reference; +inf when the ray misses the cell.
 double reference_cell_t(const Ray& ray, std::uint32_t x, std::uint32_t y, std::uint32_t z);
 
+// Rays parallel to each axis in both directions through an n^3 grid, from outside and from
+// inside, through cell centers, cell faces (integer coordinates) and cell edges.
+std::vector<Ray> axis_parallel_rays(double n);
+
 // A ColorDecoder over a plain vector (the test's view of the color stream).
 class VectorDecoder final : public ColorDecoder {
  public:

@@ -144,25 +144,9 @@ TEST(Render, AxisParallelAndGrazingRays) {
     const auto colors = color_map(sc.voxels);
     int ties = 0, count = 0;
     const double n = 16;
-    // Rays parallel to each axis in both directions, from outside and from inside, through cell
-    // centers, cell faces (integer coordinates) and cell edges.
-    for (int axis = 0; axis < 3; ++axis) {
-      for (double sign : {-1.0, 1.0}) {
-        for (double u = -0.5; u <= n + 0.5; u += 0.5) {
-          for (double v = -0.5; v <= n + 0.5; v += 0.5) {
-            for (double start : {-3.0, 7.25, 8.0}) {
-              Ray r;
-              r.dir = {0, 0, 0};
-              r.dir[axis] = sign;
-              r.origin[axis] = sign > 0 ? start : n - start;
-              r.origin[(axis + 1) % 3] = u;
-              r.origin[(axis + 2) % 3] = v;
-              ASSERT_TRUE(agree(sc, colors, r, ties));
-              ++count;
-            }
-          }
-        }
-      }
+    for (const Ray& r : test::axis_parallel_rays(n)) {
+      ASSERT_TRUE(agree(sc, colors, r, ties));
+      ++count;
     }
     // Grazing rays: lying in a face plane with a small slope, or almost parallel to a face.
     std::mt19937 rng(3);
