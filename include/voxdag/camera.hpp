@@ -81,4 +81,10 @@ CameraFrame camera_frame(const Camera& camera, std::uint32_t width, std::uint32_
 Ray frame_ray(const CameraFrame& frame, std::uint32_t width, std::uint32_t height, std::uint32_t px,
               std::uint32_t py);
 
+// The ray through image point (fx, fy) in pixel units (pixel (px, py) spans [px, px + 1) x
+// [py, py + 1); frame_ray is frame_ray_at(px + 0.5, py + 0.5), bit for bit). Antialiasing
+// samples use it. O(1).
+Ray frame_ray_at(const CameraFrame& frame, std::uint32_t width, std::uint32_t height, double fx,
+                 double fy);
+
 }  // namespace voxdag

@@ -433,12 +433,33 @@ bool occluded_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
 // ---------------------------------------------------------------------------------------------
 // Images: shading and the tiled render loop (cameras in camera.hpp, PNG output in png.hpp).
 
-// Shading: albedo x (ambient + (1 - ambient) x Lambert) in linear light, with the fixed light
-// direction below (given for z up, rotated to `up_axis` like the views of auto_camera) and the
-// hit face's axis normal. O(1).
+// Shading: albedo x (ambient x ao + (1 - ambient) x Lambert x light) in linear light, with the
+// fixed light direction below (given for z up, rotated to `up_axis` like the views of
+// auto_camera) and the hit face's axis normal. `light` is 1 when the light is visible from the hit
+// (0 in a hard shadow), `ao` the share of unoccluded ambient-occlusion rays (1 without AO). O(1).
 inline constexpr Vec3 kLightDir{0.3, -0.5, 0.8};  // towards the light, normalized when used
 inline constexpr double kAmbient = 0.3;
-Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis = 2);
+Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis = 2, double light = 1,
+           double ao = 1);
+
+// The unit direction towards the light for a scene with `up_axis` (0 x, 1 y, 2 z). O(1).
+Vec3 light_direction(std::uint32_t up_axis);
+
+// Secondary rays (shadow, AO) of a hit start kFaceOffset voxels off the hit face:
+// secondary_origin is the hit point ray.origin + hit.t * ray.dir with its coordinate along
+// hit.axis moved to the face plane of the hit cell (a DAG of `levels` levels gives its size)
+// plus hit.normal * kFaceOffset. O(1).
+inline constexpr double kFaceOffset = 1e-3;
+Vec3 secondary_origin(const Ray& ray, const RayHit& hit, std::uint32_t levels);
+
+// AO ray j of n (unit, cosine-weighted around the hit face's normal) of sample `sample` of pixel
+// (px, py): a stratified pattern (one ray per 1/n strip of cos^2 theta, a golden-ratio lattice in
+// azimuth) shifted by a hash of the pixel and sample, so images are reproducible. O(1).
+Vec3 ao_direction(const RayHit& hit, std::uint32_t px, std::uint32_t py, std::uint32_t sample,
+                  std::uint32_t j, std::uint32_t n);
+
+// The automatic AO range: 1/32 of the largest extent of `bounds`, at least 4 voxels. O(1).
+double default_ao_range(const Bounds& bounds);
 
 struct RenderSettings {
   std::uint32_t width = 1024, height = 768;  // each in [1, 16384]
@@ -447,6 +468,10 @@ struct RenderSettings {
   std::uint32_t up_axis = 2;  // the scene's: automatic camera and light (0 x, 1 y, 2 z)
   double fov_deg = 50;        // used by the automatic camera
   double lod_pixels = 0;      // > 0: stop at nodes projecting below this many pixels (needs mips)
+  std::uint32_t spp = 1;      // samples per pixel, [1, 256]; 1: the pixel center, else stratified
+  bool shadows = false;       // hard shadows: one ray per lit hit towards the light
+  std::uint32_t ao_rays = 0;  // ambient-occlusion rays per hit, [0, 256]; 0: no AO
+  double ao_range = 0;        // their length in voxels; 0: automatic (see render), else > 0
   Rgb8 background{40, 44, 52};
   unsigned threads = 0;  // 0: all cores
 };
@@ -454,19 +479,34 @@ struct RenderSettings {
 struct RenderResult {
   std::uint32_t width = 0, height = 0;
   Camera camera;             // the camera used
-  std::vector<RayHit> hits;  // per pixel, row-major from the top-left
-  std::vector<Rgb8> albedo;  // decoded color per pixel (background where no hit)
-  std::vector<Rgb8> color;   // shaded color per pixel
-  double seconds = 0;        // wall time of tracing and shading
-  double mrays_per_second() const {
-    return seconds > 0 ? static_cast<double>(width) * height / seconds / 1e6 : 0;
+  double ao_range = 0;       // the AO range used (voxels; 0 without AO)
+  std::vector<RayHit> hits;  // per pixel, row-major from the top-left: the first sample's hit
+  std::vector<Rgb8> albedo;  // decoded color of the first sample (background where no hit)
+  std::vector<Rgb8> color;   // shaded color per pixel (mean of the samples in linear light)
+  std::uint64_t primary_rays = 0, shadow_rays = 0, ao_rays = 0;  // rays traced
+  double seconds = 0;                                            // wall time of tracing and shading
+  std::uint64_t rays() const { return primary_rays + shadow_rays + ao_rays; }
+  double mrays_per_second() const {  // all rays (primary, shadow and AO) per wall second
+    return seconds > 0 ? static_cast<double>(rays()) / seconds / 1e6 : 0;
   }
 };
 
 // Renders `dag` with colors from `colors` (one color per slot: colors.size() must equal
-// dag.slot_count()). Tiles of 16x16 pixels run in parallel on `threads` threads. Allocates 38
-// bytes per pixel. Errors: kInvalidArgument for a bad size, camera or LOD without mips, kCorrupt
-// when the decoder's size differs from the slot count.
+// dag.slot_count()). Tiles of 16x16 pixels run in parallel on `threads` threads.
+//   - spp samples per pixel: spp = 1 traces the pixel center; more are stratified inside the pixel
+//     (render_sampling::stratified, shifted per pixel by a hash) and averaged in linear light.
+//   - shadows: from each hit whose face is turned to the light, a ray from just off the face
+//     (secondary_origin) towards light_direction(up_axis); if it meets a voxel the Lambert term
+//     is 0.
+//   - ao_rays = N: N cosine-weighted rays per hit around the face normal, stratified and
+//     deterministic per pixel and sample (ao_direction), of length ao_range (0:
+//     default_ao_range of the occupied bounds); the ambient term is scaled by the share that
+//     escape.
+// Secondary rays use occluded_ray without LOD. Everything is deterministic: the same settings
+// give the same image on any number of threads. Allocates 38 bytes per pixel. Cost per pixel:
+// spp x (1 + shadows + ao_rays) traversals. Errors: kInvalidArgument for a bad size, camera,
+// spp, AO count or range, or LOD without mips; kCorrupt when the decoder's size differs from the
+// slot count.
 Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors,
                             const RenderSettings& settings);
 

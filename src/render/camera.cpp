@@ -164,8 +164,13 @@ CameraFrame camera_frame(const Camera& c, std::uint32_t width, std::uint32_t hei
 
 Ray frame_ray(const CameraFrame& f, std::uint32_t width, std::uint32_t height, std::uint32_t px,
               std::uint32_t py) {
-  const double u = (2.0 * (px + 0.5) / width - 1.0) * f.th * f.aspect;
-  const double v = (1.0 - 2.0 * (py + 0.5) / height) * f.th;
+  return frame_ray_at(f, width, height, px + 0.5, py + 0.5);
+}
+
+Ray frame_ray_at(const CameraFrame& f, std::uint32_t width, std::uint32_t height, double fx,
+                 double fy) {
+  const double u = (2.0 * fx / width - 1.0) * f.th * f.aspect;
+  const double v = (1.0 - 2.0 * fy / height) * f.th;
   Ray r;
   r.origin = f.eye;
   r.dir = normalize(add(f.fwd, add(scale(f.right, u), scale(f.up, v))));

@@ -1,7 +1,9 @@
-// Ray caster driver: trace_dag, shading, and the tiled parallel render loop.
+// Ray caster driver: trace_dag, occluded_dag, shading with shadows and AO, and the tiled
+// parallel render loop with antialiasing.
 #include "voxdag/render.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -11,12 +13,67 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "render/sampling.hpp"
 #include "voxelize/vec3.hpp"
 
 namespace voxdag {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+constexpr std::uint32_t kMaxSamples = 256;
+constexpr std::uint32_t kTagPixel = 1, kTagAo = 2;  // purposes of render_sampling::hash
+
+// ambient x ao + (1 - ambient) x Lambert x light, the factor shade() applies in linear light.
+float shade_factor(const Vec3& light_dir, std::uint32_t axis, int normal, double light, double ao) {
+  const double lambert = std::max(0.0, light_dir[axis % 3] * normal);
+  return static_cast<float>(kAmbient * ao + (1.0 - kAmbient) * lambert * light);
+}
+
+// albedo x f in linear light, back to sRGB.
+Rgb8 scale_linear(Rgb8 c, float f) {
+  return {linear_to_srgb(srgb_to_linear(c.r) * f), linear_to_srgb(srgb_to_linear(c.g) * f),
+          linear_to_srgb(srgb_to_linear(c.b) * f)};
+}
+
+// What the secondary rays of a render need.
+struct Lighting {
+  Vec3 dir;  // towards the light, unit
+  bool shadows;
+  std::uint32_t ao_rays;
+  double ao_range;
+  std::uint32_t levels;  // of the DAG: cell sizes of LOD hits
+};
+
+struct RayCounts {
+  std::uint64_t shadow = 0, ao = 0;
+};
+
+// The shading factor of a primary hit (shade_factor) with its shadow and AO rays traced from a
+// point kFaceOffset off the hit face. Sample k of pixel (px, py) picks the AO pattern's shift.
+template <DagView V>
+float light_factor(const V& view, const Lighting& l, const Ray& ray, const RayHit& h,
+                   std::uint32_t px, std::uint32_t py, std::uint32_t k, RayCounts& counts) {
+  const double lambert = std::max(0.0, l.dir[h.axis] * h.normal);
+  if (!l.shadows && l.ao_rays == 0) return shade_factor(l.dir, h.axis, h.normal, 1, 1);
+  const Vec3 p = secondary_origin(ray, h, l.levels);
+  double light = 1;
+  if (l.shadows && lambert > 0) {
+    ++counts.shadow;
+    if (occluded_ray(view, Ray{p, l.dir})) light = 0;
+  }
+  double ao = 1;
+  if (l.ao_rays > 0) {
+    TraceOptions opt;
+    opt.t_max = l.ao_range;
+    std::uint32_t open = 0;
+    for (std::uint32_t j = 0; j < l.ao_rays; ++j) {
+      open += !occluded_ray(view, Ray{p, ao_direction(h, px, py, k, j, l.ao_rays)}, opt);
+    }
+    counts.ao += l.ao_rays;
+    ao = static_cast<double>(open) / l.ao_rays;
+  }
+  return shade_factor(l.dir, h.axis, h.normal, light, ao);
+}
 
 }  // namespace
 
@@ -28,16 +85,36 @@ bool occluded_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt) {
   return visit_view(dag, [&](const auto& v) { return occluded_ray(v, ray, opt); });
 }
 
-Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis) {
-  static const Vec3 lights[3] = {from_z_up(vec3::normalize(kLightDir), 0),
-                                 from_z_up(vec3::normalize(kLightDir), 1),
-                                 vec3::normalize(kLightDir)};
-  const Vec3& light = lights[up_axis < 3 ? up_axis : 2];
-  const double lambert = std::max(0.0, light[axis % 3] * normal);
-  const auto k = static_cast<float>(kAmbient + (1.0 - kAmbient) * lambert);
-  return {linear_to_srgb(srgb_to_linear(albedo.r) * k),
-          linear_to_srgb(srgb_to_linear(albedo.g) * k),
-          linear_to_srgb(srgb_to_linear(albedo.b) * k)};
+Vec3 secondary_origin(const Ray& ray, const RayHit& h, std::uint32_t levels) {
+  Vec3 p;
+  for (int a = 0; a < 3; ++a) p[a] = ray.origin[a] + h.t * ray.dir[a];
+  const std::uint32_t corner[3] = {h.x, h.y, h.z};
+  const double size = std::ldexp(1.0, static_cast<int>(levels - h.level));
+  p[h.axis] = corner[h.axis] + (h.normal > 0 ? size : 0.0) + h.normal * kFaceOffset;
+  return p;
+}
+
+Vec3 ao_direction(const RayHit& h, std::uint32_t px, std::uint32_t py, std::uint32_t sample,
+                  std::uint32_t j, std::uint32_t n) {
+  double s0, s1, u, v;
+  render_sampling::unit_pair(render_sampling::hash(px, py, sample, kTagAo), s0, s1);
+  render_sampling::stratified(j, n, s0, s1, u, v);
+  return render_sampling::cosine_direction(h.axis, h.normal, u, v);
+}
+
+double default_ao_range(const Bounds& b) {
+  std::uint32_t extent = 0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, b.hi[a] - b.lo[a]);
+  return std::max(4.0, extent / 32.0);
+}
+
+Vec3 light_direction(std::uint32_t up_axis) {
+  return from_z_up(vec3::normalize(kLightDir), up_axis < 3 ? up_axis : 2);
+}
+
+Rgb8 shade(Rgb8 albedo, std::uint32_t axis, int normal, std::uint32_t up_axis, double light,
+           double ao) {
+  return scale_linear(albedo, shade_factor(light_direction(up_axis), axis, normal, light, ao));
 }
 
 Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const RenderSettings& s) {
@@ -51,6 +128,17 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
   if (s.lod_pixels > 0 && !dag.mips()) {
     return bad("render: --lod needs colors at all levels (build with --mips)");
   }
+  if (s.spp < 1 || s.spp > kMaxSamples) {
+    return bad(fmt::format("render: {} samples per pixel outside [1, {}]", s.spp, kMaxSamples));
+  }
+  if (s.ao_rays > kMaxSamples) {
+    return bad(fmt::format("render: {} AO rays per hit outside [0, {}]", s.ao_rays, kMaxSamples));
+  }
+  if (!(s.ao_range >= 0) || !std::isfinite(s.ao_range)) {
+    return bad(fmt::format("render: AO range {} must be a positive number of voxels (0: auto)",
+                           s.ao_range));
+  }
+  if (s.up_axis > 2) return bad(fmt::format("render: up axis {} is not 0, 1 or 2", s.up_axis));
   if (colors.size() != dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, fmt::format("render: {} colors for {} color slots",
                                                  colors.size(), dag.slot_count()));
@@ -58,17 +146,18 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
   RenderResult r;
   r.width = s.width;
   r.height = s.height;
+  const Bounds bounds = occupied_bounds(dag);
   if (s.camera) {
     r.camera = *s.camera;
   } else {
     if (!(s.fov_deg > 0 && s.fov_deg < 180)) {
       return bad(fmt::format("camera: fov {} outside (0, 180) degrees", s.fov_deg));
     }
-    if (s.up_axis > 2) return bad(fmt::format("render: up axis {} is not 0, 1 or 2", s.up_axis));
-    r.camera = auto_camera(occupied_bounds(dag), dag.resolution(), s.view, s.fov_deg,
+    r.camera = auto_camera(bounds, dag.resolution(), s.view, s.fov_deg,
                            static_cast<double>(s.width) / s.height, s.up_axis);
   }
   if (auto ok = validate_camera(r.camera); !ok) return tl::unexpected(ok.error());
+  if (s.ao_rays > 0) r.ao_range = s.ao_range > 0 ? s.ao_range : default_ao_range(bounds);
 
   const std::size_t n = static_cast<std::size_t>(s.width) * s.height;
   r.hits.resize(n);
@@ -76,8 +165,10 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
   r.color.resize(n);
   TraceOptions opt;
   opt.lod_per_t = s.lod_pixels * 2.0 * std::tan(0.5 * r.camera.fov_deg * kPi / 180.0) / s.height;
+  const Lighting light{light_direction(s.up_axis), s.shadows, s.ao_rays, r.ao_range, dag.levels()};
 
   const CameraFrame frame = camera_frame(r.camera, s.width, s.height);
+  std::atomic<std::uint64_t> shadow_rays{0}, ao_rays{0};
   const auto start = std::chrono::steady_clock::now();
   tbb::task_arena arena(s.threads ? static_cast<int>(s.threads) : tbb::task_arena::automatic);
   visit_view(dag, [&](const auto& view) {
@@ -85,27 +176,57 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
       tbb::parallel_for(
           tbb::blocked_range2d<std::uint32_t>(0, s.height, 16, 0, s.width, 16),
           [&](const tbb::blocked_range2d<std::uint32_t>& tile) {
+            RayCounts counts;
             for (std::uint32_t py = tile.rows().begin(); py < tile.rows().end(); ++py) {
               for (std::uint32_t px = tile.cols().begin(); px < tile.cols().end(); ++px) {
                 const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
-                const RayHit h = trace_ray(view, frame_ray(frame, s.width, s.height, px, py), opt);
-                r.hits[i] = h;
-                if (h.hit) {
-                  const Rgb8 a = colors.at(h.slot);
-                  r.albedo[i] = a;
-                  r.color[i] = shade(a, h.axis, h.normal, s.up_axis);
-                } else {
-                  r.albedo[i] = s.background;
-                  r.color[i] = s.background;
+                float acc[3] = {0, 0, 0};
+                for (std::uint32_t k = 0; k < s.spp; ++k) {
+                  double fx = px + 0.5, fy = py + 0.5;
+                  if (s.spp > 1) {
+                    double s0, s1, u, v;
+                    render_sampling::unit_pair(render_sampling::hash(px, py, 0, kTagPixel), s0, s1);
+                    render_sampling::stratified(k, s.spp, s0, s1, u, v);
+                    fx = px + u;
+                    fy = py + v;
+                  }
+                  const Ray ray = frame_ray_at(frame, s.width, s.height, fx, fy);
+                  const RayHit h = trace_ray(view, ray, opt);
+                  Rgb8 a = s.background;
+                  float f = 1;
+                  if (h.hit) {
+                    a = colors.at(h.slot);
+                    f = light_factor(view, light, ray, h, px, py, k, counts);
+                  }
+                  if (k == 0) {
+                    r.hits[i] = h;
+                    r.albedo[i] = a;
+                  }
+                  if (s.spp == 1) {  // exact sRGB background, no averaging
+                    r.color[i] = h.hit ? scale_linear(a, f) : a;
+                    break;
+                  }
+                  acc[0] += srgb_to_linear(a.r) * f;
+                  acc[1] += srgb_to_linear(a.g) * f;
+                  acc[2] += srgb_to_linear(a.b) * f;
                 }
+                if (s.spp == 1) continue;
+                const float inv = 1.0f / static_cast<float>(s.spp);
+                r.color[i] = {linear_to_srgb(acc[0] * inv), linear_to_srgb(acc[1] * inv),
+                              linear_to_srgb(acc[2] * inv)};
               }
             }
+            shadow_rays += counts.shadow;
+            ao_rays += counts.ao;
           },
           tbb::simple_partitioner());
     });
     return 0;
   });
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.primary_rays = static_cast<std::uint64_t>(n) * s.spp;
+  r.shadow_rays = shadow_rays;
+  r.ao_rays = ao_rays;
   return r;
 }
 

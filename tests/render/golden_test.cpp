@@ -126,5 +126,20 @@ TEST(RenderGolden, HouseFrontAndTop) {
   check_golden("v1_house32_door", *r);
 }
 
+TEST(RenderGolden, HouseShadowsAoSpp) {
+  const auto sc = test::make_scene(house_voxels(), IndexVariant::kCounts, false);
+  RenderSettings s;
+  s.width = 160;
+  s.height = 120;
+  s.fov_deg = 40;
+  s.shadows = true;
+  s.ao_rays = 8;
+  s.ao_range = 6;
+  s.spp = 4;
+  auto r = render(sc.dag, *sc.colors, s);
+  ASSERT_TRUE(r) << r.error().to_string();
+  check_golden("v1_house32_iso_shadows_ao8_spp4", *r);
+}
+
 }  // namespace
 }  // namespace voxdag

@@ -454,8 +454,17 @@ TEST(RenderCli, RendersADemoFileWithDepthAndNormals) {
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --background 1,2,256"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --view side"), 2);
-  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 1);
-  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 1);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --height 20000"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 0,0,0,0,0,1,0,0,1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp 0"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp 257"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp -1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao 300"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao x"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao 4 --ao-range -1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --fov 180"), 2);
   EXPECT_FALSE(std::filesystem::exists(bad));
 }
 

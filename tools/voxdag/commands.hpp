@@ -64,6 +64,9 @@ struct RenderOptions {
   std::string up;  // "x", "y", "z"; empty: META "up_axis" of the file, else z
   std::uint32_t width = 1024, height = 768;
   double fov = 50, lod = 0;
+  std::uint32_t spp = 1, ao = 0;  // samples per pixel; AO rays per hit
+  double ao_range = 0;            // voxels; 0: automatic
+  bool shadows = false;
   unsigned threads = 0;
   bool json = false;
 };

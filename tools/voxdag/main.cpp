@@ -97,7 +97,9 @@ int main(int argc, char** argv) {
   auto* rc = app.add_subcommand("recode", "Re-encode the colors of a .vdag with another codec");
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
-  rc->add_option("--codec", recode.codec, "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")->required();
+  rc->add_option("--codec", recode.codec,
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")
+      ->required();
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -125,12 +127,22 @@ int main(int argc, char** argv) {
   r->add_option("--lod", rend.lod,
                 "Stop at nodes smaller than this many pixels, shaded with their mip color "
                 "(needs a --mips file)");
+  r->add_flag("--shadows", rend.shadows,
+              "Hard shadows: a ray towards the light from every lit hit");
+  r->add_option("--ao", rend.ao, "Ambient-occlusion rays per hit, 0-256 (cosine-weighted, short)")
+      ->default_str("0");
+  r->add_option("--ao-range", rend.ao_range,
+                "Length of the AO rays in voxels (default: 1/32 of the scene's extent, >= 4)");
+  r->add_option("--spp", rend.spp, "Samples per pixel, 1-256 (stratified antialiasing)")
+      ->default_str("1");
   r->add_option("--background", rend.background, "Background color r,g,b (0-255)");
   r->add_option("--depth", rend.depth, "Also write depth as a 16-bit gray PNG");
   r->add_option("--normals", rend.normals, "Also write face normals as an RGB PNG");
   r->add_option("-j,--threads", rend.threads, "Worker threads (default: all cores)");
   r->add_flag("--json", rend.json, "Print the figures as JSON");
-  r->footer("Example: voxdag render demo.vdag -o demo.png --view iso --width 800 --height 600");
+  r->footer(
+      "Example: voxdag render demo.vdag -o demo.png --view iso --width 800 --height 600\n"
+      "         voxdag render demo.vdag -o demo.png --shadows --ao 16 --spp 4");
 
   ExportImageOptions eimg;
   auto* ei = app.add_subcommand("export-image",
@@ -149,8 +161,11 @@ int main(int argc, char** argv) {
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
   spdlog::set_pattern("%v");
-  for (auto [cmd, file] : {std::pair{i, &info.file}, {q, &query.file}, {e, &exp.file},
-                           {rc, &recode.file}, {r, &rend.file}}) {
+  for (auto [cmd, file] : {std::pair{i, &info.file},
+                           {q, &query.file},
+                           {e, &exp.file},
+                           {rc, &recode.file},
+                           {r, &rend.file}}) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);

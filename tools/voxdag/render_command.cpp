@@ -68,6 +68,23 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   s.fov_deg = o.fov;
   s.lod_pixels = o.lod;
   s.threads = o.threads;
+  s.shadows = o.shadows;
+  s.ao_rays = o.ao;
+  s.ao_range = o.ao_range;
+  s.spp = o.spp;
+  if (o.width < 1 || o.width > 16384 || o.height < 1 || o.height > 16384) {
+    return usage_error(
+        fmt::format("--width/--height {}x{}: each must be in [1, 16384]", o.width, o.height));
+  }
+  if (o.spp < 1 || o.spp > 256) return usage_error(fmt::format("--spp {}: not in [1, 256]", o.spp));
+  if (o.ao > 256) return usage_error(fmt::format("--ao {}: not in [0, 256]", o.ao));
+  if (!(o.ao_range >= 0) || !std::isfinite(o.ao_range)) {
+    return usage_error(
+        fmt::format("--ao-range {}: must be a positive number of voxels", o.ao_range));
+  }
+  if (!(o.fov > 0 && o.fov < 180)) {
+    return usage_error(fmt::format("--fov {}: not in (0, 180) degrees", o.fov));
+  }
   auto view = parse_view_name(o.view);
   if (!view) return usage_error(view.error().message);
   s.view = *view;
@@ -77,6 +94,9 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
       return usage_error("--camera needs 9 comma-separated numbers ex,ey,ez,tx,ty,tz,ux,uy,uz");
     const auto& n = *v;
     s.camera = Camera{{n[0], n[1], n[2]}, {n[3], n[4], n[5]}, {n[6], n[7], n[8]}, o.fov};
+    if (auto ok = validate_camera(*s.camera); !ok) {
+      return usage_error(fmt::format("--camera {}: {}", o.camera, ok.error().message));
+    }
   }
   if (!o.background.empty()) {
     const auto v = parse_numbers(o.background, 3);
@@ -119,13 +139,13 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const std::string camera = fmt::format(
       "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", c.eye[0], c.eye[1],
       c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1], c.up[2]);
-  const auto rays = static_cast<double>(image->width) * image->height;
+  const auto rays = static_cast<double>(image->rays());
   if (o.json) {
     nlohmann::json j{{"file", o.file},
                      {"output", o.output},
                      {"width", image->width},
                      {"height", image->height},
-                     {"rays", static_cast<std::uint64_t>(image->width) * image->height},
+                     {"rays", image->rays()},
                      {"hits", hits},
                      {"seconds", image->seconds},
                      {"open_seconds", open_s},
@@ -135,12 +155,20 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
                      {"camera", camera},
                      {"fov", c.fov_deg},
                      {"up_axis", std::string(1, "xyz"[s.up_axis])},
-                     {"lod", o.lod}};
+                     {"lod", o.lod},
+                     {"spp", o.spp},
+                     {"shadows", o.shadows},
+                     {"ao", o.ao},
+                     {"ao_range", image->ao_range},
+                     {"primary_rays", image->primary_rays},
+                     {"shadow_rays", image->shadow_rays},
+                     {"ao_rays", image->ao_rays}};
     fmt::print("{}\n", j.dump());
   } else if (!g.quiet) {
-    fmt::print("rendered  {}x{} ({} rays, {:.1f}% hit) -> {}\n", image->width, image->height,
-               static_cast<std::uint64_t>(image->width) * image->height,
+    fmt::print("rendered  {}x{} ({:.1f}% hit) -> {}\n", image->width, image->height,
                100.0 * hits / image->hits.size(), o.output);
+    fmt::print("rays      {} primary ({} per pixel), {} shadow, {} AO (range {:.1f})\n",
+               image->primary_rays, o.spp, image->shadow_rays, image->ao_rays, image->ao_range);
     fmt::print(
         "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
         "{:.3f} s open\n",
