@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
                 "Meshes: sub-volume edge in cells, a power of two in [4, 128] (default 64); the "
                 "result does not depend on it");
   b->add_option("--memory", build.settings.memory_budget,
-                "Meshes: memory budget (e.g. 2G, 512M); past it the color stream and the encoded "
+                "Memory budget (e.g. 2G, 512M); past it the color stream and the encoded "
                 "colors go to temporary files, same output (default: no budget)")
       ->transform(CLI::AsSizeValue(false));
   b->add_option("--spill-dir", build.settings.spill_dir,
@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
   i->add_option("file", info.file, ".vdag file")->required()->check(CLI::ExistingFile);
   i->add_flag("--json", info.json, "Print JSON instead of a table");
+  i->add_flag("--verify", info.verify,
+              "Also check the color payload's checksum (reads the whole payload)");
 
   QueryOptions query;
   auto* q = app.add_subcommand("query", "The color of one voxel (or one node with --level)");
@@ -86,6 +88,8 @@ int main(int argc, char** argv) {
   q->add_option("--level", query.level,
                 "Tree level: 0 = root ... levels = voxels (inner levels need --mips files)");
   q->add_flag("--json", query.json, "Print JSON");
+  q->add_flag("--verify", query.verify,
+              "Also check the color payload's checksum (reads the whole payload)");
 
   ExportOptions exp;
   auto* e = app.add_subcommand("export", "Write every colored voxel to .ply or .vox");
