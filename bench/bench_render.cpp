@@ -15,10 +15,13 @@
 //     rtcIntersect1 per ray and rtcIntersect8 / rtcIntersect16 packets of 4x2 / 4x4 pixels;
 // all of them over the same 16x16 tiles with TBB on T threads (default all cores). A pixel
 // agrees when both miss, or both hit the same voxel (Embree's primID is mapped back to its
-// voxel). Then full renders (render(): rays, traversal, color decode, shading) with the raw and
-// the vbr colors (the file's colors re-encoded in memory) and, for files with mips, with LOD at
-// 1 pixel. Every figure is the median of N runs (default 5), the variants interleaved in each run
-// so that load on a shared machine hits all of them alike.
+// voxel). Then shadow rays (one per lit hit towards the light) and AO rays (4 per hit, the
+// default range) built from the DAG's hits as render() builds them, traced as any-hit queries by
+// occluded_ray and by Embree's rtcOccluded1 on the same rays. Then full renders (render(): rays,
+// traversal, color decode, shading) with the raw and the vbr colors (the file's colors re-encoded
+// in memory) and, for files with mips, with LOD at 1 pixel. Every figure is the median of N runs
+// (default 5), the variants interleaved in each run so that load on a shared machine hits all of
+// them alike.
 #include <unistd.h>
 
 #include <algorithm>
@@ -370,6 +373,117 @@ Agreement compare(const Dag& dag, const std::vector<RayHit>& d, const EmbreeScen
   return {same_flag / n, same_voxel / n};
 }
 
+// ---------------------------------------------------------------------------------------------
+// Shadow and AO rays: built from the DAG's primary hits exactly as render() builds them
+// (secondary_origin, light_direction, ao_direction), then traced as any-hit queries by the DAG
+// (occluded_ray) and by Embree (rtcOccluded1) on the same rays.
+
+struct SecondaryRays {
+  std::vector<Ray> rays;
+  FloatRays frays;
+  double t_max = INFINITY;
+};
+
+void push_secondary(SecondaryRays& s, const Ray& r) {
+  s.rays.push_back(r);
+  for (int a = 0; a < 3; ++a) {
+    s.frays.org.push_back(static_cast<float>(r.origin[a]));
+    s.frays.dir.push_back(static_cast<float>(r.dir[a]));
+  }
+}
+
+// One shadow ray per primary hit whose face is turned to the light.
+SecondaryRays make_shadow_rays(const Dag& dag, const std::vector<Ray>& rays,
+                               const std::vector<RayHit>& hits, std::uint32_t up) {
+  SecondaryRays s;
+  const Vec3 l = light_direction(up);
+  for (std::size_t i = 0; i < hits.size(); ++i) {
+    const RayHit& h = hits[i];
+    if (!h.hit || l[h.axis] * h.normal <= 0) continue;
+    push_secondary(s, Ray{secondary_origin(rays[i], h, dag.levels()), l});
+  }
+  return s;
+}
+
+// `per_hit` AO rays per primary hit (sample 0 of each pixel), of length `range`.
+SecondaryRays make_ao_rays(const Dag& dag, const std::vector<Ray>& rays,
+                           const std::vector<RayHit>& hits, std::uint32_t w, std::uint32_t per_hit,
+                           double range) {
+  SecondaryRays s;
+  s.t_max = range;
+  for (std::size_t i = 0; i < hits.size(); ++i) {
+    const RayHit& h = hits[i];
+    if (!h.hit) continue;
+    const Vec3 o = secondary_origin(rays[i], h, dag.levels());
+    const auto px = static_cast<std::uint32_t>(i % w), py = static_cast<std::uint32_t>(i / w);
+    for (std::uint32_t j = 0; j < per_hit; ++j) {
+      push_secondary(s, Ray{o, ao_direction(h, px, py, 0, j, per_hit)});
+    }
+  }
+  return s;
+}
+
+template <class F>
+void for_chunks(tbb::task_arena& arena, std::size_t n, F&& f) {
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i < r.end(); ++i) f(i);
+                      });
+  });
+}
+
+template <class V>
+double dag_occluded(const V& view, const SecondaryRays& s, tbb::task_arena& arena,
+                    std::vector<std::uint8_t>& out) {
+  TraceOptions opt;
+  opt.t_max = s.t_max;
+  const auto t0 = Clock::now();
+  for_chunks(arena, s.rays.size(),
+             [&](std::size_t i) { out[i] = occluded_ray(view, s.rays[i], opt); });
+  return seconds_since(t0);
+}
+
+double dag_occluded_any(const Dag& dag, const SecondaryRays& s, tbb::task_arena& arena,
+                        std::vector<std::uint8_t>& out) {
+  if (dag.index_variant() == IndexVariant::kPrefix)
+    return dag_occluded(PrefixView(dag), s, arena, out);
+  return dag_occluded(CountsView(dag), s, arena, out);
+}
+
+double embree_occluded1(const EmbreeScene& e, const SecondaryRays& s, tbb::task_arena& arena,
+                        std::vector<std::uint8_t>& out) {
+  const auto t0 = Clock::now();
+  const auto tfar = static_cast<float>(s.t_max);
+  for_chunks(arena, s.rays.size(), [&](std::size_t i) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay r;
+    r.org_x = s.frays.org[3 * i];
+    r.org_y = s.frays.org[3 * i + 1];
+    r.org_z = s.frays.org[3 * i + 2];
+    r.dir_x = s.frays.dir[3 * i];
+    r.dir_y = s.frays.dir[3 * i + 1];
+    r.dir_z = s.frays.dir[3 * i + 2];
+    r.tnear = 0;
+    r.tfar = tfar;
+    r.time = 0;
+    r.mask = ~0u;
+    r.id = 0;
+    r.flags = 0;
+    rtcOccluded1(e.scene, &ctx, &r);
+    out[i] = r.tfar < 0;  // Embree sets tfar to -inf when the ray is occluded
+  });
+  return seconds_since(t0);
+}
+
+// Share of rays on which the two any-hit answers agree (1 when there are none).
+double agree_share(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
+  return a.empty() ? 1.0 : static_cast<double>(same) / static_cast<double>(a.size());
+}
+
 struct View {
   std::string name;
   Camera camera;
@@ -583,6 +697,8 @@ int main(int argc, char** argv) {
         "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
     nlohmann::json jviews = nlohmann::json::array();
+    std::string secondary_md, secondary_txt;
+    const Bounds bounds = occupied_bounds(dag);
     for (const View& view : make_views(dag, up)) {
       std::vector<Ray> rays(npix);
       FloatRays frays;
@@ -625,6 +741,35 @@ int main(int argc, char** argv) {
           t_lod.push_back(c->seconds);
         }
       }
+      // Shadow and AO rays from the DAG's primary hits (4 AO rays per hit, the default range).
+      const SecondaryRays shadow = make_shadow_rays(dag, rays, dhits, up);
+      const SecondaryRays ao = make_ao_rays(dag, rays, dhits, w, 4, default_ao_range(bounds));
+      std::vector<std::uint8_t> ds(shadow.rays.size()), es(ds.size()), da(ao.rays.size()),
+          ea(da.size());
+      std::vector<double> t_ds, t_es, t_da, t_ea;
+      for (int r = 0; r < runs; ++r) {
+        t_ds.push_back(dag_occluded_any(dag, shadow, arena, ds));
+        t_es.push_back(embree_occluded1(*embree, shadow, arena, es));
+        t_da.push_back(dag_occluded_any(dag, ao, arena, da));
+        t_ea.push_back(embree_occluded1(*embree, ao, arena, ea));
+      }
+      auto rate_n = [](std::size_t n, const std::vector<double>& t) {
+        return n == 0 || t.empty() ? 0.0 : static_cast<double>(n) / 1e6 / median(t);
+      };
+      const double ds_r = rate_n(ds.size(), t_ds), es_r = rate_n(es.size(), t_es),
+                   da_r = rate_n(da.size(), t_da), ea_r = rate_n(ea.size(), t_ea);
+      const double agree_s = agree_share(ds, es), agree_a = agree_share(da, ea);
+      secondary_md += fmt::format(
+          "| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f}% | {} | {:.2f} | {:.2f} | {:.2f} | "
+          "{:.2f}% |\n",
+          view.name, ds.size(), ds_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s, da.size(),
+          da_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+      secondary_txt += fmt::format(
+          "{:<6} shadow {:>8} rays DAG {:>6.2f} E-occ1 {:>6.2f} ratio {:>5.2f} agree {:>6.2f}% | "
+          "AO {:>8} rays DAG {:>6.2f} E-occ1 {:>6.2f} ratio {:>5.2f} agree {:>6.2f}%\n",
+          view.name, ds.size(), ds_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s, da.size(),
+          da_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+
       std::uint64_t hits = 0;
       for (const RayHit& x : dhits) hits += x.hit;
       const Agreement ag = compare(dag, dhits, *embree, e1);
@@ -666,6 +811,15 @@ int main(int argc, char** argv) {
                         {"render_vbr_mrays", vbr_r},
                         {"vbr_over_raw", vbr_over},
                         {"render_lod1_mrays", dag.mips() ? nlohmann::json(lod_r) : nullptr},
+                        {"shadow_rays", ds.size()},
+                        {"dag_shadow_mrays", ds_r},
+                        {"embree_occluded1_shadow_mrays", es_r},
+                        {"agree_shadow", agree_s},
+                        {"ao_rays", da.size()},
+                        {"ao_range", ao.t_max},
+                        {"dag_ao_mrays", da_r},
+                        {"embree_occluded1_ao_mrays", ea_r},
+                        {"agree_ao", agree_a},
                         {"seconds",
                          {{"dag", t_dag},
                           {"embree1", t_e1},
@@ -673,8 +827,20 @@ int main(int argc, char** argv) {
                           {"embree16", t_e16},
                           {"render_raw", t_raw},
                           {"render_vbr", t_vbr},
-                          {"render_lod1", t_lod}}}});
+                          {"render_lod1", t_lod},
+                          {"dag_shadow", t_ds},
+                          {"embree_occluded1_shadow", t_es},
+                          {"dag_ao", t_da},
+                          {"embree_occluded1_ao", t_ea}}}});
     }
+    fmt::print("{}", secondary_txt);
+    md +=
+        "\nShadow and AO rays (any-hit) from the DAG's primary hits, DAG `occluded_ray` vs "
+        "Embree `rtcOccluded1` on the same rays (4 AO rays per hit), Mrays/s:\n\n"
+        "| view | shadow rays | DAG | Embree occluded1 | DAG / Embree | same answer | AO rays | "
+        "DAG | Embree occluded1 | DAG / Embree | same answer |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n" +
+        secondary_md;
     js["views"] = jviews;
     out.push_back(js);
     md += "\nMrays/s. Cameras (`--camera` of `voxdag render`, fov 50):\n\n";
