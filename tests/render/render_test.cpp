@@ -144,25 +144,9 @@ TEST(Render, AxisParallelAndGrazingRays) {
     const auto colors = color_map(sc.voxels);
     int ties = 0, count = 0;
     const double n = 16;
-    // Rays parallel to each axis in both directions, from outside and from inside, through cell
-    // centers, cell faces (integer coordinates) and cell edges.
-    for (int axis = 0; axis < 3; ++axis) {
-      for (double sign : {-1.0, 1.0}) {
-        for (double u = -0.5; u <= n + 0.5; u += 0.5) {
-          for (double v = -0.5; v <= n + 0.5; v += 0.5) {
-            for (double start : {-3.0, 7.25, 8.0}) {
-              Ray r;
-              r.dir = {0, 0, 0};
-              r.dir[axis] = sign;
-              r.origin[axis] = sign > 0 ? start : n - start;
-              r.origin[(axis + 1) % 3] = u;
-              r.origin[(axis + 2) % 3] = v;
-              ASSERT_TRUE(agree(sc, colors, r, ties));
-              ++count;
-            }
-          }
-        }
-      }
+    for (const Ray& r : test::axis_parallel_rays(n)) {
+      ASSERT_TRUE(agree(sc, colors, r, ties));
+      ++count;
     }
     // Grazing rays: lying in a face plane with a small slope, or almost parallel to a face.
     std::mt19937 rng(3);
@@ -470,8 +454,17 @@ TEST(RenderCli, RendersADemoFileWithDepthAndNormals) {
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --background 1,2,256"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --view side"), 2);
-  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 2);  // usage errors
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --width 0"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --height 20000"), 2);
   EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 1,2,3,1,2,3,0,0,1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --camera 0,0,0,0,0,1,0,0,1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp 0"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp 257"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --spp -1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao 300"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao x"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --ao 4 --ao-range -1"), 2);
+  EXPECT_EQ(run_cli("render " + vdag + " -o " + bad + " --fov 180"), 2);
   EXPECT_FALSE(std::filesystem::exists(bad));
 }
 
