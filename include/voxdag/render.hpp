@@ -112,18 +112,23 @@ inline double plane_t(const RaySetup& s, std::uint32_t a, std::uint32_t coord) {
   return (static_cast<double>(coord) - s.origin[a]) * s.inv[a];
 }
 
-// Entry/exit of the box spanning planes [k0, k0 + 1] (index per axis) of a plane table whose
-// rows hold increasing coordinates; `neg` = octant. Returns max(tnear, 0), tfar and the entry axis.
+// Plane tables are kept in ray order ("octant mirroring"): row a of a table lists the ray
+// parameters of a cell's planes of axis a in the order the ray crosses them, so entry 0 is the
+// near face and the last entry the far face whatever the sign of dir[a]. Mirrored child and
+// voxel indices m (bit a set for the far half along the ray) then select planes without
+// branches, and the real index is m ^ octant. The values are the same plane_t expressions as
+// slab_test, so entry/exit parameters agree with it bit for bit.
+
+// Entry/exit of the box spanning entries [k[a], k[a] + 1] of a ray-order plane table. Returns
+// max(tnear, 0), tfar and the entry axis (the first axis of the largest near parameter).
 template <std::size_t K>
-inline void box_from_planes(const double (&p)[3][K], const std::uint32_t k[3], std::uint32_t neg,
-                            double& tn, double& tf, std::uint32_t& axis) {
-  tn = -INFINITY;
-  tf = INFINITY;
+inline void box_in_ray_order(const double (&p)[3][K], const std::uint32_t k[3], double& tn,
+                             double& tf, std::uint32_t& axis) {
+  tn = p[0][k[0]];
+  tf = p[0][k[0] + 1];
   axis = 0;
-  for (std::uint32_t a = 0; a < 3; ++a) {
-    const bool n = (neg >> a) & 1;
-    const double near = n ? p[a][k[a] + 1] : p[a][k[a]];
-    const double far = n ? p[a][k[a]] : p[a][k[a] + 1];
+  for (std::uint32_t a = 1; a < 3; ++a) {
+    const double near = p[a][k[a]], far = p[a][k[a] + 1];
     if (near > tn) {
       tn = near;
       axis = a;
@@ -134,38 +139,35 @@ inline void box_from_planes(const double (&p)[3][K], const std::uint32_t k[3], s
 }
 
 // Walks the children of a node that the ray passes through, in ray order: the child holding the
-// entry point (bit a set when the entry lies past the middle plane of axis a, mirrored by the
-// ray octant), then one more per middle plane crossed strictly inside (tn, tf), in increasing t
-// (equal t in axis order). `p` is the node's plane table (low, middle, high per axis).
+// entry point (mirrored index: bit a set when the entry lies past the middle plane of axis a),
+// then one more per middle plane crossed strictly inside (tn, tf), in increasing t (equal t in
+// axis order). `p` is the node's ray-order plane table (near, middle, far per axis).
 struct ChildCursor {
   double t, tf;       // entry parameter of the next child; the node's exit parameter
-  std::uint8_t c;     // next child index
+  std::uint8_t m;     // next child's mirrored index (real index m ^ octant)
   std::uint8_t axis;  // its entry axis
   std::uint8_t rem;   // axes whose middle plane lies ahead
   bool end;           // no child left
 };
 
 inline void cursor_start(const double (&p)[3][3], double tn, double tf, std::uint32_t entry_axis,
-                         std::uint32_t neg, ChildCursor& q) {
-  std::uint32_t c = 0, rem = 0;
-  for (std::uint32_t a = 0; a < 3; ++a) {
-    const bool past = p[a][1] <= tn;  // the entry point lies beyond the middle plane
-    c |= (static_cast<std::uint32_t>(past) ^ ((neg >> a) & 1)) << a;
-    rem |= static_cast<std::uint32_t>(!past) << a;
-  }
+                         ChildCursor& q) {
+  std::uint32_t m = 0;
+  for (std::uint32_t a = 0; a < 3; ++a) m |= static_cast<std::uint32_t>(p[a][1] <= tn) << a;
   q.t = tn;
   q.tf = tf;
-  q.c = static_cast<std::uint8_t>(c);
+  q.m = static_cast<std::uint8_t>(m);
   q.axis = static_cast<std::uint8_t>(entry_axis);
-  q.rem = static_cast<std::uint8_t>(rem);
+  q.rem = static_cast<std::uint8_t>(~m & 7);
   q.end = false;
 }
 
-// The cursor's next child index with its interval [tn, tf] and entry axis; advances the cursor
-// (the next middle plane crossed before the exit, or the end). Precondition: !q.end. O(1).
+// The cursor's next child (mirrored index) with its interval [tn, tf] and entry axis; advances
+// the cursor (the next middle plane crossed before the exit, or the end). Precondition: !q.end.
+// O(1).
 inline std::uint32_t cursor_next(const double (&p)[3][3], ChildCursor& q, double& tn, double& tf,
                                  std::uint32_t& axis) {
-  const std::uint32_t c = q.c;
+  const std::uint32_t m = q.m;
   tn = q.t;
   axis = q.axis;
   double tm = (q.rem & 1) ? p[0][1] : INFINITY;
@@ -176,7 +178,7 @@ inline std::uint32_t cursor_next(const double (&p)[3][3], ChildCursor& q, double
   if (tz < tm) tm = tz, a = 2;
   if (tm < q.tf) {
     tf = tm;
-    q.c = static_cast<std::uint8_t>(c ^ (1u << a));
+    q.m = static_cast<std::uint8_t>(m ^ (1u << a));
     q.t = tm;
     q.axis = static_cast<std::uint8_t>(a);
     q.rem = static_cast<std::uint8_t>(q.rem & ~(1u << a));
@@ -184,64 +186,72 @@ inline std::uint32_t cursor_next(const double (&p)[3][3], ChildCursor& q, double
     tf = q.tf;
     q.end = true;
   }
-  return c;
+  return m;
+}
+
+// Slots of the 2x2x2 sub-cubes before sub-cube sc of a brick with colors at all levels, plus
+// the brick's own slot. O(1) (a mask of the non-empty sub-cubes and two popcounts).
+inline std::uint64_t mip_sub_base(std::uint64_t mask, std::uint32_t sc) {
+  const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
+  // One bit per non-empty sub-cube byte of `before` (bit 0 of each byte after folding).
+  std::uint64_t f = before | before >> 4;
+  f |= f >> 2;
+  f |= f >> 1;
+  f &= 0x0101010101010101ull;
+  return 1 + static_cast<std::uint64_t>(std::popcount(f)) +
+         static_cast<std::uint64_t>(std::popcount(before));
 }
 
 // Nearest voxel of a brick at (bx, by, bz) that the ray enters at tn (through `axis`) and leaves
-// at tf; `lo`/`hi` are the plane parameters of the brick's faces. The 2x2x2 sub-cubes the ray
-// passes through are visited in ray order (a ChildCursor over the brick's planes 0, 2, 4),
-// each non-empty one's voxels the same way. out.slot is relative to the brick's slot base. The
-// hit cell's t and entry axis come from its own box test, as for a ray starting inside it.
-template <DagView V>
+// at tf; `nearp`/`farp` are the ray parameters of the brick's near and far face per axis. The
+// 2x2x2 sub-cubes the ray passes through are visited in ray order (a ChildCursor over the
+// brick's planes 0, 2, 4 in ray order), each non-empty one's voxels the same way. out.slot is
+// relative to the brick's slot base, computed only for the hit. The hit cell's t and entry axis
+// come from its own box test, as for a ray starting inside it. kLod: LOD enabled (lod > 0).
+template <bool kLod, DagView V>
 inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::uint32_t bx,
-                        std::uint32_t by, std::uint32_t bz, const double (&lo)[3],
-                        const double (&hi)[3], double tn, double tf, std::uint32_t axis, double lod,
-                        RayHit& out) {
-  const bool mips = v.mips();
+                        std::uint32_t by, std::uint32_t bz, const double (&nearp)[3],
+                        const double (&farp)[3], double tn, double tf, std::uint32_t axis,
+                        double lod, RayHit& out) {
   const std::uint32_t b0[3] = {bx, by, bz};
-  double p[3][5];
+  const std::uint32_t oct = s.octant;
+  double p[3][5];  // ray order
   for (std::uint32_t a = 0; a < 3; ++a) {
-    p[a][0] = lo[a];
-    p[a][1] = plane_t(s, a, b0[a] + 1);
+    const bool n = (oct >> a) & 1;
+    p[a][0] = nearp[a];
+    p[a][1] = plane_t(s, a, b0[a] + (n ? 3 : 1));
     p[a][2] = plane_t(s, a, b0[a] + 2);
-    p[a][3] = plane_t(s, a, b0[a] + 3);
-    p[a][4] = hi[a];
+    p[a][3] = plane_t(s, a, b0[a] + (n ? 1 : 3));
+    p[a][4] = farp[a];
   }
   const double q[3][3] = {
       {p[0][0], p[0][2], p[0][4]}, {p[1][0], p[1][2], p[1][4]}, {p[2][0], p[2][2], p[2][4]}};
   ChildCursor subs;
-  cursor_start(q, tn, tf, axis, s.octant, subs);
+  cursor_start(q, tn, tf, axis, subs);
   while (!subs.end) {
     double stn, stf;
     std::uint32_t sax;
-    const std::uint32_t sc = cursor_next(q, subs, stn, stf, sax);
+    const std::uint32_t sm = cursor_next(q, subs, stn, stf, sax);
+    const std::uint32_t sc = sm ^ oct;
     const auto sub = static_cast<std::uint32_t>((mask >> (8 * sc)) & 0xff);
     if (!sub) continue;
     if (!(stn < stf)) continue;
-    const std::uint32_t sb[3] = {sc & 1, (sc >> 1) & 1, (sc >> 2) & 1};
-    // The 2x2x2 sub-cube spans planes 2*sb .. 2*sb + 2.
+    // The 2x2x2 sub-cube spans ray-order entries 2*m .. 2*m + 2 (m its mirrored bits).
     double r[3][3];
     for (std::uint32_t a = 0; a < 3; ++a) {
-      r[a][0] = p[a][2 * sb[a]];
-      r[a][1] = p[a][2 * sb[a] + 1];
-      r[a][2] = p[a][2 * sb[a] + 2];
+      const std::uint32_t j = 2 * ((sm >> a) & 1);
+      r[a][0] = p[a][j];
+      r[a][1] = p[a][j + 1];
+      r[a][2] = p[a][j + 2];
     }
-    const std::uint32_t sx = bx + 2 * sb[0], sy = by + 2 * sb[1], sz = bz + 2 * sb[2];
-    // Slot of this sub-cube (mips) or of its first voxel (leaf colors), relative to the brick.
-    std::uint64_t sub_base;
-    if (mips) {
-      sub_base = 1;
-      for (std::uint32_t k = 0; k < sc; ++k) {
-        const auto b = static_cast<std::uint32_t>((mask >> (8 * k)) & 0xff);
-        if (b) sub_base += 1 + static_cast<std::uint64_t>(std::popcount(b));
-      }
-      if (lod > 0 && 2.0 < lod * stn) {
-        double e[3][2];
-        for (std::uint32_t a = 0; a < 3; ++a) e[a][0] = r[a][0], e[a][1] = r[a][2];
+    const std::uint32_t sx = bx + 2 * (sc & 1), sy = by + (sc & 2), sz = bz + ((sc >> 1) & 2);
+    if constexpr (kLod) {
+      if (2.0 < lod * stn) {
         const std::uint32_t k0[3] = {0, 0, 0};
+        const double e[3][2] = {{r[0][0], r[0][2]}, {r[1][0], r[1][2]}, {r[2][0], r[2][2]}};
         double htn, htf;
         std::uint32_t hax;
-        box_from_planes(e, k0, s.octant, htn, htf, hax);
+        box_in_ray_order(e, k0, htn, htf, hax);
         out = RayHit{.hit = true,
                      .axis = static_cast<std::uint8_t>(hax),
                      .level = static_cast<std::uint8_t>(v.levels() - 1),
@@ -249,76 +259,67 @@ inline bool trace_brick(const V& v, const RaySetup& s, std::uint64_t mask, std::
                      .y = sy,
                      .z = sz,
                      .t = htn,
-                     .slot = sub_base};
+                     .slot = mip_sub_base(mask, sc)};
         return true;
       }
-    } else {
-      const std::uint64_t before = sc ? mask & ((1ull << (8 * sc)) - 1) : 0;
-      sub_base = static_cast<std::uint64_t>(std::popcount(before));
     }
     ChildCursor vox;
-    cursor_start(r, stn, stf, sax, s.octant, vox);
+    cursor_start(r, stn, stf, sax, vox);
     while (!vox.end) {
       double vtn, vtf;
       std::uint32_t vax;
-      const std::uint32_t vc = cursor_next(r, vox, vtn, vtf, vax);
+      const std::uint32_t vm = cursor_next(r, vox, vtn, vtf, vax);
+      const std::uint32_t vc = vm ^ oct;
       if (!((sub >> vc) & 1)) continue;
       if (!(vtn < vtf)) continue;
-      const std::uint32_t k[3] = {vc & 1, (vc >> 1) & 1, (vc >> 2) & 1};
+      const std::uint32_t k[3] = {vm & 1, (vm >> 1) & 1, (vm >> 2) & 1};
       double htn, htf;
       std::uint32_t hax;
-      box_from_planes(r, k, s.octant, htn, htf, hax);
+      box_in_ray_order(r, k, htn, htf, hax);
       const auto rank = static_cast<std::uint64_t>(std::popcount(sub & ((1u << vc) - 1)));
+      const std::uint64_t base =
+          v.mips()
+              ? mip_sub_base(mask, sc) + 1
+              : static_cast<std::uint64_t>(std::popcount(sc ? mask & ((1ull << (8 * sc)) - 1) : 0));
       out = RayHit{.hit = true,
                    .axis = static_cast<std::uint8_t>(hax),
                    .level = static_cast<std::uint8_t>(v.levels()),
-                   .x = sx + k[0],
-                   .y = sy + k[1],
-                   .z = sz + k[2],
+                   .x = sx + (vc & 1),
+                   .y = sy + ((vc >> 1) & 1),
+                   .z = sz + ((vc >> 2) & 1),
                    .t = htn,
-                   .slot = sub_base + (mips ? 1 : 0) + rank};
+                   .slot = base + rank};
       return true;
     }
   }
   return false;
 }
 
-}  // namespace render_detail
-
-// Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
-// same t are broken by the visiting order). Each stack frame keeps the ray parameters at its
-// node's three planes per axis and the sequence of children the ray passes through, in ray order
-// (at most 4: the entry child, then one per middle plane crossed), so empty children cost a mask
-// test and missed children nothing. The color slot is summed along the stack only once a hit is
-// found (each frame remembers the rank of the child it is visiting), so missed subtrees cost no
-// sibling loops. O(L) frames on the C++ stack, no allocation; cost proportional to the nodes the
-// ray visits, plus one slot sum over the path of the hit (counts variant: with sibling loops).
-template <DagView V>
-RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
-  using render_detail::box_from_planes;
-  using render_detail::plane_t;
+// The traversal of trace_ray with LOD compiled in or out (kLod == lod > 0), so rays without
+// LOD carry no per-node LOD test.
+template <bool kLod, DagView V>
+RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod) {
   RayHit out;
-  if (v.empty()) return out;
-  const RaySetup s = make_ray_setup(ray);
   const std::uint32_t L = v.levels();
   const std::uint32_t n = 1u << L;
-  const double lod = v.mips() ? opt.lod_per_t : 0;
+  const std::uint32_t oct = s.octant;
   auto finish = [&](RayHit h) {
-    h.normal = (s.octant >> h.axis) & 1 ? 1 : -1;
+    h.normal = (oct >> h.axis) & 1 ? 1 : -1;
     return h;
   };
   struct Frame {
-    double p[3][3];  // ray parameter at the node's low, middle and high plane per axis
-    render_detail::ChildCursor cur;     // the children still to visit
-    typename V::Node node;              // the node
+    double p[3][3];         // ray parameters at the node's near, middle and far plane per axis
+    ChildCursor cur;        // the children still to visit
+    typename V::Node node;  // the node
     std::uint32_t mask, x, y, z, rank;  // rank: of the child being visited
   };
   Frame stack[kMaxLevels];
   Frame& root = stack[0];
   for (std::uint32_t a = 0; a < 3; ++a) {
-    root.p[a][0] = plane_t(s, a, 0);
+    const bool neg = (oct >> a) & 1;
+    root.p[a][0] = plane_t(s, a, neg ? n : 0);
     root.p[a][1] = plane_t(s, a, n / 2);
-    root.p[a][2] = plane_t(s, a, n);
+    root.p[a][2] = plane_t(s, a, neg ? 0 : n);
   }
   double tn, tf;
   std::uint32_t axis;
@@ -326,24 +327,25 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     const double e[3][2] = {
         {root.p[0][0], root.p[0][2]}, {root.p[1][0], root.p[1][2]}, {root.p[2][0], root.p[2][2]}};
     const std::uint32_t k0[3] = {0, 0, 0};
-    box_from_planes(e, k0, s.octant, tn, tf, axis);
+    box_in_ray_order(e, k0, tn, tf, axis);
   }
   if (!(tn < tf)) return out;
-  if (lod > 0 && static_cast<double>(n) < lod * tn) {
-    return finish(RayHit{.hit = true, .axis = static_cast<std::uint8_t>(axis), .t = tn});
+  if constexpr (kLod) {
+    if (static_cast<double>(n) < lod * tn) {
+      return finish(RayHit{.hit = true, .axis = static_cast<std::uint8_t>(axis), .t = tn});
+    }
   }
   if (L == 2) {
-    const double lo[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
-    const double hi[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
-    if (render_detail::trace_brick(v, s, v.brick(v.root()), 0, 0, 0, lo, hi, tn, tf, axis, lod,
-                                   out))
+    const double nearp[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
+    const double farp[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
+    if (trace_brick<kLod>(v, s, v.brick(v.root()), 0, 0, 0, nearp, farp, tn, tf, axis, lod, out))
       return finish(out);
     return out;
   }
   root.node = v.root();
   root.mask = v.child_mask(v.root());
   root.x = root.y = root.z = 0;
-  render_detail::cursor_start(root.p, tn, tf, axis, s.octant, root.cur);
+  cursor_start(root.p, tn, tf, axis, root.cur);
   int depth = 0;
   const std::uint64_t mip = v.mips() ? 1 : 0;
   // Slot base of the child being visited by the frame at `top`: the sum along the path.
@@ -360,31 +362,35 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
       --depth;
       continue;
     }
-    const std::uint32_t c = render_detail::cursor_next(f.p, f.cur, tn, tf, axis);
+    const std::uint32_t m = cursor_next(f.p, f.cur, tn, tf, axis);
+    const std::uint32_t c = m ^ oct;
     if (!((f.mask >> c) & 1)) continue;
     if (!(tn < tf)) continue;
-    const std::uint32_t k[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
     const std::uint32_t half = 1u << (L - 1 - static_cast<std::uint32_t>(depth));
-    const std::uint32_t cx = f.x + k[0] * half, cy = f.y + k[1] * half, cz = f.z + k[2] * half;
+    const std::uint32_t cx = f.x + (c & 1) * half, cy = f.y + ((c >> 1) & 1) * half,
+                        cz = f.z + ((c >> 2) & 1) * half;
     const auto rank = static_cast<std::uint32_t>(std::popcount(f.mask & ((1u << c) - 1)));
     f.rank = rank;
     const typename V::Node child = v.child(f.node, rank);
     const auto level = static_cast<std::uint32_t>(depth) + 1;
-    if (lod > 0 && static_cast<double>(half) < lod * tn) {
-      return finish(RayHit{.hit = true,
-                           .axis = static_cast<std::uint8_t>(axis),
-                           .level = static_cast<std::uint8_t>(level),
-                           .x = cx,
-                           .y = cy,
-                           .z = cz,
-                           .t = tn,
-                           .slot = path_base(depth)});
+    if constexpr (kLod) {
+      if (static_cast<double>(half) < lod * tn) {
+        return finish(RayHit{.hit = true,
+                             .axis = static_cast<std::uint8_t>(axis),
+                             .level = static_cast<std::uint8_t>(level),
+                             .x = cx,
+                             .y = cy,
+                             .z = cz,
+                             .t = tn,
+                             .slot = path_base(depth)});
+      }
     }
-    const double lo[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
-    const double hi[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
+    const std::uint32_t k[3] = {m & 1, (m >> 1) & 1, (m >> 2) & 1};
+    const double nearp[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
+    const double farp[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
     if (level + 2 == L) {
-      if (render_detail::trace_brick(v, s, v.brick(child), cx, cy, cz, lo, hi, tn, tf, axis, lod,
-                                     out)) {
+      if (trace_brick<kLod>(v, s, v.brick(child), cx, cy, cz, nearp, farp, tn, tf, axis, lod,
+                            out)) {
         out.slot += path_base(depth);
         return finish(out);
       }
@@ -393,18 +399,38 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
     Frame& g = stack[++depth];
     const std::uint32_t c0[3] = {cx, cy, cz};
     for (std::uint32_t a = 0; a < 3; ++a) {
-      g.p[a][0] = lo[a];
+      g.p[a][0] = nearp[a];
       g.p[a][1] = plane_t(s, a, c0[a] + half / 2);
-      g.p[a][2] = hi[a];
+      g.p[a][2] = farp[a];
     }
     g.node = child;
     g.mask = v.child_mask(child);
     g.x = cx;
     g.y = cy;
     g.z = cz;
-    render_detail::cursor_start(g.p, tn, tf, axis, s.octant, g.cur);
+    cursor_start(g.p, tn, tf, axis, g.cur);
   }
   return out;
+}
+
+}  // namespace render_detail
+
+// Casts one ray through the DAG and returns the nearest hit (ties between cells entered at the
+// same t are broken by the visiting order). Each stack frame keeps the ray parameters at its
+// node's three planes per axis in ray order (octant mirroring, see render_detail) and a cursor
+// over the children the ray passes through (at most 4: the entry child, then one per middle
+// plane crossed), so empty children cost a mask test and missed children nothing. The color slot
+// is summed along the stack only once a hit is found (each frame remembers the rank of the child
+// it is visiting), so missed subtrees cost no sibling loops. O(L) frames on the C++ stack, no
+// allocation; cost proportional to the nodes the ray visits, plus one slot sum over the path of
+// the hit (counts variant: with sibling loops).
+template <DagView V>
+RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+  if (v.empty()) return RayHit{};
+  const RaySetup s = make_ray_setup(ray);
+  const double lod = v.mips() ? opt.lod_per_t : 0;
+  if (lod > 0) return render_detail::trace_ray_impl<true>(v, s, lod);
+  return render_detail::trace_ray_impl<false>(v, s, 0);
 }
 
 // Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
