@@ -183,6 +183,43 @@ TEST(Render, AxisParallelAndGrazingRays) {
   }
 }
 
+// The traversal keeps its plane tables in ray order (octant mirroring): every octant, rays from
+// outside and from inside the grid, hit t bit-equal to a slab test of the hit cell (the same
+// arithmetic), the voxel and slot those of the reference.
+TEST(Render, EveryOctantMatchesReferenceWithExactT) {
+  for (bool prefix : {false, true}) {
+    for (bool mips : {false, true}) {
+      const TestScene sc = make_scene(random_voxels(6, 23 + prefix * 2 + mips, 0.01),
+                                      prefix ? IndexVariant::kPrefix : IndexVariant::kCounts, mips);
+      const auto colors = color_map(sc.voxels);
+      std::mt19937 rng(5 + prefix + 2 * mips);
+      const double n = sc.dag.resolution();
+      std::uniform_real_distribution<double> outer(-n, 2 * n), inner(0, n), mag(0.05, 1);
+      int ties = 0, count = 0, hits = 0;
+      for (std::uint32_t octant = 0; octant < 8; ++octant) {
+        for (int i = 0; i < 400; ++i, ++count) {
+          Ray r;
+          for (int a = 0; a < 3; ++a) {
+            r.origin[a] = i % 2 ? inner(rng) : outer(rng);
+            r.dir[a] = (octant >> a) & 1 ? -mag(rng) : mag(rng);
+          }
+          ASSERT_TRUE(agree(sc, colors, r, ties));
+          const RayHit h = trace_dag(sc.dag, r);
+          if (!h.hit) continue;
+          ++hits;
+          double tn, tf;
+          std::uint32_t axis;
+          slab_test(make_ray_setup(r), h.x, h.y, h.z, 1, tn, tf, axis);
+          EXPECT_EQ(h.t, std::max(tn, 0.0));
+          EXPECT_EQ(h.normal, (octant >> h.axis) & 1 ? 1 : -1);
+        }
+      }
+      EXPECT_GT(hits * 10, count);  // the scene is hit often enough to mean something
+      EXPECT_LE(ties * 100, count);
+    }
+  }
+}
+
 TEST(Render, RaysStartingInsideOccupiedVoxelsHitAtZero) {
   const TestScene sc = make_scene(random_voxels(5, 11, 0.1), IndexVariant::kCounts, false);
   const auto colors = color_map(sc.voxels);
