@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "voxdag/codec.hpp"
+#include "block/block_codec.hpp"
 #include "image_codec.hpp"
 #include "vbr_codec.hpp"
 
@@ -11,9 +12,9 @@ namespace voxdag {
 namespace {
 
 // Every codec, in the order `voxdag --help` lists them. Add new codecs here.
-const std::array<const ColorCodec*, 4>& registry() {
-  static const std::array<const ColorCodec*, 4> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
-                                                       &image_codec()};
+const std::array<const ColorCodec*, 5>& registry() {
+  static const std::array<const ColorCodec*, 5> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
+                                                       &image_codec(), &block_codec()};
   return codecs;
 }
 

@@ -7,7 +7,10 @@ target_sources(voxdag PRIVATE
   src/color/bc1_codec.cpp
   src/color/image_codec.cpp
   src/color/image_codec_formats.cpp
-  src/color/metrics.cpp)
+  src/color/metrics.cpp
+  src/color/block/block_codec.cpp
+  src/color/block/block_transform.cpp
+  src/color/block/coef_coder.cpp)
 # The image codec's format libraries (Debian: libwebp-dev libavif-dev libjxl-dev libturbojpeg0-dev).
 pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET libwebp libavif libjxl libjxl_threads
                   libturbojpeg)

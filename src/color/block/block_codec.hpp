@@ -1,0 +1,107 @@
+// block_codec.hpp (private) — the "block" color codec: a randomly accessible block-transform
+// codec (issue 11, section 2).
+//
+// The stream is cut into blocks of B consecutive colors (B a power of two, default 4096). Per
+// block: RGB -> YCoCg (floats), the RAHT-style merge tree of block_transform.hpp over the colors'
+// keys (their positions in the block, or their voxels' 3D Morton codes when the decoder is given
+// the geometry), uniform quantization with a dead zone (closed loop, optional prediction of each
+// high-pass value from the neighbors' means), and the context-adaptive binary range coder of
+// coef_coder.hpp, whose probabilities start in every block from one per-file table. A block index
+// (byte size and checksum per block) gives random access; a small per-thread cache of decoded
+// blocks serves coherent lookups. docs/codecs.md is the byte-level description.
+//
+// Payload, version 1, all little-endian:
+//   header, 40 bytes: u32 magic "BLK1", u32 version (1), u64 color count, u32 block colors B,
+//                     u8 keys (0 positions, 1 Morton codes), u8 flags (bit 0: prediction),
+//                     u16 reserved (0), f32 steps Y / Co / Cg, u32 table entries (kContexts)
+//   table:            kContexts x u8: initial probability of a 0 bit = 16·v + 8 (in 1/4096)
+//   index:            ceil(count / B) x {u32 byte size of the block, u32 low 32 bits of XXH3_64
+//                     of the block's bytes}
+//   blocks:           the coded blocks, back to back (size = exactly the sum of the index)
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "block_transform.hpp"
+#include "coef_coder.hpp"
+#include "voxdag/codec.hpp"
+
+namespace voxdag {
+
+inline constexpr std::uint32_t kBlockMagic = 0x314B4C42u;  // "BLK1"
+inline constexpr std::uint32_t kBlockVersion = 1;
+inline constexpr std::size_t kBlockHeaderBytes = 40;
+inline constexpr std::uint32_t kBlockDefaultColors = 4096;
+inline constexpr std::uint32_t kBlockMinColors = 64, kBlockMaxColors = 65536;
+inline constexpr double kBlockDefaultPsnr = 38.5;
+
+// How a block's merge tree is keyed.
+enum class BlockKeys : std::uint8_t {
+  kPositions = 0,  // positions 0..n-1 in the block: the payload alone decodes
+  kMorton = 1,     // the voxels' 3D Morton codes: the decoder needs the geometry (leaf streams)
+};
+
+// Settings of the block encoder, parsed from e.g. "psnr=38.5", "step=12", "block=1024".
+struct BlockOptions {
+  // Target RGB-PSNR in dB over the whole stream: the encoder searches the largest step that
+  // reaches it (0: use `step`). Default 38.5.
+  double psnr = kBlockDefaultPsnr;
+  double step = 0;  // luma quantization step (orthonormal units); used when psnr == 0
+  std::uint32_t block = kBlockDefaultColors;  // colors per block, a power of two in [64, 65536]
+  double rounding = 0.35;  // quantizer rounding offset in [0, 0.5]: smaller = wider dead zone
+  double chroma = 1.0;  // Co step = chroma·√1.5·step, Cg step = chroma·step (RGB-MSE optimal at 1)
+  bool predict = false;  // predict high-pass values from the neighbors' means (predict=1)
+  BlockKeys keys = BlockKeys::kPositions;  // keys=position|morton
+};
+
+// Parses "key=value[,key=value]" with keys psnr, step, block, round, chroma, predict, keys.
+// kInvalidArgument for an unknown key, a malformed or out-of-range value. No allocation on
+// success.
+Result<BlockOptions> parse_block_options(std::string_view options);
+
+// The 3D Morton codes of the voxels of slots [first, first + codes.size()) of the stream, for
+// payloads keyed by Morton codes. Must be increasing (they are for a leaf stream).
+using BlockKeySource = std::function<void(std::uint64_t first, std::span<std::uint64_t> codes)>;
+
+// What the encoder chose and measured.
+struct BlockEncodeReport {
+  std::array<float, 3> steps{};
+  double rgb_psnr = 0;  // of the decoded stream against the input (+inf when identical)
+  std::size_t bytes = 0;
+};
+
+// Encodes `colors` (keys: their Morton codes, required when options.keys == kMorton, else
+// ignored) into a new payload. Cost: one forward transform per block, a few closed-loop
+// quantizations of a sample of the blocks for the PSNR search, two coding passes; parallel over
+// blocks (TBB). Errors: kInvalidArgument for keys of the wrong size or not increasing per block.
+Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> colors,
+                                                       std::span<const std::uint64_t> keys,
+                                                       const BlockOptions& options,
+                                                       BlockEncodeReport* report = nullptr);
+
+// Opens a payload of `count` colors: checks the header, table, index and every block's
+// checksum (O(payload bytes), no decoding). `keys` is required for Morton-keyed payloads
+// (kUnsupported without it). The decoder keeps the payload and a u64 offset per block.
+// Errors: kBadMagic, kUnsupported (version, keys), kTruncated, kCorrupt, kChecksum; messages
+// name the byte offset.
+Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::vector<std::uint8_t> payload,
+                                                         std::uint64_t count,
+                                                         BlockKeySource keys = {});
+
+// Decodes every block of an accepted payload and reports the first one whose coded bytes are
+// inconsistent (kCorrupt naming the block's byte offset): the deep check of `info`, tests and
+// the fuzz target; open() only checks checksums. Cost: a full decode.
+Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::uint64_t count,
+                                  BlockKeySource keys = {});
+
+// The block codec singleton ("block"). Through the ColorCodec interface it encodes and opens
+// position-keyed payloads only (keys=morton needs the geometry: encode_block_payload /
+// open_block_payload).
+const ColorCodec& block_codec();
+
+}  // namespace voxdag

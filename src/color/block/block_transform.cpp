@@ -1,0 +1,201 @@
+// The block codec's merge tree and its orthonormal weighted Haar (RAHT) butterflies.
+#include "block_transform.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace voxdag::block {
+
+BlockTree block_tree(std::span<const std::uint64_t> keys) {
+  BlockTree t;
+  const auto n = static_cast<std::uint32_t>(keys.size());
+  t.leaves = n;
+  t.merges.reserve(n > 0 ? n - 1 : 0);
+  std::vector<std::uint64_t> key(keys.begin(), keys.end());
+  std::vector<std::uint32_t> node(n), weight(n, 1);
+  for (std::uint32_t i = 0; i < n; ++i) node[i] = i;
+  std::vector<std::int64_t> merge_of(2 * static_cast<std::size_t>(n), -1);  // merge consuming node
+  std::uint16_t level = 0;
+  t.inv_sqrt_weight.assign(n, 1.0f);
+  while (key.size() > 1) {
+    ++level;
+    const std::size_t merges_before = t.merges.size();
+    std::size_t w = 0;
+    for (std::size_t i = 0; i < key.size();) {
+      if (i + 1 < key.size() && (key[i] >> 1) == (key[i + 1] >> 1)) {
+        const double wa = weight[i], wb = weight[i + 1];
+        Merge m;
+        m.a = node[i];
+        m.b = node[i + 1];
+        m.level = level;
+        m.ca = static_cast<float>(std::sqrt(wa / (wa + wb)));
+        m.cb = static_cast<float>(std::sqrt(wb / (wa + wb)));
+        m.f = static_cast<float>(std::sqrt(wa * wb / (wa + wb)));
+        t.inv_sqrt_weight.push_back(static_cast<float>(1.0 / std::sqrt(wa + wb)));
+        const auto index = static_cast<std::uint32_t>(t.merges.size());
+        merge_of[m.a] = index;
+        merge_of[m.b] = index;
+        t.merges.push_back(m);
+        key[w] = key[i] >> 1;
+        node[w] = n + index;
+        weight[w] = weight[i] + weight[i + 1];
+        i += 2;
+      } else {
+        key[w] = key[i] >> 1;
+        node[w] = node[i];
+        weight[w] = weight[i];
+        i += 1;
+      }
+      ++w;
+    }
+    key.resize(w);
+    node.resize(w);
+    weight.resize(w);
+    for (std::size_t j = 0; j < w; ++j) {
+      if (node[j] < n + merges_before) continue;
+      Merge& m = t.merges[node[j] - n];
+      m.left = j > 0 ? node[j - 1] : kNone;
+      m.right = j + 1 < w ? node[j + 1] : kNone;
+    }
+  }
+  t.root = n == 0 ? 0 : node[0];
+  for (std::size_t m = 0; m < t.merges.size(); ++m) {
+    t.merges[m].parent = static_cast<std::int32_t>(merge_of[n + m]);
+  }
+  return t;
+}
+
+BlockTree position_tree(std::uint32_t n) {
+  std::vector<std::uint64_t> keys(n);
+  for (std::uint32_t i = 0; i < n; ++i) keys[i] = i;
+  return block_tree(keys);
+}
+
+void forward(const BlockTree& tree, std::span<const Vec3f> leaves, Vec3f& dc,
+             std::span<Vec3f> coefs, std::vector<Vec3f>& work) {
+  const std::size_t n = tree.leaves;
+  work.resize(n + tree.merges.size());
+  for (std::size_t i = 0; i < n; ++i) work[i] = leaves[i];
+  for (std::size_t m = 0; m < tree.merges.size(); ++m) {
+    const Merge& g = tree.merges[m];
+    const Vec3f a = work[g.a], b = work[g.b];
+    Vec3f lo, hi;
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = g.ca * a[c] + g.cb * b[c];
+      hi[c] = g.ca * b[c] - g.cb * a[c];
+    }
+    work[n + m] = lo;
+    coefs[m] = hi;
+  }
+  dc = work[tree.root];
+}
+
+void inverse(const BlockTree& tree, const Vec3f& dc, std::span<const Vec3f> coefs,
+             std::span<Vec3f> leaves, std::vector<Vec3f>& work) {
+  const std::size_t n = tree.leaves;
+  work.resize(n + tree.merges.size());
+  work[tree.root] = dc;
+  for (std::size_t m = tree.merges.size(); m-- > 0;) {
+    const Merge& g = tree.merges[m];
+    const Vec3f lo = work[n + m], hi = coefs[m];
+    Vec3f a, b;
+    for (int c = 0; c < 3; ++c) {
+      a[c] = g.ca * lo[c] - g.cb * hi[c];
+      b[c] = g.cb * lo[c] + g.ca * hi[c];
+    }
+    work[g.a] = a;
+    work[g.b] = b;
+  }
+  for (std::size_t i = 0; i < n; ++i) leaves[i] = work[i];
+}
+
+Vec3f predict_high(const BlockTree& tree, std::size_t m, std::span<const Vec3f> lows) {
+  const Merge& g = tree.merges[m];
+  const std::size_t self = tree.leaves + m;
+  Vec3f h{0, 0, 0};
+  const float* isw = tree.inv_sqrt_weight.data();
+  if (g.left != kNone && g.right != kNone) {
+    const float s = 0.25f * g.f;
+    for (int c = 0; c < 3; ++c)
+      h[c] = s * (lows[g.right][c] * isw[g.right] - lows[g.left][c] * isw[g.left]);
+  } else if (g.left != kNone) {
+    const float s = 0.5f * g.f;
+    for (int c = 0; c < 3; ++c)
+      h[c] = s * (lows[self][c] * isw[self] - lows[g.left][c] * isw[g.left]);
+  } else if (g.right != kNone) {
+    const float s = 0.5f * g.f;
+    for (int c = 0; c < 3; ++c)
+      h[c] = s * (lows[g.right][c] * isw[g.right] - lows[self][c] * isw[self]);
+  }
+  return h;
+}
+
+namespace {
+
+inline std::int32_t quantize_value(float v, float step, float rounding) {
+  const float a = std::fabs(v) / step + rounding;
+  const auto q = static_cast<std::int32_t>(a < 4.0e6f ? a : 4.0e6f);
+  return v < 0 ? -q : q;
+}
+
+// The children of merge m from its reconstructed output and high-pass value.
+inline void split(const BlockTree& tree, const Merge& g, std::size_t m, const Vec3f& hi,
+                  std::span<Vec3f> work) {
+  const Vec3f lo = work[tree.leaves + m];
+  Vec3f a, b;
+  for (int c = 0; c < 3; ++c) {
+    a[c] = g.ca * lo[c] - g.cb * hi[c];
+    b[c] = g.cb * lo[c] + g.ca * hi[c];
+  }
+  work[g.a] = a;
+  work[g.b] = b;
+}
+
+}  // namespace
+
+void quantize(const BlockTree& tree, std::span<const Vec3f> exact, const Quantizer& quant,
+              std::array<std::int32_t, 3>& qdc, std::span<std::array<std::int32_t, 3>> qcoefs,
+              std::span<Vec3f> recon, std::vector<Vec3f>& work) {
+  const std::size_t n = tree.leaves;
+  work.resize(n + tree.merges.size());
+  Vec3f dc;
+  for (int c = 0; c < 3; ++c) {
+    const float d = std::clamp(exact[tree.root][c] / quant.step[c], -4.0e6f, 4.0e6f);
+    qdc[c] = static_cast<std::int32_t>(std::lround(d));
+    dc[c] = static_cast<float>(qdc[c]) * quant.step[c];
+  }
+  work[tree.root] = dc;
+  for (std::size_t m = tree.merges.size(); m-- > 0;) {
+    const Merge& g = tree.merges[m];
+    const Vec3f a = exact[g.a], b = exact[g.b];
+    const Vec3f pred = quant.predict ? predict_high(tree, m, work) : Vec3f{0, 0, 0};
+    Vec3f hi;
+    for (int c = 0; c < 3; ++c) {
+      const float h = g.ca * b[c] - g.cb * a[c];
+      qcoefs[m][c] = quantize_value(h - pred[c], quant.step[c], quant.rounding);
+      hi[c] = pred[c] + static_cast<float>(qcoefs[m][c]) * quant.step[c];
+    }
+    split(tree, g, m, hi, work);
+  }
+  for (std::size_t i = 0; i < n; ++i) recon[i] = work[i];
+}
+
+void reconstruct(const BlockTree& tree, const std::array<std::int32_t, 3>& qdc,
+                 std::span<const std::array<std::int32_t, 3>> qcoefs, const Quantizer& quant,
+                 std::span<Vec3f> leaves, std::vector<Vec3f>& work) {
+  const std::size_t n = tree.leaves;
+  work.resize(n + tree.merges.size());
+  Vec3f dc;
+  for (int c = 0; c < 3; ++c) dc[c] = static_cast<float>(qdc[c]) * quant.step[c];
+  work[tree.root] = dc;
+  for (std::size_t m = tree.merges.size(); m-- > 0;) {
+    const Merge& g = tree.merges[m];
+    const Vec3f pred = quant.predict ? predict_high(tree, m, work) : Vec3f{0, 0, 0};
+    Vec3f hi;
+    for (int c = 0; c < 3; ++c) hi[c] = pred[c] + static_cast<float>(qcoefs[m][c]) * quant.step[c];
+    split(tree, g, m, hi, work);
+  }
+  for (std::size_t i = 0; i < n; ++i) leaves[i] = work[i];
+}
+
+}  // namespace voxdag::block

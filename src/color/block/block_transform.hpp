@@ -1,0 +1,87 @@
+// block_transform.hpp (private) — the block codec's hierarchical transform (RAHT-style lifting).
+//
+// A block's colors sit at increasing keys (the block codec uses their positions 0..n-1 in the
+// stream; the geometry experiment uses their 3D Morton codes). The tree merges, level by level,
+// the two nodes whose keys agree above the lowest bit (siblings), then drops that bit; a node
+// without a sibling moves up unchanged. Each merge of nodes a, b with weights (voxel counts)
+// wa, wb is the orthonormal butterfly of RAHT:
+//     low  =  ca·a + cb·b,   high = −cb·a + ca·b,   ca = √(wa/(wa+wb)), cb = √(wb/(wa+wb))
+// so the transform is orthonormal (a coefficient's error is the same squared error in the
+// colors) and the low-pass value of a node is √weight × its mean color. The root's low-pass
+// value is the block's DC. Pure functions; no shared state; thread-safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace voxdag::block {
+
+// One merge of two nodes into a new node. Nodes 0..n-1 are the leaves (colors), node n+m is the
+// output of merge m. `parent` is the merge that later consumes this merge's output, or -1 when
+// the output is the root. `level` counts the merges' key shifts (1 = siblings of leaves).
+struct Merge {
+  std::uint32_t a = 0, b = 0;
+  std::int32_t parent = -1;
+  std::uint16_t level = 0;
+  float ca = 0, cb = 0;
+  // The output's neighbors in key order at its level (kNone at the ends), for the prediction of
+  // the high-pass value from the neighbors' means, and f = √(wa·wb/(wa+wb)).
+  std::uint32_t left = 0, right = 0;
+  float f = 0;
+};
+inline constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+
+// The merge tree of one block: merges in forward (fine to coarse) order and the root node.
+struct BlockTree {
+  std::uint32_t leaves = 0;
+  std::uint32_t root = 0;  // node index of the root (0 for one leaf)
+  std::vector<Merge> merges;
+  std::vector<float> inv_sqrt_weight;  // per node: 1 / √(voxels below it)
+};
+
+// The tree of the keys (strictly increasing; keys.size() >= 1). Cost O(n · key bits) for
+// sparse keys, O(n) for consecutive positions; allocates the tree.
+BlockTree block_tree(std::span<const std::uint64_t> keys);
+// The tree of positions 0..n-1 (n >= 1): the same as block_tree of those keys.
+BlockTree position_tree(std::uint32_t n);
+
+// Three channels per value (Y, Co, Cg).
+using Vec3f = std::array<float, 3>;
+
+// Forward transform: leaf values (tree.leaves of them) -> dc and one coefficient per merge
+// (coefs.size() == tree.merges.size()). `work` is scratch of leaves + merges values (resized).
+void forward(const BlockTree& tree, std::span<const Vec3f> leaves, Vec3f& dc,
+             std::span<Vec3f> coefs, std::vector<Vec3f>& work);
+// Inverse transform: dc and coefficients -> leaf values (leaves.size() == tree.leaves).
+void inverse(const BlockTree& tree, const Vec3f& dc, std::span<const Vec3f> coefs,
+             std::span<Vec3f> leaves, std::vector<Vec3f>& work);
+
+// Quantization steps per channel and the encoder's rounding offset (0.5: nearest; smaller values
+// widen the dead zone around 0).
+struct Quantizer {
+  std::array<float, 3> step{1, 1, 1};
+  float rounding = 0.5f;
+  bool predict = true;  // predict each high-pass value from the neighbors' means
+};
+
+// The high-pass value the decoder predicts for merge m from the reconstructed low-pass values
+// `lows` (indexed by node) of its output and the output's neighbors: the linear slope through
+// the neighbors' means (one-sided at the ends, 0 without neighbors).
+Vec3f predict_high(const BlockTree& tree, std::size_t m, std::span<const Vec3f> lows);
+
+// Encoder: quantizes the block coarse to fine in closed loop (each prediction from reconstructed
+// values, as the decoder forms it). `exact` is the work array of forward() (every node's exact
+// low-pass value). Writes the quantized dc and residuals, and the reconstructed leaf values to
+// `recon` (size tree.leaves), exactly what reconstruct() gives. `work` is scratch.
+void quantize(const BlockTree& tree, std::span<const Vec3f> exact, const Quantizer& quant,
+              std::array<std::int32_t, 3>& qdc, std::span<std::array<std::int32_t, 3>> qcoefs,
+              std::span<Vec3f> recon, std::vector<Vec3f>& work);
+
+// Decoder: leaf values from the quantized dc and residuals (quant.rounding unused).
+void reconstruct(const BlockTree& tree, const std::array<std::int32_t, 3>& qdc,
+                 std::span<const std::array<std::int32_t, 3>> qcoefs, const Quantizer& quant,
+                 std::span<Vec3f> leaves, std::vector<Vec3f>& work);
+
+}  // namespace voxdag::block

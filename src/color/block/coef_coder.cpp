@@ -1,0 +1,171 @@
+// Context-adaptive binary coding of a block's quantized coefficients (see coef_coder.hpp).
+#include "coef_coder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+namespace voxdag::block {
+namespace {
+
+constexpr int kLevels = 16;
+constexpr int kNeighbors = 18;
+constexpr int kPrefixBits = 23;  // Exp-Golomb prefix bound: values < 2^23
+
+struct Model {
+  Prob zero[3][kLevels][kNeighbors];
+  Prob gt1[3][kLevels][kNeighbors];
+  Prob gt2[3][kLevels];
+  Prob prefix[3][kPrefixBits];
+  Prob dc_prefix[3][kPrefixBits];
+  explicit Model(const ContextTable& init) {
+    static_assert(sizeof(Model) == sizeof(Prob) * kContexts);
+    std::memcpy(this, init.p.data(), sizeof(Model));
+  }
+};
+
+// A BinEncoder stand-in that counts the bits per context of a Model at `base`.
+struct BitCounter {
+  const Prob* base;
+  ContextCounts& counts;
+  void bit(Prob& p, unsigned b) { ++counts.n[static_cast<std::size_t>(&p - base)][b]; }
+  void direct(std::uint32_t, int) {}
+};
+
+inline int magnitude_class(std::int32_t v) {
+  const std::int32_t a = v < 0 ? -v : v;
+  return a < 2 ? a : 2;
+}
+
+inline int level_bucket(std::uint16_t level) {
+  return level < kLevels ? level : kLevels - 1;
+}
+
+inline std::uint32_t zigzag(std::int32_t v) {
+  return (static_cast<std::uint32_t>(v) << 1) ^ static_cast<std::uint32_t>(v >> 31);
+}
+inline std::int32_t unzigzag(std::uint32_t u) {
+  return static_cast<std::int32_t>(u >> 1) ^ -static_cast<std::int32_t>(u & 1);
+}
+
+template <class Coder>
+void put_golomb(Coder& e, Prob* prefix, std::uint32_t u) {
+  const std::uint32_t x = u + 1;
+  int k = 31 - __builtin_clz(x);
+  for (int i = 0; i < k; ++i) e.bit(prefix[i], 1);
+  e.bit(prefix[k], 0);  // k < kPrefixBits: values stay below 2^22
+  e.direct(x & ((1u << k) - 1), k);
+}
+
+// False when the prefix is longer than the encoder can write.
+bool get_golomb(BinDecoder& d, Prob* prefix, std::uint32_t& u) {
+  int k = 0;
+  while (k < kPrefixBits && d.bit(prefix[k]) == 1) ++k;
+  if (k >= kPrefixBits) return false;
+  u = ((1u << k) | d.direct(k)) - 1;
+  return true;
+}
+
+template <class Coder>
+void code_block(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs, Model& model,
+                Coder& e) {
+  for (int c = 0; c < 3; ++c) put_golomb(e, model.dc_prefix[c], zigzag(dc[c]));
+  int prev[3] = {0, 0, 0};
+  for (std::size_t m = tree.merges.size(); m-- > 0;) {
+    const Merge& g = tree.merges[m];
+    const int lv = level_bucket(g.level);
+    const Vec3i& q = coefs[m];
+    for (int c = 0; c < 3; ++c) {
+      const int p = g.parent >= 0 ? magnitude_class(coefs[g.parent][c]) : 0;
+      const int ctx = p * 3 + prev[c] + (c > 0 && q[0] != 0 ? 9 : 0);
+      const std::int32_t v = q[c];
+      const std::uint32_t a = static_cast<std::uint32_t>(std::abs(v));
+      e.bit(model.zero[c][lv][ctx], a != 0);
+      if (a != 0) {
+        e.direct(v < 0 ? 1u : 0u, 1);
+        e.bit(model.gt1[c][lv][ctx], a > 1);
+        if (a > 1) {
+          e.bit(model.gt2[c][lv], a > 2);
+          if (a > 2) put_golomb(e, model.prefix[c], a - 3);
+        }
+      }
+      prev[c] = magnitude_class(v);
+    }
+  }
+}
+
+}  // namespace
+
+ContextTable ContextTable::uniform() {
+  ContextTable t;
+  t.p.fill(kProbInit);
+  return t;
+}
+
+ContextTable ContextTable::from_counts(const ContextCounts& counts) {
+  ContextTable t;
+  for (std::size_t i = 0; i < kContexts; ++i) {
+    const double n0 = static_cast<double>(counts.n[i][0]), n1 = static_cast<double>(counts.n[i][1]);
+    const double p0 = (n0 + 0.5) / (n0 + n1 + 1.0);
+    const long v = std::lround(p0 * (1 << kProbBits));
+    t.p[i] = static_cast<Prob>(std::clamp(v, 31L, (1L << kProbBits) - 31L));
+  }
+  return t;
+}
+
+void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
+                    ContextCounts& counts) {
+  const ContextTable init = ContextTable::uniform();
+  Model model(init);
+  BitCounter counter{&model.zero[0][0][0], counts};
+  code_block(tree, dc, coefs, model, counter);
+}
+
+void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
+                         const ContextTable& init, std::vector<std::uint8_t>& out) {
+  Model model(init);
+  BinEncoder e(out);
+  code_block(tree, dc, coefs, model, e);
+  e.finish();
+}
+
+bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
+                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs) {
+  Model model(init);
+  BinDecoder d(in);
+  for (int c = 0; c < 3; ++c) {
+    std::uint32_t u = 0;
+    if (!get_golomb(d, model.dc_prefix[c], u)) return false;
+    dc[c] = unzigzag(u);
+  }
+  int prev[3] = {0, 0, 0};
+  for (std::size_t m = tree.merges.size(); m-- > 0;) {
+    const Merge& g = tree.merges[m];
+    const int lv = level_bucket(g.level);
+    Vec3i& q = coefs[m];
+    for (int c = 0; c < 3; ++c) {
+      const int p = g.parent >= 0 ? magnitude_class(coefs[g.parent][c]) : 0;
+      const int ctx = p * 3 + prev[c] + (c > 0 && q[0] != 0 ? 9 : 0);
+      std::int32_t v = 0;
+      if (d.bit(model.zero[c][lv][ctx]) != 0) {
+        const bool negative = d.direct(1) != 0;
+        std::uint32_t a = 1;
+        if (d.bit(model.gt1[c][lv][ctx]) != 0) {
+          a = 2;
+          if (d.bit(model.gt2[c][lv]) != 0) {
+            std::uint32_t u = 0;
+            if (!get_golomb(d, model.prefix[c], u) || u > kMaxMagnitude - 3u) return false;
+            a = u + 3;
+          }
+        }
+        v = negative ? -static_cast<std::int32_t>(a) : static_cast<std::int32_t>(a);
+      }
+      q[c] = v;
+      prev[c] = magnitude_class(v);
+    }
+  }
+  return !d.overrun();
+}
+
+}  // namespace voxdag::block

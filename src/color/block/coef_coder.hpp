@@ -1,0 +1,70 @@
+// coef_coder.hpp (private) — context-adaptive coding of one block's quantized coefficients.
+//
+// The coefficients of a BlockTree are coded coarse to fine (merges in reverse order), the three
+// channels of a coefficient together (Y, then Co, then Cg), after the block's DC. A value v is
+// binarized as: zero flag; then sign (probability 1/2); |v| > 1 flag; |v| > 2 flag; then |v| − 3
+// in Exp-Golomb order 0 (adaptive prefix bits, direct suffix bits). The zero and > 1 flags are
+// coded in a context of (channel, level, the magnitude class 0 / 1 / 2+ of the same channel's
+// parent coefficient, that of the previously coded coefficient, and for Co / Cg whether Y of
+// this coefficient is zero). The DC is a zigzag Exp-Golomb value per channel. All probabilities
+// start from a per-file ContextTable in every block (blocks are independent: random access). See
+// docs/codecs.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "block_transform.hpp"
+#include "range_coder.hpp"
+
+namespace voxdag::block {
+
+using Vec3i = std::array<std::int32_t, 3>;
+
+// Largest coefficient magnitude the coder represents (|v| <= kMaxMagnitude); the quantizer
+// clamps to it and the decoder rejects longer codes.
+inline constexpr std::int32_t kMaxMagnitude = (1 << 22) - 1;
+
+// The contexts' probabilities: zero flags, > 1 flags (3 x 16 levels x 18 neighborhoods each),
+// > 2 flags (3 x 16), Exp-Golomb prefix bits of magnitudes and of the DC (3 x 23 each).
+inline constexpr std::size_t kContexts = 2 * 3 * 16 * 18 + 3 * 16 + 2 * 3 * 23;
+
+// Bit counts per context over some blocks (count_contexts), to derive a file's initial table.
+struct ContextCounts {
+  std::array<std::array<std::uint64_t, 2>, kContexts> n{};
+  void add(const ContextCounts& o) {
+    for (std::size_t i = 0; i < kContexts; ++i) {
+      n[i][0] += o.n[i][0];
+      n[i][1] += o.n[i][1];
+    }
+  }
+};
+
+// The probabilities every block's contexts start from (each block adapts them on its own).
+struct ContextTable {
+  std::array<Prob, kContexts> p{};
+  // Every probability 1/2.
+  static ContextTable uniform();
+  // The probability of a 0 measured by `counts` (add-1/2 estimate), clamped to [31, 4065]/4096.
+  static ContextTable from_counts(const ContextCounts& counts);
+};
+
+// Adds to `counts` the bits the encoder would code per context for this block (from uniform
+// probabilities: the counts do not depend on them). No allocation.
+void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
+                    ContextCounts& counts);
+
+// Appends the coded block (dc, coefs[m] for every merge of `tree`) to `out`. coefs.size() ==
+// tree.merges.size(); every |value| <= kMaxMagnitude. Allocates only by growing `out`.
+void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
+                         const ContextTable& init, std::vector<std::uint8_t>& out);
+
+// Decodes what encode_coefficients wrote for `tree` from `in` (exactly one block's bytes).
+// Returns false when the bytes are inconsistent: a code longer than kMaxMagnitude allows, or the
+// decoder needing bytes past the end of `in`. No allocation.
+bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
+                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs);
+
+}  // namespace voxdag::block
