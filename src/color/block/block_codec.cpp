@@ -50,6 +50,13 @@ inline std::uint32_t block_checksum(std::span<const std::uint8_t> bytes) {
   return static_cast<std::uint32_t>(XXH3_64bits(bytes.data(), bytes.size()));
 }
 
+// Low 32 bits of XXH3 over the header's first 44 bytes, then (seeded by that) table and index.
+inline std::uint32_t header_checksum(std::span<const std::uint8_t> head) {
+  const std::uint64_t seed = XXH3_64bits(head.data(), 44);
+  return static_cast<std::uint32_t>(
+      XXH3_64bits_withSeed(head.data() + kBlockHeaderBytes, head.size() - kBlockHeaderBytes, seed));
+}
+
 std::array<float, 3> steps_for(double step, double chroma) {
   return {static_cast<float>(step), static_cast<float>(step * chroma * std::sqrt(1.5)),
           static_cast<float>(step * chroma)};
@@ -264,6 +271,8 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
                   24 + 4 * c);
     v.quant.step[c] = s;
   }
+  if (load<std::uint32_t>(h + 40) != 0)
+    return fail(ErrorCode::kCorrupt, "block colors: reserved header word is not 0", {}, 40);
   if (load<std::uint32_t>(h + 36) != kContexts)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: table of {} entries, expected {}",
@@ -278,6 +287,9 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
                             "{} blocks",
                             p.size(), v.blocks),
                 {}, static_cast<std::int64_t>(p.size()));
+  if (header_checksum(p.first(data_at)) != load<std::uint32_t>(h + 44))
+    return fail(ErrorCode::kChecksum,
+                "block colors: header checksum mismatch (header, table or index damaged)", {}, 44);
   v.table = table_from_bytes(h + kBlockHeaderBytes);
   v.offsets.resize(v.blocks + 1);
   std::uint64_t at = data_at;
@@ -561,7 +573,9 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);
   store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(kContexts));
   std::memcpy(h + kBlockHeaderBytes, tbytes.data(), kContexts);
-  std::uint64_t at = index_at + job.blocks * kIndexEntryBytes;
+  store<std::uint32_t>(h + 40, 0);
+  const std::uint64_t data_at = index_at + job.blocks * kIndexEntryBytes;
+  std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < job.blocks; ++b) {
     store<std::uint32_t>(h + index_at + b * kIndexEntryBytes,
                          static_cast<std::uint32_t>(coded[b].size()));
@@ -569,6 +583,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
     std::memcpy(h + at, coded[b].data(), coded[b].size());
     at += coded[b].size();
   }
+  store<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
   if (report) {
     report->steps = quant.step;
     report->rgb_psnr = pass.sse == 0 ? std::numeric_limits<double>::infinity()

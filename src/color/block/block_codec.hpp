@@ -11,9 +11,11 @@
 // blocks serves coherent lookups. docs/codecs.md is the byte-level description.
 //
 // Payload, version 1, all little-endian:
-//   header, 40 bytes: u32 magic "BLK1", u32 version (1), u64 color count, u32 block colors B,
+//   header, 48 bytes: u32 magic "BLK1", u32 version (1), u64 color count, u32 block colors B,
 //                     u8 keys (0 positions, 1 Morton codes), u8 flags (bit 0: prediction),
-//                     u16 reserved (0), f32 steps Y / Co / Cg, u32 table entries (kContexts)
+//                     u16 reserved (0), f32 steps Y / Co / Cg, u32 table entries (kContexts),
+//                     u32 reserved (0), u32 header checksum: low 32 bits of XXH3_64 (seeded by
+//                     XXH3_64 of bytes 0..43) of the table and index
 //   table:            kContexts x u8: initial probability of a 0 bit = 16·v + 8 (in 1/4096)
 //   index:            ceil(count / B) x {u32 byte size of the block, u32 low 32 bits of XXH3_64
 //                     of the block's bytes}
@@ -35,7 +37,7 @@ namespace voxdag {
 
 inline constexpr std::uint32_t kBlockMagic = 0x314B4C42u;  // "BLK1"
 inline constexpr std::uint32_t kBlockVersion = 1;
-inline constexpr std::size_t kBlockHeaderBytes = 40;
+inline constexpr std::size_t kBlockHeaderBytes = 48;
 inline constexpr std::uint32_t kBlockDefaultColors = 4096;
 inline constexpr std::uint32_t kBlockMinColors = 64, kBlockMaxColors = 65536;
 inline constexpr double kBlockDefaultPsnr = 38.5;

@@ -1,0 +1,487 @@
+// Tests of the block color codec (src/color/block/): the merge tree and transform against a
+// naive map-based RAHT, the range coder and coefficient coder (round trips, code length against
+// the model's ideal length), codec round trips within the error bound derived from the
+// quantizer, the PSNR search, random access against sequential decode, golden payloads
+// (tests/data/color/block-v1-*.bin, regenerated with VOXDAG_REGENERATE_GOLDEN=1), corrupted and
+// truncated payloads, options, and the codec through a .vdag scene.
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <random>
+#include <string_view>
+#include <vector>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include "color/block/block_codec.hpp"
+#include "color/block/block_transform.hpp"
+#include "color/block/coef_coder.hpp"
+#include "color/block/range_coder.hpp"
+#include "test_util.hpp"
+#include "voxdag/codec.hpp"
+#include "voxdag/io.hpp"
+#include "voxdag/metrics.hpp"
+#include "voxdag/morton.hpp"
+#include "voxdag/scene.hpp"
+
+namespace voxdag {
+namespace {
+
+using block::BlockTree;
+using block::Vec3f;
+using block::Vec3i;
+
+// ---- streams ----------------------------------------------------------------------------------
+
+std::vector<Rgb8> random_stream(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<Rgb8> c(n);
+  for (auto& x : c) x = {std::uint8_t(rng()), std::uint8_t(rng()), std::uint8_t(rng())};
+  return c;
+}
+
+std::vector<Rgb8> smooth_stream(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<Rgb8> c(n);
+  const double f = 0.001 + (rng() % 100) * 1e-4;
+  for (std::size_t i = 0; i < n; ++i) {
+    auto ch = [&](double ph) {
+      return std::uint8_t(
+          std::clamp(128 + 100 * std::sin(f * i + ph) + int(rng() % 5) - 2, 0.0, 255.0));
+    };
+    c[i] = {ch(0), ch(1), ch(2)};
+  }
+  return c;
+}
+
+std::vector<Rgb8> few_color_stream(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  const Rgb8 palette[3] = {{200, 30, 30}, {20, 200, 40}, {250, 250, 250}};
+  std::vector<Rgb8> c(n);
+  std::size_t i = 0;
+  while (i < n) {
+    const Rgb8 p = palette[rng() % 3];
+    for (std::size_t k = rng() % 300 + 1; k > 0 && i < n; --k) c[i++] = p;
+  }
+  return c;
+}
+
+// ---- the transform against a naive RAHT -----------------------------------------------------
+
+struct NaiveNode {
+  Vec3f v;
+  double w;
+};
+
+// RAHT by definition: a map key -> (value, weight); per level, siblings (keys equal above bit 0)
+// merge with the weighted butterfly in key order, then every key drops its low bit.
+void naive_raht(std::vector<std::uint64_t> keys, const std::vector<Vec3f>& leaves, Vec3f& dc,
+                std::vector<Vec3f>& coefs) {
+  std::map<std::uint64_t, NaiveNode> level;
+  for (std::size_t i = 0; i < keys.size(); ++i) level[keys[i]] = {leaves[i], 1.0};
+  coefs.clear();
+  while (level.size() > 1) {
+    std::map<std::uint64_t, NaiveNode> up;
+    for (auto it = level.begin(); it != level.end(); ++it) {
+      auto next = std::next(it);
+      if (next != level.end() && (it->first >> 1) == (next->first >> 1)) {
+        const double wa = it->second.w, wb = next->second.w;
+        const double ca = std::sqrt(wa / (wa + wb)), cb = std::sqrt(wb / (wa + wb));
+        NaiveNode n{{}, wa + wb};
+        Vec3f h;
+        for (int c = 0; c < 3; ++c) {
+          n.v[c] = float(ca * it->second.v[c] + cb * next->second.v[c]);
+          h[c] = float(ca * next->second.v[c] - cb * it->second.v[c]);
+        }
+        coefs.push_back(h);
+        up[it->first >> 1] = n;
+        it = next;
+      } else {
+        up[it->first >> 1] = it->second;
+      }
+    }
+    level = std::move(up);
+  }
+  dc = level.begin()->second.v;
+}
+
+std::vector<std::uint64_t> sorted_keys(std::size_t n, std::mt19937& rng, std::uint64_t range) {
+  std::map<std::uint64_t, int> s;
+  while (s.size() < n) s[rng() % range] = 0;
+  std::vector<std::uint64_t> k;
+  for (auto& [key, _] : s) k.push_back(key);
+  return k;
+}
+
+RC_GTEST_PROP(BlockTransform, MatchesNaiveRahtAndInverts, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 300);
+  const bool positions = *rc::gen::arbitrary<bool>();
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  std::vector<std::uint64_t> keys;
+  if (positions) {
+    for (std::size_t i = 0; i < n; ++i) keys.push_back(i);
+  } else {
+    keys = sorted_keys(n, rng, std::uint64_t{1} << 20);
+  }
+  std::vector<Vec3f> leaves(n);
+  for (auto& v : leaves)
+    v = {float(rng() % 256), float(rng() % 256) - 128, float(rng() % 256) - 128};
+  const BlockTree tree =
+      positions ? block::position_tree(std::uint32_t(n)) : block::block_tree(keys);
+  RC_ASSERT(tree.merges.size() == n - 1);
+  Vec3f dc, ndc;
+  std::vector<Vec3f> coefs(n - 1), ncoefs, work, back(n);
+  block::forward(tree, leaves, dc, coefs, work);
+  naive_raht(keys, leaves, ndc, ncoefs);
+  RC_ASSERT(ncoefs.size() == coefs.size());
+  double energy_in = 0, energy_out = 0;
+  for (int c = 0; c < 3; ++c) {
+    RC_ASSERT(std::fabs(dc[c] - ndc[c]) <= 1e-3f * (1 + std::fabs(ndc[c])));
+    energy_out += double(dc[c]) * dc[c];
+  }
+  for (std::size_t m = 0; m < coefs.size(); ++m)
+    for (int c = 0; c < 3; ++c) {
+      RC_ASSERT(std::fabs(coefs[m][c] - ncoefs[m][c]) <= 1e-2f);
+      energy_out += double(coefs[m][c]) * coefs[m][c];
+    }
+  for (auto& v : leaves)
+    for (int c = 0; c < 3; ++c) energy_in += double(v[c]) * v[c];
+  RC_ASSERT(std::fabs(energy_in - energy_out) <= 1e-4 * energy_in + 1e-3);  // orthonormal
+  block::inverse(tree, dc, coefs, back, work);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) RC_ASSERT(std::fabs(back[i][c] - leaves[i][c]) <= 1e-2f);
+}
+
+// ---- the range coder and the coefficient coder -----------------------------------------------
+
+RC_GTEST_PROP(BlockRangeCoder, RoundTripNearIdealLength, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(0, 5000);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  const unsigned skew = *rc::gen::inRange<unsigned>(1, 4096);
+  std::vector<unsigned> bits(n), ctx(n), direct(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    ctx[i] = rng() % 4;
+    bits[i] = (rng() % 4096) < (ctx[i] == 0 ? skew : 2048) ? 1u : 0u;
+    direct[i] = rng() % 8 == 0 ? 1 + rng() % 24 : 0;
+  }
+  std::vector<std::uint8_t> out;
+  block::BinEncoder e(out);
+  block::Prob p[4] = {block::kProbInit, block::kProbInit, 1000, 3000};
+  block::Prob ideal[4] = {block::kProbInit, block::kProbInit, 1000, 3000};
+  double ideal_bits = 0;
+  std::vector<std::uint32_t> dvals(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double p0 = ideal[ctx[i]] / 4096.0;
+    ideal_bits += -std::log2(bits[i] ? 1 - p0 : p0);
+    // the reference model update, written out
+    ideal[ctx[i]] =
+        bits[i] ? block::Prob(ideal[ctx[i]] - (ideal[ctx[i]] >> block::kAdaptShift))
+                : block::Prob(ideal[ctx[i]] + ((4096 - ideal[ctx[i]]) >> block::kAdaptShift));
+    e.bit(p[ctx[i]], bits[i]);
+    if (direct[i]) {
+      dvals[i] = rng() & ((1u << direct[i]) - 1);
+      e.direct(dvals[i], int(direct[i]));
+      ideal_bits += direct[i];
+    }
+  }
+  e.finish();
+  RC_ASSERT(out.size() * 8.0 <= ideal_bits * 1.01 + 48);
+  block::BinDecoder d(out);
+  block::Prob q[4] = {block::kProbInit, block::kProbInit, 1000, 3000};
+  for (std::size_t i = 0; i < n; ++i) {
+    RC_ASSERT(d.bit(q[ctx[i]]) == bits[i]);
+    if (direct[i]) RC_ASSERT(d.direct(int(direct[i])) == dvals[i]);
+  }
+  RC_ASSERT(!d.overrun());
+}
+
+RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
+  const auto n = *rc::gen::inRange<std::uint32_t>(1, 2000);
+  const BlockTree tree = block::position_tree(n);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  const int spread = *rc::gen::element(0, 1, 3, 40, 5000, block::kMaxMagnitude);
+  std::vector<Vec3i> q(tree.merges.size());
+  auto value = [&] {
+    if (spread == 0 || rng() % 3 == 0) return 0;
+    const int v = int(rng() % (std::uint32_t(spread) + 1));
+    return rng() % 2 ? -v : v;
+  };
+  for (auto& v : q) v = {value(), value(), value()};
+  const Vec3i dc = {value(), value(), -value()};
+  block::ContextCounts counts;
+  block::count_contexts(tree, dc, q, counts);
+  const bool trained = *rc::gen::arbitrary<bool>();
+  const block::ContextTable table =
+      trained ? block::ContextTable::from_counts(counts) : block::ContextTable::uniform();
+  std::vector<std::uint8_t> out;
+  block::encode_coefficients(tree, dc, q, table, out);
+  Vec3i dc2;
+  std::vector<Vec3i> q2(q.size());
+  RC_ASSERT(block::decode_coefficients(tree, out, table, dc2, q2));
+  RC_ASSERT(dc2 == dc);
+  RC_ASSERT(q2 == q);
+  // A block cut short never decodes to success silently beyond its bytes.
+  if (out.size() > 6) {
+    std::vector<std::uint8_t> cut(out.begin(), out.begin() + out.size() / 2);
+    Vec3i dc3;
+    std::vector<Vec3i> q3(q.size());
+    const bool ok = block::decode_coefficients(tree, cut, table, dc3, q3);
+    RC_ASSERT(!ok || q3 != q || dc3 != dc || cut.size() >= out.size() - 5);
+  }
+}
+
+// ---- the codec --------------------------------------------------------------------------------
+
+std::vector<Rgb8> decode_all(const ColorDecoder& d) {
+  std::vector<Rgb8> out(d.size());
+  d.decode(0, out);
+  return out;
+}
+
+double sse(const std::vector<Rgb8>& a, const std::vector<Rgb8>& b) {
+  double e = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const int dr = int(a[i].r) - b[i].r, dg = int(a[i].g) - b[i].g, db = int(a[i].b) - b[i].b;
+    e += dr * dr + dg * dg + db * db;
+  }
+  return e;
+}
+
+std::vector<Rgb8> stream_of_kind(int kind, std::size_t n, std::uint32_t seed) {
+  return kind == 0 ? random_stream(n, seed)
+                   : (kind == 1 ? smooth_stream(n, seed) : few_color_stream(n, seed));
+}
+
+// The error bound of a fixed step: each coefficient (orthonormal transform) is off by at most
+// (1 - rounding)·step of its channel, the YCoCg -> RGB map at most doubles luma and Cg errors'
+// energy (|eR|²+|eG|²+|eB|² <= 4eY² + 2eCo² + 4eCg²), and rounding to 8 bits adds 0.5 per value.
+RC_GTEST_PROP(BlockCodec, RoundTripWithinStepBound, ()) {
+  const int kind = *rc::gen::inRange(0, 3);
+  const auto n = *rc::gen::inRange<std::size_t>(0, 6000);
+  const auto colors = stream_of_kind(kind, n, *rc::gen::arbitrary<std::uint32_t>());
+  BlockOptions o;
+  o.psnr = 0;
+  o.step = *rc::gen::element(0.5, 2.0, 8.0, 30.0);
+  o.block = *rc::gen::element(64u, 256u, 4096u);
+  o.rounding = *rc::gen::element(0.5, 0.35, 0.2);
+  o.chroma = *rc::gen::element(1.0, 2.0);
+  o.predict = *rc::gen::arbitrary<bool>();
+  BlockEncodeReport report;
+  auto p = encode_block_payload(colors, {}, o, &report);
+  RC_ASSERT(p.has_value());
+  auto d = block_codec().open(*p, n);
+  RC_ASSERT(d.has_value());
+  const auto out = decode_all(**d);
+  const auto& s = report.steps;
+  const double k = 1 - o.rounding;
+  const double bound = k * std::sqrt(n * (4 * s[0] * s[0] + 2 * s[1] * s[1] + 4 * s[2] * s[2])) +
+                       0.5 * std::sqrt(3.0 * n);
+  RC_ASSERT(std::sqrt(sse(out, colors)) <= bound * 1.001 + 1e-6);
+  const double expected_psnr = sse(out, colors) == 0
+                                   ? std::numeric_limits<double>::infinity()
+                                   : 10 * std::log10(255.0 * 255.0 * 3 * n / sse(out, colors));
+  RC_ASSERT(report.rgb_psnr == expected_psnr);  // the encoder measured what the decoder gives
+}
+
+RC_GTEST_PROP(BlockCodec, PsnrTargetIsMet, ()) {
+  const int kind = *rc::gen::inRange(0, 3);
+  const auto n = *rc::gen::inRange<std::size_t>(1, 20000);
+  const auto colors = stream_of_kind(kind, n, *rc::gen::arbitrary<std::uint32_t>());
+  const double target = *rc::gen::element(30.0, 38.5, 45.0);
+  auto p = encode_colors(colors, fmt::format("block:psnr={}", target));
+  RC_ASSERT(p.has_value());
+  auto d = block_codec().open(*p, n);
+  RC_ASSERT(d.has_value());
+  const auto out = decode_all(**d);
+  const double e = sse(out, colors);
+  RC_ASSERT(e == 0 || 10 * std::log10(255.0 * 255.0 * 3 * n / e) >= target);
+}
+
+RC_GTEST_PROP(BlockCodec, RandomAccessEqualsSequentialDecode, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 9000);
+  const auto colors =
+      stream_of_kind(*rc::gen::inRange(0, 3), n, *rc::gen::arbitrary<std::uint32_t>());
+  const auto block = *rc::gen::element(64, 512, 4096);
+  auto p = encode_colors(colors, fmt::format("block:step=6,block={}", block));
+  RC_ASSERT(p.has_value());
+  auto d = block_codec().open(*p, n);
+  RC_ASSERT(d.has_value());
+  const auto all = decode_all(**d);
+  for (std::size_t i = 0; i < n; ++i) RC_ASSERT((*d)->at(i) == all[i]);
+  for (std::size_t i = n; i-- > 0;) RC_ASSERT((*d)->at(i) == all[i]);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  for (int t = 0; t < 20; ++t) {
+    const std::size_t first = rng() % n, len = rng() % (n - first + 1);
+    std::vector<Rgb8> part(len);
+    (*d)->decode(first, part);
+    RC_ASSERT(std::equal(part.begin(), part.end(), all.begin() + first));
+  }
+}
+
+TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
+  std::mt19937 rng(7);
+  const std::size_t n = 5000;
+  const auto keys = sorted_keys(n, rng, std::uint64_t{1} << 30);
+  const auto colors = smooth_stream(n, 3);
+  BlockOptions o;
+  o.keys = BlockKeys::kMorton;
+  o.block = 1024;
+  BlockEncodeReport report;
+  auto p = encode_block_payload(colors, keys, o, &report);
+  ASSERT_TRUE(p) << p.error().to_string();
+  EXPECT_GE(report.rgb_psnr, o.psnr);
+  auto without = block_codec().open(*p, n);
+  ASSERT_FALSE(without);
+  EXPECT_EQ(without.error().code, ErrorCode::kUnsupported);
+  auto source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+    std::copy_n(keys.begin() + first, out.size(), out.begin());
+  };
+  auto d = open_block_payload(*p, n, source);
+  ASSERT_TRUE(d) << d.error().to_string();
+  const auto all = decode_all(**d);
+  EXPECT_NEAR(10 * std::log10(255.0 * 255.0 * 3 * n / sse(all, colors)), report.rgb_psnr, 1e-9);
+  for (std::size_t i = 0; i < n; i += 37) EXPECT_EQ((*d)->at(i), all[i]);
+  EXPECT_TRUE(verify_block_payload(*p, n, source));
+  // Codes not increasing are refused by the encoder.
+  auto bad = keys;
+  std::swap(bad[10], bad[11]);
+  EXPECT_FALSE(encode_block_payload(colors, bad, o));
+}
+
+TEST(BlockCodec, EmptyAndTinyStreams) {
+  for (std::size_t n : {0, 1, 2, 63, 64, 65}) {
+    const auto colors = random_stream(n, 1);
+    auto p = encode_colors(colors, "block");
+    ASSERT_TRUE(p) << p.error().to_string();
+    auto d = block_codec().open(*p, n);
+    ASSERT_TRUE(d) << d.error().to_string();
+    EXPECT_EQ((*d)->size(), n);
+    auto lossless = encode_colors(colors, "block:step=0.05");
+    ASSERT_TRUE(lossless);
+    EXPECT_EQ(decode_all(**block_codec().open(*lossless, n)), colors);
+  }
+}
+
+TEST(BlockCodec, Options) {
+  EXPECT_TRUE(parse_block_options(""));
+  EXPECT_TRUE(parse_block_options("psnr=40,block=1024,round=0.3,chroma=1.5,predict=1"));
+  auto o = parse_block_options("step=7,keys=morton");
+  ASSERT_TRUE(o);
+  EXPECT_EQ(o->psnr, 0);
+  EXPECT_EQ(o->step, 7);
+  EXPECT_EQ(o->keys, BlockKeys::kMorton);
+  for (const char* bad : {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32",
+                          "block=131072", "round=0.7", "predict=2", "keys=hilbert",
+                          "psnr=40,step=3", "foo=1", "psnr=40,", "chroma=100"}) {
+    auto r = parse_block_options(bad);
+    EXPECT_FALSE(r) << bad;
+    if (!r) EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
+  }
+  EXPECT_FALSE(encode_colors(random_stream(10, 1), "block:keys=morton"));
+}
+
+// ---- golden payloads and corrupted input ---------------------------------------------------
+
+std::vector<Rgb8> golden_stream() {
+  auto c = smooth_stream(3000, 11);
+  const auto f = few_color_stream(1500, 12);
+  c.insert(c.end(), f.begin(), f.end());
+  return c;
+}
+
+TEST(BlockCodec, GoldenPayloadsDecode) {
+  const bool regen = std::getenv("VOXDAG_REGENERATE_GOLDEN") &&
+                     std::string_view(std::getenv("VOXDAG_REGENERATE_GOLDEN")) == "1";
+  const auto colors = golden_stream();
+  const std::pair<const char*, const char*> cases[] = {
+      {"psnr40", "block:psnr=40,block=1024"},
+      {"step8-predict", "block:step=8,block=256,predict=1"}};
+  for (const auto& [name, spec] : cases) {
+    SCOPED_TRACE(name);
+    const auto path = test::test_data() / "color" / fmt::format("block-v1-{}.bin", name);
+    const auto decoded_path = test::test_data() / "color" / fmt::format("block-v1-{}.rgb", name);
+    auto p = encode_colors(colors, spec);
+    ASSERT_TRUE(p);
+    if (regen) {
+      ASSERT_TRUE(write_file_atomic(path, *p));
+      auto d = block_codec().open(*p, colors.size());
+      ASSERT_TRUE(d);
+      const auto out = decode_all(**d);
+      std::vector<std::uint8_t> raw(out.size() * 3);
+      std::memcpy(raw.data(), out.data(), raw.size());
+      ASSERT_TRUE(write_file_atomic(decoded_path, raw));
+    }
+    auto bytes = read_file_bytes(path);
+    ASSERT_TRUE(bytes) << bytes.error().to_string() << " (VOXDAG_REGENERATE_GOLDEN=1 creates it)";
+    auto expect = read_file_bytes(decoded_path);
+    ASSERT_TRUE(expect) << expect.error().to_string();
+    EXPECT_EQ(*p, *bytes) << "the encoder's output changed: bump the format version or regenerate";
+    auto d = block_codec().open(*bytes, colors.size());
+    ASSERT_TRUE(d) << d.error().to_string();
+    const auto out = decode_all(**d);
+    ASSERT_EQ(out.size() * 3, expect->size());
+    EXPECT_EQ(std::memcmp(out.data(), expect->data(), expect->size()), 0);
+  }
+}
+
+TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
+  const auto colors = golden_stream();
+  auto p = encode_colors(colors, "block:psnr=40,block=512");
+  ASSERT_TRUE(p);
+  const std::vector<std::uint8_t> good = *p;
+  for (std::size_t i = 0; i < good.size(); ++i) {
+    auto bad = good;
+    bad[i] ^= std::uint8_t(1u << (i % 8));
+    auto r = block_codec().open(bad, colors.size());
+    ASSERT_FALSE(r) << "flip at byte " << i << " accepted";
+    EXPECT_GE(r.error().offset, 0) << r.error().to_string();
+    EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
+  }
+  for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
+    auto r = block_codec().open(std::vector<std::uint8_t>(good.begin(), good.begin() + len),
+                                colors.size());
+    ASSERT_FALSE(r) << "truncated to " << len << " accepted";
+    EXPECT_GE(r.error().offset, 0);
+  }
+  auto extra = good;
+  extra.push_back(0);
+  EXPECT_FALSE(block_codec().open(extra, colors.size()));
+  EXPECT_FALSE(block_codec().open(good, colors.size() + 1));
+}
+
+// ---- through a scene ------------------------------------------------------------------------
+
+TEST(BlockCodec, SceneBuildSaveOpenQuery) {
+  const VoxelSet voxels = demo_voxels(6);
+  BuildSettings s;
+  s.codec = "block:psnr=35";
+  auto contents = build_contents(voxels, s, "demo");
+  ASSERT_TRUE(contents) << contents.error().to_string();
+  test::TempDir dir;
+  const auto path = dir / "demo.vdag";
+  ASSERT_TRUE(write_vdag(path, *contents));
+  auto scene = Scene::open(path);
+  ASSERT_TRUE(scene) << scene.error().to_string();
+  EXPECT_EQ(scene->codec(), "block");
+  const auto decoded = scene->decoded_colors();
+  ASSERT_EQ(decoded.size(), voxels.size());
+  double e = 0;
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    const Coord3 p = morton_decode3(voxels.codes[i]);
+    const auto c = scene->color(p.x, p.y, p.z);
+    ASSERT_TRUE(c);
+    ASSERT_EQ(*c, decoded[i]);
+    const int dr = int(c->r) - voxels.colors[i].r, dg = int(c->g) - voxels.colors[i].g,
+              db = int(c->b) - voxels.colors[i].b;
+    e += dr * dr + dg * dg + db * db;
+  }
+  EXPECT_GE(10 * std::log10(255.0 * 255.0 * 3 * voxels.size() / std::max(e, 1e-9)), 35.0);
+}
+
+}  // namespace
+}  // namespace voxdag
