@@ -132,6 +132,12 @@ class ColorDecoder {
   virtual std::size_t memory_bytes() const = 0;
 };
 
+// The 3D Morton codes of the voxels of the stream's slots [first, first + codes.size()), in slot
+// order: the geometry a geometry-keyed codec (block, keys=morton) transforms over. Built from a
+// leaf-color Dag by slot_codes_of() (scene.hpp); empty where no geometry is known (mip streams).
+// Must be thread-safe: decoders call it from any thread.
+using SlotCodes = std::function<void(std::uint64_t first, std::span<std::uint64_t> codes)>;
+
 class ColorCodec {
  public:
   virtual ~ColorCodec() = default;
@@ -148,6 +154,21 @@ class ColorCodec {
   // when the payload is inconsistent with itself or with `count`.
   virtual Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
                                                      std::uint64_t count) const = 0;
+  // encode() and open() given the slots' voxel codes (`codes` may be empty). Codecs that use
+  // geometry override both; the defaults ignore `codes`. A decoder keeps `codes` and may call it
+  // on every lookup, so whatever it refers to must outlive the decoder.
+  virtual Result<std::size_t> encode_with_codes(std::span<const Rgb8> colors,
+                                                std::string_view options, const SlotCodes& codes,
+                                                std::span<std::uint8_t> out) const {
+    (void)codes;
+    return encode(colors, options, out);
+  }
+  virtual Result<std::unique_ptr<ColorDecoder>> open_with_codes(std::vector<std::uint8_t> payload,
+                                                                std::uint64_t count,
+                                                                SlotCodes codes) const {
+    (void)codes;
+    return open(std::move(payload), count);
+  }
 };
 
 // A codec spec "name" or "name:options" split at the first ':'.
@@ -162,9 +183,10 @@ Result<const ColorCodec*> find_codec(std::string_view name);
 // All registered codecs, in a stable order.
 std::span<const ColorCodec* const> all_codecs();
 
-// Encodes with the codec named by `spec` into a new buffer sized to fit.
-Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
-                                                std::string_view spec);
+// Encodes with the codec named by `spec` into a new buffer sized to fit; `codes` as for
+// ColorCodec::encode_with_codes (empty: none).
+Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, std::string_view spec,
+                                                const SlotCodes& codes = {});
 
 // An encoded payload as consecutive pieces, each in memory, borrowed from a ColorStream (the raw
 // codec's payload is the stream itself) or in a temporary file. A ByteSource for write_vdag.
@@ -199,6 +221,8 @@ struct StreamEncodeSettings {
   // exact colors and the colors the payload decodes to, e.g. to measure the error block by block.
   // Optional; its error stops the encoding.
   std::function<Result<void>(std::span<const Rgb8> exact, std::span<const Rgb8> decoded)> compare;
+  // The slots' voxel codes for geometry-keyed codecs (empty: none).
+  SlotCodes codes;
 };
 
 // Encodes a color stream, in memory or spilled, without ever holding the whole stream or payload

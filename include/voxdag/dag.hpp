@@ -141,6 +141,12 @@ class Dag {
   // nodes of the tree); no allocation beyond an O(L) stack.
   void for_each_voxel(const std::function<void(std::uint64_t code, std::uint64_t slot)>& fn) const;
 
+  // The Morton codes of the voxels of leaf slots [first, first + out.size()) into out, in slot
+  // order. Precondition: !mips() and first + out.size() <= voxel_count(). Subgraphs before
+  // `first` are skipped by their slot counts: cost O(L · 8 + out.size() + nodes entered), no
+  // allocation beyond an O(L) stack. Thread-safe (const). For geometry-keyed color codecs.
+  void voxel_codes(std::uint64_t first, std::span<std::uint64_t> out) const;
+
   // Raw arrays (see the layout above).
   const DagParts& parts() const { return p_; }
   std::span<const std::uint32_t> words() const { return p_.words; }

@@ -26,9 +26,9 @@ struct BuildSettings {
   std::uint32_t resolution =
       0;  // 0: the input's native size (voxel files) or 1024 (meshes, floats)
   IndexVariant index = IndexVariant::kCounts;
-  bool mips = false;          // colors at all levels
-  std::string codec = "raw";  // codec spec: "raw", "bc1", "vbr:threshold=0.03"
-  unsigned threads = 0;       // bound for every stage (voxelize, DAG, encode); 0: all cores
+  bool mips = false;             // colors at all levels
+  std::string codec = "raw";     // codec spec: "raw", "bc1", "vbr:threshold=0.03"
+  unsigned threads = 0;          // bound for every stage (voxelize, DAG, encode); 0: all cores
   std::uint32_t chunk_size = 0;  // meshes: sub-volume edge in cells (voxelize.hpp); 0: 64
   // Meshes: memory budget in bytes (0: none). When the process's resident memory reaches it
   // during voxelization, the color stream moves to a temporary file in spill_dir, and the
@@ -38,8 +38,8 @@ struct BuildSettings {
   // spill: kInvalidArgument when it would have to. docs/voxelize.md, "Memory budget".
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
-  ImportSettings import;      // resolution is copied from `resolution`
-  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+  ImportSettings import;            // resolution is copied from `resolution`
+  ProgressFn progress;              // stages "import", "voxelize", "dag", "colors"
 };
 
 // Builds .vdag contents from a normalized voxel set. `source` names the input in the metadata.
@@ -88,11 +88,11 @@ class Scene {
   // read_vdag then from_contents.
   static Result<Scene> open(const std::filesystem::path& path);
 
-  const Dag& dag() const { return contents_.dag; }
+  const Dag& dag() const { return contents_->dag; }
   const ColorDecoder& colors() const { return *decoder_; }
-  const std::string& codec() const { return contents_.codec; }
-  const std::string& metadata_json() const { return contents_.metadata_json; }
-  const VdagContents& contents() const { return contents_; }
+  const std::string& codec() const { return contents_->codec; }
+  const std::string& metadata_json() const { return contents_->metadata_json; }
+  const VdagContents& contents() const { return *contents_; }
 
   // Color of the voxel at (x, y, z); nullopt when empty. Cost: Dag::voxel_index + one decode.
   std::optional<Rgb8> color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;
@@ -116,9 +116,15 @@ class Scene {
   std::string info_json() const;
 
  private:
-  VdagContents contents_;
+  // On the heap so that its Dag keeps its address when the Scene moves: a geometry-keyed decoder
+  // (slot_codes_of) refers to it. Declared before decoder_, which is destroyed first.
+  std::unique_ptr<VdagContents> contents_;
   std::unique_ptr<ColorDecoder> decoder_;
 };
+
+// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (codec.hpp, SlotCodes):
+// calls dag.voxel_codes. Empty for a mips Dag. The Dag must outlive the result's uses.
+SlotCodes slot_codes_of(const Dag& dag);
 
 // A built-in procedural colored scene (terrain, a sphere, a torus) at 2^levels per axis, surface
 // voxels only, for `voxdag demo`. Deterministic. Cost O(resolution^2 + surface voxels).

@@ -3,10 +3,10 @@
 
 #include <fmt/format.h>
 
-#include "voxdag/codec.hpp"
 #include "block/block_codec.hpp"
 #include "image_codec.hpp"
 #include "vbr_codec.hpp"
+#include "voxdag/codec.hpp"
 
 namespace voxdag {
 namespace {
@@ -45,13 +45,13 @@ Result<const ColorCodec*> find_codec(std::string_view name) {
               fmt::format("unknown color codec '{}' (known: {})", name, known));
 }
 
-Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
-                                                std::string_view spec) {
+Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, std::string_view spec,
+                                                const SlotCodes& codes) {
   const CodecSpec s = parse_codec_spec(spec);
   auto codec = find_codec(s.name);
   if (!codec) return tl::unexpected(codec.error());
   std::vector<std::uint8_t> out((*codec)->encode_bound(colors.size()));
-  auto n = (*codec)->encode(colors, s.options, out);
+  auto n = (*codec)->encode_with_codes(colors, s.options, codes, out);
   if (!n) return tl::unexpected(n.error());
   out.resize(*n);
   out.shrink_to_fit();

@@ -247,7 +247,7 @@ Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> co
   }
 
   const bool vbr = *codec == &vbr_codec();
-  if (!vbr && *codec != &bc1_codec()) {  // image: one picture of the whole stream
+  if (!vbr && *codec != &bc1_codec()) {  // image, block: the whole stream at once
     if (colors->spilled()) {
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("codec '{}' encodes the whole color stream at once, and the stream "
@@ -257,10 +257,10 @@ Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> co
     }
     auto all = colors->to_vector();
     if (!all) return tl::unexpected(all.error());
-    auto payload = encode_colors(*all, settings.spec);
+    auto payload = encode_colors(*all, settings.spec, settings.codes);
     if (!payload) return tl::unexpected(payload.error());
     if (settings.compare) {
-      auto dec = (*codec)->open(*payload, all->size());
+      auto dec = (*codec)->open_with_codes(*payload, all->size(), settings.codes);
       if (!dec) return tl::unexpected(dec.error());
       std::vector<Rgb8> block;
       const std::uint64_t kBlock = colors->block_colors();

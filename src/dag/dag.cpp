@@ -136,22 +136,34 @@ std::optional<std::uint64_t> Dag::voxel_index(std::uint32_t x, std::uint32_t y,
   return node_index(p_.levels, x, y, z);
 }
 
-void Dag::for_each_voxel(
-    const std::function<void(std::uint64_t code, std::uint64_t slot)>& fn) const {
-  if (empty()) return;
-  const std::uint32_t L = p_.levels;
+namespace {
+
+// The depth-first walk behind for_each_voxel and voxel_codes: calls fn(code, slot) for the voxels
+// in Morton order whose slot is >= first, skipping whole subgraphs that end before `first`, until
+// fn returns false.
+template <class Fn>
+void walk_voxels(const Dag& dag, std::uint64_t first, Fn&& fn) {
+  if (dag.empty()) return;
+  const DagParts& p = dag.parts();
+  const std::uint32_t L = p.levels;
   std::uint64_t slot = 0;
-  const std::uint64_t mip = p_.mips ? 1 : 0;
+  const std::uint64_t mip = p.mips ? 1 : 0;
+  bool go = true;
   auto visit_brick = [&](std::uint64_t mask, std::uint64_t prefix) {
+    if (slot + dag.brick_slots(mask) <= first) {
+      slot += dag.brick_slots(mask);
+      return;
+    }
     slot += mip;
-    for (std::uint32_t s = 0; s < 8; ++s) {
+    for (std::uint32_t s = 0; s < 8 && go; ++s) {
       std::uint32_t b = (mask >> (8 * s)) & 0xff;
       if (!b) continue;
       slot += mip;
-      while (b) {
+      while (b && go) {
         const auto bit = static_cast<std::uint32_t>(std::countr_zero(b));
         b &= b - 1;
-        fn(prefix << 6 | s << 3 | bit, slot++);
+        if (slot >= first) go = fn(prefix << 6 | s << 3 | bit, slot);
+        ++slot;
       }
     }
   };
@@ -162,14 +174,14 @@ void Dag::for_each_voxel(
     std::uint32_t remaining;  // mask bits not yet visited
   };
   if (L == 2) {
-    visit_brick(p_.bricks[0], 0);
+    visit_brick(p.bricks[0], 0);
     return;
   }
   std::vector<Frame> stack;
   stack.reserve(L);
-  stack.push_back({0, 0, 0, p_.words[0] & 0xff});
+  stack.push_back({0, 0, 0, p.words[0] & 0xff});
   slot += mip;
-  while (!stack.empty()) {
+  while (!stack.empty() && go) {
     Frame& f = stack.back();
     if (f.remaining == 0) {
       stack.pop_back();
@@ -177,24 +189,48 @@ void Dag::for_each_voxel(
     }
     const auto c = static_cast<std::uint32_t>(std::countr_zero(f.remaining));
     f.remaining &= f.remaining - 1;
-    const std::uint32_t hdr = p_.words[f.node];
+    const std::uint32_t hdr = p.words[f.node];
     const std::uint32_t mask = hdr & 0xff;
     const auto rank = static_cast<std::uint32_t>(std::popcount(mask & ((1u << c) - 1)));
     std::uint32_t child;
-    if (p_.index == IndexVariant::kCounts) {
-      child = p_.words[f.node + 1 + ((hdr >> 8) == kCountEscape ? 1 : 0) + rank];
+    if (p.index == IndexVariant::kCounts) {
+      child = p.words[f.node + 1 + ((hdr >> 8) == kCountEscape ? 1 : 0) + rank];
     } else {
-      child = p_.words[f.node + 1 + rank * (((hdr >> 8) & 1) ? 3 : 2)];
+      child = p.words[f.node + 1 + rank * (((hdr >> 8) & 1) ? 3 : 2)];
     }
     const std::uint64_t prefix = f.prefix << 3 | c;
     if (f.depth + 3 == L) {
-      visit_brick(p_.bricks[child], prefix);
+      visit_brick(p.bricks[child], prefix);
     } else {
       const std::uint32_t depth = f.depth + 1;
-      stack.push_back({child, depth, prefix, p_.words[child] & 0xff});
+      const std::uint64_t below = dag.node_slots(child, depth);
+      if (slot + below <= first) {
+        slot += below;  // the whole subgraph lies before `first`
+        continue;
+      }
+      stack.push_back({child, depth, prefix, p.words[child] & 0xff});
       slot += mip;
     }
   }
+}
+
+}  // namespace
+
+void Dag::for_each_voxel(
+    const std::function<void(std::uint64_t code, std::uint64_t slot)>& fn) const {
+  walk_voxels(*this, 0, [&](std::uint64_t code, std::uint64_t slot) {
+    fn(code, slot);
+    return true;
+  });
+}
+
+void Dag::voxel_codes(std::uint64_t first, std::span<std::uint64_t> out) const {
+  std::size_t n = 0;
+  if (out.empty()) return;
+  walk_voxels(*this, first, [&](std::uint64_t code, std::uint64_t) {
+    out[n++] = code;
+    return n < out.size();
+  });
 }
 
 Result<Dag> Dag::from_parts(DagParts parts) {

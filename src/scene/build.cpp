@@ -55,7 +55,7 @@ Result<VdagContents> finish_contents(Dag dag, const std::vector<Rgb8>& stream,
   auto t0 = Clock::now();
   if (!report(settings.progress, "colors", 1, 2))
     return fail(ErrorCode::kInterrupted, "interrupted");
-  auto payload = encode_colors(stream, settings.codec);
+  auto payload = encode_colors(stream, settings.codec, slot_codes_of(dag));
   if (!payload) return tl::unexpected(payload.error());
   meta["seconds"]["color_encode"] = seconds_since(t0);
   report(settings.progress, "colors", 2, 2);
@@ -65,7 +65,7 @@ Result<VdagContents> finish_contents(Dag dag, const std::vector<Rgb8>& stream,
   c.color_count = stream.size();
   c.color_payload = std::move(*payload);
   describe_build(meta, dag, settings, c.color_count);
-  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact");
+  auto quality = color_quality_json(stream, c.codec, c.color_payload, "exact", slot_codes_of(dag));
   if (!quality) return tl::unexpected(quality.error());
   meta["color_quality"] = std::move(*quality);
   meta["peak_rss_bytes"] = peak_rss_bytes();
@@ -88,6 +88,7 @@ Result<VdagContents> finish_streamed_contents(Dag dag, std::shared_ptr<const Col
   StreamEncodeSettings es;
   es.spec = settings.codec;
   es.spill_dir = settings.spill_dir;
+  es.codes = slot_codes_of(dag);
   // The payload goes to temporary files with the stream, or when holding it (at most about a
   // byte per color for vbr and bc1) would pass the budget.
   es.spill = stream->spilled() || (settings.memory_budget &&

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "voxdag/codec.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace voxdag {
@@ -21,7 +22,8 @@ namespace voxdag {
 // with the reference only. Errors: the codec's.
 Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::string_view codec,
                                           const std::vector<std::uint8_t>& payload,
-                                          std::string_view reference_kind);
+                                          std::string_view reference_kind,
+                                          const SlotCodes& codes = {});
 
 // The same figures accumulated block by block (blocks in stream order; color_quality_json uses
 // blocks of ColorStream::kBlockColors colors, and the same blocks give the same JSON).

@@ -52,7 +52,7 @@ nlohmann::json ColorQualityAccumulator::json(std::string_view reference_kind,
 
 Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::string_view codec,
                                           const std::vector<std::uint8_t>& payload,
-                                          std::string_view reference_kind) {
+                                          std::string_view reference_kind, const SlotCodes& codes) {
   if (reference.empty()) return nlohmann::json{{"reference", reference_kind}};
   // Block by block, so that a multi-GiB stream is never decoded whole: the raw codec's payload
   // is read in place (it is the colors), any other codec's through its decoder.
@@ -65,7 +65,7 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference, std::
   } else {
     auto c = find_codec(codec);
     if (!c) return tl::unexpected(c.error());
-    auto dec = (*c)->open(payload, reference.size());
+    auto dec = (*c)->open_with_codes(payload, reference.size(), codes);
     if (!dec) return tl::unexpected(dec.error());
     decoder = std::move(*dec);
   }
@@ -114,12 +114,20 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   if (contents.color_count != contents.dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, "color count differs from the DAG's slot count");
   }
-  auto decoder = (*codec)->open(contents.color_payload, contents.color_count);
-  if (!decoder) return tl::unexpected(decoder.error());
   Scene s;
-  s.contents_ = std::move(contents);
+  s.contents_ = std::make_unique<VdagContents>(std::move(contents));
+  const VdagContents& c = *s.contents_;
+  auto decoder = (*codec)->open_with_codes(c.color_payload, c.color_count, slot_codes_of(c.dag));
+  if (!decoder) return tl::unexpected(decoder.error());
   s.decoder_ = std::move(*decoder);
   return s;
+}
+
+SlotCodes slot_codes_of(const Dag& dag) {
+  if (dag.mips()) return {};
+  return [&dag](std::uint64_t first, std::span<std::uint64_t> codes) {
+    dag.voxel_codes(first, codes);
+  };
 }
 
 Result<Scene> Scene::open(const std::filesystem::path& path) {
@@ -163,25 +171,26 @@ std::vector<Rgb8> Scene::decoded_colors() const {
 
 Result<VdagContents> Scene::recode(const std::string& spec) const {
   const std::vector<Rgb8> colors = decoded_colors();
-  auto payload = encode_colors(colors, spec);
+  const SlotCodes codes = slot_codes_of(contents_->dag);
+  auto payload = encode_colors(colors, spec, codes);
   if (!payload) return tl::unexpected(payload.error());
   VdagContents c;
-  c.dag = contents_.dag;
+  c.dag = contents_->dag;
   c.codec = parse_codec_spec(spec).name;
   c.color_count = colors.size();
   c.color_payload = std::move(*payload);
-  auto meta = nlohmann::json::parse(contents_.metadata_json, nullptr, false);
+  auto meta = nlohmann::json::parse(contents_->metadata_json, nullptr, false);
   if (!meta.is_object()) meta = nlohmann::json::object();
-  meta["recoded"] = {{"from_codec", contents_.codec}, {"to_codec", spec}};
+  meta["recoded"] = {{"from_codec", contents_->codec}, {"to_codec", spec}};
   meta["settings"]["codec"] = spec;
   // Against the exact colors only when this file's colors were exact (lossless or raw); else
   // against the colors this file held.
   std::string previous_kind;
   const auto previous = read_color_quality(meta, &previous_kind);
   const bool exact =
-      contents_.codec == "raw" || (previous && previous_kind == "exact" && previous->mse == 0);
+      contents_->codec == "raw" || (previous && previous_kind == "exact" && previous->mse == 0);
   auto quality =
-      color_quality_json(colors, c.codec, c.color_payload, exact ? "exact" : "recoded-from");
+      color_quality_json(colors, c.codec, c.color_payload, exact ? "exact" : "recoded-from", codes);
   if (!quality) return tl::unexpected(quality.error());
   meta["color_quality"] = std::move(*quality);
   c.metadata_json = meta.dump();
@@ -189,11 +198,11 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
 }
 
 SceneInfo Scene::info() const {
-  return scene_info(contents_);
+  return scene_info(*contents_);
 }
 
 std::string Scene::info_json() const {
-  return scene_info_json(contents_);
+  return scene_info_json(*contents_);
 }
 
 SceneInfo scene_info(const VdagContents& contents) {

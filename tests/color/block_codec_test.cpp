@@ -274,6 +274,8 @@ RC_GTEST_PROP(BlockCodec, RoundTripWithinStepBound, ()) {
   BlockEncodeReport report;
   auto p = encode_block_payload(colors, {}, o, &report);
   RC_ASSERT(p.has_value());
+  RC_ASSERT((*p)[20] == 0);
+  RC_ASSERT(p.has_value());
   auto d = block_codec().open(*p, n);
   RC_ASSERT(d.has_value());
   const auto out = decode_all(**d);
@@ -332,15 +334,16 @@ TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   o.keys = BlockKeys::kMorton;
   o.block = 1024;
   BlockEncodeReport report;
-  auto p = encode_block_payload(colors, keys, o, &report);
+  auto source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+    std::copy_n(keys.begin() + first, out.size(), out.begin());
+  };
+  auto p = encode_block_payload(colors, source, o, &report);
   ASSERT_TRUE(p) << p.error().to_string();
+  EXPECT_EQ((*p)[20], 1);  // Morton keys
   EXPECT_GE(report.rgb_psnr, o.psnr);
   auto without = block_codec().open(*p, n);
   ASSERT_FALSE(without);
   EXPECT_EQ(without.error().code, ErrorCode::kUnsupported);
-  auto source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
-    std::copy_n(keys.begin() + first, out.size(), out.begin());
-  };
   auto d = open_block_payload(*p, n, source);
   ASSERT_TRUE(d) << d.error().to_string();
   const auto all = decode_all(**d);
@@ -350,7 +353,17 @@ TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   // Codes not increasing are refused by the encoder.
   auto bad = keys;
   std::swap(bad[10], bad[11]);
-  EXPECT_FALSE(encode_block_payload(colors, bad, o));
+  auto bad_source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+    std::copy_n(bad.begin() + first, out.size(), out.begin());
+  };
+  EXPECT_FALSE(encode_block_payload(colors, bad_source, o));
+  // keys=auto with codes: Morton; keys=position: positions.
+  auto autop = encode_colors(colors, "block:block=1024", source);
+  ASSERT_TRUE(autop);
+  EXPECT_EQ(*autop, *encode_block_payload(colors, source, o));
+  auto posp = encode_colors(colors, "block:keys=position,block=1024", source);
+  ASSERT_TRUE(posp);
+  EXPECT_EQ((*posp)[20], 0);
 }
 
 TEST(BlockCodec, EmptyAndTinyStreams) {
@@ -375,6 +388,7 @@ TEST(BlockCodec, Options) {
   EXPECT_EQ(o->psnr, 0);
   EXPECT_EQ(o->step, 7);
   EXPECT_EQ(o->keys, BlockKeys::kMorton);
+  EXPECT_FALSE(parse_block_options("keys=auto")->keys.has_value());
   for (const char* bad : {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32",
                           "block=131072", "round=0.7", "predict=2", "keys=hilbert",
                           "psnr=40,step=3", "foo=1", "psnr=40,", "chroma=100"}) {

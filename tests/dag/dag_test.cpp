@@ -77,6 +77,15 @@ void check_against_naive(const VoxelSet& v, IndexVariant index, bool mips) {
   });
   RC_ASSERT(ok);
   RC_ASSERT(i == v.size());
+  // voxel_codes of any slot range (leaf colors) are the voxels' codes in that range.
+  if (!mips && !v.empty()) {
+    for (int t = 0; t < 20; ++t) {
+      const std::uint64_t first = rng() % v.size(), len = rng() % (v.size() - first + 1);
+      std::vector<std::uint64_t> codes(len, ~std::uint64_t{0});
+      dag->voxel_codes(first, codes);
+      RC_ASSERT(std::equal(codes.begin(), codes.end(), v.codes.begin() + first));
+    }
+  }
   // Raw arrays survive from_parts.
   RC_ASSERT(Dag::from_parts(dag->parts()).has_value());
 }

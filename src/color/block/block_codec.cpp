@@ -93,18 +93,21 @@ Scratch& scratch() {
 
 struct EncodeJob {
   std::span<const Rgb8> colors;
-  std::span<const std::uint64_t> keys;
+  const BlockKeySource& keys;
   const BlockOptions& options;
+  BlockKeys mode = BlockKeys::kPositions;
   std::uint64_t blocks = 0;
   PositionTrees trees;
 };
 
 // The tree of block b (Morton keys: built into s.tree).
 const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, Scratch& s) {
-  if (job.options.keys == BlockKeys::kPositions) return job.trees.of(b, job.blocks);
+  if (job.mode == BlockKeys::kPositions) return job.trees.of(b, job.blocks);
   const std::uint64_t first = b * job.options.block;
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
-  s.tree = block::block_tree(job.keys.subspan(first, len));
+  s.keys.resize(len);
+  job.keys(first, s.keys);
+  s.tree = block::block_tree(s.keys);
   return s.tree;
 }
 
@@ -439,12 +442,14 @@ class BlockCodec final : public ColorCodec {
   }
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                              std::span<std::uint8_t> out) const override {
+    return encode_with_codes(colors, options, {}, out);
+  }
+  Result<std::size_t> encode_with_codes(std::span<const Rgb8> colors, std::string_view options,
+                                        const SlotCodes& codes,
+                                        std::span<std::uint8_t> out) const override {
     auto opt = parse_block_options(options);
     if (!opt) return tl::unexpected(opt.error());
-    if (opt->keys == BlockKeys::kMorton)
-      return fail(ErrorCode::kInvalidArgument,
-                  "block option keys=morton needs the voxels' codes (not available here)");
-    auto payload = encode_block_payload(colors, {}, *opt);
+    auto payload = encode_block_payload(colors, codes, *opt);
     if (!payload) return tl::unexpected(payload.error());
     if (payload->size() > out.size())
       return fail(ErrorCode::kInvalidArgument, "block output buffer smaller than encode_bound");
@@ -454,6 +459,11 @@ class BlockCodec final : public ColorCodec {
   Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
                                              std::uint64_t count) const override {
     return open_block_payload(std::move(payload), count);
+  }
+  Result<std::unique_ptr<ColorDecoder>> open_with_codes(std::vector<std::uint8_t> payload,
+                                                        std::uint64_t count,
+                                                        SlotCodes codes) const override {
+    return open_block_payload(std::move(payload), count, std::move(codes));
   }
 };
 
@@ -502,10 +512,14 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
                     fmt::format("block option predict={}: expected 0 or 1", value));
       o.predict = value == "1";
     } else if (key == "keys") {
-      if (value != "position" && value != "morton")
+      if (value != "position" && value != "morton" && value != "auto")
         return fail(ErrorCode::kInvalidArgument,
-                    fmt::format("block option keys={}: expected position or morton", value));
-      o.keys = value == "morton" ? BlockKeys::kMorton : BlockKeys::kPositions;
+                    fmt::format("block option keys={}: expected position, morton or auto", value));
+      if (value == "auto") {
+        o.keys.reset();
+      } else {
+        o.keys = value == "morton" ? BlockKeys::kMorton : BlockKeys::kPositions;
+      }
     } else {
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("unknown block option '{}' (known: psnr, step, block, round, "
@@ -521,20 +535,29 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
 }
 
 Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> colors,
-                                                       std::span<const std::uint64_t> keys,
+                                                       const BlockKeySource& keys,
                                                        const BlockOptions& options,
                                                        BlockEncodeReport* report) {
   const std::uint64_t count = colors.size();
-  if (options.keys == BlockKeys::kMorton) {
-    if (keys.size() != count)
+  const BlockKeys mode = options.keys.value_or(keys ? BlockKeys::kMorton : BlockKeys::kPositions);
+  const std::uint64_t blocks = count / options.block + (count % options.block != 0);
+  if (mode == BlockKeys::kMorton) {
+    if (!keys)
       return fail(ErrorCode::kInvalidArgument,
-                  fmt::format("block: {} Morton codes for {} colors", keys.size(), count));
-    for (std::uint64_t i = 1; i < count; ++i)
-      if (keys[i] <= keys[i - 1] && i % options.block != 0)
-        return fail(ErrorCode::kInvalidArgument, "block: Morton codes not increasing");
+                  "block option keys=morton needs the voxels' codes (leaf colors of a scene)");
+    tbb::combinable<bool> bad;
+    tbb::parallel_for(std::uint64_t{0}, blocks, [&](std::uint64_t b) {
+      Scratch& s = scratch();
+      const std::uint64_t first = b * options.block;
+      s.keys.resize(std::min<std::uint64_t>(options.block, count - first));
+      keys(first, s.keys);
+      for (std::size_t i = 1; i < s.keys.size(); ++i)
+        if (s.keys[i] <= s.keys[i - 1]) bad.local() = true;
+    });
+    if (bad.combine(std::logical_or<>()))
+      return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   }
-  EncodeJob job{colors, keys, options, count / options.block + (count % options.block != 0),
-                PositionTrees(count, options.block)};
+  EncodeJob job{colors, keys, options, mode, blocks, PositionTrees(count, options.block)};
   double step = options.psnr > 0 ? search_step(job, options.psnr) : options.step;
   if (options.psnr <= 0 && !(step > 0))
     return fail(ErrorCode::kInvalidArgument, "block: step must be positive");
@@ -567,7 +590,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   store<std::uint32_t>(h + 4, kBlockVersion);
   store<std::uint64_t>(h + 8, count);
   store<std::uint32_t>(h + 16, options.block);
-  h[20] = static_cast<std::uint8_t>(options.keys);
+  h[20] = static_cast<std::uint8_t>(mode);
   h[21] = options.predict ? 1 : 0;
   store<std::uint16_t>(h + 22, 0);
   for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);

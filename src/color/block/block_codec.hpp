@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -58,7 +59,9 @@ struct BlockOptions {
   double rounding = 0.35;  // quantizer rounding offset in [0, 0.5]: smaller = wider dead zone
   double chroma = 1.0;  // Co step = chroma·√1.5·step, Cg step = chroma·step (RGB-MSE optimal at 1)
   bool predict = false;  // predict high-pass values from the neighbors' means (predict=1)
-  BlockKeys keys = BlockKeys::kPositions;  // keys=position|morton
+  // keys=position|morton|auto (default auto: Morton codes when the caller gives the slots'
+  // voxel codes, i.e. leaf streams of a scene; positions otherwise).
+  std::optional<BlockKeys> keys;
 };
 
 // Parses "key=value[,key=value]" with keys psnr, step, block, round, chroma, predict, keys.
@@ -68,7 +71,7 @@ Result<BlockOptions> parse_block_options(std::string_view options);
 
 // The 3D Morton codes of the voxels of slots [first, first + codes.size()) of the stream, for
 // payloads keyed by Morton codes. Must be increasing (they are for a leaf stream).
-using BlockKeySource = std::function<void(std::uint64_t first, std::span<std::uint64_t> codes)>;
+using BlockKeySource = SlotCodes;
 
 // What the encoder chose and measured.
 struct BlockEncodeReport {
@@ -77,12 +80,15 @@ struct BlockEncodeReport {
   std::size_t bytes = 0;
 };
 
-// Encodes `colors` (keys: their Morton codes, required when options.keys == kMorton, else
-// ignored) into a new payload. Cost: one forward transform per block, a few closed-loop
-// quantizations of a sample of the blocks for the PSNR search, two coding passes; parallel over
-// blocks (TBB). Errors: kInvalidArgument for keys of the wrong size or not increasing per block.
+// Encodes `colors` into a new payload, keyed by Morton codes when options.keys says so (or is
+// auto and `keys` is given; `keys` is then called once per block and pass), else by positions.
+// Cost: one forward transform per block and pass: about 14 closed-loop quantizations of a
+// sample of 256 blocks for the PSNR search, then a counting and a coding pass over all blocks;
+// parallel over blocks (TBB); memory: the coded blocks plus per-thread scratch of ~60 bytes per
+// block color. Errors: kInvalidArgument for keys=morton without keys, or codes not increasing
+// within a block.
 Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> colors,
-                                                       std::span<const std::uint64_t> keys,
+                                                       const BlockKeySource& keys,
                                                        const BlockOptions& options,
                                                        BlockEncodeReport* report = nullptr);
 
@@ -101,9 +107,8 @@ Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::vector<std::uint8_
 Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::uint64_t count,
                                   BlockKeySource keys = {});
 
-// The block codec singleton ("block"). Through the ColorCodec interface it encodes and opens
-// position-keyed payloads only (keys=morton needs the geometry: encode_block_payload /
-// open_block_payload).
+// The block codec singleton ("block"). encode_with_codes / open_with_codes with the slots' codes
+// use Morton keys (keys=auto); plain encode / open handle position-keyed payloads only.
 const ColorCodec& block_codec();
 
 }  // namespace voxdag
