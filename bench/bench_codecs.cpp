@@ -2,7 +2,7 @@
 //
 //   voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] [--runs N] [--json
 //   PATH]
-//                       [--synthetic N] [--resolution N] SCENE...
+//                       [--synthetic N] [--resolution N] [--block] SCENE...
 //
 // Each scene is imported with load_voxels (meshes voxelized at --resolution, default 1024; a
 // .vdag is opened and its voxels taken, so voxelized scenes can be cached), its color stream
@@ -14,7 +14,14 @@
 // (default 5), except image encoding (one run: AVIF takes tens of seconds on a 1024^3 scene)
 // and image open (min(N, 3) runs). --synthetic N adds a
 // generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
-// vbr rows with endpoints=inset.
+// vbr rows with endpoints=inset. --block adds the block codec (psnr 34 / 36.5 / 38.5 / 41 / 44,
+// keyed by the voxels' Morton codes for leaf streams, and keys=position at 38.5 dB). Every codec
+// gets the slots' voxel codes (leaf streams), which only the block codec uses. Lookups: "random"
+// = 1M uniformly random slots; "coherent" = 1M slots in 4096 walks of 256 steps of -8..+8 slots
+// from a random start (a stand-in for the ray order of a tile); each lookup loop stops after a
+// second (rates are lookups done / time). After each scene a summary gives
+// every codec family's bits per color at 38.5 dB (linear interpolation in PSNR between its two
+// settings around it) and the ratios against vbr and AVIF of the same run.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -82,16 +89,16 @@ struct Row {
   double bpc = 0, rgb_psnr = 0, y_psnr = 0, max_euclid = 0, const_share = -1;
   int max_abs = 0;
   std::vector<std::uint64_t> blocks_by_bpw;  // vbr: blocks per bits-per-weight 0..4
-  double enc_mcps = 0, open_mcps = 0, dec_mcps = 0, ra_mdps = 0;
+  double enc_mcps = 0, open_mcps = 0, dec_mcps = 0, ra_mdps = 0, coh_mdps = 0;
 };
 
 double finite_or(double v, double alt) {
   return std::isfinite(v) ? v : alt;
 }
 
-bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors, int runs,
-               bool inset, bool refine, bool images, const std::string& only,
-               std::vector<Row>& rows) {
+bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors,
+               const voxdag::SlotCodes& codes, int runs, bool inset, bool refine, bool images,
+               bool block, const std::string& only, std::vector<Row>& rows) {
   struct Config {
     std::string codec, options;
   };
@@ -116,6 +123,11 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     for (const char* q : {"30", "50", "70", "90"})
       configs.push_back({"image", fmt::format("jpeg:q={}", q)});
   }
+  if (block) {
+    for (const char* q : {"34", "36.5", "38.5", "41", "44"})
+      configs.push_back({"block", fmt::format("psnr={}", q)});
+    configs.push_back({"block", "keys=position,psnr=38.5"});
+  }
   if (!only.empty()) {
     std::erase_if(configs, [&](const Config& c) {
       return (c.codec + " " + c.options).find(only) == std::string::npos;
@@ -124,6 +136,16 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
   std::mt19937_64 rng(7);
   std::vector<std::uint64_t> idx(1'000'000);
   for (auto& i : idx) i = rng() % colors.size();
+  std::vector<std::uint64_t> walk;
+  walk.reserve(idx.size());
+  for (int w = 0; w < 4096; ++w) {
+    std::int64_t i = static_cast<std::int64_t>(rng() % colors.size());
+    for (int k = 0; k < 256; ++k) {
+      i = std::clamp<std::int64_t>(i + static_cast<std::int64_t>(rng() % 17) - 8, 0,
+                                   static_cast<std::int64_t>(colors.size()) - 1);
+      walk.push_back(static_cast<std::uint64_t>(i));
+    }
+  }
 
   for (const Config& cfg : configs) {
     auto codec = voxdag::find_codec(cfg.codec);
@@ -135,7 +157,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     std::size_t bytes = 0;
     bool ok = true;
     const double enc = median_seconds(cfg.codec == "image" ? 1 : runs, [&] {
-      auto n = (*codec)->encode(colors, cfg.options, buf);
+      auto n = (*codec)->encode_with_codes(colors, cfg.options, codes, buf);
       if (!n) {
         fmt::print(stderr, "{}\n", n.error().to_string());
         ok = false;
@@ -159,9 +181,9 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
         row.blocks_by_bpw.assign(std::begin(st->blocks_by_bpw), std::end(st->blocks_by_bpw));
       }
     }
-    auto dec = (*codec)->open(buf, colors.size());
+    auto dec = (*codec)->open_with_codes(buf, colors.size(), codes);
     const double open_s = median_seconds(cfg.codec == "image" ? std::min(runs, 3) : runs, [&] {
-      auto d = (*codec)->open(buf, colors.size());
+      auto d = (*codec)->open_with_codes(buf, colors.size(), codes);
       if (!d) ok = false;
     });
     if (!dec) {
@@ -171,12 +193,28 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     std::vector<voxdag::Rgb8> out(colors.size());
     const double seq = median_seconds(runs, [&] { (*dec)->decode(0, out); });
     std::uint64_t sink = 0;
-    const double ra = median_seconds(runs, [&] {
-      for (std::uint64_t i : idx) {
-        const voxdag::Rgb8 c = (*dec)->at(i);
-        sink += c.r + c.g + c.b;
+    // Lookups per second over `order`, stopping after a second (slow decoders, e.g. a block
+    // decode per cold lookup), median of the runs.
+    auto lookups = [&](const std::vector<std::uint64_t>& order) {
+      std::vector<double> rates;
+      for (int r = 0; r < runs; ++r) {
+        const auto t0 = Clock::now();
+        std::size_t done = 0;
+        double t = 0;
+        while (done < order.size()) {
+          const std::size_t end = std::min(order.size(), done + 4096);
+          for (; done < end; ++done) {
+            const voxdag::Rgb8 c = (*dec)->at(order[done]);
+            sink += c.r + c.g + c.b;
+          }
+          t = std::chrono::duration<double>(Clock::now() - t0).count();
+          if (t > 1.0) break;
+        }
+        rates.push_back(done / t / 1e6);
       }
-    });
+      return median(rates);
+    };
+    const double ra_mdps = lookups(idx), coh_mdps = lookups(walk);
     if (sink == 42) std::puts("");  // keeps the loop
     auto m = voxdag::compare_colors(colors, out);
     if (!m) {
@@ -190,24 +228,109 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     row.enc_mcps = colors.size() / enc / 1e6;
     row.open_mcps = colors.size() / open_s / 1e6;
     row.dec_mcps = colors.size() / seq / 1e6;
-    row.ra_mdps = idx.size() / ra / 1e6;
+    row.ra_mdps = ra_mdps;
+    row.coh_mdps = coh_mdps;
     rows.push_back(row);
     fmt::print(
         "| {} | {} | {} | {:.3f} | {:.2f} | {:.2f} | {} / {:.4f} | {} | {:.2f} | {:.2f} | {:.1f} | "
-        "{:.1f} |\n",
+        "{:.1f} | {:.1f} |\n",
         row.scene, row.codec, row.setting, row.bpc, finite_or(row.rgb_psnr, 999),
         finite_or(row.y_psnr, 999), row.max_abs, row.max_euclid,
         row.const_share < 0 ? std::string("-") : fmt::format("{:.1f}%", 100 * row.const_share),
-        row.enc_mcps, row.open_mcps, row.dec_mcps, row.ra_mdps);
+        row.enc_mcps, row.open_mcps, row.dec_mcps, row.ra_mdps, row.coh_mdps);
     std::fflush(stdout);
   }
   return true;
 }
 
+// A codec family's rows (e.g. vbr's thresholds, AVIF's qualities) as one RD curve.
+std::string family(const Row& r) {
+  if (r.codec == "image") {
+    const auto colon = r.setting.find(':');
+    return "image:" + r.setting.substr(0, colon);
+  }
+  if (r.codec == "block")
+    return r.setting.find("keys=position") != std::string::npos ? "block:keys=position" : "block";
+  return r.codec;
+}
+
+struct AtTarget {
+  std::string family;
+  double bpc = NAN, ra_mdps = NAN, coh_mdps = NAN;
+};
+
+// Bits per color at `db` of each family of a scene's rows: linear in PSNR between the two
+// settings around it (NaN when the family does not bracket it); lookup rates of the nearest
+// setting.
+std::vector<AtTarget> at_psnr(const std::vector<Row>& rows, const std::string& scene, double db) {
+  std::vector<AtTarget> out;
+  std::vector<std::string> names;
+  for (const Row& r : rows)
+    if (r.scene == scene && std::find(names.begin(), names.end(), family(r)) == names.end())
+      names.push_back(family(r));
+  for (const std::string& f : names) {
+    std::vector<const Row*> pts;
+    for (const Row& r : rows)
+      if (r.scene == scene && family(r) == f && std::isfinite(r.rgb_psnr)) pts.push_back(&r);
+    std::sort(pts.begin(), pts.end(),
+              [](const Row* a, const Row* b) { return a->rgb_psnr < b->rgb_psnr; });
+    AtTarget t{f};
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+      const Row &a = *pts[i], &b = *pts[i + 1];
+      if (a.rgb_psnr <= db && db <= b.rgb_psnr && b.rgb_psnr > a.rgb_psnr) {
+        const double u = (db - a.rgb_psnr) / (b.rgb_psnr - a.rgb_psnr);
+        t.bpc = a.bpc + u * (b.bpc - a.bpc);
+        const Row& near = u < 0.5 ? a : b;
+        t.ra_mdps = near.ra_mdps;
+        t.coh_mdps = near.coh_mdps;
+      }
+    }
+    for (const Row* p : pts)  // a single setting at the target (e.g. psnr=38.5)
+      if (std::fabs(p->rgb_psnr - db) < 0.05 && !std::isfinite(t.bpc)) {
+        t.bpc = p->bpc;
+        t.ra_mdps = p->ra_mdps;
+        t.coh_mdps = p->coh_mdps;
+      }
+    out.push_back(t);
+  }
+  return out;
+}
+
+nlohmann::json num(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+// Prints (and appends to `out`) a scene's bits per color at 38.5 dB per family with the ratios
+// against vbr and AVIF of the same run.
+void print_summary(const std::string& scene, const std::vector<Row>& rows, nlohmann::json& out) {
+  const auto at = at_psnr(rows, scene, 38.5);
+  double vbr = NAN, avif = NAN;
+  for (const AtTarget& t : at) {
+    if (t.family == "vbr") vbr = t.bpc;
+    if (t.family == "image:avif") avif = t.bpc;
+  }
+  fmt::print(
+      "\n{} at 38.5 dB RGB-PSNR:\n\n| codec | bits/color | / vbr | / AVIF | random Md/s | "
+      "coherent Md/s |\n|---|---|---|---|---|---|\n",
+      scene);
+  for (const AtTarget& t : at) {
+    fmt::print("| {} | {:.3f} | {:.2f} | {:.2f} | {:.1f} | {:.1f} |\n", t.family, t.bpc,
+               t.bpc / vbr, t.bpc / avif, t.ra_mdps, t.coh_mdps);
+    out.push_back({{"scene", scene},
+                   {"family", t.family},
+                   {"bits_per_color", num(t.bpc)},
+                   {"ratio_vs_vbr", num(t.bpc / vbr)},
+                   {"ratio_vs_avif", num(t.bpc / avif)},
+                   {"random_mdecodes_per_s", num(t.ra_mdps)},
+                   {"coherent_mdecodes_per_s", num(t.coh_mdps)}});
+  }
+  std::puts("");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool mips = false, inset = false, images = false, refine = false;
+  bool mips = false, inset = false, images = false, refine = false, block = false;
   std::string only;
   int runs = 5;
   std::string json_path;
@@ -224,6 +347,8 @@ int main(int argc, char** argv) {
       refine = true;
     } else if (a == "--images") {
       images = true;
+    } else if (a == "--block") {
+      block = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--runs" && i + 1 < argc) {
@@ -238,7 +363,7 @@ int main(int argc, char** argv) {
       std::puts(
           "usage: voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] "
           "[--runs N] "
-          "[--json PATH] [--synthetic N] [--resolution N] SCENE...");
+          "[--json PATH] [--synthetic N] [--resolution N] [--block] SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
       scenes.push_back(a);
@@ -250,10 +375,11 @@ int main(int argc, char** argv) {
   }
   std::puts(
       "| scene | codec | setting | bits/color | RGB-PSNR dB | Y-PSNR dB | max abs / euclid | const "
-      "| enc Mc/s | open Mc/s | seq dec Mc/s | random Md/s |");
-  std::puts("|---|---|---|---|---|---|---|---|---|---|---|---|");
+      "| enc Mc/s | open Mc/s | seq dec Mc/s | random Md/s | coherent Md/s |");
+  std::puts("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
   std::vector<Row> rows;
   nlohmann::json scenes_json = nlohmann::json::array();
+  nlohmann::json summary_json = nlohmann::json::array();
   for (const std::string& path : scenes) {
     voxdag::BuildSettings load;
     load.resolution = resolution;
@@ -277,12 +403,21 @@ int main(int argc, char** argv) {
                            {"levels", voxels->levels},
                            {"colors", colors.size()}});
     if (colors.empty()) continue;
-    if (!run_scene(name, colors, runs, inset, refine, images, only, rows)) return 1;
+    const std::vector<std::uint64_t>& vcodes = voxels->codes;
+    voxdag::SlotCodes codes;
+    if (!mips)
+      codes = [&vcodes](std::uint64_t first, std::span<std::uint64_t> out) {
+        std::copy_n(vcodes.begin() + static_cast<std::ptrdiff_t>(first), out.size(), out.begin());
+      };
+    if (!run_scene(name, colors, codes, runs, inset, refine, images, block, only, rows)) return 1;
+    print_summary(name, rows, summary_json);
   }
   if (synthetic_n > 0) {
     const auto colors = synthetic(synthetic_n);
     scenes_json.push_back({{"scene", "synthetic"}, {"colors", colors.size()}});
-    if (!run_scene("synthetic", colors, runs, inset, refine, images, only, rows)) return 1;
+    if (!run_scene("synthetic", colors, {}, runs, inset, refine, images, block, only, rows))
+      return 1;
+    print_summary("synthetic", rows, summary_json);
   }
   if (!json_path.empty()) {
     nlohmann::json j;
@@ -290,6 +425,7 @@ int main(int argc, char** argv) {
     j["inset"] = inset;
     j["runs"] = runs;
     j["scenes"] = scenes_json;
+    j["at_38_5_db"] = summary_json;
     j["results"] = nlohmann::json::array();
     for (const Row& r : rows) {
       nlohmann::json o{
@@ -306,7 +442,8 @@ int main(int argc, char** argv) {
           {"encode_mcolors_per_s", r.enc_mcps},
           {"open_mcolors_per_s", r.open_mcps},
           {"decode_mcolors_per_s", r.dec_mcps},
-          {"random_mdecodes_per_s", r.ra_mdps}};
+          {"random_mdecodes_per_s", r.ra_mdps},
+          {"coherent_mdecodes_per_s", r.coh_mdps}};
       if (r.const_share >= 0) o["constant_share"] = r.const_share;
       if (!r.blocks_by_bpw.empty()) o["blocks_by_bpw"] = r.blocks_by_bpw;
       j["results"].push_back(o);

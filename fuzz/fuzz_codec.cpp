@@ -67,6 +67,10 @@ void encode_mode(Bytes& in) {
                                            "webp:q=50", "avif:q=60,effort=10", "jpeg:q=80"};
     options = kOptions[pick % 6];
     if (pick % 6 < 3) threshold = 0;
+  } else if (name == "block") {
+    static const char* const kOptions[] = {"psnr=38.5", "step=0.05,block=64", "step=20,predict=1",
+                                           "psnr=30,block=256,round=0.2"};
+    options = kOptions[pick % 4];
   }
   const auto rest = in.rest();
   std::vector<Rgb8> colors(rest.size() / 3);

@@ -58,11 +58,23 @@ int main(int argc, char** argv) {
                "image:webp:q=50",    "image:avif:q=60,effort=10",
                "image:jxl:effort=1", "image:jpeg:q=80"};
     }
+    if (codec->name() == "block")
+      specs = {"block", "block:step=0.05,block=64", "block:step=8,predict=1,block=256"};
     int k = 0;
     for (const auto& colors : streams) {
       for (const auto& spec : specs) {
         auto payload = encode_colors(colors, spec);
         if (!payload) continue;
+        if (codec->name() == "block") {  // fuzz_block: the payload behind its checksums
+          const auto bdir = dir / "fuzz_block";
+          std::filesystem::create_directories(bdir);
+          std::vector<std::uint8_t> seed{0};
+          put_u32(seed, static_cast<std::uint32_t>(colors.size()));
+          seed.push_back(0);
+          seed.insert(seed.end(), payload->begin(), payload->end());
+          write(bdir / fmt::format("payload_{}", k), seed);
+          ++files;
+        }
         std::vector<std::uint8_t> seed{0};
         put_u32(seed, static_cast<std::uint32_t>(colors.size()));
         put_u32(seed, static_cast<std::uint32_t>(colors.size() / 3));

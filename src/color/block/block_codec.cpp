@@ -640,6 +640,30 @@ Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::ui
   return {};
 }
 
+bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
+  if (p.size() < kBlockHeaderBytes) return false;
+  std::uint8_t* h = p.data();
+  const std::uint64_t count = load<std::uint64_t>(h + 8);
+  const std::uint32_t block = load<std::uint32_t>(h + 16);
+  if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
+    return false;
+  const std::uint64_t blocks = count / block + (count % block != 0);
+  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  if (blocks > p.size() / kIndexEntryBytes) return false;
+  const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
+  if (p.size() < data_at) return false;
+  std::uint64_t at = data_at;
+  for (std::uint64_t b = 0; b < blocks; ++b) {
+    const std::uint64_t size = load<std::uint32_t>(h + index_at + b * kIndexEntryBytes);
+    if (size > p.size() - at) break;
+    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4,
+                         block_checksum(p.subspan(at, size)));
+    at += size;
+  }
+  store<std::uint32_t>(h + 44, header_checksum(p.first(data_at)));
+  return true;
+}
+
 const ColorCodec& block_codec() {
   static const BlockCodec codec;
   return codec;

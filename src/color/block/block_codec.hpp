@@ -107,6 +107,11 @@ Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::vector<std::uint8_
 Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::uint64_t count,
                                   BlockKeySource keys = {});
 
+// Rewrites the header and block checksums of `payload` to match its bytes, where its header and
+// index can be read (otherwise leaves it alone): lets fuzzers and tests reach the decoder behind
+// the checksums. Returns whether it did. No allocation.
+bool block_payload_fix_checksums(std::span<std::uint8_t> payload);
+
 // The block codec singleton ("block"). encode_with_codes / open_with_codes with the slots' codes
 // use Morton keys (keys=auto); plain encode / open handle position-keyed payloads only.
 const ColorCodec& block_codec();

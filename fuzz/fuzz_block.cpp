@@ -1,0 +1,71 @@
+// libFuzzer target for the block codec's decoder behind its checksums (fuzz_codec_block covers
+// open() itself, where almost every mutation fails a checksum). Input byte 0 picks the mode:
+//   even: payload — bytes 1..4 the color count, byte 5 bit 0 whether Morton keys come from the
+//         input's own bytes, the rest a payload whose checksums are rewritten to match
+//         (block_payload_fix_checksums) before open(); an accepted payload must decode the same
+//         through at() and decode(), and verify_block_payload must not crash.
+//   odd:  coefficients — bytes 1..2 the block size n (1..4096), the rest one coded block given
+//         to decode_coefficients over the position tree of n; on success, reconstruct() runs.
+#include <cstdint>
+#include <vector>
+
+#include "color/block/block_codec.hpp"
+#include "color/block/block_transform.hpp"
+#include "color/block/coef_coder.hpp"
+#include "fuzz_util.hpp"
+
+namespace voxdag::fuzz {
+namespace {
+
+void payload_mode(Bytes& in) {
+  const std::uint32_t count = in.u32() % (1u << 18);
+  const bool morton = (in.u8() & 1) != 0;
+  const auto rest = in.rest();
+  std::vector<std::uint8_t> p(rest.begin(), rest.end());
+  block_payload_fix_checksums(p);
+  // Keys: increasing codes with gaps taken from the count (any increasing keys are valid input).
+  SlotCodes keys;
+  if (morton) {
+    keys = [count](std::uint64_t first, std::span<std::uint64_t> out) {
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = (first + i) * (3 + count % 7);
+    };
+  }
+  (void)verify_block_payload(p, count, keys);
+  auto d = open_block_payload(std::move(p), count, keys);
+  if (!d) {
+    VOXDAG_FUZZ_CHECK(d.error().code != ErrorCode::kOk && d.error().offset >= 0);
+    return;
+  }
+  std::vector<Rgb8> seq(count);
+  (*d)->decode(0, seq);
+  for (std::uint64_t i = 0; i < count; ++i) VOXDAG_FUZZ_CHECK((*d)->at(i) == seq[i]);
+}
+
+void coefficient_mode(Bytes& in) {
+  const std::uint32_t lo = in.u8(), hi = in.u8();
+  const std::uint32_t n = 1 + (lo | hi << 8) % 4096;
+  const auto rest = in.rest();
+  static thread_local std::vector<block::BlockTree> trees(4097);
+  block::BlockTree& tree = trees[n];
+  if (tree.leaves != n) tree = block::position_tree(n);
+  block::Vec3i dc;
+  std::vector<block::Vec3i> q(tree.merges.size());
+  const block::ContextTable table = block::ContextTable::uniform();
+  if (!block::decode_coefficients(tree, rest, table, dc, q)) return;
+  block::Quantizer quant;
+  std::vector<block::Vec3f> leaves(n), work;
+  block::reconstruct(tree, dc, q, quant, leaves, work);
+}
+
+}  // namespace
+}  // namespace voxdag::fuzz
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  voxdag::fuzz::Bytes in(data, size);
+  if (in.u8() & 1) {
+    voxdag::fuzz::coefficient_mode(in);
+  } else {
+    voxdag::fuzz::payload_mode(in);
+  }
+  return 0;
+}
