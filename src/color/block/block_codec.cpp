@@ -107,7 +107,7 @@ const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, Scratch& s) {
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   s.keys.resize(len);
   job.keys(first, s.keys);
-  s.tree = block::block_tree(s.keys);
+  block::build_block_tree(s.keys, s.tree);
   return s.tree;
 }
 
@@ -333,7 +333,7 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
   if (v.keys == BlockKeys::kMorton) {
     s.keys.resize(len);
     keys(first, s.keys);
-    s.tree = block::block_tree(s.keys);
+    block::build_block_tree(s.keys, s.tree);
     tree = &s.tree;
   }
   s.q.resize(tree->merges.size());
@@ -390,14 +390,14 @@ class BlockDecoder final : public ColorDecoder {
   std::size_t block_len(std::uint64_t b) const {
     return static_cast<std::size_t>(std::min<std::uint64_t>(v_.block, v_.count - b * v_.block));
   }
-  // The decoded colors of block b from this thread's cache (4 blocks, round robin).
+  // The decoded colors of block b from this thread's cache (8 blocks, round robin).
   std::span<const Rgb8> cached_block(std::uint64_t b) const {
     struct Entry {
       std::uint64_t owner = 0, block = 0;
       std::vector<Rgb8> colors;
     };
     struct Cache {
-      std::array<Entry, 4> e;
+      std::array<Entry, 8> e;
       unsigned next = 0;
     };
     thread_local Cache cache;

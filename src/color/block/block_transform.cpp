@@ -6,62 +6,80 @@
 
 namespace voxdag::block {
 
-BlockTree block_tree(std::span<const std::uint64_t> keys) {
-  BlockTree t;
+void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t) {
   const auto n = static_cast<std::uint32_t>(keys.size());
   t.leaves = n;
+  t.merges.clear();
   t.merges.reserve(n > 0 ? n - 1 : 0);
-  std::vector<std::uint64_t> key(keys.begin(), keys.end());
-  std::vector<std::uint32_t> node(n), weight(n, 1);
-  for (std::uint32_t i = 0; i < n; ++i) node[i] = i;
-  std::vector<std::int64_t> merge_of(2 * static_cast<std::size_t>(n), -1);  // merge consuming node
+  struct Scratch {
+    std::vector<std::uint64_t> key;
+    std::vector<std::uint32_t> node, weight;
+    std::vector<std::int32_t> merge_of;  // per node: the merge consuming it
+  };
+  thread_local Scratch s;
+  s.key.assign(keys.begin(), keys.end());
+  s.node.resize(n);
+  s.weight.assign(n, 1);
+  for (std::uint32_t i = 0; i < n; ++i) s.node[i] = i;
+  s.merge_of.assign(2 * static_cast<std::size_t>(n), -1);
   std::uint16_t level = 0;
   t.inv_sqrt_weight.assign(n, 1.0f);
-  while (key.size() > 1) {
+  std::size_t size = n;
+  while (size > 1) {
+    // Levels where no two keys are siblings only shift: jump to the first one with a merge (the
+    // adjacent pair whose highest differing bit is lowest).
+    std::uint64_t closest = ~std::uint64_t{0};
+    for (std::size_t i = 0; i + 1 < size; ++i) closest = std::min(closest, s.key[i] ^ s.key[i + 1]);
+    const int skip = closest == 0 ? 0 : 63 - __builtin_clzll(closest);
+    if (skip > 0) {
+      for (std::size_t i = 0; i < size; ++i) s.key[i] >>= skip;
+      level = static_cast<std::uint16_t>(level + skip);
+    }
     ++level;
     const std::size_t merges_before = t.merges.size();
     std::size_t w = 0;
-    for (std::size_t i = 0; i < key.size();) {
-      if (i + 1 < key.size() && (key[i] >> 1) == (key[i + 1] >> 1)) {
-        const double wa = weight[i], wb = weight[i + 1];
+    for (std::size_t i = 0; i < size;) {
+      if (i + 1 < size && (s.key[i] >> 1) == (s.key[i + 1] >> 1)) {
+        const double wa = s.weight[i], wb = s.weight[i + 1];
         Merge m;
-        m.a = node[i];
-        m.b = node[i + 1];
+        m.a = s.node[i];
+        m.b = s.node[i + 1];
         m.level = level;
         m.ca = static_cast<float>(std::sqrt(wa / (wa + wb)));
         m.cb = static_cast<float>(std::sqrt(wb / (wa + wb)));
         m.f = static_cast<float>(std::sqrt(wa * wb / (wa + wb)));
         t.inv_sqrt_weight.push_back(static_cast<float>(1.0 / std::sqrt(wa + wb)));
         const auto index = static_cast<std::uint32_t>(t.merges.size());
-        merge_of[m.a] = index;
-        merge_of[m.b] = index;
+        s.merge_of[m.a] = static_cast<std::int32_t>(index);
+        s.merge_of[m.b] = static_cast<std::int32_t>(index);
         t.merges.push_back(m);
-        key[w] = key[i] >> 1;
-        node[w] = n + index;
-        weight[w] = weight[i] + weight[i + 1];
+        s.key[w] = s.key[i] >> 1;
+        s.node[w] = n + index;
+        s.weight[w] = s.weight[i] + s.weight[i + 1];
         i += 2;
       } else {
-        key[w] = key[i] >> 1;
-        node[w] = node[i];
-        weight[w] = weight[i];
+        s.key[w] = s.key[i] >> 1;
+        s.node[w] = s.node[i];
+        s.weight[w] = s.weight[i];
         i += 1;
       }
       ++w;
     }
-    key.resize(w);
-    node.resize(w);
-    weight.resize(w);
+    size = w;
     for (std::size_t j = 0; j < w; ++j) {
-      if (node[j] < n + merges_before) continue;
-      Merge& m = t.merges[node[j] - n];
-      m.left = j > 0 ? node[j - 1] : kNone;
-      m.right = j + 1 < w ? node[j + 1] : kNone;
+      if (s.node[j] < n + merges_before) continue;
+      Merge& m = t.merges[s.node[j] - n];
+      m.left = j > 0 ? s.node[j - 1] : kNone;
+      m.right = j + 1 < w ? s.node[j + 1] : kNone;
     }
   }
-  t.root = n == 0 ? 0 : node[0];
-  for (std::size_t m = 0; m < t.merges.size(); ++m) {
-    t.merges[m].parent = static_cast<std::int32_t>(merge_of[n + m]);
-  }
+  t.root = n == 0 ? 0 : s.node[0];
+  for (std::size_t m = 0; m < t.merges.size(); ++m) t.merges[m].parent = s.merge_of[n + m];
+}
+
+BlockTree block_tree(std::span<const std::uint64_t> keys) {
+  BlockTree t;
+  build_block_tree(keys, t);
   return t;
 }
 

@@ -44,6 +44,8 @@ struct BlockTree {
 // The tree of the keys (strictly increasing; keys.size() >= 1). Cost O(n · key bits) for
 // sparse keys, O(n) for consecutive positions; allocates the tree.
 BlockTree block_tree(std::span<const std::uint64_t> keys);
+// block_tree into `tree`, reusing its capacity (no allocation once warm; per-thread scratch).
+void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& tree);
 // The tree of positions 0..n-1 (n >= 1): the same as block_tree of those keys.
 BlockTree position_tree(std::uint32_t n);
 
