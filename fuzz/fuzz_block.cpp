@@ -31,7 +31,7 @@ void payload_mode(Bytes& in) {
     };
   }
   (void)verify_block_payload(p, count, keys);
-  auto d = open_block_payload(std::move(p), count, keys);
+  auto d = open_block_payload(p, count, keys);
   if (!d) {
     VOXDAG_FUZZ_CHECK(d.error().code != ErrorCode::kOk && d.error().offset >= 0);
     return;

@@ -457,8 +457,8 @@ TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
     EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
   }
   for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
-    auto r = block_codec().open(std::vector<std::uint8_t>(good.begin(), good.begin() + len),
-                                colors.size());
+    const std::vector<std::uint8_t> cut(good.begin(), good.begin() + len);
+    auto r = block_codec().open(cut, colors.size());
     ASSERT_FALSE(r) << "truncated to " << len << " accepted";
     EXPECT_GE(r.error().offset, 0);
   }

@@ -15,7 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <xxhash.h>
 
-#include "color/vbr_codec.hpp"  // codec_bytes::load / store
+#include "color/payload_bytes.hpp"  // codec_bytes::load / store
 
 namespace voxdag {
 namespace {
@@ -353,8 +353,8 @@ std::atomic<std::uint64_t> next_decoder_id{1};
 
 class BlockDecoder final : public ColorDecoder {
  public:
-  BlockDecoder(std::vector<std::uint8_t> payload, PayloadView view, BlockKeySource keys)
-      : payload_(std::move(payload)),
+  BlockDecoder(std::span<const std::uint8_t> payload, PayloadView view, BlockKeySource keys)
+      : payload_(payload),
         v_(std::move(view)),
         trees_(v_.count, v_.block),
         keys_(std::move(keys)),
@@ -382,7 +382,7 @@ class BlockDecoder final : public ColorDecoder {
     }
   }
   std::size_t memory_bytes() const override {
-    return payload_.capacity() + v_.offsets.capacity() * 8 +
+    return payload_.size() + v_.offsets.capacity() * 8 +
            (trees_.full.merges.capacity() + trees_.last.merges.capacity()) * sizeof(block::Merge);
   }
 
@@ -411,7 +411,7 @@ class BlockDecoder final : public ColorDecoder {
     decode_block(v_, payload_, trees_, keys_, b, e.colors);
     return e.colors;
   }
-  std::vector<std::uint8_t> payload_;
+  std::span<const std::uint8_t> payload_;  // borrowed
   PayloadView v_;
   PositionTrees trees_;
   BlockKeySource keys_;
@@ -433,6 +433,15 @@ Result<double> parse_number(std::string_view key, std::string_view value, double
 class BlockCodec final : public ColorCodec {
  public:
   std::string_view name() const override { return "block"; }
+  CodecCapabilities capabilities() const override {
+    CodecCapabilities c;
+    c.random_access = false;  // at() decodes a whole block (cached per thread)
+    c.streams = false;
+    c.lossless = false;
+    c.gpu_decodable = false;
+    c.uses_geometry = true;
+    return c;
+  }
   std::size_t encode_bound(std::uint64_t count) const override {
     // Header, table, index at the smallest block size, and per color at most 3 x (zero, sign,
     // two flags, a 22-bit Exp-Golomb code of 45 bits) = 147 bits; 64 per block for the DC and
@@ -456,14 +465,14 @@ class BlockCodec final : public ColorCodec {
     std::memcpy(out.data(), payload->data(), payload->size());
     return payload->size();
   }
-  Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t> payload,
+  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
-    return open_block_payload(std::move(payload), count);
+    return open_block_payload(payload, count);
   }
-  Result<std::unique_ptr<ColorDecoder>> open_with_codes(std::vector<std::uint8_t> payload,
+  Result<std::unique_ptr<ColorDecoder>> open_with_codes(std::span<const std::uint8_t> payload,
                                                         std::uint64_t count,
                                                         SlotCodes codes) const override {
-    return open_block_payload(std::move(payload), count, std::move(codes));
+    return open_block_payload(payload, count, std::move(codes));
   }
 };
 
@@ -616,11 +625,11 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   return out;
 }
 
-Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::vector<std::uint8_t> payload,
+Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::span<const std::uint8_t> payload,
                                                          std::uint64_t count, BlockKeySource keys) {
   auto view = parse_payload(payload, count, static_cast<bool>(keys));
   if (!view) return tl::unexpected(view.error());
-  return std::make_unique<BlockDecoder>(std::move(payload), std::move(*view), std::move(keys));
+  return std::make_unique<BlockDecoder>(payload, std::move(*view), std::move(keys));
 }
 
 Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::uint64_t count,

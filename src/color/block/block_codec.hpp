@@ -94,10 +94,11 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
 
 // Opens a payload of `count` colors: checks the header, table, index and every block's
 // checksum (O(payload bytes), no decoding). `keys` is required for Morton-keyed payloads
-// (kUnsupported without it). The decoder keeps the payload and a u64 offset per block.
+// (kUnsupported without it). The decoder borrows the payload (the caller keeps it alive and
+// unchanged) and keeps a u64 offset per block.
 // Errors: kBadMagic, kUnsupported (version, keys), kTruncated, kCorrupt, kChecksum; messages
 // name the byte offset.
-Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::vector<std::uint8_t> payload,
+Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::span<const std::uint8_t> payload,
                                                          std::uint64_t count,
                                                          BlockKeySource keys = {});
 
