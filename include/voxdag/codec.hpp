@@ -3,11 +3,11 @@
 // The color stream is one Rgb8 per color slot of a Dag, in depth-first pre-order (see dag.hpp).
 // A ColorCodec turns a stream into a self-describing payload (encode, or encode_stream for a
 // ColorStream block by block) and opens a payload for random access, borrowing its bytes.
-// Codecs are chosen at run time by name ("raw", "vbr", "bc1", "image"; docs/codecs.md specifies
-// every payload layout) and are stateless singletons: every member is const and thread-safe.
-// Callers ask a codec what it can do (capabilities()), never which codec it is. Decoders never
-// trust the payload. Adding a codec: a folder under src/color/ with its ColorCodec, one line in
-// src/color/codec_registry.cpp, its tests, and its layout in docs/codecs.md.
+// Codecs are chosen at run time by name ("raw", "vbr", "bc1", "image", "block"; docs/codecs.md
+// specifies every payload layout) and are stateless singletons: every member is const and
+// thread-safe. Callers ask a codec what it can do (capabilities()), never which codec it is.
+// Decoders never trust the payload. Adding a codec: a folder under src/color/ with its ColorCodec,
+// one line in src/color/codec_registry.cpp, its tests, and its layout in docs/codecs.md.
 #pragma once
 
 #include <array>
@@ -179,7 +179,15 @@ struct StreamEncodeSettings {
   // exact colors and the colors the payload decodes to, e.g. to measure the error block by block.
   // Optional; its error stops the encoding. Lossless codecs may pass the same span twice.
   std::function<Result<void>(std::span<const Rgb8> exact, std::span<const Rgb8> decoded)> compare;
+  // The slots' voxel codes for codecs with capabilities().uses_geometry (empty: none).
+  std::function<void(std::uint64_t first, std::span<std::uint64_t> codes)> codes;
 };
+
+// The 3D Morton codes of the voxels of the stream's slots [first, first + codes.size()), in slot
+// order: the geometry a geometry-keyed codec (block, keys=morton) transforms over. Made from a
+// leaf-color Dag by slot_codes_of() (scene.hpp); empty where no geometry is known (mip streams).
+// Must be thread-safe: decoders call it from any thread.
+using SlotCodes = std::function<void(std::uint64_t first, std::span<std::uint64_t> codes)>;
 
 // What a codec can do; callers decide on these, never on a codec's name.
 struct CodecCapabilities {
@@ -195,6 +203,9 @@ struct CodecCapabilities {
   // The payload can be uploaded as it is and decoded per color on a GPU (the viewer must
   // transcode the others).
   bool gpu_decodable = false;
+  // encode_with_codes / open_with_codes use the slots' voxel codes when given (the block codec's
+  // Morton keys): a payload encoded with them opens only with the same codes.
+  bool uses_geometry = false;
 };
 
 class ColorCodec {
@@ -229,6 +240,20 @@ class ColorCodec {
   // A temporary buffer would be freed while the decoder borrows it.
   Result<std::unique_ptr<ColorDecoder>> open(std::vector<std::uint8_t>&&,
                                              std::uint64_t) const = delete;
+  // encode() and open() given the slots' voxel codes (`codes` may be empty). Codecs with
+  // capabilities().uses_geometry override both; the defaults ignore `codes`. A decoder keeps
+  // `codes` and may call it on any lookup: what it refers to must outlive the decoder.
+  virtual Result<std::size_t> encode_with_codes(std::span<const Rgb8> colors,
+                                                std::string_view options, const SlotCodes& codes,
+                                                std::span<std::uint8_t> out) const {
+    (void)codes;
+    return encode(colors, options, out);
+  }
+  virtual Result<std::unique_ptr<ColorDecoder>> open_with_codes(
+      std::span<const std::uint8_t> payload, std::uint64_t count, SlotCodes codes) const {
+    (void)codes;
+    return open(payload, count);
+  }
 };
 
 // A codec spec "name" or "name:options" split at the first ':'.
@@ -243,9 +268,10 @@ Result<const ColorCodec*> find_codec(std::string_view name);
 // All registered codecs, in a stable order.
 std::span<const ColorCodec* const> all_codecs();
 
-// Encodes with the codec named by `spec` into a new buffer sized to fit.
-Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
-                                                std::string_view spec);
+// Encodes with the codec named by `spec` into a new buffer sized to fit; `codes` as for
+// ColorCodec::encode_with_codes (empty: none).
+Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, std::string_view spec,
+                                                const SlotCodes& codes = {});
 
 // Encodes a color stream, in memory or spilled, with the codec named by settings.spec
 // (ColorCodec::encode_stream): the payload is byte-identical to encode_colors() on the same

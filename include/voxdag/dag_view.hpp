@@ -192,24 +192,28 @@ std::optional<std::uint64_t> voxel_index(const V& v, std::uint32_t x, std::uint3
   return node_index(v, v.levels(), x, y, z);
 }
 
-// Calls fn(morton code, color slot) for every voxel in increasing Morton order. Cost O(voxels +
-// nodes of the tree); no allocation (a fixed stack of L frames).
+// Calls fn(morton code, color slot) for the voxels whose slot is >= `first`, in increasing Morton
+// order, until fn returns false. The walk first descends to the child holding `first` at each
+// level (slots_before), so the subgraphs before it cost nothing: O(L · 8 · rank cost + voxels
+// visited + nodes entered); no allocation (a fixed stack of L frames).
 template <DagView V, class F>
-void for_each_voxel(const V& v, F&& fn) {
+void for_each_voxel_from(const V& v, std::uint64_t first, F&& fn) {
   if (v.empty()) return;
   const std::uint32_t L = v.levels();
   std::uint64_t slot = 0;
   const std::uint64_t mip = v.mips() ? 1 : 0;
+  bool go = true;
   auto visit_brick = [&](std::uint64_t mask, std::uint64_t prefix) {
     slot += mip;
-    for (std::uint32_t s = 0; s < 8; ++s) {
+    for (std::uint32_t s = 0; s < 8 && go; ++s) {
       std::uint32_t b = (mask >> (8 * s)) & 0xff;
       if (!b) continue;
       slot += mip;
-      while (b) {
+      while (b && go) {
         const auto bit = static_cast<std::uint32_t>(std::countr_zero(b));
         b &= b - 1;
-        fn(prefix << 6 | s << 3 | bit, slot++);
+        if (slot >= first) go = fn(prefix << 6 | s << 3 | bit, slot);
+        ++slot;
       }
     }
   };
@@ -227,7 +231,34 @@ void for_each_voxel(const V& v, F&& fn) {
   int top = 0;
   stack[0] = {v.root(), 0, 0, v.child_mask(v.root())};
   slot += mip;
-  while (top >= 0) {
+  // Descent to `first`: at each node, the last child starting at or before it; the frame keeps
+  // the children after that one for the walk below.
+  while (first > slot) {
+    Frame& f = stack[top];
+    const std::uint32_t k = static_cast<std::uint32_t>(std::popcount(f.remaining));
+    std::uint32_t rank = 0;
+    std::uint64_t before = 0;
+    for (std::uint32_t j = 1; j < k; ++j) {
+      const std::uint64_t b = v.slots_before(f.node, f.depth, j);
+      if (slot + b > first) break;
+      rank = j;
+      before = b;
+    }
+    std::uint32_t rest = f.remaining;
+    for (std::uint32_t j = 0; j < rank; ++j) rest &= rest - 1;
+    const auto c = static_cast<std::uint32_t>(std::countr_zero(rest));
+    f.remaining = rest & (rest - 1);
+    slot += before;
+    const typename V::Node child = v.child(f.node, rank);
+    const std::uint64_t prefix = f.prefix << 3 | c;
+    if (f.depth + 3 == L) {
+      visit_brick(v.brick(child), prefix);
+      break;
+    }
+    stack[++top] = {child, f.depth + 1, prefix, v.child_mask(child)};
+    slot += mip;
+  }
+  while (top >= 0 && go) {
     Frame& f = stack[top];
     if (f.remaining == 0) {
       --top;
@@ -245,6 +276,16 @@ void for_each_voxel(const V& v, F&& fn) {
       slot += mip;
     }
   }
+}
+
+// Calls fn(morton code, color slot) for every voxel in increasing Morton order. Cost O(voxels +
+// nodes of the tree); no allocation (a fixed stack of L frames).
+template <DagView V, class F>
+void for_each_voxel(const V& v, F&& fn) {
+  for_each_voxel_from(v, 0, [&](std::uint64_t code, std::uint64_t slot) {
+    fn(code, slot);
+    return true;
+  });
 }
 
 }  // namespace voxdag

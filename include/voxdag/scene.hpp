@@ -141,6 +141,11 @@ class Scene {
 // voxels only, for `voxdag demo`. Deterministic. Cost O(resolution^2 + surface voxels).
 VoxelSet demo_voxels(std::uint32_t levels);
 
+// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (codec.hpp, SlotCodes):
+// a walk of a view of the Dag's arrays (for_each_voxel_from), which stays valid when the Dag
+// moves but not after it is destroyed or changed. Empty for a mips or empty Dag. Thread-safe.
+SlotCodes slot_codes_of(const Dag& dag);
+
 // Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
 // endian unless `ascii`). Atomic write; kIo on failure.
 Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "bc1/bc1_codec.hpp"
+#include "block/block_codec.hpp"
 #include "image/image_codec.hpp"
 #include "vbr/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
@@ -13,9 +14,9 @@ namespace {
 
 // Every codec, in the order `voxdag --help` lists them. A new codec is one line here (its folder
 // under src/color/ and its line in src/color/sources.cmake aside).
-const std::array<const ColorCodec*, 4>& registry() {
-  static const std::array<const ColorCodec*, 4> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
-                                                       &image_codec()};
+const std::array<const ColorCodec*, 5>& registry() {
+  static const std::array<const ColorCodec*, 5> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
+                                                       &image_codec(), &block_codec()};
   return codecs;
 }
 
@@ -46,13 +47,13 @@ Result<const ColorCodec*> find_codec(std::string_view name) {
               fmt::format("unknown color codec '{}' (known: {})", name, known));
 }
 
-Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors,
-                                                std::string_view spec) {
+Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, std::string_view spec,
+                                                const SlotCodes& codes) {
   const CodecSpec s = parse_codec_spec(spec);
   auto codec = find_codec(s.name);
   if (!codec) return tl::unexpected(codec.error());
   std::vector<std::uint8_t> out((*codec)->encode_bound(colors.size()));
-  auto n = (*codec)->encode(colors, s.options, out);
+  auto n = (*codec)->encode_with_codes(colors, s.options, codes, out);
   if (!n) return tl::unexpected(n.error());
   out.resize(*n);
   out.shrink_to_fit();

@@ -169,12 +169,12 @@ Result<EncodedPayload> ColorCodec::encode_stream(std::shared_ptr<const ColorStre
   auto all = colors->to_vector();
   if (!all) return tl::unexpected(all.error());
   std::vector<std::uint8_t> payload(encode_bound(all->size()));
-  auto n = encode(*all, options, payload);
+  auto n = encode_with_codes(*all, options, settings.codes, payload);
   if (!n) return tl::unexpected(n.error());
   payload.resize(*n);
   payload.shrink_to_fit();
   if (settings.compare) {
-    auto dec = open(payload, all->size());
+    auto dec = open_with_codes(payload, all->size(), settings.codes);
     if (!dec) return tl::unexpected(dec.error());
     std::vector<Rgb8> block;
     const std::uint64_t kBlock = colors->block_colors();

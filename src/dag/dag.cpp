@@ -72,6 +72,17 @@ void Dag::for_each_voxel(
   visit_view(*this, [&](const auto& v) { voxdag::for_each_voxel(v, fn); });
 }
 
+void Dag::voxel_codes(std::uint64_t first, std::span<std::uint64_t> out) const {
+  if (out.empty()) return;
+  std::size_t n = 0;
+  visit_view(*this, [&](const auto& v) {
+    voxdag::for_each_voxel_from(v, first, [&](std::uint64_t code, std::uint64_t) {
+      out[n++] = code;
+      return n < out.size();
+    });
+  });
+}
+
 Result<Dag> Dag::from_parts(DagParts parts) {
   Dag dag(std::move(parts));
   if (auto ok = dag.validate(); !ok) return tl::unexpected(ok.error());

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "color/color_quality.hpp"
+#include "voxdag/dag_view.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag {
@@ -27,10 +28,27 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   const std::span<const std::uint8_t> payload =
       s.contents_.payload_source ? *s.contents_.payload_source->contiguous()
                                  : std::span<const std::uint8_t>(s.contents_.color_payload);
-  auto decoder = (*codec)->open(payload, s.contents_.color_count);
+  // A geometry-keyed decoder reads the DAG's arrays through a view (their buffers stay put when
+  // the Scene moves, like the payload's).
+  auto decoder =
+      (*codec)->open_with_codes(payload, s.contents_.color_count, slot_codes_of(s.contents_.dag));
   if (!decoder) return tl::unexpected(decoder.error());
   s.decoder_ = std::move(*decoder);
   return s;
+}
+
+SlotCodes slot_codes_of(const Dag& dag) {
+  if (dag.mips() || dag.empty()) return {};
+  return visit_view(dag, [](const auto& view) -> SlotCodes {
+    return [view](std::uint64_t first, std::span<std::uint64_t> out) {
+      if (out.empty()) return;
+      std::size_t n = 0;
+      for_each_voxel_from(view, first, [&](std::uint64_t code, std::uint64_t) {
+        out[n++] = code;
+        return n < out.size();
+      });
+    };
+  });
 }
 
 Result<void> Scene::verify_colors() const {
@@ -78,7 +96,8 @@ std::vector<Rgb8> Scene::decoded_colors() const {
 
 Result<VdagContents> Scene::recode(const std::string& spec) const {
   const std::vector<Rgb8> colors = decoded_colors();
-  auto payload = encode_colors(colors, spec);
+  const SlotCodes codes = slot_codes_of(contents_.dag);
+  auto payload = encode_colors(colors, spec, codes);
   if (!payload) return tl::unexpected(payload.error());
   VdagContents c;
   c.dag = contents_.dag;
@@ -98,7 +117,7 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
                      (previous && previous_kind == "exact" && previous->mse == 0);
   auto to = find_codec(c.codec);
   if (!to) return tl::unexpected(to.error());
-  auto decoder = (*to)->open(c.color_payload, c.color_count);
+  auto decoder = (*to)->open_with_codes(c.color_payload, c.color_count, codes);
   if (!decoder) return tl::unexpected(decoder.error());
   auto quality = color_quality_json(colors, **decoder, c.color_payload.size(),
                                     exact ? "exact" : "recoded-from");

@@ -161,6 +161,7 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   StreamEncodeSettings es;
   es.spec = settings.codec;
   es.spill_dir = settings.spill_dir;
+  es.codes = slot_codes_of(built.dag);
   // The payload goes to temporary files with the stream, or when holding it (at most about a
   // byte per color for vbr and bc1) would pass the budget.
   es.spill = stream->spilled() ||
