@@ -5,6 +5,7 @@
 
 #include "bc1/bc1_codec.hpp"
 #include "image/image_codec.hpp"
+#include "palette/palette_codec.hpp"
 #include "vbr/vbr_codec.hpp"
 #include "voxdag/codec.hpp"
 
@@ -13,9 +14,9 @@ namespace {
 
 // Every codec, in the order `voxdag --help` lists them. A new codec is one line here (its folder
 // under src/color/ and its line in src/color/sources.cmake aside).
-const std::array<const ColorCodec*, 4>& registry() {
-  static const std::array<const ColorCodec*, 4> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
-                                                       &image_codec()};
+const std::array<const ColorCodec*, 5>& registry() {
+  static const std::array<const ColorCodec*, 5> codecs{&raw_codec(), &vbr_codec(), &bc1_codec(),
+                                                       &palette_codec(), &image_codec()};
   return codecs;
 }
 

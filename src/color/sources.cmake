@@ -9,6 +9,7 @@ target_sources(voxdag PRIVATE
   src/color/vbr/vbr_codec.cpp
   src/color/vbr/vbr_stream.cpp
   src/color/bc1/bc1_codec.cpp
+  src/color/palette/palette_codec.cpp
   src/color/image/image_codec.cpp
   src/color/image/image_codec_formats.cpp)
 # The image codec's format libraries (Debian: libwebp-dev libavif-dev libjxl-dev libturbojpeg0-dev).
