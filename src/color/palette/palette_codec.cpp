@@ -25,8 +25,8 @@ using codec_bytes::store;
 constexpr std::uint32_t kStartBits = 14, kCountBits = 14, kOffsetBits = 20;
 static_assert(kPaletteMacroSize == 1u << kStartBits);
 static_assert(kStartBits + kCountBits + kOffsetBits == 8 * kPaletteBlockHeaderBytes);
-// A macro block's bits: at most 16 palette bits and 14 index bits per color.
-static_assert(kPaletteMacroSize * (16 + 14) < (1u << kOffsetBits));
+// A macro block's bits: at most 16 palette bits, 14 index bits and one group flag per color.
+static_assert(kPaletteMacroSize * (16 + 14 + 1) < (1u << kOffsetBits));
 static_assert(ColorStream::kMinBlockColors % kPaletteMacroSize == 0);
 
 // Bits that address `k` entries: 0 for k <= 1, else ceil(log2 k).
@@ -69,6 +69,42 @@ inline BlockHeader unpack_header(std::uint64_t h) {
           static_cast<std::uint32_t>(h >> (kStartBits + kCountBits))};
 }
 
+// The index groups of a block of colors [start, end) of a macro block: the aligned runs of
+// kGroup positions it overlaps (the first and last may be partial). A uniform group (flag 1)
+// stores one index for all its colors.
+constexpr std::uint32_t kGroup = 8;
+struct Groups {
+  std::uint32_t start, end;
+  std::uint32_t count() const { return (end - 1) / kGroup - start / kGroup + 1; }
+  std::uint32_t begin(std::uint32_t g) const {
+    return g == 0 ? start : (start / kGroup + g) * kGroup;
+  }
+  std::uint32_t finish(std::uint32_t g) const {
+    return std::min(end, (start / kGroup + g + 1) * kGroup);
+  }
+  // Index slots before group g when `uniform` of the groups before it are uniform and group 0's
+  // flag is `flag0`.
+  std::uint32_t slots_before(std::uint32_t g, std::uint32_t uniform, bool flag0) const {
+    if (g == 0) return 0;
+    const std::uint32_t first = finish(0) - start;
+    return first + kGroup * (g - 1) - (kGroup - 1) * uniform +
+           (flag0 ? kGroup - first : 0);  // group 0 saved first - 1, not kGroup - 1
+  }
+};
+
+// Popcount of the `n` bits at `bit` of a stream followed by at least 8 readable bytes.
+inline std::uint32_t count_ones(const std::uint8_t* s, std::uint64_t bit, std::uint32_t n) {
+  std::uint32_t ones = 0;
+  for (; n > 0;) {
+    const std::uint32_t take = std::min<std::uint32_t>(n, 56);
+    const std::uint64_t v = load<std::uint64_t>(s + (bit >> 3)) >> (bit & 7);
+    ones += static_cast<std::uint32_t>(std::popcount(v & ((std::uint64_t{1} << take) - 1)));
+    bit += take;
+    n -= take;
+  }
+  return ones;
+}
+
 // Where the sections of a payload lie (computed by validate()).
 struct Layout {
   std::uint64_t count = 0, macros = 0, blocks = 0, bits = 0;
@@ -109,6 +145,22 @@ void encode_macro(const std::uint16_t* g, std::uint32_t n, std::uint32_t palette
       k -= --seen[g[i]] == 0;
     }
   }
+  // run[x]: colors equal to g[x] from x on; full[t]: uniform aligned groups among the first t.
+  std::vector<std::uint32_t> run(n + 1, 0), full(n / kGroup + 2, 0);
+  for (std::uint32_t x = n; x-- > 0;) run[x] = x + 1 < n && g[x + 1] == g[x] ? run[x + 1] + 1 : 1;
+  for (std::uint32_t t = 0; t <= n / kGroup; ++t)
+    full[t + 1] = full[t] + (t * kGroup + kGroup <= n && run[t * kGroup] >= kGroup);
+  // Index slots of block [i, e): its colors less what its uniform groups save.
+  auto slots = [&](std::uint32_t i, std::uint32_t e) {
+    const Groups gr{i, e};
+    const std::uint32_t gc = gr.count(), len = e - i;
+    if (gc == 1) return run[i] >= len ? 1u : len;
+    const std::uint32_t first = gr.finish(0) - i, last_begin = gr.begin(gc - 1);
+    std::uint32_t saved = (run[i] >= first ? first - 1 : 0) +
+                          (run[last_begin] >= e - last_begin ? e - last_begin - 1 : 0);
+    saved += (kGroup - 1) * (full[i / kGroup + gc - 1] - full[i / kGroup + 1]);
+    return len - saved;
+  };
   constexpr std::uint64_t kHeaderCost = 8 * kPaletteBlockHeaderBytes;
   std::vector<std::uint64_t> best(n + 1, 0);
   std::vector<std::uint8_t> choice(n, 0);
@@ -116,13 +168,20 @@ void encode_macro(const std::uint16_t* g, std::uint32_t n, std::uint32_t palette
     best[i] = std::numeric_limits<std::uint64_t>::max();
     for (unsigned w = 0; w <= max_w; ++w) {
       const std::uint32_t e = end[w][i], k = cnt[w][i];
-      const std::uint64_t c = kHeaderCost + std::uint64_t{k} * palette_bits +
-                              std::uint64_t{e - i} * index_bits(k) + best[e];
+      const unsigned bits = index_bits(k);
+      const std::uint64_t data =
+          bits ? Groups{i, e}.count() + std::uint64_t{bits} * slots(i, e) : 0;
+      const std::uint64_t c = kHeaderCost + std::uint64_t{k} * palette_bits + data + best[e];
       if (c < best[i]) best[i] = c, choice[i] = static_cast<std::uint8_t>(w);
     }
   }
   std::vector<std::uint16_t> local(palette, 0xFFFF);
   std::vector<std::uint16_t> entries;
+  auto put = [&](std::uint32_t v, unsigned width) {
+    out.values.push_back(static_cast<std::uint16_t>(v));
+    out.widths.push_back(static_cast<std::uint8_t>(width));
+    out.bits += width;
+  };
   for (std::uint32_t i = 0; i < n;) {
     const std::uint32_t e = end[choice[i]][i], k = cnt[choice[i]][i];
     const unsigned w = index_bits(k);
@@ -134,17 +193,19 @@ void encode_macro(const std::uint16_t* g, std::uint32_t n, std::uint32_t palette
       local[g[j]] = static_cast<std::uint16_t>(entries.size());
       entries.push_back(g[j]);
     }
-    for (std::uint16_t v : entries) {
-      out.values.push_back(v);
-      out.widths.push_back(static_cast<std::uint8_t>(palette_bits));
-    }
+    for (std::uint16_t v : entries) put(v, palette_bits);
     if (w > 0) {
-      for (std::uint32_t j = i; j < e; ++j) {
-        out.values.push_back(local[g[j]]);
-        out.widths.push_back(static_cast<std::uint8_t>(w));
+      const Groups gr{i, e};
+      for (std::uint32_t t = 0; t < gr.count(); ++t)
+        put(run[gr.begin(t)] >= gr.finish(t) - gr.begin(t), 1);
+      for (std::uint32_t t = 0; t < gr.count(); ++t) {
+        if (run[gr.begin(t)] >= gr.finish(t) - gr.begin(t)) {
+          put(local[g[gr.begin(t)]], w);
+          continue;
+        }
+        for (std::uint32_t j = gr.begin(t); j < gr.finish(t); ++j) put(local[g[j]], w);
       }
     }
-    out.bits += std::uint64_t{k} * palette_bits + std::uint64_t{e - i} * w;
     for (std::uint16_t v : entries) local[v] = 0xFFFF;
     i = e;
   }
@@ -176,6 +237,33 @@ Result<std::vector<std::uint32_t>> global_palette(std::span<const Rgb8> colors,
 
 // ---- decoder ---------------------------------------------------------------------------------
 
+// The stream bit of the local palette index of color x (start <= x < end, positions within the
+// macro block) of a block with k > 1 entries (w = index_bits(k) bits per index) whose data starts
+// at stream bit `bit`: past its k entries of `pb` bits, one flag per group, then the slots.
+inline std::uint64_t index_bit(const std::uint8_t* s, std::uint64_t bit, unsigned pb,
+                               std::uint32_t k, unsigned w, Groups gr, std::uint32_t x) {
+  const std::uint64_t flags = bit + std::uint64_t{k} * pb;
+  const std::uint32_t t = x / kGroup - gr.start / kGroup;
+  const std::uint32_t uniform = count_ones(s, flags, t);
+  const bool flag0 = read_bits(s, flags, 1) != 0;
+  const bool flag_t = read_bits(s, flags + t, 1) != 0;
+  const std::uint64_t slot = gr.slots_before(t, uniform, flag0) + (flag_t ? 0 : x - gr.begin(t));
+  return flags + gr.count() + slot * w;
+}
+
+// The data bits of a block (entries, flags, slots), reading its flags.
+inline std::uint64_t block_bits(const std::uint8_t* s, std::uint64_t bit, unsigned pb,
+                                std::uint32_t k, Groups gr) {
+  const unsigned w = index_bits(k);
+  if (w == 0) return std::uint64_t{k} * pb;
+  const std::uint64_t flags = bit + std::uint64_t{k} * pb;
+  const std::uint32_t gc = gr.count();
+  const std::uint32_t uniform = count_ones(s, flags, gc - 1);
+  std::uint64_t slots = gr.slots_before(gc - 1, uniform, read_bits(s, flags, 1) != 0);
+  slots += read_bits(s, flags + gc - 1, 1) ? 1 : gr.finish(gc - 1) - gr.begin(gc - 1);
+  return std::uint64_t{k} * pb + gc + slots * w;
+}
+
 Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t count);
 
 class PaletteDecoder final : public ColorDecoder {
@@ -189,7 +277,8 @@ class PaletteDecoder final : public ColorDecoder {
     const auto local = static_cast<std::uint32_t>(i % kPaletteMacroSize);
     const std::uint8_t* mh = base + l_.macro_off + m * 16;
     std::uint64_t lo = load<std::uint64_t>(mh);
-    std::uint64_t hi = m + 1 < l_.macros ? load<std::uint64_t>(mh + 16) : l_.blocks;
+    const std::uint64_t last = m + 1 < l_.macros ? load<std::uint64_t>(mh + 16) : l_.blocks;
+    std::uint64_t hi = last;
     const std::uint8_t* hd = base + l_.header_off;
     while (hi - lo > 1) {  // the last block starting at or before `local`
       const std::uint64_t mid = lo + (hi - lo) / 2;
@@ -199,7 +288,10 @@ class PaletteDecoder final : public ColorDecoder {
         hi = mid;
     }
     const BlockHeader h = unpack_header(load48(hd + lo * kPaletteBlockHeaderBytes));
-    return color_of(load<std::uint64_t>(mh + 8) + h.offset, h, local - h.start);
+    const std::uint32_t end =
+        lo + 1 < last ? load<std::uint32_t>(hd + (lo + 1) * kPaletteBlockHeaderBytes) & 0x3FFF
+                      : macro_size(l_.count, m);
+    return color_of(load<std::uint64_t>(mh + 8) + h.offset, h, end, local);
   }
   void decode(std::uint64_t first, std::span<Rgb8> out) const override {
     const std::uint8_t* base = payload_.data();
@@ -223,19 +315,19 @@ class PaletteDecoder final : public ColorDecoder {
         const std::uint64_t at = i - m * kPaletteMacroSize;
         if (at >= end) continue;
         for (std::uint32_t j = static_cast<std::uint32_t>(at); j < end && i < last; ++j, ++i)
-          out[i - first] = color_of(mbit + h.offset, h, j - h.start);
+          out[i - first] = color_of(mbit + h.offset, h, end, j);
       }
     }
   }
   std::size_t memory_bytes() const override { return payload_.size(); }
 
  private:
-  // Color `j` of the block whose data starts at stream bit `bit`.
-  Rgb8 color_of(std::uint64_t bit, const BlockHeader& h, std::uint32_t j) const {
+  // Color x (within the macro block) of the block [h.start, end) whose data starts at `bit`.
+  Rgb8 color_of(std::uint64_t bit, const BlockHeader& h, std::uint32_t end, std::uint32_t x) const {
     const std::uint8_t* s = payload_.data() + l_.stream_off;
     const unsigned w = index_bits(h.count);
     const std::uint32_t e =
-        w ? read_bits(s, bit + std::uint64_t{h.count} * l_.palette_bits + std::uint64_t{j} * w, w)
+        w ? read_bits(s, index_bit(s, bit, l_.palette_bits, h.count, w, Groups{h.start, end}, x), w)
           : 0;
     const std::uint32_t g =
         l_.palette_bits ? read_bits(s, bit + std::uint64_t{e} * l_.palette_bits, l_.palette_bits)
@@ -342,25 +434,35 @@ Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t cou
                 .error());
       const unsigned w = index_bits(h.count);
       const std::uint64_t at = bit + mbits;
+      const Groups gr{h.start, end};
+      const std::uint64_t entry_bits = std::uint64_t{h.count} * l.palette_bits;
+      if (at + entry_bits + (w ? gr.count() : 0) > l.bits)
+        return tl::unexpected(
+            corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8)
+                .error());
       for (std::uint32_t e = 0; e < h.count && l.palette_bits; ++e) {
         const std::uint64_t eb = at + std::uint64_t{e} * l.palette_bits;
-        if (eb + l.palette_bits > l.bits || read_bits(s, eb, l.palette_bits) >= l.palette)
+        if (read_bits(s, eb, l.palette_bits) >= l.palette)
           return tl::unexpected(
               corrupt(fmt::format("block {}: palette entry {} is not a palette color", b, e),
                       l.stream_off + eb / 8)
                   .error());
       }
-      const std::uint64_t ib = at + std::uint64_t{h.count} * l.palette_bits;
-      for (std::uint32_t j = 0; j < end - h.start && w; ++j) {
-        const std::uint64_t xb = ib + std::uint64_t{j} * w;
-        if (xb + w > l.bits || read_bits(s, xb, w) >= h.count)
+      const std::uint64_t data = block_bits(s, at, l.palette_bits, h.count, gr);
+      if (at + data > l.bits)
+        return tl::unexpected(
+            corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8)
+                .error());
+      for (std::uint32_t x = h.start; x < end && w; ++x) {
+        const std::uint64_t xb = index_bit(s, at, l.palette_bits, h.count, w, gr, x);
+        if (read_bits(s, xb, w) >= h.count)
           return tl::unexpected(
-              corrupt(fmt::format("block {}: index of color {} is not one of its {} entries", b,
-                                  h.start + j, h.count),
+              corrupt(fmt::format("block {}: index of color {} is not one of its {} entries", b, x,
+                                  h.count),
                       l.stream_off + xb / 8)
                   .error());
       }
-      mbits += std::uint64_t{h.count} * l.palette_bits + std::uint64_t{end - h.start} * w;
+      mbits += data;
     }
     bit += mbits;
   }
@@ -381,7 +483,7 @@ class PaletteCodec final : public ColorCodec {
   }
   std::size_t encode_bound(std::uint64_t count) const override {
     return kPaletteHeaderBytes + 3 * std::min<std::uint64_t>(count, kPaletteMaxColors) +
-           16 * macros_of(count) + kPaletteBlockHeaderBytes * count + (count * 30 + 7) / 8 +
+           16 * macros_of(count) + kPaletteBlockHeaderBytes * count + (count * 31 + 7) / 8 +
            kPalettePadding;
   }
 
