@@ -58,15 +58,15 @@ Rgb8 ref_at(const std::vector<std::uint8_t>& p, std::uint64_t i) {
   const std::uint64_t bit = le(p, macro_off + 16 * m + 8, 8) + off;
   std::uint64_t end = b + 1 < b1 ? le(p, header_off + 6 * (b + 1), 6) & 0x3FFF
                                  : std::min<std::uint64_t>(16384, count - m * 16384);
-  // Groups: the aligned runs of 8 positions the block overlaps; a flag per group, then per group
+  // Groups: the aligned runs of 16 positions the block overlaps; a flag per group, then per group
   // one index (flag 1) or one per color.
   std::uint64_t e = 0;
   if (w > 0) {
-    const std::uint64_t flags = bit + k * gb, groups = (end - 1) / 8 - start / 8 + 1;
+    const std::uint64_t flags = bit + k * gb, groups = (end - 1) / 16 - start / 16 + 1;
     std::uint64_t slot = flags + groups;
     for (std::uint64_t t = 0; t < groups; ++t) {
-      const std::uint64_t g0 = std::max(start, (start / 8 + t) * 8),
-                          g1 = std::min(end, (start / 8 + t + 1) * 8);
+      const std::uint64_t g0 = std::max(start, (start / 16 + t) * 16),
+                          g1 = std::min(end, (start / 16 + t + 1) * 16);
       const bool uniform = ref_read(p, stream, flags + t, 1);
       if (local >= g0 && local < g1) {
         e = ref_read(p, stream, slot + (uniform ? 0 : (local - g0) * w), w);

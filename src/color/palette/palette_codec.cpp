@@ -72,7 +72,7 @@ inline BlockHeader unpack_header(std::uint64_t h) {
 // The index groups of a block of colors [start, end) of a macro block: the aligned runs of
 // kGroup positions it overlaps (the first and last may be partial). A uniform group (flag 1)
 // stores one index for all its colors.
-constexpr std::uint32_t kGroup = 8;
+constexpr std::uint32_t kGroup = 16;
 struct Groups {
   std::uint32_t start, end;
   std::uint32_t count() const { return (end - 1) / kGroup - start / kGroup + 1; }
