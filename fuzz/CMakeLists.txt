@@ -2,7 +2,7 @@
 # library is built with -fsanitize=fuzzer-no-link,address,undefined (top-level CMakeLists); each
 # target links libFuzzer's main. scripts/fuzz.sh builds and runs them.
 set(VOXDAG_FUZZ_TARGETS fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1
-                        fuzz_codec_vbr fuzz_codec_image fuzz_roundtrip fuzz_gltf)
+                        fuzz_codec_vbr fuzz_codec_palette fuzz_codec_image fuzz_roundtrip fuzz_gltf)
 
 foreach(target ${VOXDAG_FUZZ_TARGETS})
   if(target MATCHES "^fuzz_codec_(.*)$")

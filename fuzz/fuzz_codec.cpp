@@ -5,7 +5,8 @@
 //         whole stream and over a sub-range.
 //   odd:  encoder round trip — byte 1 picks the options, the rest are r g b colors. Encoding
 //         must fit encode_bound(), the payload must open, and decode within the codec's promise
-//         (raw, vbr:threshold=0 and lossless image exact; vbr within its threshold).
+//         (lossless codecs, vbr:threshold=0 and lossless image exact; vbr within its
+//         threshold).
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -54,7 +55,7 @@ void encode_mode(Bytes& in) {
   std::string options;
   double threshold = -1;  // < 0: no error promise checked
   const std::string name(codec().name());
-  if (name == "raw") {
+  if (codec().capabilities().lossless) {  // raw, palette
     threshold = 0;
   } else if (name == "vbr") {
     static const double kThresholds[] = {0, 0.01, 0.05, 0.2, 1.0};

@@ -4,7 +4,7 @@
 #   --time   seconds per target (default 60)
 #   --jobs   targets run at once (default 1); each run is nice -n 19
 #   TARGET   fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1 fuzz_codec_vbr
-#            fuzz_codec_image fuzz_roundtrip fuzz_gltf (default: all; fuzz/CMakeLists.txt lists them)
+#            fuzz_codec_palette fuzz_codec_image fuzz_roundtrip fuzz_gltf (default: all; fuzz/CMakeLists.txt lists them)
 # Corpora, seeds, logs and crash inputs live outside the repository, under $VOXDAG_FUZZ_DIR
 # (default /tmp/voxdag-fuzz): corpus/<target> grows from run to run, seeds/<target> is rebuilt
 # from tests/data and ../shared/data (small files only) each time. Prints, per target, the
@@ -28,7 +28,7 @@ while (($#)); do
   esac
 done
 all=(fuzz_vox fuzz_ply fuzz_binvox fuzz_vdag fuzz_codec_raw fuzz_codec_bc1 fuzz_codec_vbr
-  fuzz_codec_image fuzz_roundtrip fuzz_gltf)
+  fuzz_codec_palette fuzz_codec_image fuzz_roundtrip fuzz_gltf)
 ((${#targets[@]})) || targets=("${all[@]}")
 for t in "${targets[@]}"; do
   [[ " ${all[*]} " == *" $t "* ]] || { echo "fuzz.sh: unknown target $t (known: ${all[*]})" >&2; exit 2; }
