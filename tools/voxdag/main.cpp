@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"counts", "prefix"}));
   b->add_option("--codec", build.settings.codec,
                 "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable), "
-                "image[:png|webp|avif|jxl|jpeg][:q=Q] (2D Morton image; see docs/codecs.md)")
+                "palette (lossless, <= 65536 colors), image[:png|webp|avif|jxl|jpeg][:q=Q] (2D "
+                "Morton image; see docs/codecs.md)")
       ->default_str("raw");
   b->add_option("-j,--threads", build.settings.threads, "Worker threads (default: all cores)");
   b->add_option("--chunk", build.settings.chunk_size,
@@ -102,7 +103,7 @@ int main(int argc, char** argv) {
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
   rc->add_option("--codec", recode.codec,
-                 "Codec spec: raw, bc1, vbr[:threshold=0.05], image:avif:q=60 ...")
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], palette, image:avif:q=60 ...")
       ->required();
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
