@@ -95,7 +95,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
   struct Config {
     std::string codec, options;
   };
-  std::vector<Config> configs{{"raw", ""}, {"bc1", ""}};
+  std::vector<Config> configs{{"raw", ""}, {"bc1", ""}, {"palette", ""}};
   for (const char* t : {"0.02", "0.03", "0.05", "0.08", "0.12"})
     configs.push_back({"vbr", std::string("threshold=") + t});
   if (inset)
@@ -137,13 +137,14 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     const double enc = median_seconds(cfg.codec == "image" ? 1 : runs, [&] {
       auto n = (*codec)->encode(colors, cfg.options, buf);
       if (!n) {
-        fmt::print(stderr, "{}\n", n.error().to_string());
+        fmt::print(stderr, "{}: {} {} skipped: {}\n", scene, cfg.codec, cfg.options,
+                   n.error().to_string());
         ok = false;
       } else {
         bytes = *n;
       }
     });
-    if (!ok) return false;
+    if (!ok) continue;  // e.g. palette on a stream of too many distinct colors
     buf.resize(bytes);
     Row row;
     row.scene = scene;
