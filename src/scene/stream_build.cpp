@@ -37,6 +37,10 @@ void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& s
   meta["voxel_count"] = dag.voxel_count();
   meta["node_count"] = dag.node_count();
   meta["color_count"] = color_count;
+  // build --up: the user's word over the format's convention (set by the mesh path).
+  if (settings.up_axis && *settings.up_axis < 3) {
+    meta["up_axis"] = std::string(1, "xyz"[*settings.up_axis]);
+  }
 }
 
 }  // namespace
