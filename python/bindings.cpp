@@ -26,7 +26,9 @@
 #include "voxdag/codec.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/camera.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/up_axis.hpp"
 #include "voxdag/scene.hpp"
 
 namespace py = pybind11;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "voxdag/color.hpp"
+#include "voxdag/dag_view.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/scene.hpp"
 
@@ -43,7 +44,8 @@ Result<std::uint64_t> lookup_colors(const Scene& scene, std::span<const std::int
 // Every voxel of a Scene with its color, in increasing Morton order (the order of
 // Dag::for_each_voxel and Scene::voxels()), a piece at a time. Holds a reference to the scene,
 // which must outlive it, an O(L) traversal stack and, for mips scenes, a slot buffer of the
-// largest piece asked for. O(1) construction.
+// largest piece asked for. Walks the DAG through the CountsView / PrefixView of dag_view.hpp.
+// O(1) construction.
 class VoxelCursor {
  public:
   explicit VoxelCursor(const Scene& scene);
@@ -62,7 +64,7 @@ class VoxelCursor {
 
  private:
   struct Frame {
-    std::uint32_t node = 0;       // DagView handle
+    NodeRef node;                 // CountsView / PrefixView handle
     std::uint32_t depth = 0;      // level of the node
     std::uint64_t prefix = 0;     // Morton code of the node's cell at its level
     std::uint32_t remaining = 0;  // child mask bits not yet visited

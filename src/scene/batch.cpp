@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "voxdag/morton.hpp"
-#include "voxdag/render.hpp"
+#include "voxdag/dag_view.hpp"
 
 namespace voxdag {
 namespace {
@@ -145,7 +145,7 @@ std::size_t VoxelCursor::walk(const View& view, std::size_t max, std::uint32_t* 
     f.remaining &= f.remaining - 1;
     const auto rank =
         static_cast<std::uint32_t>(std::popcount(view.child_mask(f.node) & ((1u << c) - 1)));
-    const std::uint32_t child = view.child(f.node, rank);
+    const auto child = view.child(f.node, rank);
     const std::uint64_t prefix = f.prefix << 3 | c;
     const std::uint32_t depth = f.depth + 1;
     if (depth + 2 == levels) {
@@ -170,9 +170,8 @@ std::size_t VoxelCursor::next(std::size_t max, std::span<std::uint32_t> xyz,
   std::uint64_t* slots = want_colors && mips ? slots_.data() : nullptr;
   const std::uint64_t first_slot = slot_;  // leaf colors: the piece's slots start here
   std::uint32_t* out = xyz.empty() ? nullptr : xyz.data();
-  const std::size_t n = dag.index_variant() == IndexVariant::kCounts
-                            ? walk(CountsView(dag), max, out, slots)
-                            : walk(PrefixView(dag), max, out, slots);
+  const std::size_t n =
+      visit_view(dag, [&](const auto& view) { return walk(view, max, out, slots); });
   if (!want_colors || n == 0) return n;
   const ColorDecoder& decoder = scene_->colors();
   if (!mips) {
