@@ -25,6 +25,7 @@
 #include "voxdag/batch.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/inspect.hpp"
 #include "voxdag/morton.hpp"
 #include "voxdag/camera.hpp"
 #include "voxdag/render.hpp"
@@ -492,8 +493,22 @@ PYBIND11_MODULE(_voxdag, m) {
           "codec", [](const Scene& s) { return s.codec(); },
           "Name of the color codec (\"raw\", \"vbr\", \"bc1\", \"image\").")
       .def_property_readonly(
-          "info", [](const Scene& s) { return json_loads(s.info_json()); },
-          "Sizes, counts and color error as a dict: the same object as `voxdag info --json`.")
+          "info",
+          [](const Scene& s) {
+            py::dict d = json_loads(s.info_json());
+            // `voxdag info --json` adds the exact occupied box (inclusive; None when empty).
+            py::object bounds = py::none();
+            if (const auto b = voxel_box(s.dag())) {
+              py::dict box;
+              box["min"] = std::vector<std::uint32_t>{b->min.x, b->min.y, b->min.z};
+              box["max"] = std::vector<std::uint32_t>{b->max.x, b->max.y, b->max.z};
+              bounds = box;
+            }
+            d["occupied_bounds"] = bounds;
+            return d;
+          },
+          "Sizes, counts and color error as a dict: the same object as `voxdag info --json` "
+          "(occupied_bounds walks every voxel: O(voxels)).")
       .def_property_readonly(
           "metadata", [](const Scene& s) { return json_loads(s.metadata_json()); },
           "The file's META object (source, settings, timings) as a dict.")

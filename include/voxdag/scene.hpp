@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -110,6 +111,9 @@ class Scene {
   const std::string& codec() const { return contents_.codec; }
   const std::string& metadata_json() const { return contents_.metadata_json; }
   const VdagContents& contents() const { return contents_; }
+  // The encoded color payload's bytes, wherever the Scene keeps them (its buffer or the file
+  // mapping); valid while the Scene lives. O(1).
+  std::span<const std::uint8_t> payload_bytes() const;
 
   // Color of the voxel at (x, y, z); nullopt when empty. Cost: Dag::voxel_index + one decode.
   std::optional<Rgb8> color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;

@@ -96,7 +96,7 @@ def test_build_rejects_bad_input(random_voxels) -> None:
 def test_recode(random_voxels) -> None:
     xyz, rgb = random_voxels
     raw = voxdag.build(xyz, rgb)
-    assert sorted(voxdag.codecs()) == sorted(["raw", "vbr", "bc1", "image"])
+    assert {"raw", "vbr", "bc1", "image", "palette", "block"} <= set(voxdag.codecs())
     vbr = raw.recode("vbr:threshold=0.05")
     assert vbr.codec == "vbr" and vbr.voxel_count == raw.voxel_count
     err = vbr.info["color_error"]

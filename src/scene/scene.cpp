@@ -25,9 +25,7 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   // into the Scene, so the decoder may borrow them before.
   Scene s;
   s.contents_ = std::move(contents);
-  const std::span<const std::uint8_t> payload =
-      s.contents_.payload_source ? *s.contents_.payload_source->contiguous()
-                                 : std::span<const std::uint8_t>(s.contents_.color_payload);
+  const std::span<const std::uint8_t> payload = s.payload_bytes();
   // A geometry-keyed decoder reads the DAG's arrays through a view (their buffers stay put when
   // the Scene moves, like the payload's).
   auto decoder =
@@ -35,6 +33,11 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   if (!decoder) return tl::unexpected(decoder.error());
   s.decoder_ = std::move(*decoder);
   return s;
+}
+
+std::span<const std::uint8_t> Scene::payload_bytes() const {
+  return contents_.payload_source ? *contents_.payload_source->contiguous()
+                                  : std::span<const std::uint8_t>(contents_.color_payload);
 }
 
 SlotCodes slot_codes_of(const Dag& dag) {

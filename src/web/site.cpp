@@ -85,7 +85,7 @@ Result<std::shared_ptr<const WebSite>> make_web_site(std::shared_ptr<const Scene
                             dag.slot_count(), dag.words().size(), dag.bricks().size()));
   }
   std::string codec = scene->codec();
-  std::span<const std::uint8_t> payload = scene->contents().color_payload;
+  std::span<const std::uint8_t> payload = scene->payload_bytes();
   if (!gpu_decodes_codec(codec)) {
     // Decoded once to raw: 3 bytes per slot, r g b (the raw codec's payload).
     const std::vector<Rgb8> colors = scene->decoded_colors();

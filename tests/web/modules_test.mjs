@@ -50,7 +50,7 @@ assert.ok(meta.resolution > 0);
 let checked = 0;
 for (const view of ['front', 'iso', 'top']) {
   for (const up of ['x', 'y', 'z']) {
-    const out = JSON.parse(execFileSync(voxdag, ['render', file, '-o', '/dev/null', '--width', '64',
+    const out = JSON.parse(execFileSync(voxdag, ['render', file, '-o', join(tmp, 'auto.png'), '--width', '64',
       '--height', '48', '--view', view, '--up', up, '--json']).toString());
     const want = out.camera.split(',').map(Number);
     // The bounds as the viewer gets them (scene.json) come from the same occupied_bounds.
