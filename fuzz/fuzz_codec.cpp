@@ -41,7 +41,9 @@ void decode_mode(Bytes& in) {
   const std::uint32_t count = in.u32();
   const std::uint32_t first = in.u32(), n = in.u32();
   const auto rest = in.rest();
-  auto d = codec().open(std::vector<std::uint8_t>(rest.begin(), rest.end()), count);
+  // A copy of exactly the payload's size, so that ASan sees any read past its end.
+  const std::vector<std::uint8_t> payload(rest.begin(), rest.end());
+  auto d = codec().open(std::span<const std::uint8_t>(payload), count);
   if (!d) {
     VOXDAG_FUZZ_CHECK(d.error().code != ErrorCode::kOk && !d.error().message.empty());
     return;
@@ -83,7 +85,7 @@ void encode_mode(Bytes& in) {
   VOXDAG_FUZZ_CHECK(written.has_value());
   VOXDAG_FUZZ_CHECK(*written <= out.size());
   out.resize(*written);
-  auto d = codec().open(std::move(out), colors.size());
+  auto d = codec().open(std::span<const std::uint8_t>(out), colors.size());  // out outlives d
   VOXDAG_FUZZ_CHECK(d.has_value());
   VOXDAG_FUZZ_CHECK((*d)->size() == colors.size());
   check_decoder(**d, pick, colors.size() / 2);
