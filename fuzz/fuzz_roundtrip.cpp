@@ -41,6 +41,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool exact = codec < 2;
   auto built = build_contents(voxels, bs, "fuzz");
   VOXDAG_FUZZ_CHECK(built.has_value());
+  // raw's payload is the color stream itself (payload_source): compare bytes, not vectors.
+  VOXDAG_FUZZ_CHECK(built->load_payload().has_value());
   auto bytes = serialize_vdag(*built);
   VOXDAG_FUZZ_CHECK(bytes.has_value());
   auto bytes2 = serialize_vdag(*built);
