@@ -15,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <xxhash.h>
 
+#include "color/codec_options.hpp"
 #include "color/payload_bytes.hpp"  // codec_bytes::load / store
 
 namespace voxdag {
@@ -480,19 +481,11 @@ class BlockCodec final : public ColorCodec {
 
 Result<BlockOptions> parse_block_options(std::string_view options) {
   BlockOptions o;
-  bool more = !options.empty();
   bool step_given = false, psnr_given = false;
-  while (more) {
-    const std::size_t comma = options.find(',');
-    const std::string_view item = options.substr(0, comma);
-    more = comma != std::string_view::npos;
-    options = more ? options.substr(comma + 1) : std::string_view{};
-    const std::size_t eq = item.find('=');
-    const std::string_view key = item.substr(0, eq);
-    if (eq == std::string_view::npos)
+  for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
+    if (!has_value)
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("block option '{}' needs a value (e.g. psnr=38.5)", key));
-    const std::string_view value = item.substr(eq + 1);
     Result<double> x = 0.0;
     if (key == "psnr") {
       x = parse_number(key, value, 10, 99);

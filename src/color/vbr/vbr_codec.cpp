@@ -15,6 +15,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "color/codec_options.hpp"
+
 namespace voxdag {
 
 static_assert(std::endian::native == std::endian::little, "payload loads assume little-endian");
@@ -777,20 +779,12 @@ class VbrCodec final : public ColorCodec {
 
 Result<VbrOptions> parse_vbr_options(std::string_view options) {
   VbrOptions o;
-  bool more = !options.empty();
-  while (more) {
-    const std::size_t comma = options.find(',');
-    const std::string_view item = options.substr(0, comma);
-    more = comma != std::string_view::npos;
-    options = more ? options.substr(comma + 1) : std::string_view{};
-    const std::size_t eq = item.find('=');
-    const std::string_view key = item.substr(0, eq);
+  for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
     if (key != "threshold" && key != "endpoints" && key != "refine")
       return fail(ErrorCode::kInvalidArgument, "unknown vbr option '" + std::string(key) +
                                                    "' (known: threshold, endpoints, refine)");
-    if (eq == std::string_view::npos)
+    if (!has_value)
       return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
-    const std::string_view value = item.substr(eq + 1);
     if (key == "endpoints") {
       if (value != "extreme" && value != "inset" && value != "lsq")
         return fail(ErrorCode::kInvalidArgument,
