@@ -5,7 +5,7 @@
 #include <span>
 
 #include "fuzz_util.hpp"
-#include "voxelize/gltf_meshopt.hpp"
+#include "import/gltf_meshopt.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::span<const std::uint8_t> in(data, size);

@@ -78,4 +78,12 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
 // extensions, kIo when the file cannot be read, otherwise the parser's errors.
 Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings& settings);
 
+// Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
+// endian unless `ascii`). Atomic write; kIo on failure.
+Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);
+
+// Writes MagicaVoxel .vox (version 200): one model per occupied 256^3 tile placed by nTRN nodes.
+// kUnsupported when there are more than 255 distinct colors (MagicaVoxel's palette limit). Atomic.
+Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path);
+
 }  // namespace voxdag

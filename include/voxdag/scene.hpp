@@ -150,14 +150,6 @@ VoxelSet demo_voxels(std::uint32_t levels);
 // moves but not after it is destroyed or changed. Empty for a mips or empty Dag. Thread-safe.
 SlotCodes slot_codes_of(const Dag& dag);
 
-// Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
-// endian unless `ascii`). Atomic write; kIo on failure.
-Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);
-
-// Writes MagicaVoxel .vox (version 200): one model per occupied 256^3 tile placed by nTRN nodes.
-// kUnsupported when there are more than 255 distinct colors (MagicaVoxel's palette limit). Atomic.
-Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path);
-
 // Peak resident memory of this process in bytes (getrusage), 0 when unknown.
 std::uint64_t peak_rss_bytes();
 

@@ -3,4 +3,15 @@ target_sources(voxdag PRIVATE
   src/import/import_file.cpp
   src/import/ply.cpp
   src/import/vox.cpp
-  src/import/vox_default_palette.cpp)
+  src/import/vox_default_palette.cpp
+  src/import/ply_write.cpp
+  src/import/vox_write.cpp)
+# Mesh loading: assimp (libassimp-dev) and meshoptimizer (Debian 12: 0.18, CMake package config)
+# for gltfpack's EXT_meshopt_compression; textures through stb_image (libstb-dev).
+find_package(assimp REQUIRED)
+find_package(meshoptimizer REQUIRED)
+target_sources(voxdag PRIVATE
+  src/import/gltf_meshopt.cpp
+  src/import/image_decode.cpp
+  src/import/mesh_load.cpp)
+target_link_libraries(voxdag PRIVATE assimp::assimp meshoptimizer::meshoptimizer)

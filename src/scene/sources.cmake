@@ -2,7 +2,6 @@ target_sources(voxdag PRIVATE
   src/scene/batch.cpp
   src/scene/build.cpp
   src/scene/demo.cpp
-  src/scene/export.cpp
   src/scene/inspect.cpp
   src/scene/mesh_build.cpp
   src/scene/scene.cpp

@@ -1,4 +1,4 @@
-#include "voxelize/image_decode.hpp"
+#include "import/image_decode.hpp"
 
 #include <cstring>
 #include <limits>

@@ -1,4 +1,4 @@
-// EXT_meshopt_compression and KHR_mesh_quantization (src/voxelize/gltf_meshopt.cpp): each
+// EXT_meshopt_compression and KHR_mesh_quantization (src/import/gltf_meshopt.cpp): each
 // compressed or quantized file is made here, as a twin of a plain one, with the meshoptimizer
 // encoder (test_converter below), and must voxelize exactly as the plain one does.
 #include <cstdlib>
@@ -18,7 +18,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/voxelize.hpp"
-#include "voxelize/gltf_meshopt.hpp"
+#include "import/gltf_meshopt.hpp"
 
 namespace {
 

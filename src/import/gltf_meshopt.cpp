@@ -1,6 +1,6 @@
 // EXT_meshopt_compression decoding and KHR_mesh_quantization dequantization: a glTF rewritten as
 // a plain GLB for assimp (see gltf_meshopt.hpp).
-#include "voxelize/gltf_meshopt.hpp"
+#include "import/gltf_meshopt.hpp"
 
 #include <algorithm>
 #include <cctype>

@@ -1,10 +1,11 @@
-// export_ply / export_vox: every voxel with its color back out to standard formats.
+// export_vox: every voxel with its color out to MagicaVoxel .vox (the reader is vox.cpp).
 #include <map>
 
 #include <fmt/format.h>
 
 #include "voxdag/io.hpp"
-#include "voxdag/scene.hpp"
+#include "voxdag/morton.hpp"
+#include "voxdag/import.hpp"
 
 namespace voxdag {
 namespace {
@@ -32,40 +33,6 @@ void put_chunk(std::vector<std::uint8_t>& out, const char (&tag)[5],
 }
 
 }  // namespace
-
-Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii) {
-  return write_file_atomic_stream(path, [&](const ByteSink& sink) -> Result<void> {
-    const std::string header = fmt::format(
-        "ply\nformat {} 1.0\ncomment voxdag export: integer grid coordinates, grid {}^3\n"
-        "element vertex {}\nproperty int x\nproperty int y\nproperty int z\n"
-        "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
-        ascii ? "ascii" : "binary_little_endian", voxels.resolution(), voxels.size());
-    if (auto r = sink({reinterpret_cast<const std::uint8_t*>(header.data()), header.size()}); !r) {
-      return r;
-    }
-    std::vector<std::uint8_t> buf;
-    buf.reserve(1 << 20);
-    for (std::size_t i = 0; i < voxels.size(); ++i) {
-      const Coord3 c = morton_decode3(voxels.codes[i]);
-      const Rgb8 col = voxels.colors[i];
-      if (ascii) {
-        const std::string line =
-            fmt::format("{} {} {} {} {} {}\n", c.x, c.y, c.z, col.r, col.g, col.b);
-        buf.insert(buf.end(), line.begin(), line.end());
-      } else {
-        put_u32(buf, c.x);
-        put_u32(buf, c.y);
-        put_u32(buf, c.z);
-        buf.insert(buf.end(), {col.r, col.g, col.b});
-      }
-      if (buf.size() >= (1 << 20) - 64) {
-        if (auto r = sink(buf); !r) return r;
-        buf.clear();
-      }
-    }
-    return sink(buf);
-  });
-}
 
 Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path) {
   // Palette: distinct colors in order of first appearance; index 1..255.

@@ -20,8 +20,8 @@
 
 #include "voxdag/io.hpp"
 #include "voxdag/mesh.hpp"
-#include "voxelize/gltf_meshopt.hpp"
-#include "voxelize/image_decode.hpp"
+#include "import/gltf_meshopt.hpp"
+#include "import/image_decode.hpp"
 
 namespace voxdag {
 namespace {
