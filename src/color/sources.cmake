@@ -6,7 +6,7 @@ target_sources(voxdag PRIVATE
   src/color/metrics.cpp
   # one folder per codec
   src/color/raw/raw_codec.cpp
-  src/color/vbr/vbr_codec.cpp
+  src/color/vbr/vbr_encode.cpp
   src/color/vbr/vbr_stream.cpp
   src/color/bc1/bc1_codec.cpp
   src/color/palette/palette_codec.cpp
