@@ -6,7 +6,11 @@ target_sources(voxdag PRIVATE
   src/color/metrics.cpp
   # one folder per codec
   src/color/raw/raw_codec.cpp
+  src/color/vbr/vbr_codec.cpp
+  src/color/vbr/vbr_decode.cpp
   src/color/vbr/vbr_encode.cpp
+  src/color/vbr/vbr_format.cpp
+  src/color/vbr/vbr_options.cpp
   src/color/vbr/vbr_stream.cpp
   src/color/bc1/bc1_codec.cpp
   src/color/palette/palette_codec.cpp

@@ -3,9 +3,9 @@
 
 #include <fmt/format.h>
 
+#include "voxdag/import.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/import.hpp"
 
 namespace voxdag {
 namespace {

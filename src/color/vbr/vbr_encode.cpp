@@ -1,11 +1,10 @@
-// The vbr color codec: variable-bit-rate blocks in the layout of Dolonius et al. (i3D 2017).
-// See vbr_codec.hpp for the payload and docs/codecs.md for the encoder.
-#include "vbr_codec.hpp"
+// The vbr encoder: per macro block, greedy block merging at each bit depth under the error bound
+// (docs/codecs.md), then the sections of the payload (vbr_codec.hpp).
+#include "vbr_format.hpp"
 
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -15,332 +14,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include "color/codec_options.hpp"
-
-namespace voxdag {
-
-static_assert(std::endian::native == std::endian::little, "payload loads assume little-endian");
-
+namespace voxdag::detail::vbr {
 namespace {
-
-using codec_bytes::load;
-using codec_bytes::store;
-
-// ---- shared decoding arithmetic (the encoder measures error with exactly these) ----------------
-
-constexpr std::array<std::uint8_t, 32> make_expand5() {
-  std::array<std::uint8_t, 32> t{};
-  for (int v = 0; v < 32; ++v) t[v] = static_cast<std::uint8_t>((v * 255 + 15) / 31);
-  return t;
-}
-constexpr std::array<std::uint8_t, 64> make_expand6() {
-  std::array<std::uint8_t, 64> t{};
-  for (int v = 0; v < 64; ++v) t[v] = static_cast<std::uint8_t>((v * 255 + 31) / 63);
-  return t;
-}
-constexpr auto kExpand5 = make_expand5();
-constexpr auto kExpand6 = make_expand6();
-
-struct Ends {
-  int a[3], b[3];
-};
-
-inline Ends unpack_ends(std::uint32_t word) {
-  Ends e;
-  e.a[0] = kExpand5[(word >> 11) & 31];
-  e.a[1] = kExpand6[(word >> 5) & 63];
-  e.a[2] = kExpand5[word & 31];
-  e.b[0] = kExpand5[(word >> 27) & 31];
-  e.b[1] = kExpand6[(word >> 21) & 63];
-  e.b[2] = kExpand5[(word >> 16) & 31];
-  return e;
-}
-
-inline Rgb8 unpack_constant(std::uint32_t word) {
-  const std::uint32_t r = word & 1023, g = (word >> 10) & 4095, b = (word >> 22) & 1023;
-  return {static_cast<std::uint8_t>((r * 255 + 511) / 1023),
-          static_cast<std::uint8_t>((g * 255 + 2047) / 4095),
-          static_cast<std::uint8_t>((b * 255 + 511) / 1023)};
-}
-
-// round((a·(M−w) + b·w) / M) for M = 2^bpw − 1 via a multiply: exact for numerators < 2^12,
-// checked below for every value that can occur.
-constexpr std::uint32_t kRecip[5] = {0, 1u << 20, (1u << 20) / 3 + 1, (1u << 20) / 7 + 1,
-                                     (1u << 20) / 15 + 1};
-constexpr bool check_recip() {
-  for (int bpw = 1; bpw <= 4; ++bpw) {
-    const std::uint32_t m = (1u << bpw) - 1;
-    for (std::uint32_t x = 0; x <= 255 * m + m / 2; ++x)
-      if ((x * kRecip[bpw]) >> 20 != x / m) return false;
-  }
-  return true;
-}
-static_assert(check_recip());
-
-inline int lerp_channel(int a, int b, std::uint32_t w, int bpw) {
-  const std::uint32_t m = (1u << bpw) - 1;
-  const std::uint32_t x =
-      static_cast<std::uint32_t>(a) * (m - w) + static_cast<std::uint32_t>(b) * w + m / 2;
-  return static_cast<int>((x * kRecip[bpw]) >> 20);
-}
-
-inline Rgb8 lerp(const Ends& e, std::uint32_t w, int bpw) {
-  return {static_cast<std::uint8_t>(lerp_channel(e.a[0], e.b[0], w, bpw)),
-          static_cast<std::uint8_t>(lerp_channel(e.a[1], e.b[1], w, bpw)),
-          static_cast<std::uint8_t>(lerp_channel(e.a[2], e.b[2], w, bpw))};
-}
-
-inline std::uint32_t read_weight(const std::uint8_t* weights, std::uint64_t bit, int bpw) {
-  const std::uint32_t two = load<std::uint16_t>(weights + (bit >> 3));
-  return (two >> (bit & 7)) & ((1u << bpw) - 1);
-}
-
-// ---- validated view of a payload -------------------------------------------------------------
-
-struct Layout {
-  std::uint64_t count = 0, macros = 0, blocks = 0, weight_bits = 0;
-  std::size_t macro_off = 0, header_off = 0, color_off = 0, weight_off = 0, total = 0;
-};
-
-std::uint64_t macro_size(std::uint64_t count, std::uint64_t m) {
-  return std::min<std::uint64_t>(kVbrMacroSize, count - m * kVbrMacroSize);
-}
-
-// Checks every field that at() and decode() rely on. O(blocks), no allocation.
-Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
-  if (p.size() < kVbrHeaderBytes)
-    return fail(ErrorCode::kTruncated, "vbr payload shorter than its 40-byte header", {},
-                static_cast<std::int64_t>(p.size()));
-  if (load<std::uint32_t>(p.data()) != kVbrMagic)
-    return fail(ErrorCode::kBadMagic, "not a vbr payload (magic)", {}, 0);
-  if (load<std::uint32_t>(p.data() + 4) != kVbrVersion)
-    return fail(ErrorCode::kUnsupported, "unsupported vbr payload version", {}, 4);
-  Layout l;
-  l.count = load<std::uint64_t>(p.data() + 8);
-  l.blocks = load<std::uint64_t>(p.data() + 16);
-  l.weight_bits = load<std::uint64_t>(p.data() + 24);
-  if (l.count != count)
-    return fail(ErrorCode::kCorrupt,
-                "vbr payload holds " + std::to_string(l.count) + " colors, expected " +
-                    std::to_string(count),
-                {}, 8);
-  if (load<std::uint32_t>(p.data() + 36) != 0)
-    return fail(ErrorCode::kCorrupt, "vbr reserved header field is not zero", {}, 36);
-  l.macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
-  if (l.blocks > count || l.blocks < l.macros)
-    return fail(ErrorCode::kCorrupt, "vbr block count out of range", {}, 16);
-  if (l.weight_bits / 4 > count || (l.macros == 0 && l.weight_bits != 0))
-    return fail(ErrorCode::kCorrupt, "vbr weight bit count exceeds 4 bits per color", {}, 24);
-  // Every size below is now bounded: check each section fits before adding the next.
-  const std::size_t n = p.size();
-  const std::size_t avail = n - kVbrHeaderBytes;
-  if (l.macros > avail / 16)
-    return fail(ErrorCode::kTruncated, "vbr payload ends inside the macro headers", {},
-                static_cast<std::int64_t>(n));
-  l.macro_off = kVbrHeaderBytes;
-  l.header_off = l.macro_off + l.macros * 16;
-  if (l.blocks > (n - l.header_off) / 8)
-    return fail(ErrorCode::kTruncated, "vbr payload ends inside the block table", {},
-                static_cast<std::int64_t>(n));
-  l.color_off = l.header_off + l.blocks * 4;
-  l.weight_off = l.color_off + l.blocks * 4;
-  const std::uint64_t weight_bytes =
-      l.weight_bits / 8 + (l.weight_bits % 8 != 0) + kVbrWeightPadding;
-  if (weight_bytes > n - l.weight_off)
-    return fail(ErrorCode::kTruncated, "vbr payload ends inside the weights", {},
-                static_cast<std::int64_t>(n));
-  l.total = l.weight_off + weight_bytes;
-  if (l.total != n)
-    return fail(ErrorCode::kCorrupt, "vbr payload has trailing bytes", {},
-                static_cast<std::int64_t>(l.total));
-
-  const std::uint8_t* base = p.data();
-  for (std::uint64_t m = 0; m < l.macros; ++m) {
-    const std::size_t mo = l.macro_off + m * 16;
-    const std::uint64_t first = load<std::uint64_t>(base + mo);
-    const std::uint64_t bit0 = load<std::uint64_t>(base + mo + 8);
-    std::uint64_t last = l.blocks, bit_end = l.weight_bits;
-    if (m + 1 < l.macros) {
-      last = load<std::uint64_t>(base + mo + 16);
-      bit_end = load<std::uint64_t>(base + mo + 24);
-    }
-    if ((m == 0 && (first != 0 || bit0 != 0)))
-      return fail(ErrorCode::kCorrupt, "vbr first macro block does not start at zero", {},
-                  static_cast<std::int64_t>(mo));
-    if (first >= last || last > l.blocks)
-      return fail(ErrorCode::kCorrupt, "vbr macro block index out of range", {},
-                  static_cast<std::int64_t>(mo));
-    if (bit0 > bit_end || bit_end > l.weight_bits)
-      return fail(ErrorCode::kCorrupt, "vbr macro weight offset out of range", {},
-                  static_cast<std::int64_t>(mo + 8));
-    const std::uint64_t msize = macro_size(count, m);
-    const std::uint64_t mbits = bit_end - bit0;
-    if (last - first > msize)
-      return fail(ErrorCode::kCorrupt, "vbr macro block has more blocks than colors", {},
-                  static_cast<std::int64_t>(mo));
-    std::uint64_t next_bit = 0;
-    for (std::uint64_t b = first; b < last; ++b) {
-      const std::size_t ho = l.header_off + b * 4;
-      const std::uint32_t h = load<std::uint32_t>(base + ho);
-      const std::uint32_t start = h & 0x3FFF;
-      const std::uint32_t end =
-          b + 1 < last ? (load<std::uint32_t>(base + ho + 4) & 0x3FFF) : std::uint32_t(msize);
-      if (b == first && start != 0)
-        return fail(ErrorCode::kCorrupt, "vbr first block of a macro block does not start at 0", {},
-                    static_cast<std::int64_t>(ho));
-      if (end <= start || end > msize)
-        return fail(ErrorCode::kCorrupt, "vbr block starts out of order", {},
-                    static_cast<std::int64_t>(ho));
-      const std::uint32_t off = h >> 16;
-      const std::uint32_t bpw = ((h >> 14) & 3) + 1;
-      if (off == kVbrConstantOffset) {
-        if (((h >> 14) & 3) != 0)
-          return fail(ErrorCode::kCorrupt, "vbr constant block with a weight width", {},
-                      static_cast<std::int64_t>(ho));
-      } else {
-        if (std::uint64_t(off) + std::uint64_t(bpw) * (end - start) > mbits)
-          return fail(ErrorCode::kCorrupt, "vbr block weights past the end of its macro block", {},
-                      static_cast<std::int64_t>(ho));
-        // Weights are laid out contiguously in block order.
-        if (off != next_bit)
-          return fail(ErrorCode::kCorrupt,
-                      "vbr block weight offset does not follow the previous block", {},
-                      static_cast<std::int64_t>(ho));
-        next_bit += std::uint64_t(bpw) * (end - start);
-      }
-    }
-    if (next_bit != mbits)
-      return fail(ErrorCode::kCorrupt, "vbr macro block weight size disagrees with its blocks", {},
-                  static_cast<std::int64_t>(mo + 8));
-  }
-  return l;
-}
-
-class VbrDecoder final : public ColorDecoder {
- public:
-  VbrDecoder(std::span<const std::uint8_t> payload, const Layout& l) : payload_(payload), l_(l) {
-    const std::uint8_t* b = payload_.data();
-    macros_ = b + l_.macro_off;
-    headers_ = b + l_.header_off;
-    colors_ = b + l_.color_off;
-    weights_ = b + l_.weight_off;
-    // Coarse index: for every 256 colors of a macro block, the block holding its first color
-    // (relative to the macro block's first block; at most 16383, so u16). It narrows the binary
-    // search to the blocks of one 256-color bucket. 128 bytes per macro block (< 0.07 bits per
-    // color), bounded by the payload's own macro headers (16 bytes each).
-    buckets_.resize(l_.macros * kBuckets);
-    for (std::uint64_t m = 0; m < l_.macros; ++m) {
-      const std::uint64_t first = load<std::uint64_t>(macros_ + m * 16);
-      const std::uint64_t last =
-          m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-      std::uint64_t blk = first;
-      for (std::uint32_t k = 0; k < kBuckets; ++k) {
-        const std::uint32_t pos = k * kBucketSize;
-        while (blk + 1 < last && (header(blk + 1) & 0x3FFF) <= pos) ++blk;
-        buckets_[m * kBuckets + k] = static_cast<std::uint16_t>(blk - first);
-      }
-    }
-  }
-
-  std::uint64_t size() const override { return l_.count; }
-  std::size_t memory_bytes() const override {
-    return payload_.size() + buckets_.size() * sizeof(std::uint16_t);
-  }
-
-  Rgb8 at(std::uint64_t i) const override {
-    const std::uint64_t m = i / kVbrMacroSize;
-    const std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-    const std::uint64_t first = load<std::uint64_t>(macros_ + m * 16);
-    const std::uint64_t bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
-    const std::uint64_t last =
-        m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-    // The block holding `local` lies between the blocks holding the bucket's first color and
-    // the next bucket's first color (both inclusive).
-    const std::uint32_t k = local / kBucketSize;
-    const std::uint16_t* bk = buckets_.data() + m * kBuckets;
-    const std::uint64_t lo = first + bk[k];
-    const std::uint64_t hi = k + 1 < kBuckets ? std::min(last, first + bk[k + 1] + 1) : last;
-    return decode_in_block(find_block(lo, hi, local), bit0, local);
-  }
-
-  void decode(std::uint64_t first, std::span<Rgb8> out) const override {
-    if (out.empty()) return;
-    std::uint64_t i = first;
-    std::uint64_t m = i / kVbrMacroSize;
-    std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-    std::uint64_t b = load<std::uint64_t>(macros_ + m * 16);
-    std::uint64_t last = m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-    std::uint64_t bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
-    b = find_block(b, last, local);
-    std::size_t k = 0;
-    while (k < out.size()) {
-      const std::uint32_t h = header(b);
-      const std::uint32_t start = h & 0x3FFF;
-      const std::uint32_t end = b + 1 < last ? (header(b + 1) & 0x3FFF)
-                                             : static_cast<std::uint32_t>(macro_size(l_.count, m));
-      const std::size_t n = std::min<std::size_t>(end - local, out.size() - k);
-      const std::uint32_t color = load<std::uint32_t>(colors_ + b * 4);
-      const std::uint32_t off = h >> 16;
-      if (off == kVbrConstantOffset) {
-        std::fill_n(out.begin() + k, n, unpack_constant(color));
-      } else {
-        const int bpw = static_cast<int>((h >> 14) & 3) + 1;
-        const Ends e = unpack_ends(color);
-        std::uint64_t bit = bit0 + off + std::uint64_t(local - start) * bpw;
-        for (std::size_t j = 0; j < n; ++j, bit += bpw)
-          out[k + j] = lerp(e, read_weight(weights_, bit, bpw), bpw);
-      }
-      k += n;
-      local += static_cast<std::uint32_t>(n);
-      ++b;
-      if (local == end && b == last && k < out.size()) {
-        ++m;
-        local = 0;
-        bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
-        last = m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-      }
-    }
-  }
-
- private:
-  std::uint32_t header(std::uint64_t b) const { return load<std::uint32_t>(headers_ + b * 4); }
-
-  // Largest block in [first, last) with start <= local (the first block starts at 0).
-  std::uint64_t find_block(std::uint64_t first, std::uint64_t last, std::uint32_t local) const {
-    std::uint64_t lo = first, hi = last;
-    while (hi - lo > 1) {
-      const std::uint64_t mid = lo + (hi - lo) / 2;
-      if ((header(mid) & 0x3FFF) <= local)
-        lo = mid;
-      else
-        hi = mid;
-    }
-    return lo;
-  }
-
-  Rgb8 decode_in_block(std::uint64_t b, std::uint64_t bit0, std::uint32_t local) const {
-    const std::uint32_t h = header(b);
-    const std::uint32_t color = load<std::uint32_t>(colors_ + b * 4);
-    const std::uint32_t off = h >> 16;
-    if (off == kVbrConstantOffset) return unpack_constant(color);
-    const int bpw = static_cast<int>((h >> 14) & 3) + 1;
-    const std::uint64_t bit = bit0 + off + std::uint64_t(local - (h & 0x3FFF)) * bpw;
-    return lerp(unpack_ends(color), read_weight(weights_, bit, bpw), bpw);
-  }
-
-  static constexpr std::uint32_t kBucketSize = 256;
-  static constexpr std::uint32_t kBuckets = kVbrMacroSize / kBucketSize;
-
-  std::span<const std::uint8_t> payload_;  // borrowed
-  Layout l_;
-  std::vector<std::uint16_t> buckets_;  // macros x kBuckets, see the constructor
-  const std::uint8_t* macros_ = nullptr;
-  const std::uint8_t* headers_ = nullptr;
-  const std::uint8_t* colors_ = nullptr;
-  const std::uint8_t* weights_ = nullptr;
-};
-
-// ---- encoder -----------------------------------------------------------------------------------
 
 inline int dist2(Rgb8 a, Rgb8 b) {
   const int dr = int(a.r) - b.r, dg = int(a.g) - b.g, db = int(a.b) - b.b;
@@ -691,158 +366,59 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
   }
 }
 
-class VbrCodec final : public ColorCodec {
- public:
-  std::string_view name() const override { return "vbr"; }
-  CodecCapabilities capabilities() const override {
-    return {.random_access = true, .streams = true, .lossless = false, .gpu_decodable = true};
-  }
-
-  std::size_t encode_bound(std::uint64_t count) const override {
-    const std::uint64_t macros = count / kVbrMacroSize + 1;
-    return kVbrHeaderBytes + macros * 16 + count * 8 + (count * 4 + 7) / 8 + kVbrWeightPadding;
-  }
-
-  Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
-                             std::span<std::uint8_t> out) const override {
-    auto opt = parse_vbr_options(options);
-    if (!opt) return tl::unexpected(opt.error());
-    if (out.size() < encode_bound(colors.size()))
-      return fail(ErrorCode::kInvalidArgument, "vbr output buffer smaller than encode_bound");
-    const std::uint64_t count = colors.size();
-    const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
-    // Squared bound in 8-bit units; the tiny slack absorbs rounding of thr·255 only.
-    const double lim = opt->threshold * 255.0;
-    const auto limit2 = static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
-    std::vector<MacroOut> parts(macros);
-    tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
-                      [&](const tbb::blocked_range<std::uint64_t>& r) {
-                        for (std::uint64_t m = r.begin(); m != r.end(); ++m)
-                          encode_macro(colors.data() + m * kVbrMacroSize,
-                                       static_cast<std::uint32_t>(macro_size(count, m)), limit2,
-                                       opt->inset_endpoints, opt->lsq_endpoints, opt->refine,
-                                       parts[m]);
-                      });
-    std::uint64_t blocks = 0, bits = 0;
-    for (const MacroOut& p : parts) {
-      blocks += p.headers.size();
-      bits += p.weight_bits;
-    }
-    std::uint8_t* o = out.data();
-    store<std::uint32_t>(o, kVbrMagic);
-    store<std::uint32_t>(o + 4, kVbrVersion);
-    store<std::uint64_t>(o + 8, count);
-    store<std::uint64_t>(o + 16, blocks);
-    store<std::uint64_t>(o + 24, bits);
-    store<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt->threshold * 1e6)));
-    store<std::uint32_t>(o + 36, 0);
-    std::uint8_t* mh = o + kVbrHeaderBytes;
-    std::uint8_t* hd = mh + macros * 16;
-    std::uint8_t* cl = hd + blocks * 4;
-    std::uint8_t* wt = cl + blocks * 4;
-    const std::size_t weight_bytes = (bits + 7) / 8 + kVbrWeightPadding;
-    std::memset(wt, 0, weight_bytes);
-    std::uint64_t b = 0, bit = 0;
-    for (std::uint64_t m = 0; m < macros; ++m) {
-      const MacroOut& p = parts[m];
-      store<std::uint64_t>(mh + m * 16, b);
-      store<std::uint64_t>(mh + m * 16 + 8, bit);
-      for (std::size_t k = 0; k < p.headers.size(); ++k, ++b) {
-        store<std::uint32_t>(hd + b * 4, p.headers[k]);
-        store<std::uint32_t>(cl + b * 4, p.colors[k]);
-      }
-      for (std::size_t k = 0; k < p.weights.size(); ++k) {
-        wt[bit >> 3] |= static_cast<std::uint8_t>(p.weights[k] << (bit & 7));
-        if ((bit & 7) + p.widths[k] > 8)
-          wt[(bit >> 3) + 1] |= static_cast<std::uint8_t>(p.weights[k] >> (8 - (bit & 7)));
-        bit += p.widths[k];
-      }
-    }
-    return static_cast<std::size_t>(wt + weight_bytes - o);
-  }
-
-  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
-                                       std::string_view options,
-                                       const StreamEncodeSettings& settings) const override {
-    return vbr_encode_stream(*this, std::move(colors), options, settings);
-  }
-
-  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
-                                             std::uint64_t count) const override {
-    auto l = validate(payload, count);
-    if (!l) return tl::unexpected(l.error());
-    return std::unique_ptr<ColorDecoder>(new VbrDecoder(payload, *l));
-  }
-};
-
 }  // namespace
 
-Result<VbrOptions> parse_vbr_options(std::string_view options) {
-  VbrOptions o;
-  for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
-    if (key != "threshold" && key != "endpoints" && key != "refine")
-      return fail(ErrorCode::kInvalidArgument, "unknown vbr option '" + std::string(key) +
-                                                   "' (known: threshold, endpoints, refine)");
-    if (!has_value)
-      return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
-    if (key == "endpoints") {
-      if (value != "extreme" && value != "inset" && value != "lsq")
-        return fail(ErrorCode::kInvalidArgument,
-                    "vbr endpoints '" + std::string(value) + "' is not extreme, inset or lsq");
-      o.inset_endpoints = value == "inset";
-      o.lsq_endpoints = value == "lsq";
-      continue;
-    }
-    if (key == "refine") {
-      if (value != "0" && value != "1")
-        return fail(ErrorCode::kInvalidArgument,
-                    "vbr refine '" + std::string(value) + "' is not 0 or 1");
-      o.refine = value == "1";
-      continue;
-    }
-    double t = 0;
-    const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), t);
-    if (ec != std::errc{} || ptr != value.data() + value.size() || !std::isfinite(t) || t < 0 ||
-        t > std::sqrt(3.0))
-      return fail(ErrorCode::kInvalidArgument,
-                  "vbr threshold '" + std::string(value) + "' is not a number in [0, 1.732]");
-    o.threshold = t;
+std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                   std::span<std::uint8_t> out) {
+  const std::uint64_t count = colors.size();
+  const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
+  // Squared bound in 8-bit units; the tiny slack absorbs rounding of thr·255 only.
+  const double lim = opt.threshold * 255.0;
+  const auto limit2 = static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
+  std::vector<MacroOut> parts(macros);
+  tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
+                    [&](const tbb::blocked_range<std::uint64_t>& r) {
+                      for (std::uint64_t m = r.begin(); m != r.end(); ++m)
+                        encode_macro(colors.data() + m * kVbrMacroSize,
+                                     static_cast<std::uint32_t>(macro_size(count, m)), limit2,
+                                     opt.inset_endpoints, opt.lsq_endpoints, opt.refine, parts[m]);
+                    });
+  std::uint64_t blocks = 0, bits = 0;
+  for (const MacroOut& p : parts) {
+    blocks += p.headers.size();
+    bits += p.weight_bits;
   }
-  return o;
-}
-
-Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::uint64_t count) {
-  auto l = validate(payload, count);
-  if (!l) return tl::unexpected(l.error());
-  VbrStats s;
-  s.colors = count;
-  s.blocks = l->blocks;
-  s.weight_bits = l->weight_bits;
-  const std::uint8_t* base = payload.data();
-  for (std::uint64_t m = 0; m < l->macros; ++m) {
-    const std::uint64_t first = load<std::uint64_t>(base + l->macro_off + m * 16);
-    const std::uint64_t last =
-        m + 1 < l->macros ? load<std::uint64_t>(base + l->macro_off + m * 16 + 16) : l->blocks;
-    for (std::uint64_t b = first; b < last; ++b) {
-      const std::uint32_t h = load<std::uint32_t>(base + l->header_off + b * 4);
-      const std::uint32_t end =
-          b + 1 < last ? (load<std::uint32_t>(base + l->header_off + b * 4 + 4) & 0x3FFF)
-                       : static_cast<std::uint32_t>(macro_size(count, m));
-      if ((h >> 16) == kVbrConstantOffset) {
-        ++s.constant_blocks;
-        ++s.blocks_by_bpw[0];
-        s.constant_colors += end - (h & 0x3FFF);
-      } else {
-        ++s.blocks_by_bpw[((h >> 14) & 3) + 1];
-      }
+  std::uint8_t* o = out.data();
+  store<std::uint32_t>(o, kVbrMagic);
+  store<std::uint32_t>(o + 4, kVbrVersion);
+  store<std::uint64_t>(o + 8, count);
+  store<std::uint64_t>(o + 16, blocks);
+  store<std::uint64_t>(o + 24, bits);
+  store<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
+  store<std::uint32_t>(o + 36, 0);
+  std::uint8_t* mh = o + kVbrHeaderBytes;
+  std::uint8_t* hd = mh + macros * 16;
+  std::uint8_t* cl = hd + blocks * 4;
+  std::uint8_t* wt = cl + blocks * 4;
+  const std::size_t weight_bytes = (bits + 7) / 8 + kVbrWeightPadding;
+  std::memset(wt, 0, weight_bytes);
+  std::uint64_t b = 0, bit = 0;
+  for (std::uint64_t m = 0; m < macros; ++m) {
+    const MacroOut& p = parts[m];
+    store<std::uint64_t>(mh + m * 16, b);
+    store<std::uint64_t>(mh + m * 16 + 8, bit);
+    for (std::size_t k = 0; k < p.headers.size(); ++k, ++b) {
+      store<std::uint32_t>(hd + b * 4, p.headers[k]);
+      store<std::uint32_t>(cl + b * 4, p.colors[k]);
+    }
+    for (std::size_t k = 0; k < p.weights.size(); ++k) {
+      wt[bit >> 3] |= static_cast<std::uint8_t>(p.weights[k] << (bit & 7));
+      if ((bit & 7) + p.widths[k] > 8)
+        wt[(bit >> 3) + 1] |= static_cast<std::uint8_t>(p.weights[k] >> (8 - (bit & 7)));
+      bit += p.widths[k];
     }
   }
-  return s;
+  return static_cast<std::size_t>(wt + weight_bytes - o);
 }
 
-const ColorCodec& vbr_codec() {
-  static const VbrCodec codec;
-  return codec;
-}
-
-}  // namespace voxdag
+}  // namespace voxdag::detail::vbr

@@ -1,0 +1,52 @@
+// The vbr color codec: variable-bit-rate blocks in the layout of Dolonius et al. (i3D 2017).
+// See vbr_codec.hpp for the payload and docs/codecs.md for the encoder. The codec object lives
+// here; validation in vbr_format.cpp, decoding in vbr_decode.cpp, encoding in vbr_encode.cpp
+// (streams: vbr_stream.cpp), option parsing in vbr_options.cpp.
+#include "vbr_format.hpp"
+
+namespace voxdag {
+namespace {
+
+class VbrCodec final : public ColorCodec {
+ public:
+  std::string_view name() const override { return "vbr"; }
+  CodecCapabilities capabilities() const override {
+    return {.random_access = true, .streams = true, .lossless = false, .gpu_decodable = true};
+  }
+
+  std::size_t encode_bound(std::uint64_t count) const override {
+    const std::uint64_t macros = count / kVbrMacroSize + 1;
+    return kVbrHeaderBytes + macros * 16 + count * 8 + (count * 4 + 7) / 8 + kVbrWeightPadding;
+  }
+
+  Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
+                             std::span<std::uint8_t> out) const override {
+    auto opt = parse_vbr_options(options);
+    if (!opt) return tl::unexpected(opt.error());
+    if (out.size() < encode_bound(colors.size()))
+      return fail(ErrorCode::kInvalidArgument, "vbr output buffer smaller than encode_bound");
+    return detail::vbr::encode(colors, *opt, out);
+  }
+
+  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                       std::string_view options,
+                                       const StreamEncodeSettings& settings) const override {
+    return vbr_encode_stream(*this, std::move(colors), options, settings);
+  }
+
+  Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
+                                             std::uint64_t count) const override {
+    auto l = detail::vbr::validate(payload, count);
+    if (!l) return tl::unexpected(l.error());
+    return detail::vbr::make_decoder(payload, *l);
+  }
+};
+
+}  // namespace
+
+const ColorCodec& vbr_codec() {
+  static const VbrCodec codec;
+  return codec;
+}
+
+}  // namespace voxdag

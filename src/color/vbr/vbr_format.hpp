@@ -1,0 +1,118 @@
+// Internal to the vbr codec: the payload's validated layout and the decoding arithmetic that the
+// decoder (vbr_decode.cpp) and the encoder (vbr_encode.cpp, which measures its error with exactly
+// these) share. The payload itself is described in vbr_codec.hpp and docs/codecs.md.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cstdint>
+#include <memory>
+#include <span>
+
+#include "vbr_codec.hpp"
+
+namespace voxdag::detail::vbr {
+
+static_assert(std::endian::native == std::endian::little, "payload loads assume little-endian");
+
+using codec_bytes::load;
+using codec_bytes::store;
+
+// ---- shared decoding arithmetic (the encoder measures error with exactly these) ----------------
+
+constexpr std::array<std::uint8_t, 32> make_expand5() {
+  std::array<std::uint8_t, 32> t{};
+  for (int v = 0; v < 32; ++v) t[v] = static_cast<std::uint8_t>((v * 255 + 15) / 31);
+  return t;
+}
+constexpr std::array<std::uint8_t, 64> make_expand6() {
+  std::array<std::uint8_t, 64> t{};
+  for (int v = 0; v < 64; ++v) t[v] = static_cast<std::uint8_t>((v * 255 + 31) / 63);
+  return t;
+}
+inline constexpr auto kExpand5 = make_expand5();
+inline constexpr auto kExpand6 = make_expand6();
+
+struct Ends {
+  int a[3], b[3];
+};
+
+inline Ends unpack_ends(std::uint32_t word) {
+  Ends e;
+  e.a[0] = kExpand5[(word >> 11) & 31];
+  e.a[1] = kExpand6[(word >> 5) & 63];
+  e.a[2] = kExpand5[word & 31];
+  e.b[0] = kExpand5[(word >> 27) & 31];
+  e.b[1] = kExpand6[(word >> 21) & 63];
+  e.b[2] = kExpand5[(word >> 16) & 31];
+  return e;
+}
+
+inline Rgb8 unpack_constant(std::uint32_t word) {
+  const std::uint32_t r = word & 1023, g = (word >> 10) & 4095, b = (word >> 22) & 1023;
+  return {static_cast<std::uint8_t>((r * 255 + 511) / 1023),
+          static_cast<std::uint8_t>((g * 255 + 2047) / 4095),
+          static_cast<std::uint8_t>((b * 255 + 511) / 1023)};
+}
+
+// round((a·(M−w) + b·w) / M) for M = 2^bpw − 1 via a multiply: exact for numerators < 2^12,
+// checked below for every value that can occur.
+inline constexpr std::uint32_t kRecip[5] = {0, 1u << 20, (1u << 20) / 3 + 1, (1u << 20) / 7 + 1,
+                                            (1u << 20) / 15 + 1};
+constexpr bool check_recip() {
+  for (int bpw = 1; bpw <= 4; ++bpw) {
+    const std::uint32_t m = (1u << bpw) - 1;
+    for (std::uint32_t x = 0; x <= 255 * m + m / 2; ++x)
+      if ((x * kRecip[bpw]) >> 20 != x / m) return false;
+  }
+  return true;
+}
+static_assert(check_recip());
+
+inline int lerp_channel(int a, int b, std::uint32_t w, int bpw) {
+  const std::uint32_t m = (1u << bpw) - 1;
+  const std::uint32_t x =
+      static_cast<std::uint32_t>(a) * (m - w) + static_cast<std::uint32_t>(b) * w + m / 2;
+  return static_cast<int>((x * kRecip[bpw]) >> 20);
+}
+
+inline Rgb8 lerp(const Ends& e, std::uint32_t w, int bpw) {
+  return {static_cast<std::uint8_t>(lerp_channel(e.a[0], e.b[0], w, bpw)),
+          static_cast<std::uint8_t>(lerp_channel(e.a[1], e.b[1], w, bpw)),
+          static_cast<std::uint8_t>(lerp_channel(e.a[2], e.b[2], w, bpw))};
+}
+
+inline std::uint32_t read_weight(const std::uint8_t* weights, std::uint64_t bit, int bpw) {
+  const std::uint32_t two = load<std::uint16_t>(weights + (bit >> 3));
+  return (two >> (bit & 7)) & ((1u << bpw) - 1);
+}
+
+// ---- validated view of a payload -------------------------------------------------------------
+
+struct Layout {
+  std::uint64_t count = 0, macros = 0, blocks = 0, weight_bits = 0;
+  std::size_t macro_off = 0, header_off = 0, color_off = 0, weight_off = 0, total = 0;
+};
+
+inline std::uint64_t macro_size(std::uint64_t count, std::uint64_t m) {
+  return std::min<std::uint64_t>(kVbrMacroSize, count - m * kVbrMacroSize);
+}
+
+// Checks every field that the decoder's at() and decode() rely on: magic, version, the count,
+// section sizes against the payload, every macro block's first block and weight bit, every
+// block's header. O(blocks), no allocation. kTruncated / kBadMagic / kUnsupported / kCorrupt with
+// the byte offset of the field.
+Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count);
+
+// A decoder over a validated payload (borrowed: it must outlive the decoder). Builds a coarse
+// index of 128 bytes per macro block. Thread-safe reads.
+std::unique_ptr<ColorDecoder> make_decoder(std::span<const std::uint8_t> payload, const Layout& l);
+
+// Encodes `colors` with `opt` into `out` (at least the codec's encode_bound bytes, checked by the
+// caller); returns the bytes written. Parallel over macro blocks (TBB); the output does not depend
+// on the thread count.
+std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                   std::span<std::uint8_t> out);
+
+}  // namespace voxdag::detail::vbr
