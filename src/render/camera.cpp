@@ -10,7 +10,7 @@
 
 #include "voxdag/dag_view.hpp"
 #include "voxdag/morton.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag {
 namespace {

@@ -14,7 +14,7 @@
 #include <tbb/task_arena.h>
 
 #include "render/sampling.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag {
 namespace {

@@ -14,7 +14,7 @@
 #include "voxdag/mesh.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/texture.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag::voxelizer {
 

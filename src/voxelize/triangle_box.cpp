@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "voxdag/voxelize.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag {
 namespace {

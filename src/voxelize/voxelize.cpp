@@ -27,7 +27,7 @@
 #include "voxdag/morton.hpp"
 #include "voxelize/chunk_voxelizer.hpp"
 #include "voxelize/texture.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag {
 namespace {

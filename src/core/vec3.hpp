@@ -1,4 +1,4 @@
-// Small double-precision 3-vector helpers shared by the voxelizer's and the renderer's sources
+// Small double-precision 3-vector helpers shared by the voxelizer and the renderer
 // (private header).
 #pragma once
 
