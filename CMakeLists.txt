@@ -45,34 +45,64 @@ find_package(TBB REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 
-# The library: each module lists its own sources in src/<module>/sources.cmake.
-add_library(voxdag)
-add_library(voxdag::voxdag ALIAS voxdag)
-set(VOXDAG_MODULES core import voxelize dag color format scene render CACHE STRING
-  "Library modules to compile (developers may build a subset while another module is mid-edit)")
-foreach(module ${VOXDAG_MODULES})
+# A shared-library build (-DBUILD_SHARED_LIBS=ON or -DVOXDAG_SHARED=ON): every component below
+# becomes a .so; the suite, the CLI and the Python module link them the same way.
+option(VOXDAG_SHARED "Build the library components as shared libraries" ${BUILD_SHARED_LIBS})
+set(BUILD_SHARED_LIBS ${VOXDAG_SHARED})
+
+# The library, in components (docs/layout.md, README "The library"): each voxdag_<name> target is
+# exported as voxdag::<name>, lists its sources in src/<module>/sources.cmake and links only what
+# it needs. core, format and query need no codec or mesh library.
+#   voxdag_core         src/core, src/dag, src/color (stream, registry, raw vbr bc1 palette block)
+#   voxdag_format       src/format (.vdag read/write)
+#   voxdag_query        Scene (open, query, recode), batch lookups, inspect (src/scene)
+#   voxdag_image_codec  src/color/image: png webp avif jxl jpeg (register_image_codec)
+#   voxdag_import       src/import: .vox .ply .binvox, meshes (assimp, meshoptimizer), writers
+#   voxdag_voxelize     src/voxelize: the surface voxelizer
+#   voxdag_build        the build pipeline (src/scene: build_from_file, build_contents, demo)
+#   voxdag_render       src/render: the CPU ray caster, cameras, PNG
+#   voxdag_web          src/web: the browser viewer and its HTTP server
+# voxdag (voxdag::voxdag) is all of them, with every codec registered.
+function(voxdag_component name)
+  add_library(voxdag_${name})
+  add_library(voxdag::${name} ALIAS voxdag_${name})
+  set_target_properties(voxdag_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME voxdag_${name})
+  target_include_directories(voxdag_${name}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_compile_options(voxdag_${name} PRIVATE -Wall -Wextra -Wpedantic)
+  # Position-independent, so that the static libraries also link into the Python extension;
+  # without semantic interposition, so that -fPIC keeps inlining and direct calls between the
+  # library's own functions (the code of the CLI and benchmarks stays what it was without -fPIC).
+  set_target_properties(voxdag_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(voxdag_${name} PRIVATE -fno-semantic-interposition)
+  endif()
+  target_link_libraries(voxdag_${name} PUBLIC tl::expected fmt::fmt)
+  set_property(GLOBAL APPEND PROPERTY VOXDAG_COMPONENTS ${name})
+endfunction()
+# Header-only libraries used inside a component's sources: not part of its exported interface.
+set(VOXDAG_HEADER_ONLY $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>
+                       $<BUILD_INTERFACE:tsl::robin_map>)
+
+foreach(component core format query image_codec import voxelize build render web)
+  voxdag_component(${component})
+endforeach()
+foreach(module core dag color color/image format import voxelize scene render web)
   include(src/${module}/sources.cmake)
 endforeach()
-# The browser viewer (src/web/) sits on scene and render; it is not in VOXDAG_MODULES so that
-# build folders configured before it existed pick it up.
-if("scene" IN_LIST VOXDAG_MODULES AND "render" IN_LIST VOXDAG_MODULES)
-  include(src/web/sources.cmake)
-endif()
-target_include_directories(voxdag
-  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_compile_options(voxdag PRIVATE -Wall -Wextra -Wpedantic)
-# Position-independent, so that the static library also links into the Python extension;
-# without semantic interposition, so that -fPIC keeps inlining and direct calls between the
-# library's own functions (the code of the CLI and benchmarks stays what it was without -fPIC).
+target_link_libraries(voxdag_core PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::XXHASH)
+
+# The all-in-one: every component, and every codec registered before main() (src/all/all.cpp,
+# kept in the link by the undefined anchor symbol).
+add_library(voxdag src/all/all.cpp)
+add_library(voxdag::voxdag ALIAS voxdag)
+target_include_directories(voxdag PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 set_target_properties(voxdag PROPERTIES POSITION_INDEPENDENT_CODE ON)
-if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(voxdag PRIVATE -fno-semantic-interposition)
-endif()
-target_link_libraries(voxdag
-  PUBLIC tl::expected fmt::fmt
-  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json tsl::robin_map TBB::tbb PkgConfig::XXHASH
-          PkgConfig::PNG)
+get_property(VOXDAG_COMPONENT_LIST GLOBAL PROPERTY VOXDAG_COMPONENTS)
+list(TRANSFORM VOXDAG_COMPONENT_LIST PREPEND voxdag_ OUTPUT_VARIABLE VOXDAG_COMPONENT_TARGETS)
+target_link_libraries(voxdag PUBLIC ${VOXDAG_COMPONENT_TARGETS})
+target_link_options(voxdag INTERFACE "LINKER:--undefined=voxdag_all_components")
 
 add_subdirectory(tools/voxdag)
 if(VOXDAG_FUZZ)
@@ -89,10 +119,13 @@ if(VOXDAG_PYTHON)
   add_subdirectory(python)  # after enable_testing(): registers the pytest suite with ctest
 endif()
 
-# Install and package config: find_package(voxdag) gives voxdag::voxdag.
+# Install and package config: find_package(voxdag [COMPONENTS core format ...]) gives voxdag::voxdag
+# and voxdag::<component>; the config looks for the dependencies of the components asked for only
+# (cmake/voxdagConfig.cmake.in). tests/install runs a consumer against an installed tree.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS voxdag EXPORT voxdagTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS voxdag ${VOXDAG_COMPONENT_TARGETS} EXPORT voxdagTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/voxdag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT voxdagTargets NAMESPACE voxdag:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
 configure_package_config_file(cmake/voxdagConfig.cmake.in

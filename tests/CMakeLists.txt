@@ -15,6 +15,6 @@ function(voxdag_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(module core dag color import voxelize format cli render robustness docs scene web)
+foreach(module core dag color import voxelize format cli render robustness docs scene web install)
   include(${module}/tests.cmake)
 endforeach()

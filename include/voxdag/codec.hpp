@@ -8,6 +8,9 @@
 // thread-safe. Callers ask a codec what it can do (capabilities()), never which codec it is.
 // Decoders never trust the payload. Adding a codec: a folder under src/color/ with its ColorCodec,
 // one line in src/color/codec_registry.cpp, its tests, and its layout in docs/codecs.md.
+// voxdag::core holds raw, vbr, bc1, palette and block; the image codec is the component
+// voxdag::image_codec (voxdag/image_codec.hpp), registered by register_image_codec() or by linking
+// the all-in-one voxdag::voxdag.
 #pragma once
 
 #include <array>
@@ -265,8 +268,14 @@ CodecSpec parse_codec_spec(std::string_view spec);
 
 // The codec registered under `name`, or kInvalidArgument listing the known names.
 Result<const ColorCodec*> find_codec(std::string_view name);
-// All registered codecs, in a stable order.
+// All registered codecs, in a stable order (raw, vbr, bc1, palette, image, block; others after).
+// The span is valid until the next register_codec.
 std::span<const ColorCodec* const> all_codecs();
+// Adds `codec` (a singleton that outlives every use) to the registry that find_codec and
+// all_codecs read; registering the same object again does nothing. Call it at start-up, before
+// other threads look codecs up (registration is serialized, lookups do not lock). No allocation.
+// kInvalidArgument when another codec has the same name or 32 codecs are registered.
+Result<void> register_codec(const ColorCodec& codec);
 
 // Encodes with the codec named by `spec` into a new buffer sized to fit; `codes` as for
 // ColorCodec::encode_with_codes (empty: none).
@@ -283,14 +292,5 @@ Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> co
 
 // The uncompressed codec: 3 bytes per color, r g b.
 const ColorCodec& raw_codec();
-
-// The 2D Morton layout image of a color stream, as the "image" codec encodes it (docs/codecs.md):
-// width x height pixels, rows top to bottom; padding pixels repeat the pixel above. Empty
-// streams give a 0 x 0 image. Cost O(n), allocates about 4 bytes per pixel.
-struct ColorLayoutImage {
-  std::uint32_t width = 0, height = 0;
-  std::vector<Rgb8> pixels;
-};
-ColorLayoutImage color_layout_image(std::span<const Rgb8> colors);
 
 }  // namespace voxdag

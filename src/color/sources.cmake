@@ -1,4 +1,4 @@
-target_sources(voxdag PRIVATE
+target_sources(voxdag_core PRIVATE
   src/color/codec_registry.cpp
   src/color/color_stream.cpp
   src/color/stream_encode.cpp
@@ -14,12 +14,7 @@ target_sources(voxdag PRIVATE
   src/color/vbr/vbr_stream.cpp
   src/color/bc1/bc1_codec.cpp
   src/color/palette/palette_codec.cpp
-  src/color/image/image_codec.cpp
-  src/color/image/image_codec_formats.cpp
   src/color/block/block_codec.cpp
   src/color/block/block_transform.cpp
   src/color/block/coef_coder.cpp)
-# The image codec's format libraries (Debian: libwebp-dev libavif-dev libjxl-dev libturbojpeg0-dev).
-pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET libwebp libavif libjxl libjxl_threads
-                  libturbojpeg)
-target_link_libraries(voxdag PRIVATE PkgConfig::IMAGE_CODECS)
+# The image codec (its own component, needing the format libraries): src/color/image/sources.cmake.

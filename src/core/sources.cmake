@@ -1,4 +1,4 @@
-target_sources(voxdag PRIVATE
+target_sources(voxdag_core PRIVATE
   src/core/color.cpp
   src/core/error.cpp
   src/core/io.cpp

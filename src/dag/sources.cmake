@@ -1,3 +1,3 @@
-target_sources(voxdag PRIVATE
+target_sources(voxdag_core PRIVATE
   src/dag/build.cpp
   src/dag/dag.cpp)

@@ -1,4 +1,4 @@
-target_sources(voxdag PRIVATE
+target_sources(voxdag_import PRIVATE
   src/import/binvox.cpp
   src/import/import_file.cpp
   src/import/ply.cpp
@@ -10,8 +10,10 @@ target_sources(voxdag PRIVATE
 # for gltfpack's EXT_meshopt_compression; textures through stb_image (libstb-dev).
 find_package(assimp REQUIRED)
 find_package(meshoptimizer REQUIRED)
-target_sources(voxdag PRIVATE
+target_sources(voxdag_import PRIVATE
   src/import/gltf_meshopt.cpp
   src/import/image_decode.cpp
   src/import/mesh_load.cpp)
-target_link_libraries(voxdag PRIVATE assimp::assimp meshoptimizer::meshoptimizer)
+target_link_libraries(voxdag_import PUBLIC voxdag_core
+                      PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb spdlog::spdlog assimp::assimp
+                              meshoptimizer::meshoptimizer)

@@ -1,5 +1,6 @@
-target_sources(voxdag PRIVATE
+target_sources(voxdag_render PRIVATE
   src/render/camera.cpp
   src/render/png.cpp
   src/render/render.cpp
   src/render/up_axis.cpp)
+target_link_libraries(voxdag_render PUBLIC voxdag_core PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::PNG)

@@ -12,9 +12,10 @@ add_custom_command(
   DEPENDS ${VOXDAG_WEB_ASSETS} ${PROJECT_SOURCE_DIR}/cmake/embed_web_assets.cmake
   COMMENT "Embedding the viewer's assets (web/)"
   VERBATIM)
-target_sources(voxdag PRIVATE
+target_sources(voxdag_web PRIVATE
   src/web/server.cpp
   src/web/site.cpp
   ${VOXDAG_WEB_ASSETS_CPP})
 find_package(Threads REQUIRED)
-target_link_libraries(voxdag PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(voxdag_web PUBLIC voxdag_query voxdag_render
+                      PRIVATE ${VOXDAG_HEADER_ONLY} PkgConfig::HTTPLIB Threads::Threads)

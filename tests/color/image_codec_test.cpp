@@ -19,6 +19,7 @@
 #include "test_util.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/image_codec.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/morton.hpp"

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "voxdag/image_codec.hpp"
 #include "voxdag/png.hpp"
 
 namespace voxdag::cli {

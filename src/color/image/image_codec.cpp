@@ -5,11 +5,13 @@
 
 #include <algorithm>
 #include <bit>
+#include <cassert>
 #include <charconv>
 #include <cstring>
 
 #include <fmt/format.h>
 
+#include "voxdag/image_codec.hpp"
 #include "voxdag/morton.hpp"
 
 namespace voxdag {
@@ -329,6 +331,11 @@ ColorLayoutImage color_layout_image(std::span<const Rgb8> colors) {
 const ColorCodec& image_codec() {
   static const ImageCodec codec;
   return codec;
+}
+
+void register_image_codec() {
+  [[maybe_unused]] const auto r = register_codec(image_codec());
+  assert(r.has_value());  // "image" is reserved for this codec
 }
 
 }  // namespace voxdag
