@@ -41,21 +41,11 @@ double time_s(F&& f) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Resident bytes of this process now (/proc/self/statm).
-std::uint64_t current_rss() {
-  FILE* f = std::fopen("/proc/self/statm", "r");
-  if (!f) return 0;
-  unsigned long size = 0, resident = 0;
-  const int n = std::fscanf(f, "%lu %lu", &size, &resident);
-  std::fclose(f);
-  return n == 2 ? resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)) : 0;
-}
-
 // Memory a build adds at its peak (bytes): the peak RSS of a forked child that builds the DAG
 // once, less the resident size it started with (the parent's, shared at fork).
 std::uint64_t build_peak_rss(const VoxelSet& v, const DagBuildSettings& s) {
   malloc_trim(0);  // return freed heap pages, so the child's growth is its own
-  const std::uint64_t base = current_rss();
+  const std::uint64_t base = current_rss_bytes();
   const pid_t pid = fork();
   if (pid == 0) {
     auto dag = Dag::build(v, s);

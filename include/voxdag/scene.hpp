@@ -19,6 +19,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/metrics.hpp"
+#include "voxdag/process_stats.hpp"
 #include "voxdag/progress.hpp"
 
 namespace voxdag {
@@ -41,13 +42,13 @@ struct BuildSettings {
   // would have to spill. docs/voxelize.md, "Memory budget".
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
-  ImportSettings import;      // resolution is copied from `resolution`
+  ImportSettings import;            // resolution is copied from `resolution`
   // Up axis recorded in META "up_axis" (0 x, 1 y, 2 z) for the renderer's views; the voxels
   // are not rotated. Unset: "y" for glTF and OBJ, none (z) for the rest.
   std::optional<std::uint32_t> up_axis;
   // Meshes: VoxelizeSettings::blend_cutoff, the alpha from which a BLEND surface is kept.
   float blend_cutoff = 0.5f;
-  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+  ProgressFn progress;  // stages "import", "voxelize", "dag", "colors"
 };
 
 // Builds .vdag contents from a normalized voxel set, through the same streaming builder and
@@ -149,8 +150,5 @@ VoxelSet demo_voxels(std::uint32_t levels);
 // a walk of a view of the Dag's arrays (for_each_voxel_from), which stays valid when the Dag
 // moves but not after it is destroyed or changed. Empty for a mips or empty Dag. Thread-safe.
 SlotCodes slot_codes_of(const Dag& dag);
-
-// Peak resident memory of this process in bytes (getrusage), 0 when unknown.
-std::uint64_t peak_rss_bytes();
 
 }  // namespace voxdag

@@ -11,12 +11,12 @@
 #include <cstring>
 
 #include <fmt/format.h>
-#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tsl/robin_map.h>
 #include <tsl/robin_set.h>
 #include <xxhash.h>
 
+#include "core/threads.hpp"
 #include "voxdag/dag.hpp"
 
 namespace voxdag {
@@ -344,21 +344,27 @@ Result<Dag> DagBuilder::finish() {
   return Dag(std::move(p));
 }
 
-Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings) {
-  if (!voxels.is_normalized()) {
-    return fail(ErrorCode::kInvalidArgument,
-                "voxel set is not normalized (sorted, unique, in grid)");
-  }
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0) {
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
-  }
+namespace {
+
+// Dag::build within the thread bound its caller set.
+Result<Dag> build_unbounded(const VoxelSet& voxels, const DagBuildSettings& settings) {
   auto builder = DagBuilder::create(voxels.levels, voxels.levels, settings);
   if (!builder) return tl::unexpected(builder.error());
   if (auto r = builder->add_chunk(0, voxels.codes); !r) return tl::unexpected(r.error());
   auto dag = builder->finish();
   if (dag) report(settings.progress, "dag", 1, 1);
   return dag;
+}
+
+}  // namespace
+
+Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings) {
+  if (!voxels.is_normalized()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "voxel set is not normalized (sorted, unique, in grid)");
+  }
+  return detail::with_thread_bound(settings.threads,
+                                   [&] { return build_unbounded(voxels, settings); });
 }
 
 }  // namespace voxdag

@@ -12,6 +12,8 @@
 #include <span>
 #include <string_view>
 
+#include "core/bytes.hpp"
+
 namespace voxdag::vdag {
 
 // "VDAG\r\n\x1a\n": CR LF catches line-ending conversion, 0x1a stops DOS `type`, LF catches the
@@ -94,17 +96,9 @@ inline constexpr std::uint64_t align8(std::uint64_t v) {
   return (v + 7) & ~std::uint64_t{7};
 }
 
-// Little-endian loads and stores at unaligned addresses.
-template <class T>
-inline T load_le(const std::uint8_t* p) {
-  T v = 0;
-  for (std::size_t i = 0; i < sizeof(T); ++i) v |= static_cast<T>(T{p[i]} << (8 * i));
-  return v;
-}
-template <class T>
-inline void store_le(std::uint8_t* p, T v) {
-  for (std::size_t i = 0; i < sizeof(T); ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
-}
+// Little-endian loads and stores at unaligned addresses (src/core/bytes.hpp).
+using bytes::load_le;
+using bytes::store_le;
 
 #define VOXDAG_VDAG_LOAD(p, S, f) (load_le<decltype(S::f)>((p) + offsetof(S, f)))
 #define VOXDAG_VDAG_STORE(p, S, f, v) (store_le<decltype(S::f)>((p) + offsetof(S, f), (v)))

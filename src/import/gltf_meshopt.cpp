@@ -13,6 +13,7 @@
 #include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 
+#include "core/bytes.hpp"
 #include "voxdag/io.hpp"
 
 namespace voxdag::detail {
@@ -33,21 +34,13 @@ constexpr int kFloat = 5126;
 // output is allocated.
 constexpr std::uint64_t kMaxRatio = 64;
 
-std::uint32_t u32(const std::uint8_t* p) {
-  return std::uint32_t{p[0]} | std::uint32_t{p[1]} << 8 | std::uint32_t{p[2]} << 16 |
-         std::uint32_t{p[3]} << 24;
-}
-void put_u32(Bytes& out, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-
 struct Container {
   std::string_view json;
   std::optional<std::span<const std::uint8_t>> bin;
 };
 
 bool is_glb(std::span<const std::uint8_t> file) {
-  return file.size() >= 4 && u32(file.data()) == kGlbMagic;
+  return file.size() >= 4 && bytes::load_le<std::uint32_t>(file.data()) == kGlbMagic;
 }
 
 Result<Container> split(std::span<const std::uint8_t> file, const std::string& name) {
@@ -57,12 +50,14 @@ Result<Container> split(std::span<const std::uint8_t> file, const std::string& n
     return c;
   }
   if (file.size() < 20) return fail(ErrorCode::kTruncated, "GLB shorter than its headers", name);
-  if (u32(file.data() + 4) != 2)
+  if (bytes::load_le<std::uint32_t>(file.data() + 4) != 2)
     return fail(ErrorCode::kUnsupported, "GLB version is not 2", name, 4);
-  const std::size_t total = std::min<std::size_t>(u32(file.data() + 8), file.size());
+  const std::size_t total =
+      std::min<std::size_t>(bytes::load_le<std::uint32_t>(file.data() + 8), file.size());
   std::size_t at = 12;
   for (int chunk = 0; at + 8 <= total; ++chunk) {
-    const std::uint32_t len = u32(file.data() + at), type = u32(file.data() + at + 4);
+    const std::uint32_t len = bytes::load_le<std::uint32_t>(file.data() + at),
+                        type = bytes::load_le<std::uint32_t>(file.data() + at + 4);
     if (len > total - at - 8) {
       return fail(ErrorCode::kTruncated,
                   fmt::format("GLB chunk of {} bytes runs past the end of the file", len), name,
@@ -108,20 +103,18 @@ float read_component(const std::uint8_t* p, int type, bool normalized) {
     case 5121:
       return normalized ? p[0] / 255.0f : p[0];
     case 5122: {
-      const auto c = static_cast<std::int16_t>(p[0] | p[1] << 8);
+      const auto c = bytes::load_le<std::int16_t>(p);
       return normalized ? std::max(c / 32767.0f, -1.0f) : c;
     }
     case 5123: {
-      const auto c = static_cast<std::uint16_t>(p[0] | p[1] << 8);
+      const auto c = bytes::load_le<std::uint16_t>(p);
       return normalized ? c / 65535.0f : c;
     }
     case 5125:
-      return normalized ? static_cast<float>(u32(p) / 4294967295.0) : static_cast<float>(u32(p));
-    default: {
-      float f;
-      std::memcpy(&f, p, 4);
-      return f;
-    }
+      return normalized ? static_cast<float>(bytes::load_le<std::uint32_t>(p) / 4294967295.0)
+                        : static_cast<float>(bytes::load_le<std::uint32_t>(p));
+    default:
+      return bytes::load_le<float>(p);
   }
 }
 
@@ -454,7 +447,9 @@ Result<void> Rewriter::dequantize(std::size_t a) {
     std::vector<std::uint64_t> index(*sn);
     auto r = read(*iv, *io, *sn, static_cast<int>(*it), 1,
                   [&](std::uint64_t i, std::uint64_t, const std::uint8_t* p) {
-                    index[i] = *it == 5121 ? p[0] : *it == 5123 ? (p[0] | p[1] << 8) : u32(p);
+                    index[i] = *it == 5121   ? p[0]
+                               : *it == 5123 ? (p[0] | p[1] << 8)
+                                             : bytes::load_le<std::uint32_t>(p);
                   });
     if (!r) return r;
     for (std::uint64_t i = 0; i < *sn; ++i)
@@ -567,14 +562,14 @@ Bytes Rewriter::glb() const {
   const std::size_t bin = (out_.size() + 3) / 4 * 4;
   Bytes g;
   g.reserve(28 + text.size() + bin);
-  put_u32(g, kGlbMagic);
-  put_u32(g, 2);
-  put_u32(g, static_cast<std::uint32_t>(28 + text.size() + bin));
-  put_u32(g, static_cast<std::uint32_t>(text.size()));
-  put_u32(g, kChunkJson);
+  bytes::append_le<std::uint32_t>(g, kGlbMagic);
+  bytes::append_le<std::uint32_t>(g, 2);
+  bytes::append_le<std::uint32_t>(g, static_cast<std::uint32_t>(28 + text.size() + bin));
+  bytes::append_le<std::uint32_t>(g, static_cast<std::uint32_t>(text.size()));
+  bytes::append_le<std::uint32_t>(g, kChunkJson);
   g.insert(g.end(), text.begin(), text.end());
-  put_u32(g, static_cast<std::uint32_t>(bin));
-  put_u32(g, kChunkBin);
+  bytes::append_le<std::uint32_t>(g, static_cast<std::uint32_t>(bin));
+  bytes::append_le<std::uint32_t>(g, kChunkBin);
   g.insert(g.end(), out_.begin(), out_.end());
   g.resize(28 + text.size() + bin, 0);
   return g;
@@ -656,13 +651,16 @@ bool gltf_mentions_extensions(const fs::path& path, std::uint64_t max_bytes) {
   std::string text;
   std::ifstream in(path, std::ios::binary);
   std::uint8_t head[20] = {};
-  if (!in || !in.read(reinterpret_cast<char*>(head), sizeof head) || u32(head) != kGlbMagic) {
+  if (!in || !in.read(reinterpret_cast<char*>(head), sizeof head) ||
+      bytes::load_le<std::uint32_t>(head) != kGlbMagic) {
     auto bytes = read_file_bytes(path, max_bytes);
     if (!bytes) return false;
     text.assign(bytes->begin(), bytes->end());
   } else {
-    if (u32(head + 16) != kChunkJson || u32(head + 12) > max_bytes) return false;
-    text.resize(u32(head + 12));
+    if (bytes::load_le<std::uint32_t>(head + 16) != kChunkJson ||
+        bytes::load_le<std::uint32_t>(head + 12) > max_bytes)
+      return false;
+    text.resize(bytes::load_le<std::uint32_t>(head + 12));
     in.read(text.data(), static_cast<std::streamsize>(text.size()));
     text.resize(static_cast<std::size_t>(in.gcount()));
   }

@@ -18,10 +18,11 @@
 #include <assimp/Importer.hpp>
 #include <nlohmann/json.hpp>
 
-#include "voxdag/io.hpp"
-#include "voxdag/mesh.hpp"
+#include "core/bytes.hpp"
 #include "import/gltf_meshopt.hpp"
 #include "import/image_decode.hpp"
+#include "voxdag/io.hpp"
+#include "voxdag/mesh.hpp"
 
 namespace voxdag {
 namespace {
@@ -106,10 +107,7 @@ std::string gltf_json(const fs::path& path, std::uint64_t max_bytes) {
   if (!bytes) return {};
   const std::vector<std::uint8_t>& b = *bytes;
   if (b.size() >= 20 && b[0] == 'g' && b[1] == 'l' && b[2] == 'T' && b[3] == 'F') {
-    auto u32 = [&](std::size_t o) {
-      return std::uint32_t{b[o]} | std::uint32_t{b[o + 1]} << 8 | std::uint32_t{b[o + 2]} << 16 |
-             std::uint32_t{b[o + 3]} << 24;
-    };
+    auto u32 = [&](std::size_t o) { return bytes::load_le<std::uint32_t>(b.data() + o); };
     const std::uint32_t len = u32(12), type = u32(16);
     if (type != 0x4E4F534Au || len > b.size() - 20) return {};
     return std::string(b.begin() + 20, b.begin() + 20 + len);

@@ -1,18 +1,12 @@
 // export_ply: every voxel with its color out to PLY (the reader is ply.cpp).
 #include <fmt/format.h>
 
+#include "core/bytes.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
 
 namespace voxdag {
-namespace {
-
-void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-
-}  // namespace
 
 Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii) {
   return write_file_atomic_stream(path, [&](const ByteSink& sink) -> Result<void> {
@@ -34,9 +28,9 @@ Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& pat
             fmt::format("{} {} {} {} {} {}\n", c.x, c.y, c.z, col.r, col.g, col.b);
         buf.insert(buf.end(), line.begin(), line.end());
       } else {
-        put_u32(buf, c.x);
-        put_u32(buf, c.y);
-        put_u32(buf, c.z);
+        bytes::append_le<std::uint32_t>(buf, c.x);
+        bytes::append_le<std::uint32_t>(buf, c.y);
+        bytes::append_le<std::uint32_t>(buf, c.z);
         buf.insert(buf.end(), {col.r, col.g, col.b});
       }
       if (buf.size() >= (1 << 20) - 64) {

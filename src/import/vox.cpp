@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "core/bytes.hpp"
 #include "import/import_util.hpp"
 #include "import/vox_default_palette.hpp"
 #include "voxdag/import.hpp"
@@ -22,9 +23,8 @@
 namespace voxdag {
 namespace {
 
+using bytes::load_le;
 using detail::chunk_id_string;
-using detail::load_i32le;
-using detail::load_u32le;
 
 constexpr std::int32_t kMaxModelSide = 256;
 constexpr int kMaxSceneDepth = 64;
@@ -98,7 +98,7 @@ class ContentReader {
 
   Result<std::int32_t> i32() {
     if (remaining() < 4) return short_content(4);
-    const std::int32_t v = load_i32le(file_.data() + pos_);
+    const std::int32_t v = load_le<std::int32_t>(file_.data() + pos_);
     pos_ += 4;
     return v;
   }
@@ -218,7 +218,7 @@ class VoxParser {
                                  std::string_view("VOX ", 4)) {
       return err(ErrorCode::kBadMagic, "not a MagicaVoxel file: missing 'VOX ' magic", 0);
     }
-    const std::int32_t version = load_i32le(bytes_.data() + 4);
+    const std::int32_t version = load_le<std::int32_t>(bytes_.data() + 4);
     if (version != 150 && version != 200) {
       return err(ErrorCode::kUnsupported,
                  fmt::format("unsupported .vox version {} (150 and 200 are read)", version), 4);
@@ -232,8 +232,8 @@ class VoxParser {
           fmt::format("first chunk is '{}', expected 'MAIN'", chunk_id_string(bytes_.data() + 8)),
           8);
     }
-    const std::uint64_t main_content = load_u32le(bytes_.data() + 12);
-    const std::uint64_t main_children = load_u32le(bytes_.data() + 16);
+    const std::uint64_t main_content = load_le<std::uint32_t>(bytes_.data() + 12);
+    const std::uint64_t main_children = load_le<std::uint32_t>(bytes_.data() + 16);
     if (20 + main_content + main_children > bytes_.size()) {
       return err(ErrorCode::kTruncated,
                  fmt::format("chunk 'MAIN' declares {} content and {} children bytes, past the end "
@@ -266,8 +266,8 @@ class VoxParser {
             static_cast<std::int64_t>(pos));
       }
       const std::uint8_t* h = bytes_.data() + pos;
-      const std::uint64_t content = load_u32le(h + 4);
-      const std::uint64_t children = load_u32le(h + 8);
+      const std::uint64_t content = load_le<std::uint32_t>(h + 4);
+      const std::uint64_t children = load_le<std::uint32_t>(h + 8);
       const std::string id = chunk_id_string(h);
       if (content + children > end - pos - 12) {
         return err(ErrorCode::kTruncated,

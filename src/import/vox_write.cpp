@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include "core/bytes.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
@@ -10,25 +11,19 @@
 namespace voxdag {
 namespace {
 
-void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_i32(std::vector<std::uint8_t>& out, std::int32_t v) {
-  put_u32(out, static_cast<std::uint32_t>(v));
-}
 void put_tag(std::vector<std::uint8_t>& out, const char (&tag)[5]) {
   out.insert(out.end(), tag, tag + 4);
 }
 void put_string(std::vector<std::uint8_t>& out, std::string_view s) {
-  put_u32(out, static_cast<std::uint32_t>(s.size()));
+  bytes::append_le<std::uint32_t>(out, static_cast<std::uint32_t>(s.size()));
   out.insert(out.end(), s.begin(), s.end());
 }
 // A chunk without children: tag, content size, 0, content.
 void put_chunk(std::vector<std::uint8_t>& out, const char (&tag)[5],
                const std::vector<std::uint8_t>& content) {
   put_tag(out, tag);
-  put_u32(out, static_cast<std::uint32_t>(content.size()));
-  put_u32(out, 0);
+  bytes::append_le<std::uint32_t>(out, static_cast<std::uint32_t>(content.size()));
+  bytes::append_le<std::uint32_t>(out, 0);
   out.insert(out.end(), content.begin(), content.end());
 }
 
@@ -70,12 +65,12 @@ Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& pat
   std::vector<std::uint8_t> children;
   for (const auto& [key, xyzi] : tiles) {
     std::vector<std::uint8_t> size;
-    put_u32(size, side);
-    put_u32(size, side);
-    put_u32(size, side);
+    bytes::append_le<std::uint32_t>(size, side);
+    bytes::append_le<std::uint32_t>(size, side);
+    bytes::append_le<std::uint32_t>(size, side);
     put_chunk(children, "SIZE", size);
     std::vector<std::uint8_t> content;
-    put_u32(content, static_cast<std::uint32_t>(xyzi.size() / 4));
+    bytes::append_le<std::uint32_t>(content, static_cast<std::uint32_t>(xyzi.size() / 4));
     content.insert(content.end(), xyzi.begin(), xyzi.end());
     put_chunk(children, "XYZI", content);
   }
@@ -83,16 +78,16 @@ Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& pat
   const auto model_count = static_cast<std::int32_t>(tiles.size());
   auto transform = [&](std::int32_t id, std::int32_t child, const std::string& t) {
     std::vector<std::uint8_t> c;
-    put_i32(c, id);
-    put_u32(c, 0);  // no node attributes
-    put_i32(c, child);
-    put_i32(c, -1);                // reserved
-    put_i32(c, id == 0 ? -1 : 0);  // layer
-    put_u32(c, 1);                 // one frame
+    bytes::append_le<std::int32_t>(c, id);
+    bytes::append_le<std::uint32_t>(c, 0);  // no node attributes
+    bytes::append_le<std::int32_t>(c, child);
+    bytes::append_le<std::int32_t>(c, -1);                // reserved
+    bytes::append_le<std::int32_t>(c, id == 0 ? -1 : 0);  // layer
+    bytes::append_le<std::uint32_t>(c, 1);                // one frame
     if (t.empty()) {
-      put_u32(c, 0);
+      bytes::append_le<std::uint32_t>(c, 0);
     } else {
-      put_u32(c, 1);
+      bytes::append_le<std::uint32_t>(c, 1);
       put_string(c, "_t");
       put_string(c, t);
     }
@@ -101,10 +96,10 @@ Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& pat
   transform(0, 1, "");
   {
     std::vector<std::uint8_t> c;
-    put_i32(c, 1);
-    put_u32(c, 0);
-    put_u32(c, static_cast<std::uint32_t>(model_count));
-    for (std::int32_t k = 0; k < model_count; ++k) put_i32(c, 2 + 2 * k);
+    bytes::append_le<std::int32_t>(c, 1);
+    bytes::append_le<std::uint32_t>(c, 0);
+    bytes::append_le<std::uint32_t>(c, static_cast<std::uint32_t>(model_count));
+    for (std::int32_t k = 0; k < model_count; ++k) bytes::append_le<std::int32_t>(c, 2 + 2 * k);
     put_chunk(children, "nGRP", c);
   }
   std::int32_t k = 0;
@@ -115,19 +110,19 @@ Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& pat
     transform(2 + 2 * k, 3 + 2 * k,
               fmt::format("{} {} {}", t.x * side + half, t.y * side + half, t.z * side + half));
     std::vector<std::uint8_t> c;
-    put_i32(c, 3 + 2 * k);
-    put_u32(c, 0);
-    put_u32(c, 1);
-    put_i32(c, k);
-    put_u32(c, 0);
+    bytes::append_le<std::int32_t>(c, 3 + 2 * k);
+    bytes::append_le<std::uint32_t>(c, 0);
+    bytes::append_le<std::uint32_t>(c, 1);
+    bytes::append_le<std::int32_t>(c, k);
+    bytes::append_le<std::uint32_t>(c, 0);
     put_chunk(children, "nSHP", c);
     ++k;
   }
   {
     std::vector<std::uint8_t> c;  // layer 0, referenced by the model transforms
-    put_i32(c, 0);
-    put_u32(c, 0);
-    put_i32(c, -1);
+    bytes::append_le<std::int32_t>(c, 0);
+    bytes::append_le<std::uint32_t>(c, 0);
+    bytes::append_le<std::int32_t>(c, -1);
     put_chunk(children, "LAYR", c);
   }
   std::vector<std::uint8_t> rgba;
@@ -139,10 +134,10 @@ Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& pat
 
   std::vector<std::uint8_t> file;
   put_tag(file, "VOX ");
-  put_u32(file, 200);
+  bytes::append_le<std::uint32_t>(file, 200);
   put_tag(file, "MAIN");
-  put_u32(file, 0);
-  put_u32(file, static_cast<std::uint32_t>(children.size()));
+  bytes::append_le<std::uint32_t>(file, 0);
+  bytes::append_le<std::uint32_t>(file, static_cast<std::uint32_t>(children.size()));
   file.insert(file.end(), children.begin(), children.end());
   return write_file_atomic(path, file);
 }

@@ -1,14 +1,12 @@
 // build_contents / build_from_file: the build pipeline with per-stage timings in the metadata.
 // Voxel sets and meshes take the same streaming path (scene/stream_build.hpp).
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
 #include <optional>
 
-#include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
+#include "core/threads.hpp"
 #include "scene/mesh_build.hpp"
 #include "scene/stream_build.hpp"
 #include "voxdag/io.hpp"
@@ -26,19 +24,11 @@ double seconds_since(Clock::time_point t0) {
 
 }  // namespace
 
-std::uint64_t peak_rss_bytes() {
-  rusage u{};
-  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
-  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
-}
-
-Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
-                                    const std::string& source, double import_seconds) {
-  // settings.threads bounds every stage (DAG build, color encoding), not only the DAG.
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0) {
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
-  }
+// build_contents and build_from_file within the thread bound their caller set.
+static Result<VdagContents> build_contents_unbounded(const VoxelSet& voxels,
+                                                     const BuildSettings& settings,
+                                                     const std::string& source,
+                                                     double import_seconds) {
   // The same path as meshes (scene/stream_build.hpp): the set goes in chunk by chunk, so that a
   // memory budget spills the color stream and payload of voxel files too.
   auto built = detail::stream_voxels(voxels, settings);
@@ -70,12 +60,8 @@ Result<VoxelSet> load_voxels(const std::filesystem::path& input, const BuildSett
   return voxels;
 }
 
-Result<VdagContents> build_from_file(const std::filesystem::path& input,
-                                     const BuildSettings& settings) {
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0) {
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
-  }
+static Result<VdagContents> build_from_file_unbounded(const std::filesystem::path& input,
+                                                      const BuildSettings& settings) {
   if (is_mesh_file(input)) {
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
@@ -101,7 +87,21 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
   const auto t0 = Clock::now();
   auto voxels = load_voxels(input, settings);
   if (!voxels) return tl::unexpected(voxels.error());
-  return build_contents(*voxels, settings, input.filename().string(), seconds_since(t0));
+  return build_contents_unbounded(*voxels, settings, input.filename().string(), seconds_since(t0));
+}
+
+// settings.threads bounds every stage (voxelizing, DAG build, color encoding), not only the DAG.
+Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings& settings,
+                                    const std::string& source, double import_seconds) {
+  return detail::with_thread_bound(settings.threads, [&] {
+    return build_contents_unbounded(voxels, settings, source, import_seconds);
+  });
+}
+
+Result<VdagContents> build_from_file(const std::filesystem::path& input,
+                                     const BuildSettings& settings) {
+  return detail::with_thread_bound(settings.threads,
+                                   [&] { return build_from_file_unbounded(input, settings); });
 }
 
 }  // namespace voxdag

@@ -11,6 +11,7 @@
 
 #include "color/color_quality.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/process_stats.hpp"
 
 namespace voxdag::detail {
 namespace {
@@ -44,16 +45,6 @@ void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& s
 }
 
 }  // namespace
-
-std::uint64_t current_rss_bytes() {
-  std::FILE* f = std::fopen("/proc/self/statm", "r");
-  if (!f) return 0;
-  unsigned long long size = 0, resident = 0;
-  const int n = std::fscanf(f, "%llu %llu", &size, &resident);
-  std::fclose(f);
-  if (n != 2) return 0;
-  return resident * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
-}
 
 Result<SceneStreamBuilder> SceneStreamBuilder::create(const BuildSettings& settings) {
   auto codec = find_codec(parse_codec_spec(settings.codec).name);

@@ -68,7 +68,4 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
 Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
                                      nlohmann::json meta);
 
-// Resident memory of this process now, in bytes (/proc/self/statm), 0 when unknown.
-std::uint64_t current_rss_bytes();
-
 }  // namespace voxdag::detail

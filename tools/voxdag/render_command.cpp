@@ -6,13 +6,12 @@
 #include <string>
 #include <vector>
 
-#include <sys/resource.h>
-
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "voxdag/png.hpp"
+#include "voxdag/process_stats.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/up_axis.hpp"
 
@@ -53,14 +52,6 @@ std::optional<std::vector<double>> parse_numbers(const std::string& text, std::s
   }
   if (out.size() != count) return std::nullopt;
   return out;
-}
-
-// User + system CPU seconds of this process so far.
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 }  // namespace
@@ -136,9 +127,9 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   }
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double cpu0 = cpu_seconds();
+  const double cpu0 = process_cpu_seconds();
   auto image = render(scene->dag(), scene->colors(), s);
-  const double cpu = cpu_seconds() - cpu0;
+  const double cpu = process_cpu_seconds() - cpu0;
   if (!image) return report_error(with_file(image.error(), o.file));
   if (auto w = to_stdout ? write_color_png_to_stdout(*image) : write_color_png(o.output, *image);
       !w) {
@@ -187,9 +178,10 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
     fmt::print(report, "rays      {} primary ({} per pixel), {} shadow, {} AO (range {:.1f})\n",
                image->primary_rays, o.spp, image->shadow_rays, image->ao_rays, image->ao_range);
     fmt::print(report,
-        "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
-        "{:.3f} s open\n",
-        image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0, open_s);
+               "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
+               "{:.3f} s open\n",
+               image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0,
+               open_s);
     fmt::print(report, "camera    --camera {} --fov {}\n", camera, c.fov_deg);
   }
   return 0;

@@ -16,8 +16,8 @@
 namespace voxdag {
 namespace {
 
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 
 inline int expand5(int v) {
   return (v << 3) | (v >> 2);
@@ -212,8 +212,8 @@ class Bc1Decoder final : public ColorDecoder {
 
   Rgb8 at(std::uint64_t i) const override {
     const std::uint8_t* b = payload_.data() + kBc1HeaderBytes + (i / 16) * 8;
-    const std::uint16_t c0 = load<std::uint16_t>(b), c1 = load<std::uint16_t>(b + 2);
-    const std::uint32_t k = (load<std::uint32_t>(b + 4) >> (2 * (i % 16))) & 3;
+    const std::uint16_t c0 = load_le<std::uint16_t>(b), c1 = load_le<std::uint16_t>(b + 2);
+    const std::uint32_t k = (load_le<std::uint32_t>(b + 4) >> (2 * (i % 16))) & 3;
     return palette(c0, c1).c[k];
   }
 
@@ -222,8 +222,8 @@ class Bc1Decoder final : public ColorDecoder {
     std::size_t k = 0;
     while (k < out.size()) {
       const std::uint8_t* b = payload_.data() + kBc1HeaderBytes + (i / 16) * 8;
-      const Palette p = palette(load<std::uint16_t>(b), load<std::uint16_t>(b + 2));
-      const std::uint32_t idx = load<std::uint32_t>(b + 4);
+      const Palette p = palette(load_le<std::uint16_t>(b), load_le<std::uint16_t>(b + 2));
+      const std::uint32_t idx = load_le<std::uint32_t>(b + 4);
       for (std::uint64_t j = i % 16; j < 16 && k < out.size(); ++j, ++k, ++i)
         out[k] = p.c[(idx >> (2 * j)) & 3];
     }
@@ -248,7 +248,7 @@ class Bc1Stitcher final : public detail::Stitcher {
   Result<void> finish(std::uint64_t count, std::vector<std::uint8_t>& header,
                       std::vector<detail::PayloadSection*>& sections) override {
     header = header_;
-    store<std::uint64_t>(header.data() + 8, count);
+    store_le<std::uint64_t>(header.data() + 8, count);
     if (auto r = blocks_.flush(); !r) return r;
     sections = {&blocks_};
     return {};
@@ -278,9 +278,9 @@ class Bc1Codec final : public ColorCodec {
     if (out.size() < need)
       return fail(ErrorCode::kInvalidArgument, "bc1 output buffer smaller than encode_bound");
     std::uint8_t* o = out.data();
-    store<std::uint32_t>(o, kBc1Magic);
-    store<std::uint32_t>(o + 4, kBc1Version);
-    store<std::uint64_t>(o + 8, colors.size());
+    store_le<std::uint32_t>(o, kBc1Magic);
+    store_le<std::uint32_t>(o + 4, kBc1Version);
+    store_le<std::uint64_t>(o + 8, colors.size());
     const std::uint64_t blocks = blocks_of(colors.size());
     single_tables();  // built once, before the threads need it
     tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, blocks, 1024),
@@ -291,9 +291,9 @@ class Bc1Codec final : public ColorCodec {
                               static_cast<int>(std::min<std::uint64_t>(16, colors.size() - first));
                           const Encoded e = encode_block(colors.data() + first, n);
                           std::uint8_t* d = o + kBc1HeaderBytes + b * 8;
-                          store<std::uint16_t>(d, e.c0);
-                          store<std::uint16_t>(d + 2, e.c1);
-                          store<std::uint32_t>(d + 4, e.indices);
+                          store_le<std::uint16_t>(d, e.c0);
+                          store_le<std::uint16_t>(d + 2, e.c1);
+                          store_le<std::uint32_t>(d + 4, e.indices);
                         }
                       });
     return need;
@@ -311,11 +311,11 @@ class Bc1Codec final : public ColorCodec {
     if (payload.size() < kBc1HeaderBytes)
       return fail(ErrorCode::kTruncated, "bc1 payload shorter than its 16-byte header", {},
                   static_cast<std::int64_t>(payload.size()));
-    if (load<std::uint32_t>(payload.data()) != kBc1Magic)
+    if (load_le<std::uint32_t>(payload.data()) != kBc1Magic)
       return fail(ErrorCode::kBadMagic, "not a bc1 payload (magic)", {}, 0);
-    if (load<std::uint32_t>(payload.data() + 4) != kBc1Version)
+    if (load_le<std::uint32_t>(payload.data() + 4) != kBc1Version)
       return fail(ErrorCode::kUnsupported, "unsupported bc1 payload version", {}, 4);
-    const std::uint64_t stored = load<std::uint64_t>(payload.data() + 8);
+    const std::uint64_t stored = load_le<std::uint64_t>(payload.data() + 8);
     if (stored != count)
       return fail(ErrorCode::kCorrupt,
                   "bc1 payload holds " + std::to_string(stored) + " colors, expected " +

@@ -16,7 +16,7 @@
 #include <xxhash.h>
 
 #include "color/codec_options.hpp"
-#include "color/payload_bytes.hpp"  // codec_bytes::load / store
+#include "core/bytes.hpp"  // bytes::load_le / store_le
 
 namespace voxdag {
 namespace {
@@ -28,8 +28,8 @@ using block::kContexts;
 using block::Quantizer;
 using block::Vec3f;
 using block::Vec3i;
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 
 constexpr std::size_t kIndexEntryBytes = 8;
 
@@ -239,19 +239,19 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
                 {}, static_cast<std::int64_t>(p.size()));
   }
   const std::uint8_t* h = p.data();
-  if (load<std::uint32_t>(h) != kBlockMagic)
+  if (load_le<std::uint32_t>(h) != kBlockMagic)
     return fail(ErrorCode::kBadMagic, "block colors: bad magic (expected \"BLK1\")", {}, 0);
-  if (load<std::uint32_t>(h + 4) != kBlockVersion)
+  if (load_le<std::uint32_t>(h + 4) != kBlockVersion)
     return fail(
         ErrorCode::kUnsupported,
-        fmt::format("block colors: version {} (this build reads 1)", load<std::uint32_t>(h + 4)),
+        fmt::format("block colors: version {} (this build reads 1)", load_le<std::uint32_t>(h + 4)),
         {}, 4);
-  v.count = load<std::uint64_t>(h + 8);
+  v.count = load_le<std::uint64_t>(h + 8);
   if (v.count != count)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: payload holds {} colors, the scene {}", v.count, count),
                 {}, 8);
-  v.block = load<std::uint32_t>(h + 16);
+  v.block = load_le<std::uint32_t>(h + 16);
   if (v.block < kBlockMinColors || v.block > kBlockMaxColors || (v.block & (v.block - 1)) != 0)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: block size {} is not a power of two in [{}, {}]",
@@ -264,23 +264,23 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (v.keys == BlockKeys::kMorton && !have_keys)
     return fail(ErrorCode::kUnsupported,
                 "block colors: Morton-keyed payload needs the scene's geometry to decode", {}, 20);
-  if ((flags & ~1u) != 0 || load<std::uint16_t>(h + 22) != 0)
+  if ((flags & ~1u) != 0 || load_le<std::uint16_t>(h + 22) != 0)
     return fail(ErrorCode::kCorrupt, "block colors: reserved flag bits set", {}, 21);
   v.quant.predict = (flags & 1u) != 0;
   for (int c = 0; c < 3; ++c) {
-    const float s = load<float>(h + 24 + 4 * c);
+    const float s = load_le<float>(h + 24 + 4 * c);
     if (!(s >= 1e-3f && s <= 1e6f))
       return fail(ErrorCode::kCorrupt,
                   fmt::format("block colors: quantization step {} out of [0.001, 1e6]", s), {},
                   24 + 4 * c);
     v.quant.step[c] = s;
   }
-  if (load<std::uint32_t>(h + 40) != 0)
+  if (load_le<std::uint32_t>(h + 40) != 0)
     return fail(ErrorCode::kCorrupt, "block colors: reserved header word is not 0", {}, 40);
-  if (load<std::uint32_t>(h + 36) != kContexts)
+  if (load_le<std::uint32_t>(h + 36) != kContexts)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: table of {} entries, expected {}",
-                            load<std::uint32_t>(h + 36), kContexts),
+                            load_le<std::uint32_t>(h + 36), kContexts),
                 {}, 36);
   v.blocks = count / v.block + (count % v.block != 0);
   const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
@@ -291,7 +291,7 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
                             "{} blocks",
                             p.size(), v.blocks),
                 {}, static_cast<std::int64_t>(p.size()));
-  if (header_checksum(p.first(data_at)) != load<std::uint32_t>(h + 44))
+  if (header_checksum(p.first(data_at)) != load_le<std::uint32_t>(h + 44))
     return fail(ErrorCode::kChecksum,
                 "block colors: header checksum mismatch (header, table or index damaged)", {}, 44);
   v.table = table_from_bytes(h + kBlockHeaderBytes);
@@ -299,14 +299,14 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < v.blocks; ++b) {
     v.offsets[b] = at;
-    const std::uint64_t size = load<std::uint32_t>(h + index_at + b * kIndexEntryBytes);
+    const std::uint64_t size = load_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes);
     if (size < 5 || size > p.size() - at)
       return fail(ErrorCode::kCorrupt,
                   fmt::format("block colors: block {} of {} bytes at byte {} runs past the "
                               "payload's {} bytes or is shorter than 5",
                               b, size, at, p.size()),
                   {}, static_cast<std::int64_t>(index_at + b * kIndexEntryBytes));
-    const std::uint32_t sum = load<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4);
+    const std::uint32_t sum = load_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4);
     if (block_checksum(p.subspan(at, size)) != sum)
       return fail(ErrorCode::kChecksum,
                   fmt::format("block colors: checksum mismatch in block {} (bytes {}..{})", b, at,
@@ -588,27 +588,27 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
   std::vector<std::uint8_t> out(index_at + job.blocks * kIndexEntryBytes + data);
   std::uint8_t* h = out.data();
-  store<std::uint32_t>(h, kBlockMagic);
-  store<std::uint32_t>(h + 4, kBlockVersion);
-  store<std::uint64_t>(h + 8, count);
-  store<std::uint32_t>(h + 16, options.block);
+  store_le<std::uint32_t>(h, kBlockMagic);
+  store_le<std::uint32_t>(h + 4, kBlockVersion);
+  store_le<std::uint64_t>(h + 8, count);
+  store_le<std::uint32_t>(h + 16, options.block);
   h[20] = static_cast<std::uint8_t>(mode);
   h[21] = options.predict ? 1 : 0;
-  store<std::uint16_t>(h + 22, 0);
-  for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);
-  store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(kContexts));
+  store_le<std::uint16_t>(h + 22, 0);
+  for (int c = 0; c < 3; ++c) store_le<float>(h + 24 + 4 * c, quant.step[c]);
+  store_le<std::uint32_t>(h + 36, static_cast<std::uint32_t>(kContexts));
   std::memcpy(h + kBlockHeaderBytes, tbytes.data(), kContexts);
-  store<std::uint32_t>(h + 40, 0);
+  store_le<std::uint32_t>(h + 40, 0);
   const std::uint64_t data_at = index_at + job.blocks * kIndexEntryBytes;
   std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < job.blocks; ++b) {
-    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes,
-                         static_cast<std::uint32_t>(coded[b].size()));
-    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, block_checksum(coded[b]));
+    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes,
+                            static_cast<std::uint32_t>(coded[b].size()));
+    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, block_checksum(coded[b]));
     std::memcpy(h + at, coded[b].data(), coded[b].size());
     at += coded[b].size();
   }
-  store<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
+  store_le<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
   if (report) {
     report->steps = quant.step;
     report->rgb_psnr = pass.sse == 0 ? std::numeric_limits<double>::infinity()
@@ -645,8 +645,8 @@ Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::ui
 bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (p.size() < kBlockHeaderBytes) return false;
   std::uint8_t* h = p.data();
-  const std::uint64_t count = load<std::uint64_t>(h + 8);
-  const std::uint32_t block = load<std::uint32_t>(h + 16);
+  const std::uint64_t count = load_le<std::uint64_t>(h + 8);
+  const std::uint32_t block = load_le<std::uint32_t>(h + 16);
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
@@ -656,13 +656,13 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (p.size() < data_at) return false;
   std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < blocks; ++b) {
-    const std::uint64_t size = load<std::uint32_t>(h + index_at + b * kIndexEntryBytes);
+    const std::uint64_t size = load_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes);
     if (size > p.size() - at) break;
-    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4,
-                         block_checksum(p.subspan(at, size)));
+    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4,
+                            block_checksum(p.subspan(at, size)));
     at += size;
   }
-  store<std::uint32_t>(h + 44, header_checksum(p.first(data_at)));
+  store_le<std::uint32_t>(h + 44, header_checksum(p.first(data_at)));
   return true;
 }
 

@@ -17,8 +17,8 @@
 namespace voxdag {
 namespace {
 
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 
 // Rows a Morton square of side `side` uses when it holds its first `r` colors (1 <= r <= side²):
 // the top half fills before the bottom half, the left quadrant before the right one.
@@ -121,16 +121,16 @@ class ImageCodec final : public ColorCodec {
     }
     std::uint8_t* p = out.data();
     std::memset(p, 0, kImageHeaderBytes);
-    store<std::uint32_t>(p, kImageMagic);
-    store<std::uint16_t>(p + 4, kImageVersion);
+    store_le<std::uint32_t>(p, kImageMagic);
+    store_le<std::uint16_t>(p + 4, kImageVersion);
     p[6] = static_cast<std::uint8_t>(opt->format);
     p[7] = opt->lossless ? 1 : 0;
     p[8] = static_cast<std::uint8_t>(opt->lossless ? 100 : opt->quality);
     p[9] = 0;
-    store<std::uint32_t>(p + 12, layout.width);
-    store<std::uint32_t>(p + 16, layout.height);
-    store<std::uint64_t>(p + 20, colors.size());
-    store<std::uint32_t>(p + 28, static_cast<std::uint32_t>(bits.size()));
+    store_le<std::uint32_t>(p + 12, layout.width);
+    store_le<std::uint32_t>(p + 16, layout.height);
+    store_le<std::uint64_t>(p + 20, colors.size());
+    store_le<std::uint32_t>(p + 28, static_cast<std::uint32_t>(bits.size()));
     if (!bits.empty()) std::memcpy(p + kImageHeaderBytes, bits.data(), bits.size());
     return total;
   }
@@ -145,10 +145,10 @@ class ImageCodec final : public ColorCodec {
                               payload.size(), kImageHeaderBytes),
                   {}, 0);
     }
-    if (load<std::uint32_t>(p) != kImageMagic) {
+    if (load_le<std::uint32_t>(p) != kImageMagic) {
       return fail(ErrorCode::kBadMagic, "image colors: magic is not \"VXIM\"", {}, 0);
     }
-    if (const auto v = load<std::uint16_t>(p + 4); v != kImageVersion) {
+    if (const auto v = load_le<std::uint16_t>(p + 4); v != kImageVersion) {
       return fail(ErrorCode::kUnsupported,
                   fmt::format("image colors: version {} (this build reads {})", v, kImageVersion),
                   {}, 4);
@@ -158,13 +158,13 @@ class ImageCodec final : public ColorCodec {
       return fail(ErrorCode::kCorrupt, fmt::format("image colors: unknown format id {}", p[6]), {},
                   6);
     }
-    if ((p[7] & ~1u) != 0 || p[8] > 100 || p[9] != 0 || load<std::uint16_t>(p + 10) != 0) {
+    if ((p[7] & ~1u) != 0 || p[8] > 100 || p[9] != 0 || load_le<std::uint16_t>(p + 10) != 0) {
       return fail(ErrorCode::kCorrupt,
                   "image colors: flags, quality, layout or reserved field "
                   "out of range",
                   {}, 7);
     }
-    const std::uint64_t declared = load<std::uint64_t>(p + 20);
+    const std::uint64_t declared = load_le<std::uint64_t>(p + 20);
     if (declared != count) {
       return fail(ErrorCode::kCorrupt,
                   fmt::format("image colors: header holds {} colors, the file {}", declared, count),
@@ -177,14 +177,14 @@ class ImageCodec final : public ColorCodec {
           20);
     }
     const ImageLayout layout = image_layout(count);
-    const std::uint32_t w = load<std::uint32_t>(p + 12), h = load<std::uint32_t>(p + 16);
+    const std::uint32_t w = load_le<std::uint32_t>(p + 12), h = load_le<std::uint32_t>(p + 16);
     if (w != layout.width || h != layout.height) {
       return fail(ErrorCode::kCorrupt,
                   fmt::format("image colors: image of {}x{} pixels, {} colors need {}x{}", w, h,
                               count, layout.width, layout.height),
                   {}, 12);
     }
-    const std::uint64_t bytes = load<std::uint32_t>(p + 28);
+    const std::uint64_t bytes = load_le<std::uint32_t>(p + 28);
     if (payload.size() != kImageHeaderBytes + bytes) {
       return fail(
           payload.size() < kImageHeaderBytes + bytes ? ErrorCode::kTruncated : ErrorCode::kCorrupt,

@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "color/payload_bytes.hpp"
+#include "core/bytes.hpp"
 #include "voxdag/codec.hpp"
 
 namespace voxdag {

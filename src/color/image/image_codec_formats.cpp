@@ -18,17 +18,17 @@
 #include <memory>
 
 #include <fmt/format.h>
-#include <tbb/global_control.h>
 
+#include "core/threads.hpp"
 #include "image_codec.hpp"
 
 namespace voxdag {
 namespace {
 
-// Threads the libraries may use: the bound set by tbb::global_control (BuildSettings::threads).
+// Threads the libraries may use: the caller's thread bound (BuildSettings::threads, a scoped
+// arena: core/threads.hpp).
 int library_threads() {
-  const auto n = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
-  return static_cast<int>(std::clamp<std::size_t>(n, 1, 64));
+  return std::clamp(detail::current_thread_bound(), 1, 64);
 }
 
 const std::uint8_t* bytes_of(std::span<const Rgb8> image) {

@@ -19,8 +19,8 @@
 namespace voxdag {
 namespace {
 
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 
 constexpr std::uint32_t kStartBits = 14, kCountBits = 14, kOffsetBits = 20;
 static_assert(kPaletteMacroSize == 1u << kStartBits);
@@ -48,15 +48,16 @@ inline std::uint32_t macro_size(std::uint64_t count, std::uint64_t m) {
 
 // `n` <= 16 bits at bit `bit` of a stream followed by at least 4 readable bytes.
 inline std::uint32_t read_bits(const std::uint8_t* s, std::uint64_t bit, unsigned n) {
-  return (load<std::uint32_t>(s + (bit >> 3)) >> (bit & 7)) & ((1u << n) - 1);
+  return (load_le<std::uint32_t>(s + (bit >> 3)) >> (bit & 7)) & ((1u << n) - 1);
 }
 
 inline std::uint64_t load48(const std::uint8_t* p) {
-  return std::uint64_t{load<std::uint32_t>(p)} | std::uint64_t{load<std::uint16_t>(p + 4)} << 32;
+  return std::uint64_t{load_le<std::uint32_t>(p)} | std::uint64_t{load_le<std::uint16_t>(p + 4)}
+                                                        << 32;
 }
 inline void store48(std::uint8_t* p, std::uint64_t v) {
-  store<std::uint32_t>(p, static_cast<std::uint32_t>(v));
-  store<std::uint16_t>(p + 4, static_cast<std::uint16_t>(v >> 32));
+  store_le<std::uint32_t>(p, static_cast<std::uint32_t>(v));
+  store_le<std::uint16_t>(p + 4, static_cast<std::uint16_t>(v >> 32));
 }
 
 struct BlockHeader {
@@ -97,7 +98,7 @@ inline std::uint32_t count_ones(const std::uint8_t* s, std::uint64_t bit, std::u
   std::uint32_t ones = 0;
   for (; n > 0;) {
     const std::uint32_t take = std::min<std::uint32_t>(n, 56);
-    const std::uint64_t v = load<std::uint64_t>(s + (bit >> 3)) >> (bit & 7);
+    const std::uint64_t v = load_le<std::uint64_t>(s + (bit >> 3)) >> (bit & 7);
     ones += static_cast<std::uint32_t>(std::popcount(v & ((std::uint64_t{1} << take) - 1)));
     bit += take;
     n -= take;
@@ -276,22 +277,22 @@ class PaletteDecoder final : public ColorDecoder {
     const std::uint64_t m = i / kPaletteMacroSize;
     const auto local = static_cast<std::uint32_t>(i % kPaletteMacroSize);
     const std::uint8_t* mh = base + l_.macro_off + m * 16;
-    std::uint64_t lo = load<std::uint64_t>(mh);
-    const std::uint64_t last = m + 1 < l_.macros ? load<std::uint64_t>(mh + 16) : l_.blocks;
+    std::uint64_t lo = load_le<std::uint64_t>(mh);
+    const std::uint64_t last = m + 1 < l_.macros ? load_le<std::uint64_t>(mh + 16) : l_.blocks;
     std::uint64_t hi = last;
     const std::uint8_t* hd = base + l_.header_off;
     while (hi - lo > 1) {  // the last block starting at or before `local`
       const std::uint64_t mid = lo + (hi - lo) / 2;
-      if ((load<std::uint32_t>(hd + mid * kPaletteBlockHeaderBytes) & 0x3FFF) <= local)
+      if ((load_le<std::uint32_t>(hd + mid * kPaletteBlockHeaderBytes) & 0x3FFF) <= local)
         lo = mid;
       else
         hi = mid;
     }
     const BlockHeader h = unpack_header(load48(hd + lo * kPaletteBlockHeaderBytes));
     const std::uint32_t end =
-        lo + 1 < last ? load<std::uint32_t>(hd + (lo + 1) * kPaletteBlockHeaderBytes) & 0x3FFF
+        lo + 1 < last ? load_le<std::uint32_t>(hd + (lo + 1) * kPaletteBlockHeaderBytes) & 0x3FFF
                       : macro_size(l_.count, m);
-    return color_of(load<std::uint64_t>(mh + 8) + h.offset, h, end, local);
+    return color_of(load_le<std::uint64_t>(mh + 8) + h.offset, h, end, local);
   }
   void decode(std::uint64_t first, std::span<Rgb8> out) const override {
     const std::uint8_t* base = payload_.data();
@@ -300,18 +301,18 @@ class PaletteDecoder final : public ColorDecoder {
     while (i < last) {
       const std::uint64_t m = i / kPaletteMacroSize;
       const std::uint8_t* mh = base + l_.macro_off + m * 16;
-      const std::uint64_t b0 = load<std::uint64_t>(mh);
-      const std::uint64_t b1 = m + 1 < l_.macros ? load<std::uint64_t>(mh + 16) : l_.blocks;
-      const std::uint64_t mbit = load<std::uint64_t>(mh + 8);
+      const std::uint64_t b0 = load_le<std::uint64_t>(mh);
+      const std::uint64_t b1 = m + 1 < l_.macros ? load_le<std::uint64_t>(mh + 16) : l_.blocks;
+      const std::uint64_t mbit = load_le<std::uint64_t>(mh + 8);
       const std::uint32_t msize = macro_size(l_.count, m);
       for (std::uint64_t b = b0; b < b1 && i < last; ++b) {
         const BlockHeader h =
             unpack_header(load48(base + l_.header_off + b * kPaletteBlockHeaderBytes));
-        const std::uint32_t end =
-            b + 1 < b1
-                ? load<std::uint32_t>(base + l_.header_off + (b + 1) * kPaletteBlockHeaderBytes) &
-                      0x3FFF
-                : msize;
+        const std::uint32_t end = b + 1 < b1
+                                      ? load_le<std::uint32_t>(base + l_.header_off +
+                                                               (b + 1) * kPaletteBlockHeaderBytes) &
+                                            0x3FFF
+                                      : msize;
         const std::uint64_t at = i - m * kPaletteMacroSize;
         if (at >= end) continue;
         for (std::uint32_t j = static_cast<std::uint32_t>(at); j < end && i < last; ++j, ++i)
@@ -352,25 +353,26 @@ Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t cou
   if (size < kPaletteHeaderBytes)
     return fail(ErrorCode::kTruncated, "palette colors: payload shorter than its 40-byte header",
                 {}, static_cast<std::int64_t>(size));
-  if (load<std::uint32_t>(p) != kPaletteMagic)
+  if (load_le<std::uint32_t>(p) != kPaletteMagic)
     return fail(ErrorCode::kBadMagic, "palette colors: not a palette payload (magic)", {}, 0);
-  if (load<std::uint32_t>(p + 4) != kPaletteVersion)
-    return fail(ErrorCode::kUnsupported,
-                fmt::format("palette colors: unsupported version {}", load<std::uint32_t>(p + 4)),
-                {}, 4);
+  if (load_le<std::uint32_t>(p + 4) != kPaletteVersion)
+    return fail(
+        ErrorCode::kUnsupported,
+        fmt::format("palette colors: unsupported version {}", load_le<std::uint32_t>(p + 4)), {},
+        4);
   Layout l;
-  l.count = load<std::uint64_t>(p + 8);
+  l.count = load_le<std::uint64_t>(p + 8);
   if (l.count != count)
     return tl::unexpected(
         corrupt(fmt::format("payload holds {} colors, expected {}", l.count, count), 8).error());
-  l.palette = load<std::uint32_t>(p + 16);
+  l.palette = load_le<std::uint32_t>(p + 16);
   if (l.palette > kPaletteMaxColors || (l.palette == 0) != (count == 0))
     return tl::unexpected(
         corrupt(fmt::format("palette of {} colors for {} colors", l.palette, count), 16).error());
-  if (load<std::uint32_t>(p + 20) != 0)
+  if (load_le<std::uint32_t>(p + 20) != 0)
     return tl::unexpected(corrupt("reserved field is not 0", 20).error());
-  l.blocks = load<std::uint64_t>(p + 24);
-  l.bits = load<std::uint64_t>(p + 32);
+  l.blocks = load_le<std::uint64_t>(p + 24);
+  l.bits = load_le<std::uint64_t>(p + 32);
   l.macros = macros_of(count);
   l.palette_bits = index_bits(l.palette);
   if (l.blocks < l.macros || l.blocks > count)
@@ -399,17 +401,17 @@ Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t cou
   std::uint64_t bit = 0;
   for (std::uint64_t m = 0; m < l.macros; ++m) {
     const std::size_t mo = l.macro_off + 16 * m;
-    const std::uint64_t b0 = load<std::uint64_t>(p + mo);
-    const std::uint64_t b1 = m + 1 < l.macros ? load<std::uint64_t>(p + mo + 16) : l.blocks;
+    const std::uint64_t b0 = load_le<std::uint64_t>(p + mo);
+    const std::uint64_t b1 = m + 1 < l.macros ? load_le<std::uint64_t>(p + mo + 16) : l.blocks;
     if ((m == 0 && b0 != 0) || b0 >= b1 || b1 > l.blocks)
       return tl::unexpected(corrupt(fmt::format("macro block {} has first block {} (next {}, "
                                                 "{} blocks)",
                                                 m, b0, b1, l.blocks),
                                     mo)
                                 .error());
-    if (load<std::uint64_t>(p + mo + 8) != bit)
+    if (load_le<std::uint64_t>(p + mo + 8) != bit)
       return tl::unexpected(corrupt(fmt::format("macro block {} starts at bit {}, expected {}", m,
-                                                load<std::uint64_t>(p + mo + 8), bit),
+                                                load_le<std::uint64_t>(p + mo + 8), bit),
                                     mo + 8)
                                 .error());
     const std::uint32_t msize = macro_size(count, m);
@@ -511,13 +513,13 @@ class PaletteCodec final : public ColorCodec {
     std::uint64_t blocks = 0, bits = 0;
     for (const MacroOut& p : parts) blocks += p.headers.size(), bits += p.bits;
     std::uint8_t* o = out.data();
-    store<std::uint32_t>(o, kPaletteMagic);
-    store<std::uint32_t>(o + 4, kPaletteVersion);
-    store<std::uint64_t>(o + 8, count);
-    store<std::uint32_t>(o + 16, pal);
-    store<std::uint32_t>(o + 20, 0);
-    store<std::uint64_t>(o + 24, blocks);
-    store<std::uint64_t>(o + 32, bits);
+    store_le<std::uint32_t>(o, kPaletteMagic);
+    store_le<std::uint32_t>(o + 4, kPaletteVersion);
+    store_le<std::uint64_t>(o + 8, count);
+    store_le<std::uint32_t>(o + 16, pal);
+    store_le<std::uint32_t>(o + 20, 0);
+    store_le<std::uint64_t>(o + 24, blocks);
+    store_le<std::uint64_t>(o + 32, bits);
     std::uint8_t* po = o + kPaletteHeaderBytes;
     for (std::uint32_t k = 0; k < pal; ++k) {
       po[3 * k] = static_cast<std::uint8_t>((*palette)[k]);
@@ -532,8 +534,8 @@ class PaletteCodec final : public ColorCodec {
     std::uint64_t b = 0, bit = 0;
     for (std::uint64_t m = 0; m < macros; ++m) {
       const MacroOut& p = parts[m];
-      store<std::uint64_t>(mh + 16 * m, b);
-      store<std::uint64_t>(mh + 16 * m + 8, bit);
+      store_le<std::uint64_t>(mh + 16 * m, b);
+      store_le<std::uint64_t>(mh + 16 * m + 8, bit);
       for (std::uint64_t h : p.headers) store48(hd + kPaletteBlockHeaderBytes * b++, h);
       for (std::size_t k = 0; k < p.values.size(); ++k) {
         const std::uint32_t v = std::uint32_t{p.values[k]} << (bit & 7);

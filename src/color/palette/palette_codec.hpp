@@ -10,7 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "color/payload_bytes.hpp"
+#include "core/bytes.hpp"
 #include "voxdag/codec.hpp"
 
 namespace voxdag {

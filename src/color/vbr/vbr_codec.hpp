@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <span>
 
-#include "color/payload_bytes.hpp"
+#include "core/bytes.hpp"
 #include "voxdag/codec.hpp"
 
 namespace voxdag {

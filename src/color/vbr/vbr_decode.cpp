@@ -21,9 +21,9 @@ class VbrDecoder final : public ColorDecoder {
     // color), bounded by the payload's own macro headers (16 bytes each).
     buckets_.resize(l_.macros * kBuckets);
     for (std::uint64_t m = 0; m < l_.macros; ++m) {
-      const std::uint64_t first = load<std::uint64_t>(macros_ + m * 16);
+      const std::uint64_t first = load_le<std::uint64_t>(macros_ + m * 16);
       const std::uint64_t last =
-          m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
+          m + 1 < l_.macros ? load_le<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
       std::uint64_t blk = first;
       for (std::uint32_t k = 0; k < kBuckets; ++k) {
         const std::uint32_t pos = k * kBucketSize;
@@ -41,10 +41,10 @@ class VbrDecoder final : public ColorDecoder {
   Rgb8 at(std::uint64_t i) const override {
     const std::uint64_t m = i / kVbrMacroSize;
     const std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-    const std::uint64_t first = load<std::uint64_t>(macros_ + m * 16);
-    const std::uint64_t bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
+    const std::uint64_t first = load_le<std::uint64_t>(macros_ + m * 16);
+    const std::uint64_t bit0 = load_le<std::uint64_t>(macros_ + m * 16 + 8);
     const std::uint64_t last =
-        m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
+        m + 1 < l_.macros ? load_le<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
     // The block holding `local` lies between the blocks holding the bucket's first color and
     // the next bucket's first color (both inclusive).
     const std::uint32_t k = local / kBucketSize;
@@ -59,9 +59,10 @@ class VbrDecoder final : public ColorDecoder {
     std::uint64_t i = first;
     std::uint64_t m = i / kVbrMacroSize;
     std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-    std::uint64_t b = load<std::uint64_t>(macros_ + m * 16);
-    std::uint64_t last = m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
-    std::uint64_t bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
+    std::uint64_t b = load_le<std::uint64_t>(macros_ + m * 16);
+    std::uint64_t last =
+        m + 1 < l_.macros ? load_le<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
+    std::uint64_t bit0 = load_le<std::uint64_t>(macros_ + m * 16 + 8);
     b = find_block(b, last, local);
     std::size_t k = 0;
     while (k < out.size()) {
@@ -70,7 +71,7 @@ class VbrDecoder final : public ColorDecoder {
       const std::uint32_t end = b + 1 < last ? (header(b + 1) & 0x3FFF)
                                              : static_cast<std::uint32_t>(macro_size(l_.count, m));
       const std::size_t n = std::min<std::size_t>(end - local, out.size() - k);
-      const std::uint32_t color = load<std::uint32_t>(colors_ + b * 4);
+      const std::uint32_t color = load_le<std::uint32_t>(colors_ + b * 4);
       const std::uint32_t off = h >> 16;
       if (off == kVbrConstantOffset) {
         std::fill_n(out.begin() + k, n, unpack_constant(color));
@@ -87,14 +88,14 @@ class VbrDecoder final : public ColorDecoder {
       if (local == end && b == last && k < out.size()) {
         ++m;
         local = 0;
-        bit0 = load<std::uint64_t>(macros_ + m * 16 + 8);
-        last = m + 1 < l_.macros ? load<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
+        bit0 = load_le<std::uint64_t>(macros_ + m * 16 + 8);
+        last = m + 1 < l_.macros ? load_le<std::uint64_t>(macros_ + m * 16 + 16) : l_.blocks;
       }
     }
   }
 
  private:
-  std::uint32_t header(std::uint64_t b) const { return load<std::uint32_t>(headers_ + b * 4); }
+  std::uint32_t header(std::uint64_t b) const { return load_le<std::uint32_t>(headers_ + b * 4); }
 
   // Largest block in [first, last) with start <= local (the first block starts at 0).
   std::uint64_t find_block(std::uint64_t first, std::uint64_t last, std::uint32_t local) const {
@@ -111,7 +112,7 @@ class VbrDecoder final : public ColorDecoder {
 
   Rgb8 decode_in_block(std::uint64_t b, std::uint64_t bit0, std::uint32_t local) const {
     const std::uint32_t h = header(b);
-    const std::uint32_t color = load<std::uint32_t>(colors_ + b * 4);
+    const std::uint32_t color = load_le<std::uint32_t>(colors_ + b * 4);
     const std::uint32_t off = h >> 16;
     if (off == kVbrConstantOffset) return unpack_constant(color);
     const int bpw = static_cast<int>((h >> 14) & 3) + 1;

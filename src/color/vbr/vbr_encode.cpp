@@ -389,13 +389,13 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
     bits += p.weight_bits;
   }
   std::uint8_t* o = out.data();
-  store<std::uint32_t>(o, kVbrMagic);
-  store<std::uint32_t>(o + 4, kVbrVersion);
-  store<std::uint64_t>(o + 8, count);
-  store<std::uint64_t>(o + 16, blocks);
-  store<std::uint64_t>(o + 24, bits);
-  store<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
-  store<std::uint32_t>(o + 36, 0);
+  store_le<std::uint32_t>(o, kVbrMagic);
+  store_le<std::uint32_t>(o + 4, kVbrVersion);
+  store_le<std::uint64_t>(o + 8, count);
+  store_le<std::uint64_t>(o + 16, blocks);
+  store_le<std::uint64_t>(o + 24, bits);
+  store_le<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
+  store_le<std::uint32_t>(o + 36, 0);
   std::uint8_t* mh = o + kVbrHeaderBytes;
   std::uint8_t* hd = mh + macros * 16;
   std::uint8_t* cl = hd + blocks * 4;
@@ -405,11 +405,11 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
   std::uint64_t b = 0, bit = 0;
   for (std::uint64_t m = 0; m < macros; ++m) {
     const MacroOut& p = parts[m];
-    store<std::uint64_t>(mh + m * 16, b);
-    store<std::uint64_t>(mh + m * 16 + 8, bit);
+    store_le<std::uint64_t>(mh + m * 16, b);
+    store_le<std::uint64_t>(mh + m * 16 + 8, bit);
     for (std::size_t k = 0; k < p.headers.size(); ++k, ++b) {
-      store<std::uint32_t>(hd + b * 4, p.headers[k]);
-      store<std::uint32_t>(cl + b * 4, p.colors[k]);
+      store_le<std::uint32_t>(hd + b * 4, p.headers[k]);
+      store_le<std::uint32_t>(cl + b * 4, p.colors[k]);
     }
     for (std::size_t k = 0; k < p.weights.size(); ++k) {
       wt[bit >> 3] |= static_cast<std::uint8_t>(p.weights[k] << (bit & 7));

@@ -8,20 +8,20 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
   if (p.size() < kVbrHeaderBytes)
     return fail(ErrorCode::kTruncated, "vbr payload shorter than its 40-byte header", {},
                 static_cast<std::int64_t>(p.size()));
-  if (load<std::uint32_t>(p.data()) != kVbrMagic)
+  if (load_le<std::uint32_t>(p.data()) != kVbrMagic)
     return fail(ErrorCode::kBadMagic, "not a vbr payload (magic)", {}, 0);
-  if (load<std::uint32_t>(p.data() + 4) != kVbrVersion)
+  if (load_le<std::uint32_t>(p.data() + 4) != kVbrVersion)
     return fail(ErrorCode::kUnsupported, "unsupported vbr payload version", {}, 4);
   Layout l;
-  l.count = load<std::uint64_t>(p.data() + 8);
-  l.blocks = load<std::uint64_t>(p.data() + 16);
-  l.weight_bits = load<std::uint64_t>(p.data() + 24);
+  l.count = load_le<std::uint64_t>(p.data() + 8);
+  l.blocks = load_le<std::uint64_t>(p.data() + 16);
+  l.weight_bits = load_le<std::uint64_t>(p.data() + 24);
   if (l.count != count)
     return fail(ErrorCode::kCorrupt,
                 "vbr payload holds " + std::to_string(l.count) + " colors, expected " +
                     std::to_string(count),
                 {}, 8);
-  if (load<std::uint32_t>(p.data() + 36) != 0)
+  if (load_le<std::uint32_t>(p.data() + 36) != 0)
     return fail(ErrorCode::kCorrupt, "vbr reserved header field is not zero", {}, 36);
   l.macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
   if (l.blocks > count || l.blocks < l.macros)
@@ -54,12 +54,12 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
   const std::uint8_t* base = p.data();
   for (std::uint64_t m = 0; m < l.macros; ++m) {
     const std::size_t mo = l.macro_off + m * 16;
-    const std::uint64_t first = load<std::uint64_t>(base + mo);
-    const std::uint64_t bit0 = load<std::uint64_t>(base + mo + 8);
+    const std::uint64_t first = load_le<std::uint64_t>(base + mo);
+    const std::uint64_t bit0 = load_le<std::uint64_t>(base + mo + 8);
     std::uint64_t last = l.blocks, bit_end = l.weight_bits;
     if (m + 1 < l.macros) {
-      last = load<std::uint64_t>(base + mo + 16);
-      bit_end = load<std::uint64_t>(base + mo + 24);
+      last = load_le<std::uint64_t>(base + mo + 16);
+      bit_end = load_le<std::uint64_t>(base + mo + 24);
     }
     if ((m == 0 && (first != 0 || bit0 != 0)))
       return fail(ErrorCode::kCorrupt, "vbr first macro block does not start at zero", {},
@@ -78,10 +78,10 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
     std::uint64_t next_bit = 0;
     for (std::uint64_t b = first; b < last; ++b) {
       const std::size_t ho = l.header_off + b * 4;
-      const std::uint32_t h = load<std::uint32_t>(base + ho);
+      const std::uint32_t h = load_le<std::uint32_t>(base + ho);
       const std::uint32_t start = h & 0x3FFF;
       const std::uint32_t end =
-          b + 1 < last ? (load<std::uint32_t>(base + ho + 4) & 0x3FFF) : std::uint32_t(msize);
+          b + 1 < last ? (load_le<std::uint32_t>(base + ho + 4) & 0x3FFF) : std::uint32_t(msize);
       if (b == first && start != 0)
         return fail(ErrorCode::kCorrupt, "vbr first block of a macro block does not start at 0", {},
                     static_cast<std::int64_t>(ho));
@@ -115,7 +115,7 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
 
 }  // namespace detail::vbr
 
-using detail::vbr::load;
+using bytes::load_le;
 
 Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::uint64_t count) {
   auto l = detail::vbr::validate(payload, count);
@@ -126,13 +126,13 @@ Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::u
   s.weight_bits = l->weight_bits;
   const std::uint8_t* base = payload.data();
   for (std::uint64_t m = 0; m < l->macros; ++m) {
-    const std::uint64_t first = load<std::uint64_t>(base + l->macro_off + m * 16);
+    const std::uint64_t first = load_le<std::uint64_t>(base + l->macro_off + m * 16);
     const std::uint64_t last =
-        m + 1 < l->macros ? load<std::uint64_t>(base + l->macro_off + m * 16 + 16) : l->blocks;
+        m + 1 < l->macros ? load_le<std::uint64_t>(base + l->macro_off + m * 16 + 16) : l->blocks;
     for (std::uint64_t b = first; b < last; ++b) {
-      const std::uint32_t h = load<std::uint32_t>(base + l->header_off + b * 4);
+      const std::uint32_t h = load_le<std::uint32_t>(base + l->header_off + b * 4);
       const std::uint32_t end =
-          b + 1 < last ? (load<std::uint32_t>(base + l->header_off + b * 4 + 4) & 0x3FFF)
+          b + 1 < last ? (load_le<std::uint32_t>(base + l->header_off + b * 4 + 4) & 0x3FFF)
                        : static_cast<std::uint32_t>(detail::vbr::macro_size(count, m));
       if ((h >> 16) == kVbrConstantOffset) {
         ++s.constant_blocks;

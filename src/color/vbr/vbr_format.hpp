@@ -16,8 +16,8 @@ namespace voxdag::detail::vbr {
 
 static_assert(std::endian::native == std::endian::little, "payload loads assume little-endian");
 
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 
 // ---- shared decoding arithmetic (the encoder measures error with exactly these) ----------------
 
@@ -84,7 +84,7 @@ inline Rgb8 lerp(const Ends& e, std::uint32_t w, int bpw) {
 }
 
 inline std::uint32_t read_weight(const std::uint8_t* weights, std::uint64_t bit, int bpw) {
-  const std::uint32_t two = load<std::uint16_t>(weights + (bit >> 3));
+  const std::uint32_t two = load_le<std::uint16_t>(weights + (bit >> 3));
   return (two >> (bit & 7)) & ((1u << bpw) - 1);
 }
 

@@ -8,8 +8,8 @@
 namespace voxdag {
 namespace {
 
-using codec_bytes::load;
-using codec_bytes::store;
+using bytes::load_le;
+using bytes::store_le;
 using detail::PayloadSection;
 
 static_assert(ColorStream::kMinBlockColors % kVbrMacroSize == 0);
@@ -66,14 +66,14 @@ class VbrStitcher final : public detail::Stitcher {
   Result<void> add(std::span<const std::uint8_t> part, std::uint64_t colors) override {
     const std::uint8_t* p = part.data();
     if (header_.empty()) header_.assign(p, p + kVbrHeaderBytes);
-    const std::uint64_t blocks = load<std::uint64_t>(p + 16);
-    const std::uint64_t bits = load<std::uint64_t>(p + 24);
+    const std::uint64_t blocks = load_le<std::uint64_t>(p + 16);
+    const std::uint64_t bits = load_le<std::uint64_t>(p + 24);
     const std::uint64_t macros = (colors + kVbrMacroSize - 1) / kVbrMacroSize;
     const std::uint8_t* mh = p + kVbrHeaderBytes;
     for (std::uint64_t m = 0; m < macros; ++m) {
       std::uint8_t e[16];
-      store<std::uint64_t>(e, load<std::uint64_t>(mh + 16 * m) + blocks_);
-      store<std::uint64_t>(e + 8, load<std::uint64_t>(mh + 16 * m + 8) + bits_);
+      store_le<std::uint64_t>(e, load_le<std::uint64_t>(mh + 16 * m) + blocks_);
+      store_le<std::uint64_t>(e + 8, load_le<std::uint64_t>(mh + 16 * m + 8) + bits_);
       macro_.insert(macro_.end(), e, e + 16);
     }
     const std::uint8_t* hd = mh + 16 * macros;
@@ -87,9 +87,9 @@ class VbrStitcher final : public detail::Stitcher {
   Result<void> finish(std::uint64_t count, std::vector<std::uint8_t>& header,
                       std::vector<PayloadSection*>& sections) override {
     header = std::move(header_);
-    store<std::uint64_t>(header.data() + 8, count);
-    store<std::uint64_t>(header.data() + 16, blocks_);
-    store<std::uint64_t>(header.data() + 24, bits_);
+    store_le<std::uint64_t>(header.data() + 8, count);
+    store_le<std::uint64_t>(header.data() + 16, blocks_);
+    store_le<std::uint64_t>(header.data() + 24, bits_);
     header.insert(header.end(), macro_.begin(), macro_.end());
     if (auto r = weight_bits_.finish(); !r) return r;
     for (PayloadSection* s : {&headers_, &colors_, &weights_})
