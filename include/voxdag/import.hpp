@@ -73,6 +73,27 @@ Result<VoxelSet> parse_ply(std::span<const std::uint8_t> bytes, std::string_view
 Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
                               const ImportSettings& settings);
 
+// Which reader a file goes to.
+enum class InputKind {
+  kVox,     // MagicaVoxel .vox (parse_vox)
+  kPly,     // a PLY point cloud: no faces (parse_ply)
+  kBinvox,  // .binvox (parse_binvox)
+  kMesh,    // a mesh for load_mesh (voxdag/mesh.hpp) and the voxelizer
+  kUnknown  // an extension no reader takes
+};
+
+// The kind of `path`: by its extension (case-insensitive): .vox, .binvox; .gltf .glb .obj .fbx
+// .dae .3ds .stl .off are meshes; a .ply is a mesh when its header (the first 64 KiB, read here
+// with the PLY reader's own header parser) declares an element "face" with a count above zero,
+// otherwise (no faces, an unreadable file or header) a point cloud, whose reader then reports
+// what is wrong. Reads at most 64 KiB; thread-safe.
+InputKind detect_input(const std::filesystem::path& path);
+
+// True when `path` goes to load_mesh rather than the point and voxel readers (detect_input).
+inline bool is_mesh_file(const std::filesystem::path& path) {
+  return detect_input(path) == InputKind::kMesh;
+}
+
 // Reads a file with read_file_bytes and dispatches on its extension (.vox, .ply, .binvox,
 // case-insensitive); every error carries the path as Error::file. kUnsupported for other
 // extensions, kIo when the file cannot be read, otherwise the parser's errors.

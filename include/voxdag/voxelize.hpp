@@ -33,6 +33,7 @@
 #include <span>
 
 #include "voxdag/error.hpp"
+#include "voxdag/import.hpp"
 #include "voxdag/mesh.hpp"
 #include "voxdag/progress.hpp"
 #include "voxdag/voxels.hpp"
@@ -104,12 +105,6 @@ Result<VoxelSet> voxelize(const Mesh& mesh, const VoxelizeSettings& settings);
 
 // load_mesh(path) then voxelize(). Same errors as both.
 Result<VoxelSet> voxelize_file(const std::filesystem::path& path, const VoxelizeSettings& settings);
-
-// True when `path` should go to load_mesh rather than the point/voxel importers: the extension
-// (case-insensitive) is .gltf .glb .obj .fbx .dae .3ds .stl .off, or .ply whose header (read
-// here, first 64 KiB) declares an "element face" with a count above zero. A .ply without faces,
-// or one that cannot be read, is a point cloud (parse_ply in voxdag/import.hpp): false.
-bool is_mesh_file(const std::filesystem::path& path);
 
 // Exact triangle / axis-aligned box overlap (separating axis theorem, Akenine-Möller 2001):
 // true when the closed triangle v0 v1 v2 and the closed box center ± half intersect. Exposed for

@@ -16,15 +16,6 @@
 
 namespace voxdag::detail {
 
-inline std::uint32_t load_u32le(const std::uint8_t* p) {
-  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 |
-         std::uint32_t(p[3]) << 24;
-}
-
-inline std::int32_t load_i32le(const std::uint8_t* p) {
-  return static_cast<std::int32_t>(load_u32le(p));
-}
-
 // Printable form of a 4-byte chunk id (non-printable bytes as \xNN).
 inline std::string chunk_id_string(const std::uint8_t* p) {
   std::string s;
@@ -80,9 +71,8 @@ inline Result<std::uint32_t> grid_levels(std::uint64_t extent, std::uint32_t res
 inline Result<void> check_memory_budget(std::uint64_t voxels, const ImportSettings& settings,
                                         std::string_view file, std::int64_t offset) {
   if (settings.max_memory == 0) return {};
-  const std::uint64_t need = voxels > UINT64_MAX / kImportBytesPerVoxel
-                                 ? UINT64_MAX
-                                 : voxels * kImportBytesPerVoxel;
+  const std::uint64_t need =
+      voxels > UINT64_MAX / kImportBytesPerVoxel ? UINT64_MAX : voxels * kImportBytesPerVoxel;
   if (need <= settings.max_memory) return {};
   return fail(ErrorCode::kTooLarge,
               fmt::format("{} voxels need about {} bytes of memory, more than the limit of {} "
@@ -90,5 +80,10 @@ inline Result<void> check_memory_budget(std::uint64_t voxels, const ImportSettin
                           voxels, need, settings.max_memory),
               std::string(file), offset);
 }
+
+// True when `bytes` start with a PLY header (the reader's own parser, ply.cpp) that declares an
+// element "face" with a count above zero; false for any other bytes, or a header not ended
+// within them. No allocation beyond the header's element list.
+bool ply_declares_faces(std::span<const std::uint8_t> bytes);
 
 }  // namespace voxdag::detail

@@ -289,6 +289,14 @@ class PlyParser {
             const ImportSettings& settings)
       : bytes_(bytes), name_(name), settings_(settings) {}
 
+  // True when the header reads and declares an element "face" with a count above zero.
+  bool declares_faces() {
+    if (!read_header()) return false;
+    for (const Element& e : elements_)
+      if (e.name == "face" && e.count > 0) return true;
+    return false;
+  }
+
   Result<VoxelSet> run() {
     if (auto ok = detail::check_resolution(settings_.resolution, name_); !ok) {
       return tl::unexpected(ok.error());
@@ -618,6 +626,11 @@ class PlyParser {
 Result<VoxelSet> parse_ply(std::span<const std::uint8_t> bytes, std::string_view name,
                            const ImportSettings& settings) {
   return PlyParser(bytes, name, settings).run();
+}
+
+bool detail::ply_declares_faces(std::span<const std::uint8_t> bytes) {
+  const ImportSettings settings;
+  return PlyParser(bytes, {}, settings).declares_faces();
 }
 
 }  // namespace voxdag

@@ -1,5 +1,6 @@
 target_sources(voxdag_import PRIVATE
   src/import/binvox.cpp
+  src/import/detect_input.cpp
   src/import/import_file.cpp
   src/import/ply.cpp
   src/import/vox.cpp

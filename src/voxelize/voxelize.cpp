@@ -22,12 +22,12 @@
 #include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
+#include "core/vec3.hpp"
 #include "voxdag/color.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/chunk_voxelizer.hpp"
 #include "voxelize/texture.hpp"
-#include "core/vec3.hpp"
 
 namespace voxdag {
 namespace {
@@ -304,37 +304,6 @@ Result<VoxelSet> voxelize_file(const std::filesystem::path& path,
   auto r = voxelize(*mesh, settings);
   if (!r) return tl::unexpected(with_file(r.error(), path.string()));
   return r;
-}
-
-bool is_mesh_file(const std::filesystem::path& path) {
-  const std::string e = lower_extension(path);
-  static const char* const kMesh[] = {".gltf", ".glb", ".obj", ".fbx",
-                                      ".dae",  ".3ds", ".stl", ".off"};
-  for (const char* m : kMesh)
-    if (e == m) return true;
-  if (e != ".ply") return false;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::string header(64 * 1024, '\0');
-  in.read(header.data(), static_cast<std::streamsize>(header.size()));
-  header.resize(static_cast<std::size_t>(in.gcount()));
-  if (header.rfind("ply", 0) != 0) return false;
-  const std::size_t end = header.find("end_header");
-  if (end == std::string::npos) return false;
-  header.resize(end);
-  std::size_t pos = 0;
-  while ((pos = header.find("element", pos)) != std::string::npos) {
-    const std::size_t eol = header.find('\n', pos);
-    const std::string line = header.substr(pos, eol == std::string::npos ? eol : eol - pos);
-    pos += 7;
-    char name[64] = {0};
-    unsigned long long count = 0;
-    if (std::sscanf(line.c_str(), "element %63s %llu", name, &count) == 2 &&
-        std::string(name) == "face" && count > 0) {
-      return true;
-    }
-  }
-  return false;
 }
 
 }  // namespace voxdag
