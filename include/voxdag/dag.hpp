@@ -85,8 +85,14 @@ class Dag {
   static Result<Dag> from_parts(DagParts parts);
 
   // Checks every structural invariant: pointers land on node starts of the next level, masks are
-  // non-zero, counts equal the sum over children, level sizes match. Cost O(words + bricks).
+  // non-zero, counts equal the sum over children, level sizes match. Cost O(words + bricks) with
+  // O(1) work per child pointer, on all threads of the current TBB arena; extra memory about 16
+  // bytes per node of two adjacent levels. A DAG that fails is handed to validate_reference(),
+  // whose error names the first offending word.
   Result<void> validate() const;
+  // The same verdict, one node at a time (a binary search per child pointer, single-threaded):
+  // the obviously-correct reference that names the error, and the tests' oracle for validate().
+  Result<void> validate_reference() const;
 
   std::uint32_t levels() const { return p_.levels; }
   std::uint32_t resolution() const { return 1u << p_.levels; }

@@ -1,3 +1,4 @@
 target_sources(voxdag PRIVATE
   src/dag/build.cpp
-  src/dag/dag.cpp)
+  src/dag/dag.cpp
+  src/dag/dag_validate.cpp)

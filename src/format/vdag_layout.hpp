@@ -11,6 +11,7 @@
 #include <cstring>
 #include <span>
 #include <string_view>
+#include <vector>
 
 namespace voxdag::vdag {
 
@@ -198,6 +199,20 @@ inline void load_array_le(const std::uint8_t* p, std::span<T> out) {
   } else {
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = load_le<T>(p + i * sizeof(T));
   }
+}
+// A vector of n little-endian values read from p, copied once (no zero fill first) when the
+// host is little-endian and p is aligned for T.
+template <class T>
+inline std::vector<T> load_vector_le(const std::uint8_t* p, std::uint64_t n) {
+  if constexpr (std::endian::native == std::endian::little) {
+    if (reinterpret_cast<std::uintptr_t>(p) % alignof(T) == 0) {
+      const T* first = reinterpret_cast<const T*>(p);
+      return std::vector<T>(first, first + n);
+    }
+  }
+  std::vector<T> out(static_cast<std::size_t>(n));
+  load_array_le<T>(p, out);
+  return out;
 }
 template <class T>
 inline void store_array_le(std::uint8_t* p, std::span<const T> in) {

@@ -485,12 +485,9 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
                   at(colr.offset, sizeof(ColorHeader) + i));
 
   // Arrays (sizes were checked against the input above).
-  parts.words.resize(static_cast<std::size_t>(dh.word_count));
-  parts.bricks.resize(static_cast<std::size_t>(dh.brick_count));
-  parts.big_counts.resize(static_cast<std::size_t>(dh.big_count_count));
-  load_array_le<std::uint32_t>(base + node.offset, parts.words);
-  load_array_le<std::uint64_t>(base + brck.offset, parts.bricks);
-  load_array_le<std::uint64_t>(base + bigc.offset, parts.big_counts);
+  parts.words = load_vector_le<std::uint32_t>(base + node.offset, dh.word_count);
+  parts.bricks = load_vector_le<std::uint64_t>(base + brck.offset, dh.brick_count);
+  parts.big_counts = load_vector_le<std::uint64_t>(base + bigc.offset, dh.big_count_count);
 
   auto dag = Dag::from_parts(std::move(parts));
   if (!dag) {

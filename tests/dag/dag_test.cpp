@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
+#include "dag/dag_validate.hpp"
 #include "dag/naive_dag.hpp"
 #include "random_voxels.hpp"
 #include "voxdag/codec.hpp"
@@ -314,6 +315,57 @@ TEST(Dag, ValidateRejectsDamage) {
       expect_corrupt(p, "prefix");
     }
   }
+}
+
+// The fast structural check (parallel, O(1) per pointer) gives the reference's verdict on every
+// DAG, intact or damaged: random sets, every variant, 1 to 3 random edits of the raw arrays.
+RC_GTEST_PROP(DagProperty, FastValidationAgreesWithReference, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 8);
+  const auto count = *rc::gen::inRange<std::size_t>(1, 1500);
+  const VoxelSet v =
+      random_set(levels, count, *rc::gen::inRange(0, 3), *rc::gen::arbitrary<std::uint64_t>());
+  DagBuildSettings s;
+  s.index = *rc::gen::element(IndexVariant::kCounts, IndexVariant::kPrefix);
+  s.mips = *rc::gen::arbitrary<bool>();
+  auto dag = Dag::build(v, s);
+  RC_ASSERT(dag.has_value());
+  DagParts p = dag->parts();
+  RC_ASSERT(dag_structure_holds(p));
+  const int edits = *rc::gen::inRange(0, 4);
+  for (int e = 0; e < edits; ++e) {
+    const auto bit = *rc::gen::inRange(0, 32);
+    const auto small = *rc::gen::inRange<std::uint64_t>(0, 16);
+    switch (*rc::gen::inRange(0, 6)) {
+      case 0:  // a word: flip one bit, or set it to a small value (a pointer near the start)
+        if (!p.words.empty()) {
+          auto& w = p.words[*rc::gen::inRange<std::size_t>(0, p.words.size())];
+          w = *rc::gen::arbitrary<bool>() ? w ^ (1u << bit) : static_cast<std::uint32_t>(small);
+        }
+        break;
+      case 1:
+        if (!p.bricks.empty()) {
+          p.bricks[*rc::gen::inRange<std::size_t>(0, p.bricks.size())] ^= 1ull << (2 * bit);
+        }
+        break;
+      case 2:
+        if (!p.big_counts.empty()) p.big_counts[0] += small;
+        break;
+      case 3:
+        p.level_nodes[*rc::gen::inRange<std::size_t>(0, p.level_nodes.size())] += small % 3;
+        break;
+      case 4:
+        if (!p.level_starts.empty()) {
+          p.level_starts[*rc::gen::inRange<std::size_t>(0, p.level_starts.size())] ^= small;
+        }
+        break;
+      default:
+        p.slot_count += small % 2;
+        break;
+    }
+  }
+  const bool holds = dag_structure_holds(p);
+  RC_TAG(holds ? "valid" : "damaged");
+  RC_ASSERT(holds == dag_structure_reference(p).has_value());
 }
 
 TEST(Dag, PrefixVariantIsAboutTwiceTheSize) {
