@@ -37,7 +37,7 @@
 #include <nlohmann/json.hpp>
 
 #include "color/vbr/vbr_codec.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"

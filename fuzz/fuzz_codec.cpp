@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "fuzz_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag::fuzz {
 namespace {

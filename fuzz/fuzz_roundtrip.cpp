@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "fuzz_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/morton.hpp"
 #include "voxdag/scene.hpp"

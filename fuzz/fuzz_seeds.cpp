@@ -10,7 +10,7 @@
 
 #include <fmt/format.h>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace {
 

@@ -23,7 +23,7 @@
 #include <fmt/format.h>
 
 #include "voxdag/batch.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/inspect.hpp"
 #include "voxdag/morton.hpp"

@@ -15,7 +15,7 @@
 #include <span>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/dag_view.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/scene.hpp"

@@ -8,7 +8,7 @@
 #include <span>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

@@ -11,7 +11,7 @@
 #include <span>
 #include <string_view>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/voxels.hpp"
 

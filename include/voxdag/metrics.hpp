@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <span>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/error.hpp"
 
 namespace voxdag {

@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/render.hpp"
 

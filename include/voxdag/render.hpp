@@ -33,8 +33,8 @@
 #include <vector>
 
 #include "voxdag/camera.hpp"
-#include "voxdag/codec.hpp"
-#include "voxdag/color.hpp"
+#include "voxdag/color_stream.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/dag_view.hpp"
 #include "voxdag/error.hpp"

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/format.hpp"
@@ -146,7 +146,7 @@ class Scene {
 // voxels only, for `voxdag demo`. Deterministic. Cost O(resolution^2 + surface voxels).
 VoxelSet demo_voxels(std::uint32_t levels);
 
-// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (codec.hpp, SlotCodes):
+// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (color_stream.hpp, SlotCodes):
 // a walk of a view of the Dag's arrays (for_each_voxel_from), which stays valid when the Dag
 // moves but not after it is destroyed or changed. Empty for a mips or empty Dag. Thread-safe.
 SlotCodes slot_codes_of(const Dag& dag);

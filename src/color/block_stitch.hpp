@@ -11,7 +11,7 @@
 #include <span>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag::detail {
 

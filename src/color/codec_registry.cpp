@@ -9,7 +9,7 @@
 #include "block/block_codec.hpp"
 #include "palette/palette_codec.hpp"
 #include "vbr/vbr_codec.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 namespace {

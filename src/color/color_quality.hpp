@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace voxdag {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 namespace {

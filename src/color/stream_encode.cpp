@@ -1,11 +1,11 @@
 // EncodedPayload, the streaming encoders' shared parts (block_stitch.hpp), the whole-stream
-// encoder of codecs that cannot stream, and encode_color_stream (see codec.hpp).
+// encoder of codecs that cannot stream, and encode_color_stream (see voxdag/color_stream.hpp).
 #include <algorithm>
 
 #include <fmt/format.h>
 
 #include "block_stitch.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

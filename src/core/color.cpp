@@ -1,4 +1,4 @@
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 
 #include <algorithm>
 #include <array>

@@ -3,7 +3,7 @@
 
 #include <array>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 
 namespace voxdag::detail {
 

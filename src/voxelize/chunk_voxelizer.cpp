@@ -7,7 +7,7 @@
 #include <bit>
 #include <limits>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/voxelize.hpp"
 
 namespace voxdag::voxelizer {

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/mesh.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/texture.hpp"

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 
 namespace voxdag::texture {
 

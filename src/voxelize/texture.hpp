@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/mesh.hpp"
 
 namespace voxdag::texture {

@@ -23,7 +23,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/vec3.hpp"
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/chunk_voxelizer.hpp"

@@ -10,7 +10,7 @@
 
 #include "color/bc1/bc1_codec.hpp"
 #include "color/owned_decoder.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace voxdag {

@@ -23,7 +23,7 @@
 #include "color/block/coef_coder.hpp"
 #include "color/block/range_coder.hpp"
 #include "test_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/morton.hpp"

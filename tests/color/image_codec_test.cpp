@@ -17,7 +17,7 @@
 
 #include "color/image/image_codec.hpp"
 #include "test_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/image_codec.hpp"
 #include "voxdag/io.hpp"

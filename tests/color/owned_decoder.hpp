@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag::test {
 

@@ -14,7 +14,7 @@
 #include "color/owned_decoder.hpp"
 #include "color/palette/palette_codec.hpp"
 #include "test_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"

@@ -11,7 +11,7 @@
 
 #include "color/color_quality.hpp"
 #include "test_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/spill.hpp"
 
 namespace voxdag {

@@ -10,7 +10,7 @@
 
 #include "color/owned_decoder.hpp"
 #include "color/vbr/vbr_codec.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace voxdag {

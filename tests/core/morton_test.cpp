@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/morton.hpp"
 
 namespace voxdag {

@@ -8,7 +8,7 @@
 #include "dag/dag_validate.hpp"
 #include "dag/naive_dag.hpp"
 #include "random_voxels.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 
 namespace voxdag {

@@ -7,7 +7,7 @@
 #include <utility>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/voxels.hpp"
 
 namespace voxdag::test {

@@ -13,7 +13,7 @@
 
 #include <gtest/gtest.h>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/voxels.hpp"

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/morton.hpp"
 #include "voxdag/voxels.hpp"
 

@@ -7,7 +7,7 @@
 #include <memory>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/voxels.hpp"

@@ -32,7 +32,7 @@
 
 #include "block_transform.hpp"
 #include "coef_coder.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

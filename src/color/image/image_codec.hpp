@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "core/bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

@@ -11,7 +11,7 @@
 #include <cstdint>
 
 #include "core/bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 namespace {

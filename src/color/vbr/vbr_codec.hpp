@@ -10,7 +10,7 @@
 #include <span>
 
 #include "core/bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

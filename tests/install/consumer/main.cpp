@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include <voxdag/codec.hpp>
+#include <voxdag/color_stream.hpp>
 #include <voxdag/scene.hpp>
 
 int main(int argc, char** argv) {

@@ -1,4 +1,4 @@
-// voxdag/color.hpp — 8-bit sRGB colors and linear-light averaging.
+// voxdag/srgb.hpp — 8-bit sRGB colors (Rgb8) and linear-light averaging. (Named color.hpp before.)
 //
 // Colors are stored as 8-bit sRGB RGB. Averages (mip colors, duplicate voxels, texture filtering)
 // are taken in linear light and converted back to sRGB with rounding. All functions are

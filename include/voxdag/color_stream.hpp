@@ -1,4 +1,5 @@
-// voxdag/codec.hpp — the color stream and the color codec interface.
+// voxdag/color_stream.hpp — the color stream (its order, ColorStream and its spilling), the
+// color codec interface and the codec registry. (Named codec.hpp before.)
 //
 // The color stream is one Rgb8 per color slot of a Dag, in depth-first pre-order (see dag.hpp).
 // A ColorCodec turns a stream into a self-describing payload (encode, or encode_stream for a
@@ -24,7 +25,7 @@
 #include <string_view>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/spill.hpp"
