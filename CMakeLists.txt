@@ -66,7 +66,10 @@ set(BUILD_SHARED_LIBS ${VOXDAG_SHARED})
 function(voxdag_component name)
   add_library(voxdag_${name})
   add_library(voxdag::${name} ALIAS voxdag_${name})
-  set_target_properties(voxdag_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME voxdag_${name})
+  # No <target>_EXPORTS define in shared builds (nothing reads it): the objects are compiled with
+  # the same command lines as the static ones, so the compiler cache serves both.
+  set_target_properties(voxdag_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME voxdag_${name}
+                                                  DEFINE_SYMBOL "")
   target_include_directories(voxdag_${name}
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
