@@ -21,30 +21,36 @@ export function fromZUp(v, up) {
 export const kLightDir = [0.3, -0.5, 0.8];
 export const kAmbient = 0.3;
 
-// auto_camera(): frames the occupied bounds from "front", "iso" or "top".
-export function autoCamera(bounds, resolution, view, fov, aspect, up) {
-  let lo = [0, 0, 0], hi = [resolution, resolution, resolution];
-  if (!bounds.empty) { lo = bounds.lo.slice(); hi = bounds.hi.slice(); }
-  const center = scale(add(lo, hi), 0.5);
-  const tanV = Math.tan(0.5 * fov * Math.PI / 180);
-  const tanH = tanV * Math.max(aspect, 1e-6);
+// fit_camera(): the view from "front", "iso" or "top" nearest to the scene holding every corner
+// of the occupied cells (scene.json "cells": {size, lo: [x0, y0, z0, x1, ...]}; none: the whole
+// grid), shifted sideways to center them; the eye backs off 5 % (see camera.hpp).
+export function fitCamera(cells, resolution, view, fov, aspect, up) {
+  let size = resolution, lo = [0, 0, 0];
+  if (cells && cells.lo.length > 0) { size = cells.size; lo = cells.lo; }
   let dir = [0, -1, 0], camUp = [0, 0, 1];
   if (view === 'iso') dir = normalize([1, -1, 1]);
   else if (view === 'top') { dir = [0, 0, 1]; camUp = [0, 1, 0]; }
   dir = fromZUp(dir, up);
   camUp = fromZUp(camUp, up);
-  const right = normalize(cross(scale(dir, -1), camUp));
-  const u = cross(right, scale(dir, -1));
-  let dist = 1;
-  for (let k = 0; k < 8; ++k) {
-    const corner = [k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]];
-    const off = sub(corner, center);
-    const need = dot(off, dir) +
-        Math.max(Math.abs(dot(off, right)) / tanH, Math.abs(dot(off, u)) / tanV);
-    dist = Math.max(dist, need);
+  const r = normalize(cross(scale(dir, -1), camUp));
+  const u = cross(r, scale(dir, -1));
+  const tanV = Math.tan(0.5 * fov * Math.PI / 180);
+  const tanH = tanV * Math.max(aspect, 1e-6);
+  const half = 0.5 * resolution, center = [half, half, half];
+  let xHi = -Infinity, xLo = Infinity, yHi = -Infinity, yLo = Infinity;
+  for (let c = 0; c < lo.length; c += 3) {
+    for (let k = 0; k < 8; ++k) {
+      const off = sub([lo[c] + (k & 1 ? size : 0), lo[c + 1] + (k & 2 ? size : 0),
+        lo[c + 2] + (k & 4 ? size : 0)], center);
+      const x = dot(off, r), y = dot(off, u), z = dot(off, dir);
+      xHi = Math.max(xHi, x + tanH * z); xLo = Math.min(xLo, x - tanH * z);
+      yHi = Math.max(yHi, y + tanV * z); yLo = Math.min(yLo, y - tanV * z);
+    }
   }
-  dist *= 1.05;
-  return { eye: add(center, scale(dir, dist)), target: center, up: camUp, fov };
+  const a = 0.5 * (xHi + xLo), b = 0.5 * (yHi + yLo);
+  const s = Math.max(0.5 * (xHi - xLo) / tanH, 0.5 * (yHi - yLo) / tanV);
+  const target = add(center, add(scale(r, a), scale(u, b)));
+  return { eye: add(target, scale(dir, Math.max(1, 1.05 * s))), target, up: camUp, fov };
 }
 
 // camera_frame(): forward, right and up of the image plane.

@@ -52,7 +52,7 @@ async function main() {
     lod: opts.lod > 0 ? opts.lod : 0, mode: opts.mode };
   let camera = opts.camera;
   if (opts.cameraError) console.warn(opts.cameraError);
-  const defaultCamera = () => cam.autoCamera(meta.bounds, meta.resolution, opts.view, opts.fov,
+  const defaultCamera = () => cam.fitCamera(meta.cells, meta.resolution, opts.view, opts.fov,
       canvas.clientWidth / Math.max(1, canvas.clientHeight), meta.up_axis);
   if (!camera || cam.cameraProblem(camera)) camera = defaultCamera();
 

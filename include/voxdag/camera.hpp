@@ -10,7 +10,9 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string_view>
+#include <vector>
 
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
@@ -50,6 +52,22 @@ struct Bounds {
   bool empty = true;
 };
 Bounds occupied_bounds(const Dag& dag);
+
+// The occupied cells of a DAG at depth min(levels - 2, max_depth) below the root (cubes of
+// 2^(levels - depth) voxels), in Morton order: a coarse outline of the scene for framing.
+// Cost O(cells · depth) node visits; at most 8^max_depth cells (max_depth <= 7).
+struct CellBox {
+  std::array<std::uint32_t, 3> lo{0, 0, 0};
+  std::uint32_t size = 0;
+};
+std::vector<CellBox> occupied_cells(const Dag& dag, std::uint32_t max_depth = 5);
+
+// The camera from the named direction (as auto_camera) nearest to the scene whose frustum holds
+// every corner of `cells` (the whole grid when empty), shifted sideways so that the projected
+// extent is centered: the eye is moved back by 5% of its distance. Exact for the corner set: the
+// smallest distance over all sideways shifts is found in closed form per image axis. O(cells).
+Camera fit_camera(std::span<const CellBox> cells, std::uint32_t resolution, ViewName view,
+                  double fov_deg, double aspect, std::uint32_t up_axis = 2);
 
 // A camera framing `bounds` (whole grid when empty) from the named direction. For z up: front
 // looks along +y (the eye on the -y side), iso from the (+x, -y, +z) corner, both with z up, top

@@ -490,7 +490,7 @@ double default_ao_range(const Bounds& bounds);
 
 struct RenderSettings {
   std::uint32_t width = 1024, height = 768;  // each in [1, 16384]
-  std::optional<Camera> camera;              // none: auto_camera(occupied_bounds, view, fov)
+  std::optional<Camera> camera;              // none: fit_camera(occupied_cells, view, fov)
   ViewName view = ViewName::kIso;
   std::uint32_t up_axis = 2;  // the scene's: automatic camera and light (0 x, 1 y, 2 z)
   double fov_deg = 50;        // used by the automatic camera

@@ -3,7 +3,8 @@
 //
 // The viewer (web/: index.html, ES modules, GLSL; compiled into the library at build time) ray
 // casts the DAG in a WebGL2 fragment shader from four arrays it fetches:
-//   data/scene.json   levels, index variant, mips, counts, codec, up axis, occupied bounds, sizes,
+//   data/scene.json   levels, index variant, mips, counts, codec, up axis, occupied bounds and
+//                     cells (occupied_cells, what the automatic views frame), sizes,
 //                     and the file's META object as "metadata"
 //   data/nodes.bin    the DAG's u32 words (docs/format.md), little-endian
 //   data/bricks.bin   the u64 brick masks, little-endian
@@ -42,7 +43,8 @@ struct WebAsset {
 // The viewer's embedded assets, in a stable order. No allocation.
 std::span<const WebAsset> web_assets();
 
-// True when the shader decodes this codec's payload directly (raw, vbr, bc1).
+// True when the codec says capabilities().gpu_decodable: the shader decodes its payload as it
+// is (today raw, vbr, bc1); the others are transcoded to raw at start.
 bool gpu_decodes_codec(std::string_view codec);
 
 // The viewer's site for one scene: the assets plus the scene's data files. Holds the scene (its
@@ -78,7 +80,7 @@ class WebSite {
 // the GPU cannot decode costs one decode of every color (3 bytes per slot allocated). Errors:
 // kTooLarge when an array exceeds what the viewer can address (slots or words >= 2^32, payload
 // >= 2^32 bytes); the decoder's. Cost O(slots) when transcoding, else O(1) plus the bounds walk
-// (occupied_bounds: at most 8^7 node visits).
+// (occupied_bounds: at most 8^7 node visits; occupied_cells: at most 8^5 cells).
 Result<std::shared_ptr<const WebSite>> make_web_site(std::shared_ptr<const Scene> scene,
                                                      std::string_view name);
 

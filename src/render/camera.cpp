@@ -61,6 +61,42 @@ void collect_bounds(const V& v, typename V::Node node, std::uint32_t depth, std:
   }
 }
 
+template <DagView V>
+void collect_cells(const V& v, typename V::Node node, std::uint32_t depth, std::uint32_t x,
+                   std::uint32_t y, std::uint32_t z, std::uint32_t max_depth,
+                   std::vector<CellBox>& out) {
+  const std::uint32_t size = 1u << (v.levels() - depth);
+  if (depth == max_depth) {
+    out.push_back({{x, y, z}, size});
+    return;
+  }
+  const std::uint32_t half = size / 2;
+  const std::uint32_t mask = v.child_mask(node);
+  std::uint32_t rank = 0;
+  for (std::uint32_t c = 0; c < 8; ++c) {
+    if (!((mask >> c) & 1)) continue;
+    collect_cells(v, v.child(node, rank++), depth + 1, x + (c & 1) * half,
+                  y + ((c >> 1) & 1) * half, z + ((c >> 2) & 1) * half, max_depth, out);
+  }
+}
+
+// The direction from the target towards the eye and the up vector of a named view.
+struct ViewBasis {
+  Vec3 dir, up;
+};
+ViewBasis view_basis(ViewName view, std::uint32_t up_axis) {
+  Vec3 dir{0, -1, 0};
+  Vec3 up{0, 0, 1};
+  if (view == ViewName::kIso) {
+    dir = normalize(Vec3{1, -1, 1});
+  } else if (view == ViewName::kTop) {
+    dir = {0, 0, 1};
+    up = {0, 1, 0};
+  }
+  // The views above are for z up; rotate them so that z goes to the up axis.
+  return {from_z_up(dir, up_axis), from_z_up(up, up_axis)};
+}
+
 bool finite3(const Vec3& v) {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
@@ -89,6 +125,59 @@ Bounds occupied_bounds(const Dag& dag) {
   return b;
 }
 
+std::vector<CellBox> occupied_cells(const Dag& dag, std::uint32_t max_depth) {
+  std::vector<CellBox> out;
+  if (dag.empty()) return out;
+  const std::uint32_t depth = std::min<std::uint32_t>({dag.levels() - 2, max_depth, 7});
+  visit_view(dag, [&](const auto& v) {
+    collect_cells(v, v.root(), 0, 0, 0, 0, depth, out);
+    return 0;
+  });
+  return out;
+}
+
+Camera fit_camera(std::span<const CellBox> cells, std::uint32_t resolution, ViewName view,
+                  double fov_deg, double aspect, std::uint32_t up_axis) {
+  const CellBox whole{{0, 0, 0}, resolution};
+  if (cells.empty()) cells = std::span<const CellBox>(&whole, 1);
+  const ViewBasis basis = view_basis(view, up_axis);
+  const Vec3 d = basis.dir;
+  const Vec3 r = normalize(cross(scale(d, -1), basis.up));
+  const Vec3 u = cross(r, scale(d, -1));
+  const double tan_v = std::tan(0.5 * fov_deg * kPi / 180.0);
+  const double tan_h = tan_v * std::max(aspect, 1e-6);
+  // With the eye at C + a r + b u + s d and a corner at C + x r + y u + z d (C: the grid's
+  // center), the corner is in the frustum when |x - a| <= tan_h (s - z) and |y - b| <=
+  // tan_v (s - z), i.e. s >= max(X_hi - a, a - X_lo) / tan_h with X_hi = max(x + tan_h z) and
+  // X_lo = min(x - tan_h z): smallest at a = (X_hi + X_lo) / 2. The same for b along u.
+  const double half = 0.5 * resolution;
+  const Vec3 center{half, half, half};
+  double x_hi = -HUGE_VAL, x_lo = HUGE_VAL, y_hi = -HUGE_VAL, y_lo = HUGE_VAL;
+  for (const CellBox& c : cells) {
+    for (int k = 0; k < 8; ++k) {
+      const Vec3 corner{double(c.lo[0]) + (k & 1 ? c.size : 0),
+                        double(c.lo[1]) + (k & 2 ? c.size : 0),
+                        double(c.lo[2]) + (k & 4 ? c.size : 0)};
+      const Vec3 off = sub(corner, center);
+      const double x = dot(off, r), y = dot(off, u), z = dot(off, d);
+      x_hi = std::max(x_hi, x + tan_h * z);
+      x_lo = std::min(x_lo, x - tan_h * z);
+      y_hi = std::max(y_hi, y + tan_v * z);
+      y_lo = std::min(y_lo, y - tan_v * z);
+    }
+  }
+  const double a = 0.5 * (x_hi + x_lo), b = 0.5 * (y_hi + y_lo);
+  const double s = std::max(0.5 * (x_hi - x_lo) / tan_h, 0.5 * (y_hi - y_lo) / tan_v);
+  Camera cam;
+  cam.fov_deg = fov_deg;
+  cam.up = basis.up;
+  cam.target = add(center, add(scale(r, a), scale(u, b)));
+  // The target sits in the plane through the grid's center; the eye backs off 5% of its
+  // distance to that plane (at least one voxel).
+  cam.eye = add(cam.target, scale(d, std::max(1.0, 1.05 * s)));
+  return cam;
+}
+
 Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view, double fov_deg,
                    double aspect, std::uint32_t up_axis) {
   Vec3 lo{0, 0, 0}, hi{double(resolution), double(resolution), double(resolution)};
@@ -104,17 +193,9 @@ Camera auto_camera(const Bounds& bounds, std::uint32_t resolution, ViewName view
   Camera cam;
   cam.fov_deg = fov_deg;
   cam.target = center;
-  Vec3 dir{0, -1, 0};  // from the target towards the eye
-  cam.up = {0, 0, 1};
-  if (view == ViewName::kIso) {
-    dir = normalize(Vec3{1, -1, 1});
-  } else if (view == ViewName::kTop) {
-    dir = {0, 0, 1};
-    cam.up = {0, 1, 0};
-  }
-  // The views above are for z up; rotate them so that z goes to the up axis.
-  dir = from_z_up(dir, up_axis);
-  cam.up = from_z_up(cam.up, up_axis);
+  const ViewBasis basis = view_basis(view, up_axis);
+  const Vec3 dir = basis.dir;  // from the target towards the eye
+  cam.up = basis.up;
   // The nearest eye distance at which all 8 corners of the bounds are inside the frustum.
   const Vec3 right = normalize(cross(scale(dir, -1), cam.up));
   const Vec3 up = cross(right, scale(dir, -1));

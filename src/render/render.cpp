@@ -153,8 +153,8 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
     if (!(s.fov_deg > 0 && s.fov_deg < 180)) {
       return bad(fmt::format("camera: fov {} outside (0, 180) degrees", s.fov_deg));
     }
-    r.camera = auto_camera(bounds, dag.resolution(), s.view, s.fov_deg,
-                           static_cast<double>(s.width) / s.height, s.up_axis);
+    r.camera = fit_camera(occupied_cells(dag), dag.resolution(), s.view, s.fov_deg,
+                          static_cast<double>(s.width) / s.height, s.up_axis);
   }
   if (auto ok = validate_camera(r.camera); !ok) return tl::unexpected(ok.error());
   if (s.ao_rays > 0) r.ao_range = s.ao_range > 0 ? s.ao_range : default_ao_range(bounds);

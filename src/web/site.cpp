@@ -30,6 +30,12 @@ Result<std::string> scene_json(const Scene& scene, std::string_view name, std::s
   auto up = metadata_up_axis(scene.metadata_json());
   if (!up) return tl::unexpected(up.error());
   const Bounds b = occupied_bounds(dag);
+  // The cells the automatic views frame (fit_camera), as voxdag render takes them.
+  nlohmann::json cells{{"size", 0}, {"lo", nlohmann::json::array()}};
+  for (const CellBox& c : occupied_cells(dag)) {
+    cells["size"] = c.size;
+    for (std::uint32_t v : c.lo) cells["lo"].push_back(v);
+  }
   const SceneInfo info = scene.info();
   nlohmann::json j{
       {"name", std::string(name)},
@@ -51,6 +57,7 @@ Result<std::string> scene_json(const Scene& scene, std::string_view name, std::s
        {{"lo", {b.lo[0], b.lo[1], b.lo[2]}},
         {"hi", {b.hi[0], b.hi[1], b.hi[2]}},
         {"empty", b.empty}}},
+      {"cells", std::move(cells)},
       {"dag_bytes", info.dag_bytes},
       {"color_bytes", info.color_bytes},
       {"bits_per_voxel", info.bits_per_voxel},
@@ -63,7 +70,10 @@ Result<std::string> scene_json(const Scene& scene, std::string_view name, std::s
 }  // namespace
 
 bool gpu_decodes_codec(std::string_view codec) {
-  return codec == "raw" || codec == "vbr" || codec == "bc1";
+  // The codec's own word: the page (web/colors.js) has a decoder for each codec that says
+  // gpu_decodable, and the web tests load a file of each.
+  const Result<const ColorCodec*> c = find_codec(codec);
+  return c && (*c)->capabilities().gpu_decodable;
 }
 
 const WebSite::File* WebSite::find(std::string_view path) const {

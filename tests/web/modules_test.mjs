@@ -1,6 +1,6 @@
 // Unit tests of the viewer's modules under node (no browser): the texture layout against
-// WebGL2 limits, the URL hash format, and autoCamera() against `voxdag render`'s automatic
-// camera (the C++ auto_camera) for every view and up axis.
+// WebGL2 limits, the URL hash format, and fitCamera() against `voxdag render`'s automatic
+// camera (the C++ fit_camera) for every view and up axis.
 //   node modules_test.mjs VOXDAG    (builds a 64³ demo scene in a temporary folder; exit 0 pass)
 import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -44,7 +44,7 @@ assert.equal(cam.cameraProblem({ ...c, eye: c.target }), 'eye and target coincid
 assert.equal(cam.cameraProblem({ ...c, up: [0, 0, 0] }), 'up vector is zero');
 assert.equal(cam.cameraProblem(c), null);
 
-// autoCamera against voxdag render --json (camera printed with 3 decimals).
+// fitCamera against voxdag render --json (camera printed with 3 decimals).
 const meta = JSON.parse(execFileSync(voxdag, ['info', file, '--json']).toString());
 assert.ok(meta.resolution > 0);
 let checked = 0;
@@ -53,8 +53,8 @@ for (const view of ['front', 'iso', 'top']) {
     const out = JSON.parse(execFileSync(voxdag, ['render', file, '-o', join(tmp, 'auto.png'), '--width', '64',
       '--height', '48', '--view', view, '--up', up, '--json']).toString());
     const want = out.camera.split(',').map(Number);
-    // The bounds as the viewer gets them (scene.json) come from the same occupied_bounds.
-    const got = cam.autoCamera(sceneJson.bounds, meta.resolution, view, 50, 64 / 48, 'xyz'.indexOf(up));
+    // The cells as the viewer gets them (scene.json) come from the same occupied_cells.
+    const got = cam.fitCamera(sceneJson.cells, meta.resolution, view, 50, 64 / 48, 'xyz'.indexOf(up));
     const flat = [...got.eye, ...got.target, ...got.up];
     flat.forEach((v, i) => assert.ok(Math.abs(v - want[i]) <= 0.0015 + 1e-9 * Math.abs(v),
       `${view}/${up} component ${i}: ${v} vs ${want[i]}`));
