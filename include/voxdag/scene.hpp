@@ -13,12 +13,13 @@
 #include <string>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/import.hpp"
 #include "voxdag/metrics.hpp"
+#include "voxdag/process_stats.hpp"
 #include "voxdag/progress.hpp"
 
 namespace voxdag {
@@ -41,13 +42,13 @@ struct BuildSettings {
   // would have to spill. docs/voxelize.md, "Memory budget".
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
-  ImportSettings import;      // resolution is copied from `resolution`
+  ImportSettings import;            // resolution is copied from `resolution`
   // Up axis recorded in META "up_axis" (0 x, 1 y, 2 z) for the renderer's views; the voxels
   // are not rotated. Unset: "y" for glTF and OBJ, none (z) for the rest.
   std::optional<std::uint32_t> up_axis;
   // Meshes: VoxelizeSettings::blend_cutoff, the alpha from which a BLEND surface is kept.
   float blend_cutoff = 0.5f;
-  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+  ProgressFn progress;  // stages "import", "voxelize", "dag", "colors"
 };
 
 // Builds .vdag contents from a normalized voxel set, through the same streaming builder and
@@ -145,20 +146,9 @@ class Scene {
 // voxels only, for `voxdag demo`. Deterministic. Cost O(resolution^2 + surface voxels).
 VoxelSet demo_voxels(std::uint32_t levels);
 
-// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (codec.hpp, SlotCodes):
+// The slots' voxel codes of a leaf-color Dag for geometry-keyed codecs (color_stream.hpp, SlotCodes):
 // a walk of a view of the Dag's arrays (for_each_voxel_from), which stays valid when the Dag
 // moves but not after it is destroyed or changed. Empty for a mips or empty Dag. Thread-safe.
 SlotCodes slot_codes_of(const Dag& dag);
-
-// Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
-// endian unless `ascii`). Atomic write; kIo on failure.
-Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);
-
-// Writes MagicaVoxel .vox (version 200): one model per occupied 256^3 tile placed by nTRN nodes.
-// kUnsupported when there are more than 255 distinct colors (MagicaVoxel's palette limit). Atomic.
-Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path);
-
-// Peak resident memory of this process in bytes (getrusage), 0 when unknown.
-std::uint64_t peak_rss_bytes();
 
 }  // namespace voxdag

@@ -10,11 +10,11 @@
 #include <utility>
 #include <vector>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/mesh.hpp"
 #include "voxdag/morton.hpp"
 #include "voxelize/texture.hpp"
-#include "voxelize/vec3.hpp"
+#include "core/vec3.hpp"
 
 namespace voxdag::voxelizer {
 

@@ -17,8 +17,9 @@
 
 #include "color/image/image_codec.hpp"
 #include "test_util.hpp"
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/image_codec.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/morton.hpp"

@@ -12,8 +12,8 @@
 #include <string_view>
 #include <vector>
 
-#include "color/payload_bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "core/bytes.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

@@ -1,0 +1,424 @@
+// The vbr encoder: per macro block, greedy block merging at each bit depth under the error bound
+// (docs/codecs.md), then the sections of the payload (vbr_codec.hpp).
+#include "vbr_format.hpp"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+namespace voxdag::detail::vbr {
+namespace {
+
+inline int dist2(Rgb8 a, Rgb8 b) {
+  const int dr = int(a.r) - b.r, dg = int(a.g) - b.g, db = int(a.b) - b.b;
+  return dr * dr + dg * dg + db * db;
+}
+
+std::uint32_t pack_constant(double r, double g, double b) {
+  auto q = [](double v, int levels) {
+    return static_cast<std::uint32_t>(std::lround(std::clamp(v, 0.0, 255.0) * levels / 255.0));
+  };
+  return q(r, 1023) | q(g, 4095) << 10 | q(b, 1023) << 22;
+}
+
+std::uint32_t pack565(const double c[3]) {
+  auto q = [](double v, int levels) {
+    return static_cast<std::uint32_t>(std::lround(std::clamp(v, 0.0, 255.0) * levels / 255.0));
+  };
+  return q(c[0], 31) << 11 | q(c[1], 63) << 5 | q(c[2], 31);
+}
+
+// A block's encoder: the colors of one macro block and the error bound in squared 8-bit units.
+struct BlockFitter {
+  const Rgb8* colors;
+  std::int64_t limit2;  // largest allowed squared distance (0–255 scale)
+  bool inset = false;   // also try endpoints inset by half a weight step
+  bool lsq = false;     // also try least-squares endpoints for the extreme fit's weights
+
+  // Squared error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within the bound.
+  std::int64_t sse(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+                   bool* valid) const {
+    std::int64_t sum = 0;
+    *valid = true;
+    const Ends en = unpack_ends(word);
+    const Rgb8 c = unpack_constant(word);
+    for (std::uint32_t i = s; i < e; ++i) {
+      int d = 0;
+      if (bpw == 0) {
+        d = dist2(colors[i], c);
+      } else {
+        best_weight(en, colors[i], bpw, &d);
+      }
+      *valid = *valid && d <= limit2;
+      sum += d;
+    }
+    return sum;
+  }
+
+  // refine=1: the block's word moved towards the least-squares optimum while every color stays
+  // within the bound. Constant: the mean on the 10-12-10 grid. Weighted: for the current weights,
+  // the endpoints minimizing the squared error (2x2 normal equations per channel), quantized to
+  // RGB565, weights recomputed; kept only when valid and strictly better; at most 3 rounds.
+  std::uint32_t refine(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word) const {
+    bool valid = true;
+    std::int64_t best = sse(s, e, bpw, word, &valid);
+    if (bpw == 0) {
+      double sum[3] = {0, 0, 0};
+      for (std::uint32_t i = s; i < e; ++i) {
+        sum[0] += colors[i].r;
+        sum[1] += colors[i].g;
+        sum[2] += colors[i].b;
+      }
+      const double n = e - s;
+      const std::uint32_t cand = pack_constant(sum[0] / n, sum[1] / n, sum[2] / n);
+      if (cand != word && sse(s, e, 0, cand, &valid) < best && valid) return cand;
+      return word;
+    }
+    const double m = double((1u << bpw) - 1);
+    for (int round = 0; round < 3; ++round) {
+      const Ends en = unpack_ends(word);
+      double s00 = 0, s01 = 0, s11 = 0, r0[3] = {0, 0, 0}, r1[3] = {0, 0, 0};
+      for (std::uint32_t i = s; i < e; ++i) {
+        int d = 0;
+        const double t = best_weight(en, colors[i], bpw, &d) / m, u = 1 - t;
+        const double c[3] = {double(colors[i].r), double(colors[i].g), double(colors[i].b)};
+        s00 += u * u;
+        s01 += u * t;
+        s11 += t * t;
+        for (int k = 0; k < 3; ++k) {
+          r0[k] += u * c[k];
+          r1[k] += t * c[k];
+        }
+      }
+      const double det = s00 * s11 - s01 * s01;
+      if (std::abs(det) < 1e-9) break;
+      double a[3], b[3];
+      for (int k = 0; k < 3; ++k) {
+        a[k] = (s11 * r0[k] - s01 * r1[k]) / det;
+        b[k] = (s00 * r1[k] - s01 * r0[k]) / det;
+      }
+      const std::uint32_t cand = pack565(a) | pack565(b) << 16;
+      if (cand == word) break;
+      const std::int64_t err = sse(s, e, bpw, cand, &valid);
+      if (!valid || err >= best) break;
+      best = err;
+      word = cand;
+    }
+    return word;
+  }
+
+  // Best weight of color c for endpoints e: the projection rounded, then w−1, w, w+1.
+  std::uint32_t best_weight(const Ends& e, Rgb8 c, int bpw, int* err2) const {
+    const std::uint32_t m = (1u << bpw) - 1;
+    const int d0 = e.b[0] - e.a[0], d1 = e.b[1] - e.a[1], d2 = e.b[2] - e.a[2];
+    const int dd = d0 * d0 + d1 * d1 + d2 * d2;
+    std::int64_t w0 = 0;
+    if (dd > 0) {
+      const int t = (int(c.r) - e.a[0]) * d0 + (int(c.g) - e.a[1]) * d1 + (int(c.b) - e.a[2]) * d2;
+      w0 = std::llround(static_cast<double>(t) * m / dd);
+      w0 = std::clamp<std::int64_t>(w0, 0, m);
+    }
+    std::uint32_t best = static_cast<std::uint32_t>(w0);
+    int best_err = std::numeric_limits<int>::max();
+    for (std::int64_t w = w0 - 1; w <= w0 + 1; ++w) {
+      if (w < 0 || w > std::int64_t(m)) continue;
+      const int err = dist2(lerp(e, static_cast<std::uint32_t>(w), bpw), c);
+      if (err < best_err) {
+        best_err = err;
+        best = static_cast<std::uint32_t>(w);
+      }
+    }
+    *err2 = best_err;
+    return best;
+  }
+
+  // True when every color of [s, e) is within the bound under `word` at `bpw` (0 = constant).
+  bool check(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word) const {
+    if (bpw == 0) {
+      const Rgb8 c = unpack_constant(word);
+      for (std::uint32_t i = s; i < e; ++i)
+        if (dist2(colors[i], c) > limit2) return false;
+      return true;
+    }
+    const Ends en = unpack_ends(word);
+    int err = 0;
+    for (std::uint32_t i = s; i < e; ++i) {
+      best_weight(en, colors[i], bpw, &err);
+      if (err > limit2) return false;
+    }
+    return true;
+  }
+
+  // A fresh fit of [s, e) at `bpw`; true and *word when it is valid.
+  bool fit(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t* word) const {
+    int lo[3] = {255, 255, 255}, hi[3] = {0, 0, 0};
+    double sum[3] = {0, 0, 0};
+    for (std::uint32_t i = s; i < e; ++i) {
+      const int c[3] = {colors[i].r, colors[i].g, colors[i].b};
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], c[k]);
+        hi[k] = std::max(hi[k], c[k]);
+        sum[k] += c[k];
+      }
+    }
+    const double n = e - s;
+    const double mean[3] = {sum[0] / n, sum[1] / n, sum[2] / n};
+    if (bpw == 0) {
+      // Two colors whose distance exceeds twice the bound (a channel range alone suffices)
+      // cannot both lie within the bound of one color.
+      for (int k = 0; k < 3; ++k)
+        if (std::int64_t(hi[k] - lo[k]) * (hi[k] - lo[k]) > 4 * limit2) return false;
+      const std::uint32_t box =
+          pack_constant((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0);
+      if (check(s, e, 0, box)) return *word = box, true;
+      const std::uint32_t avg = pack_constant(mean[0], mean[1], mean[2]);
+      if (avg != box && check(s, e, 0, avg)) return *word = avg, true;
+      return false;
+    }
+    // Covariance and its principal axis by power iteration.
+    double cov[3][3] = {};
+    for (std::uint32_t i = s; i < e; ++i) {
+      const double d[3] = {colors[i].r - mean[0], colors[i].g - mean[1], colors[i].b - mean[2]};
+      for (int a = 0; a < 3; ++a)
+        for (int b = a; b < 3; ++b) cov[a][b] += d[a] * d[b];
+    }
+    cov[1][0] = cov[0][1];
+    cov[2][0] = cov[0][2];
+    cov[2][1] = cov[1][2];
+    int col = 0;
+    for (int k = 1; k < 3; ++k)
+      if (cov[k][k] > cov[col][col]) col = k;
+    double v[3] = {cov[0][col], cov[1][col], cov[2][col]};
+    double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (norm < 1e-12) {
+      v[0] = v[1] = v[2] = 1.0 / std::sqrt(3.0);
+    } else {
+      for (double& x : v) x /= norm;
+      for (int it = 0; it < 8; ++it) {
+        double w[3];
+        for (int a = 0; a < 3; ++a) w[a] = cov[a][0] * v[0] + cov[a][1] * v[1] + cov[a][2] * v[2];
+        norm = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        if (norm < 1e-12) break;
+        for (int a = 0; a < 3; ++a) v[a] = w[a] / norm;
+      }
+    }
+    double tmin = 0, tmax = 0;
+    for (std::uint32_t i = s; i < e; ++i) {
+      const double t = (colors[i].r - mean[0]) * v[0] + (colors[i].g - mean[1]) * v[1] +
+                       (colors[i].b - mean[2]) * v[2];
+      tmin = std::min(tmin, t);
+      tmax = std::max(tmax, t);
+    }
+    auto try_ends = [&](double t0, double t1) {
+      const double a[3] = {mean[0] + t0 * v[0], mean[1] + t0 * v[1], mean[2] + t0 * v[2]};
+      const double b[3] = {mean[0] + t1 * v[0], mean[1] + t1 * v[1], mean[2] + t1 * v[2]};
+      const std::uint32_t w = pack565(a) | pack565(b) << 16;
+      if (!check(s, e, bpw, w)) return false;
+      *word = w;
+      return true;
+    };
+    if (try_ends(tmin, tmax)) return true;
+    if (inset) {
+      const double step = (tmax - tmin) / (2.0 * double(1u << bpw));
+      if (try_ends(tmin + step, tmax - step)) return true;
+    }
+    if (lsq) {
+      const double a[3] = {mean[0] + tmin * v[0], mean[1] + tmin * v[1], mean[2] + tmin * v[2]};
+      const double b[3] = {mean[0] + tmax * v[0], mean[1] + tmax * v[1], mean[2] + tmax * v[2]};
+      const std::uint32_t start = pack565(a) | pack565(b) << 16;
+      const std::uint32_t w = refine(s, e, bpw, start);
+      if (w != start && check(s, e, bpw, w)) return *word = w, true;
+    }
+    return false;
+  }
+};
+
+struct Candidate {
+  std::uint32_t start = 0, len = 0, word = 0;
+  bool valid = false;
+};
+
+// Greedy merging at `bpw` of the blocks starting at `starts` (which tile [0, n)).
+std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::uint32_t>& starts,
+                                  std::uint32_t n, int bpw) {
+  std::vector<Candidate> out;
+  out.reserve(starts.size());
+  const std::size_t nb = starts.size();
+  auto end_of = [&](std::size_t j) { return j + 1 < nb ? starts[j + 1] : n; };
+  std::size_t i = 0;
+  while (i < nb) {
+    Candidate c;
+    c.start = starts[i];
+    std::uint32_t e = end_of(i);
+    c.valid = f.fit(c.start, e, bpw, &c.word);
+    std::size_t j = i + 1;
+    while (j < nb) {
+      const std::uint32_t e2 = end_of(j);
+      if (c.valid && f.check(e, e2, bpw, c.word)) {
+        e = e2;
+        ++j;
+        continue;
+      }
+      std::uint32_t w = 0;
+      if (f.fit(c.start, e2, bpw, &w)) {
+        c.word = w;
+        c.valid = true;
+        e = e2;
+        ++j;
+        continue;
+      }
+      break;
+    }
+    c.len = e - c.start;
+    out.push_back(c);
+    i = j;
+  }
+  return out;
+}
+
+struct MacroOut {
+  std::vector<std::uint32_t> headers, colors;
+  std::vector<std::uint8_t> weights;  // one weight per entry, packed later
+  std::vector<std::uint8_t> widths;   // bits of each weight
+  std::uint64_t weight_bits = 0;
+};
+
+void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset, bool lsq,
+                  bool refine, MacroOut& out) {
+  const BlockFitter f{colors, limit2, inset, lsq};
+  std::vector<Candidate> passes[5];
+  std::vector<std::uint32_t> starts(n);
+  for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
+  for (int bpw = 0; bpw <= 4; ++bpw) {
+    passes[bpw] = merge_pass(f, starts, n, bpw);
+    starts.clear();
+    for (const Candidate& c : passes[bpw]) starts.push_back(c.start);
+  }
+  // Cheapest cut: best[p] = fewest bits for [0, p); a block costs 64 + bpw·len bits.
+  constexpr std::uint64_t kInf = std::numeric_limits<std::uint64_t>::max();
+  std::vector<std::uint64_t> best(n + 1, kInf);
+  std::vector<std::int32_t> at[5];
+  for (int k = 0; k <= 4; ++k) {
+    at[k].assign(n, -1);
+    for (std::size_t c = 0; c < passes[k].size(); ++c)
+      if (passes[k][c].valid) at[k][passes[k][c].start] = static_cast<std::int32_t>(c);
+  }
+  std::vector<std::pair<std::int8_t, std::int32_t>> choice(n + 1, {-1, -1});
+  best[0] = 0;
+  for (std::uint32_t p = 0; p < n; ++p) {
+    if (best[p] == kInf) continue;
+    for (int k = 0; k <= 4; ++k) {
+      const std::int32_t c = at[k][p];
+      if (c < 0) continue;
+      const Candidate& cd = passes[k][c];
+      const std::uint64_t cost = best[p] + 64 + std::uint64_t(k) * cd.len;
+      if (cost < best[p + cd.len]) {
+        best[p + cd.len] = cost;
+        choice[p + cd.len] = {static_cast<std::int8_t>(k), c};
+      }
+    }
+  }
+  std::vector<std::pair<int, const Candidate*>> chosen;
+  for (std::uint32_t p = n; p > 0;) {
+    const auto [k, c] = choice[p];
+    const Candidate* cd = &passes[k][c];
+    chosen.emplace_back(k, cd);
+    p = cd->start;
+  }
+  std::reverse(chosen.begin(), chosen.end());
+  for (const auto& [bpw, cd] : chosen) {
+    // A weight offset that would not fit in 16 bits (0xFFFF is the constant marker) cannot occur
+    // with at most 4·16384 weight bits unless a 1-color 1-bit block ends the macro block; should
+    // any block start past it, its colors are split into exact 1-color constant blocks.
+    if (bpw == 0 || out.weight_bits >= kVbrConstantOffset) {
+      if (bpw == 0) {
+        out.headers.push_back(cd->start | kVbrConstantOffset << 16);
+        out.colors.push_back(refine ? f.refine(cd->start, cd->start + cd->len, 0, cd->word)
+                                    : cd->word);
+      } else {
+        for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
+          out.headers.push_back(i | kVbrConstantOffset << 16);
+          out.colors.push_back(pack_constant(colors[i].r, colors[i].g, colors[i].b));
+        }
+      }
+      continue;
+    }
+    out.headers.push_back(cd->start | std::uint32_t(bpw - 1) << 14 |
+                          static_cast<std::uint32_t>(out.weight_bits) << 16);
+    const std::uint32_t word =
+        refine ? f.refine(cd->start, cd->start + cd->len, bpw, cd->word) : cd->word;
+    out.colors.push_back(word);
+    const Ends e = unpack_ends(word);
+    int err = 0;
+    for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
+      out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, colors[i], bpw, &err)));
+      out.widths.push_back(static_cast<std::uint8_t>(bpw));
+    }
+    out.weight_bits += std::uint64_t(bpw) * cd->len;
+  }
+}
+
+}  // namespace
+
+std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                   std::span<std::uint8_t> out) {
+  const std::uint64_t count = colors.size();
+  const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
+  // Squared bound in 8-bit units; the tiny slack absorbs rounding of thr·255 only.
+  const double lim = opt.threshold * 255.0;
+  const auto limit2 = static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
+  std::vector<MacroOut> parts(macros);
+  tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
+                    [&](const tbb::blocked_range<std::uint64_t>& r) {
+                      for (std::uint64_t m = r.begin(); m != r.end(); ++m)
+                        encode_macro(colors.data() + m * kVbrMacroSize,
+                                     static_cast<std::uint32_t>(macro_size(count, m)), limit2,
+                                     opt.inset_endpoints, opt.lsq_endpoints, opt.refine, parts[m]);
+                    });
+  std::uint64_t blocks = 0, bits = 0;
+  for (const MacroOut& p : parts) {
+    blocks += p.headers.size();
+    bits += p.weight_bits;
+  }
+  std::uint8_t* o = out.data();
+  store_le<std::uint32_t>(o, kVbrMagic);
+  store_le<std::uint32_t>(o + 4, kVbrVersion);
+  store_le<std::uint64_t>(o + 8, count);
+  store_le<std::uint64_t>(o + 16, blocks);
+  store_le<std::uint64_t>(o + 24, bits);
+  store_le<std::uint32_t>(o + 32, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
+  store_le<std::uint32_t>(o + 36, 0);
+  std::uint8_t* mh = o + kVbrHeaderBytes;
+  std::uint8_t* hd = mh + macros * 16;
+  std::uint8_t* cl = hd + blocks * 4;
+  std::uint8_t* wt = cl + blocks * 4;
+  const std::size_t weight_bytes = (bits + 7) / 8 + kVbrWeightPadding;
+  std::memset(wt, 0, weight_bytes);
+  std::uint64_t b = 0, bit = 0;
+  for (std::uint64_t m = 0; m < macros; ++m) {
+    const MacroOut& p = parts[m];
+    store_le<std::uint64_t>(mh + m * 16, b);
+    store_le<std::uint64_t>(mh + m * 16 + 8, bit);
+    for (std::size_t k = 0; k < p.headers.size(); ++k, ++b) {
+      store_le<std::uint32_t>(hd + b * 4, p.headers[k]);
+      store_le<std::uint32_t>(cl + b * 4, p.colors[k]);
+    }
+    for (std::size_t k = 0; k < p.weights.size(); ++k) {
+      wt[bit >> 3] |= static_cast<std::uint8_t>(p.weights[k] << (bit & 7));
+      if ((bit & 7) + p.widths[k] > 8)
+        wt[(bit >> 3) + 1] |= static_cast<std::uint8_t>(p.weights[k] >> (8 - (bit & 7)));
+      bit += p.widths[k];
+    }
+  }
+  return static_cast<std::size_t>(wt + weight_bytes - o);
+}
+
+}  // namespace voxdag::detail::vbr
