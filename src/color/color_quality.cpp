@@ -1,4 +1,4 @@
-// The "color_quality" metadata object: accumulation block by block, and reading it back.
+// The "color_quality" metadata object: accumulated block by block.
 #include "color/color_quality.hpp"
 
 #include <algorithm>
@@ -26,28 +26,26 @@ Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
   return {};
 }
 
-nlohmann::json ColorQualityAccumulator::json(std::string_view reference_kind,
-                                             std::uint64_t payload_bytes) const {
-  nlohmann::json j{{"reference", reference_kind}};
-  if (count_ == 0) return j;
+MetaColorQuality ColorQualityAccumulator::result(std::string_view reference_kind,
+                                                 std::uint64_t payload_bytes) const {
+  MetaColorQuality q;
+  q.reference = std::string(reference_kind);
+  if (count_ == 0) return q;
   ColorErrorStats total = total_;
   const auto count = static_cast<double>(count_);
   total.mse = sq_ / count;
   total.rgb_psnr = psnr_from_mse(total.mse);
   total.y_psnr = psnr_from_mse(y_sq_ / count);
-  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  j["rgb_psnr"] = finite(total.rgb_psnr);
-  j["y_psnr"] = finite(total.y_psnr);
-  j["mse"] = total.mse;
-  j["max_abs_error"] = total.max_abs_error;
-  j["max_euclidean_error"] = total.max_euclidean_error;
-  j["bits_per_color"] = bits_per_color(payload_bytes, count_);
-  return j;
+  total.count = count_;
+  q.error = total;
+  q.bits_per_color = bits_per_color(payload_bytes, count_);
+  return q;
 }
 
-Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference,
-                                          const ColorDecoder& decoder, std::uint64_t payload_bytes,
-                                          std::string_view reference_kind) {
+Result<MetaColorQuality> measure_color_quality(std::span<const Rgb8> reference,
+                                               const ColorDecoder& decoder,
+                                               std::uint64_t payload_bytes,
+                                               std::string_view reference_kind) {
   constexpr std::size_t kBlock = ColorStream::kBlockColors;
   std::vector<Rgb8> decoded(std::min<std::size_t>(kBlock, reference.size()));
   ColorQualityAccumulator acc;
@@ -57,29 +55,7 @@ Result<nlohmann::json> color_quality_json(std::span<const Rgb8> reference,
     if (auto r = acc.add(reference.subspan(first, block.size()), block); !r)
       return tl::unexpected(r.error());
   }
-  return acc.json(reference_kind, payload_bytes);
-}
-
-std::optional<ColorErrorStats> read_color_quality(const nlohmann::json& meta,
-                                                  std::string* reference_kind) {
-  if (!meta.is_object() || !meta.contains("color_quality")) return std::nullopt;
-  const auto& q = meta["color_quality"];
-  if (!q.is_object() || !q.contains("mse") || !q["mse"].is_number()) return std::nullopt;
-  auto num = [&](const char* key, double inf) {
-    return q.contains(key) && q[key].is_number() ? q[key].get<double>() : inf;
-  };
-  ColorErrorStats e;
-  e.mse = num("mse", 0);
-  e.rgb_psnr = num("rgb_psnr", INFINITY);
-  e.y_psnr = num("y_psnr", INFINITY);
-  e.max_abs_error = static_cast<int>(num("max_abs_error", 0));
-  e.max_euclidean_error = num("max_euclidean_error", 0);
-  if (reference_kind) {
-    *reference_kind = q.contains("reference") && q["reference"].is_string()
-                          ? q["reference"].get<std::string>()
-                          : "";
-  }
-  return e;
+  return acc.result(reference_kind, payload_bytes);
 }
 
 }  // namespace voxdag

@@ -2,7 +2,8 @@
 #include "voxdag/up_axis.hpp"
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
+
+#include "voxdag/metadata.hpp"
 
 namespace voxdag {
 
@@ -15,14 +16,13 @@ Result<std::uint32_t> parse_up_axis(std::string_view name) {
 }
 
 Result<std::optional<std::uint32_t>> metadata_up_axis(std::string_view metadata_json) {
-  const auto meta = nlohmann::json::parse(metadata_json, nullptr, /*allow_exceptions=*/false);
-  if (!meta.is_object() || !meta.contains("up_axis")) return std::optional<std::uint32_t>{};
-  const auto& v = meta["up_axis"];
-  if (v.is_string()) {
-    if (auto a = parse_up_axis(v.get<std::string>())) return std::optional<std::uint32_t>(*a);
-  }
+  const VdagMetadata meta = metadata_from_json(metadata_json);
+  if (meta.up_axis) return meta.up_axis;
+  // A value metadata_from_json did not take stays among the unknown keys.
+  const auto bad = meta.unknown.find("up_axis");
+  if (bad == meta.unknown.end()) return std::optional<std::uint32_t>{};
   return fail(ErrorCode::kCorrupt,
-              fmt::format("META: up_axis {} is not \"x\", \"y\" or \"z\"", v.dump()));
+              fmt::format("META: up_axis {} is not \"x\", \"y\" or \"z\"", bad->second));
 }
 
 }  // namespace voxdag

@@ -7,11 +7,11 @@
 #include <optional>
 
 #include <tbb/global_control.h>
-#include <nlohmann/json.hpp>
 
 #include "scene/mesh_build.hpp"
 #include "scene/stream_build.hpp"
 #include "voxdag/io.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -43,9 +43,9 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
   // memory budget spills the color stream and payload of voxel files too.
   auto built = detail::stream_voxels(voxels, settings);
   if (!built) return tl::unexpected(built.error());
-  nlohmann::json meta;
-  meta["source"] = source;
-  meta["seconds"] = {{"import", import_seconds}, {"dag", built->dag_seconds}};
+  VdagMetadata meta;
+  meta.source = source;
+  meta.seconds = {{"import", import_seconds}, {"dag", built->dag_seconds}};
   return detail::finish_contents(std::move(*built), settings, std::move(meta));
 }
 
@@ -80,22 +80,22 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
     if (!m) return tl::unexpected(m.error());
-    nlohmann::json meta;
-    meta["source"] = input.filename().string();
-    meta["chunk_size"] = m->chunk_size;
-    meta["triangle_chunk_pairs"] = m->stats.triangle_chunk_pairs;
+    VdagMetadata meta;
+    meta.source = input.filename().string();
+    meta.chunk_size = m->chunk_size;
+    meta.triangle_chunk_pairs = m->stats.triangle_chunk_pairs;
     // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
     const std::string ext = lower_extension(input);
-    if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
+    if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta.up_axis = 1;
     // What the loader worked around (a missing texture leaves a white model): kept in the file.
-    if (!m->warnings.empty()) meta["warnings"] = m->warnings;
-    meta["blend_cutoff"] = settings.blend_cutoff;
-    meta["seconds"] = {{"load", m->load_seconds},
-                       {"bin", m->stats.bin_seconds},
-                       {"voxelize", m->stats.voxelize_seconds},
-                       {"dag_finish", m->dag_finish_seconds}};
-    meta["peak_rss_bytes_after"] = {{"load", m->peak_rss_after_load},
-                                    {"voxelize", m->peak_rss_after_voxelize}};
+    meta.warnings = m->warnings;
+    meta.blend_cutoff = settings.blend_cutoff;
+    meta.seconds = {{"load", m->load_seconds},
+                    {"bin", m->stats.bin_seconds},
+                    {"voxelize", m->stats.voxelize_seconds},
+                    {"dag_finish", m->dag_finish_seconds}};
+    meta.peak_rss_bytes_after = {{"load", m->peak_rss_after_load},
+                                 {"voxelize", m->peak_rss_after_voxelize}};
     return detail::finish_contents(std::move(*m->built), settings, std::move(meta));
   }
   const auto t0 = Clock::now();

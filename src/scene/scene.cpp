@@ -8,6 +8,7 @@
 
 #include "color/color_quality.hpp"
 #include "voxdag/dag_view.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag {
@@ -107,26 +108,26 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   c.codec = parse_codec_spec(spec).name;
   c.color_count = colors.size();
   c.color_payload = std::move(*payload);
-  auto meta = nlohmann::json::parse(contents_.metadata_json, nullptr, false);
-  if (!meta.is_object()) meta = nlohmann::json::object();
-  meta["recoded"] = {{"from_codec", contents_.codec}, {"to_codec", spec}};
-  meta["settings"]["codec"] = spec;
+  VdagMetadata meta = metadata_from_json(contents_.metadata_json);
+  meta.recoded = MetaRecoded{.from_codec = contents_.codec, .to_codec = spec};
+  if (!meta.settings) meta.settings.emplace();
+  meta.settings->codec = spec;
   // Against the exact colors only when this file's colors were exact (lossless or raw); else
   // against the colors this file held.
-  std::string previous_kind;
-  const auto previous = read_color_quality(meta, &previous_kind);
+  const auto& previous = meta.color_quality;
   auto from = find_codec(contents_.codec);
-  const bool exact = (from && (*from)->capabilities().lossless) ||
-                     (previous && previous_kind == "exact" && previous->mse == 0);
+  const bool exact =
+      (from && (*from)->capabilities().lossless) ||
+      (previous && previous->error && previous->reference == "exact" && previous->error->mse == 0);
   auto to = find_codec(c.codec);
   if (!to) return tl::unexpected(to.error());
   auto decoder = (*to)->open_with_codes(c.color_payload, c.color_count, codes);
   if (!decoder) return tl::unexpected(decoder.error());
-  auto quality = color_quality_json(colors, **decoder, c.color_payload.size(),
-                                    exact ? "exact" : "recoded-from");
+  auto quality = measure_color_quality(colors, **decoder, c.color_payload.size(),
+                                       exact ? "exact" : "recoded-from");
   if (!quality) return tl::unexpected(quality.error());
-  meta["color_quality"] = std::move(*quality);
-  c.metadata_json = meta.dump();
+  meta.color_quality = std::move(*quality);
+  c.metadata_json = to_json(meta);
   return c;
 }
 
@@ -153,13 +154,12 @@ SceneInfo scene_info(const VdagContents& contents) {
   i.bits_per_voxel = i.voxel_count ? 8.0 * static_cast<double>(i.dag_bytes) / i.voxel_count : 0;
   i.bits_per_color = i.color_count ? 8.0 * static_cast<double>(i.color_bytes) / i.color_count : 0;
   i.codec = contents.codec;
-  const auto meta = nlohmann::json::parse(contents.metadata_json, nullptr, false);
-  i.codec_spec = i.codec;
-  if (meta.is_object() && meta.contains("settings") && meta["settings"].is_object() &&
-      meta["settings"].contains("codec") && meta["settings"]["codec"].is_string()) {
-    i.codec_spec = meta["settings"]["codec"].get<std::string>();
+  const VdagMetadata meta = metadata_from_json(contents.metadata_json);
+  i.codec_spec = meta.settings && meta.settings->codec ? *meta.settings->codec : i.codec;
+  if (meta.color_quality && meta.color_quality->error) {
+    i.color_error = meta.color_quality->error;
+    i.color_error_reference = meta.color_quality->reference;
   }
-  i.color_error = read_color_quality(meta, &i.color_error_reference);
   i.index = std::string(index_variant_name(d.index_variant()));
   i.mips = d.mips();
   return i;

@@ -26,21 +26,20 @@ Result<void> interrupted() {
 }
 
 // The settings and counts every build records.
-void describe_build(nlohmann::json& meta, const Dag& dag, const BuildSettings& settings,
+void describe_build(VdagMetadata& meta, const Dag& dag, const BuildSettings& settings,
                     std::uint64_t color_count) {
-  meta["generator"] = "voxdag 0.1.0";
-  meta["resolution"] = dag.resolution();
-  meta["settings"] = {{"index", index_variant_name(settings.index)},
-                      {"mips", settings.mips},
-                      {"codec", settings.codec},
-                      {"requested_resolution", settings.resolution}};
-  meta["voxel_count"] = dag.voxel_count();
-  meta["node_count"] = dag.node_count();
-  meta["color_count"] = color_count;
+  meta.generator = "voxdag 0.1.0";
+  meta.resolution = dag.resolution();
+  MetaSettings& s = meta.settings.emplace();
+  s.index = std::string(index_variant_name(settings.index));
+  s.mips = settings.mips;
+  s.codec = settings.codec;
+  s.requested_resolution = settings.resolution;
+  meta.voxel_count = dag.voxel_count();
+  meta.node_count = dag.node_count();
+  meta.color_count = color_count;
   // build --up: the user's word over the format's convention (set by the mesh path).
-  if (settings.up_axis && *settings.up_axis < 3) {
-    meta["up_axis"] = std::string(1, "xyz"[*settings.up_axis]);
-  }
+  if (settings.up_axis && *settings.up_axis < 3) meta.up_axis = *settings.up_axis;
 }
 
 }  // namespace
@@ -149,9 +148,9 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
 }
 
 Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
-                                     nlohmann::json meta) {
+                                     VdagMetadata meta) {
   const std::shared_ptr<const ColorStream> stream = std::move(built.stream);
-  meta["seconds"]["color_stream"] = built.color_stream_seconds;
+  meta.seconds["color_stream"] = built.color_stream_seconds;
   auto t0 = Clock::now();
   const std::uint64_t count = stream->size();
   if (!report(settings.progress, "colors", 0, count)) return tl::unexpected(interrupted().error());
@@ -176,20 +175,20 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   };
   auto payload = (*codec)->encode_stream(stream, spec.options, es);
   if (!payload) return tl::unexpected(payload.error());
-  meta["seconds"]["color_encode"] = seconds_since(t0);
+  meta.seconds["color_encode"] = seconds_since(t0);
 
   VdagContents c;
   c.codec = spec.name;
   c.color_count = count;
   describe_build(meta, built.dag, settings, count);
-  meta["color_quality"] = quality.json("exact", payload->size());
+  meta.color_quality = quality.result("exact", payload->size());
   // A payload that borrows the spilled stream (raw) counts its file once.
   const std::uint64_t stream_file = payload->borrows(*stream) ? 0 : stream->spilled_bytes();
-  meta["memory"] = {{"budget_bytes", settings.memory_budget},
-                    {"spilled_bytes", payload->spilled_bytes() + stream_file},
-                    {"spilled_after_colors", built.spilled_after_colors}};
-  meta["peak_rss_bytes"] = peak_rss_bytes();
-  c.metadata_json = meta.dump();
+  meta.memory = MetaMemory{.budget_bytes = settings.memory_budget,
+                           .spilled_bytes = payload->spilled_bytes() + stream_file,
+                           .spilled_after_colors = built.spilled_after_colors};
+  meta.peak_rss_bytes = peak_rss_bytes();
+  c.metadata_json = to_json(meta);
   if (auto buffer = payload->take_buffer()) {
     c.color_payload = std::move(*buffer);
   } else {

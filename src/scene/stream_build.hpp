@@ -11,9 +11,8 @@
 #include <optional>
 #include <span>
 
-#include <nlohmann/json.hpp>
-
 #include "voxdag/dag.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag::detail {
@@ -62,11 +61,11 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
 
 // The part of every build after the DAG and the color stream exist: the stream encoded by its
 // codec's encode_stream (payload to temporary files when the stream spilled or holding it would
-// pass the budget), "color_quality" measured block by block, settings, counts, "memory" and
-// peak memory added to `meta` (which comes with the input-specific entries and "seconds").
+// pass the budget), color_quality measured block by block, settings, counts, memory and peak
+// memory added to `meta` (which comes with the input-specific entries and seconds).
 // The payload stays where it is: the stream itself for raw, temporary files, or one buffer.
 Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
-                                     nlohmann::json meta);
+                                     VdagMetadata meta);
 
 // Resident memory of this process now, in bytes (/proc/self/statm), 0 when unknown.
 std::uint64_t current_rss_bytes();

@@ -172,12 +172,17 @@ TEST(EncodeColorStream, IdenticalBlocksGiveTheComparedQuality) {
   ColorQualityAccumulator same, compared;
   ASSERT_TRUE(same.add(colors, colors).has_value());
   ASSERT_TRUE(compared.add(colors, copy).has_value());
-  EXPECT_EQ(same.json("exact", 15000).dump(), compared.json("exact", 15000).dump());
+  auto text = [](const MetaColorQuality& q) {  // as META holds it
+    VdagMetadata m;
+    m.color_quality = q;
+    return to_json(m);
+  };
+  EXPECT_EQ(text(same.result("exact", 15000)), text(compared.result("exact", 15000)));
   const auto payload = *encode_colors(colors, "raw");
   auto decoder = raw_codec().open(payload, colors.size());
   ASSERT_TRUE(decoder.has_value());
-  EXPECT_EQ(same.json("exact", 15000).dump(),
-            color_quality_json(colors, **decoder, payload.size(), "exact")->dump());
+  EXPECT_EQ(text(same.result("exact", 15000)),
+            text(*measure_color_quality(colors, **decoder, payload.size(), "exact")));
 }
 
 // Capabilities, not names: every codec that says it streams encodes a spilled stream, block by

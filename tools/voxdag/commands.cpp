@@ -16,6 +16,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/inspect.hpp"
 #include "voxdag/io.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/png.hpp"
 #include "voxdag/render.hpp"
@@ -41,46 +42,34 @@ std::string human_bytes(std::uint64_t b) {
 
 // "build" lines: the seconds of each stage the metadata records, in pipeline order, and the peak
 // memory (after each stage where recorded).
-void print_build_costs(const nlohmann::json& meta) {
-  if (!meta.is_object()) return;
-  if (meta.contains("seconds") && meta["seconds"].is_object()) {
-    const auto& s = meta["seconds"];
-    std::string line;
-    for (const char* stage : {"import", "load", "bin", "voxelize", "dag", "dag_finish",
-                              "color_stream", "color_encode"}) {
-      if (!s.contains(stage) || !s[stage].is_number()) continue;
-      line += fmt::format("{}{} {:.2f} s", line.empty() ? "" : ", ", stage, s[stage].get<double>());
-    }
-    if (!line.empty()) fmt::print("build     {}\n", line);
+void print_build_costs(const VdagMetadata& meta) {
+  std::string line;
+  for (const char* stage :
+       {"import", "load", "bin", "voxelize", "dag", "dag_finish", "color_stream", "color_encode"}) {
+    const auto s = meta.seconds.find(stage);
+    if (s == meta.seconds.end()) continue;
+    line += fmt::format("{}{} {:.2f} s", line.empty() ? "" : ", ", stage, s->second);
   }
-  if (meta.contains("peak_rss_bytes") && meta["peak_rss_bytes"].is_number_unsigned()) {
+  if (!line.empty()) fmt::print("build     {}\n", line);
+  if (meta.peak_rss_bytes) {
     std::string after;
-    if (meta.contains("peak_rss_bytes_after") && meta["peak_rss_bytes_after"].is_object()) {
-      for (const char* stage : {"load", "voxelize"}) {
-        const auto& a = meta["peak_rss_bytes_after"];
-        if (a.contains(stage) && a[stage].is_number_unsigned()) {
-          after += fmt::format("{}{} {}", after.empty() ? " (after " : ", ", stage,
-                               human_bytes(a[stage].get<std::uint64_t>()));
-        }
-      }
-      if (!after.empty()) after += ")";
+    for (const char* stage : {"load", "voxelize"}) {
+      const auto a = meta.peak_rss_bytes_after.find(stage);
+      if (a == meta.peak_rss_bytes_after.end()) continue;
+      after +=
+          fmt::format("{}{} {}", after.empty() ? " (after " : ", ", stage, human_bytes(a->second));
     }
-    fmt::print("memory    peak {}{}\n", human_bytes(meta["peak_rss_bytes"].get<std::uint64_t>()),
-               after);
+    if (!after.empty()) after += ")";
+    fmt::print("memory    peak {}{}\n", human_bytes(*meta.peak_rss_bytes), after);
   }
   // --memory builds: the budget and what went to temporary files.
-  if (meta.contains("memory") && meta["memory"].is_object()) {
-    const auto& m = meta["memory"];
-    auto num = [&](const char* k) {
-      return m.contains(k) && m[k].is_number_unsigned() ? m[k].get<std::uint64_t>() : 0;
-    };
-    if (num("budget_bytes")) {
-      fmt::print("          budget {}, spilled {} to temporary files{}\n",
-                 human_bytes(num("budget_bytes")), human_bytes(num("spilled_bytes")),
-                 num("spilled_after_colors")
-                     ? fmt::format(" (from color {})", grouped(num("spilled_after_colors")))
-                     : "");
-    }
+  if (meta.memory && meta.memory->budget_bytes) {
+    const MetaMemory& m = *meta.memory;
+    fmt::print("          budget {}, spilled {} to temporary files{}\n",
+               human_bytes(m.budget_bytes), human_bytes(m.spilled_bytes),
+               m.spilled_after_colors
+                   ? fmt::format(" (from color {})", grouped(m.spilled_after_colors))
+                   : "");
   }
 }
 
@@ -103,22 +92,11 @@ nlohmann::json bounds_json(const Dag& dag) {
   return {{"min", {b->min.x, b->min.y, b->min.z}}, {"max", {b->max.x, b->max.y, b->max.z}}};
 }
 
-// META "warnings" (what the mesh loader worked around), one line each.
-void print_warnings(const nlohmann::json& meta) {
-  if (!meta.is_object() || !meta.contains("warnings") || !meta["warnings"].is_array()) return;
-  for (const auto& w : meta["warnings"]) {
-    fmt::print("warning   {}\n", w.is_string() ? w.get<std::string>() : w.dump());
-  }
-}
-
 void print_info(const std::string& file, const VdagContents& contents) {
   const SceneInfo i = scene_info(contents);
-  const auto meta = nlohmann::json::parse(contents.metadata_json, nullptr, false);
+  const VdagMetadata meta = metadata_from_json(contents.metadata_json);
   fmt::print("file      {}\n", file);
-  if (meta.is_object() && meta.contains("source")) {
-    fmt::print("source    {}\n",
-               meta["source"].is_string() ? meta["source"].get<std::string>() : "");
-  }
+  if (meta.source) fmt::print("source    {}\n", *meta.source);
   fmt::print("grid      {}^3 ({} levels)\n", i.resolution, i.levels);
   fmt::print("voxels    {}\n", grouped(i.voxel_count));
   print_bounds(contents.dag);
@@ -139,7 +117,8 @@ void print_info(const std::string& file, const VdagContents& contents) {
         i.color_error_reference == "exact" ? "the exact colors" : "the colors it was recoded from");
   }
   print_build_costs(meta);
-  print_warnings(meta);
+  // What the mesh loader worked around, one line each.
+  for (const std::string& w : meta.warnings) fmt::print("warning   {}\n", w);
   fmt::print("\nlevel  cell size        nodes        bytes\n");
   for (std::size_t d = 0; d < i.nodes_per_level.size(); ++d) {
     const bool brick = d + 1 == i.nodes_per_level.size();
