@@ -56,3 +56,26 @@ inline tl::unexpected<Error> fail(ErrorCode code, std::string message, std::stri
 Error with_file(Error e, std::string_view file);
 
 }  // namespace voxdag
+
+// Error propagation inside functions that return a voxdag::Result<U> (any U):
+//   VOXDAG_RETURN_IF_ERROR(write_all(out));      // a call returning a Result<T>, or
+//   auto mesh = load_mesh(path);                 // a Result<T> already named
+//   VOXDAG_RETURN_IF_ERROR(mesh);                // ... then *mesh, mesh->
+// return the error unchanged when the Result holds one (the expression is evaluated once).
+//   VOXDAG_ASSIGN_OR_RETURN(auto mesh, load_mesh(path));   // mesh is the value itself
+// does the same and declares (or assigns) the value. Errors that need a file name or an offset
+// added are still written out: `if (!r) return tl::unexpected(with_file(r.error(), name));`.
+#define VOXDAG_RETURN_IF_ERROR(result)                                    \
+  do {                                                                    \
+    const auto& voxdag_result_ = (result);                                \
+    if (!voxdag_result_) return ::tl::unexpected(voxdag_result_.error()); \
+  } while (false)
+
+#define VOXDAG_CONCAT_INNER_(a, b) a##b
+#define VOXDAG_CONCAT_(a, b) VOXDAG_CONCAT_INNER_(a, b)
+#define VOXDAG_ASSIGN_OR_RETURN(lhs, expr) \
+  VOXDAG_ASSIGN_OR_RETURN_(VOXDAG_CONCAT_(voxdag_result_, __LINE__), lhs, expr)
+#define VOXDAG_ASSIGN_OR_RETURN_(tmp, lhs, expr)             \
+  auto tmp = (expr);                                         \
+  if (!tmp) return ::tl::unexpected(std::move(tmp).error()); \
+  lhs = std::move(*tmp)

@@ -4,6 +4,10 @@
 // bounds, table checksum, header flags, table entries (bounds, alignment, overlap, padding),
 // section checksums, section tags, then the sections' contents, Dag::from_parts, color count.
 // Nothing is allocated before the sizes it depends on have been checked against the input.
+// Each step is a function returning what it read (read_header, read_section_table,
+// check_section_checksums = read_vdag_layout; find_v1_sections, read_dag_header,
+// check_array_sections, check_counts, read_level_tables, read_meta, read_color_section, load_dag
+// = parse), and every check is one Input::require(cond, code, offset, message...).
 #include <fmt/format.h>
 #define XXH_STATIC_LINKING_ONLY  // XXH3_state_t on the stack
 #include <xxhash.h>
@@ -75,97 +79,99 @@ std::uint64_t vdag_checksum(std::span<const std::uint8_t> bytes) {
 
 namespace {
 
-// read_vdag_layout; the COLR section's checksum is checked only when `check_colors`.
-Result<VdagLayout> read_layout(std::span<const std::uint8_t> bytes, std::string_view name_sv,
-                               bool check_colors) {
-  const std::string name(name_sv);
-  const std::uint64_t n = bytes.size();
-  const std::uint8_t* base = bytes.data();
+// The bytes being read and their name for messages, with the one check every step uses.
+struct Input {
+  std::span<const std::uint8_t> bytes;
+  std::string name;
 
-  const std::size_t magic_len = static_cast<std::size_t>(std::min<std::uint64_t>(n, 8));
-  if (n == 0) return fail(ErrorCode::kTruncated, "file is empty", name, 0);
-  if (std::memcmp(base, kMagic, magic_len) != 0) {
-    if (magic_len >= 4 && std::memcmp(base, kMagic, 4) == 0)
-      return fail(ErrorCode::kBadMagic,
-                  "bad magic: bytes 4..7 should be 0d 0a 1a 0a (line endings converted by a "
-                  "text-mode transfer?)",
-                  name, 4);
-    return fail(ErrorCode::kBadMagic, "bad magic: not a .vdag file", name, 0);
+  const std::uint8_t* base() const { return bytes.data(); }
+  std::uint64_t size() const { return bytes.size(); }
+
+  // Ok when `ok`; else the error `code` at byte `offset` of the file, with the message formatted
+  // (only then) from `message` and `args`. The arguments are evaluated either way: they must be
+  // valid when the check passes.
+  template <class... A>
+  Result<void> require(bool ok, ErrorCode code, std::int64_t offset,
+                       fmt::format_string<A...> message, A&&... args) const {
+    if (ok) return {};
+    return fail(code, fmt::format(message, std::forward<A>(args)...), name, offset);
   }
-  if (n < sizeof(FileHeader))
-    return fail(ErrorCode::kTruncated,
-                fmt::format("truncated header: file is {} bytes, the header needs {}", n,
-                            sizeof(FileHeader)),
-                name, at(n));
+};
+
+// Magic, header size, version, file size, table bounds, table checksum, header flags.
+Result<FileHeader> read_header(const Input& in) {
+  const std::uint64_t n = in.size();
+  const std::uint8_t* base = in.base();
+  const std::size_t magic_len = static_cast<std::size_t>(std::min<std::uint64_t>(n, 8));
+  VOXDAG_RETURN_IF_ERROR(in.require(n != 0, ErrorCode::kTruncated, 0, "file is empty"));
+  if (std::memcmp(base, kMagic, magic_len) != 0) {
+    VOXDAG_RETURN_IF_ERROR(
+        in.require(magic_len < 4 || std::memcmp(base, kMagic, 4) != 0, ErrorCode::kBadMagic, 4,
+                   "bad magic: bytes 4..7 should be 0d 0a 1a 0a (line endings converted by a "
+                   "text-mode transfer?)"));
+    return fail(ErrorCode::kBadMagic, "bad magic: not a .vdag file", in.name, 0);
+  }
+  VOXDAG_RETURN_IF_ERROR(in.require(n >= sizeof(FileHeader), ErrorCode::kTruncated, at(n),
+                                    "truncated header: file is {} bytes, the header needs {}", n,
+                                    sizeof(FileHeader)));
 
   const FileHeader h = decode_file_header(base);
-  if (h.version == 0)
-    return fail(ErrorCode::kCorrupt, "format version 0 is invalid", name,
-                offsetof(FileHeader, version));
-  if (h.version > kVersion)
-    return fail(ErrorCode::kUnsupported,
-                fmt::format("format version {} is newer than this reader (version {})", h.version,
-                            kVersion),
-                name, offsetof(FileHeader, version));
-  if (h.file_size > n)
-    return fail(
-        ErrorCode::kTruncated,
-        fmt::format("file is truncated: {} bytes, but its header declares {}", n, h.file_size),
-        name, at(n));
-  if (h.file_size < n)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("{} bytes follow the declared end of the file at byte {}",
-                            n - h.file_size, h.file_size),
-                name, at(h.file_size));
-  if (h.section_count > kMaxSections)
-    return fail(
-        ErrorCode::kTooLarge,
-        fmt::format("section count {} exceeds the limit of {}", h.section_count, kMaxSections),
-        name, offsetof(FileHeader, section_count));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.version != 0, ErrorCode::kCorrupt,
+                                    offsetof(FileHeader, version), "format version 0 is invalid"));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(h.version <= kVersion, ErrorCode::kUnsupported, offsetof(FileHeader, version),
+                 "format version {} is newer than this reader (version {})", h.version, kVersion));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.file_size <= n, ErrorCode::kTruncated, at(n),
+                                    "file is truncated: {} bytes, but its header declares {}", n,
+                                    h.file_size));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.file_size >= n, ErrorCode::kCorrupt, at(h.file_size),
+                                    "{} bytes follow the declared end of the file at byte {}",
+                                    n - h.file_size, h.file_size));
+  VOXDAG_RETURN_IF_ERROR(in.require(
+      h.section_count <= kMaxSections, ErrorCode::kTooLarge, offsetof(FileHeader, section_count),
+      "section count {} exceeds the limit of {}", h.section_count, kMaxSections));
   const std::uint64_t table_end =
       sizeof(FileHeader) + std::uint64_t{h.section_count} * sizeof(SectionEntry);
-  if (table_end > n)
-    return fail(ErrorCode::kTruncated,
-                fmt::format("section table of {} entries ends at byte {}, past the end of the "
-                            "{}-byte file",
-                            h.section_count, table_end, n),
-                name, at(n));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(table_end <= n, ErrorCode::kTruncated, at(n),
+                 "section table of {} entries ends at byte {}, past the end of the {}-byte file",
+                 h.section_count, table_end, n));
   const std::uint64_t table_sum = table_checksum(base, h.section_count);
-  if (table_sum != h.table_checksum)
-    return fail(ErrorCode::kChecksum,
-                fmt::format("header/section table checksum mismatch: stored {:016x}, computed "
-                            "{:016x}",
-                            h.table_checksum, table_sum),
-                name, offsetof(FileHeader, table_checksum));
-  if (h.flags != 0)
-    return fail(ErrorCode::kUnsupported, fmt::format("unknown header flags 0x{:x}", h.flags), name,
-                offsetof(FileHeader, flags));
-  if (h.reserved != 0)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("reserved header field is {}, must be 0", h.reserved), name,
-                offsetof(FileHeader, reserved));
-  if (h.file_size % 8 != 0)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("file size {} is not a multiple of 8", h.file_size), name,
-                offsetof(FileHeader, file_size));
+  VOXDAG_RETURN_IF_ERROR(in.require(
+      table_sum == h.table_checksum, ErrorCode::kChecksum, offsetof(FileHeader, table_checksum),
+      "header/section table checksum mismatch: stored {:016x}, computed {:016x}", h.table_checksum,
+      table_sum));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.flags == 0, ErrorCode::kUnsupported,
+                                    offsetof(FileHeader, flags), "unknown header flags 0x{:x}",
+                                    h.flags));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.reserved == 0, ErrorCode::kCorrupt,
+                                    offsetof(FileHeader, reserved),
+                                    "reserved header field is {}, must be 0", h.reserved));
+  VOXDAG_RETURN_IF_ERROR(in.require(h.file_size % 8 == 0, ErrorCode::kCorrupt,
+                                    offsetof(FileHeader, file_size),
+                                    "file size {} is not a multiple of 8", h.file_size));
+  return h;
+}
 
-  VdagLayout layout;
-  layout.version = h.version;
-  layout.file_size = h.file_size;
-  layout.sections.reserve(h.section_count);
+// Bytes [from, to) are zero (padding).
+Result<void> require_zero(const Input& in, std::uint64_t from, std::uint64_t to) {
+  for (std::uint64_t i = from; i < to; ++i)
+    VOXDAG_RETURN_IF_ERROR(in.require(in.base()[i] == 0, ErrorCode::kCorrupt, at(i),
+                                      "padding byte is 0x{:02x}, must be 0", in.base()[i]));
+  return {};
+}
 
-  auto check_zero = [&](std::uint64_t from, std::uint64_t to) -> Result<void> {
-    for (std::uint64_t i = from; i < to; ++i)
-      if (base[i] != 0)
-        return fail(ErrorCode::kCorrupt,
-                    fmt::format("padding byte is 0x{:02x}, must be 0", base[i]), name, at(i));
-    return {};
-  };
-
-  std::uint64_t prev_end = table_end;
+// The table entries in file order: flags, bounds, alignment, no overlap, no gap, zero padding
+// between the sections and after the last one.
+Result<std::vector<VdagSection>> read_section_table(const Input& in, const FileHeader& h) {
+  const std::uint64_t n = in.size();
+  std::vector<VdagSection> sections;
+  sections.reserve(h.section_count);
+  std::uint64_t prev_end =
+      sizeof(FileHeader) + std::uint64_t{h.section_count} * sizeof(SectionEntry);
   std::string prev_what = "the section table";
   for (std::uint32_t i = 0; i < h.section_count; ++i) {
-    const SectionEntry e = decode_section_entry(base + entry_field(i, 0));
+    const SectionEntry e = decode_section_entry(in.base() + entry_field(i, 0));
     VdagSection s;
     std::memcpy(s.tag.data(), e.tag, 4);
     s.flags = e.flags;
@@ -173,63 +179,70 @@ Result<VdagLayout> read_layout(std::span<const std::uint8_t> bytes, std::string_
     s.size = e.size;
     s.checksum = e.checksum;
     const std::string tag = tag_text(s.tag_view());
-    if (e.flags & ~kSectionOptional)
-      return fail(ErrorCode::kUnsupported,
-                  fmt::format("section '{}' has unknown flags 0x{:x}", tag, e.flags), name,
-                  entry_field(i, offsetof(SectionEntry, flags)));
-    if (e.offset > n)
-      return fail(
-          ErrorCode::kCorrupt,
-          fmt::format("section '{}' offset {} is outside the {}-byte file", tag, e.offset, n), name,
-          entry_field(i, offsetof(SectionEntry, offset)));
-    if (e.size > n - e.offset)
-      return fail(ErrorCode::kTooLarge,
-                  fmt::format("section '{}' at byte {} declares {} bytes, past the end of the "
-                              "{}-byte file",
-                              tag, e.offset, e.size, n),
-                  name, entry_field(i, offsetof(SectionEntry, size)));
-    if (e.offset % 8 != 0)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("section '{}' offset {} is not 8-byte aligned", tag, e.offset), name,
-                  entry_field(i, offsetof(SectionEntry, offset)));
-    if (e.offset < prev_end)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("section '{}' at byte {} overlaps {}, which ends at byte {}", tag,
-                              e.offset, prev_what, prev_end),
-                  name, entry_field(i, offsetof(SectionEntry, offset)));
-    if (e.offset != align8(prev_end))
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("section '{}' at byte {} leaves a gap after {} (expected byte {})",
-                              tag, e.offset, prev_what, align8(prev_end)),
-                  name, entry_field(i, offsetof(SectionEntry, offset)));
-    if (auto z = check_zero(prev_end, e.offset); !z) return tl::unexpected(z.error());
+    const std::int64_t flags_at = entry_field(i, offsetof(SectionEntry, flags));
+    const std::int64_t offset_at = entry_field(i, offsetof(SectionEntry, offset));
+    VOXDAG_RETURN_IF_ERROR(in.require((e.flags & ~kSectionOptional) == 0, ErrorCode::kUnsupported,
+                                      flags_at, "section '{}' has unknown flags 0x{:x}", tag,
+                                      e.flags));
+    VOXDAG_RETURN_IF_ERROR(in.require(e.offset <= n, ErrorCode::kCorrupt, offset_at,
+                                      "section '{}' offset {} is outside the {}-byte file", tag,
+                                      e.offset, n));
+    VOXDAG_RETURN_IF_ERROR(in.require(
+        e.size <= n - e.offset, ErrorCode::kTooLarge, entry_field(i, offsetof(SectionEntry, size)),
+        "section '{}' at byte {} declares {} bytes, past the end of the {}-byte file", tag,
+        e.offset, e.size, n));
+    VOXDAG_RETURN_IF_ERROR(in.require(e.offset % 8 == 0, ErrorCode::kCorrupt, offset_at,
+                                      "section '{}' offset {} is not 8-byte aligned", tag,
+                                      e.offset));
+    VOXDAG_RETURN_IF_ERROR(in.require(e.offset >= prev_end, ErrorCode::kCorrupt, offset_at,
+                                      "section '{}' at byte {} overlaps {}, which ends at byte {}",
+                                      tag, e.offset, prev_what, prev_end));
+    VOXDAG_RETURN_IF_ERROR(
+        in.require(e.offset == align8(prev_end), ErrorCode::kCorrupt, offset_at,
+                   "section '{}' at byte {} leaves a gap after {} (expected byte {})", tag,
+                   e.offset, prev_what, align8(prev_end)));
+    VOXDAG_RETURN_IF_ERROR(require_zero(in, prev_end, e.offset));
     prev_end = e.offset + e.size;
     prev_what = fmt::format("section '{}'", tag);
-    layout.sections.push_back(s);
+    sections.push_back(s);
   }
-  if (align8(prev_end) != n)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("{} unused bytes follow {} (the file should end at byte {})",
-                            n - align8(prev_end), prev_what, align8(prev_end)),
-                name, at(align8(prev_end)));
-  if (auto z = check_zero(prev_end, n); !z) return tl::unexpected(z.error());
+  VOXDAG_RETURN_IF_ERROR(in.require(align8(prev_end) == n, ErrorCode::kCorrupt,
+                                    at(align8(prev_end)),
+                                    "{} unused bytes follow {} (the file should end at byte {})",
+                                    n - align8(prev_end), prev_what, align8(prev_end)));
+  VOXDAG_RETURN_IF_ERROR(require_zero(in, prev_end, n));
+  return sections;
+}
 
-  for (const VdagSection& s : layout.sections) {
+// Every section's checksum; COLR's only when `check_colors`.
+Result<void> check_section_checksums(const Input& in, std::span<const VdagSection> sections,
+                                     bool check_colors) {
+  for (const VdagSection& s : sections) {
     if (!check_colors && s.tag_view() == kTagColors) continue;
-    const std::uint64_t sum = vdag_checksum(bytes.subspan(s.offset, s.size));
-    if (sum != s.checksum)
-      return fail(ErrorCode::kChecksum,
-                  fmt::format("section '{}' checksum mismatch: stored {:016x}, computed {:016x}",
-                              tag_text(s.tag_view()), s.checksum, sum),
-                  name, at(s.offset));
+    const std::uint64_t sum = vdag_checksum(in.bytes.subspan(s.offset, s.size));
+    VOXDAG_RETURN_IF_ERROR(
+        in.require(sum == s.checksum, ErrorCode::kChecksum, at(s.offset),
+                   "section '{}' checksum mismatch: stored {:016x}, computed {:016x}",
+                   tag_text(s.tag_view()), s.checksum, sum));
   }
+  return {};
+}
+
+// read_vdag_layout; the COLR section's checksum is checked only when `check_colors`.
+Result<VdagLayout> read_layout(const Input& in, bool check_colors) {
+  VOXDAG_ASSIGN_OR_RETURN(const FileHeader h, read_header(in));
+  VdagLayout layout;
+  layout.version = h.version;
+  layout.file_size = h.file_size;
+  VOXDAG_ASSIGN_OR_RETURN(layout.sections, read_section_table(in, h));
+  VOXDAG_RETURN_IF_ERROR(check_section_checksums(in, layout.sections, check_colors));
   return layout;
 }
 
 }  // namespace
 
 Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::string_view name) {
-  return read_layout(bytes, name, true);
+  return read_layout(Input{bytes, std::string(name)}, true);
 }
 
 Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes) {
@@ -259,23 +272,13 @@ Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes) {
 
 namespace {
 
-// A parsed file whose payload is still in the input bytes.
-struct Parsed {
-  VdagContents contents;  // without the payload
-  std::span<const std::uint8_t> payload;
-  VdagSection colors;  // the COLR section's table entry
+// The six v1 sections, found in the table in their order.
+struct V1Sections {
+  const VdagSection *meta, *dag_header, *nodes, *bricks, *big_counts, *colors;
 };
 
-// parse_vdag without copying the payload; COLR's checksum checked only when `check_colors`.
-Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_sv,
-                     bool check_colors) {
-  const std::string name(name_sv);
-  auto layout_or = read_layout(bytes, name, check_colors);
-  if (!layout_or) return tl::unexpected(layout_or.error());
-  const VdagLayout& layout = *layout_or;
-  const std::uint8_t* base = bytes.data();
-
-  // Tags: each v1 section once, in order; unknown optional sections skipped.
+// Tags: each v1 section once, in order; unknown optional sections skipped.
+Result<V1Sections> find_v1_sections(const Input& in, const VdagLayout& layout) {
   const VdagSection* found[kV1SectionCount] = {};
   std::size_t next = 0;  // index into kV1Tags of the next section expected
   for (std::size_t i = 0; i < layout.sections.size(); ++i) {
@@ -284,71 +287,78 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
     if (it == std::end(kV1Tags)) {
       if (s.flags & kSectionOptional) continue;
       return fail(ErrorCode::kUnsupported,
-                  fmt::format("unknown required section '{}'", tag_text(s.tag_view())), name,
+                  fmt::format("unknown required section '{}'", tag_text(s.tag_view())), in.name,
                   entry_field(i, 0));
     }
     const std::size_t k = static_cast<std::size_t>(it - std::begin(kV1Tags));
-    if (s.flags != 0)  // v1 sections are required; one file, one encoding
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("section '{}' is marked optional, but v1 requires it", kV1Tags[k]),
-                  name, entry_field(i, offsetof(SectionEntry, flags)));
-    if (found[k])
-      return fail(ErrorCode::kCorrupt, fmt::format("duplicate section '{}'", kV1Tags[k]), name,
-                  entry_field(i, 0));
-    if (k < next)
+    // v1 sections are required; one file, one encoding
+    VOXDAG_RETURN_IF_ERROR(
+        in.require(s.flags == 0, ErrorCode::kCorrupt, entry_field(i, offsetof(SectionEntry, flags)),
+                   "section '{}' is marked optional, but v1 requires it", kV1Tags[k]));
+    VOXDAG_RETURN_IF_ERROR(in.require(!found[k], ErrorCode::kCorrupt, entry_field(i, 0),
+                                      "duplicate section '{}'", kV1Tags[k]));
+    if (k < next)  // next >= 1 here
       return fail(ErrorCode::kCorrupt,
                   fmt::format("section '{}' is out of order: it must come before '{}'", kV1Tags[k],
                               kV1Tags[next - 1]),
-                  name, entry_field(i, 0));
+                  in.name, entry_field(i, 0));
     found[k] = &s;
     next = k + 1;
   }
   for (std::size_t k = 0; k < kV1SectionCount; ++k)
-    if (!found[k])
-      return fail(ErrorCode::kCorrupt, fmt::format("required section '{}' is missing", kV1Tags[k]),
-                  name, offsetof(FileHeader, section_count));
-  const VdagSection& meta = *found[0];
-  const VdagSection& dagh = *found[1];
-  const VdagSection& node = *found[2];
-  const VdagSection& brck = *found[3];
-  const VdagSection& bigc = *found[4];
-  const VdagSection& colr = *found[5];
+    VOXDAG_RETURN_IF_ERROR(in.require(found[k] != nullptr, ErrorCode::kCorrupt,
+                                      offsetof(FileHeader, section_count),
+                                      "required section '{}' is missing", kV1Tags[k]));
+  return V1Sections{found[0], found[1], found[2], found[3], found[4], found[5]};
+}
 
-  // DAGH
-  if (dagh.size < sizeof(DagHeader))
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("DAGH section is {} bytes, shorter than its {}-byte fixed part",
-                            dagh.size, sizeof(DagHeader)),
-                name, at(dagh.offset));
-  const std::uint8_t* dp = base + dagh.offset;
-  const DagHeader dh = decode_dag_header(dp);
-  if (dh.levels < kMinLevels || dh.levels > kMaxLevels)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("DAG levels {} outside {}..{}", dh.levels, kMinLevels, kMaxLevels),
-                name, at(dagh.offset, offsetof(DagHeader, levels)));
-  if (dh.index_variant > static_cast<std::uint32_t>(IndexVariant::kPrefix))
-    return fail(ErrorCode::kUnsupported, fmt::format("unknown index variant {}", dh.index_variant),
-                name, at(dagh.offset, offsetof(DagHeader, index_variant)));
-  if (dh.flags & ~kDagFlagMips)
-    return fail(ErrorCode::kUnsupported, fmt::format("unknown DAG flags 0x{:x}", dh.flags), name,
-                at(dagh.offset, offsetof(DagHeader, flags)));
-  if (dh.reserved != 0)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("reserved DAGH field is {}, must be 0", dh.reserved), name,
-                at(dagh.offset, offsetof(DagHeader, reserved)));
+// DAGH's fixed part and where its two level tables lie.
+struct DagHeaderRead {
+  DagHeader header;
+  std::uint64_t offset = 0;           // of the section
+  std::uint64_t level_nodes_at = 0;   // byte offset of the nodes-per-level table (levels - 1)
+  std::uint64_t level_starts_at = 0;  // byte offset of the level-start table (levels - 2)
+  bool mips() const { return (header.flags & kDagFlagMips) != 0; }
+  IndexVariant index() const { return static_cast<IndexVariant>(header.index_variant); }
+  std::int64_t field(std::size_t field_offset) const { return at(offset, field_offset); }
+};
+
+// DAGH: size of the fixed part, levels, index variant, flags, reserved, size of the tables.
+Result<DagHeaderRead> read_dag_header(const Input& in, const VdagSection& dagh) {
+  VOXDAG_RETURN_IF_ERROR(in.require(dagh.size >= sizeof(DagHeader), ErrorCode::kCorrupt,
+                                    at(dagh.offset),
+                                    "DAGH section is {} bytes, shorter than its {}-byte fixed part",
+                                    dagh.size, sizeof(DagHeader)));
+  DagHeaderRead r;
+  r.header = decode_dag_header(in.base() + dagh.offset);
+  r.offset = dagh.offset;
+  const DagHeader& dh = r.header;
+  VOXDAG_RETURN_IF_ERROR(in.require(dh.levels >= kMinLevels && dh.levels <= kMaxLevels,
+                                    ErrorCode::kCorrupt, r.field(offsetof(DagHeader, levels)),
+                                    "DAG levels {} outside {}..{}", dh.levels, kMinLevels,
+                                    kMaxLevels));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(dh.index_variant <= static_cast<std::uint32_t>(IndexVariant::kPrefix),
+                 ErrorCode::kUnsupported, r.field(offsetof(DagHeader, index_variant)),
+                 "unknown index variant {}", dh.index_variant));
+  VOXDAG_RETURN_IF_ERROR(in.require((dh.flags & ~kDagFlagMips) == 0, ErrorCode::kUnsupported,
+                                    r.field(offsetof(DagHeader, flags)), "unknown DAG flags 0x{:x}",
+                                    dh.flags));
+  VOXDAG_RETURN_IF_ERROR(in.require(dh.reserved == 0, ErrorCode::kCorrupt,
+                                    r.field(offsetof(DagHeader, reserved)),
+                                    "reserved DAGH field is {}, must be 0", dh.reserved));
   const std::uint32_t L = dh.levels;
-  const std::uint64_t dagh_expected = sizeof(DagHeader) + 8 * std::uint64_t{(L - 1) + (L - 2)};
-  if (dagh.size != dagh_expected)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("DAGH section is {} bytes, expected {} for {} levels", dagh.size,
-                            dagh_expected, L),
-                name, at(dagh.offset));
-  const bool mips = (dh.flags & kDagFlagMips) != 0;
-  const auto index = static_cast<IndexVariant>(dh.index_variant);
-  const std::uint64_t nodes_off = dagh.offset + sizeof(DagHeader);
-  const std::uint64_t starts_off = nodes_off + 8 * std::uint64_t{L - 1};
+  const std::uint64_t expected = sizeof(DagHeader) + 8 * std::uint64_t{(L - 1) + (L - 2)};
+  VOXDAG_RETURN_IF_ERROR(in.require(dagh.size == expected, ErrorCode::kCorrupt, at(dagh.offset),
+                                    "DAGH section is {} bytes, expected {} for {} levels",
+                                    dagh.size, expected, L));
+  r.level_nodes_at = dagh.offset + sizeof(DagHeader);
+  r.level_starts_at = r.level_nodes_at + 8 * std::uint64_t{L - 1};
+  return r;
+}
 
-  // Array sections: element multiples and agreement with DAGH.
+// NODE, BRCK and BIGC: whole elements, as many as DAGH declares; BIGC empty for prefix DAGs.
+Result<void> check_array_sections(const Input& in, const V1Sections& v1, const DagHeaderRead& d) {
   struct ArrayCheck {
     const VdagSection& s;
     std::uint64_t elem;
@@ -356,162 +366,200 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
     const char* what;
     std::size_t field;
   };
+  const DagHeader& dh = d.header;
   const ArrayCheck arrays[] = {
-      {node, 4, dh.word_count, "u32 words", offsetof(DagHeader, word_count)},
-      {brck, 8, dh.brick_count, "u64 brick masks", offsetof(DagHeader, brick_count)},
-      {bigc, 8, dh.big_count_count, "u64 escaped counts", offsetof(DagHeader, big_count_count)},
+      {*v1.nodes, 4, dh.word_count, "u32 words", offsetof(DagHeader, word_count)},
+      {*v1.bricks, 8, dh.brick_count, "u64 brick masks", offsetof(DagHeader, brick_count)},
+      {*v1.big_counts, 8, dh.big_count_count, "u64 escaped counts",
+       offsetof(DagHeader, big_count_count)},
   };
   for (const ArrayCheck& a : arrays) {
-    if (a.s.size % a.elem != 0)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("{} section size {} is not a multiple of {} ({})",
-                              tag_text(a.s.tag_view()), a.s.size, a.elem, a.what),
-                  name, at(a.s.offset));
-    if (a.s.size / a.elem != a.declared)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("{} section holds {} {} but DAGH declares {}",
-                              tag_text(a.s.tag_view()), a.s.size / a.elem, a.what, a.declared),
-                  name, at(dagh.offset, a.field));
+    VOXDAG_RETURN_IF_ERROR(in.require(a.s.size % a.elem == 0, ErrorCode::kCorrupt, at(a.s.offset),
+                                      "{} section size {} is not a multiple of {} ({})",
+                                      tag_text(a.s.tag_view()), a.s.size, a.elem, a.what));
+    VOXDAG_RETURN_IF_ERROR(
+        in.require(a.s.size / a.elem == a.declared, ErrorCode::kCorrupt, d.field(a.field),
+                   "{} section holds {} {} but DAGH declares {}", tag_text(a.s.tag_view()),
+                   a.s.size / a.elem, a.what, a.declared));
   }
-  if (index == IndexVariant::kPrefix && dh.big_count_count != 0)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("prefix-variant DAG has {} escaped counts; only the counts variant "
-                            "uses BIGC",
-                            dh.big_count_count),
-                name, at(dagh.offset, offsetof(DagHeader, big_count_count)));
+  return in.require(d.index() != IndexVariant::kPrefix || dh.big_count_count == 0,
+                    ErrorCode::kCorrupt, d.field(offsetof(DagHeader, big_count_count)),
+                    "prefix-variant DAG has {} escaped counts; only the counts variant uses BIGC",
+                    dh.big_count_count);
+}
 
-  // Counts that must add up.
-  const std::uint64_t cells = std::uint64_t{1} << (3 * L);
-  if (dh.voxel_count > cells)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("voxel count {} exceeds the {} cells of a {}-level grid",
-                            dh.voxel_count, cells, L),
-                name, at(dagh.offset, offsetof(DagHeader, voxel_count)));
-  if (!mips && dh.slot_count != dh.voxel_count)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("slot count {} does not add up: with leaf colors it must equal the "
-                            "voxel count {}",
-                            dh.slot_count, dh.voxel_count),
-                name, at(dagh.offset, offsetof(DagHeader, slot_count)));
-  if (mips && dh.slot_count < dh.voxel_count)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("slot count {} does not add up: with mips it must be at least the "
-                            "voxel count {}",
-                            dh.slot_count, dh.voxel_count),
-                name, at(dagh.offset, offsetof(DagHeader, slot_count)));
+// Voxel and slot counts against the grid and each other.
+Result<void> check_counts(const Input& in, const DagHeaderRead& d) {
+  const DagHeader& dh = d.header;
+  const std::uint64_t cells = std::uint64_t{1} << (3 * dh.levels);
+  VOXDAG_RETURN_IF_ERROR(in.require(
+      dh.voxel_count <= cells, ErrorCode::kCorrupt, d.field(offsetof(DagHeader, voxel_count)),
+      "voxel count {} exceeds the {} cells of a {}-level grid", dh.voxel_count, cells, dh.levels));
+  const std::int64_t slots_at = d.field(offsetof(DagHeader, slot_count));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(d.mips() || dh.slot_count == dh.voxel_count, ErrorCode::kCorrupt, slots_at,
+                 "slot count {} does not add up: with leaf colors it must equal the voxel count {}",
+                 dh.slot_count, dh.voxel_count));
+  return in.require(
+      !d.mips() || dh.slot_count >= dh.voxel_count, ErrorCode::kCorrupt, slots_at,
+      "slot count {} does not add up: with mips it must be at least the voxel count {}",
+      dh.slot_count, dh.voxel_count);
+}
 
+// DagParts with DAGH's scalars and its two level tables, checked: nodes per level within the
+// level's cells, the brick level as many as BRCK's bricks, enough words for the inner nodes,
+// level starts in order. The arrays are not loaded yet.
+Result<DagParts> read_level_tables(const Input& in, const DagHeaderRead& d) {
+  const DagHeader& dh = d.header;
+  const std::uint32_t L = dh.levels;
   DagParts parts;
   parts.levels = L;
-  parts.index = index;
-  parts.mips = mips;
+  parts.index = d.index();
+  parts.mips = d.mips();
   parts.voxel_count = dh.voxel_count;
   parts.slot_count = dh.slot_count;
   parts.level_nodes.resize(L - 1);
   parts.level_starts.resize(L - 2);
-  load_array_le<std::uint64_t>(base + nodes_off, parts.level_nodes);
-  load_array_le<std::uint64_t>(base + starts_off, parts.level_starts);
+  load_array_le<std::uint64_t>(in.base() + d.level_nodes_at, parts.level_nodes);
+  load_array_le<std::uint64_t>(in.base() + d.level_starts_at, parts.level_starts);
 
   std::uint64_t inner_nodes = 0;
-  for (std::uint32_t d = 0; d + 1 < L; ++d) {
-    const std::uint64_t limit = std::uint64_t{1} << (3 * d);
-    if (parts.level_nodes[d] > limit)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("level {} declares {} nodes, more than its {} cells", d,
-                              parts.level_nodes[d], limit),
-                  name, at(nodes_off, 8 * d));
-    if (d + 2 < L) inner_nodes += parts.level_nodes[d];
+  for (std::uint32_t level = 0; level + 1 < L; ++level) {
+    const std::uint64_t limit = std::uint64_t{1} << (3 * level);
+    VOXDAG_RETURN_IF_ERROR(in.require(parts.level_nodes[level] <= limit, ErrorCode::kCorrupt,
+                                      at(d.level_nodes_at, 8 * level),
+                                      "level {} declares {} nodes, more than its {} cells", level,
+                                      parts.level_nodes[level], limit));
+    if (level + 2 < L) inner_nodes += parts.level_nodes[level];
   }
-  if (parts.level_nodes[L - 2] != dh.brick_count)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("node count does not add up: the brick level declares {} nodes but "
-                            "BRCK holds {} bricks",
-                            parts.level_nodes[L - 2], dh.brick_count),
-                name, at(nodes_off, 8 * std::uint64_t{L - 2}));
-  if (inner_nodes > dh.word_count / node_layout::kMinNodeWords)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("node count does not add up: {} inner nodes need at least {} words, "
-                            "NODE holds {}",
-                            inner_nodes, node_layout::kMinNodeWords * inner_nodes, dh.word_count),
-                name, at(dagh.offset, offsetof(DagHeader, word_count)));
-  for (std::uint32_t d = 0; d + 2 < L; ++d) {
-    const std::uint64_t s = parts.level_starts[d];
-    const std::uint64_t prev = d == 0 ? 0 : parts.level_starts[d - 1];
-    if ((d == 0 && s != 0) || s < prev || s > dh.word_count)
-      return fail(ErrorCode::kCorrupt,
-                  fmt::format("level {} starts at word {}, not in order within the {} words", d, s,
-                              dh.word_count),
-                  name, at(starts_off, 8 * d));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(parts.level_nodes[L - 2] == dh.brick_count, ErrorCode::kCorrupt,
+                 at(d.level_nodes_at, 8 * std::uint64_t{L - 2}),
+                 "node count does not add up: the brick level declares {} nodes but BRCK holds "
+                 "{} bricks",
+                 parts.level_nodes[L - 2], dh.brick_count));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(inner_nodes <= dh.word_count / node_layout::kMinNodeWords, ErrorCode::kCorrupt,
+                 d.field(offsetof(DagHeader, word_count)),
+                 "node count does not add up: {} inner nodes need at least {} words, NODE holds {}",
+                 inner_nodes, node_layout::kMinNodeWords * inner_nodes, dh.word_count));
+  for (std::uint32_t level = 0; level + 2 < L; ++level) {
+    const std::uint64_t s = parts.level_starts[level];
+    const std::uint64_t prev = level == 0 ? 0 : parts.level_starts[level - 1];
+    VOXDAG_RETURN_IF_ERROR(in.require(
+        !((level == 0 && s != 0) || s < prev || s > dh.word_count), ErrorCode::kCorrupt,
+        at(d.level_starts_at, 8 * level),
+        "level {} starts at word {}, not in order within the {} words", level, s, dh.word_count));
   }
+  return parts;
+}
 
-  // META
-  const std::string_view meta_text(reinterpret_cast<const char*>(base + meta.offset),
-                                   static_cast<std::size_t>(meta.size));
-  if (!is_json_object(meta_text))
-    return fail(ErrorCode::kCorrupt, "META section is not a UTF-8 JSON object", name,
-                at(meta.offset));
+// META: a JSON object (its text, in the input).
+Result<std::string_view> read_meta(const Input& in, const VdagSection& meta) {
+  const std::string_view text(reinterpret_cast<const char*>(in.base() + meta.offset),
+                              static_cast<std::size_t>(meta.size));
+  VOXDAG_RETURN_IF_ERROR(in.require(is_json_object(text), ErrorCode::kCorrupt, at(meta.offset),
+                                    "META section is not a UTF-8 JSON object"));
+  return text;
+}
 
-  // COLR
-  if (colr.size < sizeof(ColorHeader))
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("COLR section is {} bytes, shorter than its {}-byte fixed part",
-                            colr.size, sizeof(ColorHeader)),
-                name, at(colr.offset));
-  const ColorHeader ch = decode_color_header(base + colr.offset);
-  if (ch.codec_name_size == 0 || ch.codec_name_size > kMaxCodecName)
-    return fail(
-        ErrorCode::kCorrupt,
-        fmt::format("codec name length {} outside 1..{}", ch.codec_name_size, kMaxCodecName), name,
-        at(colr.offset, offsetof(ColorHeader, codec_name_size)));
-  if (ch.reserved != 0)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("reserved COLR field is {}, must be 0", ch.reserved), name,
-                at(colr.offset, offsetof(ColorHeader, reserved)));
+// COLR's header and codec name, and where its payload lies in the input.
+struct ColorSection {
+  ColorHeader header;
+  std::string codec;
+  std::span<const std::uint8_t> payload;
+};
+
+// COLR: fixed part, codec name (length, printable, zero padding), payload size.
+Result<ColorSection> read_color_section(const Input& in, const VdagSection& colr) {
+  auto field = [&](std::uint64_t f) { return at(colr.offset, f); };
+  VOXDAG_RETURN_IF_ERROR(in.require(colr.size >= sizeof(ColorHeader), ErrorCode::kCorrupt,
+                                    at(colr.offset),
+                                    "COLR section is {} bytes, shorter than its {}-byte fixed part",
+                                    colr.size, sizeof(ColorHeader)));
+  ColorSection c;
+  c.header = decode_color_header(in.base() + colr.offset);
+  const ColorHeader& ch = c.header;
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(ch.codec_name_size != 0 && ch.codec_name_size <= kMaxCodecName,
+                 ErrorCode::kCorrupt, field(offsetof(ColorHeader, codec_name_size)),
+                 "codec name length {} outside 1..{}", ch.codec_name_size, kMaxCodecName));
+  VOXDAG_RETURN_IF_ERROR(in.require(ch.reserved == 0, ErrorCode::kCorrupt,
+                                    field(offsetof(ColorHeader, reserved)),
+                                    "reserved COLR field is {}, must be 0", ch.reserved));
   const std::uint64_t name_padded = align8(ch.codec_name_size);
   const std::uint64_t payload_off = sizeof(ColorHeader) + name_padded;
-  if (payload_off > colr.size || ch.payload_size != colr.size - payload_off)
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("COLR payload size {} does not match the section size {} (codec name "
-                            "of {} bytes)",
-                            ch.payload_size, colr.size, ch.codec_name_size),
-                name, at(colr.offset, offsetof(ColorHeader, payload_size)));
-  const std::uint8_t* np = base + colr.offset + sizeof(ColorHeader);
-  const std::string codec(reinterpret_cast<const char*>(np), ch.codec_name_size);
-  if (!valid_codec_name(codec))
-    return fail(ErrorCode::kCorrupt, "codec name is not printable ASCII", name,
-                at(colr.offset, sizeof(ColorHeader)));
+  VOXDAG_RETURN_IF_ERROR(
+      in.require(payload_off <= colr.size && ch.payload_size == colr.size - payload_off,
+                 ErrorCode::kCorrupt, field(offsetof(ColorHeader, payload_size)),
+                 "COLR payload size {} does not match the section size {} (codec name of {} bytes)",
+                 ch.payload_size, colr.size, ch.codec_name_size));
+  const std::uint8_t* np = in.base() + colr.offset + sizeof(ColorHeader);
+  c.codec.assign(reinterpret_cast<const char*>(np), ch.codec_name_size);
+  VOXDAG_RETURN_IF_ERROR(in.require(valid_codec_name(c.codec), ErrorCode::kCorrupt,
+                                    field(sizeof(ColorHeader)),
+                                    "codec name is not printable ASCII"));
   for (std::uint64_t i = ch.codec_name_size; i < name_padded; ++i)
-    if (np[i] != 0)
-      return fail(ErrorCode::kCorrupt, "codec name padding is not zero", name,
-                  at(colr.offset, sizeof(ColorHeader) + i));
+    VOXDAG_RETURN_IF_ERROR(in.require(np[i] == 0, ErrorCode::kCorrupt,
+                                      field(sizeof(ColorHeader) + i),
+                                      "codec name padding is not zero"));
+  c.payload = in.bytes.subspan(colr.offset + payload_off, ch.payload_size);
+  return c;
+}
 
-  // Arrays (sizes were checked against the input above).
+// NODE, BRCK and BIGC loaded into `parts` (their sizes were checked against the input) and
+// Dag::from_parts, whose errors name the file and, when they name no word, NODE's start.
+Result<Dag> load_dag(const Input& in, const V1Sections& v1, const DagHeader& dh, DagParts parts) {
   parts.words.resize(static_cast<std::size_t>(dh.word_count));
   parts.bricks.resize(static_cast<std::size_t>(dh.brick_count));
   parts.big_counts.resize(static_cast<std::size_t>(dh.big_count_count));
-  load_array_le<std::uint32_t>(base + node.offset, parts.words);
-  load_array_le<std::uint64_t>(base + brck.offset, parts.bricks);
-  load_array_le<std::uint64_t>(base + bigc.offset, parts.big_counts);
-
+  load_array_le<std::uint32_t>(in.base() + v1.nodes->offset, parts.words);
+  load_array_le<std::uint64_t>(in.base() + v1.bricks->offset, parts.bricks);
+  load_array_le<std::uint64_t>(in.base() + v1.big_counts->offset, parts.big_counts);
   auto dag = Dag::from_parts(std::move(parts));
   if (!dag) {
     Error e = dag.error();  // "dag: ..." naming the word offset; the byte offset is NODE's start
-    e.file = name;
-    if (e.offset < 0) e.offset = at(node.offset);
+    e.file = in.name;
+    if (e.offset < 0) e.offset = at(v1.nodes->offset);
     return tl::unexpected(std::move(e));
   }
-  if (ch.color_count != dag->slot_count())
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("color count {} does not match the DAG's {} color slots",
-                            ch.color_count, dag->slot_count()),
-                name, at(colr.offset, offsetof(ColorHeader, color_count)));
+  return dag;
+}
 
+// A parsed file whose payload is still in the input bytes.
+struct Parsed {
+  VdagContents contents;  // without the payload
+  std::span<const std::uint8_t> payload;
+  VdagSection colors;  // the COLR section's table entry
+};
+
+// parse_vdag without copying the payload; COLR's checksum checked only when `check_colors`.
+// The steps in docs/format.md's order: layout, section order, DAGH, arrays, counts, level
+// tables, META, COLR, the DAG itself, the color count.
+Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name,
+                     bool check_colors) {
+  const Input in{bytes, std::string(name)};
+  VOXDAG_ASSIGN_OR_RETURN(const VdagLayout layout, read_layout(in, check_colors));
+  VOXDAG_ASSIGN_OR_RETURN(const V1Sections v1, find_v1_sections(in, layout));
+  VOXDAG_ASSIGN_OR_RETURN(const DagHeaderRead dagh, read_dag_header(in, *v1.dag_header));
+  VOXDAG_RETURN_IF_ERROR(check_array_sections(in, v1, dagh));
+  VOXDAG_RETURN_IF_ERROR(check_counts(in, dagh));
+  VOXDAG_ASSIGN_OR_RETURN(DagParts parts, read_level_tables(in, dagh));
+  VOXDAG_ASSIGN_OR_RETURN(const std::string_view meta, read_meta(in, *v1.meta));
+  VOXDAG_ASSIGN_OR_RETURN(ColorSection colors, read_color_section(in, *v1.colors));
+  VOXDAG_ASSIGN_OR_RETURN(Dag dag, load_dag(in, v1, dagh.header, std::move(parts)));
+  VOXDAG_RETURN_IF_ERROR(in.require(colors.header.color_count == dag.slot_count(),
+                                    ErrorCode::kCorrupt,
+                                    at(v1.colors->offset, offsetof(ColorHeader, color_count)),
+                                    "color count {} does not match the DAG's {} color slots",
+                                    colors.header.color_count, dag.slot_count()));
   Parsed out;
-  out.contents.dag = std::move(*dag);
-  out.contents.codec = codec;
-  out.contents.color_count = ch.color_count;
-  out.contents.metadata_json.assign(meta_text);
-  out.payload = bytes.subspan(colr.offset + payload_off, ch.payload_size);
-  out.colors = colr;
+  out.contents.dag = std::move(dag);
+  out.contents.codec = std::move(colors.codec);
+  out.contents.color_count = colors.header.color_count;
+  out.contents.metadata_json.assign(meta);
+  out.payload = colors.payload;
+  out.colors = *v1.colors;
   return out;
 }
 
@@ -557,30 +605,25 @@ class FilePayload final : public ByteSource {
 }  // namespace
 
 Result<VdagContents> parse_vdag(std::span<const std::uint8_t> bytes, std::string_view name) {
-  auto p = parse(bytes, name, true);
-  if (!p) return tl::unexpected(p.error());
-  p->contents.color_payload.assign(p->payload.begin(), p->payload.end());
-  return std::move(p->contents);
+  VOXDAG_ASSIGN_OR_RETURN(Parsed p, parse(bytes, name, true));
+  p.contents.color_payload.assign(p.payload.begin(), p.payload.end());
+  return std::move(p.contents);
 }
 
 Result<VdagContents> read_vdag(const std::filesystem::path& path) {
-  auto bytes = read_file_bytes(path);
-  if (!bytes) return tl::unexpected(bytes.error());
-  return parse_vdag(*bytes, path.string());
+  VOXDAG_ASSIGN_OR_RETURN(const auto bytes, read_file_bytes(path));
+  return parse_vdag(bytes, path.string());
 }
 
 Result<VdagContents> open_vdag(const std::filesystem::path& path,
                                const VdagOpenSettings& settings) {
-  auto file = FileBytes::open(path, settings.map);
-  if (!file) return tl::unexpected(file.error());
-  const std::span<const std::uint8_t> bytes = (*file)->bytes();
-  auto p = parse(bytes, path.string(), settings.verify_colors);
-  if (!p) return tl::unexpected(p.error());
+  VOXDAG_ASSIGN_OR_RETURN(auto file, FileBytes::open(path, settings.map));
+  VOXDAG_ASSIGN_OR_RETURN(Parsed p, parse(file->bytes(), path.string(), settings.verify_colors));
   // The DAG and META were copied out: their pages need not stay resident.
-  (*file)->release(0, p->colors.offset);
-  p->contents.payload_source = std::make_shared<const FilePayload>(
-      *file, p->payload, p->colors, path.string(), settings.verify_colors);
-  return std::move(p->contents);
+  file->release(0, p.colors.offset);
+  p.contents.payload_source = std::make_shared<const FilePayload>(
+      file, p.payload, p.colors, path.string(), settings.verify_colors);
+  return std::move(p.contents);
 }
 
 Result<void> verify_vdag_colors(const VdagContents& contents) {
