@@ -3,4 +3,5 @@ target_sources(voxdag_render PRIVATE
   src/render/png.cpp
   src/render/render.cpp
   src/render/up_axis.cpp)
-target_link_libraries(voxdag_render PUBLIC voxdag_core PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::PNG)
+target_link_libraries(voxdag_render PUBLIC voxdag_core voxdag_format
+                      PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::PNG)
