@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
+#include "core/bytes.hpp"
 #include "import/import_util.hpp"
 #include "import/vox_default_palette.hpp"
 #include "import/vox_writer.hpp"
@@ -460,7 +461,7 @@ struct VoxScan {
 
 VoxScan scan(const std::vector<std::uint8_t>& b) {
   VoxScan s;
-  auto u32 = [&](std::size_t p) { return detail::load_u32le(b.data() + p); };
+  auto u32 = [&](std::size_t p) { return bytes::load_le<std::uint32_t>(b.data() + p); };
   auto skip_dict = [&](std::size_t q) {
     const std::size_t pairs = u32(q);
     q += 4;
