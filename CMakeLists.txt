@@ -127,13 +127,18 @@ endif()
 # (cmake/voxdagConfig.cmake.in). tests/install runs a consumer against an installed tree.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+# The library, headers and package config form the install component "Development"
+# (cmake --install build --component Development installs only them).
 install(TARGETS voxdag ${VOXDAG_COMPONENT_TARGETS} EXPORT voxdagTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/voxdag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT voxdagTargets NAMESPACE voxdag:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT Development
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT Development)
+install(DIRECTORY include/voxdag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT Development)
+install(EXPORT voxdagTargets NAMESPACE voxdag:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag
+  COMPONENT Development)
 configure_package_config_file(cmake/voxdagConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/voxdagConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfig.cmake
-  ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfigVersion.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag)
+  ${CMAKE_CURRENT_BINARY_DIR}/voxdagConfigVersion.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxdag
+  COMPONENT Development)

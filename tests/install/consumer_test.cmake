@@ -1,5 +1,6 @@
-# Installs the build tree BUILD into WORK/prefix, configures and builds tests/install/consumer
-# against it, and runs the consumer on VDAG. Run as a ctest test (tests/install/tests.cmake).
+# Installs the library of the build tree BUILD (install component Development) into WORK/prefix,
+# configures and builds tests/install/consumer against it, and runs the consumer on VDAG. Run as a
+# ctest test (tests/install/tests.cmake).
 file(REMOVE_RECURSE ${WORK})
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
@@ -8,7 +9,7 @@ function(run)
   endif()
   message("${out}")
 endfunction()
-run(${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix)
+run(${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix --component Development)
 run(${CMAKE_COMMAND} -S ${SOURCE} -B ${WORK}/build -G Ninja -DCMAKE_BUILD_TYPE=Release
     -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_CXX_COMPILER=${CXX})
 run(${CMAKE_COMMAND} --build ${WORK}/build)
