@@ -13,4 +13,4 @@ run(${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix --component Deve
 run(${CMAKE_COMMAND} -S ${SOURCE} -B ${WORK}/build -G Ninja -DCMAKE_BUILD_TYPE=Release
     -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_CXX_COMPILER=${CXX})
 run(${CMAKE_COMMAND} --build ${WORK}/build)
-run(${WORK}/build/consumer ${VDAG} 1 1 1)
+run(${WORK}/build/consumer ${VDAG} 8 8 1)  # an occupied voxel (voxdag query: 128 128 16)
