@@ -318,7 +318,7 @@ std::unique_ptr<Scene> build_arrays(const py::object& coords_obj, const py::obje
         }
       } else if (hi >= 0) {
         auto l = levels_for_extent(static_cast<std::uint64_t>(hi) + 1);
-        if (!l) return tl::unexpected(l.error());
+        VOXDAG_RETURN_IF_ERROR(l);
         levels = *l;
       }
       VoxelSet v;
@@ -336,7 +336,7 @@ std::unique_ptr<Scene> build_arrays(const py::object& coords_obj, const py::obje
         }
         v.add(p[0], p[1], p[2], rgb[i]);
       }
-      if (auto n = v.normalize(rule); !n) return tl::unexpected(n.error());
+      VOXDAG_RETURN_IF_ERROR(v.normalize(rule));
       return build_contents(v, s, "numpy");
     }();
   }

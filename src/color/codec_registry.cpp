@@ -52,10 +52,10 @@ Result<std::vector<std::uint8_t>> encode_colors(std::span<const Rgb8> colors, st
                                                 const SlotCodes& codes) {
   const CodecSpec s = parse_codec_spec(spec);
   auto codec = find_codec(s.name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   std::vector<std::uint8_t> out((*codec)->encode_bound(colors.size()));
   auto n = (*codec)->encode_with_codes(colors, s.options, codes, out);
-  if (!n) return tl::unexpected(n.error());
+  VOXDAG_RETURN_IF_ERROR(n);
   out.resize(*n);
   out.shrink_to_fit();
   return out;

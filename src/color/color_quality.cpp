@@ -15,7 +15,7 @@ Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
     return {};
   }
   auto e = compare_colors(reference, decoded);
-  if (!e) return tl::unexpected(e.error());
+  VOXDAG_RETURN_IF_ERROR(e);
   const auto n = static_cast<double>(reference.size());
   sq_ += e->mse * n;
   // compare_colors reports luma as a PSNR; its mean squared error comes back from it.
@@ -52,8 +52,7 @@ Result<MetaColorQuality> measure_color_quality(std::span<const Rgb8> reference,
   for (std::size_t first = 0; first < reference.size(); first += kBlock) {
     const std::span<Rgb8> block(decoded.data(), std::min(kBlock, reference.size() - first));
     decoder.decode(first, block);
-    if (auto r = acc.add(reference.subspan(first, block.size()), block); !r)
-      return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(acc.add(reference.subspan(first, block.size()), block));
   }
   return acc.result(reference_kind, payload_bytes);
 }

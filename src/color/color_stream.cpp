@@ -60,7 +60,7 @@ Result<std::vector<Rgb8>> ColorStream::to_vector() const {
     out.insert(out.end(), c.begin(), c.end());
     return {};
   });
-  if (!r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(r);
   return out;
 }
 
@@ -112,7 +112,7 @@ Result<void> ColorStreamBuilder::flush_full_blocks() {
 Result<void> ColorStreamBuilder::spill(const std::filesystem::path& dir) {
   if (file_) return {};
   auto f = SpillFile::create(dir);
-  if (!f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(f);
   file_ = std::move(*f);
   return flush_full_blocks();
 }
@@ -184,9 +184,9 @@ Result<ColorStream> ColorStreamBuilder::finish_stream() {
   s.size_ = size_;
   s.block_ = block_;
   if (file_) {
-    if (auto r = flush_full_blocks(); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(flush_full_blocks());
     if (flushed_ < blocks_.size()) {  // the last block
-      if (auto r = file_->append(as_bytes(blocks_.back())); !r) return tl::unexpected(r.error());
+      VOXDAG_RETURN_IF_ERROR(file_->append(as_bytes(blocks_.back())));
     }
     blocks_.clear();
     s.file_ = std::move(file_);

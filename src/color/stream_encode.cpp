@@ -80,7 +80,7 @@ namespace detail {
 Result<void> PayloadSection::open(bool spill, const std::filesystem::path& dir) {
   if (!spill) return {};
   auto f = SpillFile::create(dir);
-  if (!f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(f);
   file_ = std::move(*f);
   return {};
 }
@@ -103,8 +103,7 @@ Result<EncodedPayload> encode_blocks_stitched(const ColorCodec& codec,
                                               std::string_view options,
                                               const StreamEncodeSettings& settings,
                                               Stitcher& stitcher) {
-  if (auto r = stitcher.open(settings.spill, settings.spill_dir); !r)
-    return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(stitcher.open(settings.spill, settings.spill_dir));
   if (colors->block_colors() % ColorStream::kMinBlockColors != 0)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("color stream blocks of {} colors are not whole codec blocks",
@@ -113,27 +112,26 @@ Result<EncodedPayload> encode_blocks_stitched(const ColorCodec& codec,
   std::vector<Rgb8> decoded;
   auto encode_block = [&](std::span<const Rgb8> c) -> Result<void> {
     auto n = codec.encode(c, options, part);
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     const std::span<const std::uint8_t> bytes(part.data(), *n);
     if (auto r = stitcher.add(bytes, c.size()); !r) return r;
     if (!settings.compare) return {};
     auto dec = codec.open(bytes, c.size());
-    if (!dec) return tl::unexpected(dec.error());
+    VOXDAG_RETURN_IF_ERROR(dec);
     decoded.resize(c.size());
     (*dec)->decode(0, decoded);
     return settings.compare(c, decoded);
   };
   if (colors->size() == 0) {
-    if (auto r = encode_block({}); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(encode_block({}));
   } else {
     auto r = colors->for_each_block(
         [&](std::uint64_t, std::span<const Rgb8> c) { return encode_block(c); });
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
   }
   std::vector<std::uint8_t> header;
   std::vector<PayloadSection*> sections;
-  if (auto r = stitcher.finish(colors->size(), header, sections); !r)
-    return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(stitcher.finish(colors->size(), header, sections));
   EncodedPayload out;
   if (!settings.spill) {  // one buffer, as encode_colors gives it
     std::size_t total = header.size();
@@ -167,22 +165,22 @@ Result<EncodedPayload> ColorCodec::encode_stream(std::shared_ptr<const ColorStre
                             name(), colors->size()));
   }
   auto all = colors->to_vector();
-  if (!all) return tl::unexpected(all.error());
+  VOXDAG_RETURN_IF_ERROR(all);
   std::vector<std::uint8_t> payload(encode_bound(all->size()));
   auto n = encode_with_codes(*all, options, settings.codes, payload);
-  if (!n) return tl::unexpected(n.error());
+  VOXDAG_RETURN_IF_ERROR(n);
   payload.resize(*n);
   payload.shrink_to_fit();
   if (settings.compare) {
     auto dec = open_with_codes(payload, all->size(), settings.codes);
-    if (!dec) return tl::unexpected(dec.error());
+    VOXDAG_RETURN_IF_ERROR(dec);
     std::vector<Rgb8> block;
     const std::uint64_t kBlock = colors->block_colors();
     for (std::uint64_t first = 0; first < all->size(); first += kBlock) {
       block.resize(std::min<std::uint64_t>(kBlock, all->size() - first));
       (*dec)->decode(first, block);
       auto r = settings.compare(std::span<const Rgb8>(all->data() + first, block.size()), block);
-      if (!r) return tl::unexpected(r.error());
+      VOXDAG_RETURN_IF_ERROR(r);
     }
   }
   EncodedPayload out;
@@ -194,7 +192,7 @@ Result<EncodedPayload> encode_color_stream(std::shared_ptr<const ColorStream> co
                                            const StreamEncodeSettings& settings) {
   const CodecSpec spec = parse_codec_spec(settings.spec);
   auto codec = find_codec(spec.name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   return (*codec)->encode_stream(std::move(colors), spec.options, settings);
 }
 

@@ -100,7 +100,7 @@ Result<std::shared_ptr<const FileBytes>> FileBytes::open(const std::filesystem::
   // Not mappable (a pipe, a FIFO, an empty file, a failed mmap): read this descriptor, so that
   // a FIFO's writer is not waited for twice.
   auto bytes = read_fd(fd, name, max_bytes);
-  if (!bytes) return tl::unexpected(bytes.error());
+  VOXDAG_RETURN_IF_ERROR(bytes);
   out->read_ = std::move(*bytes);
   out->data_ = out->read_.data();
   out->size_ = out->read_.size();

@@ -354,8 +354,8 @@ Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings)
     threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
   }
   auto builder = DagBuilder::create(voxels.levels, voxels.levels, settings);
-  if (!builder) return tl::unexpected(builder.error());
-  if (auto r = builder->add_chunk(0, voxels.codes); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(builder);
+  VOXDAG_RETURN_IF_ERROR(builder->add_chunk(0, voxels.codes));
   auto dag = builder->finish();
   if (dag) report(settings.progress, "dag", 1, 1);
   return dag;

@@ -85,7 +85,7 @@ void Dag::voxel_codes(std::uint64_t first, std::span<std::uint64_t> out) const {
 
 Result<Dag> Dag::from_parts(DagParts parts) {
   Dag dag(std::move(parts));
-  if (auto ok = dag.validate(); !ok) return tl::unexpected(ok.error());
+  VOXDAG_RETURN_IF_ERROR(dag.validate());
   return dag;
 }
 

@@ -57,7 +57,7 @@ struct Prefix {
 };
 
 Result<Prefix> serialize_prefix(const VdagContents& c) {
-  if (auto ok = check_contents(c); !ok) return tl::unexpected(ok.error());
+  VOXDAG_RETURN_IF_ERROR(check_contents(c));
   const DagParts& p = c.dag.parts();
   const std::uint64_t payload_size = c.payload_size();
 
@@ -144,7 +144,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
       }
       e.checksum = XXH3_64bits_digest(state);
       XXH3_freeState(state);
-      if (!hashed) return tl::unexpected(hashed.error());
+      VOXDAG_RETURN_IF_ERROR(hashed);
     } else {
       e.checksum = vdag_checksum({base + e.offset, static_cast<std::size_t>(e.size)});
     }
@@ -182,7 +182,7 @@ Result<void> VdagContents::load_payload() {
 
 Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
   auto prefix = serialize_prefix(c);
-  if (!prefix) return tl::unexpected(prefix.error());
+  VOXDAG_RETURN_IF_ERROR(prefix);
   std::vector<std::uint8_t> out = std::move(prefix->bytes);
   out.reserve(out.size() + c.payload_size() + prefix->padding);
   if (c.payload_source) {
@@ -190,7 +190,7 @@ Result<std::vector<std::uint8_t>> serialize_vdag(const VdagContents& c) {
       out.insert(out.end(), b.begin(), b.end());
       return {};
     });
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
   } else {
     out.insert(out.end(), c.color_payload.begin(), c.color_payload.end());
   }

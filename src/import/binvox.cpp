@@ -56,9 +56,7 @@ bool parse_double(std::string_view s, double& v) {
 Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
                               const ImportSettings& settings) {
   const std::string file(name);
-  if (auto ok = detail::check_resolution(settings.resolution, name); !ok) {
-    return tl::unexpected(ok.error());
-  }
+  VOXDAG_RETURN_IF_ERROR(detail::check_resolution(settings.resolution, name));
   // Header lines.
   std::size_t pos = 0;
   bool first = true;
@@ -143,7 +141,7 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
                 fmt::format("dim {} exceeds the largest grid 2^{}", d, kMaxLevels), file, dim_at);
   }
   auto levels = detail::grid_levels(d, settings.resolution, name);
-  if (!levels) return tl::unexpected(levels.error());
+  VOXDAG_RETURN_IF_ERROR(levels);
 
   // Runs. A first pass validates and counts, so the voxel arrays are allocated once and only
   // when the whole file is sound.
@@ -183,11 +181,8 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
                 fmt::format("{} filled voxels exceed the limit {}", filled, settings.max_voxels),
                 file, static_cast<std::int64_t>(data_begin));
   }
-  if (auto ok = detail::check_memory_budget(filled, settings, file,
-                                            static_cast<std::int64_t>(data_begin));
-      !ok) {
-    return tl::unexpected(ok.error());
-  }
+  VOXDAG_RETURN_IF_ERROR(
+      detail::check_memory_budget(filled, settings, file, static_cast<std::int64_t>(data_begin)));
 
   VoxelSet out;
   out.levels = *levels;

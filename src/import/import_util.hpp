@@ -62,7 +62,7 @@ inline std::uint32_t log2_pow2(std::uint32_t v) {
 // kInvalidArgument when the requested resolution is smaller than the extent.
 inline Result<std::uint32_t> grid_levels(std::uint64_t extent, std::uint32_t resolution,
                                          std::string_view name) {
-  if (auto ok = check_resolution(resolution, name); !ok) return tl::unexpected(ok.error());
+  VOXDAG_RETURN_IF_ERROR(check_resolution(resolution, name));
   auto native = levels_for_extent(extent);
   if (!native) return tl::unexpected(with_file(native.error(), name));
   if (resolution == 0) return *native;

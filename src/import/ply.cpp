@@ -163,7 +163,7 @@ class Cursor {
     if (format_ == PlyFormat::kAscii) {
       for (std::uint64_t i = 0; i < n; ++i) {
         auto v = ascii_value(t);
-        if (!v) return tl::unexpected(v.error());
+        VOXDAG_RETURN_IF_ERROR(v);
       }
       return {};
     }
@@ -178,7 +178,7 @@ class Cursor {
     if (!p.list) return skip(p.type, 1);
     const std::size_t at = pos_;
     auto n = scalar(p.count_type);
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     if (*n < 0) {
       return fail(ErrorCode::kCorrupt,
                   fmt::format("{}list '{}' has negative length {}", where(), p.name, *n),
@@ -290,14 +290,12 @@ class PlyParser {
       : bytes_(bytes), name_(name), settings_(settings) {}
 
   Result<VoxelSet> run() {
-    if (auto ok = detail::check_resolution(settings_.resolution, name_); !ok) {
-      return tl::unexpected(ok.error());
-    }
-    if (auto ok = read_header(); !ok) return tl::unexpected(ok.error());
+    VOXDAG_RETURN_IF_ERROR(detail::check_resolution(settings_.resolution, name_));
+    VOXDAG_RETURN_IF_ERROR(read_header());
     Cursor cur(bytes_, data_begin_, format_, name_);
     for (const Element& e : elements_) {
       if (e.name == "vertex") return read_vertices(cur, e);
-      if (auto ok = skip_element(cur, e); !ok) return tl::unexpected(ok.error());
+      VOXDAG_RETURN_IF_ERROR(skip_element(cur, e));
     }
     return err(ErrorCode::kCorrupt, "no 'vertex' element in the header", 0);
   }
@@ -488,9 +486,7 @@ class PlyParser {
                  fmt::format("vertex count {} exceeds the limit {}", e.count, settings_.max_voxels),
                  e.offset);
     }
-    if (auto ok = detail::check_memory_budget(e.count, settings_, name_, e.offset); !ok) {
-      return tl::unexpected(ok.error());
-    }
+    VOXDAG_RETURN_IF_ERROR(detail::check_memory_budget(e.count, settings_, name_, e.offset));
     const auto n = static_cast<std::size_t>(e.count);
     std::vector<double> xyz(3 * n);
     std::vector<Rgb8> colors(n, settings_.default_color);
@@ -502,11 +498,11 @@ class PlyParser {
       for (std::size_t k = 0; k < e.props.size(); ++k) {
         const Property& p = e.props[k];
         if (p.list) {
-          if (auto ok = cur.skip_property(p); !ok) return tl::unexpected(ok.error());
+          VOXDAG_RETURN_IF_ERROR(cur.skip_property(p));
           continue;
         }
         auto v = cur.scalar(p.type);
-        if (!v) return tl::unexpected(v.error());
+        VOXDAG_RETURN_IF_ERROR(v);
         values[k] = *v;
       }
       for (int k = 0; k < 3; ++k) {
@@ -548,7 +544,7 @@ class PlyParser {
     }
     auto levels =
         detail::grid_levels(static_cast<std::uint64_t>(extent), settings_.resolution, name_);
-    if (!levels) return tl::unexpected(levels.error());
+    VOXDAG_RETURN_IF_ERROR(levels);
     VoxelSet out;
     out.levels = *levels;
     out.codes.reserve(n);

@@ -106,7 +106,7 @@ class ContentReader {
   Result<std::string_view> string() {
     const std::size_t at = pos_;
     auto n = i32();
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     if (*n < 0 || static_cast<std::size_t>(*n) > remaining()) {
       return fail(ErrorCode::kCorrupt,
                   fmt::format("{} string of {} bytes runs past the end of its chunk", chunk_, *n),
@@ -123,7 +123,7 @@ class ContentReader {
   Result<void> dict(F&& on_pair) {
     const std::size_t at = pos_;
     auto n = i32();
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     // Each pair needs at least two 4-byte string sizes.
     if (*n < 0 || static_cast<std::uint64_t>(*n) > remaining() / 8) {
       return fail(ErrorCode::kCorrupt,
@@ -133,9 +133,9 @@ class ContentReader {
     for (std::int32_t i = 0; i < *n; ++i) {
       const std::size_t pair_at = pos_;
       auto key = string();
-      if (!key) return tl::unexpected(key.error());
+      VOXDAG_RETURN_IF_ERROR(key);
       auto value = string();
-      if (!value) return tl::unexpected(value.error());
+      VOXDAG_RETURN_IF_ERROR(value);
       if (auto ok = on_pair(*key, *value, pair_at); !ok) return ok;
     }
     return {};
@@ -211,9 +211,7 @@ class VoxParser {
   }
 
   Result<VoxelSet> run() {
-    if (auto ok = detail::check_resolution(settings_.resolution, name_); !ok) {
-      return tl::unexpected(ok.error());
-    }
+    VOXDAG_RETURN_IF_ERROR(detail::check_resolution(settings_.resolution, name_));
     if (bytes_.size() < 8 || std::string_view(reinterpret_cast<const char*>(bytes_.data()), 4) !=
                                  std::string_view("VOX ", 4)) {
       return err(ErrorCode::kBadMagic, "not a MagicaVoxel file: missing 'VOX ' magic", 0);
@@ -243,11 +241,11 @@ class VoxParser {
     }
     const std::size_t begin = 20 + static_cast<std::size_t>(main_content);
     const std::size_t end = begin + static_cast<std::size_t>(main_children);
-    if (auto ok = read_chunks(begin, end); !ok) return tl::unexpected(ok.error());
+    VOXDAG_RETURN_IF_ERROR(read_chunks(begin, end));
     if (pending_size_) {
       return err(ErrorCode::kCorrupt, "SIZE chunk without a following XYZI", pending_size_offset_);
     }
-    if (auto ok = place_instances(); !ok) return tl::unexpected(ok.error());
+    VOXDAG_RETURN_IF_ERROR(place_instances());
     return build();
   }
 
@@ -305,7 +303,7 @@ class VoxParser {
     Model m;
     for (int k = 0; k < 3; ++k) {
       auto v = r.i32();
-      if (!v) return tl::unexpected(v.error());
+      VOXDAG_RETURN_IF_ERROR(v);
       m.size[k] = *v;
     }
     if (m.size[0] <= 0 || m.size[1] <= 0 || m.size[2] <= 0) {
@@ -332,7 +330,7 @@ class VoxParser {
     pending_size_ = false;
     Model m = pending_;
     auto count = r.i32();
-    if (!count) return tl::unexpected(count.error());
+    VOXDAG_RETURN_IF_ERROR(count);
     const auto n = static_cast<std::uint32_t>(*count);
     if (n > r.remaining() / 4) {
       return err(
@@ -389,20 +387,20 @@ class VoxParser {
     node.kind = NodeKind::kTransform;
     node.offset = offset;
     auto id = r.i32();
-    if (!id) return tl::unexpected(id.error());
+    VOXDAG_RETURN_IF_ERROR(id);
     auto attrs = r.dict([&](std::string_view k, std::string_view v, std::size_t) -> Result<void> {
       if (k == "_hidden") node.hidden = v == "1";
       return {};
     });
     if (!attrs) return attrs;
     auto child = r.i32();
-    if (!child) return tl::unexpected(child.error());
+    VOXDAG_RETURN_IF_ERROR(child);
     auto reserved = r.i32();
-    if (!reserved) return tl::unexpected(reserved.error());
+    VOXDAG_RETURN_IF_ERROR(reserved);
     auto layer = r.i32();
-    if (!layer) return tl::unexpected(layer.error());
+    VOXDAG_RETURN_IF_ERROR(layer);
     auto frames = r.i32();
-    if (!frames) return tl::unexpected(frames.error());
+    VOXDAG_RETURN_IF_ERROR(frames);
     node.child = *child;
     node.layer = *layer;
     if (*frames > 0) {  // frame 0 only; later frames are animation
@@ -441,12 +439,12 @@ class VoxParser {
     node.kind = NodeKind::kGroup;
     node.offset = offset;
     auto id = r.i32();
-    if (!id) return tl::unexpected(id.error());
+    VOXDAG_RETURN_IF_ERROR(id);
     auto attrs =
         r.dict([](std::string_view, std::string_view, std::size_t) -> Result<void> { return {}; });
     if (!attrs) return attrs;
     auto n = r.i32();
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     if (*n < 0 || static_cast<std::uint64_t>(*n) > r.remaining() / 4) {
       return err(
           ErrorCode::kCorrupt,
@@ -463,19 +461,19 @@ class VoxParser {
     node.kind = NodeKind::kShape;
     node.offset = offset;
     auto id = r.i32();
-    if (!id) return tl::unexpected(id.error());
+    VOXDAG_RETURN_IF_ERROR(id);
     auto attrs =
         r.dict([](std::string_view, std::string_view, std::size_t) -> Result<void> { return {}; });
     if (!attrs) return attrs;
     auto n = r.i32();
-    if (!n) return tl::unexpected(n.error());
+    VOXDAG_RETURN_IF_ERROR(n);
     if (*n < 0) {
       return err(ErrorCode::kCorrupt, fmt::format("nSHP node {} declares {} models", *id, *n),
                  offset);
     }
     if (*n > 0) {
       auto model = r.i32();
-      if (!model) return tl::unexpected(model.error());
+      VOXDAG_RETURN_IF_ERROR(model);
       node.model = *model;
       if (node.model < 0) {
         return err(ErrorCode::kCorrupt,
@@ -488,7 +486,7 @@ class VoxParser {
 
   Result<void> read_layer(ContentReader& r, std::int64_t) {
     auto id = r.i32();
-    if (!id) return tl::unexpected(id.error());
+    VOXDAG_RETURN_IF_ERROR(id);
     bool hidden = false;
     auto attrs = r.dict([&](std::string_view k, std::string_view v, std::size_t) -> Result<void> {
       if (k == "_hidden") hidden = v == "1";
@@ -611,7 +609,7 @@ class VoxParser {
     VoxelSet out;
     if (instances_.empty()) {
       auto levels = detail::grid_levels(1, settings_.resolution, name_);
-      if (!levels) return tl::unexpected(levels.error());
+      VOXDAG_RETURN_IF_ERROR(levels);
       out.levels = *levels;
       return out;
     }
@@ -624,16 +622,14 @@ class VoxParser {
     }
     auto levels =
         detail::grid_levels(static_cast<std::uint64_t>(extent), settings_.resolution, name_);
-    if (!levels) return tl::unexpected(levels.error());
+    VOXDAG_RETURN_IF_ERROR(levels);
     if (total > settings_.max_voxels) {
       return err(ErrorCode::kTooLarge,
                  fmt::format("scene places {} voxels, more than the limit {}", total,
                              settings_.max_voxels),
                  -1);
     }
-    if (auto ok = detail::check_memory_budget(total, settings_, name_, -1); !ok) {
-      return tl::unexpected(ok.error());
-    }
+    VOXDAG_RETURN_IF_ERROR(detail::check_memory_budget(total, settings_, name_, -1));
     out.levels = *levels;
     out.codes.reserve(static_cast<std::size_t>(total));
     out.colors.reserve(static_cast<std::size_t>(total));

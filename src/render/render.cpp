@@ -156,7 +156,7 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
     r.camera = auto_camera(bounds, dag.resolution(), s.view, s.fov_deg,
                            static_cast<double>(s.width) / s.height, s.up_axis);
   }
-  if (auto ok = validate_camera(r.camera); !ok) return tl::unexpected(ok.error());
+  VOXDAG_RETURN_IF_ERROR(validate_camera(r.camera));
   if (s.ao_rays > 0) r.ao_range = s.ao_range > 0 ? s.ao_range : default_ao_range(bounds);
 
   const std::size_t n = static_cast<std::size_t>(s.width) * s.height;

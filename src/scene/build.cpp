@@ -42,7 +42,7 @@ Result<VdagContents> build_contents(const VoxelSet& voxels, const BuildSettings&
   // The same path as meshes (scene/stream_build.hpp): the set goes in chunk by chunk, so that a
   // memory budget spills the color stream and payload of voxel files too.
   auto built = detail::stream_voxels(voxels, settings);
-  if (!built) return tl::unexpected(built.error());
+  VOXDAG_RETURN_IF_ERROR(built);
   VdagMetadata meta;
   meta.source = source;
   meta.seconds = {{"import", import_seconds}, {"dag", built->dag_seconds}};
@@ -79,7 +79,7 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
   if (is_mesh_file(input)) {
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
-    if (!m) return tl::unexpected(m.error());
+    VOXDAG_RETURN_IF_ERROR(m);
     VdagMetadata meta;
     meta.source = input.filename().string();
     meta.chunk_size = m->chunk_size;
@@ -100,7 +100,7 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
   }
   const auto t0 = Clock::now();
   auto voxels = load_voxels(input, settings);
-  if (!voxels) return tl::unexpected(voxels.error());
+  VOXDAG_RETURN_IF_ERROR(voxels);
   return build_contents(*voxels, settings, input.filename().string(), seconds_since(t0));
 }
 

@@ -47,7 +47,7 @@ Result<SceneDiff> diff_scenes(const Scene& a, const Scene& b) {
   d.common = ca.size();
   if (!ca.empty()) {
     auto e = compare_colors(ca, cb);
-    if (!e) return tl::unexpected(e.error());
+    VOXDAG_RETURN_IF_ERROR(e);
     d.colors = *e;
   }
   return d;

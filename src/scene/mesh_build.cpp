@@ -34,7 +34,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   vs.chunk_size = chunk_size;
   // The builders take the grid and chunk sizes voxelize_stream settled on, from its first chunk.
   auto builder = SceneStreamBuilder::create(settings);
-  if (!builder) return tl::unexpected(builder.error());
+  VOXDAG_RETURN_IF_ERROR(builder);
   auto stats = voxelize_stream(*mesh, vs, [&](const VoxelChunk& c) -> Result<void> {
     if (!builder->started()) {
       const auto bits = static_cast<std::uint32_t>(std::countr_zero(c.chunk_size));
@@ -50,8 +50,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   t0 = Clock::now();
   if (!builder->started()) {  // no chunk at all: an empty grid at the requested resolution
     const auto levels = static_cast<std::uint32_t>(std::countr_zero(std::bit_ceil(vs.resolution)));
-    if (auto r = builder->start(std::max(levels, kMinLevels), 2); !r)
-      return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(builder->start(std::max(levels, kMinLevels), 2));
   }
   auto built = builder->finish();
   if (!built) return tl::unexpected(with_file(built.error(), input.string()));

@@ -15,10 +15,10 @@ namespace voxdag {
 
 Result<Scene> Scene::from_contents(VdagContents contents) {
   if (contents.payload_source && !contents.payload_source->contiguous()) {
-    if (auto r = contents.load_payload(); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(contents.load_payload());
   }
   auto codec = find_codec(contents.codec);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   if (contents.color_count != contents.dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, "color count differs from the DAG's slot count");
   }
@@ -31,7 +31,7 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   // the Scene moves, like the payload's).
   auto decoder =
       (*codec)->open_with_codes(payload, s.contents_.color_count, slot_codes_of(s.contents_.dag));
-  if (!decoder) return tl::unexpected(decoder.error());
+  VOXDAG_RETURN_IF_ERROR(decoder);
   s.decoder_ = std::move(*decoder);
   return s;
 }
@@ -61,7 +61,7 @@ Result<void> Scene::verify_colors() const {
 
 Result<Scene> Scene::open(const std::filesystem::path& path, const VdagOpenSettings& settings) {
   auto contents = open_vdag(path, settings);
-  if (!contents) return tl::unexpected(contents.error());
+  VOXDAG_RETURN_IF_ERROR(contents);
   auto scene = from_contents(std::move(*contents));
   if (!scene) return tl::unexpected(with_file(scene.error(), path.string()));
   return scene;
@@ -102,7 +102,7 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   const std::vector<Rgb8> colors = decoded_colors();
   const SlotCodes codes = slot_codes_of(contents_.dag);
   auto payload = encode_colors(colors, spec, codes);
-  if (!payload) return tl::unexpected(payload.error());
+  VOXDAG_RETURN_IF_ERROR(payload);
   VdagContents c;
   c.dag = contents_.dag;
   c.codec = parse_codec_spec(spec).name;
@@ -120,12 +120,12 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
       (from && (*from)->capabilities().lossless) ||
       (previous && previous->error && previous->reference == "exact" && previous->error->mse == 0);
   auto to = find_codec(c.codec);
-  if (!to) return tl::unexpected(to.error());
+  VOXDAG_RETURN_IF_ERROR(to);
   auto decoder = (*to)->open_with_codes(c.color_payload, c.color_count, codes);
-  if (!decoder) return tl::unexpected(decoder.error());
+  VOXDAG_RETURN_IF_ERROR(decoder);
   auto quality = measure_color_quality(colors, **decoder, c.color_payload.size(),
                                        exact ? "exact" : "recoded-from");
-  if (!quality) return tl::unexpected(quality.error());
+  VOXDAG_RETURN_IF_ERROR(quality);
   meta.color_quality = std::move(*quality);
   c.metadata_json = to_json(meta);
   return c;

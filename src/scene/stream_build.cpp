@@ -56,7 +56,7 @@ std::uint64_t current_rss_bytes() {
 
 Result<SceneStreamBuilder> SceneStreamBuilder::create(const BuildSettings& settings) {
   auto codec = find_codec(parse_codec_spec(settings.codec).name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   return SceneStreamBuilder(settings, (*codec)->capabilities().streams);
 }
 
@@ -66,7 +66,7 @@ Result<void> SceneStreamBuilder::start(std::uint32_t levels, std::uint32_t chunk
   ds.mips = settings_->mips;
   ds.threads = settings_->threads;
   auto b = DagBuilder::create(levels, chunk_bits, ds);
-  if (!b) return tl::unexpected(b.error());
+  VOXDAG_RETURN_IF_ERROR(b);
   dag_.emplace(std::move(*b));
   colors_.emplace(levels, settings_->mips);
   return {};
@@ -110,10 +110,10 @@ Result<void> SceneStreamBuilder::add_chunk(std::uint64_t chunk_code,
 Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
   auto t0 = Clock::now();
   auto dag = dag_->finish();
-  if (!dag) return tl::unexpected(dag.error());
+  VOXDAG_RETURN_IF_ERROR(dag);
   auto t1 = Clock::now();
   auto stream = colors_->finish_stream();
-  if (!stream) return tl::unexpected(stream.error());
+  VOXDAG_RETURN_IF_ERROR(stream);
   return Built{std::move(*dag), std::make_shared<const ColorStream>(std::move(*stream)),
                spilled_after_, dag_seconds_ + std::chrono::duration<double>(t1 - t0).count(),
                color_seconds_ + seconds_since(t1)};
@@ -126,9 +126,9 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
                 "voxel set is not normalized (sorted, unique, in grid)");
   }
   auto b = SceneStreamBuilder::create(settings);
-  if (!b) return tl::unexpected(b.error());
+  VOXDAG_RETURN_IF_ERROR(b);
   const std::uint32_t chunk_bits = std::min<std::uint32_t>(voxels.levels, 6);
-  if (auto r = b->start(voxels.levels, chunk_bits); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(b->start(voxels.levels, chunk_bits));
   // A chunk is the run of codes that share the bits above the chunk's 3 * chunk_bits.
   const unsigned shift = 3 * chunk_bits;
   const std::span<const std::uint64_t> codes(voxels.codes);
@@ -139,7 +139,7 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
     while (end < codes.size() && (shift >= 64 ? 0 : codes[end] >> shift) == chunk) ++end;
     auto r =
         b->add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
     if (!report(settings.progress, "dag", end, codes.size()))
       return tl::unexpected(interrupted().error());
     first = end;
@@ -156,7 +156,7 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   if (!report(settings.progress, "colors", 0, count)) return tl::unexpected(interrupted().error());
   const CodecSpec spec = parse_codec_spec(settings.codec);
   auto codec = find_codec(spec.name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   StreamEncodeSettings es;
   es.spec = settings.codec;
   es.spill_dir = settings.spill_dir;
@@ -174,7 +174,7 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
     return {};
   };
   auto payload = (*codec)->encode_stream(stream, spec.options, es);
-  if (!payload) return tl::unexpected(payload.error());
+  VOXDAG_RETURN_IF_ERROR(payload);
   meta.seconds["color_encode"] = seconds_since(t0);
 
   VdagContents c;

@@ -137,187 +137,224 @@ void ChunkVoxelizer::add_piece(std::uint32_t idx, double projected, double cu, d
   a.b += wf * col[2];
 }
 
-// Finds the cells of the chunk that the triangle overlaps and adds its piece in each: over the
-// columns along the normal's dominant axis k, for each strip of the first other axis the range
-// of the second that the projected triangle covers, then the plane's range along k, each
-// candidate checked by SAT. The piece of a cell is the projected triangle clipped to the
-// column's square and to the slab of the cell's k range.
-void ChunkVoxelizer::cover() {
+namespace {
+
+// The test box of cell i along one axis (shifted by kShift; the last cell owns the upper face):
+// center c, half size h.
+inline void cell_box(std::int64_t i, std::int64_t last, double nmax, double& c, double& h) {
+  const double a = static_cast<double>(i) - kShift;
+  const double b = i == last ? nmax + kShift : static_cast<double>(i + 1) - kShift;
+  c = 0.5 * (a + b);
+  h = 0.5 * (b - a);
+}
+
+}  // namespace
+
+bool ChunkVoxelizer::cover_setup(CoverFrame& f) const {
+  const double nmax = static_cast<double>(ctx_.n);
+  for (int a = 0; a < 3; ++a) {
+    f.lo[a] = std::max(base_[a], cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    f.hi[a] = std::min(top_[a], cell_hi(std::max({q_[0][a], q_[1][a], q_[2][a]}), nmax));
+    if (f.lo[a] > f.hi[a]) return false;
+  }
+  const int k = k_, u = u_, v = v_;
+  f.d = dot(nrm_, q_[0]);
+  f.tri = {q_[0], q_[1], q_[2]};
+  f.sign = nrm_[k] > 0 ? 1.0 : -1.0;
+  f.inv_nk = 1.0 / nrm_[k];
+  f.gu = -nrm_[u] * f.inv_nk;
+  f.gv = -nrm_[v] * f.inv_nk;
+  for (int e = 0; e < 3; ++e) {
+    const V3& a = q_[e];
+    const V3& b = q_[(e + 1) % 3];
+    f.ea[e] = -f.sign * (b[v] - a[v]);
+    f.eb[e] = f.sign * (b[u] - a[u]);
+    f.ec[e] = f.sign * ((b[v] - a[v]) * a[u] - (b[u] - a[u]) * a[v]);
+    f.etol[e] = 1e-6 * (std::abs(f.ea[e]) + std::abs(f.eb[e])) * (1 + nmax);
+  }
+  return true;
+}
+
+bool ChunkVoxelizer::strip_range(const CoverFrame& f, std::int64_t iu, std::int64_t& v_lo,
+                                 std::int64_t& v_hi) const {
+  const double nmax = static_cast<double>(ctx_.n);
+  const V3& nrm = nrm_;
+  const int k = k_, u = u_, v = v_;
+  // Range of v over the triangle within the strip u in [iu, iu + 1].
+  const double s0 = static_cast<double>(iu) - kShift - kMargin;
+  const double s1 = static_cast<double>(iu + 1) + kMargin;
+  double vmin = std::numeric_limits<double>::infinity(), vmax = -vmin;
+  for (int e = 0; e < 3; ++e) {
+    const V3& a = q_[e];
+    const V3& b = q_[(e + 1) % 3];
+    const double du = b[u] - a[u];
+    double t0 = 0, t1 = 1;
+    if (du == 0) {
+      if (a[u] < s0 || a[u] > s1) continue;
+    } else {
+      double ta = (s0 - a[u]) / du, tb = (s1 - a[u]) / du;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(0.0, ta);
+      t1 = std::min(1.0, tb);
+      if (t0 > t1) continue;
+    }
+    const double va = a[v] + t0 * (b[v] - a[v]), vb = a[v] + t1 * (b[v] - a[v]);
+    vmin = std::min({vmin, va, vb});
+    vmax = std::max({vmax, va, vb});
+  }
+  if (vmin > vmax) return false;
+  // Also only where the plane is inside the chunk along k (with one cell of slack): for fixed
+  // u the plane's k coordinate is linear in v, so the v values with k in range over the strip
+  // are the hull of the intervals at its two edges. Keeps a huge triangle crossing a corner of
+  // the chunk from visiting every column of its projection.
+  if (nrm[v] != 0) {
+    const double k0 = static_cast<double>(base_[k]) - 1;
+    const double k1 = static_cast<double>(top_[k]) + 2;
+    double wlo = std::numeric_limits<double>::infinity(), whi = -wlo;
+    for (const double uu : {s0, s1}) {
+      const double c = f.d - nrm[u] * uu;
+      const double a = (c - nrm[k] * k1) / nrm[v], b = (c - nrm[k] * k0) / nrm[v];
+      wlo = std::min({wlo, a, b});
+      whi = std::max({whi, a, b});
+    }
+    vmin = std::max(vmin, wlo);
+    vmax = std::min(vmax, whi);
+    if (vmin > vmax) return false;
+  }
+  v_lo = std::max(f.lo[v], cell_lo(vmin, nmax));
+  v_hi = std::min(f.hi[v], cell_hi(vmax, nmax));
+  return true;
+}
+
+void ChunkVoxelizer::prefetch_column(const CoverFrame& f, std::int64_t iu, std::int64_t iv,
+                                     double w00) {
+  const double nmax = static_cast<double>(ctx_.n);
+  const std::int64_t n_lo =
+      std::max(f.lo[k_], cell_lo(w00 + std::min(0.0, f.gu) + std::min(0.0, f.gv), nmax));
+  const std::int64_t n_hi =
+      std::min(f.hi[k_], cell_hi(w00 + std::max(0.0, f.gu) + std::max(0.0, f.gv), nmax));
+  std::int64_t cell[3];
+  cell[u_] = iu;
+  cell[v_] = iv;
+  for (std::int64_t iw = n_lo; iw <= n_hi; ++iw) {
+    cell[k_] = iw;
+    __builtin_prefetch(&acc_[local_index(cell)], 1);
+  }
+}
+
+void ChunkVoxelizer::column_piece(bool interior, double fu, double fv, double w00, double wmin,
+                                  double wmax, const CoverFrame& f, ColumnPiece& out) const {
+  if (interior) {  // the whole square: its k range is the corners' range
+    out.poly.n = 4;
+    const double su[4] = {0, 1, 1, 0}, sv[4] = {0, 0, 1, 1};
+    std::copy(su, su + 4, out.poly.u);
+    std::copy(sv, sv + 4, out.poly.v);
+    out.area = 1;
+    out.cu = out.cv = 0.5;
+    out.kmin = wmin;
+    out.kmax = wmax;
+    return;
+  }
+  Polygon2 t, half, piece;
+  t.n = 3;
+  for (int i = 0; i < 3; ++i) {
+    t.u[i] = q_[i][u_] - fu;
+    t.v[i] = q_[i][v_] - fv;
+  }
+  clip_half_plane(t, 1, 0, 0, half);          // u' >= 0
+  clip_half_plane(half, -1, 0, 1, piece);     // u' <= 1
+  clip_half_plane(piece, 0, 1, 0, half);      // v' >= 0
+  clip_half_plane(half, 0, -1, 1, out.poly);  // v' <= 1
+  out.area = polygon_area_centroid(out.poly, out.cu, out.cv);
+  out.kmin = std::numeric_limits<double>::infinity();
+  out.kmax = -out.kmin;
+  for (int i = 0; i < out.poly.n; ++i) {
+    const double w = w00 + f.gu * out.poly.u[i] + f.gv * out.poly.v[i];
+    out.kmin = std::min(out.kmin, w);
+    out.kmax = std::max(out.kmax, w);
+  }
+}
+
+void ChunkVoxelizer::cover_column(const CoverFrame& f, std::int64_t iu, std::int64_t iv,
+                                  std::int64_t v_hi) {
   const double nmax = static_cast<double>(ctx_.n);
   const std::int64_t last = static_cast<std::int64_t>(ctx_.n) - 1;
   const V3& nrm = nrm_;
   const int k = k_, u = u_, v = v_;
-  std::int64_t lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = std::max(base_[a], cell_lo(std::min({q_[0][a], q_[1][a], q_[2][a]}), nmax));
-    hi[a] = std::min(top_[a], cell_hi(std::max({q_[0][a], q_[1][a], q_[2][a]}), nmax));
-    if (lo[a] > hi[a]) return;
+  const double fu = static_cast<double>(iu), fv = static_cast<double>(iv);
+  // The plane's k over the column: k(u', v') = w00 + gu·u' + gv·v', and its range over the
+  // column's four corners (rounding is covered by cell_lo/cell_hi's margin).
+  const double dl = f.d - nrm[u] * fu - nrm[v] * fv;
+  const double w00 = dl * f.inv_nk;
+  const double wmin = w00 + std::min(0.0, f.gu) + std::min(0.0, f.gv);
+  const double wmax = w00 + std::max(0.0, f.gu) + std::max(0.0, f.gv);
+  const std::int64_t w_lo = std::max(f.lo[k], cell_lo(wmin, nmax));
+  const std::int64_t w_hi = std::min(f.hi[k], cell_hi(wmax, nmax));
+  // The next column's accumulators, while this one is worked on.
+  if (iv < v_hi) prefetch_column(f, iu, iv + 1, w00 + f.gv);
+  std::array<double, 3> c, h;
+  cell_box(iu, last, nmax, c[u], h[u]);
+  cell_box(iv, last, nmax, c[v], h[v]);
+  // Interior: the column's square lies inside the projected triangle with a margin, so a cell
+  // overlaps the triangle exactly when it meets its plane (a plane point above the square is a
+  // triangle point); only the plane test is needed.
+  bool interior = true;
+  for (int e = 0; e < 3 && interior; ++e) {
+    const double pu = f.ea[e] > 0 ? c[u] - h[u] : c[u] + h[u];
+    const double pv = f.eb[e] > 0 ? c[v] - h[v] : c[v] + h[v];
+    interior = f.ea[e] * pu + f.eb[e] * pv + f.ec[e] > f.etol[e];
   }
-  const double d = dot(nrm, q_[0]);
-  auto cell_box = [&](std::int64_t i, double& c, double& h) {
-    const double a = static_cast<double>(i) - kShift;
-    const double b = i == last ? nmax + kShift : static_cast<double>(i + 1) - kShift;
-    c = 0.5 * (a + b);
-    h = 0.5 * (b - a);
-  };
-  const std::array<std::array<double, 3>, 3> tri = {q_[0], q_[1], q_[2]};
-  // Edge functions of the triangle projected along k, positive inside: a cell whose projected
-  // square lies inside with a margin overlaps the triangle exactly when it meets its plane (a
-  // plane point above the square is a triangle point), so only the plane test is needed there.
-  const double sign = nrm[k] > 0 ? 1.0 : -1.0;
-  const double inv_nk = 1.0 / nrm[k], gu = -nrm[u] * inv_nk, gv = -nrm[v] * inv_nk;
-  double ea[3], eb[3], ec[3], etol[3];
-  for (int e = 0; e < 3; ++e) {
-    const V3& a = q_[e];
-    const V3& b = q_[(e + 1) % 3];
-    ea[e] = -sign * (b[v] - a[v]);
-    eb[e] = sign * (b[u] - a[u]);
-    ec[e] = sign * ((b[v] - a[v]) * a[u] - (b[u] - a[u]) * a[v]);
-    etol[e] = 1e-6 * (std::abs(ea[e]) + std::abs(eb[e])) * (1 + nmax);
+  // The column's piece, made on the first cell that needs it.
+  bool have_column = false;
+  ColumnPiece column;
+  Polygon2 half, piece;
+  for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
+    std::int64_t cell[3];
+    cell[u] = iu;
+    cell[v] = iv;
+    cell[k] = iw;
+    cell_box(iw, last, nmax, c[k], h[k]);
+    if (interior) {
+      const double dist = nrm[0] * c[0] + nrm[1] * c[1] + nrm[2] * c[2] - f.d;
+      const double r = h[0] * std::abs(nrm[0]) + h[1] * std::abs(nrm[1]) + h[2] * std::abs(nrm[2]);
+      if (std::abs(dist) > r) continue;
+    } else if (!triangle_box_overlap(c, h, f.tri)) {
+      continue;
+    }
+    const std::uint32_t idx = local_index(cell);
+    occ_[idx >> 6] |= 1ull << (idx & 63);
+    if (!have_column) {
+      have_column = true;
+      column_piece(interior, fu, fv, w00, wmin, wmax, f, column);
+    }
+    const double fw = static_cast<double>(iw);
+    if (column.kmin >= fw && column.kmax <= fw + 1) {  // the whole column's piece is in this cell
+      add_piece(idx, column.area, column.cu, column.cv, fu, fv);
+      continue;
+    }
+    // The slab piece: iw <= k <= iw + 1, with both sides multiplied by sign(n_k).
+    const double sign = f.sign;
+    clip_half_plane(column.poly, -sign * nrm[u], -sign * nrm[v], sign * (dl - nrm[k] * fw), half);
+    clip_half_plane(half, sign * nrm[u], sign * nrm[v], sign * (nrm[k] * (fw + 1) - dl), piece);
+    double cu, cv;
+    const double projected = polygon_area_centroid(piece, cu, cv);
+    add_piece(idx, projected, cu, cv, fu, fv);
   }
-  Polygon2 column, half, piece;
-  for (std::int64_t iu = lo[u]; iu <= hi[u]; ++iu) {
-    // Range of v over the triangle within the strip u in [iu, iu + 1].
-    const double s0 = static_cast<double>(iu) - kShift - kMargin;
-    const double s1 = static_cast<double>(iu + 1) + kMargin;
-    double vmin = std::numeric_limits<double>::infinity(), vmax = -vmin;
-    for (int e = 0; e < 3; ++e) {
-      const V3& a = q_[e];
-      const V3& b = q_[(e + 1) % 3];
-      const double du = b[u] - a[u];
-      double t0 = 0, t1 = 1;
-      if (du == 0) {
-        if (a[u] < s0 || a[u] > s1) continue;
-      } else {
-        double ta = (s0 - a[u]) / du, tb = (s1 - a[u]) / du;
-        if (ta > tb) std::swap(ta, tb);
-        t0 = std::max(0.0, ta);
-        t1 = std::min(1.0, tb);
-        if (t0 > t1) continue;
-      }
-      const double va = a[v] + t0 * (b[v] - a[v]), vb = a[v] + t1 * (b[v] - a[v]);
-      vmin = std::min({vmin, va, vb});
-      vmax = std::max({vmax, va, vb});
-    }
-    if (vmin > vmax) continue;
-    // Also only where the plane is inside the chunk along k (with one cell of slack): for fixed
-    // u the plane's k coordinate is linear in v, so the v values with k in range over the strip
-    // are the hull of the intervals at its two edges. Keeps a huge triangle crossing a corner of
-    // the chunk from visiting every column of its projection.
-    if (nrm[v] != 0) {
-      const double k0 = static_cast<double>(base_[k]) - 1;
-      const double k1 = static_cast<double>(top_[k]) + 2;
-      double wlo = std::numeric_limits<double>::infinity(), whi = -wlo;
-      for (const double uu : {s0, s1}) {
-        const double c = d - nrm[u] * uu;
-        const double a = (c - nrm[k] * k1) / nrm[v], b = (c - nrm[k] * k0) / nrm[v];
-        wlo = std::min({wlo, a, b});
-        whi = std::max({whi, a, b});
-      }
-      vmin = std::max(vmin, wlo);
-      vmax = std::min(vmax, whi);
-      if (vmin > vmax) continue;
-    }
-    const std::int64_t v_lo = std::max(lo[v], cell_lo(vmin, nmax));
-    const std::int64_t v_hi = std::min(hi[v], cell_hi(vmax, nmax));
-    for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) {
-      const double fu = static_cast<double>(iu), fv = static_cast<double>(iv);
-      // The plane's k over the column: k(u', v') = w00 + gu·u' + gv·v', and its range over the
-      // column's four corners (rounding is covered by cell_lo/cell_hi's margin).
-      const double dl = d - nrm[u] * fu - nrm[v] * fv;
-      const double w00 = dl * inv_nk;
-      const double wmin = w00 + std::min(0.0, gu) + std::min(0.0, gv);
-      const double wmax = w00 + std::max(0.0, gu) + std::max(0.0, gv);
-      const std::int64_t w_lo = std::max(lo[k], cell_lo(wmin, nmax));
-      const std::int64_t w_hi = std::min(hi[k], cell_hi(wmax, nmax));
-      if (iv < v_hi) {  // the next column's accumulators, while this one is worked on
-        const double wn = w00 + gv;
-        const std::int64_t n_lo =
-            std::max(lo[k], cell_lo(wn + std::min(0.0, gu) + std::min(0.0, gv), nmax));
-        const std::int64_t n_hi =
-            std::min(hi[k], cell_hi(wn + std::max(0.0, gu) + std::max(0.0, gv), nmax));
-        std::int64_t cell[3];
-        cell[u] = iu;
-        cell[v] = iv + 1;
-        for (std::int64_t iw = n_lo; iw <= n_hi; ++iw) {
-          cell[k] = iw;
-          __builtin_prefetch(&acc_[local_index(cell)], 1);
-        }
-      }
-      std::array<double, 3> c, h;
-      cell_box(iu, c[u], h[u]);
-      cell_box(iv, c[v], h[v]);
-      bool interior = true;
-      for (int e = 0; e < 3 && interior; ++e) {
-        const double pu = ea[e] > 0 ? c[u] - h[u] : c[u] + h[u];
-        const double pv = eb[e] > 0 ? c[v] - h[v] : c[v] + h[v];
-        interior = ea[e] * pu + eb[e] * pv + ec[e] > etol[e];
-      }
-      // The projected triangle inside the column's unit square, in the column's coordinates,
-      // with its area, centroid and range along k; made on the first cell that needs it.
-      bool have_column = false;
-      double col_area = 0, col_cu = 0, col_cv = 0, col_kmin = 0, col_kmax = 0;
-      for (std::int64_t iw = w_lo; iw <= w_hi; ++iw) {
-        std::int64_t cell[3];
-        cell[u] = iu;
-        cell[v] = iv;
-        cell[k] = iw;
-        cell_box(iw, c[k], h[k]);
-        if (interior) {
-          const double dist = nrm[0] * c[0] + nrm[1] * c[1] + nrm[2] * c[2] - d;
-          const double r =
-              h[0] * std::abs(nrm[0]) + h[1] * std::abs(nrm[1]) + h[2] * std::abs(nrm[2]);
-          if (std::abs(dist) > r) continue;
-        } else if (!triangle_box_overlap(c, h, tri)) {
-          continue;
-        }
-        const std::uint32_t idx = local_index(cell);
-        occ_[idx >> 6] |= 1ull << (idx & 63);
-        if (!have_column) {
-          have_column = true;
-          if (interior) {  // the whole square: its k range is the corners' range
-            column.n = 4;
-            const double su[4] = {0, 1, 1, 0}, sv[4] = {0, 0, 1, 1};
-            std::copy(su, su + 4, column.u);
-            std::copy(sv, sv + 4, column.v);
-            col_area = 1;
-            col_cu = col_cv = 0.5;
-            col_kmin = wmin;
-            col_kmax = wmax;
-          } else {
-            Polygon2 t;
-            t.n = 3;
-            for (int i = 0; i < 3; ++i) {
-              t.u[i] = q_[i][u] - fu;
-              t.v[i] = q_[i][v] - fv;
-            }
-            clip_half_plane(t, 1, 0, 0, half);        // u' >= 0
-            clip_half_plane(half, -1, 0, 1, piece);   // u' <= 1
-            clip_half_plane(piece, 0, 1, 0, half);    // v' >= 0
-            clip_half_plane(half, 0, -1, 1, column);  // v' <= 1
-            col_area = polygon_area_centroid(column, col_cu, col_cv);
-            col_kmin = std::numeric_limits<double>::infinity();
-            col_kmax = -col_kmin;
-            for (int i = 0; i < column.n; ++i) {
-              const double w = w00 + gu * column.u[i] + gv * column.v[i];
-              col_kmin = std::min(col_kmin, w);
-              col_kmax = std::max(col_kmax, w);
-            }
-          }
-        }
-        const double fw = static_cast<double>(iw);
-        if (col_kmin >= fw && col_kmax <= fw + 1) {  // the whole column's piece is in this cell
-          add_piece(idx, col_area, col_cu, col_cv, fu, fv);
-          continue;
-        }
-        // The slab iw <= k <= iw + 1, with both sides multiplied by sign(n_k).
-        clip_half_plane(column, -sign * nrm[u], -sign * nrm[v], sign * (dl - nrm[k] * fw), half);
-        clip_half_plane(half, sign * nrm[u], sign * nrm[v], sign * (nrm[k] * (fw + 1) - dl), piece);
-        double cu, cv;
-        const double projected = polygon_area_centroid(piece, cu, cv);
-        add_piece(idx, projected, cu, cv, fu, fv);
-      }
-    }
+}
+
+// Finds the cells of the chunk that the triangle overlaps and adds its piece in each: over the
+// columns along the normal's dominant axis k, for each strip of the first other axis the range
+// of the second that the projected triangle covers (strip_range), then per column the plane's
+// range along k, each candidate checked by SAT (cover_column). The piece of a cell is the
+// projected triangle clipped to the column's square (column_piece) and to the slab of the
+// cell's k range.
+void ChunkVoxelizer::cover() {
+  CoverFrame f;
+  if (!cover_setup(f)) return;
+  for (std::int64_t iu = f.lo[u_]; iu <= f.hi[u_]; ++iu) {
+    std::int64_t v_lo = 0, v_hi = -1;
+    if (!strip_range(f, iu, v_lo, v_hi)) continue;
+    for (std::int64_t iv = v_lo; iv <= v_hi; ++iv) cover_column(f, iu, iv, v_hi);
   }
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -149,9 +150,38 @@ class ChunkVoxelizer {
     float w = 0, r = 0, g = 0, b = 0;
   };
 
+  // cover()'s constants for the current triangle: its candidate cells in the chunk, its plane
+  // nrm · p = d, the plane's k as a function of (u, v) (k = w00 + gu·u + gv·v), and the edge
+  // functions of its projection along k (a·u + b·v + c, positive inside, with a tolerance).
+  struct CoverFrame {
+    std::int64_t lo[3], hi[3];
+    double d = 0, sign = 1, inv_nk = 0, gu = 0, gv = 0;
+    double ea[3], eb[3], ec[3], etol[3];
+    std::array<std::array<double, 3>, 3> tri;
+  };
+  // The projected triangle inside one column's unit square (column coordinates), with its area,
+  // centroid and range along k.
+  struct ColumnPiece {
+    Polygon2 poly;
+    double area = 0, cu = 0, cv = 0, kmin = 0, kmax = 0;
+  };
+
   bool setup(std::uint32_t tri);
   void color_at(double b1, double b2, float out[4]) const;
   void cover();
+  // The frame; false when the triangle's box misses the chunk.
+  bool cover_setup(CoverFrame& f) const;
+  // The cells v_lo..v_hi of the strip iu that the projected triangle covers where its plane is
+  // inside the chunk along k (one cell of slack); false when none.
+  bool strip_range(const CoverFrame& f, std::int64_t iu, std::int64_t& v_lo,
+                   std::int64_t& v_hi) const;
+  // The triangle's pieces in the cells of column (iu, iv) that it overlaps (SAT).
+  void cover_column(const CoverFrame& f, std::int64_t iu, std::int64_t iv, std::int64_t v_hi);
+  // Prefetches the accumulators of column (iu, iv), whose plane height at its corner is w00.
+  void prefetch_column(const CoverFrame& f, std::int64_t iu, std::int64_t iv, double w00);
+  // The column's piece: the whole square when `interior`, else the triangle clipped to it.
+  void column_piece(bool interior, double fu, double fv, double w00, double wmin, double wmax,
+                    const CoverFrame& f, ColumnPiece& out) const;
   void add_piece(std::uint32_t idx, double projected, double cu, double cv, double iu, double iv);
   std::uint32_t local_index(const std::int64_t cell[3]) const {
     return static_cast<std::uint32_t>(

@@ -200,10 +200,10 @@ bool Rewriter::glb_body(std::uint64_t buffer) const {
 Result<std::span<const std::uint8_t>> Rewriter::buffer_bytes(std::uint64_t index,
                                                              const std::string& who) {
   auto b = element("buffers", index, who);
-  if (!b) return tl::unexpected(b.error());
+  VOXDAG_RETURN_IF_ERROR(b);
   const std::string what = fmt::format("buffer {}", index);
   auto declared = get_uint(**b, "byteLength", what);
-  if (!declared) return tl::unexpected(declared.error());
+  VOXDAG_RETURN_IF_ERROR(declared);
   std::span<const std::uint8_t> bytes;
   if (glb_body(index)) {
     bytes = *glb_bin_;
@@ -230,7 +230,7 @@ Result<std::span<const std::uint8_t>> Rewriter::buffer_bytes(std::uint64_t index
                   bin.string());
     }
     auto r = read_file_bytes(bin, max_bytes_);
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
     bytes = loaded_.emplace(index, std::move(*r)).first->second;
   }
   if (bytes.size() < *declared) {
@@ -243,7 +243,7 @@ Result<std::span<const std::uint8_t>> Rewriter::buffer_bytes(std::uint64_t index
 Result<std::span<const std::uint8_t>> Rewriter::view_bytes(std::uint64_t view,
                                                            const std::string& who) {
   auto v = element("bufferViews", view, who);
-  if (!v) return tl::unexpected(v.error());
+  VOXDAG_RETURN_IF_ERROR(v);
   if (auto it = decoded_.find(view); it != decoded_.end())
     return std::span<const std::uint8_t>(out_).subspan(it->second.first, it->second.second);
   const std::string what = fmt::format("bufferView {}", view);
@@ -253,7 +253,7 @@ Result<std::span<const std::uint8_t>> Rewriter::view_bytes(std::uint64_t view,
   if (!buffer || !offset || !length)
     return tl::unexpected(!buffer ? buffer.error() : !offset ? offset.error() : length.error());
   auto bytes = buffer_bytes(*buffer, what);
-  if (!bytes) return tl::unexpected(bytes.error());
+  VOXDAG_RETURN_IF_ERROR(bytes);
   if (*offset > bytes->size() || *length > bytes->size() - *offset) {
     return corrupt("{}: bytes [{}, {}+{}) lie past the end of buffer {} ({} bytes)", what, *offset,
                    *offset, *length, *buffer, bytes->size());
@@ -295,7 +295,7 @@ Result<void> Rewriter::decode_view(std::size_t v) {
   auto count = get_uint(ext, "count", what + " " + kMeshopt);
   auto parent_length = get_uint(view, "byteLength", what);
   for (const auto* r : {&buffer, &offset, &length, &stride, &count, &parent_length})
-    if (!*r) return tl::unexpected(r->error());
+    VOXDAG_RETURN_IF_ERROR(*r);
   const std::string mode = ext.value("mode", json()).is_string() ? ext["mode"].get<std::string>()
                                                                  : std::string("(missing)");
   const std::string filter = ext.contains("filter")
@@ -338,7 +338,7 @@ Result<void> Rewriter::decode_view(std::size_t v) {
                    *length, size);
   }
   auto src = buffer_bytes(*buffer, what);
-  if (!src) return tl::unexpected(src.error());
+  VOXDAG_RETURN_IF_ERROR(src);
   if (*offset > src->size() || *length > src->size() - *offset) {
     return corrupt("{}: compressed bytes [{}, {}+{}) lie past the end of buffer {} ({} bytes)",
                    what, *offset, *offset, *length, *buffer, src->size());
@@ -405,10 +405,10 @@ Result<void> Rewriter::dequantize(std::size_t a) {
   auto read = [&](std::uint64_t view, std::uint64_t offset, std::uint64_t n_elems, int ctype_,
                   std::uint64_t k_, auto&& store) -> Result<void> {
     auto bytes = view_bytes(view, what);
-    if (!bytes) return tl::unexpected(bytes.error());
+    VOXDAG_RETURN_IF_ERROR(bytes);
     const std::uint64_t es = k_ * component_size(ctype_);
     auto s = get_uint(j_["bufferViews"][view], "byteStride", what, es);
-    if (!s) return tl::unexpected(s.error());
+    VOXDAG_RETURN_IF_ERROR(s);
     if (*s < es)
       return corrupt("{}: bufferView {} byteStride {} < element size {}", what, view, *s, es);
     if (n_elems > 0 && (offset > bytes->size() || es > bytes->size() - offset ||
@@ -446,8 +446,7 @@ Result<void> Rewriter::dequantize(std::size_t a) {
     auto it = get_uint(sp["indices"], "componentType", sw + " indices");
     auto vv = get_uint(sp["values"], "bufferView", sw + " values");
     auto vo = get_uint(sp["values"], "byteOffset", sw + " values", 0);
-    for (const auto* r : {&sn, &iv, &io, &it, &vv, &vo})
-      if (!*r) return tl::unexpected(r->error());
+    for (const auto* r : {&sn, &iv, &io, &it, &vv, &vo}) VOXDAG_RETURN_IF_ERROR(*r);
     if (*it != 5121 && *it != 5123 && *it != 5125)
       return corrupt("{} indices: componentType {} is not an unsigned integer type", sw, *it);
     if (*sn > n) return corrupt("{}: count {} exceeds the accessor's {}", sw, *sn, n);
@@ -508,7 +507,7 @@ Result<void> Rewriter::renumber_buffers() {
     const std::string what = fmt::format("bufferView {}", v);
     if (!views[v].is_object()) return corrupt("{} is not an object", what);
     auto b = get_uint(views[v], "buffer", what);
-    if (!b) return tl::unexpected(b.error());
+    VOXDAG_RETURN_IF_ERROR(b);
     if (*b >= old_count)
       return corrupt("{} refers to buffers {}, which does not exist ({} of them)", what, *b,
                      old_count);
@@ -626,11 +625,9 @@ Result<std::optional<Bytes>> Rewriter::run() {
   }
   if (compressed.empty() && attributes.empty()) return std::optional<Bytes>();
   if (keep_bin_ && glb_body(0)) append(glb_bin_->data(), glb_bin_->size());
-  for (std::size_t v : compressed)
-    if (auto r = decode_view(v); !r) return tl::unexpected(r.error());
-  for (std::size_t a : attributes)
-    if (auto r = dequantize(a); !r) return tl::unexpected(r.error());
-  if (auto r = renumber_buffers(); !r) return tl::unexpected(r.error());
+  for (std::size_t v : compressed) VOXDAG_RETURN_IF_ERROR(decode_view(v));
+  for (std::size_t a : attributes) VOXDAG_RETURN_IF_ERROR(dequantize(a));
+  VOXDAG_RETURN_IF_ERROR(renumber_buffers());
   drop_extension_names();
   return std::optional<Bytes>(glb());
 }
@@ -674,7 +671,7 @@ Result<std::optional<Bytes>> rewrite_gltf(std::span<const std::uint8_t> file,
                                           std::uint64_t max_bytes) {
   const std::string name = path.string();
   auto c = split(file, name);
-  if (!c) return tl::unexpected(c.error());
+  VOXDAG_RETURN_IF_ERROR(c);
   json j = json::parse(c->json.begin(), c->json.end(), nullptr, false);
   if (j.is_discarded()) return fail(ErrorCode::kCorrupt, "glTF JSON does not parse", name);
   try {

@@ -555,9 +555,9 @@ Result<Mesh> Loader::run() {
   std::string read_name = file;
   if (gltf_ && detail::gltf_mentions_extensions(path_, settings_.max_file_bytes)) {
     auto bytes = read_file_bytes(path_, settings_.max_file_bytes);
-    if (!bytes) return tl::unexpected(bytes.error());
+    VOXDAG_RETURN_IF_ERROR(bytes);
     auto plain = detail::rewrite_gltf(*bytes, path_, settings_.max_file_bytes);
-    if (!plain) return tl::unexpected(plain.error());
+    VOXDAG_RETURN_IF_ERROR(plain);
     if (*plain) {
       read_name = file + ".plain.glb";
       importer.SetIOHandler(new OverlayIOSystem(read_name, std::move(**plain)));
@@ -577,13 +577,10 @@ Result<Mesh> Loader::run() {
   }
   if (!scene->mRootNode) return fail(ErrorCode::kEmpty, "scene has no nodes", file);
   if (gltf_) {
-    if (auto r = check_gltf_faces(path_, scene, settings_.max_file_bytes); !r) {
-      return tl::unexpected(r.error());
-    }
+    VOXDAG_RETURN_IF_ERROR(check_gltf_faces(path_, scene, settings_.max_file_bytes));
   }
   load_materials(scene);
-  if (auto r = walk(scene, scene->mRootNode, aiMatrix4x4(), 0); !r)
-    return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(walk(scene, scene->mRootNode, aiMatrix4x4(), 0));
   if (mesh_.triangles.empty()) return fail(ErrorCode::kEmpty, "scene holds no triangles", file);
   decode_textures();
   return std::move(mesh_);

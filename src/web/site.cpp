@@ -28,7 +28,7 @@ Result<std::string> scene_json(const Scene& scene, std::string_view name, std::s
                                bool transcoded, std::uint64_t payload_bytes) {
   const Dag& dag = scene.dag();
   auto up = metadata_up_axis(scene.metadata_json());
-  if (!up) return tl::unexpected(up.error());
+  VOXDAG_RETURN_IF_ERROR(up);
   const Bounds b = occupied_bounds(dag);
   const SceneInfo info = scene.info();
   nlohmann::json j{
@@ -105,7 +105,7 @@ Result<std::shared_ptr<const WebSite>> make_web_site(std::shared_ptr<const Scene
                             payload.size()));
   }
   auto json = scene_json(*scene, name, codec, site->transcoded_, payload.size());
-  if (!json) return tl::unexpected(json.error());
+  VOXDAG_RETURN_IF_ERROR(json);
   site->scene_json_ = std::move(*json);
   for (const WebAsset& a : web_assets()) {
     site->files_.push_back({std::string(a.path), {a.content_type, a.bytes}});

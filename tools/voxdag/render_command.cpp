@@ -25,7 +25,7 @@ Result<void> write_color_png_to_stdout(const RenderResult& r) {
   samples.reserve(r.color.size() * 3);
   for (const Rgb8& c : r.color) samples.insert(samples.end(), {c.r, c.g, c.b});
   auto png = encode_png(samples, r.width, r.height, 3, 8);
-  if (!png) return tl::unexpected(png.error());
+  VOXDAG_RETURN_IF_ERROR(png);
   if (std::fwrite(png->data(), 1, png->size(), stdout) != png->size() || std::fflush(stdout) != 0) {
     return tl::unexpected(Error{ErrorCode::kIo, "writing the PNG to stdout failed", "-"});
   }

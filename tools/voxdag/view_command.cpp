@@ -20,7 +20,7 @@ int web_error(const Error& e) {
 // Opens the file and builds its site; prints what a transcoding costs.
 Result<std::shared_ptr<const WebSite>> open_site(const GlobalOptions& g, const std::string& file) {
   auto scene = Scene::open(file);
-  if (!scene) return tl::unexpected(scene.error());
+  VOXDAG_RETURN_IF_ERROR(scene);
   const std::string codec = scene->codec();
   auto site = make_web_site(std::make_shared<const Scene>(std::move(*scene)),
                             std::filesystem::path(file).filename().string());

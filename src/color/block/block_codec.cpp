@@ -458,9 +458,9 @@ class BlockCodec final : public ColorCodec {
                                         const SlotCodes& codes,
                                         std::span<std::uint8_t> out) const override {
     auto opt = parse_block_options(options);
-    if (!opt) return tl::unexpected(opt.error());
+    VOXDAG_RETURN_IF_ERROR(opt);
     auto payload = encode_block_payload(colors, codes, *opt);
-    if (!payload) return tl::unexpected(payload.error());
+    VOXDAG_RETURN_IF_ERROR(payload);
     if (payload->size() > out.size())
       return fail(ErrorCode::kInvalidArgument, "block output buffer smaller than encode_bound");
     std::memcpy(out.data(), payload->data(), payload->size());
@@ -528,7 +528,7 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
                               "chroma, predict, keys)",
                               key));
     }
-    if (!x) return tl::unexpected(x.error());
+    VOXDAG_RETURN_IF_ERROR(x);
   }
   if (step_given && psnr_given)
     return fail(ErrorCode::kInvalidArgument, "block options psnr and step exclude each other");
@@ -621,14 +621,14 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
 Result<std::unique_ptr<ColorDecoder>> open_block_payload(std::span<const std::uint8_t> payload,
                                                          std::uint64_t count, BlockKeySource keys) {
   auto view = parse_payload(payload, count, static_cast<bool>(keys));
-  if (!view) return tl::unexpected(view.error());
+  VOXDAG_RETURN_IF_ERROR(view);
   return std::make_unique<BlockDecoder>(payload, std::move(*view), std::move(keys));
 }
 
 Result<void> verify_block_payload(std::span<const std::uint8_t> payload, std::uint64_t count,
                                   BlockKeySource keys) {
   auto view = parse_payload(payload, count, static_cast<bool>(keys));
-  if (!view) return tl::unexpected(view.error());
+  VOXDAG_RETURN_IF_ERROR(view);
   const PositionTrees trees(view->count, view->block);
   std::vector<Rgb8> colors(view->block);
   for (std::uint64_t b = 0; b < view->blocks; ++b) {

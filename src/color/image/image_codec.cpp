@@ -98,7 +98,7 @@ class ImageCodec final : public ColorCodec {
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                              std::span<std::uint8_t> out) const override {
     auto opt = parse_image_options(options);
-    if (!opt) return tl::unexpected(opt.error());
+    VOXDAG_RETURN_IF_ERROR(opt);
     if (colors.size() > kImageMaxColors) {
       return fail(ErrorCode::kTooLarge, fmt::format("codec image: {} colors exceed the limit of {}",
                                                     colors.size(), kImageMaxColors));
@@ -108,7 +108,7 @@ class ImageCodec final : public ColorCodec {
     if (!colors.empty()) {
       const std::vector<Rgb8> image = image_from_colors(colors, layout);
       auto r = encode_image_bitstream(image, layout, *opt, bits);
-      if (!r) return tl::unexpected(r.error());
+      VOXDAG_RETURN_IF_ERROR(r);
     }
     const std::size_t total = kImageHeaderBytes + bits.size();
     if (bits.size() > 0xffffffffu || out.size() < total) {
@@ -256,7 +256,7 @@ Result<ImageOptions> parse_image_options(std::string_view options) {
         return fail(ErrorCode::kInvalidArgument, "codec image: png is lossless and takes no q");
       }
       auto q = parse_int(key, value, 0, 100);
-      if (!q) return tl::unexpected(q.error());
+      VOXDAG_RETURN_IF_ERROR(q);
       o.quality = *q;
       o.lossless = false;
     } else if (key == "effort") {
@@ -265,7 +265,7 @@ Result<ImageOptions> parse_image_options(std::string_view options) {
                     fmt::format("codec image: {} takes no effort", info->name));
       }
       auto e = parse_int(key, value, info->effort_min, info->effort_max);
-      if (!e) return tl::unexpected(e.error());
+      VOXDAG_RETURN_IF_ERROR(e);
       o.effort = *e;
     } else {
       return fail(

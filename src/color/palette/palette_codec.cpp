@@ -496,7 +496,7 @@ class PaletteCodec final : public ColorCodec {
       return fail(ErrorCode::kInvalidArgument, "palette output buffer smaller than encode_bound");
     std::vector<std::uint16_t> index;
     auto palette = global_palette(colors, index);
-    if (!palette) return tl::unexpected(palette.error());
+    VOXDAG_RETURN_IF_ERROR(palette);
     const std::uint64_t count = colors.size();
     const std::uint64_t macros = macros_of(count);
     const auto pal = static_cast<std::uint32_t>(palette->size());
@@ -548,7 +548,7 @@ class PaletteCodec final : public ColorCodec {
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     auto l = validate(payload, count);
-    if (!l) return tl::unexpected(l.error());
+    VOXDAG_RETURN_IF_ERROR(l);
     return std::unique_ptr<ColorDecoder>(new PaletteDecoder(payload, *l));
   }
 };

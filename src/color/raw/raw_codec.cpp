@@ -43,7 +43,7 @@ class RawCodec final : public ColorCodec {
   std::size_t encode_bound(std::uint64_t count) const override { return 3 * count; }
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                              std::span<std::uint8_t> out) const override {
-    if (auto r = check_no_options(options); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(check_no_options(options));
     if (out.size() < 3 * colors.size()) {
       return fail(ErrorCode::kInvalidArgument, "output buffer smaller than encode_bound()");
     }
@@ -54,11 +54,11 @@ class RawCodec final : public ColorCodec {
   Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
                                        std::string_view options,
                                        const StreamEncodeSettings& settings) const override {
-    if (auto r = check_no_options(options); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(check_no_options(options));
     if (settings.compare) {
       auto r = colors->for_each_block(
           [&](std::uint64_t, std::span<const Rgb8> c) { return settings.compare(c, c); });
-      if (!r) return tl::unexpected(r.error());
+      VOXDAG_RETURN_IF_ERROR(r);
     }
     EncodedPayload out;
     out.append(std::move(colors));

@@ -706,7 +706,7 @@ class VbrCodec final : public ColorCodec {
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                              std::span<std::uint8_t> out) const override {
     auto opt = parse_vbr_options(options);
-    if (!opt) return tl::unexpected(opt.error());
+    VOXDAG_RETURN_IF_ERROR(opt);
     if (out.size() < encode_bound(colors.size()))
       return fail(ErrorCode::kInvalidArgument, "vbr output buffer smaller than encode_bound");
     const std::uint64_t count = colors.size();
@@ -770,7 +770,7 @@ class VbrCodec final : public ColorCodec {
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     auto l = validate(payload, count);
-    if (!l) return tl::unexpected(l.error());
+    VOXDAG_RETURN_IF_ERROR(l);
     return std::unique_ptr<ColorDecoder>(new VbrDecoder(payload, *l));
   }
 };
@@ -813,7 +813,7 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
 
 Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::uint64_t count) {
   auto l = validate(payload, count);
-  if (!l) return tl::unexpected(l.error());
+  VOXDAG_RETURN_IF_ERROR(l);
   VbrStats s;
   s.colors = count;
   s.blocks = l->blocks;
