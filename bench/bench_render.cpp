@@ -613,8 +613,8 @@ int main(int argc, char** argv) {
     // Raw and vbr colors of the same DAG (re-encoded in memory when the file has another codec).
     auto open_recoded = [&](const std::string& spec) -> Result<Scene> {
       auto c = scene->recode(spec);
-      if (!c) return tl::unexpected(c.error());
-      return Scene::from_contents(std::move(*c));
+      VOXDAG_RETURN_IF_ERROR(c);
+      return Scene::from_contents(std::move(c->contents));
     };
     std::optional<Scene> raw_scene, vbr_scene;
     if (scene->codec() != "raw") {

@@ -560,7 +560,8 @@ PYBIND11_MODULE(_voxdag, m) {
           py::arg("chunk") = std::size_t{1} << 16, py::keep_alive<0, 1>(),
           "Every voxel in Morton order, as an iterator of (coords, colors) pairs of at most "
           "`chunk` voxels: coords an (n, 3) int32 array, colors (n, 3) uint8. Memory holds one "
-          "piece at a time, so scenes of any size stream. Each piece releases the GIL. The default of "
+          "piece at a time, so scenes of any size stream. Each piece releases the GIL. The default "
+          "of "
           "65536 voxels (1 MB per piece) streams fastest: much larger pieces are fresh "
           "allocations the kernel must zero.")
       .def(
@@ -579,12 +580,12 @@ PYBIND11_MODULE(_voxdag, m) {
       .def(
           "recode",
           [](const Scene& s, const std::string& codec) {
-            Result<VdagContents> r;
+            Result<Scene::Recoded> r;
             Result<Scene> scene;
             {
               py::gil_scoped_release release;
               r = s.recode(codec);
-              if (r) scene = Scene::from_contents(std::move(*r));
+              if (r) scene = Scene::from_contents(std::move(r->contents));
             }
             if (!r) unwrap(std::move(r));
             return std::make_unique<Scene>(unwrap(std::move(scene)));

@@ -18,6 +18,7 @@
 #include "voxdag/error.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/import.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/metrics.hpp"
 #include "voxdag/progress.hpp"
 
@@ -115,9 +116,25 @@ class Scene {
   // mapping); valid while the Scene lives. O(1).
   std::span<const std::uint8_t> payload_bytes() const;
 
-  // Color of the voxel at (x, y, z); nullopt when empty. Cost: Dag::voxel_index + one decode.
+  // What lookup() finds in an occupied cell: its color slot and the decoded color.
+  struct Hit {
+    std::uint64_t slot = 0;
+    Rgb8 color;
+  };
+  // Checks that `level` can be looked up: kInvalidArgument when it is past levels() ("level L is
+  // past the voxel level N"), or an inner level of a file with leaf colors only.
+  Result<void> check_lookup_level(std::uint32_t level) const;
+  // The node at `level` (0 = root ... levels() = voxel) whose cell, in that level's cells, is
+  // (x, y, z): its slot and color, nullopt when the cell is empty. kInvalidArgument for a level
+  // check_lookup_level refuses, or a cell outside the level's grid ("(x, y, z) is outside the
+  // grid: level L has N^3 cells, coordinates 0-M"). Cost: Dag::node_index + one decode.
+  Result<std::optional<Hit>> lookup(std::uint32_t level, std::uint32_t x, std::uint32_t y,
+                                    std::uint32_t z) const;
+  // Color of the voxel at (x, y, z); nullopt when empty or outside the grid. Cost:
+  // Dag::voxel_index + one decode.
   std::optional<Rgb8> color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const;
-  // Color of the node at `level` (cell coordinates at that level); needs mips for inner levels.
+  // Color of the node at `level` (cell coordinates at that level); nullopt when empty or when
+  // lookup refuses (needs mips for inner levels).
   std::optional<Rgb8> node_color(std::uint32_t level, std::uint32_t x, std::uint32_t y,
                                  std::uint32_t z) const;
   // Every voxel with its color, in Morton order, as a normalized VoxelSet.
@@ -126,11 +143,17 @@ class Scene {
   // Every color slot decoded, in slot order. Cost O(slots), allocates 3 bytes per slot.
   std::vector<Rgb8> decoded_colors() const;
 
+  // A recode's result: the new contents and the error of its colors against this file's
+  // colors, as its META "color_quality" records it (reference "exact" when this file's colors
+  // were exact, else "recoded-from"; error nullopt for an empty stream).
+  struct Recoded {
+    VdagContents contents;
+    MetaColorQuality quality;
+  };
   // The same DAG with its colors decoded and re-encoded by the codec `spec` (e.g.
-  // "vbr:threshold=0.03"). The metadata records the previous codec and a new "color_quality",
-  // against the exact colors when this file's were exact, else against this file's colors.
+  // "vbr:threshold=0.03"). The metadata records the previous codec and the new quality.
   // Errors: the codec's (unknown name, bad options).
-  Result<VdagContents> recode(const std::string& spec) const;
+  Result<Recoded> recode(const std::string& spec) const;
 
   SceneInfo info() const;
   // The info as a JSON object string (keys as in SceneInfo plus "metadata").

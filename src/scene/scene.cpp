@@ -4,6 +4,7 @@
 #include <cstring>
 #include <memory>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "color/color_quality.hpp"
@@ -67,6 +68,33 @@ Result<Scene> Scene::open(const std::filesystem::path& path, const VdagOpenSetti
   return scene;
 }
 
+Result<void> Scene::check_lookup_level(std::uint32_t level) const {
+  if (level > dag().levels()) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("level {} is past the voxel level {}", level, dag().levels()));
+  }
+  if (level < dag().levels() && !dag().mips()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "this file has leaf colors only; build with --mips to query inner levels");
+  }
+  return {};
+}
+
+Result<std::optional<Scene::Hit>> Scene::lookup(std::uint32_t level, std::uint32_t x,
+                                                std::uint32_t y, std::uint32_t z) const {
+  VOXDAG_RETURN_IF_ERROR(check_lookup_level(level));
+  const std::uint64_t cells = 1ull << level;
+  if (x >= cells || y >= cells || z >= cells) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("({}, {}, {}) is outside the grid: level {} has {}^3 cells, "
+                            "coordinates 0-{}",
+                            x, y, z, level, cells, cells - 1));
+  }
+  const auto slot = dag().node_index(level, x, y, z);
+  if (!slot) return std::optional<Hit>{};
+  return Hit{*slot, decoder_->at(*slot)};
+}
+
 std::optional<Rgb8> Scene::color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const {
   const auto i = dag().voxel_index(x, y, z);
   if (!i) return std::nullopt;
@@ -75,9 +103,9 @@ std::optional<Rgb8> Scene::color(std::uint32_t x, std::uint32_t y, std::uint32_t
 
 std::optional<Rgb8> Scene::node_color(std::uint32_t level, std::uint32_t x, std::uint32_t y,
                                       std::uint32_t z) const {
-  const auto i = dag().node_index(level, x, y, z);
-  if (!i) return std::nullopt;
-  return decoder_->at(*i);
+  const auto hit = lookup(level, x, y, z);
+  if (!hit || !*hit) return std::nullopt;
+  return (*hit)->color;
 }
 
 VoxelSet Scene::voxels() const {
@@ -98,7 +126,7 @@ std::vector<Rgb8> Scene::decoded_colors() const {
   return out;
 }
 
-Result<VdagContents> Scene::recode(const std::string& spec) const {
+Result<Scene::Recoded> Scene::recode(const std::string& spec) const {
   const std::vector<Rgb8> colors = decoded_colors();
   const SlotCodes codes = slot_codes_of(contents_.dag);
   auto payload = encode_colors(colors, spec, codes);
@@ -126,9 +154,9 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   auto quality = measure_color_quality(colors, **decoder, c.color_payload.size(),
                                        exact ? "exact" : "recoded-from");
   VOXDAG_RETURN_IF_ERROR(quality);
-  meta.color_quality = std::move(*quality);
+  meta.color_quality = *quality;
   c.metadata_json = to_json(meta);
-  return c;
+  return Recoded{std::move(c), std::move(*quality)};
 }
 
 SceneInfo Scene::info() const {

@@ -405,7 +405,7 @@ TEST(ImageCodec, WorksThroughVdagFiles) {
       // Recode back to raw keeps the decoded colors.
       auto back = scene->recode("raw");
       ASSERT_TRUE(back);
-      auto raw_again = Scene::from_contents(std::move(*back));
+      auto raw_again = Scene::from_contents(std::move(back->contents));
       ASSERT_TRUE(raw_again);
       EXPECT_EQ(raw_again->decoded_colors(), decoded);
       // ... measured against the exact colors only when this file's were exact.

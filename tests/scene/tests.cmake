@@ -1,1 +1,1 @@
-voxdag_test(voxdag_batch_tests scene/batch_test.cpp)
+voxdag_test(voxdag_batch_tests scene/batch_test.cpp scene/lookup_test.cpp)

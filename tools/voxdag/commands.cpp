@@ -148,34 +148,27 @@ bool is_blank(const std::string& line) {
   return line.substr(0, line.find('#')).find_first_not_of(" \t\r") == std::string::npos;
 }
 
-// One query (x, y, z at `level`), printed as run_query documents. Returns the exit code:
-// 2 when the cell lies outside the grid at that level.
+// One query (x, y, z at `level`, a level Scene::check_lookup_level accepts), printed as
+// run_query documents. Returns the exit code: 2 when the cell lies outside the grid at that level.
 int query_one(const Scene& scene, std::uint32_t level, std::uint32_t x, std::uint32_t y,
               std::uint32_t z, bool json, const std::string& where) {
-  const Dag& dag = scene.dag();
-  const std::uint64_t cells = 1ull << level;
-  if (x >= cells || y >= cells || z >= cells) {
-    return usage_error(
-        fmt::format("{}({}, {}, {}) is outside the grid: level {} has {}^3 cells, "
-                    "coordinates 0-{}",
-                    where, x, y, z, level, cells, cells - 1));
-  }
-  const auto slot = dag.node_index(level, x, y, z);
+  const auto hit = scene.lookup(level, x, y, z);
+  if (!hit) return usage_error(where + hit.error().message);
   nlohmann::json j{{"x", x}, {"y", y}, {"z", z}, {"level", level}};
-  if (!slot) {
+  if (!*hit) {
     j["empty"] = true;
     fmt::print("{}\n", json ? j.dump() : "empty");
     return 0;
   }
-  const Rgb8 c = scene.colors().at(*slot);
+  const auto [slot, c] = **hit;
   if (json) {
     j["empty"] = false;
-    j["slot"] = *slot;
+    j["slot"] = slot;
     j["rgb"] = {c.r, c.g, c.b};
     j["hex"] = fmt::format("#{:02x}{:02x}{:02x}", c.r, c.g, c.b);
     fmt::print("{}\n", j.dump());
   } else {
-    fmt::print("{} {} {}  #{:02x}{:02x}{:02x}  (slot {})\n", c.r, c.g, c.b, c.r, c.g, c.b, *slot);
+    fmt::print("{} {} {}  #{:02x}{:02x}{:02x}  (slot {})\n", c.r, c.g, c.b, c.r, c.g, c.b, slot);
   }
   return 0;
 }
@@ -213,14 +206,17 @@ int build_one(const GlobalOptions& g, const BuildOptions& o, const std::string& 
 
 }  // namespace
 
+int print_error(std::string_view what, int exit_code) {
+  fmt::print(stderr, "voxdag: error: {}\n", what);
+  return exit_code;
+}
+
 int report_error(const Error& e) {
-  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
-  return e.code == ErrorCode::kInvalidArgument ? 2 : 1;
+  return print_error(e.to_string(), e.code == ErrorCode::kInvalidArgument ? 2 : 1);
 }
 
 int usage_error(const std::string& msg) {
-  fmt::print(stderr, "voxdag: error: {}\n", msg);
-  return 2;
+  return print_error(msg, 2);
 }
 
 int check_output(const std::string& path, const char* what, std::vector<std::string> exts,
@@ -301,17 +297,10 @@ int run_info(const GlobalOptions&, const InfoOptions& o) {
 int run_query(const GlobalOptions&, const QueryOptions& o) {
   auto scene = Scene::open(o.file, {.verify_colors = o.verify});
   if (!scene) return report_error(scene.error());
-  const Dag& dag = scene->dag();
-  const std::uint32_t level = o.level.value_or(dag.levels());
-  if (level > dag.levels()) {
-    return report_error(
-        Error{ErrorCode::kInvalidArgument,
-              fmt::format("level {} is past the voxel level {}", level, dag.levels()), o.file});
-  }
-  if (level < dag.levels() && !dag.mips()) {
-    return report_error(
-        Error{ErrorCode::kInvalidArgument,
-              "this file has leaf colors only; build with --mips to query inner levels", o.file});
+  const std::uint32_t level = o.level.value_or(scene->dag().levels());
+  // Once for a batch, before its first line.
+  if (auto r = scene->check_lookup_level(level); !r) {
+    return report_error(with_file(r.error(), o.file));
   }
   if (o.points.empty()) return query_one(*scene, level, o.x, o.y, o.z, o.json, "");
   // Batch: one output line per input line; a bad line stops with a usage error naming it.
@@ -352,25 +341,24 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
   if (int c = check_output(o.output, "recode -o", {".vdag"}); c != 0) return c;
   auto scene = Scene::open(o.file, {.verify_colors = true});  // reads every color anyway
   if (!scene) return report_error(scene.error());
-  auto contents = scene->recode(o.codec);
-  if (!contents) return report_error(contents.error());
-  if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
-  auto out = Scene::from_contents(std::move(*contents));
-  if (!out) return report_error(out.error());
-  // Error of the new colors against the file's previous colors (the reference when it was raw).
-  const auto before = scene->decoded_colors();
-  const auto after = out->decoded_colors();
+  auto recoded = scene->recode(o.codec);
+  if (!recoded) return report_error(recoded.error());
+  const VdagContents& contents = recoded->contents;
+  if (auto w = write_vdag(o.output, contents); !w) return report_error(w.error());
+  // Error of the new colors against the file's previous colors (the reference when it was raw),
+  // as the recode measured it.
+  const std::optional<ColorErrorStats>& err = recoded->quality.error;
+  const std::uint64_t colors = contents.color_count;
   const std::uint64_t old_bytes = scene->contents().payload_size();
-  const std::uint64_t new_bytes = out->contents().payload_size();
+  const std::uint64_t new_bytes = contents.payload_size();
   nlohmann::json j{{"input", o.file},
                    {"output", o.output},
                    {"from_codec", scene->codec()},
                    {"to_codec", o.codec},
-                   {"colors", after.size()},
+                   {"colors", colors},
                    {"bytes_before", old_bytes},
                    {"bytes_after", new_bytes},
-                   {"bits_per_color", bits_per_color(new_bytes, after.size())}};
-  auto err = compare_colors(before, after);
+                   {"bits_per_color", bits_per_color(new_bytes, colors)}};
   if (err) {
     j["rgb_psnr"] = err->rgb_psnr;
     j["y_psnr"] = err->y_psnr;
@@ -381,8 +369,8 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
     return 0;
   }
   fmt::print("{} -> {}: {} colors, {} -> {} ({:.3f} bits/color)\n", scene->codec(), o.codec,
-             grouped(after.size()), human_bytes(old_bytes), human_bytes(new_bytes),
-             bits_per_color(new_bytes, after.size()));
+             grouped(colors), human_bytes(old_bytes), human_bytes(new_bytes),
+             bits_per_color(new_bytes, colors));
   if (err) {
     fmt::print("error vs. the previous colors: RGB-PSNR {:.2f} dB, Y-PSNR {:.2f} dB, max {:.4f}\n",
                err->rgb_psnr, err->y_psnr, err->max_euclidean_error);

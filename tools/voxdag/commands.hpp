@@ -16,8 +16,10 @@ struct GlobalOptions {
   std::uint64_t max_memory = 0;  // --max-memory in bytes, 0: no limit
 };
 
-// Prints "voxdag: error: <e>" to stderr and returns the exit code: 2 for kInvalidArgument (a
-// setting the user gave is out of range: a usage error), else 1.
+// The CLI's one error printer: "voxdag: error: <what>" on stderr; returns exit_code.
+int print_error(std::string_view what, int exit_code);
+// print_error of e.to_string(); the exit code is 2 for kInvalidArgument (a setting the user gave
+// is out of range: a usage error), else 1.
 int report_error(const Error& e);
 // Prints "voxdag: error: <msg>" to stderr and returns 2.
 int usage_error(const std::string& msg);

@@ -12,24 +12,16 @@ namespace voxdag::cli {
 int run_export_image(const GlobalOptions&, const ExportImageOptions& o) {
   if (int c = check_output(o.output, "export-image -o", {".png"}); c != 0) return c;
   auto scene = Scene::open(o.file, {.verify_colors = true});
-  if (!scene) {
-    fmt::print(stderr, "voxdag: error: {}\n", scene.error().to_string());
-    return 1;
-  }
+  if (!scene) return report_error(scene.error());
   const std::vector<Rgb8> colors = scene->decoded_colors();
-  if (colors.empty()) {
-    fmt::print(stderr, "voxdag: error: {}: the file holds no colors\n", o.file);
-    return 1;
-  }
+  if (colors.empty()) return print_error(fmt::format("{}: the file holds no colors", o.file), 1);
   const ColorLayoutImage img = color_layout_image(colors);
   if (img.pixels.size() < colors.size()) {
-    fmt::print(stderr, "voxdag: error: {}: {} colors are too many for one image\n", o.file,
-               colors.size());
-    return 1;
+    return print_error(
+        fmt::format("{}: {} colors are too many for one image", o.file, colors.size()), 1);
   }
   if (auto w = write_png_rgb(o.output, img.pixels, img.width, img.height); !w) {
-    fmt::print(stderr, "voxdag: error: {}\n", with_file(w.error(), o.output).to_string());
-    return 1;
+    return report_error(with_file(w.error(), o.output));
   }
   if (o.json) {
     nlohmann::json j{{"output", o.output},

@@ -231,16 +231,14 @@ int main(int argc, char** argv) {
     for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
       names += (names.empty() ? "" : ", ") + sub->get_name();
     }
-    fmt::print(stderr, "voxdag: error: unknown subcommand '{}' (one of: {}; see voxdag --help)\n",
-               *unknown, names);
-    return 2;
+    return usage_error(
+        fmt::format("unknown subcommand '{}' (one of: {}; see voxdag --help)", *unknown, names));
   }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
     if (err.get_exit_code() == 0) return app.exit(err);  // --help, --version
-    fmt::print(stderr, "voxdag: error: {}\nRun with --help for more information.\n", err.what());
-    return 2;
+    return usage_error(fmt::format("{}\nRun with --help for more information.", err.what()));
   }
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));

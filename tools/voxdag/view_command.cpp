@@ -12,11 +12,6 @@
 namespace voxdag::cli {
 namespace {
 
-int web_error(const Error& e) {
-  fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
-  return 1;
-}
-
 // Opens the file and builds its site; prints what a transcoding costs.
 Result<std::shared_ptr<const WebSite>> open_site(const GlobalOptions& g, const std::string& file) {
   auto scene = Scene::open(file);
@@ -36,12 +31,12 @@ Result<std::shared_ptr<const WebSite>> open_site(const GlobalOptions& g, const s
 int run_view(const GlobalOptions& g, const ViewOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   auto site = open_site(g, o.file);
-  if (!site) return web_error(site.error());
+  if (!site) return report_error(site.error());
   ViewServerSettings s;
   s.host = o.host;
   s.port = o.port;
   auto server = ViewServer::start(*site, s);
-  if (!server) return web_error(server.error());
+  if (!server) return report_error(server.error());
   const double ready = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool v6 = o.host.find(':') != std::string::npos;
   fmt::print("serving   {} at http://{}{}{}:{}/ (ready in {:.2f} s; Ctrl-C stops)\n", o.file,
@@ -55,8 +50,8 @@ int run_view(const GlobalOptions& g, const ViewOptions& o) {
 
 int run_export_web(const GlobalOptions& g, const ExportWebOptions& o) {
   auto site = open_site(g, o.file);
-  if (!site) return web_error(site.error());
-  if (auto w = export_web_site(**site, o.output); !w) return web_error(w.error());
+  if (!site) return report_error(site.error());
+  if (auto w = export_web_site(**site, o.output); !w) return report_error(w.error());
   if (!g.quiet) {
     fmt::print(
         "exported  {} -> {}/ ({} files; serve it with any static server, e.g. "
