@@ -349,8 +349,8 @@ namespace {
 // Dag::build within the thread bound its caller set.
 Result<Dag> build_unbounded(const VoxelSet& voxels, const DagBuildSettings& settings) {
   auto builder = DagBuilder::create(voxels.levels, voxels.levels, settings);
-  if (!builder) return tl::unexpected(builder.error());
-  if (auto r = builder->add_chunk(0, voxels.codes); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(builder);
+  VOXDAG_RETURN_IF_ERROR(builder->add_chunk(0, voxels.codes));
   auto dag = builder->finish();
   if (dag) report(settings.progress, "dag", 1, 1);
   return dag;

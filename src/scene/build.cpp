@@ -32,7 +32,7 @@ static Result<VdagContents> build_contents_unbounded(const VoxelSet& voxels,
   // The same path as meshes (scene/stream_build.hpp): the set goes in chunk by chunk, so that a
   // memory budget spills the color stream and payload of voxel files too.
   auto built = detail::stream_voxels(voxels, settings);
-  if (!built) return tl::unexpected(built.error());
+  VOXDAG_RETURN_IF_ERROR(built);
   VdagMetadata meta;
   meta.source = source;
   meta.seconds = {{"import", import_seconds}, {"dag", built->dag_seconds}};
@@ -65,7 +65,7 @@ static Result<VdagContents> build_from_file_unbounded(const std::filesystem::pat
   if (is_mesh_file(input)) {
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
-    if (!m) return tl::unexpected(m.error());
+    VOXDAG_RETURN_IF_ERROR(m);
     VdagMetadata meta;
     meta.source = input.filename().string();
     meta.chunk_size = m->chunk_size;
@@ -86,7 +86,7 @@ static Result<VdagContents> build_from_file_unbounded(const std::filesystem::pat
   }
   const auto t0 = Clock::now();
   auto voxels = load_voxels(input, settings);
-  if (!voxels) return tl::unexpected(voxels.error());
+  VOXDAG_RETURN_IF_ERROR(voxels);
   return build_contents_unbounded(*voxels, settings, input.filename().string(), seconds_since(t0));
 }
 

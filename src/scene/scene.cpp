@@ -4,6 +4,7 @@
 #include <cstring>
 #include <memory>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "color/color_quality.hpp"
@@ -15,10 +16,10 @@ namespace voxdag {
 
 Result<Scene> Scene::from_contents(VdagContents contents) {
   if (contents.payload_source && !contents.payload_source->contiguous()) {
-    if (auto r = contents.load_payload(); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(contents.load_payload());
   }
   auto codec = find_codec(contents.codec);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   if (contents.color_count != contents.dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, "color count differs from the DAG's slot count");
   }
@@ -31,7 +32,7 @@ Result<Scene> Scene::from_contents(VdagContents contents) {
   // the Scene moves, like the payload's).
   auto decoder =
       (*codec)->open_with_codes(payload, s.contents_.color_count, slot_codes_of(s.contents_.dag));
-  if (!decoder) return tl::unexpected(decoder.error());
+  VOXDAG_RETURN_IF_ERROR(decoder);
   s.decoder_ = std::move(*decoder);
   return s;
 }
@@ -61,10 +62,37 @@ Result<void> Scene::verify_colors() const {
 
 Result<Scene> Scene::open(const std::filesystem::path& path, const VdagOpenSettings& settings) {
   auto contents = open_vdag(path, settings);
-  if (!contents) return tl::unexpected(contents.error());
+  VOXDAG_RETURN_IF_ERROR(contents);
   auto scene = from_contents(std::move(*contents));
   if (!scene) return tl::unexpected(with_file(scene.error(), path.string()));
   return scene;
+}
+
+Result<void> Scene::check_lookup_level(std::uint32_t level) const {
+  if (level > dag().levels()) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("level {} is past the voxel level {}", level, dag().levels()));
+  }
+  if (level < dag().levels() && !dag().mips()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "this file has leaf colors only; build with --mips to query inner levels");
+  }
+  return {};
+}
+
+Result<std::optional<Scene::Hit>> Scene::lookup(std::uint32_t level, std::uint32_t x,
+                                                std::uint32_t y, std::uint32_t z) const {
+  VOXDAG_RETURN_IF_ERROR(check_lookup_level(level));
+  const std::uint64_t cells = 1ull << level;
+  if (x >= cells || y >= cells || z >= cells) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("({}, {}, {}) is outside the grid: level {} has {}^3 cells, "
+                            "coordinates 0-{}",
+                            x, y, z, level, cells, cells - 1));
+  }
+  const auto slot = dag().node_index(level, x, y, z);
+  if (!slot) return std::optional<Hit>{};
+  return Hit{*slot, decoder_->at(*slot)};
 }
 
 std::optional<Rgb8> Scene::color(std::uint32_t x, std::uint32_t y, std::uint32_t z) const {
@@ -75,9 +103,9 @@ std::optional<Rgb8> Scene::color(std::uint32_t x, std::uint32_t y, std::uint32_t
 
 std::optional<Rgb8> Scene::node_color(std::uint32_t level, std::uint32_t x, std::uint32_t y,
                                       std::uint32_t z) const {
-  const auto i = dag().node_index(level, x, y, z);
-  if (!i) return std::nullopt;
-  return decoder_->at(*i);
+  const auto hit = lookup(level, x, y, z);
+  if (!hit || !*hit) return std::nullopt;
+  return (*hit)->color;
 }
 
 VoxelSet Scene::voxels() const {
@@ -98,11 +126,11 @@ std::vector<Rgb8> Scene::decoded_colors() const {
   return out;
 }
 
-Result<VdagContents> Scene::recode(const std::string& spec) const {
+Result<Scene::Recoded> Scene::recode(const std::string& spec) const {
   const std::vector<Rgb8> colors = decoded_colors();
   const SlotCodes codes = slot_codes_of(contents_.dag);
   auto payload = encode_colors(colors, spec, codes);
-  if (!payload) return tl::unexpected(payload.error());
+  VOXDAG_RETURN_IF_ERROR(payload);
   VdagContents c;
   c.dag = contents_.dag;
   c.codec = parse_codec_spec(spec).name;
@@ -120,15 +148,15 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
       (from && (*from)->capabilities().lossless) ||
       (previous && previous->error && previous->reference == "exact" && previous->error->mse == 0);
   auto to = find_codec(c.codec);
-  if (!to) return tl::unexpected(to.error());
+  VOXDAG_RETURN_IF_ERROR(to);
   auto decoder = (*to)->open_with_codes(c.color_payload, c.color_count, codes);
-  if (!decoder) return tl::unexpected(decoder.error());
+  VOXDAG_RETURN_IF_ERROR(decoder);
   auto quality = measure_color_quality(colors, **decoder, c.color_payload.size(),
                                        exact ? "exact" : "recoded-from");
-  if (!quality) return tl::unexpected(quality.error());
-  meta.color_quality = std::move(*quality);
+  VOXDAG_RETURN_IF_ERROR(quality);
+  meta.color_quality = *quality;
   c.metadata_json = to_json(meta);
-  return c;
+  return Recoded{std::move(c), std::move(*quality)};
 }
 
 SceneInfo Scene::info() const {
