@@ -157,6 +157,43 @@ RC_GTEST_PROP(BlockTransform, MatchesNaiveRahtAndInverts, ()) {
     for (int c = 0; c < 3; ++c) RC_ASSERT(std::fabs(back[i][c] - leaves[i][c]) <= 1e-2f);
 }
 
+RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 2000);
+  const auto bits = *rc::gen::inRange(1, 64);
+  std::mt19937_64 rng(*rc::gen::arbitrary<std::uint64_t>());
+  std::vector<std::uint64_t> keys;
+  if (bits < 12 || n < 3) {
+    for (std::size_t i = 0; i < n; ++i) keys.push_back(i);
+  } else {
+    std::map<std::uint64_t, int> s;
+    const std::uint64_t mask = bits == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << bits) - 1;
+    while (s.size() < n) s[rng() & mask] = 0;
+    for (auto& [key, _] : s) keys.push_back(key);
+  }
+  BlockTree fast, ref;
+  block::build_block_tree(keys, fast, false);
+  block::build_block_tree_reference(keys, ref);
+  RC_ASSERT(fast.leaves == ref.leaves);
+  RC_ASSERT(fast.root == ref.root);
+  RC_ASSERT(fast.merges.size() == ref.merges.size());
+  for (std::size_t m = 0; m < ref.merges.size(); ++m) {
+    const auto &f = fast.merges[m], &r = ref.merges[m];
+    RC_ASSERT(f.a == r.a);
+    RC_ASSERT(f.b == r.b);
+    RC_ASSERT(f.parent == r.parent);
+    RC_ASSERT(f.level == r.level);
+    RC_ASSERT(std::memcmp(&f.ca, &r.ca, sizeof(float)) == 0);  // bit-identical butterflies
+    RC_ASSERT(std::memcmp(&f.cb, &r.cb, sizeof(float)) == 0);
+  }
+  BlockTree with;
+  block::build_block_tree(keys, with, true);  // neighbors: the reference
+  RC_ASSERT(with.merges.size() == ref.merges.size());
+  for (std::size_t m = 0; m < ref.merges.size(); ++m) {
+    RC_ASSERT(with.merges[m].left == ref.merges[m].left);
+    RC_ASSERT(with.merges[m].right == ref.merges[m].right);
+  }
+}
+
 // ---- the range coder and the coefficient coder -----------------------------------------------
 
 RC_GTEST_PROP(BlockRangeCoder, RoundTripNearIdealLength, ()) {
@@ -408,20 +445,29 @@ std::vector<Rgb8> golden_stream() {
   return c;
 }
 
+// Golden payloads are kept forever: each must decode to its .rgb. The encoder must reproduce
+// the current ones byte for byte (regenerated with VOXDAG_REGENERATE_GOLDEN=1, which never
+// rewrites the retired ones: psnr40 is the output of the bisection search before the sampled
+// regula falsi search of the same payload version).
 TEST(BlockCodec, GoldenPayloadsDecode) {
   const bool regen = std::getenv("VOXDAG_REGENERATE_GOLDEN") &&
                      std::string_view(std::getenv("VOXDAG_REGENERATE_GOLDEN")) == "1";
   const auto colors = golden_stream();
-  const std::pair<const char*, const char*> cases[] = {
-      {"psnr40", "block:psnr=40,block=1024"},
-      {"step8-predict", "block:step=8,block=256,predict=1"}};
-  for (const auto& [name, spec] : cases) {
+  struct Case {
+    const char* name;
+    const char* spec;
+    bool current;  // the encoder of today writes exactly these bytes
+  };
+  const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024", false},
+                        {"v1-psnr40-search2", "block:psnr=40,block=1024", true},
+                        {"v1-step8-predict", "block:step=8,block=256,predict=1", true}};
+  for (const auto& [name, spec, current] : cases) {
     SCOPED_TRACE(name);
-    const auto path = test::test_data() / "color" / fmt::format("block-v1-{}.bin", name);
-    const auto decoded_path = test::test_data() / "color" / fmt::format("block-v1-{}.rgb", name);
+    const auto path = test::test_data() / "color" / fmt::format("block-{}.bin", name);
+    const auto decoded_path = test::test_data() / "color" / fmt::format("block-{}.rgb", name);
     auto p = encode_colors(colors, spec);
     ASSERT_TRUE(p);
-    if (regen) {
+    if (regen && current) {
       ASSERT_TRUE(write_file_atomic(path, *p));
       auto d = block_codec().open(*p, colors.size());
       ASSERT_TRUE(d);
@@ -434,7 +480,9 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
     ASSERT_TRUE(bytes) << bytes.error().to_string() << " (VOXDAG_REGENERATE_GOLDEN=1 creates it)";
     auto expect = read_file_bytes(decoded_path);
     ASSERT_TRUE(expect) << expect.error().to_string();
-    EXPECT_EQ(*p, *bytes) << "the encoder's output changed: bump the format version or regenerate";
+    if (current)
+      EXPECT_EQ(*p, *bytes) << "the encoder's output changed: bump the format version or add a "
+                               "golden case (keep the old one as decode-only)";
     auto d = block_codec().open(*bytes, colors.size());
     ASSERT_TRUE(d) << d.error().to_string();
     const auto out = decode_all(**d);

@@ -108,7 +108,7 @@ const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, Scratch& s) {
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   s.keys.resize(len);
   job.keys(first, s.keys);
-  block::build_block_tree(s.keys, s.tree);
+  block::build_block_tree(s.keys, s.tree, job.options.predict);
   return s.tree;
 }
 
@@ -144,64 +144,93 @@ Quantizer quantizer_for(const BlockOptions& o, double step) {
   return q;
 }
 
-// Squared RGB error over blocks first, first + stride, ... at `step`.
-double sampled_sse(const EncodeJob& job, double step, std::uint64_t stride,
-                   std::uint64_t& colors_out) {
+// What a pass over some blocks measured at one step: squared RGB error, colors, context counts.
+struct PassStats {
+  ContextCounts counts;
+  double sse = 0;
+  std::uint64_t colors = 0;
+  double psnr() const {
+    if (sse <= 0) return std::numeric_limits<double>::infinity();
+    return 10 * std::log10(255.0 * 255.0 * 3.0 * static_cast<double>(colors) / sse);
+  }
+};
+
+// Quantizes blocks 0, stride, 2·stride, ... at `step` and counts their contexts.
+PassStats sampled_pass(const EncodeJob& job, double step, std::uint64_t stride) {
   const Quantizer quant = quantizer_for(job.options, step);
   const std::uint64_t samples = (job.blocks + stride - 1) / stride;
-  tbb::combinable<double> sse;
-  tbb::combinable<std::uint64_t> colors;
+  tbb::combinable<PassStats> acc;
   tbb::parallel_for(std::uint64_t{0}, samples, [&](std::uint64_t k) {
     const std::uint64_t b = k * stride;
     Scratch& s = scratch();
     const BlockTree* tree = nullptr;
     Vec3i qdc;
-    sse.local() += quantize_block(job, b, quant, s, tree, qdc);
-    colors.local() += tree->leaves;
-  });
-  colors_out = colors.combine(std::plus<>());
-  return sse.combine(std::plus<>());
-}
-
-// The largest step whose sampled PSNR reaches the target (bisection in log step).
-double search_step(const EncodeJob& job, double psnr) {
-  const std::uint64_t stride = std::max<std::uint64_t>(1, job.blocks / 256);
-  const double target_mse = 255.0 * 255.0 / std::pow(10.0, psnr / 10.0);
-  double lo = std::log(0.05), hi = std::log(512.0);
-  for (int it = 0; it < 14; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    std::uint64_t n = 0;
-    const double sse = sampled_sse(job, std::exp(mid), stride, n);
-    if (sse <= target_mse * 3.0 * static_cast<double>(n)) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
-  return std::exp(lo);
-}
-
-struct FullPass {
-  ContextCounts counts;
-  double sse = 0;
-};
-
-FullPass count_pass(const EncodeJob& job, const Quantizer& quant) {
-  tbb::combinable<FullPass> acc;
-  tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
-    Scratch& s = scratch();
-    const BlockTree* tree = nullptr;
-    Vec3i qdc;
-    FullPass& a = acc.local();
+    PassStats& a = acc.local();
     a.sse += quantize_block(job, b, quant, s, tree, qdc);
+    a.colors += tree->leaves;
     block::count_contexts(*tree, qdc, s.q, a.counts);
   });
-  FullPass all;
-  acc.combine_each([&](const FullPass& p) {
+  PassStats all;
+  acc.combine_each([&](const PassStats& p) {
     all.counts.add(p.counts);
     all.sse += p.sse;
+    all.colors += p.colors;
   });
   return all;
+}
+
+// The sample of the PSNR search and of the context table: every stride-th block, about 256.
+std::uint64_t sample_stride(const EncodeJob& job) {
+  return std::max<std::uint64_t>(1, job.blocks / 256);
+}
+
+// The largest step whose sampled PSNR reaches `psnr` (within 0.02 dB above it, or the best of
+// 10 evaluations): PSNR is close to linear in log step, so a bracket of two evaluations and
+// regula falsi (Illinois) in log step converge in a few passes over the sample. `stats` gets the
+// sample's pass at the returned step (its context counts make the file's table).
+double search_step(const EncodeJob& job, double psnr, PassStats& stats) {
+  const std::uint64_t stride = sample_stride(job);
+  const double lo_bound = std::log(0.05), hi_bound = std::log(512.0);
+  auto eval = [&](double x, PassStats& st) {
+    st = sampled_pass(job, std::exp(x), stride);
+    return std::min(st.psnr(), 200.0) - psnr;  // decreasing in x; >= 0 meets the target
+  };
+  double xl = std::log(3.0), xh = std::log(24.0);
+  PassStats sl, sh;
+  double fl = eval(xl, sl), fh = eval(xh, sh);
+  while (fl < 0 && xl > lo_bound) {  // even the small step misses: go smaller
+    xh = xl, fh = fl, sh = std::move(sl);
+    xl = std::max(lo_bound, xl - std::log(4.0));
+    fl = eval(xl, sl);
+  }
+  while (fh >= 0 && xh < hi_bound) {  // even the large step meets it: go larger
+    xl = xh, fl = fh, sl = std::move(sh);
+    xh = std::min(hi_bound, xh + std::log(4.0));
+    fh = eval(xh, sh);
+  }
+  if (fl < 0 || fh >= 0) {  // at a bound of the step range
+    stats = fh >= 0 ? std::move(sh) : std::move(sl);
+    return std::exp(fh >= 0 ? xh : xl);
+  }
+  int side = 0;
+  double excess = fl;  // the feasible end's true excess (fl may be halved by Illinois)
+  for (int it = 0; it < 10 && excess > 0.02; ++it) {
+    double x = xh - fh * (xh - xl) / (fh - fl);
+    if (!(x > xl && x < xh)) x = 0.5 * (xl + xh);
+    PassStats sx;
+    const double fx = eval(x, sx);
+    if (fx >= 0) {
+      xl = x, fl = fx, excess = fx, sl = std::move(sx);
+      if (side == -1) fh *= 0.5;  // Illinois: halve the stale end's value
+      side = -1;
+    } else {
+      xh = x, fh = fx;
+      if (side == 1) fl *= 0.5;
+      side = 1;
+    }
+  }
+  stats = std::move(sl);
+  return std::exp(xl);
 }
 
 // Table entries as stored (u8) and as the coder uses them.
@@ -334,7 +363,7 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
   if (v.keys == BlockKeys::kMorton) {
     s.keys.resize(len);
     keys(first, s.keys);
-    block::build_block_tree(s.keys, s.tree);
+    block::build_block_tree(s.keys, s.tree, v.quant.predict);
     tree = &s.tree;
   }
   s.q.resize(tree->merges.size());
@@ -560,29 +589,41 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
       return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   }
   EncodeJob job{colors, keys, options, mode, blocks, PositionTrees(count, options.block)};
-  double step = options.psnr > 0 ? search_step(job, options.psnr) : options.step;
-  if (options.psnr <= 0 && !(step > 0))
+  if (options.psnr <= 0 && !(options.step > 0))
     return fail(ErrorCode::kInvalidArgument, "block: step must be positive");
-  FullPass pass = count_pass(job, quantizer_for(options, step));
+  // The step (searched on the sample, or given) and the sample's context counts at that step,
+  // which make the file's table; then one coding pass over every block. Where the sample's step
+  // misses the target on the whole stream, shrink it by 3 % and code again (at most 8 times).
+  PassStats sample;
+  double step = options.step;
   if (options.psnr > 0) {
-    // The sample's step may miss the target on the whole stream: shrink until it is met.
-    const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
-    for (int i = 0; i < 8 && pass.sse > target && step > 0.02; ++i) {
-      step *= 0.97;
-      pass = count_pass(job, quantizer_for(options, step));
-    }
+    step = search_step(job, options.psnr, sample);
+  } else {
+    sample = sampled_pass(job, step, sample_stride(job));
   }
-  const Quantizer quant = quantizer_for(options, step);
-  const std::vector<std::uint8_t> tbytes = table_bytes(ContextTable::from_counts(pass.counts));
-  const ContextTable table = table_from_bytes(tbytes.data());
+  const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
+  Quantizer quant;
+  std::vector<std::uint8_t> tbytes;
   std::vector<std::vector<std::uint8_t>> coded(job.blocks);
-  tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
-    Scratch& s = scratch();
-    const BlockTree* tree = nullptr;
-    Vec3i qdc;
-    quantize_block(job, b, quant, s, tree, qdc);
-    block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
-  });
+  double sse = 0;
+  for (int attempt = 0;; ++attempt) {
+    quant = quantizer_for(options, step);
+    tbytes = table_bytes(ContextTable::from_counts(sample.counts));
+    const ContextTable table = table_from_bytes(tbytes.data());
+    tbb::combinable<double> acc;
+    tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
+      Scratch& s = scratch();
+      const BlockTree* tree = nullptr;
+      Vec3i qdc;
+      acc.local() += quantize_block(job, b, quant, s, tree, qdc);
+      coded[b].clear();
+      block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
+    });
+    sse = acc.combine(std::plus<>());
+    if (options.psnr <= 0 || sse <= target || attempt == 8 || step <= 0.02) break;
+    step *= 0.97;
+    sample = sampled_pass(job, step, sample_stride(job));
+  }
   std::uint64_t data = 0;
   for (const auto& c : coded) data += c.size();
   const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
@@ -611,8 +652,8 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   store<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
   if (report) {
     report->steps = quant.step;
-    report->rgb_psnr = pass.sse == 0 ? std::numeric_limits<double>::infinity()
-                                     : 10 * std::log10(255.0 * 255.0 * 3.0 * count / pass.sse);
+    report->rgb_psnr = sse == 0 ? std::numeric_limits<double>::infinity()
+                                : 10 * std::log10(255.0 * 255.0 * 3.0 * count / sse);
     report->bytes = out.size();
   }
   return out;

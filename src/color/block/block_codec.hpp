@@ -82,8 +82,10 @@ struct BlockEncodeReport {
 
 // Encodes `colors` into a new payload, keyed by Morton codes when options.keys says so (or is
 // auto and `keys` is given; `keys` is then called once per block and pass), else by positions.
-// Cost: one forward transform per block and pass: about 14 closed-loop quantizations of a
-// sample of 256 blocks for the PSNR search, then a counting and a coding pass over all blocks;
+// Cost: the PSNR search quantizes a sample of ~256 blocks (every blocks/256-th) at 3-6 steps
+// (regula falsi in log step), the sample's context counts at the chosen step make the file's
+// table, then one coding pass over all blocks (repeated with a 3 % smaller step in the rare case
+// the whole stream misses the target);
 // parallel over blocks (TBB); memory: the coded blocks plus per-thread scratch of ~60 bytes per
 // block color. Errors: kInvalidArgument for keys=morton without keys, or codes not increasing
 // within a block.

@@ -2,11 +2,12 @@
 #include "block_transform.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace voxdag::block {
 
-void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t) {
+void build_block_tree_reference(std::span<const std::uint64_t> keys, BlockTree& t) {
   const auto n = static_cast<std::uint32_t>(keys.size());
   t.leaves = n;
   t.merges.clear();
@@ -77,9 +78,115 @@ void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t) {
   for (std::size_t m = 0; m < t.merges.size(); ++m) t.merges[m].parent = s.merge_of[n + m];
 }
 
+namespace {
+
+// The butterfly weights of a merge of nodes of wa and wb voxels, as the reference computes them
+// (in double, rounded to float once), from a table for the small weights of most merges.
+struct Butterfly {
+  float ca, cb;
+};
+constexpr std::uint32_t kSmallWeight = 32;
+
+inline Butterfly butterfly_exact(std::uint32_t wa, std::uint32_t wb) {
+  const double a = wa, b = wb;
+  return {static_cast<float>(std::sqrt(a / (a + b))), static_cast<float>(std::sqrt(b / (a + b)))};
+}
+
+const std::array<Butterfly, kSmallWeight * kSmallWeight>& small_butterflies() {
+  static const auto table = [] {
+    std::array<Butterfly, kSmallWeight * kSmallWeight> t{};
+    for (std::uint32_t a = 1; a <= kSmallWeight; ++a)
+      for (std::uint32_t b = 1; b <= kSmallWeight; ++b)
+        t[(a - 1) * kSmallWeight + (b - 1)] = butterfly_exact(a, b);
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
+void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t, bool neighbors) {
+  if (neighbors) {
+    build_block_tree_reference(keys, t);
+    return;
+  }
+  const auto n = static_cast<std::uint32_t>(keys.size());
+  t.leaves = n;
+  t.root = 0;
+  t.merges.resize(n > 0 ? n - 1 : 0);
+  t.inv_sqrt_weight.clear();
+  if (n < 2) return;
+  // The merge tree is the binary radix tree of the sorted keys: one merge per adjacent pair i
+  // (split i between keys i and i+1) at level h_i + 1, h_i the highest bit where they differ;
+  // its children are the splits of the largest h on either side up to the nearest larger one
+  // (a Cartesian tree by h, built with a stack), and merges run in (level, key) order.
+  struct Scratch {
+    std::vector<std::uint8_t> h;
+    std::vector<std::uint32_t> left, right, parent, rank, order, weight, stack;
+  };
+  thread_local Scratch s;
+  const std::uint32_t splits = n - 1;
+  constexpr std::uint32_t kLeaf = 0xFFFFFFFFu;
+  s.h.resize(splits);
+  s.left.assign(splits, kLeaf);
+  s.right.assign(splits, kLeaf);
+  s.parent.resize(splits);
+  s.rank.resize(splits);
+  s.order.resize(splits);
+  s.weight.resize(splits);
+  s.stack.clear();
+  std::array<std::uint32_t, 65> bucket{};
+  for (std::uint32_t i = 0; i < splits; ++i) {
+    const std::uint64_t x = keys[i] ^ keys[i + 1];
+    s.h[i] = static_cast<std::uint8_t>(63 - __builtin_clzll(x));
+    ++bucket[s.h[i] + 1];
+    std::uint32_t last = kLeaf;
+    while (!s.stack.empty() && s.h[s.stack.back()] < s.h[i]) {
+      last = s.stack.back();
+      s.stack.pop_back();
+    }
+    s.left[i] = last;
+    if (!s.stack.empty()) s.right[s.stack.back()] = i;
+    s.stack.push_back(i);
+  }
+  // Parents: a split's parent is the one whose left or right child it is.
+  for (std::uint32_t i = 0; i < splits; ++i) {
+    if (s.left[i] != kLeaf) s.parent[s.left[i]] = i;
+    if (s.right[i] != kLeaf) s.parent[s.right[i]] = i;
+  }
+  const std::uint32_t root_split = s.stack.front();
+  s.parent[root_split] = kLeaf;
+  for (std::size_t b = 1; b < bucket.size(); ++b) bucket[b] += bucket[b - 1];
+  for (std::uint32_t i = 0; i < splits; ++i) {
+    const std::uint32_t m = bucket[s.h[i]]++;
+    s.rank[i] = m;
+    s.order[m] = i;
+  }
+  const auto& small = small_butterflies();
+  for (std::uint32_t m = 0; m < splits; ++m) {
+    const std::uint32_t i = s.order[m];
+    const std::uint32_t l = s.left[i], r = s.right[i];
+    const std::uint32_t wa = l == kLeaf ? 1 : s.weight[l], wb = r == kLeaf ? 1 : s.weight[r];
+    s.weight[i] = wa + wb;
+    Merge& g = t.merges[m];
+    g.a = l == kLeaf ? i : n + s.rank[l];
+    g.b = r == kLeaf ? i + 1 : n + s.rank[r];
+    g.parent = s.parent[i] == kLeaf ? -1 : static_cast<std::int32_t>(s.rank[s.parent[i]]);
+    g.level = static_cast<std::uint16_t>(s.h[i] + 1);
+    const Butterfly bf = wa <= kSmallWeight && wb <= kSmallWeight
+                             ? small[(wa - 1) * kSmallWeight + (wb - 1)]
+                             : butterfly_exact(wa, wb);
+    g.ca = bf.ca;
+    g.cb = bf.cb;
+    g.left = g.right = kNone;
+    g.f = 0;
+  }
+  t.root = n + s.rank[root_split];
+}
+
 BlockTree block_tree(std::span<const std::uint64_t> keys) {
   BlockTree t;
-  build_block_tree(keys, t);
+  build_block_tree_reference(keys, t);
   return t;
 }
 

@@ -41,11 +41,19 @@ struct BlockTree {
   std::vector<float> inv_sqrt_weight;  // per node: 1 / √(voxels below it)
 };
 
-// The tree of the keys (strictly increasing; keys.size() >= 1). Cost O(n · key bits) for
-// sparse keys, O(n) for consecutive positions; allocates the tree.
+// The tree of the keys (strictly increasing; keys.size() >= 1), neighbors and weights included
+// (build_block_tree_reference). Allocates the tree.
 BlockTree block_tree(std::span<const std::uint64_t> keys);
-// block_tree into `tree`, reusing its capacity (no allocation once warm; per-thread scratch).
-void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& tree);
+// The tree of the keys into `tree`, reusing its capacity (no allocation once warm; per-thread
+// scratch): the binary radix tree of the keys (a Cartesian tree of the adjacent pairs' highest
+// differing bits, built with a stack) with merges counting-sorted by level, O(n) whatever the
+// keys. Without `neighbors` the merges' left / right / f and inv_sqrt_weight (used only by the
+// prediction) are left empty (kNone, 0); with it the reference builder runs. Bit-identical to
+// build_block_tree_reference otherwise (the tests hold it to that).
+void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& tree, bool neighbors);
+// The slow, obviously-correct builder (the tests' oracle): merges level by level the adjacent
+// siblings, jumping over levels without merges. O(n · levels with merges).
+void build_block_tree_reference(std::span<const std::uint64_t> keys, BlockTree& tree);
 // The tree of positions 0..n-1 (n >= 1): the same as block_tree of those keys.
 BlockTree position_tree(std::uint32_t n);
 
