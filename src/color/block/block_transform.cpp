@@ -120,59 +120,57 @@ void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t, bool ne
   // (split i between keys i and i+1) at level h_i + 1, h_i the highest bit where they differ;
   // its children are the splits of the largest h on either side up to the nearest larger one
   // (a Cartesian tree by h, built with a stack), and merges run in (level, key) order.
-  struct Scratch {
-    std::vector<std::uint8_t> h;
-    std::vector<std::uint32_t> left, right, parent, rank, order, weight, stack;
-  };
-  thread_local Scratch s;
+  thread_local std::vector<std::uint32_t> scratch;
   const std::uint32_t splits = n - 1;
   constexpr std::uint32_t kLeaf = 0xFFFFFFFFu;
-  s.h.resize(splits);
-  s.left.assign(splits, kLeaf);
-  s.right.assign(splits, kLeaf);
-  s.parent.resize(splits);
-  s.rank.resize(splits);
-  s.order.resize(splits);
-  s.weight.resize(splits);
-  s.stack.clear();
+  scratch.resize(8 * static_cast<std::size_t>(splits));
+  // Raw pointers: the loops below would otherwise reload the thread-local vectors every step.
+  std::uint32_t* h = scratch.data();
+  std::uint32_t* left = h + splits;
+  std::uint32_t* right = left + splits;
+  std::uint32_t* parent = right + splits;
+  std::uint32_t* rank = parent + splits;
+  std::uint32_t* order = rank + splits;
+  std::uint32_t* weight = order + splits;
+  std::uint32_t* stack = weight + splits;
+  std::size_t top = 0;  // stack size
   std::array<std::uint32_t, 65> bucket{};
   for (std::uint32_t i = 0; i < splits; ++i) {
-    const std::uint64_t x = keys[i] ^ keys[i + 1];
-    s.h[i] = static_cast<std::uint8_t>(63 - __builtin_clzll(x));
-    ++bucket[s.h[i] + 1];
+    const std::uint32_t hi =
+        static_cast<std::uint32_t>(63 - __builtin_clzll(keys[i] ^ keys[i + 1]));
+    h[i] = hi;
+    ++bucket[hi + 1];
+    right[i] = kLeaf;
+    parent[i] = kLeaf;
     std::uint32_t last = kLeaf;
-    while (!s.stack.empty() && s.h[s.stack.back()] < s.h[i]) {
-      last = s.stack.back();
-      s.stack.pop_back();
+    while (top > 0 && h[stack[top - 1]] < hi) last = stack[--top];
+    left[i] = last;
+    if (last != kLeaf) parent[last] = i;
+    if (top > 0) {
+      right[stack[top - 1]] = i;
+      parent[i] = stack[top - 1];
     }
-    s.left[i] = last;
-    if (!s.stack.empty()) s.right[s.stack.back()] = i;
-    s.stack.push_back(i);
+    stack[top++] = i;
   }
-  // Parents: a split's parent is the one whose left or right child it is.
-  for (std::uint32_t i = 0; i < splits; ++i) {
-    if (s.left[i] != kLeaf) s.parent[s.left[i]] = i;
-    if (s.right[i] != kLeaf) s.parent[s.right[i]] = i;
-  }
-  const std::uint32_t root_split = s.stack.front();
-  s.parent[root_split] = kLeaf;
+  const std::uint32_t root_split = stack[0];
   for (std::size_t b = 1; b < bucket.size(); ++b) bucket[b] += bucket[b - 1];
   for (std::uint32_t i = 0; i < splits; ++i) {
-    const std::uint32_t m = bucket[s.h[i]]++;
-    s.rank[i] = m;
-    s.order[m] = i;
+    const std::uint32_t m = bucket[h[i]]++;
+    rank[i] = m;
+    order[m] = i;
   }
   const auto& small = small_butterflies();
+  Merge* merges = t.merges.data();
   for (std::uint32_t m = 0; m < splits; ++m) {
-    const std::uint32_t i = s.order[m];
-    const std::uint32_t l = s.left[i], r = s.right[i];
-    const std::uint32_t wa = l == kLeaf ? 1 : s.weight[l], wb = r == kLeaf ? 1 : s.weight[r];
-    s.weight[i] = wa + wb;
-    Merge& g = t.merges[m];
-    g.a = l == kLeaf ? i : n + s.rank[l];
-    g.b = r == kLeaf ? i + 1 : n + s.rank[r];
-    g.parent = s.parent[i] == kLeaf ? -1 : static_cast<std::int32_t>(s.rank[s.parent[i]]);
-    g.level = static_cast<std::uint16_t>(s.h[i] + 1);
+    const std::uint32_t i = order[m];
+    const std::uint32_t l = left[i], r = right[i];
+    const std::uint32_t wa = l == kLeaf ? 1 : weight[l], wb = r == kLeaf ? 1 : weight[r];
+    weight[i] = wa + wb;
+    Merge& g = merges[m];
+    g.a = l == kLeaf ? i : n + rank[l];
+    g.b = r == kLeaf ? i + 1 : n + rank[r];
+    g.parent = parent[i] == kLeaf ? -1 : static_cast<std::int32_t>(rank[parent[i]]);
+    g.level = static_cast<std::uint16_t>(h[i] + 1);
     const Butterfly bf = wa <= kSmallWeight && wb <= kSmallWeight
                              ? small[(wa - 1) * kSmallWeight + (wb - 1)]
                              : butterfly_exact(wa, wb);
@@ -181,7 +179,7 @@ void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t, bool ne
     g.left = g.right = kNone;
     g.f = 0;
   }
-  t.root = n + s.rank[root_split];
+  t.root = n + rank[root_split];
 }
 
 BlockTree block_tree(std::span<const std::uint64_t> keys) {
