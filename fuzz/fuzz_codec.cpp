@@ -5,8 +5,8 @@
 //         whole stream and over a sub-range.
 //   odd:  encoder round trip — byte 1 picks the options, the rest are r g b colors. Encoding
 //         must fit encode_bound(), the payload must open, and decode within the codec's promise
-//         (lossless codecs, vbr:threshold=0 and lossless image exact; vbr within its
-//         threshold).
+//         (lossless codecs, vbr:threshold=0, lossless image and block:lossless exact; vbr
+//         within its threshold).
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -71,9 +71,14 @@ void encode_mode(Bytes& in) {
     options = kOptions[pick % 6];
     if (pick % 6 < 3) threshold = 0;
   } else if (name == "block") {
-    static const char* const kOptions[] = {"psnr=38.5", "step=0.05,block=64", "step=20,predict=1",
-                                           "psnr=30,block=256,round=0.2"};
-    options = kOptions[pick % 4];
+    static const char* const kOptions[] = {"psnr=38.5",
+                                           "step=0.05,block=64",
+                                           "step=20,predict=1",
+                                           "psnr=30,block=256,round=0.2",
+                                           "lossless",
+                                           "lossless,block=64"};
+    options = kOptions[pick % 6];
+    if (pick % 6 >= 4) threshold = 0;
   }
   const auto rest = in.rest();
   std::vector<Rgb8> colors(rest.size() / 3);

@@ -22,6 +22,7 @@
 #include "color/block/block_transform.hpp"
 #include "color/block/coef_coder.hpp"
 #include "color/block/range_coder.hpp"
+#include "color/payload_bytes.hpp"
 #include "test_util.hpp"
 #include "voxdag/codec.hpp"
 #include "voxdag/io.hpp"
@@ -362,6 +363,51 @@ RC_GTEST_PROP(BlockCodec, RandomAccessEqualsSequentialDecode, ()) {
   }
 }
 
+// The lossless mode (payload version 2) gives back exactly the input, through at(), decode() and
+// verify, with position keys and with Morton keys, for any block size.
+RC_GTEST_PROP(BlockCodec, LosslessRoundTripIsExact, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(0, 9000);
+  const int kind = *rc::gen::inRange(0, 3);
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto colors = stream_of_kind(kind, n, seed);
+  const auto block = *rc::gen::element(64, 512, 4096);
+  const bool morton = *rc::gen::arbitrary<bool>();
+  std::mt19937 rng(seed);
+  const auto keys =
+      morton ? sorted_keys(n, rng, std::uint64_t{1} << 36) : std::vector<std::uint64_t>{};
+  SlotCodes source;
+  if (morton)
+    source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+      std::copy_n(keys.begin() + first, out.size(), out.begin());
+    };
+  BlockEncodeReport report;
+  auto o = parse_block_options(fmt::format("lossless,block={}", block));
+  RC_ASSERT(o.has_value());
+  auto p = encode_block_payload(colors, source, *o, &report);
+  RC_ASSERT(p.has_value());
+  RC_ASSERT(codec_bytes::load<std::uint32_t>(p->data() + 4) == 2u);  // version 2
+  RC_ASSERT((*p)[21] == 2);                                          // the lossless flag
+  RC_ASSERT((*p)[20] == (morton ? 1 : 0));
+  RC_ASSERT(std::isinf(report.rgb_psnr));
+  auto d = open_block_payload(*p, n, source);
+  RC_ASSERT(d.has_value());
+  const auto all = decode_all(**d);
+  RC_ASSERT(all == colors);
+  for (std::size_t i = 0; i < n; i += 1 + i % 7) RC_ASSERT((*d)->at(i) == colors[i]);
+  RC_ASSERT(verify_block_payload(*p, n, source).has_value());
+}
+
+TEST(BlockCodec, LosslessBeatsTheLossyCoderOnFewColors) {
+  // Piecewise-constant streams: the lossless mode's flags and color cache cost less than the
+  // lossy coder at a near-lossless step (and are exact).
+  const auto colors = few_color_stream(20000, 5);
+  auto lossless = encode_colors(colors, "block:lossless");
+  auto fine = encode_colors(colors, "block:step=0.5");
+  ASSERT_TRUE(lossless && fine);
+  EXPECT_LT(lossless->size(), fine->size());
+  EXPECT_EQ(decode_all(**block_codec().open(*lossless, colors.size())), colors);
+}
+
 TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   std::mt19937 rng(7);
   const std::size_t n = 5000;
@@ -411,7 +457,10 @@ TEST(BlockCodec, EmptyAndTinyStreams) {
     auto d = block_codec().open(*p, n);
     ASSERT_TRUE(d) << d.error().to_string();
     EXPECT_EQ((*d)->size(), n);
-    auto lossless = encode_colors(colors, "block:step=0.05");
+    auto fine = encode_colors(colors, "block:step=0.05");  // near-lossless: exact here
+    ASSERT_TRUE(fine);
+    EXPECT_EQ(decode_all(**block_codec().open(*fine, n)), colors);
+    auto lossless = encode_colors(colors, "block:lossless");
     ASSERT_TRUE(lossless);
     EXPECT_EQ(decode_all(**block_codec().open(*lossless, n)), colors);
   }
@@ -426,9 +475,13 @@ TEST(BlockCodec, Options) {
   EXPECT_EQ(o->step, 7);
   EXPECT_EQ(o->keys, BlockKeys::kMorton);
   EXPECT_FALSE(parse_block_options("keys=auto")->keys.has_value());
-  for (const char* bad : {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32",
-                          "block=131072", "round=0.7", "predict=2", "keys=hilbert",
-                          "psnr=40,step=3", "foo=1", "psnr=40,", "chroma=100"}) {
+  EXPECT_TRUE(parse_block_options("lossless")->lossless);
+  EXPECT_TRUE(parse_block_options("lossless=1,block=256")->lossless);
+  EXPECT_FALSE(parse_block_options("lossless=0")->lossless);
+  for (const char* bad :
+       {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32", "block=131072",
+        "round=0.7", "predict=2", "keys=hilbert", "psnr=40,step=3", "foo=1", "psnr=40,",
+        "chroma=100", "lossless=2", "lossless,psnr=40", "lossless,step=2", "lossless,predict=1"}) {
     auto r = parse_block_options(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
@@ -460,7 +513,8 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
   };
   const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024", false},
                         {"v1-psnr40-search2", "block:psnr=40,block=1024", true},
-                        {"v1-step8-predict", "block:step=8,block=256,predict=1", true}};
+                        {"v1-step8-predict", "block:step=8,block=256,predict=1", true},
+                        {"v2-lossless", "block:lossless,block=512", true}};
   for (const auto& [name, spec, current] : cases) {
     SCOPED_TRACE(name);
     const auto path = test::test_data() / "color" / fmt::format("block-{}.bin", name);
@@ -493,27 +547,50 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
 
 TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
   const auto colors = golden_stream();
-  auto p = encode_colors(colors, "block:psnr=40,block=512");
-  ASSERT_TRUE(p);
-  const std::vector<std::uint8_t> good = *p;
-  for (std::size_t i = 0; i < good.size(); ++i) {
-    auto bad = good;
-    bad[i] ^= std::uint8_t(1u << (i % 8));
-    auto r = block_codec().open(bad, colors.size());
-    ASSERT_FALSE(r) << "flip at byte " << i << " accepted";
-    EXPECT_GE(r.error().offset, 0) << r.error().to_string();
-    EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
+  for (const char* spec : {"block:psnr=40,block=512", "block:lossless,block=512"}) {
+    SCOPED_TRACE(spec);
+    auto p = encode_colors(colors, spec);
+    ASSERT_TRUE(p);
+    const std::vector<std::uint8_t> good = *p;
+    for (std::size_t i = 0; i < good.size(); ++i) {
+      auto bad = good;
+      bad[i] ^= std::uint8_t(1u << (i % 8));
+      auto r = block_codec().open(bad, colors.size());
+      ASSERT_FALSE(r) << "flip at byte " << i << " accepted";
+      EXPECT_GE(r.error().offset, 0) << r.error().to_string();
+      EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
+    }
+    for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
+      const std::vector<std::uint8_t> cut(good.begin(), good.begin() + len);
+      auto r = block_codec().open(cut, colors.size());
+      ASSERT_FALSE(r) << "truncated to " << len << " accepted";
+      EXPECT_GE(r.error().offset, 0);
+    }
+    auto extra = good;
+    extra.push_back(0);
+    EXPECT_FALSE(block_codec().open(extra, colors.size()));
+    EXPECT_FALSE(block_codec().open(good, colors.size() + 1));
   }
-  for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
-    const std::vector<std::uint8_t> cut(good.begin(), good.begin() + len);
-    auto r = block_codec().open(cut, colors.size());
-    ASSERT_FALSE(r) << "truncated to " << len << " accepted";
-    EXPECT_GE(r.error().offset, 0);
-  }
-  auto extra = good;
-  extra.push_back(0);
-  EXPECT_FALSE(block_codec().open(extra, colors.size()));
-  EXPECT_FALSE(block_codec().open(good, colors.size() + 1));
+}
+
+TEST(BlockCodec, VersionAndFlagsMustAgree) {
+  const auto colors = golden_stream();
+  auto lossy = encode_colors(colors, "block:step=8,block=512");
+  auto lossless = encode_colors(colors, "block:lossless,block=512");
+  ASSERT_TRUE(lossy && lossless);
+  EXPECT_EQ(codec_bytes::load<std::uint32_t>(lossy->data() + 4), 1u);  // v1 readers read it
+  auto expect_refused = [&](std::vector<std::uint8_t> p, std::size_t at, std::uint8_t v,
+                            std::int64_t offset) {
+    p[at] = v;
+    block_payload_fix_checksums(p);
+    auto r = block_codec().open(p, colors.size());
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().offset, offset) << r.error().to_string();
+  };
+  expect_refused(*lossy, 21, 2, 21);     // lossless flag in a version-1 payload
+  expect_refused(*lossless, 21, 3, 21);  // prediction with lossless
+  expect_refused(*lossless, 4, 1, 21);   // version 1 with the lossless flag
+  expect_refused(*lossy, 4, 3, 4);       // an unknown version
 }
 
 // ---- through a scene ------------------------------------------------------------------------

@@ -15,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <xxhash.h>
 
+#include "color/block/lossless_coder.hpp"
 #include "color/codec_options.hpp"
 #include "color/payload_bytes.hpp"  // codec_bytes::load / store
 
@@ -32,6 +33,11 @@ using codec_bytes::load;
 using codec_bytes::store;
 
 constexpr std::size_t kIndexEntryBytes = 8;
+
+// Entries of the payload's table: the lossy coder's contexts, or the lossless mode's.
+constexpr std::size_t table_entries(bool lossless) {
+  return lossless ? block::kLosslessContexts : kContexts;
+}
 
 inline Vec3f to_ycocg(Rgb8 c) {
   const float r = c.r, g = c.g, b = c.b;
@@ -119,12 +125,12 @@ double quantize_block(const EncodeJob& job, std::uint64_t b, const Quantizer& qu
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   const BlockTree& tree = tree_of(job, b, s);
   tree_out = &tree;
+  s.q.resize(tree.merges.size());
   s.leaves.resize(len);
   for (std::size_t i = 0; i < len; ++i) s.leaves[i] = to_ycocg(job.colors[first + i]);
   s.coefs.resize(tree.merges.size());
   Vec3f dc;
   block::forward(tree, s.leaves, dc, s.coefs, s.work);
-  s.q.resize(tree.merges.size());
   s.recon.resize(len);
   block::quantize(tree, s.work, quant, qdc, s.q, s.recon, s.work2);
   double sse = 0;
@@ -141,12 +147,14 @@ Quantizer quantizer_for(const BlockOptions& o, double step) {
   q.step = steps_for(step, o.chroma);
   q.rounding = static_cast<float>(o.rounding);
   q.predict = o.predict;
+  if (o.lossless) q.step = {1, 1, 1};
   return q;
 }
 
 // What a pass over some blocks measured at one step: squared RGB error, colors, context counts.
 struct PassStats {
   ContextCounts counts;
+  block::LosslessCounts lossless;  // the lossless mode's counts
   double sse = 0;
   std::uint64_t colors = 0;
   double psnr() const {
@@ -163,9 +171,16 @@ PassStats sampled_pass(const EncodeJob& job, double step, std::uint64_t stride) 
   tbb::parallel_for(std::uint64_t{0}, samples, [&](std::uint64_t k) {
     const std::uint64_t b = k * stride;
     Scratch& s = scratch();
+    PassStats& a = acc.local();
+    if (job.options.lossless) {
+      const BlockTree& tree = tree_of(job, b, s);
+      block::count_lossless(tree, job.colors.subspan(b * job.options.block, tree.leaves),
+                            a.lossless);
+      a.colors += tree.leaves;
+      return;
+    }
     const BlockTree* tree = nullptr;
     Vec3i qdc;
-    PassStats& a = acc.local();
     a.sse += quantize_block(job, b, quant, s, tree, qdc);
     a.colors += tree->leaves;
     block::count_contexts(*tree, qdc, s.q, a.counts);
@@ -173,6 +188,7 @@ PassStats sampled_pass(const EncodeJob& job, double step, std::uint64_t stride) 
   PassStats all;
   acc.combine_each([&](const PassStats& p) {
     all.counts.add(p.counts);
+    all.lossless.add(p.lossless);
     all.sse += p.sse;
     all.colors += p.colors;
   });
@@ -233,17 +249,19 @@ double search_step(const EncodeJob& job, double psnr, PassStats& stats) {
   return std::exp(xl);
 }
 
-// Table entries as stored (u8) and as the coder uses them.
-std::vector<std::uint8_t> table_bytes(const ContextTable& t) {
-  std::vector<std::uint8_t> v(kContexts);
-  for (std::size_t i = 0; i < kContexts; ++i)
+// Table entries as stored (u8) and as the coder uses them (ContextTable or LosslessTable).
+template <class Table>
+std::vector<std::uint8_t> table_bytes(const Table& t) {
+  std::vector<std::uint8_t> v(t.p.size());
+  for (std::size_t i = 0; i < t.p.size(); ++i)
     v[i] = static_cast<std::uint8_t>(std::clamp((t.p[i] - 8 + 8) / 16, 0, 255));
   return v;
 }
 
-ContextTable table_from_bytes(const std::uint8_t* p) {
-  ContextTable t;
-  for (std::size_t i = 0; i < kContexts; ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
+template <class Table>
+Table table_from_bytes(const std::uint8_t* p) {
+  Table t;
+  for (std::size_t i = 0; i < t.p.size(); ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
   return t;
 }
 
@@ -254,7 +272,9 @@ struct PayloadView {
   std::uint32_t block = 0;
   BlockKeys keys = BlockKeys::kPositions;
   Quantizer quant;
+  bool lossless = false;  // version 2: `ltable` instead of quant and table
   ContextTable table;
+  block::LosslessTable ltable;
   std::vector<std::uint64_t> offsets;  // blocks + 1 byte offsets into the payload
 };
 
@@ -270,11 +290,10 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   const std::uint8_t* h = p.data();
   if (load<std::uint32_t>(h) != kBlockMagic)
     return fail(ErrorCode::kBadMagic, "block colors: bad magic (expected \"BLK1\")", {}, 0);
-  if (load<std::uint32_t>(h + 4) != kBlockVersion)
-    return fail(
-        ErrorCode::kUnsupported,
-        fmt::format("block colors: version {} (this build reads 1)", load<std::uint32_t>(h + 4)),
-        {}, 4);
+  const std::uint32_t version = load<std::uint32_t>(h + 4);
+  if (version != 1 && version != kBlockVersion)
+    return fail(ErrorCode::kUnsupported,
+                fmt::format("block colors: version {} (this build reads 1 and 2)", version), {}, 4);
   v.count = load<std::uint64_t>(h + 8);
   if (v.count != count)
     return fail(ErrorCode::kCorrupt,
@@ -293,26 +312,35 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (v.keys == BlockKeys::kMorton && !have_keys)
     return fail(ErrorCode::kUnsupported,
                 "block colors: Morton-keyed payload needs the scene's geometry to decode", {}, 20);
-  if ((flags & ~1u) != 0 || load<std::uint16_t>(h + 22) != 0)
-    return fail(ErrorCode::kCorrupt, "block colors: reserved flag bits set", {}, 21);
+  // Version 1: bit 0 (prediction); version 2 exactly bit 1 (lossless, never with prediction).
+  if ((version == 1 && (flags & ~1u) != 0) || (version == 2 && flags != 2u) ||
+      load<std::uint16_t>(h + 22) != 0)
+    return fail(ErrorCode::kCorrupt,
+                fmt::format("block colors: flags {:#x} invalid in version {} (reserved bits set)",
+                            flags, version),
+                {}, 21);
   v.quant.predict = (flags & 1u) != 0;
+  v.lossless = (flags & 2u) != 0;
   for (int c = 0; c < 3; ++c) {
     const float s = load<float>(h + 24 + 4 * c);
-    if (!(s >= 1e-3f && s <= 1e6f))
+    if (!(s >= 1e-3f && s <= 1e6f) || (v.lossless && s != 1.0f))
       return fail(ErrorCode::kCorrupt,
-                  fmt::format("block colors: quantization step {} out of [0.001, 1e6]", s), {},
-                  24 + 4 * c);
+                  fmt::format("block colors: quantization step {} out of [0.001, 1e6] (1 when "
+                              "lossless)",
+                              s),
+                  {}, 24 + 4 * c);
     v.quant.step[c] = s;
   }
   if (load<std::uint32_t>(h + 40) != 0)
     return fail(ErrorCode::kCorrupt, "block colors: reserved header word is not 0", {}, 40);
-  if (load<std::uint32_t>(h + 36) != kContexts)
+  const std::size_t entries = table_entries(v.lossless);
+  if (load<std::uint32_t>(h + 36) != entries)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: table of {} entries, expected {}",
-                            load<std::uint32_t>(h + 36), kContexts),
+                            load<std::uint32_t>(h + 36), entries),
                 {}, 36);
   v.blocks = count / v.block + (count % v.block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  const std::uint64_t index_at = kBlockHeaderBytes + entries;
   const std::uint64_t data_at = index_at + v.blocks * kIndexEntryBytes;
   if (p.size() < data_at)
     return fail(ErrorCode::kTruncated,
@@ -323,7 +351,11 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (header_checksum(p.first(data_at)) != load<std::uint32_t>(h + 44))
     return fail(ErrorCode::kChecksum,
                 "block colors: header checksum mismatch (header, table or index damaged)", {}, 44);
-  v.table = table_from_bytes(h + kBlockHeaderBytes);
+  if (v.lossless) {
+    v.ltable = table_from_bytes<block::LosslessTable>(h + kBlockHeaderBytes);
+  } else {
+    v.table = table_from_bytes<ContextTable>(h + kBlockHeaderBytes);
+  }
   v.offsets.resize(v.blocks + 1);
   std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < v.blocks; ++b) {
@@ -366,9 +398,14 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
     block::build_block_tree(s.keys, s.tree, v.quant.predict);
     tree = &s.tree;
   }
+  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
+  if (v.lossless) {
+    if (block::decode_lossless(*tree, bytes, v.ltable, out)) return true;
+    std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
+    return false;
+  }
   s.q.resize(tree->merges.size());
   Vec3i qdc;
-  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
   if (!block::decode_coefficients(*tree, bytes, v.table, qdc, s.q)) {
     std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
     return false;
@@ -512,6 +549,13 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
   BlockOptions o;
   bool step_given = false, psnr_given = false;
   for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
+    if (key == "lossless") {  // "lossless", "lossless=1" or "lossless=0"
+      if (has_value && value != "0" && value != "1")
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("block option lossless={}: expected 0 or 1", value));
+      o.lossless = !has_value || value == "1";
+      continue;
+    }
     if (!has_value)
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("block option '{}' needs a value (e.g. psnr=38.5)", key));
@@ -553,8 +597,8 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
       }
     } else {
       return fail(ErrorCode::kInvalidArgument,
-                  fmt::format("unknown block option '{}' (known: psnr, step, block, round, "
-                              "chroma, predict, keys)",
+                  fmt::format("unknown block option '{}' (known: psnr, step, lossless, block, "
+                              "round, chroma, predict, keys)",
                               key));
     }
     if (!x) return tl::unexpected(x.error());
@@ -562,6 +606,13 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
   if (step_given && psnr_given)
     return fail(ErrorCode::kInvalidArgument, "block options psnr and step exclude each other");
   if (step_given) o.psnr = 0;
+  if (o.lossless) {
+    if (step_given || psnr_given || o.predict)
+      return fail(ErrorCode::kInvalidArgument,
+                  "block option lossless excludes psnr, step and predict=1");
+    o.psnr = 0;
+    o.step = 1;
+  }
   return o;
 }
 
@@ -608,15 +659,23 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   double sse = 0;
   for (int attempt = 0;; ++attempt) {
     quant = quantizer_for(options, step);
-    tbytes = table_bytes(ContextTable::from_counts(sample.counts));
-    const ContextTable table = table_from_bytes(tbytes.data());
+    tbytes = options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless))
+                              : table_bytes(ContextTable::from_counts(sample.counts));
+    const auto table = table_from_bytes<ContextTable>(tbytes.data());
+    const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
     tbb::combinable<double> acc;
     tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
       Scratch& s = scratch();
+      coded[b].clear();
+      if (options.lossless) {
+        const BlockTree& tree = tree_of(job, b, s);
+        block::encode_lossless(tree, colors.subspan(b * options.block, tree.leaves), ltable,
+                               coded[b]);
+        return;
+      }
       const BlockTree* tree = nullptr;
       Vec3i qdc;
       acc.local() += quantize_block(job, b, quant, s, tree, qdc);
-      coded[b].clear();
       block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
     });
     sse = acc.combine(std::plus<>());
@@ -626,19 +685,19 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   }
   std::uint64_t data = 0;
   for (const auto& c : coded) data += c.size();
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  const std::uint64_t index_at = kBlockHeaderBytes + tbytes.size();
   std::vector<std::uint8_t> out(index_at + job.blocks * kIndexEntryBytes + data);
   std::uint8_t* h = out.data();
   store<std::uint32_t>(h, kBlockMagic);
-  store<std::uint32_t>(h + 4, kBlockVersion);
+  store<std::uint32_t>(h + 4, options.lossless ? kBlockVersion : 1);
   store<std::uint64_t>(h + 8, count);
   store<std::uint32_t>(h + 16, options.block);
   h[20] = static_cast<std::uint8_t>(mode);
-  h[21] = options.predict ? 1 : 0;
+  h[21] = options.lossless ? 2 : (options.predict ? 1 : 0);
   store<std::uint16_t>(h + 22, 0);
   for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);
-  store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(kContexts));
-  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), kContexts);
+  store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
+  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
   store<std::uint32_t>(h + 40, 0);
   const std::uint64_t data_at = index_at + job.blocks * kIndexEntryBytes;
   std::uint64_t at = data_at;
@@ -691,7 +750,7 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  const std::uint64_t index_at = kBlockHeaderBytes + table_entries(load<std::uint32_t>(h + 4) == 2);
   if (blocks > p.size() / kIndexEntryBytes) return false;
   const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
   if (p.size() < data_at) return false;

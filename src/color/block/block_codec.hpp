@@ -10,16 +10,19 @@
 // (byte size and checksum per block) gives random access; a small per-thread cache of decoded
 // blocks serves coherent lookups. docs/codecs.md is the byte-level description.
 //
-// Payload, version 1, all little-endian:
-//   header, 48 bytes: u32 magic "BLK1", u32 version (1), u64 color count, u32 block colors B,
-//                     u8 keys (0 positions, 1 Morton codes), u8 flags (bit 0: prediction),
-//                     u16 reserved (0), f32 steps Y / Co / Cg, u32 table entries (kContexts),
-//                     u32 reserved (0), u32 header checksum: low 32 bits of XXH3_64 (seeded by
-//                     XXH3_64 of bytes 0..43) of the table and index
+// Payload, versions 1 and 2, all little-endian (docs/codecs.md is the byte-level spec):
+//   header, 48 bytes: u32 magic "BLK1", u32 version (1 lossy, 2 lossless), u64 color count,
+//                     u32 block colors B, u8 keys (0 positions, 1 Morton codes), u8 flags
+//                     (version 1: bit 0 prediction; version 2: exactly 2, lossless),
+//                     u16 reserved (0), f32 steps Y / Co / Cg (1 when lossless), u32 table
+//                     entries (kContexts), u32 reserved (0), u32 header checksum: low 32 bits of
+//                     XXH3_64 (seeded by XXH3_64 of bytes 0..43) of the table and index
 //   table:            kContexts x u8: initial probability of a 0 bit = 16·v + 8 (in 1/4096)
 //   index:            ceil(count / B) x {u32 byte size of the block, u32 low 32 bits of XXH3_64
 //                     of the block's bytes}
 //   blocks:           the coded blocks, back to back (size = exactly the sum of the index)
+// Lossy payloads are written as version 1 (readable by version-1 builds); a version-1 build
+// refuses a lossless payload with "version 2 (this build reads 1)".
 #pragma once
 
 #include <cstdint>
@@ -37,7 +40,7 @@
 namespace voxdag {
 
 inline constexpr std::uint32_t kBlockMagic = 0x314B4C42u;  // "BLK1"
-inline constexpr std::uint32_t kBlockVersion = 1;
+inline constexpr std::uint32_t kBlockVersion = 2;          // written for lossless payloads only
 inline constexpr std::size_t kBlockHeaderBytes = 48;
 inline constexpr std::uint32_t kBlockDefaultColors = 4096;
 inline constexpr std::uint32_t kBlockMinColors = 64, kBlockMaxColors = 65536;
@@ -59,12 +62,16 @@ struct BlockOptions {
   double rounding = 0.35;  // quantizer rounding offset in [0, 0.5]: smaller = wider dead zone
   double chroma = 1.0;  // Co step = chroma·√1.5·step, Cg step = chroma·step (RGB-MSE optimal at 1)
   bool predict = false;  // predict high-pass values from the neighbors' means (predict=1)
+  // Exact colors (`lossless`): integer YCoCg-R and reversible integer lifting over the same merge
+  // tree, coefficients coded as they are (payload version 2). Excludes psnr, step and predict.
+  bool lossless = false;
   // keys=position|morton|auto (default auto: Morton codes when the caller gives the slots'
   // voxel codes, i.e. leaf streams of a scene; positions otherwise).
   std::optional<BlockKeys> keys;
 };
 
-// Parses "key=value[,key=value]" with keys psnr, step, block, round, chroma, predict, keys.
+// Parses "key=value[,key=value]" with keys psnr, step, lossless (alone or =0/1), block, round,
+// chroma, predict, keys.
 // kInvalidArgument for an unknown key, a malformed or out-of-range value. No allocation on
 // success.
 Result<BlockOptions> parse_block_options(std::string_view options);

@@ -25,14 +25,6 @@ struct Model {
   }
 };
 
-// A BinEncoder stand-in that counts the bits per context of a Model at `base`.
-struct BitCounter {
-  const Prob* base;
-  ContextCounts& counts;
-  void bit(Prob& p, unsigned b) { ++counts.n[static_cast<std::size_t>(&p - base)][b]; }
-  void direct(std::uint32_t, int) {}
-};
-
 inline int magnitude_class(std::int32_t v) {
   const std::int32_t a = v < 0 ? -v : v;
   return a < 2 ? a : 2;
@@ -97,28 +89,11 @@ void code_block(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> c
 
 }  // namespace
 
-ContextTable ContextTable::uniform() {
-  ContextTable t;
-  t.p.fill(kProbInit);
-  return t;
-}
-
-ContextTable ContextTable::from_counts(const ContextCounts& counts) {
-  ContextTable t;
-  for (std::size_t i = 0; i < kContexts; ++i) {
-    const double n0 = static_cast<double>(counts.n[i][0]), n1 = static_cast<double>(counts.n[i][1]);
-    const double p0 = (n0 + 0.5) / (n0 + n1 + 1.0);
-    const long v = std::lround(p0 * (1 << kProbBits));
-    t.p[i] = static_cast<Prob>(std::clamp(v, 31L, (1L << kProbBits) - 31L));
-  }
-  return t;
-}
-
 void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
                     ContextCounts& counts) {
   const ContextTable init = ContextTable::uniform();
   Model model(init);
-  BitCounter counter{&model.zero[0][0][0], counts};
+  BitCounter<kContexts> counter{&model.zero[0][0][0], counts};
   code_block(tree, dc, coefs, model, counter);
 }
 

@@ -31,25 +31,9 @@ inline constexpr std::int32_t kMaxMagnitude = (1 << 22) - 1;
 // > 2 flags (3 x 16), Exp-Golomb prefix bits of magnitudes and of the DC (3 x 23 each).
 inline constexpr std::size_t kContexts = 2 * 3 * 16 * 18 + 3 * 16 + 2 * 3 * 23;
 
-// Bit counts per context over some blocks (count_contexts), to derive a file's initial table.
-struct ContextCounts {
-  std::array<std::array<std::uint64_t, 2>, kContexts> n{};
-  void add(const ContextCounts& o) {
-    for (std::size_t i = 0; i < kContexts; ++i) {
-      n[i][0] += o.n[i][0];
-      n[i][1] += o.n[i][1];
-    }
-  }
-};
-
-// The probabilities every block's contexts start from (each block adapts them on its own).
-struct ContextTable {
-  std::array<Prob, kContexts> p{};
-  // Every probability 1/2.
-  static ContextTable uniform();
-  // The probability of a 0 measured by `counts` (add-1/2 estimate), clamped to [31, 4065]/4096.
-  static ContextTable from_counts(const ContextCounts& counts);
-};
+// Bit counts per context (count_contexts) and the per-file initial probabilities.
+using ContextCounts = BitCounts<kContexts>;
+using ContextTable = ProbTable<kContexts>;
 
 // Adds to `counts` the bits the encoder would code per context for this block (from uniform
 // probabilities: the counts do not depend on them). No allocation.

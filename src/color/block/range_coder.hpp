@@ -7,6 +7,9 @@
 // Not thread-safe per object; objects are cheap (no allocation in the decoder).
 #pragma once
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -18,6 +21,51 @@ using Prob = std::uint16_t;
 inline constexpr Prob kProbInit = 2048;
 inline constexpr int kProbBits = 12;
 inline constexpr int kAdaptShift = 4;
+
+// Bit counts per context over some blocks, to derive a file's initial probabilities.
+template <std::size_t N>
+struct BitCounts {
+  std::array<std::array<std::uint64_t, 2>, N> n{};
+  void add(const BitCounts& o) {
+    for (std::size_t i = 0; i < N; ++i) {
+      n[i][0] += o.n[i][0];
+      n[i][1] += o.n[i][1];
+    }
+  }
+};
+
+// The probabilities a block's N contexts start from (each block adapts them on its own).
+template <std::size_t N>
+struct ProbTable {
+  std::array<Prob, N> p{};
+  // Every probability 1/2.
+  static ProbTable uniform() {
+    ProbTable t;
+    t.p.fill(kProbInit);
+    return t;
+  }
+  // The probability of a 0 measured by `counts` (add-1/2 estimate), clamped to [31, 4065]/4096.
+  static ProbTable from_counts(const BitCounts<N>& counts) {
+    ProbTable t;
+    for (std::size_t i = 0; i < N; ++i) {
+      const double n0 = static_cast<double>(counts.n[i][0]);
+      const double n1 = static_cast<double>(counts.n[i][1]);
+      const long v = std::lround((n0 + 0.5) / (n0 + n1 + 1.0) * (1 << kProbBits));
+      t.p[i] = static_cast<Prob>(std::clamp(v, 31L, (1L << kProbBits) - 31L));
+    }
+    return t;
+  }
+};
+
+// A BinEncoder stand-in that counts the bits coded per context of a model of N contexts whose
+// first probability is at `base` (the models are flat arrays of Prob).
+template <std::size_t N>
+struct BitCounter {
+  const Prob* base;
+  BitCounts<N>& counts;
+  void bit(Prob& p, unsigned b) { ++counts.n[static_cast<std::size_t>(&p - base)][b]; }
+  void direct(std::uint32_t, int) {}
+};
 
 class BinEncoder {
  public:
