@@ -15,7 +15,8 @@
 // and image open (min(N, 3) runs). --synthetic N adds a
 // generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
 // vbr rows with endpoints=inset. --block adds the block codec (psnr 34 / 36.5 / 38.5 / 41 / 44,
-// keyed by the voxels' Morton codes for leaf streams, and keys=position at 38.5 dB). Every codec
+// keyed by the voxels' Morton codes for leaf streams; keys=position, block=1024 and block=256 at
+// 38.5 dB; lossless). Every codec
 // gets the slots' voxel codes (leaf streams), which only the block codec uses. Lookups: "random"
 // = 1M uniformly random slots; "coherent" = 1M slots in 4096 walks of 256 steps of -8..+8 slots
 // from a random start (a stand-in for the ray order of a tile); each lookup loop stops after a
@@ -127,6 +128,9 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     for (const char* q : {"34", "36.5", "38.5", "41", "44"})
       configs.push_back({"block", fmt::format("psnr={}", q)});
     configs.push_back({"block", "keys=position,psnr=38.5"});
+    configs.push_back({"block", "block=1024,psnr=38.5"});  // smaller blocks: cheaper misses
+    configs.push_back({"block", "block=256,psnr=38.5"});
+    configs.push_back({"block", "lossless"});
   }
   if (!only.empty()) {
     std::erase_if(configs, [&](const Config& c) {
@@ -250,8 +254,11 @@ std::string family(const Row& r) {
     const auto colon = r.setting.find(':');
     return "image:" + r.setting.substr(0, colon);
   }
-  if (r.codec == "block")
-    return r.setting.find("keys=position") != std::string::npos ? "block:keys=position" : "block";
+  if (r.codec == "block") {
+    for (const char* variant : {"keys=position", "block=1024", "block=256", "lossless"})
+      if (r.setting.find(variant) != std::string::npos) return std::string("block:") + variant;
+    return "block";
+  }
   return r.codec;
 }
 

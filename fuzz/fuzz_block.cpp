@@ -1,17 +1,21 @@
 // libFuzzer target for the block codec's decoder behind its checksums (fuzz_codec_block covers
-// open() itself, where almost every mutation fails a checksum). Input byte 0 picks the mode:
-//   even: payload — bytes 1..4 the color count, byte 5 bit 0 whether Morton keys come from the
+// open() itself, where almost every mutation fails a checksum). Input byte 0 % 3 picks the mode:
+//   0:    payload — bytes 1..4 the color count, byte 5 bit 0 whether Morton keys come from the
 //         input's own bytes, the rest a payload whose checksums are rewritten to match
 //         (block_payload_fix_checksums) before open(); an accepted payload must decode the same
 //         through at() and decode(), and verify_block_payload must not crash.
-//   odd:  coefficients — bytes 1..2 the block size n (1..4096), the rest one coded block given
+//   1:    coefficients — bytes 1..2 the block size n (1..4096), the rest one coded block given
 //         to decode_coefficients over the position tree of n; on success, reconstruct() runs.
+//   2:    lossless — bytes 1..2 the block size n, the rest one block of the lossless mode given to
+//         decode_lossless over the position tree of n (uniform table); on success it is coded
+//         again from the decoded colors, and that decodes to the same colors.
 #include <cstdint>
 #include <vector>
 
 #include "color/block/block_codec.hpp"
 #include "color/block/block_transform.hpp"
 #include "color/block/coef_coder.hpp"
+#include "color/block/lossless_coder.hpp"
 #include "fuzz_util.hpp"
 
 namespace voxdag::fuzz {
@@ -41,13 +45,20 @@ void payload_mode(Bytes& in) {
   for (std::uint64_t i = 0; i < count; ++i) VOXDAG_FUZZ_CHECK((*d)->at(i) == seq[i]);
 }
 
-void coefficient_mode(Bytes& in) {
+// Bytes 1..2 as a block size n in 1..4096, and the position tree of n (cached per size).
+const block::BlockTree& tree_from(Bytes& in) {
   const std::uint32_t lo = in.u8(), hi = in.u8();
   const std::uint32_t n = 1 + (lo | hi << 8) % 4096;
-  const auto rest = in.rest();
   static thread_local std::vector<block::BlockTree> trees(4097);
   block::BlockTree& tree = trees[n];
   if (tree.leaves != n) tree = block::position_tree(n);
+  return tree;
+}
+
+void coefficient_mode(Bytes& in) {
+  const block::BlockTree& tree = tree_from(in);
+  const std::uint32_t n = tree.leaves;
+  const auto rest = in.rest();
   block::Vec3i dc;
   std::vector<block::Vec3i> q(tree.merges.size());
   const block::ContextTable table = block::ContextTable::uniform();
@@ -57,15 +68,33 @@ void coefficient_mode(Bytes& in) {
   block::reconstruct(tree, dc, q, quant, leaves, work);
 }
 
+void lossless_mode(Bytes& in) {
+  const block::BlockTree& tree = tree_from(in);
+  const std::uint32_t n = tree.leaves;
+  const auto rest = in.rest();
+  const auto table = block::LosslessTable::uniform();
+  std::vector<Rgb8> colors(n), again(n);
+  if (!block::decode_lossless(tree, rest, table, colors)) return;
+  std::vector<std::uint8_t> coded;
+  block::encode_lossless(tree, colors, table, coded);
+  VOXDAG_FUZZ_CHECK(block::decode_lossless(tree, coded, table, again));
+  VOXDAG_FUZZ_CHECK(again == colors);
+}
+
 }  // namespace
 }  // namespace voxdag::fuzz
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   voxdag::fuzz::Bytes in(data, size);
-  if (in.u8() & 1) {
-    voxdag::fuzz::coefficient_mode(in);
-  } else {
-    voxdag::fuzz::payload_mode(in);
+  switch (in.u8() % 3) {
+    case 0:
+      voxdag::fuzz::payload_mode(in);
+      break;
+    case 1:
+      voxdag::fuzz::coefficient_mode(in);
+      break;
+    default:
+      voxdag::fuzz::lossless_mode(in);
   }
   return 0;
 }

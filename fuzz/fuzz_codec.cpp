@@ -71,12 +71,9 @@ void encode_mode(Bytes& in) {
     options = kOptions[pick % 6];
     if (pick % 6 < 3) threshold = 0;
   } else if (name == "block") {
-    static const char* const kOptions[] = {"psnr=38.5",
-                                           "step=0.05,block=64",
-                                           "step=20,predict=1",
-                                           "psnr=30,block=256,round=0.2",
-                                           "lossless",
-                                           "lossless,block=64"};
+    static const char* const kOptions[] = {"psnr=38.5",         "step=0.05,block=64",
+                                           "step=20,predict=1", "psnr=30,block=256,round=0.2",
+                                           "lossless",          "lossless,block=64"};
     options = kOptions[pick % 6];
     if (pick % 6 >= 4) threshold = 0;
   }

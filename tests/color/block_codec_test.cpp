@@ -449,6 +449,65 @@ TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   EXPECT_EQ((*posp)[20], 0);
 }
 
+// encode_stream (capabilities().streams): piece by piece, in memory or spilled, the bytes of
+// encode_colors, with the compare callback seeing every color and its decoded value; streams of
+// more than 256 blocks (a sample smaller than the stream) and several pieces.
+void stream_encode_case(std::size_t n, const std::string& spec, bool morton, bool spill) {
+  const auto colors = stream_of_kind(static_cast<int>(n % 3), n, static_cast<std::uint32_t>(n));
+  std::mt19937 rng(static_cast<std::uint32_t>(n));
+  std::vector<std::uint64_t> keys(morton ? n : 0);
+  for (std::size_t i = 0; i < keys.size(); ++i) keys[i] = (i ? keys[i - 1] : 0) + 1 + rng() % 64;
+  SlotCodes source;
+  if (morton)
+    source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+      std::copy_n(keys.begin() + first, out.size(), out.begin());
+    };
+  auto expected = encode_colors(colors, spec, source);
+  ASSERT_TRUE(expected.has_value());
+  test::TempDir dir;
+  ColorStreamBuilder builder(5, false, ColorStream::kMinBlockColors);
+  if (spill) ASSERT_TRUE(builder.spill(dir.path).has_value());
+  ASSERT_TRUE(builder.add({}, colors).has_value());
+  auto stream = builder.finish_stream();
+  ASSERT_TRUE(stream.has_value());
+  StreamEncodeSettings es;
+  es.spec = spec;
+  es.spill = spill;
+  es.spill_dir = dir.path;
+  es.codes = source;
+  std::vector<Rgb8> seen_exact, seen_decoded;
+  es.compare = [&](std::span<const Rgb8> e, std::span<const Rgb8> d) -> Result<void> {
+    seen_exact.insert(seen_exact.end(), e.begin(), e.end());
+    seen_decoded.insert(seen_decoded.end(), d.begin(), d.end());
+    return {};
+  };
+  auto p = encode_color_stream(std::make_shared<const ColorStream>(std::move(*stream)), es);
+  ASSERT_TRUE(p.has_value());
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE(p->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+                 bytes.insert(bytes.end(), b.begin(), b.end());
+                 return {};
+               }).has_value());
+  ASSERT_TRUE(bytes == *expected);
+  if (n > 0) ASSERT_TRUE((p->spilled_bytes() > 0) == spill);
+  ASSERT_TRUE(seen_exact == colors);
+  auto d = open_block_payload(*expected, n, source);
+  ASSERT_TRUE(d.has_value());
+  ASSERT_TRUE(seen_decoded == decode_all(**d));
+}
+
+TEST(BlockCodec, StreamEncodeGivesTheSameBytes) {
+  for (const std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{5000}, std::size_t{40000}})
+    for (const char* spec : {"block:psnr=38,block=64", "block:psnr=46,block=64",
+                             "block:step=5,block=256", "block:lossless,block=64", "block"})
+      for (const bool morton : {false, true})
+        for (const bool spill : {false, true}) {
+          SCOPED_TRACE(fmt::format("n={} {} morton={} spill={}", n, spec, morton, spill));
+          stream_encode_case(n, spec, morton, spill);
+        }
+}
+
 TEST(BlockCodec, EmptyAndTinyStreams) {
   for (std::size_t n : {0, 1, 2, 63, 64, 65}) {
     const auto colors = random_stream(n, 1);

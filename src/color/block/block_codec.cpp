@@ -16,6 +16,7 @@
 #include <xxhash.h>
 
 #include "color/block/lossless_coder.hpp"
+#include "color/block_stitch.hpp"  // detail::PayloadSection
 #include "color/codec_options.hpp"
 #include "color/payload_bytes.hpp"  // codec_bytes::load / store
 
@@ -120,7 +121,7 @@ const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, Scratch& s) {
 
 // Quantizes block b at `quant`: fills s.q (and dc), returns the block's squared RGB error.
 double quantize_block(const EncodeJob& job, std::uint64_t b, const Quantizer& quant, Scratch& s,
-                      const BlockTree*& tree_out, Vec3i& qdc) {
+                      const BlockTree*& tree_out, Vec3i& qdc, Rgb8* decoded = nullptr) {
   const std::uint64_t first = b * job.options.block;
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   const BlockTree& tree = tree_of(job, b, s);
@@ -136,6 +137,7 @@ double quantize_block(const EncodeJob& job, std::uint64_t b, const Quantizer& qu
   double sse = 0;
   for (std::size_t i = 0; i < len; ++i) {
     const Rgb8 d = to_rgb(s.recon[i]), x = job.colors[first + i];
+    if (decoded) decoded[i] = d;
     const int dr = int(d.r) - x.r, dg = int(d.g) - x.g, db = int(d.b) - x.b;
     sse += dr * dr + dg * dg + db * db;
   }
@@ -204,8 +206,7 @@ std::uint64_t sample_stride(const EncodeJob& job) {
 // 10 evaluations): PSNR is close to linear in log step, so a bracket of two evaluations and
 // regula falsi (Illinois) in log step converge in a few passes over the sample. `stats` gets the
 // sample's pass at the returned step (its context counts make the file's table).
-double search_step(const EncodeJob& job, double psnr, PassStats& stats) {
-  const std::uint64_t stride = sample_stride(job);
+double search_step(const EncodeJob& job, double psnr, std::uint64_t stride, PassStats& stats) {
   const double lo_bound = std::log(0.05), hi_bound = std::log(512.0);
   auto eval = [&](double x, PassStats& st) {
     st = sampled_pass(job, std::exp(x), stride);
@@ -263,6 +264,56 @@ Table table_from_bytes(const std::uint8_t* p) {
   Table t;
   for (std::size_t i = 0; i < t.p.size(); ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
   return t;
+}
+
+// The bytes before the blocks: header, table and index (block sizes and checksums), with the
+// header checksum.
+std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mode,
+                                       std::uint64_t count, const Quantizer& quant,
+                                       std::span<const std::uint8_t> tbytes,
+                                       std::span<const std::uint32_t> sizes,
+                                       std::span<const std::uint32_t> sums) {
+  const std::uint64_t index_at = kBlockHeaderBytes + tbytes.size();
+  std::vector<std::uint8_t> out(index_at + sizes.size() * kIndexEntryBytes);
+  std::uint8_t* h = out.data();
+  store<std::uint32_t>(h, kBlockMagic);
+  store<std::uint32_t>(h + 4, options.lossless ? kBlockVersion : 1);
+  store<std::uint64_t>(h + 8, count);
+  store<std::uint32_t>(h + 16, options.block);
+  h[20] = static_cast<std::uint8_t>(mode);
+  h[21] = options.lossless ? 2 : (options.predict ? 1 : 0);
+  store<std::uint16_t>(h + 22, 0);
+  for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);
+  store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
+  store<std::uint32_t>(h + 40, 0);
+  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
+  for (std::size_t b = 0; b < sizes.size(); ++b) {
+    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes, sizes[b]);
+    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, sums[b]);
+  }
+  store<std::uint32_t>(h + 44, header_checksum(out));
+  return out;
+}
+
+// The table bytes of the sample's counts (lossless or lossy contexts).
+std::vector<std::uint8_t> table_of(const BlockOptions& options, const PassStats& sample) {
+  return options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless))
+                          : table_bytes(ContextTable::from_counts(sample.counts));
+}
+
+// Whether the Morton codes of every block of [first, first + n) increase (a stream's piece).
+bool keys_increase(const BlockKeySource& keys, std::uint64_t first, std::uint64_t n,
+                   std::uint32_t block) {
+  const std::uint64_t blocks = n / block + (n % block != 0);
+  tbb::combinable<bool> bad;
+  tbb::parallel_for(std::uint64_t{0}, blocks, [&](std::uint64_t b) {
+    Scratch& s = scratch();
+    s.keys.resize(std::min<std::uint64_t>(block, n - b * block));
+    keys(first + b * block, s.keys);
+    for (std::size_t i = 1; i < s.keys.size(); ++i)
+      if (s.keys[i] <= s.keys[i - 1]) bad.local() = true;
+  });
+  return !bad.combine(std::logical_or<>());
 }
 
 // ---- decoder -------------------------------------------------------------------------------
@@ -485,6 +536,155 @@ class BlockDecoder final : public ColorDecoder {
   std::uint64_t id_;
 };
 
+// ---- streaming encoder ---------------------------------------------------------------------
+
+// One piece of a ColorStream (whole codec blocks from slot `first`) as an EncodeJob: its keys
+// offset to the stream's slots.
+struct PieceJob {
+  BlockKeySource keys;
+  EncodeJob job;
+  PieceJob(std::span<const Rgb8> piece, std::uint64_t first, const BlockKeySource& stream_keys,
+           const BlockOptions& options, BlockKeys mode)
+      : keys(stream_keys ? BlockKeySource([&stream_keys, first](std::uint64_t f,
+                                                                std::span<std::uint64_t> out) {
+          stream_keys(first + f, out);
+        })
+                         : BlockKeySource()),
+        job{piece,
+            keys,
+            options,
+            mode,
+            piece.size() / options.block + (piece.size() % options.block != 0),
+            PositionTrees(piece.size(), options.block)} {}
+};
+
+// The payload encode_block_payload writes for the stream's colors, read piece by piece: a pass
+// gathering the search's sample (every stride-th block) and checking the keys, the search on
+// the sample, where a PSNR is asked a quantization pass over the stream per attempt (the
+// in-memory encoder's retries, measured before coding), then one coding pass appending the
+// blocks to a PayloadSection (a temporary file when settings.spill) and calling
+// settings.compare per piece. Memory: the sample (~256 blocks of colors and keys), one piece's
+// coded blocks and decoded colors, 8 bytes of index per block.
+Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const BlockOptions& options,
+                                           const StreamEncodeSettings& settings) {
+  const std::uint64_t count = colors.size(), B = options.block;
+  const BlockKeySource& keys = settings.codes;
+  const BlockKeys mode = options.keys.value_or(keys ? BlockKeys::kMorton : BlockKeys::kPositions);
+  if (mode == BlockKeys::kMorton && !keys)
+    return fail(ErrorCode::kInvalidArgument,
+                "block option keys=morton needs the voxels' codes (leaf colors of a scene)");
+  if (options.psnr <= 0 && !(options.step > 0))
+    return fail(ErrorCode::kInvalidArgument, "block: step must be positive");
+  if (colors.block_colors() % B != 0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("block: block={} does not divide the stream's blocks of {} colors", B,
+                            colors.block_colors()));
+  const std::uint64_t blocks = count / B + (count % B != 0);
+  const std::uint64_t stride = std::max<std::uint64_t>(1, blocks / 256);
+  std::vector<Rgb8> sample_colors;
+  bool increasing = true;
+  auto r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) {
+    for (std::uint64_t off = 0; off < piece.size(); off += B)
+      if (((first + off) / B) % stride == 0) {
+        const auto part = piece.subspan(off, std::min<std::uint64_t>(B, piece.size() - off));
+        sample_colors.insert(sample_colors.end(), part.begin(), part.end());
+      }
+    if (mode == BlockKeys::kMorton && !keys_increase(keys, first, piece.size(), options.block))
+      increasing = false;
+    return Result<void>{};
+  });
+  if (!r) return tl::unexpected(r.error());
+  if (!increasing)
+    return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
+  // The sample as a stream of its own: its block k is the stream's block k·stride.
+  const BlockKeySource sample_keys =
+      keys ? BlockKeySource([&keys, stride, B](std::uint64_t f, std::span<std::uint64_t> out) {
+        keys(f / B * stride * B + f % B, out);
+      })
+           : BlockKeySource();
+  const std::uint64_t sample_blocks = sample_colors.size() / B + (sample_colors.size() % B != 0);
+  const EncodeJob sample_job{sample_colors, sample_keys,   options,
+                             mode,          sample_blocks, PositionTrees(sample_colors.size(), B)};
+  PassStats sample;
+  double step = options.step;
+  if (options.psnr > 0) {
+    step = search_step(sample_job, options.psnr, 1, sample);
+  } else {
+    sample = sampled_pass(sample_job, step, 1);
+  }
+  const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
+  double sse = 0;
+  for (int attempt = 0; options.psnr > 0; ++attempt) {
+    const Quantizer quant = quantizer_for(options, step);
+    sse = 0;
+    r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) {
+      const PieceJob pj(piece, first, keys, options, mode);
+      tbb::combinable<double> acc;
+      tbb::parallel_for(std::uint64_t{0}, pj.job.blocks, [&](std::uint64_t b) {
+        const BlockTree* tree = nullptr;
+        Vec3i qdc;
+        acc.local() += quantize_block(pj.job, b, quant, scratch(), tree, qdc);
+      });
+      sse += acc.combine(std::plus<>());  // sums of integers: exact in any order
+      return Result<void>{};
+    });
+    if (!r) return tl::unexpected(r.error());
+    if (sse <= target || attempt == 8 || step <= 0.02) break;
+    step *= 0.97;
+    sample = sampled_pass(sample_job, step, 1);
+  }
+  const Quantizer quant = quantizer_for(options, step);
+  const std::vector<std::uint8_t> tbytes = table_of(options, sample);
+  const auto table = table_from_bytes<ContextTable>(tbytes.data());
+  const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
+  detail::PayloadSection section;
+  if (auto o = section.open(settings.spill, settings.spill_dir); !o)
+    return tl::unexpected(o.error());
+  std::vector<std::uint32_t> sizes, sums;
+  sizes.reserve(blocks);
+  sums.reserve(blocks);
+  std::vector<std::vector<std::uint8_t>> coded;
+  std::vector<Rgb8> decoded;
+  r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) -> Result<void> {
+    const PieceJob pj(piece, first, keys, options, mode);
+    coded.resize(pj.job.blocks);
+    if (!options.lossless && settings.compare) decoded.resize(piece.size());
+    tbb::parallel_for(std::uint64_t{0}, pj.job.blocks, [&](std::uint64_t b) {
+      Scratch& sc = scratch();
+      coded[b].clear();
+      if (options.lossless) {
+        const BlockTree& tree = tree_of(pj.job, b, sc);
+        block::encode_lossless(tree, piece.subspan(b * B, tree.leaves), ltable, coded[b]);
+        return;
+      }
+      const BlockTree* tree = nullptr;
+      Vec3i qdc;
+      quantize_block(pj.job, b, quant, sc, tree, qdc,
+                     settings.compare ? decoded.data() + b * B : nullptr);
+      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b]);
+    });
+    for (const auto& c : coded) {
+      sizes.push_back(static_cast<std::uint32_t>(c.size()));
+      sums.push_back(block_checksum(c));
+      if (auto a = section.append(c.data(), c.size()); !a) return a;
+    }
+    if (!settings.compare) return {};
+    return settings.compare(piece, options.lossless ? piece : std::span<const Rgb8>(decoded));
+  });
+  if (!r) return tl::unexpected(r.error());
+  if (auto f = section.flush(); !f) return tl::unexpected(f.error());
+  std::vector<std::uint8_t> head = payload_head(options, mode, count, quant, tbytes, sizes, sums);
+  EncodedPayload out;
+  if (section.file()) {
+    out.append(std::move(head));
+    out.append(section.file());
+  } else {
+    head.insert(head.end(), section.memory().begin(), section.memory().end());
+    out.append(std::move(head));
+  }
+  return out;
+}
+
 // ---- options -------------------------------------------------------------------------------
 
 Result<double> parse_number(std::string_view key, std::string_view value, double lo, double hi) {
@@ -503,7 +703,7 @@ class BlockCodec final : public ColorCodec {
   CodecCapabilities capabilities() const override {
     CodecCapabilities c;
     c.random_access = false;  // at() decodes a whole block (cached per thread)
-    c.streams = false;
+    c.streams = true;         // encode_stream: sample pass, quantization passes, coding pass
     c.lossless = false;
     c.gpu_decodable = false;
     c.uses_geometry = true;
@@ -531,6 +731,13 @@ class BlockCodec final : public ColorCodec {
       return fail(ErrorCode::kInvalidArgument, "block output buffer smaller than encode_bound");
     std::memcpy(out.data(), payload->data(), payload->size());
     return payload->size();
+  }
+  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                       std::string_view options,
+                                       const StreamEncodeSettings& settings) const override {
+    auto opt = parse_block_options(options);
+    if (!opt) return tl::unexpected(opt.error());
+    return encode_block_stream(*colors, *opt, settings);
   }
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
@@ -627,16 +834,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
     if (!keys)
       return fail(ErrorCode::kInvalidArgument,
                   "block option keys=morton needs the voxels' codes (leaf colors of a scene)");
-    tbb::combinable<bool> bad;
-    tbb::parallel_for(std::uint64_t{0}, blocks, [&](std::uint64_t b) {
-      Scratch& s = scratch();
-      const std::uint64_t first = b * options.block;
-      s.keys.resize(std::min<std::uint64_t>(options.block, count - first));
-      keys(first, s.keys);
-      for (std::size_t i = 1; i < s.keys.size(); ++i)
-        if (s.keys[i] <= s.keys[i - 1]) bad.local() = true;
-    });
-    if (bad.combine(std::logical_or<>()))
+    if (!keys_increase(keys, 0, count, options.block))
       return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   }
   EncodeJob job{colors, keys, options, mode, blocks, PositionTrees(count, options.block)};
@@ -648,7 +846,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   PassStats sample;
   double step = options.step;
   if (options.psnr > 0) {
-    step = search_step(job, options.psnr, sample);
+    step = search_step(job, options.psnr, sample_stride(job), sample);
   } else {
     sample = sampled_pass(job, step, sample_stride(job));
   }
@@ -659,8 +857,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   double sse = 0;
   for (int attempt = 0;; ++attempt) {
     quant = quantizer_for(options, step);
-    tbytes = options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless))
-                              : table_bytes(ContextTable::from_counts(sample.counts));
+    tbytes = table_of(options, sample);
     const auto table = table_from_bytes<ContextTable>(tbytes.data());
     const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
     tbb::combinable<double> acc;
@@ -683,32 +880,16 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
     step *= 0.97;
     sample = sampled_pass(job, step, sample_stride(job));
   }
+  std::vector<std::uint32_t> sizes(job.blocks), sums(job.blocks);
   std::uint64_t data = 0;
-  for (const auto& c : coded) data += c.size();
-  const std::uint64_t index_at = kBlockHeaderBytes + tbytes.size();
-  std::vector<std::uint8_t> out(index_at + job.blocks * kIndexEntryBytes + data);
-  std::uint8_t* h = out.data();
-  store<std::uint32_t>(h, kBlockMagic);
-  store<std::uint32_t>(h + 4, options.lossless ? kBlockVersion : 1);
-  store<std::uint64_t>(h + 8, count);
-  store<std::uint32_t>(h + 16, options.block);
-  h[20] = static_cast<std::uint8_t>(mode);
-  h[21] = options.lossless ? 2 : (options.predict ? 1 : 0);
-  store<std::uint16_t>(h + 22, 0);
-  for (int c = 0; c < 3; ++c) store<float>(h + 24 + 4 * c, quant.step[c]);
-  store<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
-  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
-  store<std::uint32_t>(h + 40, 0);
-  const std::uint64_t data_at = index_at + job.blocks * kIndexEntryBytes;
-  std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < job.blocks; ++b) {
-    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes,
-                         static_cast<std::uint32_t>(coded[b].size()));
-    store<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, block_checksum(coded[b]));
-    std::memcpy(h + at, coded[b].data(), coded[b].size());
-    at += coded[b].size();
+    sizes[b] = static_cast<std::uint32_t>(coded[b].size());
+    sums[b] = block_checksum(coded[b]);
+    data += coded[b].size();
   }
-  store<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
+  std::vector<std::uint8_t> out = payload_head(options, mode, count, quant, tbytes, sizes, sums);
+  out.reserve(out.size() + data);
+  for (const auto& c : coded) out.insert(out.end(), c.begin(), c.end());
   if (report) {
     report->steps = quant.step;
     report->rgb_psnr = sse == 0 ? std::numeric_limits<double>::infinity()
