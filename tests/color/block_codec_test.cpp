@@ -22,6 +22,7 @@
 #include "color/block/block_transform.hpp"
 #include "color/block/coef_coder.hpp"
 #include "color/block/range_coder.hpp"
+#include "core/bytes.hpp"
 #include "test_util.hpp"
 #include "voxdag/color_stream.hpp"
 #include "voxdag/io.hpp"
@@ -155,6 +156,43 @@ RC_GTEST_PROP(BlockTransform, MatchesNaiveRahtAndInverts, ()) {
   block::inverse(tree, dc, coefs, back, work);
   for (std::size_t i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) RC_ASSERT(std::fabs(back[i][c] - leaves[i][c]) <= 1e-2f);
+}
+
+RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 2000);
+  const auto bits = *rc::gen::inRange(1, 64);
+  std::mt19937_64 rng(*rc::gen::arbitrary<std::uint64_t>());
+  std::vector<std::uint64_t> keys;
+  if (bits < 12 || n < 3) {
+    for (std::size_t i = 0; i < n; ++i) keys.push_back(i);
+  } else {
+    std::map<std::uint64_t, int> s;
+    const std::uint64_t mask = bits == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << bits) - 1;
+    while (s.size() < n) s[rng() & mask] = 0;
+    for (auto& [key, _] : s) keys.push_back(key);
+  }
+  BlockTree fast, ref;
+  block::build_block_tree(keys, fast, false);
+  block::build_block_tree_reference(keys, ref);
+  RC_ASSERT(fast.leaves == ref.leaves);
+  RC_ASSERT(fast.root == ref.root);
+  RC_ASSERT(fast.merges.size() == ref.merges.size());
+  for (std::size_t m = 0; m < ref.merges.size(); ++m) {
+    const auto &f = fast.merges[m], &r = ref.merges[m];
+    RC_ASSERT(f.a == r.a);
+    RC_ASSERT(f.b == r.b);
+    RC_ASSERT(f.parent == r.parent);
+    RC_ASSERT(f.level == r.level);
+    RC_ASSERT(std::memcmp(&f.ca, &r.ca, sizeof(float)) == 0);  // bit-identical butterflies
+    RC_ASSERT(std::memcmp(&f.cb, &r.cb, sizeof(float)) == 0);
+  }
+  BlockTree with;
+  block::build_block_tree(keys, with, true);  // neighbors: the reference
+  RC_ASSERT(with.merges.size() == ref.merges.size());
+  for (std::size_t m = 0; m < ref.merges.size(); ++m) {
+    RC_ASSERT(with.merges[m].left == ref.merges[m].left);
+    RC_ASSERT(with.merges[m].right == ref.merges[m].right);
+  }
 }
 
 // ---- the range coder and the coefficient coder -----------------------------------------------
@@ -325,6 +363,51 @@ RC_GTEST_PROP(BlockCodec, RandomAccessEqualsSequentialDecode, ()) {
   }
 }
 
+// The lossless mode (payload version 2) gives back exactly the input, through at(), decode() and
+// verify, with position keys and with Morton keys, for any block size.
+RC_GTEST_PROP(BlockCodec, LosslessRoundTripIsExact, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(0, 9000);
+  const int kind = *rc::gen::inRange(0, 3);
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto colors = stream_of_kind(kind, n, seed);
+  const auto block = *rc::gen::element(64, 512, 4096);
+  const bool morton = *rc::gen::arbitrary<bool>();
+  std::mt19937 rng(seed);
+  const auto keys =
+      morton ? sorted_keys(n, rng, std::uint64_t{1} << 36) : std::vector<std::uint64_t>{};
+  SlotCodes source;
+  if (morton)
+    source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+      std::copy_n(keys.begin() + first, out.size(), out.begin());
+    };
+  BlockEncodeReport report;
+  auto o = parse_block_options(fmt::format("lossless,block={}", block));
+  RC_ASSERT(o.has_value());
+  auto p = encode_block_payload(colors, source, *o, &report);
+  RC_ASSERT(p.has_value());
+  RC_ASSERT(bytes::load_le<std::uint32_t>(p->data() + 4) == 2u);  // version 2
+  RC_ASSERT((*p)[21] == 2);                                          // the lossless flag
+  RC_ASSERT((*p)[20] == (morton ? 1 : 0));
+  RC_ASSERT(std::isinf(report.rgb_psnr));
+  auto d = open_block_payload(*p, n, source);
+  RC_ASSERT(d.has_value());
+  const auto all = decode_all(**d);
+  RC_ASSERT(all == colors);
+  for (std::size_t i = 0; i < n; i += 1 + i % 7) RC_ASSERT((*d)->at(i) == colors[i]);
+  RC_ASSERT(verify_block_payload(*p, n, source).has_value());
+}
+
+TEST(BlockCodec, LosslessBeatsTheLossyCoderOnFewColors) {
+  // Piecewise-constant streams: the lossless mode's flags and color cache cost less than the
+  // lossy coder at a near-lossless step (and are exact).
+  const auto colors = few_color_stream(20000, 5);
+  auto lossless = encode_colors(colors, "block:lossless");
+  auto fine = encode_colors(colors, "block:step=0.5");
+  ASSERT_TRUE(lossless && fine);
+  EXPECT_LT(lossless->size(), fine->size());
+  EXPECT_EQ(decode_all(**block_codec().open(*lossless, colors.size())), colors);
+}
+
 TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   std::mt19937 rng(7);
   const std::size_t n = 5000;
@@ -366,6 +449,65 @@ TEST(BlockCodec, MortonKeysRoundTripThroughKeySource) {
   EXPECT_EQ((*posp)[20], 0);
 }
 
+// encode_stream (capabilities().streams): piece by piece, in memory or spilled, the bytes of
+// encode_colors, with the compare callback seeing every color and its decoded value; streams of
+// more than 256 blocks (a sample smaller than the stream) and several pieces.
+void stream_encode_case(std::size_t n, const std::string& spec, bool morton, bool spill) {
+  const auto colors = stream_of_kind(static_cast<int>(n % 3), n, static_cast<std::uint32_t>(n));
+  std::mt19937 rng(static_cast<std::uint32_t>(n));
+  std::vector<std::uint64_t> keys(morton ? n : 0);
+  for (std::size_t i = 0; i < keys.size(); ++i) keys[i] = (i ? keys[i - 1] : 0) + 1 + rng() % 64;
+  SlotCodes source;
+  if (morton)
+    source = [&](std::uint64_t first, std::span<std::uint64_t> out) {
+      std::copy_n(keys.begin() + first, out.size(), out.begin());
+    };
+  auto expected = encode_colors(colors, spec, source);
+  ASSERT_TRUE(expected.has_value());
+  test::TempDir dir;
+  ColorStreamBuilder builder(5, false, ColorStream::kMinBlockColors);
+  if (spill) ASSERT_TRUE(builder.spill(dir.path).has_value());
+  ASSERT_TRUE(builder.add({}, colors).has_value());
+  auto stream = builder.finish_stream();
+  ASSERT_TRUE(stream.has_value());
+  StreamEncodeSettings es;
+  es.spec = spec;
+  es.spill = spill;
+  es.spill_dir = dir.path;
+  es.codes = source;
+  std::vector<Rgb8> seen_exact, seen_decoded;
+  es.compare = [&](std::span<const Rgb8> e, std::span<const Rgb8> d) -> Result<void> {
+    seen_exact.insert(seen_exact.end(), e.begin(), e.end());
+    seen_decoded.insert(seen_decoded.end(), d.begin(), d.end());
+    return {};
+  };
+  auto p = encode_color_stream(std::make_shared<const ColorStream>(std::move(*stream)), es);
+  ASSERT_TRUE(p.has_value());
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE(p->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+                 bytes.insert(bytes.end(), b.begin(), b.end());
+                 return {};
+               }).has_value());
+  ASSERT_TRUE(bytes == *expected);
+  if (n > 0) ASSERT_TRUE((p->spilled_bytes() > 0) == spill);
+  ASSERT_TRUE(seen_exact == colors);
+  auto d = open_block_payload(*expected, n, source);
+  ASSERT_TRUE(d.has_value());
+  ASSERT_TRUE(seen_decoded == decode_all(**d));
+}
+
+TEST(BlockCodec, StreamEncodeGivesTheSameBytes) {
+  for (const std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{5000}, std::size_t{40000}})
+    for (const char* spec : {"block:psnr=38,block=64", "block:psnr=46,block=64",
+                             "block:step=5,block=256", "block:lossless,block=64", "block"})
+      for (const bool morton : {false, true})
+        for (const bool spill : {false, true}) {
+          SCOPED_TRACE(fmt::format("n={} {} morton={} spill={}", n, spec, morton, spill));
+          stream_encode_case(n, spec, morton, spill);
+        }
+}
+
 TEST(BlockCodec, EmptyAndTinyStreams) {
   for (std::size_t n : {0, 1, 2, 63, 64, 65}) {
     const auto colors = random_stream(n, 1);
@@ -374,7 +516,10 @@ TEST(BlockCodec, EmptyAndTinyStreams) {
     auto d = block_codec().open(*p, n);
     ASSERT_TRUE(d) << d.error().to_string();
     EXPECT_EQ((*d)->size(), n);
-    auto lossless = encode_colors(colors, "block:step=0.05");
+    auto fine = encode_colors(colors, "block:step=0.05");  // near-lossless: exact here
+    ASSERT_TRUE(fine);
+    EXPECT_EQ(decode_all(**block_codec().open(*fine, n)), colors);
+    auto lossless = encode_colors(colors, "block:lossless");
     ASSERT_TRUE(lossless);
     EXPECT_EQ(decode_all(**block_codec().open(*lossless, n)), colors);
   }
@@ -389,9 +534,13 @@ TEST(BlockCodec, Options) {
   EXPECT_EQ(o->step, 7);
   EXPECT_EQ(o->keys, BlockKeys::kMorton);
   EXPECT_FALSE(parse_block_options("keys=auto")->keys.has_value());
-  for (const char* bad : {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32",
-                          "block=131072", "round=0.7", "predict=2", "keys=hilbert",
-                          "psnr=40,step=3", "foo=1", "psnr=40,", "chroma=100"}) {
+  EXPECT_TRUE(parse_block_options("lossless")->lossless);
+  EXPECT_TRUE(parse_block_options("lossless=1,block=256")->lossless);
+  EXPECT_FALSE(parse_block_options("lossless=0")->lossless);
+  for (const char* bad :
+       {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32", "block=131072",
+        "round=0.7", "predict=2", "keys=hilbert", "psnr=40,step=3", "foo=1", "psnr=40,",
+        "chroma=100", "lossless=2", "lossless,psnr=40", "lossless,step=2", "lossless,predict=1"}) {
     auto r = parse_block_options(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
@@ -408,20 +557,30 @@ std::vector<Rgb8> golden_stream() {
   return c;
 }
 
+// Golden payloads are kept forever: each must decode to its .rgb. The encoder must reproduce
+// the current ones byte for byte (regenerated with VOXDAG_REGENERATE_GOLDEN=1, which never
+// rewrites the retired ones: psnr40 is the output of the bisection search before the sampled
+// regula falsi search of the same payload version).
 TEST(BlockCodec, GoldenPayloadsDecode) {
   const bool regen = std::getenv("VOXDAG_REGENERATE_GOLDEN") &&
                      std::string_view(std::getenv("VOXDAG_REGENERATE_GOLDEN")) == "1";
   const auto colors = golden_stream();
-  const std::pair<const char*, const char*> cases[] = {
-      {"psnr40", "block:psnr=40,block=1024"},
-      {"step8-predict", "block:step=8,block=256,predict=1"}};
-  for (const auto& [name, spec] : cases) {
+  struct Case {
+    const char* name;
+    const char* spec;
+    bool current;  // the encoder of today writes exactly these bytes
+  };
+  const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024", false},
+                        {"v1-psnr40-search2", "block:psnr=40,block=1024", true},
+                        {"v1-step8-predict", "block:step=8,block=256,predict=1", true},
+                        {"v2-lossless", "block:lossless,block=512", true}};
+  for (const auto& [name, spec, current] : cases) {
     SCOPED_TRACE(name);
-    const auto path = test::test_data() / "color" / fmt::format("block-v1-{}.bin", name);
-    const auto decoded_path = test::test_data() / "color" / fmt::format("block-v1-{}.rgb", name);
+    const auto path = test::test_data() / "color" / fmt::format("block-{}.bin", name);
+    const auto decoded_path = test::test_data() / "color" / fmt::format("block-{}.rgb", name);
     auto p = encode_colors(colors, spec);
     ASSERT_TRUE(p);
-    if (regen) {
+    if (regen && current) {
       ASSERT_TRUE(write_file_atomic(path, *p));
       auto d = block_codec().open(*p, colors.size());
       ASSERT_TRUE(d);
@@ -434,7 +593,9 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
     ASSERT_TRUE(bytes) << bytes.error().to_string() << " (VOXDAG_REGENERATE_GOLDEN=1 creates it)";
     auto expect = read_file_bytes(decoded_path);
     ASSERT_TRUE(expect) << expect.error().to_string();
-    EXPECT_EQ(*p, *bytes) << "the encoder's output changed: bump the format version or regenerate";
+    if (current)
+      EXPECT_EQ(*p, *bytes) << "the encoder's output changed: bump the format version or add a "
+                               "golden case (keep the old one as decode-only)";
     auto d = block_codec().open(*bytes, colors.size());
     ASSERT_TRUE(d) << d.error().to_string();
     const auto out = decode_all(**d);
@@ -445,27 +606,50 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
 
 TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
   const auto colors = golden_stream();
-  auto p = encode_colors(colors, "block:psnr=40,block=512");
-  ASSERT_TRUE(p);
-  const std::vector<std::uint8_t> good = *p;
-  for (std::size_t i = 0; i < good.size(); ++i) {
-    auto bad = good;
-    bad[i] ^= std::uint8_t(1u << (i % 8));
-    auto r = block_codec().open(bad, colors.size());
-    ASSERT_FALSE(r) << "flip at byte " << i << " accepted";
-    EXPECT_GE(r.error().offset, 0) << r.error().to_string();
-    EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
+  for (const char* spec : {"block:psnr=40,block=512", "block:lossless,block=512"}) {
+    SCOPED_TRACE(spec);
+    auto p = encode_colors(colors, spec);
+    ASSERT_TRUE(p);
+    const std::vector<std::uint8_t> good = *p;
+    for (std::size_t i = 0; i < good.size(); ++i) {
+      auto bad = good;
+      bad[i] ^= std::uint8_t(1u << (i % 8));
+      auto r = block_codec().open(bad, colors.size());
+      ASSERT_FALSE(r) << "flip at byte " << i << " accepted";
+      EXPECT_GE(r.error().offset, 0) << r.error().to_string();
+      EXPECT_NE(r.error().message.find("block colors"), std::string::npos);
+    }
+    for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
+      const std::vector<std::uint8_t> cut(good.begin(), good.begin() + len);
+      auto r = block_codec().open(cut, colors.size());
+      ASSERT_FALSE(r) << "truncated to " << len << " accepted";
+      EXPECT_GE(r.error().offset, 0);
+    }
+    auto extra = good;
+    extra.push_back(0);
+    EXPECT_FALSE(block_codec().open(extra, colors.size()));
+    EXPECT_FALSE(block_codec().open(good, colors.size() + 1));
   }
-  for (std::size_t len = 0; len < good.size(); len += 1 + len / 16) {
-    const std::vector<std::uint8_t> cut(good.begin(), good.begin() + len);
-    auto r = block_codec().open(cut, colors.size());
-    ASSERT_FALSE(r) << "truncated to " << len << " accepted";
-    EXPECT_GE(r.error().offset, 0);
-  }
-  auto extra = good;
-  extra.push_back(0);
-  EXPECT_FALSE(block_codec().open(extra, colors.size()));
-  EXPECT_FALSE(block_codec().open(good, colors.size() + 1));
+}
+
+TEST(BlockCodec, VersionAndFlagsMustAgree) {
+  const auto colors = golden_stream();
+  auto lossy = encode_colors(colors, "block:step=8,block=512");
+  auto lossless = encode_colors(colors, "block:lossless,block=512");
+  ASSERT_TRUE(lossy && lossless);
+  EXPECT_EQ(bytes::load_le<std::uint32_t>(lossy->data() + 4), 1u);  // v1 readers read it
+  auto expect_refused = [&](std::vector<std::uint8_t> p, std::size_t at, std::uint8_t v,
+                            std::int64_t offset) {
+    p[at] = v;
+    block_payload_fix_checksums(p);
+    auto r = block_codec().open(p, colors.size());
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().offset, offset) << r.error().to_string();
+  };
+  expect_refused(*lossy, 21, 2, 21);     // lossless flag in a version-1 payload
+  expect_refused(*lossless, 21, 3, 21);  // prediction with lossless
+  expect_refused(*lossless, 4, 1, 21);   // version 1 with the lossless flag
+  expect_refused(*lossy, 4, 3, 4);       // an unknown version
 }
 
 // ---- through a scene ------------------------------------------------------------------------

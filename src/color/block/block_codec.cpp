@@ -15,6 +15,8 @@
 #include <tbb/parallel_for.h>
 #include <xxhash.h>
 
+#include "color/block/lossless_coder.hpp"
+#include "color/block_stitch.hpp"  // detail::PayloadSection
 #include "color/codec_options.hpp"
 #include "core/bytes.hpp"  // bytes::load_le / store_le
 
@@ -32,6 +34,11 @@ using bytes::load_le;
 using bytes::store_le;
 
 constexpr std::size_t kIndexEntryBytes = 8;
+
+// Entries of the payload's table: the lossy coder's contexts, or the lossless mode's.
+constexpr std::size_t table_entries(bool lossless) {
+  return lossless ? block::kLosslessContexts : kContexts;
+}
 
 inline Vec3f to_ycocg(Rgb8 c) {
   const float r = c.r, g = c.g, b = c.b;
@@ -108,28 +115,29 @@ const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, Scratch& s) {
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   s.keys.resize(len);
   job.keys(first, s.keys);
-  block::build_block_tree(s.keys, s.tree);
+  block::build_block_tree(s.keys, s.tree, job.options.predict);
   return s.tree;
 }
 
 // Quantizes block b at `quant`: fills s.q (and dc), returns the block's squared RGB error.
 double quantize_block(const EncodeJob& job, std::uint64_t b, const Quantizer& quant, Scratch& s,
-                      const BlockTree*& tree_out, Vec3i& qdc) {
+                      const BlockTree*& tree_out, Vec3i& qdc, Rgb8* decoded = nullptr) {
   const std::uint64_t first = b * job.options.block;
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   const BlockTree& tree = tree_of(job, b, s);
   tree_out = &tree;
+  s.q.resize(tree.merges.size());
   s.leaves.resize(len);
   for (std::size_t i = 0; i < len; ++i) s.leaves[i] = to_ycocg(job.colors[first + i]);
   s.coefs.resize(tree.merges.size());
   Vec3f dc;
   block::forward(tree, s.leaves, dc, s.coefs, s.work);
-  s.q.resize(tree.merges.size());
   s.recon.resize(len);
   block::quantize(tree, s.work, quant, qdc, s.q, s.recon, s.work2);
   double sse = 0;
   for (std::size_t i = 0; i < len; ++i) {
     const Rgb8 d = to_rgb(s.recon[i]), x = job.colors[first + i];
+    if (decoded) decoded[i] = d;
     const int dr = int(d.r) - x.r, dg = int(d.g) - x.g, db = int(d.b) - x.b;
     sse += dr * dr + dg * dg + db * db;
   }
@@ -141,81 +149,171 @@ Quantizer quantizer_for(const BlockOptions& o, double step) {
   q.step = steps_for(step, o.chroma);
   q.rounding = static_cast<float>(o.rounding);
   q.predict = o.predict;
+  if (o.lossless) q.step = {1, 1, 1};
   return q;
 }
 
-// Squared RGB error over blocks first, first + stride, ... at `step`.
-double sampled_sse(const EncodeJob& job, double step, std::uint64_t stride,
-                   std::uint64_t& colors_out) {
+// What a pass over some blocks measured at one step: squared RGB error, colors, context counts.
+struct PassStats {
+  ContextCounts counts;
+  block::LosslessCounts lossless;  // the lossless mode's counts
+  double sse = 0;
+  std::uint64_t colors = 0;
+  double psnr() const {
+    if (sse <= 0) return std::numeric_limits<double>::infinity();
+    return 10 * std::log10(255.0 * 255.0 * 3.0 * static_cast<double>(colors) / sse);
+  }
+};
+
+// Quantizes blocks 0, stride, 2·stride, ... at `step` and counts their contexts.
+PassStats sampled_pass(const EncodeJob& job, double step, std::uint64_t stride) {
   const Quantizer quant = quantizer_for(job.options, step);
   const std::uint64_t samples = (job.blocks + stride - 1) / stride;
-  tbb::combinable<double> sse;
-  tbb::combinable<std::uint64_t> colors;
+  tbb::combinable<PassStats> acc;
   tbb::parallel_for(std::uint64_t{0}, samples, [&](std::uint64_t k) {
     const std::uint64_t b = k * stride;
     Scratch& s = scratch();
-    const BlockTree* tree = nullptr;
-    Vec3i qdc;
-    sse.local() += quantize_block(job, b, quant, s, tree, qdc);
-    colors.local() += tree->leaves;
-  });
-  colors_out = colors.combine(std::plus<>());
-  return sse.combine(std::plus<>());
-}
-
-// The largest step whose sampled PSNR reaches the target (bisection in log step).
-double search_step(const EncodeJob& job, double psnr) {
-  const std::uint64_t stride = std::max<std::uint64_t>(1, job.blocks / 256);
-  const double target_mse = 255.0 * 255.0 / std::pow(10.0, psnr / 10.0);
-  double lo = std::log(0.05), hi = std::log(512.0);
-  for (int it = 0; it < 14; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    std::uint64_t n = 0;
-    const double sse = sampled_sse(job, std::exp(mid), stride, n);
-    if (sse <= target_mse * 3.0 * static_cast<double>(n)) {
-      lo = mid;
-    } else {
-      hi = mid;
+    PassStats& a = acc.local();
+    if (job.options.lossless) {
+      const BlockTree& tree = tree_of(job, b, s);
+      block::count_lossless(tree, job.colors.subspan(b * job.options.block, tree.leaves),
+                            a.lossless);
+      a.colors += tree.leaves;
+      return;
     }
-  }
-  return std::exp(lo);
-}
-
-struct FullPass {
-  ContextCounts counts;
-  double sse = 0;
-};
-
-FullPass count_pass(const EncodeJob& job, const Quantizer& quant) {
-  tbb::combinable<FullPass> acc;
-  tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
-    Scratch& s = scratch();
     const BlockTree* tree = nullptr;
     Vec3i qdc;
-    FullPass& a = acc.local();
     a.sse += quantize_block(job, b, quant, s, tree, qdc);
+    a.colors += tree->leaves;
     block::count_contexts(*tree, qdc, s.q, a.counts);
   });
-  FullPass all;
-  acc.combine_each([&](const FullPass& p) {
+  PassStats all;
+  acc.combine_each([&](const PassStats& p) {
     all.counts.add(p.counts);
+    all.lossless.add(p.lossless);
     all.sse += p.sse;
+    all.colors += p.colors;
   });
   return all;
 }
 
-// Table entries as stored (u8) and as the coder uses them.
-std::vector<std::uint8_t> table_bytes(const ContextTable& t) {
-  std::vector<std::uint8_t> v(kContexts);
-  for (std::size_t i = 0; i < kContexts; ++i)
+// The sample of the PSNR search and of the context table: every stride-th block, about 256.
+std::uint64_t sample_stride(const EncodeJob& job) {
+  return std::max<std::uint64_t>(1, job.blocks / 256);
+}
+
+// The largest step whose sampled PSNR reaches `psnr` (within 0.02 dB above it, or the best of
+// 10 evaluations): PSNR is close to linear in log step, so a bracket of two evaluations and
+// regula falsi (Illinois) in log step converge in a few passes over the sample. `stats` gets the
+// sample's pass at the returned step (its context counts make the file's table).
+double search_step(const EncodeJob& job, double psnr, std::uint64_t stride, PassStats& stats) {
+  const double lo_bound = std::log(0.05), hi_bound = std::log(512.0);
+  auto eval = [&](double x, PassStats& st) {
+    st = sampled_pass(job, std::exp(x), stride);
+    return std::min(st.psnr(), 200.0) - psnr;  // decreasing in x; >= 0 meets the target
+  };
+  double xl = std::log(3.0), xh = std::log(24.0);
+  PassStats sl, sh;
+  double fl = eval(xl, sl), fh = eval(xh, sh);
+  while (fl < 0 && xl > lo_bound) {  // even the small step misses: go smaller
+    xh = xl, fh = fl, sh = std::move(sl);
+    xl = std::max(lo_bound, xl - std::log(4.0));
+    fl = eval(xl, sl);
+  }
+  while (fh >= 0 && xh < hi_bound) {  // even the large step meets it: go larger
+    xl = xh, fl = fh, sl = std::move(sh);
+    xh = std::min(hi_bound, xh + std::log(4.0));
+    fh = eval(xh, sh);
+  }
+  if (fl < 0 || fh >= 0) {  // at a bound of the step range
+    stats = fh >= 0 ? std::move(sh) : std::move(sl);
+    return std::exp(fh >= 0 ? xh : xl);
+  }
+  int side = 0;
+  double excess = fl;  // the feasible end's true excess (fl may be halved by Illinois)
+  for (int it = 0; it < 10 && excess > 0.02; ++it) {
+    double x = xh - fh * (xh - xl) / (fh - fl);
+    if (!(x > xl && x < xh)) x = 0.5 * (xl + xh);
+    PassStats sx;
+    const double fx = eval(x, sx);
+    if (fx >= 0) {
+      xl = x, fl = fx, excess = fx, sl = std::move(sx);
+      if (side == -1) fh *= 0.5;  // Illinois: halve the stale end's value
+      side = -1;
+    } else {
+      xh = x, fh = fx;
+      if (side == 1) fl *= 0.5;
+      side = 1;
+    }
+  }
+  stats = std::move(sl);
+  return std::exp(xl);
+}
+
+// Table entries as stored (u8) and as the coder uses them (ContextTable or LosslessTable).
+template <class Table>
+std::vector<std::uint8_t> table_bytes(const Table& t) {
+  std::vector<std::uint8_t> v(t.p.size());
+  for (std::size_t i = 0; i < t.p.size(); ++i)
     v[i] = static_cast<std::uint8_t>(std::clamp((t.p[i] - 8 + 8) / 16, 0, 255));
   return v;
 }
 
-ContextTable table_from_bytes(const std::uint8_t* p) {
-  ContextTable t;
-  for (std::size_t i = 0; i < kContexts; ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
+template <class Table>
+Table table_from_bytes(const std::uint8_t* p) {
+  Table t;
+  for (std::size_t i = 0; i < t.p.size(); ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
   return t;
+}
+
+// The bytes before the blocks: header, table and index (block sizes and checksums), with the
+// header checksum.
+std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mode,
+                                       std::uint64_t count, const Quantizer& quant,
+                                       std::span<const std::uint8_t> tbytes,
+                                       std::span<const std::uint32_t> sizes,
+                                       std::span<const std::uint32_t> sums) {
+  const std::uint64_t index_at = kBlockHeaderBytes + tbytes.size();
+  std::vector<std::uint8_t> out(index_at + sizes.size() * kIndexEntryBytes);
+  std::uint8_t* h = out.data();
+  store_le<std::uint32_t>(h, kBlockMagic);
+  store_le<std::uint32_t>(h + 4, options.lossless ? kBlockVersion : 1);
+  store_le<std::uint64_t>(h + 8, count);
+  store_le<std::uint32_t>(h + 16, options.block);
+  h[20] = static_cast<std::uint8_t>(mode);
+  h[21] = options.lossless ? 2 : (options.predict ? 1 : 0);
+  store_le<std::uint16_t>(h + 22, 0);
+  for (int c = 0; c < 3; ++c) store_le<float>(h + 24 + 4 * c, quant.step[c]);
+  store_le<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
+  store_le<std::uint32_t>(h + 40, 0);
+  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
+  for (std::size_t b = 0; b < sizes.size(); ++b) {
+    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes, sizes[b]);
+    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, sums[b]);
+  }
+  store_le<std::uint32_t>(h + 44, header_checksum(out));
+  return out;
+}
+
+// The table bytes of the sample's counts (lossless or lossy contexts).
+std::vector<std::uint8_t> table_of(const BlockOptions& options, const PassStats& sample) {
+  return options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless))
+                          : table_bytes(ContextTable::from_counts(sample.counts));
+}
+
+// Whether the Morton codes of every block of [first, first + n) increase (a stream's piece).
+bool keys_increase(const BlockKeySource& keys, std::uint64_t first, std::uint64_t n,
+                   std::uint32_t block) {
+  const std::uint64_t blocks = n / block + (n % block != 0);
+  tbb::combinable<bool> bad;
+  tbb::parallel_for(std::uint64_t{0}, blocks, [&](std::uint64_t b) {
+    Scratch& s = scratch();
+    s.keys.resize(std::min<std::uint64_t>(block, n - b * block));
+    keys(first + b * block, s.keys);
+    for (std::size_t i = 1; i < s.keys.size(); ++i)
+      if (s.keys[i] <= s.keys[i - 1]) bad.local() = true;
+  });
+  return !bad.combine(std::logical_or<>());
 }
 
 // ---- decoder -------------------------------------------------------------------------------
@@ -225,7 +323,9 @@ struct PayloadView {
   std::uint32_t block = 0;
   BlockKeys keys = BlockKeys::kPositions;
   Quantizer quant;
+  bool lossless = false;  // version 2: `ltable` instead of quant and table
   ContextTable table;
+  block::LosslessTable ltable;
   std::vector<std::uint64_t> offsets;  // blocks + 1 byte offsets into the payload
 };
 
@@ -241,11 +341,10 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   const std::uint8_t* h = p.data();
   if (load_le<std::uint32_t>(h) != kBlockMagic)
     return fail(ErrorCode::kBadMagic, "block colors: bad magic (expected \"BLK1\")", {}, 0);
-  if (load_le<std::uint32_t>(h + 4) != kBlockVersion)
-    return fail(
-        ErrorCode::kUnsupported,
-        fmt::format("block colors: version {} (this build reads 1)", load_le<std::uint32_t>(h + 4)),
-        {}, 4);
+  const std::uint32_t version = load_le<std::uint32_t>(h + 4);
+  if (version != 1 && version != kBlockVersion)
+    return fail(ErrorCode::kUnsupported,
+                fmt::format("block colors: version {} (this build reads 1 and 2)", version), {}, 4);
   v.count = load_le<std::uint64_t>(h + 8);
   if (v.count != count)
     return fail(ErrorCode::kCorrupt,
@@ -264,26 +363,35 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (v.keys == BlockKeys::kMorton && !have_keys)
     return fail(ErrorCode::kUnsupported,
                 "block colors: Morton-keyed payload needs the scene's geometry to decode", {}, 20);
-  if ((flags & ~1u) != 0 || load_le<std::uint16_t>(h + 22) != 0)
-    return fail(ErrorCode::kCorrupt, "block colors: reserved flag bits set", {}, 21);
+  // Version 1: bit 0 (prediction); version 2 exactly bit 1 (lossless, never with prediction).
+  if ((version == 1 && (flags & ~1u) != 0) || (version == 2 && flags != 2u) ||
+      load_le<std::uint16_t>(h + 22) != 0)
+    return fail(ErrorCode::kCorrupt,
+                fmt::format("block colors: flags {:#x} invalid in version {} (reserved bits set)",
+                            flags, version),
+                {}, 21);
   v.quant.predict = (flags & 1u) != 0;
+  v.lossless = (flags & 2u) != 0;
   for (int c = 0; c < 3; ++c) {
     const float s = load_le<float>(h + 24 + 4 * c);
-    if (!(s >= 1e-3f && s <= 1e6f))
+    if (!(s >= 1e-3f && s <= 1e6f) || (v.lossless && s != 1.0f))
       return fail(ErrorCode::kCorrupt,
-                  fmt::format("block colors: quantization step {} out of [0.001, 1e6]", s), {},
-                  24 + 4 * c);
+                  fmt::format("block colors: quantization step {} out of [0.001, 1e6] (1 when "
+                              "lossless)",
+                              s),
+                  {}, 24 + 4 * c);
     v.quant.step[c] = s;
   }
   if (load_le<std::uint32_t>(h + 40) != 0)
     return fail(ErrorCode::kCorrupt, "block colors: reserved header word is not 0", {}, 40);
-  if (load_le<std::uint32_t>(h + 36) != kContexts)
+  const std::size_t entries = table_entries(v.lossless);
+  if (load_le<std::uint32_t>(h + 36) != entries)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: table of {} entries, expected {}",
-                            load_le<std::uint32_t>(h + 36), kContexts),
+                            load_le<std::uint32_t>(h + 36), entries),
                 {}, 36);
   v.blocks = count / v.block + (count % v.block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  const std::uint64_t index_at = kBlockHeaderBytes + entries;
   const std::uint64_t data_at = index_at + v.blocks * kIndexEntryBytes;
   if (p.size() < data_at)
     return fail(ErrorCode::kTruncated,
@@ -294,7 +402,11 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (header_checksum(p.first(data_at)) != load_le<std::uint32_t>(h + 44))
     return fail(ErrorCode::kChecksum,
                 "block colors: header checksum mismatch (header, table or index damaged)", {}, 44);
-  v.table = table_from_bytes(h + kBlockHeaderBytes);
+  if (v.lossless) {
+    v.ltable = table_from_bytes<block::LosslessTable>(h + kBlockHeaderBytes);
+  } else {
+    v.table = table_from_bytes<ContextTable>(h + kBlockHeaderBytes);
+  }
   v.offsets.resize(v.blocks + 1);
   std::uint64_t at = data_at;
   for (std::uint64_t b = 0; b < v.blocks; ++b) {
@@ -334,12 +446,17 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
   if (v.keys == BlockKeys::kMorton) {
     s.keys.resize(len);
     keys(first, s.keys);
-    block::build_block_tree(s.keys, s.tree);
+    block::build_block_tree(s.keys, s.tree, v.quant.predict);
     tree = &s.tree;
+  }
+  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
+  if (v.lossless) {
+    if (block::decode_lossless(*tree, bytes, v.ltable, out)) return true;
+    std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
+    return false;
   }
   s.q.resize(tree->merges.size());
   Vec3i qdc;
-  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
   if (!block::decode_coefficients(*tree, bytes, v.table, qdc, s.q)) {
     std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
     return false;
@@ -419,6 +536,155 @@ class BlockDecoder final : public ColorDecoder {
   std::uint64_t id_;
 };
 
+// ---- streaming encoder ---------------------------------------------------------------------
+
+// One piece of a ColorStream (whole codec blocks from slot `first`) as an EncodeJob: its keys
+// offset to the stream's slots.
+struct PieceJob {
+  BlockKeySource keys;
+  EncodeJob job;
+  PieceJob(std::span<const Rgb8> piece, std::uint64_t first, const BlockKeySource& stream_keys,
+           const BlockOptions& options, BlockKeys mode)
+      : keys(stream_keys ? BlockKeySource([&stream_keys, first](std::uint64_t f,
+                                                                std::span<std::uint64_t> out) {
+          stream_keys(first + f, out);
+        })
+                         : BlockKeySource()),
+        job{piece,
+            keys,
+            options,
+            mode,
+            piece.size() / options.block + (piece.size() % options.block != 0),
+            PositionTrees(piece.size(), options.block)} {}
+};
+
+// The payload encode_block_payload writes for the stream's colors, read piece by piece: a pass
+// gathering the search's sample (every stride-th block) and checking the keys, the search on
+// the sample, where a PSNR is asked a quantization pass over the stream per attempt (the
+// in-memory encoder's retries, measured before coding), then one coding pass appending the
+// blocks to a PayloadSection (a temporary file when settings.spill) and calling
+// settings.compare per piece. Memory: the sample (~256 blocks of colors and keys), one piece's
+// coded blocks and decoded colors, 8 bytes of index per block.
+Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const BlockOptions& options,
+                                           const StreamEncodeSettings& settings) {
+  const std::uint64_t count = colors.size(), B = options.block;
+  const BlockKeySource& keys = settings.codes;
+  const BlockKeys mode = options.keys.value_or(keys ? BlockKeys::kMorton : BlockKeys::kPositions);
+  if (mode == BlockKeys::kMorton && !keys)
+    return fail(ErrorCode::kInvalidArgument,
+                "block option keys=morton needs the voxels' codes (leaf colors of a scene)");
+  if (options.psnr <= 0 && !(options.step > 0))
+    return fail(ErrorCode::kInvalidArgument, "block: step must be positive");
+  if (colors.block_colors() % B != 0)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("block: block={} does not divide the stream's blocks of {} colors", B,
+                            colors.block_colors()));
+  const std::uint64_t blocks = count / B + (count % B != 0);
+  const std::uint64_t stride = std::max<std::uint64_t>(1, blocks / 256);
+  std::vector<Rgb8> sample_colors;
+  bool increasing = true;
+  auto r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) {
+    for (std::uint64_t off = 0; off < piece.size(); off += B)
+      if (((first + off) / B) % stride == 0) {
+        const auto part = piece.subspan(off, std::min<std::uint64_t>(B, piece.size() - off));
+        sample_colors.insert(sample_colors.end(), part.begin(), part.end());
+      }
+    if (mode == BlockKeys::kMorton && !keys_increase(keys, first, piece.size(), options.block))
+      increasing = false;
+    return Result<void>{};
+  });
+  if (!r) return tl::unexpected(r.error());
+  if (!increasing)
+    return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
+  // The sample as a stream of its own: its block k is the stream's block k·stride.
+  const BlockKeySource sample_keys =
+      keys ? BlockKeySource([&keys, stride, B](std::uint64_t f, std::span<std::uint64_t> out) {
+        keys(f / B * stride * B + f % B, out);
+      })
+           : BlockKeySource();
+  const std::uint64_t sample_blocks = sample_colors.size() / B + (sample_colors.size() % B != 0);
+  const EncodeJob sample_job{sample_colors, sample_keys,   options,
+                             mode,          sample_blocks, PositionTrees(sample_colors.size(), B)};
+  PassStats sample;
+  double step = options.step;
+  if (options.psnr > 0) {
+    step = search_step(sample_job, options.psnr, 1, sample);
+  } else {
+    sample = sampled_pass(sample_job, step, 1);
+  }
+  const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
+  double sse = 0;
+  for (int attempt = 0; options.psnr > 0; ++attempt) {
+    const Quantizer quant = quantizer_for(options, step);
+    sse = 0;
+    r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) {
+      const PieceJob pj(piece, first, keys, options, mode);
+      tbb::combinable<double> acc;
+      tbb::parallel_for(std::uint64_t{0}, pj.job.blocks, [&](std::uint64_t b) {
+        const BlockTree* tree = nullptr;
+        Vec3i qdc;
+        acc.local() += quantize_block(pj.job, b, quant, scratch(), tree, qdc);
+      });
+      sse += acc.combine(std::plus<>());  // sums of integers: exact in any order
+      return Result<void>{};
+    });
+    if (!r) return tl::unexpected(r.error());
+    if (sse <= target || attempt == 8 || step <= 0.02) break;
+    step *= 0.97;
+    sample = sampled_pass(sample_job, step, 1);
+  }
+  const Quantizer quant = quantizer_for(options, step);
+  const std::vector<std::uint8_t> tbytes = table_of(options, sample);
+  const auto table = table_from_bytes<ContextTable>(tbytes.data());
+  const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
+  detail::PayloadSection section;
+  if (auto o = section.open(settings.spill, settings.spill_dir); !o)
+    return tl::unexpected(o.error());
+  std::vector<std::uint32_t> sizes, sums;
+  sizes.reserve(blocks);
+  sums.reserve(blocks);
+  std::vector<std::vector<std::uint8_t>> coded;
+  std::vector<Rgb8> decoded;
+  r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) -> Result<void> {
+    const PieceJob pj(piece, first, keys, options, mode);
+    coded.resize(pj.job.blocks);
+    if (!options.lossless && settings.compare) decoded.resize(piece.size());
+    tbb::parallel_for(std::uint64_t{0}, pj.job.blocks, [&](std::uint64_t b) {
+      Scratch& sc = scratch();
+      coded[b].clear();
+      if (options.lossless) {
+        const BlockTree& tree = tree_of(pj.job, b, sc);
+        block::encode_lossless(tree, piece.subspan(b * B, tree.leaves), ltable, coded[b]);
+        return;
+      }
+      const BlockTree* tree = nullptr;
+      Vec3i qdc;
+      quantize_block(pj.job, b, quant, sc, tree, qdc,
+                     settings.compare ? decoded.data() + b * B : nullptr);
+      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b]);
+    });
+    for (const auto& c : coded) {
+      sizes.push_back(static_cast<std::uint32_t>(c.size()));
+      sums.push_back(block_checksum(c));
+      if (auto a = section.append(c.data(), c.size()); !a) return a;
+    }
+    if (!settings.compare) return {};
+    return settings.compare(piece, options.lossless ? piece : std::span<const Rgb8>(decoded));
+  });
+  if (!r) return tl::unexpected(r.error());
+  if (auto f = section.flush(); !f) return tl::unexpected(f.error());
+  std::vector<std::uint8_t> head = payload_head(options, mode, count, quant, tbytes, sizes, sums);
+  EncodedPayload out;
+  if (section.file()) {
+    out.append(std::move(head));
+    out.append(section.file());
+  } else {
+    head.insert(head.end(), section.memory().begin(), section.memory().end());
+    out.append(std::move(head));
+  }
+  return out;
+}
+
 // ---- options -------------------------------------------------------------------------------
 
 Result<double> parse_number(std::string_view key, std::string_view value, double lo, double hi) {
@@ -437,7 +703,7 @@ class BlockCodec final : public ColorCodec {
   CodecCapabilities capabilities() const override {
     CodecCapabilities c;
     c.random_access = false;  // at() decodes a whole block (cached per thread)
-    c.streams = false;
+    c.streams = true;         // encode_stream: sample pass, quantization passes, coding pass
     c.lossless = false;
     c.gpu_decodable = false;
     c.uses_geometry = true;
@@ -466,6 +732,13 @@ class BlockCodec final : public ColorCodec {
     std::memcpy(out.data(), payload->data(), payload->size());
     return payload->size();
   }
+  Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
+                                       std::string_view options,
+                                       const StreamEncodeSettings& settings) const override {
+    auto opt = parse_block_options(options);
+    if (!opt) return tl::unexpected(opt.error());
+    return encode_block_stream(*colors, *opt, settings);
+  }
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     return open_block_payload(payload, count);
@@ -483,6 +756,13 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
   BlockOptions o;
   bool step_given = false, psnr_given = false;
   for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
+    if (key == "lossless") {  // "lossless", "lossless=1" or "lossless=0"
+      if (has_value && value != "0" && value != "1")
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("block option lossless={}: expected 0 or 1", value));
+      o.lossless = !has_value || value == "1";
+      continue;
+    }
     if (!has_value)
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("block option '{}' needs a value (e.g. psnr=38.5)", key));
@@ -524,8 +804,8 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
       }
     } else {
       return fail(ErrorCode::kInvalidArgument,
-                  fmt::format("unknown block option '{}' (known: psnr, step, block, round, "
-                              "chroma, predict, keys)",
+                  fmt::format("unknown block option '{}' (known: psnr, step, lossless, block, "
+                              "round, chroma, predict, keys)",
                               key));
     }
     VOXDAG_RETURN_IF_ERROR(x);
@@ -533,6 +813,13 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
   if (step_given && psnr_given)
     return fail(ErrorCode::kInvalidArgument, "block options psnr and step exclude each other");
   if (step_given) o.psnr = 0;
+  if (o.lossless) {
+    if (step_given || psnr_given || o.predict)
+      return fail(ErrorCode::kInvalidArgument,
+                  "block option lossless excludes psnr, step and predict=1");
+    o.psnr = 0;
+    o.step = 1;
+  }
   return o;
 }
 
@@ -547,72 +834,66 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
     if (!keys)
       return fail(ErrorCode::kInvalidArgument,
                   "block option keys=morton needs the voxels' codes (leaf colors of a scene)");
-    tbb::combinable<bool> bad;
-    tbb::parallel_for(std::uint64_t{0}, blocks, [&](std::uint64_t b) {
-      Scratch& s = scratch();
-      const std::uint64_t first = b * options.block;
-      s.keys.resize(std::min<std::uint64_t>(options.block, count - first));
-      keys(first, s.keys);
-      for (std::size_t i = 1; i < s.keys.size(); ++i)
-        if (s.keys[i] <= s.keys[i - 1]) bad.local() = true;
-    });
-    if (bad.combine(std::logical_or<>()))
+    if (!keys_increase(keys, 0, count, options.block))
       return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   }
   EncodeJob job{colors, keys, options, mode, blocks, PositionTrees(count, options.block)};
-  double step = options.psnr > 0 ? search_step(job, options.psnr) : options.step;
-  if (options.psnr <= 0 && !(step > 0))
+  if (options.psnr <= 0 && !(options.step > 0))
     return fail(ErrorCode::kInvalidArgument, "block: step must be positive");
-  FullPass pass = count_pass(job, quantizer_for(options, step));
+  // The step (searched on the sample, or given) and the sample's context counts at that step,
+  // which make the file's table; then one coding pass over every block. Where the sample's step
+  // misses the target on the whole stream, shrink it by 3 % and code again (at most 8 times).
+  PassStats sample;
+  double step = options.step;
   if (options.psnr > 0) {
-    // The sample's step may miss the target on the whole stream: shrink until it is met.
-    const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
-    for (int i = 0; i < 8 && pass.sse > target && step > 0.02; ++i) {
-      step *= 0.97;
-      pass = count_pass(job, quantizer_for(options, step));
-    }
+    step = search_step(job, options.psnr, sample_stride(job), sample);
+  } else {
+    sample = sampled_pass(job, step, sample_stride(job));
   }
-  const Quantizer quant = quantizer_for(options, step);
-  const std::vector<std::uint8_t> tbytes = table_bytes(ContextTable::from_counts(pass.counts));
-  const ContextTable table = table_from_bytes(tbytes.data());
+  const double target = 255.0 * 255.0 / std::pow(10.0, options.psnr / 10.0) * 3.0 * count;
+  Quantizer quant;
+  std::vector<std::uint8_t> tbytes;
   std::vector<std::vector<std::uint8_t>> coded(job.blocks);
-  tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
-    Scratch& s = scratch();
-    const BlockTree* tree = nullptr;
-    Vec3i qdc;
-    quantize_block(job, b, quant, s, tree, qdc);
-    block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
-  });
-  std::uint64_t data = 0;
-  for (const auto& c : coded) data += c.size();
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
-  std::vector<std::uint8_t> out(index_at + job.blocks * kIndexEntryBytes + data);
-  std::uint8_t* h = out.data();
-  store_le<std::uint32_t>(h, kBlockMagic);
-  store_le<std::uint32_t>(h + 4, kBlockVersion);
-  store_le<std::uint64_t>(h + 8, count);
-  store_le<std::uint32_t>(h + 16, options.block);
-  h[20] = static_cast<std::uint8_t>(mode);
-  h[21] = options.predict ? 1 : 0;
-  store_le<std::uint16_t>(h + 22, 0);
-  for (int c = 0; c < 3; ++c) store_le<float>(h + 24 + 4 * c, quant.step[c]);
-  store_le<std::uint32_t>(h + 36, static_cast<std::uint32_t>(kContexts));
-  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), kContexts);
-  store_le<std::uint32_t>(h + 40, 0);
-  const std::uint64_t data_at = index_at + job.blocks * kIndexEntryBytes;
-  std::uint64_t at = data_at;
-  for (std::uint64_t b = 0; b < job.blocks; ++b) {
-    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes,
-                            static_cast<std::uint32_t>(coded[b].size()));
-    store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, block_checksum(coded[b]));
-    std::memcpy(h + at, coded[b].data(), coded[b].size());
-    at += coded[b].size();
+  double sse = 0;
+  for (int attempt = 0;; ++attempt) {
+    quant = quantizer_for(options, step);
+    tbytes = table_of(options, sample);
+    const auto table = table_from_bytes<ContextTable>(tbytes.data());
+    const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
+    tbb::combinable<double> acc;
+    tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
+      Scratch& s = scratch();
+      coded[b].clear();
+      if (options.lossless) {
+        const BlockTree& tree = tree_of(job, b, s);
+        block::encode_lossless(tree, colors.subspan(b * options.block, tree.leaves), ltable,
+                               coded[b]);
+        return;
+      }
+      const BlockTree* tree = nullptr;
+      Vec3i qdc;
+      acc.local() += quantize_block(job, b, quant, s, tree, qdc);
+      block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
+    });
+    sse = acc.combine(std::plus<>());
+    if (options.psnr <= 0 || sse <= target || attempt == 8 || step <= 0.02) break;
+    step *= 0.97;
+    sample = sampled_pass(job, step, sample_stride(job));
   }
-  store_le<std::uint32_t>(h + 44, header_checksum(std::span(out).first(data_at)));
+  std::vector<std::uint32_t> sizes(job.blocks), sums(job.blocks);
+  std::uint64_t data = 0;
+  for (std::uint64_t b = 0; b < job.blocks; ++b) {
+    sizes[b] = static_cast<std::uint32_t>(coded[b].size());
+    sums[b] = block_checksum(coded[b]);
+    data += coded[b].size();
+  }
+  std::vector<std::uint8_t> out = payload_head(options, mode, count, quant, tbytes, sizes, sums);
+  out.reserve(out.size() + data);
+  for (const auto& c : coded) out.insert(out.end(), c.begin(), c.end());
   if (report) {
     report->steps = quant.step;
-    report->rgb_psnr = pass.sse == 0 ? std::numeric_limits<double>::infinity()
-                                     : 10 * std::log10(255.0 * 255.0 * 3.0 * count / pass.sse);
+    report->rgb_psnr = sse == 0 ? std::numeric_limits<double>::infinity()
+                                : 10 * std::log10(255.0 * 255.0 * 3.0 * count / sse);
     report->bytes = out.size();
   }
   return out;
@@ -650,7 +931,7 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + kContexts;
+  const std::uint64_t index_at = kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
   if (blocks > p.size() / kIndexEntryBytes) return false;
   const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
   if (p.size() < data_at) return false;
