@@ -58,6 +58,14 @@ endforeach()
 if("scene" IN_LIST VOXDAG_MODULES AND "render" IN_LIST VOXDAG_MODULES)
   include(src/web/sources.cmake)
 endif()
+# The MPI engine (build --mpi): ON when MPI is found (Debian: libopenmpi-dev, openmpi-bin).
+option(VOXDAG_MPI "Build the MPI engine of partitioned builds when MPI is found" ON)
+if(VOXDAG_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND)
+    include(src/mpi/sources.cmake)
+  endif()
+endif()
 target_include_directories(voxdag
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -14,9 +14,11 @@ packages=(
   libembree-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libcpp-httplib-dev
+  libopenmpi-dev openmpi-bin
   chromium nodejs python3
 )
-# libcpp-httplib-dev: the `voxdag view` server. chromium (headless, SwiftShader WebGL2), nodejs
+# libopenmpi-dev, openmpi-bin: the optional MPI engine (build --mpi, CMake VOXDAG_MPI) and its
+# tests (mpirun). libcpp-httplib-dev: the `voxdag view` server. chromium (headless, SwiftShader WebGL2), nodejs
 # (the DevTools-protocol driver tests/web/cdp_shot.mjs, no npm packages) and python3 (a plain
 # static server for export-web) only run the browser tests, which skip without them.
 if [[ "${1:-}" == "--with-fuzz" ]]; then

@@ -32,6 +32,7 @@
 #include <span>
 #include <vector>
 
+#include "voxdag/dag_partial.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/node_layout.hpp"
 #include "voxdag/progress.hpp"
@@ -174,6 +175,15 @@ class DagBuilder {
 
   // Voxels added so far.
   std::uint64_t voxel_count() const;
+
+  // Partitioned builds (dag_partial.hpp). take_partial: the unique nodes at and below the chunk
+  // level and the chunk roots added so far; the builder is spent. add_partial: hash-conses a
+  // partial of the same grid, chunk size and color mode whose chunks all follow the chunks
+  // added so far; kInvalidArgument for another grid or out-of-order chunks, kCorrupt (naming
+  // the level and node) for a child id, mask or count that does not fit. Cost O(nodes of the
+  // partial) hashing; allocates the new unique nodes.
+  DagPartial take_partial();
+  Result<void> add_partial(const DagPartial& part);
 
   // Builds the levels above the chunks and lays the DAG out (see Dag::build). The builder is
   // spent afterwards. kTooLarge when the DAG exceeds 2^32 words.

@@ -31,6 +31,7 @@
 #include <functional>
 #include <optional>
 #include <span>
+#include <vector>
 
 #include "voxdag/error.hpp"
 #include "voxdag/mesh.hpp"
@@ -60,6 +61,11 @@ struct VoxelizeSettings {
   float blend_cutoff = 0.5f;
   // voxelize() only: the most voxels it collects in memory (11 bytes each); kTooLarge beyond.
   std::uint64_t max_voxels = 1ull << 32;
+  // Partitioned builds (voxdag/partition.hpp): voxelize only part `part_index` of `part_count`
+  // consecutive chunk ranges balanced by the estimated voxels per chunk (chunk_voxel_estimates,
+  // balanced_chunk_cuts). Every part bins all triangles, so all parts agree on the cuts. A part
+  // without voxels is not an error (kEmpty only when part_count == 1).
+  std::uint32_t part_index = 0, part_count = 1;
 };
 
 // The voxels of one chunk, handed to a ChunkSink: Morton codes (of the whole grid) increasing,
@@ -82,7 +88,25 @@ struct VoxelizeStats {
   std::uint64_t chunks = 0;  // non-empty chunks handed to the sink
   std::uint64_t triangle_chunk_pairs = 0;
   double bin_seconds = 0, voxelize_seconds = 0;
+  // The chunk codes voxelized: [chunk_first, chunk_end) (the whole grid unless partitioned),
+  // and the estimated voxels of that range and of the grid (weights of chunk_voxel_estimates).
+  std::uint64_t chunk_first = 0, chunk_end = 0;
+  std::uint64_t estimate_part = 0, estimate_total = 0;
 };
+
+// A chunk's weight for balancing partitions: its code and an estimate of its voxels.
+struct ChunkWeight {
+  std::uint64_t chunk = 0;
+  std::uint64_t weight = 0;
+};
+
+// Cuts the chunk codes [0, chunk_total) into `parts` consecutive ranges of about equal weight:
+// `weights` by increasing chunk code (chunks not listed weigh 0). Returns parts + 1 codes, the
+// first 0 and the last chunk_total; range i is [cuts[i], cuts[i+1]). Cut i is the first listed
+// chunk whose preceding weight reaches i/parts of the total, so a range may be empty (more parts
+// than weighted chunks). Deterministic integer arithmetic; O(weights + parts).
+std::vector<std::uint64_t> balanced_chunk_cuts(std::span<const ChunkWeight> weights,
+                                               std::uint32_t parts, std::uint64_t chunk_total);
 
 // The default grid cube of a mesh: min corner of its bounds, size = largest extent (1 when the
 // mesh is a single point). kEmpty for a mesh without triangles. O(triangles).

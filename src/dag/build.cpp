@@ -152,6 +152,12 @@ struct DagBuilder::State {
     const std::size_t before = level.unique.size();
     ids = dedup_level(candidates, level);
     cells = std::move(parent_cells);
+    count_new(d, before);
+  }
+
+  // The slots of level d's unique nodes from `before` on.
+  void count_new(std::uint32_t d, std::size_t before) {
+    LevelTable& level = *inner[d];
     level.v.resize(level.unique.size());
     for (std::size_t i = before; i < level.unique.size(); ++i) {
       const auto w = level.unique.node(i);
@@ -342,6 +348,106 @@ Result<Dag> DagBuilder::finish() {
     }
   }
   return Dag(std::move(p));
+}
+
+DagPartial DagBuilder::take_partial() {
+  State& s = *s_;
+  DagPartial out;
+  out.levels = s.levels;
+  out.chunk_bits = s.levels - s.chunk_level;
+  out.mips = s.settings.mips;
+  out.voxel_count = s.voxels;
+  out.bricks = std::move(s.p.bricks);
+  for (int d = static_cast<int>(s.levels) - 3; d >= static_cast<int>(s.chunk_level); --d) {
+    out.levels_nodes.push_back(std::move(s.inner[static_cast<std::size_t>(d)]->unique.content));
+  }
+  out.top_cells = std::move(s.top_cells);
+  out.top_ids = std::move(s.top_ids);
+  s_ = std::make_unique<State>();  // spent
+  return out;
+}
+
+Result<void> DagBuilder::add_partial(const DagPartial& part) {
+  State& s = *s_;
+  const std::uint32_t L = s.levels;
+  if (part.levels != L || part.chunk_bits != L - s.chunk_level || part.mips != s.settings.mips) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("partial DAG of {} levels, chunks of 2^{} cells, mips {} does not fit "
+                            "a builder of {} levels, chunks of 2^{}, mips {}",
+                            part.levels, part.chunk_bits, part.mips, L, L - s.chunk_level,
+                            s.settings.mips));
+  }
+  const auto corrupt = [](std::string what) { return fail(ErrorCode::kCorrupt, std::move(what)); };
+  if (part.levels_nodes.size() != L - 2 - s.chunk_level ||
+      part.top_cells.size() != part.top_ids.size())
+    return corrupt("partial DAG: wrong number of levels or of chunk roots");
+  for (std::size_t i = 0; i < part.top_cells.size(); ++i) {
+    const bool ordered = i > 0 ? part.top_cells[i] > part.top_cells[i - 1]
+                               : !s.any_chunk || part.top_cells[0] > s.last_chunk;
+    if (!ordered) {
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("partial DAG: chunk {} does not follow the chunks before it",
+                              part.top_cells[i]));
+    }
+    if (s.chunk_level > 0 ? part.top_cells[i] >> 3 * s.chunk_level != 0 : part.top_cells[i] != 0)
+      return corrupt(fmt::format("partial DAG: chunk {} outside the grid", part.top_cells[i]));
+  }
+  // Bricks, then each inner level bottom-up: local ids to the builder's ids.
+  std::vector<std::uint32_t> below(part.bricks.size());
+  for (std::size_t i = 0; i < part.bricks.size(); ++i) {
+    if (part.bricks[i] == 0) return corrupt(fmt::format("partial DAG: brick {} is empty", i));
+    const auto [it, inserted] =
+        s.bricks.try_emplace(part.bricks[i], static_cast<std::uint32_t>(s.p.bricks.size()));
+    if (inserted) {
+      s.p.bricks.push_back(part.bricks[i]);
+      s.brick_v.push_back(brick_slot_count(part.bricks[i], s.settings.mips));
+    }
+    below[i] = it->second;
+  }
+  for (std::size_t k = 0; k < part.levels_nodes.size(); ++k) {
+    const auto d = static_cast<std::uint32_t>(L - 3 - k);
+    const std::vector<std::uint32_t>& w = part.levels_nodes[k];
+    NodeList candidates;
+    candidates.content.reserve(w.size());
+    for (std::size_t at = 0; at < w.size();) {
+      const std::uint32_t mask = w[at];
+      const auto n = static_cast<std::size_t>(std::popcount(mask));
+      if (mask == 0 || mask > 255 || w.size() - at - 1 < n)
+        return corrupt(fmt::format("partial DAG: level {} word {}: bad node", d, at));
+      candidates.content.push_back(mask);
+      for (std::size_t c = 1; c <= n; ++c) {
+        if (w[at + c] >= below.size())
+          return corrupt(
+              fmt::format("partial DAG: level {} word {}: child id out of range", d, at + c));
+        candidates.content.push_back(below[w[at + c]]);
+      }
+      at += n + 1;
+      candidates.offset.push_back(candidates.content.size());
+    }
+    const std::size_t before = s.inner[d]->unique.size();
+    below = dedup_level(candidates, *s.inner[d]);
+    s.count_new(d, before);
+  }
+  std::uint64_t slots = 0;
+  for (std::size_t i = 0; i < part.top_cells.size(); ++i) {
+    if (part.top_ids[i] >= below.size())
+      return corrupt(fmt::format("partial DAG: chunk root {} out of range", i));
+    slots += s.slots(s.chunk_level, below[part.top_ids[i]]);
+  }
+  if (!s.settings.mips && slots != part.voxel_count) {
+    return corrupt(fmt::format("partial DAG: {} voxels declared, its chunks hold {}",
+                               part.voxel_count, slots));
+  }
+  for (std::size_t i = 0; i < part.top_cells.size(); ++i) {
+    s.top_cells.push_back(part.top_cells[i]);
+    s.top_ids.push_back(below[part.top_ids[i]]);
+  }
+  if (!part.top_cells.empty()) {
+    s.any_chunk = true;
+    s.last_chunk = part.top_cells.back();
+  }
+  s.voxels += part.voxel_count;
+  return {};
 }
 
 Result<Dag> Dag::build(const VoxelSet& voxels, const DagBuildSettings& settings) {

@@ -80,22 +80,7 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
     if (!m) return tl::unexpected(m.error());
-    nlohmann::json meta;
-    meta["source"] = input.filename().string();
-    meta["chunk_size"] = m->chunk_size;
-    meta["triangle_chunk_pairs"] = m->stats.triangle_chunk_pairs;
-    // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
-    const std::string ext = lower_extension(input);
-    if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
-    // What the loader worked around (a missing texture leaves a white model): kept in the file.
-    if (!m->warnings.empty()) meta["warnings"] = m->warnings;
-    meta["blend_cutoff"] = settings.blend_cutoff;
-    meta["seconds"] = {{"load", m->load_seconds},
-                       {"bin", m->stats.bin_seconds},
-                       {"voxelize", m->stats.voxelize_seconds},
-                       {"dag_finish", m->dag_finish_seconds}};
-    meta["peak_rss_bytes_after"] = {{"load", m->peak_rss_after_load},
-                                    {"voxelize", m->peak_rss_after_voxelize}};
+    nlohmann::json meta = detail::streamed_mesh_meta(input, *m, settings);
     return detail::finish_contents(std::move(*m->built), settings, std::move(meta));
   }
   const auto t0 = Clock::now();
@@ -103,5 +88,30 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
   if (!voxels) return tl::unexpected(voxels.error());
   return build_contents(*voxels, settings, input.filename().string(), seconds_since(t0));
 }
+
+namespace detail {
+
+nlohmann::json streamed_mesh_meta(const std::filesystem::path& input, const StreamedMesh& m,
+                                  const BuildSettings& settings) {
+  nlohmann::json meta;
+  meta["source"] = input.filename().string();
+  meta["chunk_size"] = m.chunk_size;
+  meta["triangle_chunk_pairs"] = m.stats.triangle_chunk_pairs;
+  // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
+  const std::string ext = lower_extension(input);
+  if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta["up_axis"] = "y";
+  // What the loader worked around (a missing texture leaves a white model): kept in the file.
+  if (!m.warnings.empty()) meta["warnings"] = m.warnings;
+  meta["blend_cutoff"] = settings.blend_cutoff;
+  meta["seconds"] = {{"load", m.load_seconds},
+                     {"bin", m.stats.bin_seconds},
+                     {"voxelize", m.stats.voxelize_seconds},
+                     {"dag_finish", m.dag_finish_seconds}};
+  meta["peak_rss_bytes_after"] = {{"load", m.peak_rss_after_load},
+                                  {"voxelize", m.peak_rss_after_voxelize}};
+  return meta;
+}
+
+}  // namespace detail
 
 }  // namespace voxdag

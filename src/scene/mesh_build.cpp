@@ -10,7 +10,7 @@
 namespace voxdag::detail {
 
 Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const BuildSettings& settings,
-                                 std::uint32_t chunk_size) {
+                                 std::uint32_t chunk_size, std::optional<PartId> part) {
   using Clock = std::chrono::steady_clock;
   auto t0 = Clock::now();
   StreamedMesh out;
@@ -32,6 +32,10 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   vs.blend_cutoff = settings.blend_cutoff;
   vs.progress = settings.progress;
   vs.chunk_size = chunk_size;
+  if (part) {
+    vs.part_index = part->index;
+    vs.part_count = part->count;
+  }
   // The builders take the grid and chunk sizes voxelize_stream settled on, from its first chunk.
   auto builder = SceneStreamBuilder::create(settings);
   if (!builder) return tl::unexpected(builder.error());
@@ -50,8 +54,19 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
   t0 = Clock::now();
   if (!builder->started()) {  // no chunk at all: an empty grid at the requested resolution
     const auto levels = static_cast<std::uint32_t>(std::countr_zero(std::bit_ceil(vs.resolution)));
-    if (auto r = builder->start(std::max(levels, kMinLevels), 2); !r)
+    // A part without voxels keeps the chunk size of the others.
+    const std::uint32_t chunk = chunk_size ? chunk_size : std::min(vs.resolution, 64u);
+    const auto bits = part ? static_cast<std::uint32_t>(std::countr_zero(chunk)) : 2;
+    if (auto r = builder->start(std::max(levels, kMinLevels), bits); !r)
       return tl::unexpected(r.error());
+    if (part) out.chunk_size = chunk;
+  }
+  if (part) {
+    auto built = builder->finish_part();
+    if (!built) return tl::unexpected(with_file(built.error(), input.string()));
+    out.part = std::move(*built);
+    out.peak_rss_after_voxelize = peak_rss_bytes();
+    return out;
   }
   auto built = builder->finish();
   if (!built) return tl::unexpected(with_file(built.error(), input.string()));

@@ -5,5 +5,6 @@ target_sources(voxdag PRIVATE
   src/scene/export.cpp
   src/scene/inspect.cpp
   src/scene/mesh_build.cpp
+  src/scene/partition.cpp
   src/scene/scene.cpp
   src/scene/stream_build.cpp)

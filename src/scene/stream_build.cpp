@@ -120,16 +120,18 @@ Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
                color_seconds_ + seconds_since(t1)};
 }
 
-Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
-                                                const BuildSettings& settings) {
-  if (!voxels.is_normalized()) {
-    return fail(ErrorCode::kInvalidArgument,
-                "voxel set is not normalized (sorted, unique, in grid)");
-  }
-  auto b = SceneStreamBuilder::create(settings);
-  if (!b) return tl::unexpected(b.error());
-  const std::uint32_t chunk_bits = std::min<std::uint32_t>(voxels.levels, 6);
-  if (auto r = b->start(voxels.levels, chunk_bits); !r) return tl::unexpected(r.error());
+Result<SceneStreamBuilder::BuiltPart> SceneStreamBuilder::finish_part() {
+  auto stream = colors_->finish_stream();
+  if (!stream) return tl::unexpected(stream.error());
+  return BuiltPart{dag_->take_partial(), std::make_shared<const ColorStream>(std::move(*stream)),
+                   spilled_after_};
+}
+
+Result<void> add_voxel_chunks(SceneStreamBuilder& b, const VoxelSet& voxels,
+                              const BuildSettings& settings, std::uint64_t chunk_first,
+                              std::uint64_t chunk_end) {
+  const std::uint32_t chunk_bits = voxel_set_chunk_bits(voxels.levels);
+  if (auto r = b.start(voxels.levels, chunk_bits); !r) return r;
   // A chunk is the run of codes that share the bits above the chunk's 3 * chunk_bits.
   const unsigned shift = 3 * chunk_bits;
   const std::span<const std::uint64_t> codes(voxels.codes);
@@ -138,13 +140,27 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
     const std::uint64_t chunk = shift >= 64 ? 0 : codes[first] >> shift;
     std::size_t end = first + 1;
     while (end < codes.size() && (shift >= 64 ? 0 : codes[end] >> shift) == chunk) ++end;
-    auto r =
-        b->add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
-    if (!r) return tl::unexpected(r.error());
-    if (!report(settings.progress, "dag", end, codes.size()))
-      return tl::unexpected(interrupted().error());
+    if (chunk >= chunk_first && chunk < chunk_end) {
+      auto r =
+          b.add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
+      if (!r) return r;
+    }
+    if (!report(settings.progress, "dag", end, codes.size())) return interrupted();
     first = end;
   }
+  return {};
+}
+
+Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
+                                                const BuildSettings& settings) {
+  if (!voxels.is_normalized()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "voxel set is not normalized (sorted, unique, in grid)");
+  }
+  auto b = SceneStreamBuilder::create(settings);
+  if (!b) return tl::unexpected(b.error());
+  if (auto r = add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}); !r)
+    return tl::unexpected(r.error());
   return b->finish();
 }
 

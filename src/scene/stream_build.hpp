@@ -44,6 +44,16 @@ class SceneStreamBuilder {
   // Lays out the DAG and closes the stream; the builder is spent. Precondition: started().
   Result<Built> finish();
 
+  // For a part of a partitioned build (voxdag/partition.hpp): the sub-DAG up to the chunk roots
+  // (DagBuilder::take_partial) and the closed stream; the builder is spent. Precondition:
+  // started(). kIo from a spilled stream.
+  struct BuiltPart {
+    DagPartial dag;
+    std::shared_ptr<const ColorStream> stream;
+    std::uint64_t spilled_after_colors = 0;
+  };
+  Result<BuiltPart> finish_part();
+
  private:
   explicit SceneStreamBuilder(const BuildSettings& settings, bool can_spill)
       : settings_(&settings), can_spill_(can_spill) {}
@@ -59,6 +69,17 @@ class SceneStreamBuilder {
 // whole grid when smaller). Errors: the builder's.
 Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
                                                 const BuildSettings& settings);
+
+// The chunk edge stream_voxels uses for a grid of `levels` levels, in bits.
+inline std::uint32_t voxel_set_chunk_bits(std::uint32_t levels) {
+  return levels < 6 ? levels : 6;
+}
+
+// The chunks of `voxels` in [chunk_first, chunk_end) (chunk codes at voxel_set_chunk_bits)
+// into `builder`, which is started here. Errors: the builder's, kInterrupted.
+Result<void> add_voxel_chunks(SceneStreamBuilder& builder, const VoxelSet& voxels,
+                              const BuildSettings& settings, std::uint64_t chunk_first,
+                              std::uint64_t chunk_end);
 
 // The part of every build after the DAG and the color stream exist: the stream encoded by its
 // codec's encode_stream (payload to temporary files when the stream spilled or holding it would

@@ -110,7 +110,44 @@ std::vector<std::uint64_t> bin_triangles(const Context& ctx, tbb::task_arena& ar
   return keys;
 }
 
+// Per binned chunk, the estimated voxels: each triangle's area in cells² shared evenly among the
+// chunks it was binned to, plus one per triangle/chunk pair (in 1/16 voxels, integers, so that
+// every part sums to the same cuts).
+std::vector<ChunkWeight> chunk_voxel_estimates(const Context& ctx,
+                                               std::span<const std::uint64_t> keys) {
+  std::vector<std::uint32_t> pairs(ctx.mesh->triangles.size(), 0);
+  for (const std::uint64_t k : keys) ++pairs[static_cast<std::uint32_t>(k)];
+  std::vector<ChunkWeight> out;
+  V3 q[3];
+  for (const std::uint64_t k : keys) {
+    const auto tri = static_cast<std::uint32_t>(k);
+    double area = 0;
+    if (ctx.grid_triangle(tri, q)) area = 0.5 * length(cross(sub(q[1], q[0]), sub(q[2], q[0])));
+    const auto w = static_cast<std::uint64_t>(16.0 * area / pairs[tri]) + 16;
+    if (out.empty() || out.back().chunk != k >> 32) out.push_back({k >> 32, 0});
+    out.back().weight += w;
+  }
+  return out;
+}
+
 }  // namespace
+
+std::vector<std::uint64_t> balanced_chunk_cuts(std::span<const ChunkWeight> weights,
+                                               std::uint32_t parts, std::uint64_t chunk_total) {
+  parts = std::max<std::uint32_t>(parts, 1);
+  __extension__ using U128 = unsigned __int128;  // weight sums times parts pass 2^64
+  U128 total = 0;
+  for (const ChunkWeight& w : weights) total += w.weight;
+  std::vector<std::uint64_t> cuts(parts + 1, chunk_total);
+  cuts[0] = 0;
+  U128 before = 0;
+  std::uint32_t next = 1;
+  for (const ChunkWeight& w : weights) {
+    while (next < parts && before * parts >= total * next) cuts[next++] = w.chunk;
+    before += w.weight;
+  }
+  return cuts;
+}
 
 Result<VoxelBounds> mesh_bounding_cube(const Mesh& mesh) {
   if (mesh.triangles.empty()) return fail(ErrorCode::kEmpty, "mesh has no triangles");
@@ -188,8 +225,30 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
       ctx.mips[i] = texture::build_mips(mesh.images[i], weighted[i] != 0);
     });
   });
-  const std::vector<std::uint64_t> keys = bin_triangles(ctx, arena);
+  std::vector<std::uint64_t> keys = bin_triangles(ctx, arena);
   stats.triangle_chunk_pairs = keys.size();
+  const std::uint64_t chunks_per_axis = n / chunk;
+  stats.chunk_end = chunks_per_axis * chunks_per_axis * chunks_per_axis;
+  if (settings.part_count > 1) {
+    if (settings.part_index >= settings.part_count) {
+      return fail(
+          ErrorCode::kInvalidArgument,
+          fmt::format("part {} of {} does not exist", settings.part_index, settings.part_count));
+    }
+    const std::vector<ChunkWeight> weights = chunk_voxel_estimates(ctx, keys);
+    const auto cuts = balanced_chunk_cuts(weights, settings.part_count, stats.chunk_end);
+    stats.chunk_first = cuts[settings.part_index];
+    stats.chunk_end = cuts[settings.part_index + 1];
+    for (const ChunkWeight& w : weights) {
+      stats.estimate_total += w.weight / 16;
+      if (w.chunk >= stats.chunk_first && w.chunk < stats.chunk_end)
+        stats.estimate_part += w.weight / 16;
+    }
+    // Only this part's keys (sorted by chunk code).
+    const auto lo = std::lower_bound(keys.begin(), keys.end(), stats.chunk_first << 32);
+    const auto hi = std::lower_bound(lo, keys.end(), stats.chunk_end << 32);
+    keys = std::vector<std::uint64_t>(lo, hi);
+  }
   if (!report(settings.progress, "bin", 1, 1)) {
     return fail(ErrorCode::kInterrupted, "voxelization interrupted");
   }
@@ -273,7 +332,7 @@ Result<VoxelizeStats> voxelize_stream(const Mesh& mesh, const VoxelizeSettings& 
                 }));
   });
   if (error) return tl::unexpected(*error);
-  if (stats.voxels == 0) {
+  if (stats.voxels == 0 && settings.part_count <= 1) {
     return fail(ErrorCode::kEmpty, "no voxel touched by the mesh inside the bounds");
   }
   stats.voxelize_seconds = std::chrono::duration<double>(Clock::now() - t1).count();

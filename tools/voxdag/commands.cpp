@@ -219,20 +219,24 @@ int build_one(const GlobalOptions& g, const BuildOptions& o, const std::string& 
   bar.finish();
   if (!contents) return report_error(contents.error());
   if (auto w = write_vdag(output, *contents); !w) return report_error(w.error());
-  // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
-  // the color stream itself, and is never copied for this.
-  if (o.json) {
-    auto j = nlohmann::json::parse(scene_info_json(*contents));
-    j["file"] = output;
-    j["occupied_bounds"] = bounds_json(contents->dag);
-    fmt::print("{}\n", j.dump());
-  } else {
-    print_info(output, *contents);
-  }
+  print_built(o.json, output, *contents);
   return 0;
 }
 
 }  // namespace
+
+void print_built(bool json, const std::string& output, const VdagContents& contents) {
+  // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
+  // the color stream itself, and is never copied for this.
+  if (json) {
+    auto j = nlohmann::json::parse(scene_info_json(contents));
+    j["file"] = output;
+    j["occupied_bounds"] = bounds_json(contents.dag);
+    fmt::print("{}\n", j.dump());
+  } else {
+    print_info(output, contents);
+  }
+}
 
 int report_error(const Error& e) {
   fmt::print(stderr, "voxdag: error: {}\n", e.to_string());
@@ -280,6 +284,11 @@ int run_build(const GlobalOptions& g, BuildOptions& o) {
     auto up = parse_up_axis(o.up);
     if (!up) return usage_error(up.error().message);
     o.settings.up_axis = *up;
+  }
+  if (!o.part.empty() || o.mpi) {
+    if (o.inputs.size() != 1) return usage_error("--part and --mpi take one input");
+    if (!o.part.empty() && o.mpi) return usage_error("--part and --mpi exclude each other");
+    return o.mpi ? run_build_mpi(g, o) : run_build_part(g, o);
   }
   std::error_code ec;
   const bool folder =

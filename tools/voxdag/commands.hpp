@@ -30,14 +30,34 @@ int check_output(const std::string& path, const char* what, std::vector<std::str
 // about 3 times its size in memory. Prints the error and returns 1 when over the limit, else 0.
 int check_vdag_memory(const GlobalOptions& g, const std::string& file);
 
+// Prints a built file's info (JSON with "file" and "occupied_bounds", or the info table), from
+// the contents without opening the file.
+void print_built(bool json, const std::string& output, const VdagContents& contents);
+
 struct BuildOptions {
   std::vector<std::string> inputs;
   std::string output, index = "counts";
   std::string up;  // "x", "y", "z"; empty: the format's convention
   BuildSettings settings;
   bool json = false;
+  std::string part;  // --part I/N: build part I of N into a .vdagp (partition_command.cpp)
+  bool mpi = false;  // --mpi: one part per MPI rank, merged by a reduction tree
 };
 int run_build(const GlobalOptions& g, BuildOptions& o);
+// build --part I/N and build --mpi (partition_command.cpp); o as run_build got it.
+int run_build_part(const GlobalOptions& g, const BuildOptions& o);
+int run_build_mpi(const GlobalOptions& g, const BuildOptions& o);
+
+struct MergeOptions {
+  std::vector<std::string> parts;
+  std::string output;
+  std::uint64_t memory_budget = 0;
+  std::string spill_dir;
+  unsigned threads = 0;
+  bool json = false;
+};
+// voxdag merge part-*.vdagp -o scene.vdag.
+int run_merge(const GlobalOptions& g, const MergeOptions& o);
 
 struct InfoOptions {
   std::string file;

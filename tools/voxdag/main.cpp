@@ -115,8 +115,27 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0f, 1.0f))
       ->default_str("0.5");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
+  b->add_option("--part", build.part,
+                "I/N: build part I (from 0) of N chunk ranges into a .vdagp for voxdag merge "
+                "(raw, vbr, bc1; leaf colors)");
+  b->add_flag("--mpi", build.mpi,
+              "Under mpirun: one part per rank, merged by a reduction tree, rank 0 writes -o");
   b->footer(
       "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
+
+  MergeOptions merge;
+  auto* mg = app.add_subcommand("merge", "Merge the parts of a build --part I/N into one .vdag");
+  mg->add_option("parts", merge.parts, "The N part files (.vdagp), any order")
+      ->required()
+      ->check(CLI::ExistingFile);
+  mg->add_option("-o,--output", merge.output, "Output .vdag file")->required();
+  mg->add_option("--memory", merge.memory_budget, "Memory budget for the color encoding (e.g. 2G)")
+      ->transform(CLI::AsSizeValue(false));
+  mg->add_option("--spill-dir", merge.spill_dir,
+                 "Folder for the merged stream's temporary files (default: the output's folder)");
+  mg->add_option("-j,--threads", merge.threads, "Worker threads (default: all cores)");
+  mg->add_flag("--json", merge.json, "Print the result's info as JSON");
+  mg->footer("Example: voxdag merge part-*.vdagp -o scene.vdag");
 
   InfoOptions info;
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
@@ -221,7 +240,8 @@ int main(int argc, char** argv) {
   vw->footer("Example: voxdag view demo.vdag, then open the printed URL (docs/web.md)");
 
   ExportWebOptions eweb;
-  auto* ew = app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
+  auto* ew =
+      app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
   ew->add_option("file", eweb.file, ".vdag file")->required()->check(CLI::ExistingFile);
   ew->add_option("-o,--output", eweb.output, "Output folder")->required();
   ew->footer("Example: voxdag export-web demo.vdag -o site && python3 -m http.server -d site");
@@ -263,6 +283,7 @@ int main(int argc, char** argv) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);
+  if (*mg) return run_merge(global, merge);
   if (*i) return run_info(global, info);
   if (*q) return run_query(global, query);
   if (*e) return run_export(global, exp);

@@ -1,0 +1,40 @@
+// partition_merge.hpp (private) — the steps of a merge that `voxdag merge` (partition.cpp) and
+// the MPI engine (src/mpi/) share: checking a set of part headers, the build settings stored
+// in a part, and turning a merged sub-DAG plus the colors in order into .vdag contents.
+#pragma once
+
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "voxdag/partition.hpp"
+
+namespace voxdag::detail {
+
+// The BuildSettings a part's META "settings" names (codec, index, resolution, chunk size, blend
+// cutoff, up axis); `name` for messages. kCorrupt when it does not parse.
+Result<BuildSettings> settings_of_part(const std::string& meta_json, const std::string& name);
+
+// Checks that headers[i] (named names[i], any order) are the parts 0..N-1 of one scene, one
+// settings and one version, each once, with chunk ranges that follow each other. Returns the
+// order that sorts them by index. kInvalidArgument naming the differing, missing or duplicated
+// part; kCorrupt for ranges that do not tile the grid.
+Result<std::vector<std::size_t>> check_part_set(std::span<const PartHeader> headers,
+                                                std::span<const std::string> names);
+
+// Feeds the merged colors, in stream order, to `add` (one call per piece); returns its errors.
+using ColorFeed =
+    std::function<Result<void>(const std::function<Result<void>(std::span<const Rgb8>)>& add)>;
+
+// The .vdag contents of a merged sub-DAG (all parts' partials added in order, see
+// dag_partial.hpp) and its colors: the levels above the chunks built, the colors streamed into
+// a temporary file in settings.spill_dir, encoded as a single build encodes them
+// (finish_contents). `meta` holds the input entries; "parts" is added by the caller.
+Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
+                                       const MergeSettings& settings, const ColorFeed& colors,
+                                       nlohmann::json meta);
+
+}  // namespace voxdag::detail
