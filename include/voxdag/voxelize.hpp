@@ -102,9 +102,10 @@ struct ChunkWeight {
 
 // Cuts the chunk codes [0, chunk_total) into `parts` consecutive ranges of about equal weight:
 // `weights` by increasing chunk code (chunks not listed weigh 0). Returns parts + 1 codes, the
-// first 0 and the last chunk_total; range i is [cuts[i], cuts[i+1]). Cut i is the first listed
-// chunk whose preceding weight reaches i/parts of the total, so a range may be empty (more parts
-// than weighted chunks). Deterministic integer arithmetic; O(weights + parts).
+// first 0 and the last chunk_total; range i is [cuts[i], cuts[i+1]). Cut i is the chunk boundary
+// nearest to i/parts of the total weight (a tie takes the lower), so a range may be empty (a
+// heavy chunk, or more parts than weighted chunks). Deterministic integer arithmetic;
+// O(weights + parts).
 std::vector<std::uint64_t> balanced_chunk_cuts(std::span<const ChunkWeight> weights,
                                                std::uint32_t parts, std::uint64_t chunk_total);
 

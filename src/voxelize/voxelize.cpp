@@ -140,10 +140,21 @@ std::vector<std::uint64_t> balanced_chunk_cuts(std::span<const ChunkWeight> weig
   for (const ChunkWeight& w : weights) total += w.weight;
   std::vector<std::uint64_t> cuts(parts + 1, chunk_total);
   cuts[0] = 0;
+  // Cut i at the chunk boundary nearest to i/parts of the total weight (scaled by parts).
   U128 before = 0;
   std::uint32_t next = 1;
   for (const ChunkWeight& w : weights) {
-    while (next < parts && before * parts >= total * next) cuts[next++] = w.chunk;
+    const U128 b = before * parts, a = (before + w.weight) * parts;
+    while (next < parts) {
+      const U128 t = total * next;
+      if (b >= t) {
+        cuts[next++] = w.chunk;
+      } else if (a > t) {  // the target falls inside this chunk: the nearer of its two sides
+        cuts[next++] = t - b <= a - t ? w.chunk : w.chunk + 1;
+      } else {
+        break;
+      }
+    }
     before += w.weight;
   }
   return cuts;
