@@ -1,0 +1,221 @@
+#!/usr/bin/env python3
+"""Partitioned builds of the jungle (issue 18): N = 1, 2, 4, 8 parts run one after another, and
+`mpirun -np 2 ... --mpi`, against the single-process build of the same scene in the same run.
+
+Per run: wall and CPU seconds (user + sys) and peak RSS of every process (/usr/bin/time), bytes
+of the part files (what a scheduler moves to the merging machine: sub-DAG + colors), bytes the
+MPI ranks exchanged (--json), the merge's share of the total, and whether the merged file is
+byte-identical to the single build (every section but META). Writes
+bench/results/partition-<res>.{json,md} with a projection to 128K^3 / 256K^3 on R machines from
+the measured per-part rates (stated as a projection).
+
+  python3 bench/partition_bench.py --resolution 4096 [--parts 1,2,4,8] [--codec raw]
+"""
+import argparse, json, os, platform, struct, subprocess, sys, tempfile, time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CLI = os.path.join(ROOT, "build/release/bin/voxdag")
+JUNGLE = os.path.join(ROOT, "../shared/data/mesh/jungle/scene.gltf")
+ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+
+
+def timed(cmd):
+    """Runs cmd under /usr/bin/time; returns wall, cpu seconds, peak RSS bytes, stdout."""
+    t = tempfile.NamedTemporaryFile(delete=False)
+    t.close()
+    t0 = time.time()
+    p = subprocess.run(["/usr/bin/time", "-f", "%e %U %S %M", "-o", t.name] + cmd, env=ENV,
+                       capture_output=True, text=True)
+    wall = time.time() - t0
+    if p.returncode != 0:
+        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    e, u, s, m = open(t.name).read().split()[-4:]
+    os.unlink(t.name)
+    return {"wall_s": wall, "cpu_s": float(u) + float(s), "peak_rss_bytes": int(m) * 1024,
+            "stdout": p.stdout}
+
+
+def sections(path):
+    b = open(path, "rb").read()
+    n = struct.unpack_from("<I", b, 16)[0]
+    out = {}
+    for i in range(n):
+        tag, _, off, size, _ = struct.unpack_from("<4sIQQQ", b, 40 + 32 * i)
+        out[tag] = b[off:off + size]
+    return out
+
+
+def identical(a, b):
+    sa, sb = sections(a), sections(b)
+    return set(sa) == set(sb) and all(sa[t] == sb[t] for t in sa if t != b"META")
+
+
+def main():
+    global CLI
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--resolution", type=int, default=4096)
+    ap.add_argument("--parts", default="1,2,4,8")
+    ap.add_argument("--codec", default="raw")
+    ap.add_argument("--memory", default="4G")
+    ap.add_argument("--mpi", type=int, default=2, help="ranks for the mpirun run (0: none)")
+    ap.add_argument("--work", default=None, help="folder for the files (default: a temp dir)")
+    ap.add_argument("--cli", default=CLI, help="the voxdag binary (default: build/release)")
+    a = ap.parse_args()
+    CLI = a.cli
+    work = a.work or tempfile.mkdtemp(prefix="voxdag-partbench-")
+    os.makedirs(work, exist_ok=True)
+    common = ["-q", "build", JUNGLE, "-r", str(a.resolution), "--codec", a.codec,
+              "--memory", a.memory, "--spill-dir", work]
+    load = os.getloadavg()
+    res = {"resolution": a.resolution, "codec": a.codec, "memory": a.memory,
+           "load_average_start": load, "machine": platform.node(), "cpus": os.cpu_count(),
+           "runs": []}
+
+    single = os.path.join(work, "single.vdag")
+    s = timed([CLI] + common + ["-o", single, "--json"])
+    info = json.loads(s["stdout"].strip().splitlines()[-1])
+    voxels = info["voxel_count"]
+    res["single"] = {k: s[k] for k in ("wall_s", "cpu_s", "peak_rss_bytes")}
+    res["voxels"] = voxels
+    res["single_file_bytes"] = os.path.getsize(single)
+    print(f"single: {voxels} voxels, {s['wall_s']:.1f} s wall, {s['cpu_s']:.1f} s CPU, "
+          f"{s['peak_rss_bytes'] / 2**20:.0f} MiB", flush=True)
+
+    for n in [int(x) for x in a.parts.split(",")]:
+        parts, files = [], []
+        for i in range(n):
+            f = os.path.join(work, f"part-{i}.vdagp")
+            r = timed([CLI] + common[:-4] + ["--memory", a.memory, "--spill-dir", work,
+                                             "--part", f"{i}/{n}", "-o", f, "--json"])
+            j = json.loads(r["stdout"].strip().splitlines()[-1])
+            parts.append({"index": i, "voxels": j["voxels"], "estimated_voxels":
+                          j["estimated_voxels"], "file_bytes": os.path.getsize(f),
+                          **{k: r[k] for k in ("wall_s", "cpu_s", "peak_rss_bytes")}})
+            files.append(f)
+        merged = os.path.join(work, f"merged-{n}.vdag")
+        m = timed([CLI, "-q", "merge"] + files + ["-o", merged, "--memory", a.memory,
+                                                   "--spill-dir", work, "--json"])
+        same = identical(single, merged)
+        part_wall = sum(p["wall_s"] for p in parts)
+        run = {"engine": "parts, one after another", "n": n, "parts": parts,
+               "merge": {k: m[k] for k in ("wall_s", "cpu_s", "peak_rss_bytes")},
+               "bytes_moved": sum(p["file_bytes"] for p in parts),
+               "merge_share": m["wall_s"] / (part_wall + m["wall_s"]),
+               "identical_to_single": same}
+        res["runs"].append(run)
+        print(f"N={n}: parts {part_wall:.1f} s wall (max part {max(p['wall_s'] for p in parts):.1f}"
+              f" s), merge {m['wall_s']:.1f} s, share {run['merge_share']:.2f}, identical {same}",
+              flush=True)
+        for f in files:
+            os.unlink(f)
+        os.unlink(merged)
+
+    if a.mpi:
+        out = os.path.join(work, "mpi.vdag")
+        r = timed(["mpirun", "-np", str(a.mpi), "--oversubscribe", CLI] + common +
+                  ["-o", out, "--mpi", "--json"])
+        j = json.loads(r["stdout"].strip().splitlines()[-1])
+        res["runs"].append({"engine": f"mpirun -np {a.mpi}", "n": a.mpi,
+                            "wall_s": r["wall_s"], "cpu_s_rank0_and_mpirun": r["cpu_s"],
+                            "peak_rss_bytes_largest_process": r["peak_rss_bytes"],
+                            "mpi": j["mpi"], "identical_to_single": identical(single, out)})
+        print(f"mpirun -np {a.mpi}: {r['wall_s']:.1f} s wall, {j['mpi']}", flush=True)
+        os.unlink(out)
+    os.unlink(single)
+    res["load_average_end"] = os.getloadavg()
+
+    out = os.path.join(ROOT, "bench/results", f"partition-{a.resolution}")
+    json.dump(res, open(out + ".json", "w"), indent=1)
+    open(out + ".md", "w").write(markdown(res))
+    print(markdown(res))
+
+
+def markdown(res):
+    L = []
+    r = res["resolution"]
+    L.append(f"# Partitioned builds: jungle at {r}³, codec {res['codec']}, --memory {res['memory']}")
+    L.append("")
+    L.append(f"Machine: {res['cpus']} cores, shared with other work: load average "
+             f"{res['load_average_start'][0]:.1f} at the start, {res['load_average_end'][0]:.1f} at "
+             "the end, so the wall times are noisy; CPU times and bytes are the steadier figures. "
+             f"{res['voxels']:,} voxels. Single-process build: {res['single']['wall_s']:.1f} s wall, "
+             f"{res['single']['cpu_s']:.1f} s CPU, peak {res['single']['peak_rss_bytes'] / 2**20:.0f}"
+             " MiB.")
+    L.append("")
+    L.append("| run | parts | sum of part wall s | largest part wall s | sum of part CPU s | "
+             "peak part MiB | merge wall s | merge CPU s | merge peak MiB | bytes moved | "
+             "merge share | identical |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for run in res["runs"]:
+        if "parts" in run:
+            p = run["parts"]
+            L.append(f"| {run['engine']} | {run['n']} | {sum(x['wall_s'] for x in p):.1f} | "
+                     f"{max(x['wall_s'] for x in p):.1f} | {sum(x['cpu_s'] for x in p):.1f} | "
+                     f"{max(x['peak_rss_bytes'] for x in p) / 2**20:.0f} | "
+                     f"{run['merge']['wall_s']:.1f} | {run['merge']['cpu_s']:.1f} | "
+                     f"{run['merge']['peak_rss_bytes'] / 2**20:.0f} | {run['bytes_moved']:,} | "
+                     f"{run['merge_share']:.2f} | {run['identical_to_single']} |")
+        else:
+            m = run["mpi"]
+            L.append(f"| {run['engine']} | {run['n']} | {run['wall_s']:.1f} (job) | | | "
+                     f"{run['peak_rss_bytes_largest_process'] / 2**20:.0f} (largest process) | "
+                     f"{m['merge_seconds']:.1f} (rank 0) | | | "
+                     f"{m['dag_bytes_exchanged']:,} sub-DAG + {m['color_bytes_to_rank0']:,} colors | "
+                     f"{m['merge_seconds'] / m['total_seconds']:.2f} | {run['identical_to_single']} |")
+    L.append("")
+    L.append("Per part (voxels, estimated voxels from the binned triangles, wall s):")
+    L.append("")
+    for run in res["runs"]:
+        if "parts" in run and run["n"] > 1:
+            L.append(f"- N={run['n']}: " + ", ".join(
+                f"{x['voxels']:,} ({x['estimated_voxels']:,} est.) {x['wall_s']:.1f} s"
+                for x in run["parts"]))
+    L.append("")
+    L += projection(res)
+    return "\n".join(L) + "\n"
+
+
+def projection(res):
+    """Projection from the largest-N run: per-part fixed cost (load + bin), voxel rate per part,
+    merge rate; 4x the voxels per doubling of the resolution."""
+    runs = [x for x in res["runs"] if "parts" in x]
+    if len(runs) < 2:
+        return []
+    a, b = runs[0], runs[-1]
+    # Part wall = fixed + voxels / rate: two runs give both (fixed from the many small parts).
+    wa = sum(x["cpu_s"] for x in a["parts"]) / a["n"]
+    wb = sum(x["cpu_s"] for x in b["parts"]) / b["n"]
+    va, vb = res["voxels"] / a["n"], res["voxels"] / b["n"]
+    rate = (va - vb) / max(wa - wb, 1e-9)  # voxels per CPU second of one part
+    fixed = max(wa - va / rate, 0.0)
+    merge_rate = res["voxels"] / max(b["merge"]["wall_s"], 1e-9)  # colors per second
+    L = ["## Projection (not measured)", "",
+         f"From the CPU seconds per part at N={a['n']} and N={b['n']}: a part costs "
+         f"{fixed:.1f} s fixed (loading the mesh and binning every triangle, paid by every part) "
+         f"plus {rate / 1e6:.2f} M voxels per CPU second; the merge moves {merge_rate / 1e6:.1f} M "
+         "colors per second (hash-consing the sub-DAGs, copying the colors into its temporary file "
+         "and encoding; the raw codec's encoding is the copy). Voxels scale 4x per doubling of the "
+         "resolution (surface), so 128K³ is 1024x and 256K³ 4096x this run's voxels. "
+         "One part per machine, parts in parallel; the merge on one machine. Binning grows with "
+         "the triangle/chunk pairs and is taken as fixed here, so the parallel part is optimistic "
+         "at high R, and the merge's disk traffic (3 bytes per color in, a copy, then out) is "
+         "assumed to run at the measured rate.", "",
+         "| grid | voxels | machines R | voxels per part | part wall s | merge s | total s | "
+         "merge share |", "|---|---|---|---|---|---|---|---|"]
+    base = res["resolution"]
+    for grid in (131072, 262144):
+        v = res["voxels"] * (grid // base) ** 2
+        for R in (16, 64, 256, 1024):
+            part = fixed + v / R / rate
+            merge = v / merge_rate
+            L.append(f"| {grid // 1024}K³ | {v:.3g} | {R} | {v / R:.3g} | {part:,.0f} | "
+                     f"{merge:,.0f} | {part + merge:,.0f} | {merge / (part + merge):.2f} |")
+    L.append("")
+    L.append("The merge is sequential and dominates at every R: it is the next thing to "
+             "distribute (each part encoding its aligned codec blocks once the color offsets are "
+             "known, e.g. by an MPI exclusive scan, and the merge only stitching payloads).")
+    return L
+
+
+if __name__ == "__main__":
+    main()
