@@ -60,8 +60,14 @@ def main():
     ap.add_argument("--mpi", type=int, default=2, help="ranks for the mpirun run (0: none)")
     ap.add_argument("--work", default=None, help="folder for the files (default: a temp dir)")
     ap.add_argument("--cli", default=CLI, help="the voxdag binary (default: build/release)")
+    ap.add_argument("--from-json", default=None, help="only rewrite the .md of a results .json")
     a = ap.parse_args()
     CLI = a.cli
+    if a.from_json:
+        res = json.load(open(a.from_json))
+        open(a.from_json[:-len(".json")] + ".md", "w").write(markdown(res))
+        print(markdown(res))
+        return
     work = a.work or tempfile.mkdtemp(prefix="voxdag-partbench-")
     os.makedirs(work, exist_ok=True)
     common = ["-q", "build", JUNGLE, "-r", str(a.resolution), "--codec", a.codec,
@@ -176,44 +182,51 @@ def markdown(res):
 
 
 def projection(res):
-    """Projection from the largest-N run: per-part fixed cost (load + bin), voxel rate per part,
-    merge rate; 4x the voxels per doubling of the resolution."""
+    """Projection from CPU seconds (the wall times of a loaded machine are inflated): per-part
+    fixed cost (load + bin) and voxel rate from the N=1 and largest-N runs, the merge's CPU rate,
+    plus the merge's disk traffic at an assumed 1 GB/s; 4x the voxels per doubling."""
     runs = [x for x in res["runs"] if "parts" in x]
     if len(runs) < 2:
         return []
     a, b = runs[0], runs[-1]
-    # Part wall = fixed + voxels / rate: two runs give both (fixed from the many small parts).
     wa = sum(x["cpu_s"] for x in a["parts"]) / a["n"]
     wb = sum(x["cpu_s"] for x in b["parts"]) / b["n"]
     va, vb = res["voxels"] / a["n"], res["voxels"] / b["n"]
     rate = (va - vb) / max(wa - wb, 1e-9)  # voxels per CPU second of one part
     fixed = max(wa - va / rate, 0.0)
-    merge_rate = res["voxels"] / max(b["merge"]["wall_s"], 1e-9)  # colors per second
+    merge_cpu = sum(x["merge"]["cpu_s"] for x in runs) / len(runs)
+    merge_rate = res["voxels"] / max(merge_cpu, 1e-9)  # colors per CPU second
+    disk = 1e9  # bytes per second, assumed
     L = ["## Projection (not measured)", "",
-         f"From the CPU seconds per part at N={a['n']} and N={b['n']}: a part costs "
-         f"{fixed:.1f} s fixed (loading the mesh and binning every triangle, paid by every part) "
-         f"plus {rate / 1e6:.2f} M voxels per CPU second; the merge moves {merge_rate / 1e6:.1f} M "
-         "colors per second (hash-consing the sub-DAGs, copying the colors into its temporary file "
-         "and encoding; the raw codec's encoding is the copy). Voxels scale 4x per doubling of the "
-         "resolution (surface), so 128K³ is 1024x and 256K³ 4096x this run's voxels. "
-         "One part per machine, parts in parallel; the merge on one machine. Binning grows with "
-         "the triangle/chunk pairs and is taken as fixed here, so the parallel part is optimistic "
-         "at high R, and the merge's disk traffic (3 bytes per color in, a copy, then out) is "
-         "assumed to run at the measured rate.", "",
-         "| grid | voxels | machines R | voxels per part | part wall s | merge s | total s | "
+         f"From the CPU seconds (wall times here are inflated by the load): a part costs "
+         f"{fixed:.1f} CPU s fixed (loading the mesh and binning every triangle, paid by every "
+         f"part; from the N={a['n']} and N={b['n']} runs) plus {rate / 1e6:.2f} M voxels per CPU "
+         f"second; the merge costs {merge_rate / 1e6:.0f} M colors per CPU second (raw: "
+         "hash-consing plus copying; vbr or bc1 would add their encoding, which a single build "
+         "pays too) plus its disk traffic, taken at 1 GB/s: 15 bytes per color (read the parts, "
+         "write the temporary stream, read it twice: checksum, then the write; write the "
+         "output). Voxels scale 4x per doubling "
+         "of the resolution (surface), so 128K³ is 1024x and 256K³ 4096x this run's voxels. One "
+         "part per machine on one core, parts in parallel (a part's own threads would divide its "
+         "time by its cores); the merge on one machine. Binning grows with the triangle/chunk "
+         "pairs and is taken as fixed, so the parts are optimistic at high R.", "",
+         "| grid | voxels | machines R | voxels per part | part s | merge s | total s | "
          "merge share |", "|---|---|---|---|---|---|---|---|"]
     base = res["resolution"]
     for grid in (131072, 262144):
         v = res["voxels"] * (grid // base) ** 2
         for R in (16, 64, 256, 1024):
             part = fixed + v / R / rate
-            merge = v / merge_rate
+            merge = v / merge_rate + 15 * v / disk
             L.append(f"| {grid // 1024}K³ | {v:.3g} | {R} | {v / R:.3g} | {part:,.0f} | "
                      f"{merge:,.0f} | {part + merge:,.0f} | {merge / (part + merge):.2f} |")
     L.append("")
-    L.append("The merge is sequential and dominates at every R: it is the next thing to "
-             "distribute (each part encoding its aligned codec blocks once the color offsets are "
-             "known, e.g. by an MPI exclusive scan, and the merge only stitching payloads).")
+    L.append("Disk per part (its .vdagp: 3 bytes per color plus its sub-DAG) and for the merge "
+             "(the parts, a temporary copy of the stream, the output) follow the same 4x; at 128K³ "
+             "the raw stream is ~190 GB. The merge is sequential and dominates from R = 16 on: it "
+             "is the next thing to distribute (parts encoding their aligned codec blocks once the "
+             "color offsets are known, e.g. an MPI exclusive scan of the voxel counts, and the "
+             "merge only stitching payloads).")
     return L
 
 
