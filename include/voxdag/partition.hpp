@@ -54,7 +54,8 @@ Result<PartId> parse_part_id(std::string_view text);
 struct PartHeader {
   std::uint32_t version = kPartVersion;
   PartId part;
-  std::uint64_t scene_id = 0;     // XXH3-64 of the input file's bytes
+  // XXH3-64 of the input file's bytes (a .gltf: with the external buffers and images it names)
+  std::uint64_t scene_id = 0;
   std::uint64_t settings_id = 0;  // XXH3-64 of settings_json
   std::uint32_t levels = 0, chunk_bits = 0;
   std::uint64_t chunk_first = 0, chunk_end = 0;  // chunk codes [first, end)

@@ -42,6 +42,29 @@ Result<std::uint64_t> file_hash(const std::filesystem::path& path) {
   return h;
 }
 
+// The scene id: the input file's hash, and for a .gltf also the hashes of the external files its
+// buffers and images name (scene.bin, textures), so that parts of an edited scene differ.
+Result<std::uint64_t> scene_hash(const std::filesystem::path& input) {
+  auto h = file_hash(input);
+  if (!h || lower_extension(input) != ".gltf") return h;
+  auto bytes = read_file_bytes(input);
+  if (!bytes) return tl::unexpected(bytes.error());
+  const auto j = nlohmann::json::parse(bytes->begin(), bytes->end(), nullptr, false);
+  if (j.is_discarded()) return h;  // the mesh loader reports it
+  std::vector<std::uint64_t> all{*h};
+  for (const char* list : {"buffers", "images"}) {
+    if (!j.contains(list) || !j[list].is_array()) continue;
+    for (const auto& e : j[list]) {
+      if (!e.is_object() || !e.contains("uri") || !e["uri"].is_string()) continue;
+      const std::string uri = e["uri"].get<std::string>();
+      if (uri.rfind("data:", 0) == 0) continue;
+      auto f = file_hash(input.parent_path() / uri);
+      if (f) all.push_back(*f);  // a missing file: the mesh loader decides
+    }
+  }
+  return XXH3_64bits(all.data(), all.size() * sizeof all[0]);
+}
+
 // Refuses what a part cannot hold (see partition.hpp).
 Result<void> check_partitionable(const BuildSettings& settings) {
   if (settings.mips) {
@@ -101,7 +124,7 @@ Result<PartContents> build_part(const std::filesystem::path& input, const BuildS
   if (settings.threads > 0)
     threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
   const auto t0 = Clock::now();
-  auto scene_id = file_hash(input);
+  auto scene_id = scene_hash(input);
   if (!scene_id) return tl::unexpected(scene_id.error());
 
   PartContents out;
