@@ -11,7 +11,7 @@
 #include <span>
 #include <string_view>
 
-#include "voxdag/color.hpp"
+#include "voxdag/srgb.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/voxels.hpp"
 
@@ -73,9 +73,38 @@ Result<VoxelSet> parse_ply(std::span<const std::uint8_t> bytes, std::string_view
 Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
                               const ImportSettings& settings);
 
+// Which reader a file goes to.
+enum class InputKind {
+  kVox,     // MagicaVoxel .vox (parse_vox)
+  kPly,     // a PLY point cloud: no faces (parse_ply)
+  kBinvox,  // .binvox (parse_binvox)
+  kMesh,    // a mesh for load_mesh (voxdag/mesh.hpp) and the voxelizer
+  kUnknown  // an extension no reader takes
+};
+
+// The kind of `path`: by its extension (case-insensitive): .vox, .binvox; .gltf .glb .obj .fbx
+// .dae .3ds .stl .off are meshes; a .ply is a mesh when its header (the first 64 KiB, read here
+// with the PLY reader's own header parser) declares an element "face" with a count above zero,
+// otherwise (no faces, an unreadable file or header) a point cloud, whose reader then reports
+// what is wrong. Reads at most 64 KiB; thread-safe.
+InputKind detect_input(const std::filesystem::path& path);
+
+// True when `path` goes to load_mesh rather than the point and voxel readers (detect_input).
+inline bool is_mesh_file(const std::filesystem::path& path) {
+  return detect_input(path) == InputKind::kMesh;
+}
+
 // Reads a file with read_file_bytes and dispatches on its extension (.vox, .ply, .binvox,
 // case-insensitive); every error carries the path as Error::file. kUnsupported for other
 // extensions, kIo when the file cannot be read, otherwise the parser's errors.
 Result<VoxelSet> import_file(const std::filesystem::path& path, const ImportSettings& settings);
+
+// Writes every voxel with its color as PLY (integer x y z, uchar red green blue; binary little
+// endian unless `ascii`). Atomic write; kIo on failure.
+Result<void> export_ply(const VoxelSet& voxels, const std::filesystem::path& path, bool ascii);
+
+// Writes MagicaVoxel .vox (version 200): one model per occupied 256^3 tile placed by nTRN nodes.
+// kUnsupported when there are more than 255 distinct colors (MagicaVoxel's palette limit). Atomic.
+Result<void> export_vox(const VoxelSet& voxels, const std::filesystem::path& path);
 
 }  // namespace voxdag

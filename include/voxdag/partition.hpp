@@ -33,7 +33,7 @@
 #include <string_view>
 #include <vector>
 
-#include "voxdag/codec.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/dag_partial.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/io.hpp"

@@ -4,15 +4,16 @@
 #include <fmt/format.h>
 #include <xxhash.h>
 
+#include "core/bytes.hpp"
 #include "format/vdag_layout.hpp"
 #include "voxdag/partition.hpp"
 
 namespace voxdag {
 namespace {
 
+using bytes::load_le;
+using bytes::store_le;
 using vdag::align8;
-using vdag::load_le;
-using vdag::store_le;
 
 constexpr std::uint32_t kPartMagic = 0x50474456;  // "VDGP"
 constexpr std::size_t kSectionsAt = 72;           // 3 entries of 32 bytes

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "scene/partition_merge.hpp"
+#include "voxdag/metadata.hpp"
+#include "voxdag/process_stats.hpp"
 
 namespace voxdag {
 namespace {
@@ -229,7 +231,8 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
     ms.threads = settings.threads;
     ms.progress = settings.progress;
     if (c) {
-      nlohmann::json input_meta = nlohmann::json::parse(part->meta_json)["input"];
+      VdagMetadata input_meta =
+          metadata_from_json(nlohmann::json::parse(part->meta_json)["input"].dump());
       figures.insert(figures.begin(), nlohmann::json::parse(part->meta_json)["part"]);
       c = detail::contents_of_merge(std::move(*builder), settings, ms, feed, std::move(input_meta));
     } else {

@@ -9,10 +9,9 @@
 #include <optional>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "scene/stream_build.hpp"
 #include "voxdag/dag.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/partition.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/voxelize.hpp"
@@ -45,7 +44,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
 
 // The input-specific META entries of a streamed mesh build (source, chunk_size, up_axis,
 // warnings, blend_cutoff, seconds, peak memory after load and voxelize).
-nlohmann::json streamed_mesh_meta(const std::filesystem::path& input, const StreamedMesh& m,
-                                  const BuildSettings& settings);
+VdagMetadata streamed_mesh_meta(const std::filesystem::path& input, const StreamedMesh& m,
+                                const BuildSettings& settings);
 
 }  // namespace voxdag::detail

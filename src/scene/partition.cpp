@@ -5,13 +5,15 @@
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
-#include <tbb/global_control.h>
 #include <xxhash.h>
 
+#include "core/threads.hpp"
 #include "scene/mesh_build.hpp"
 #include "scene/partition_merge.hpp"
 #include "scene/stream_build.hpp"
+#include "voxdag/metadata.hpp"
 #include "voxdag/partition.hpp"
+#include "voxdag/process_stats.hpp"
 #include "voxdag/up_axis.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -114,15 +116,21 @@ std::string partition_settings_json(const BuildSettings& s) {
   return j.dump();  // nlohmann::json objects keep their keys sorted
 }
 
+Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
+                                          const BuildSettings& settings, PartId part);
+
 Result<PartContents> build_part(const std::filesystem::path& input, const BuildSettings& settings,
                                 PartId part) {
   if (auto r = check_partitionable(settings); !r) return tl::unexpected(r.error());
   if (part.count == 0 || part.index >= part.count)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("part {}/{} does not exist", part.index, part.count));
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0)
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
+  return detail::with_thread_bound(settings.threads,
+                                   [&] { return build_part_unbounded(input, settings, part); });
+}
+
+Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
+                                          const BuildSettings& settings, PartId part) {
   const auto t0 = Clock::now();
   auto scene_id = scene_hash(input);
   if (!scene_id) return tl::unexpected(scene_id.error());
@@ -139,7 +147,7 @@ Result<PartContents> build_part(const std::filesystem::path& input, const BuildS
   if (is_mesh_file(input)) {
     auto m = detail::stream_mesh(input, settings, settings.chunk_size, part);
     if (!m) return tl::unexpected(m.error());
-    input_meta = detail::streamed_mesh_meta(input, *m, settings);
+    input_meta = nlohmann::json::parse(to_json(detail::streamed_mesh_meta(input, *m, settings)));
     h.chunk_first = m->stats.chunk_first;
     h.chunk_end = m->stats.chunk_end;
     estimate_part = m->stats.estimate_part;
@@ -267,7 +275,7 @@ Result<std::vector<std::size_t>> check_part_set(std::span<const PartHeader> head
 
 Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
                                        const MergeSettings& settings, const ColorFeed& colors,
-                                       nlohmann::json meta) {
+                                       VdagMetadata meta) {
   auto t0 = Clock::now();
   auto merged = dag.finish();
   if (!merged) return tl::unexpected(merged.error());
@@ -305,10 +313,16 @@ Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& buil
 
 }  // namespace detail
 
+Result<VdagContents> merge_parts_unbounded(std::vector<PartFile> parts,
+                                           const MergeSettings& settings);
+
 Result<VdagContents> merge_parts(std::vector<PartFile> parts, const MergeSettings& settings) {
-  std::optional<tbb::global_control> threads;
-  if (settings.threads > 0)
-    threads.emplace(tbb::global_control::max_allowed_parallelism, settings.threads);
+  return detail::with_thread_bound(
+      settings.threads, [&] { return merge_parts_unbounded(std::move(parts), settings); });
+}
+
+Result<VdagContents> merge_parts_unbounded(std::vector<PartFile> parts,
+                                           const MergeSettings& settings) {
   const auto t0 = Clock::now();
   std::vector<PartHeader> headers;
   std::vector<std::string> names;
@@ -336,7 +350,7 @@ Result<VdagContents> merge_parts(std::vector<PartFile> parts, const MergeSetting
       return fail(ErrorCode::kInterrupted, "interrupted");
   }
   const double dag_seconds = seconds_since(t0);
-  nlohmann::json meta = nlohmann::json::parse(first.meta_json())["input"];
+  VdagMetadata meta = metadata_from_json(nlohmann::json::parse(first.meta_json())["input"].dump());
   auto feed = [&](const std::function<Result<void>(std::span<const Rgb8>)>& add) -> Result<void> {
     for (const std::size_t i : *order)
       if (auto r = parts[i].read_colors(add); !r) return r;

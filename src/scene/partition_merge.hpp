@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "voxdag/metadata.hpp"
 #include "voxdag/partition.hpp"
 
 namespace voxdag::detail {
@@ -35,6 +36,6 @@ using ColorFeed =
 // (finish_contents). `meta` holds the input entries; "parts" is added by the caller.
 Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
                                        const MergeSettings& settings, const ColorFeed& colors,
-                                       nlohmann::json meta);
+                                       VdagMetadata meta);
 
 }  // namespace voxdag::detail

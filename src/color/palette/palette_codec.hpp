@@ -10,8 +10,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "color/payload_bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "core/bytes.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 

@@ -9,8 +9,8 @@
 #include <cstdint>
 #include <span>
 
-#include "color/payload_bytes.hpp"
-#include "voxdag/codec.hpp"
+#include "core/bytes.hpp"
+#include "voxdag/color_stream.hpp"
 
 namespace voxdag {
 
