@@ -95,6 +95,15 @@ foreach(module core dag color color/image format import voxelize scene render we
   include(src/${module}/sources.cmake)
 endforeach()
 target_link_libraries(voxdag_core PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::XXHASH)
+# The MPI engine of partitioned builds (build --mpi), part of voxdag::build: ON when MPI is found
+# (Debian: libopenmpi-dev, openmpi-bin).
+option(VOXDAG_MPI "Build the MPI engine of partitioned builds when MPI is found" ON)
+if(VOXDAG_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND)
+    include(src/mpi/sources.cmake)
+  endif()
+endif()
 
 # The all-in-one: every component, and every codec registered before main() (src/all/all.cpp,
 # kept in the link by the undefined anchor symbol).

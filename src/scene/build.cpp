@@ -4,7 +4,6 @@
 #include <chrono>
 #include <optional>
 
-
 #include "core/threads.hpp"
 #include "scene/mesh_build.hpp"
 #include "scene/stream_build.hpp"
@@ -66,22 +65,7 @@ static Result<VdagContents> build_from_file_unbounded(const std::filesystem::pat
     // Streamed: the scene's voxel list never exists as a whole (see scene/mesh_build.hpp).
     auto m = detail::stream_mesh(input, settings, settings.chunk_size);
     VOXDAG_RETURN_IF_ERROR(m);
-    VdagMetadata meta;
-    meta.source = input.filename().string();
-    meta.chunk_size = m->chunk_size;
-    meta.triangle_chunk_pairs = m->stats.triangle_chunk_pairs;
-    // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
-    const std::string ext = lower_extension(input);
-    if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta.up_axis = 1;
-    // What the loader worked around (a missing texture leaves a white model): kept in the file.
-    meta.warnings = m->warnings;
-    meta.blend_cutoff = settings.blend_cutoff;
-    meta.seconds = {{"load", m->load_seconds},
-                    {"bin", m->stats.bin_seconds},
-                    {"voxelize", m->stats.voxelize_seconds},
-                    {"dag_finish", m->dag_finish_seconds}};
-    meta.peak_rss_bytes_after = {{"load", m->peak_rss_after_load},
-                                 {"voxelize", m->peak_rss_after_voxelize}};
+    VdagMetadata meta = detail::streamed_mesh_meta(input, *m, settings);
     return detail::finish_contents(std::move(*m->built), settings, std::move(meta));
   }
   const auto t0 = Clock::now();
@@ -103,5 +87,30 @@ Result<VdagContents> build_from_file(const std::filesystem::path& input,
   return detail::with_thread_bound(settings.threads,
                                    [&] { return build_from_file_unbounded(input, settings); });
 }
+
+namespace detail {
+
+VdagMetadata streamed_mesh_meta(const std::filesystem::path& input, const StreamedMesh& m,
+                                const BuildSettings& settings) {
+  VdagMetadata meta;
+  meta.source = input.filename().string();
+  meta.chunk_size = m.chunk_size;
+  meta.triangle_chunk_pairs = m.stats.triangle_chunk_pairs;
+  // glTF's +Y is up (OBJ's by convention); the renderer's views read this.
+  const std::string ext = lower_extension(input);
+  if (ext == ".gltf" || ext == ".glb" || ext == ".obj") meta.up_axis = 1;
+  // What the loader worked around (a missing texture leaves a white model): kept in the file.
+  meta.warnings = m.warnings;
+  meta.blend_cutoff = settings.blend_cutoff;
+  meta.seconds = {{"load", m.load_seconds},
+                  {"bin", m.stats.bin_seconds},
+                  {"voxelize", m.stats.voxelize_seconds},
+                  {"dag_finish", m.dag_finish_seconds}};
+  meta.peak_rss_bytes_after = {{"load", m.peak_rss_after_load},
+                               {"voxelize", m.peak_rss_after_voxelize}};
+  return meta;
+}
+
+}  // namespace detail
 
 }  // namespace voxdag

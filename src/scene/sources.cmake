@@ -9,6 +9,7 @@ target_sources(voxdag_build PRIVATE
   src/scene/build.cpp
   src/scene/demo.cpp
   src/scene/mesh_build.cpp
+  src/scene/partition.cpp
   src/scene/stream_build.cpp)
 target_link_libraries(voxdag_build PUBLIC voxdag_core voxdag_format voxdag_import voxdag_voxelize
-                      PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb)
+                      PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::XXHASH)
