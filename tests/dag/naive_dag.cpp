@@ -1,7 +1,12 @@
 #include "dag/naive_dag.hpp"
 
+#include <algorithm>
+#include <array>
+#include <map>
 #include <set>
 #include <string>
+
+#include "voxdag/morton.hpp"
 
 namespace voxdag::test {
 namespace {
@@ -72,6 +77,40 @@ std::vector<std::uint64_t> naive_nodes_per_level(const VoxelSet& voxels) {
 NaiveSlots naive_slots(const VoxelSet& voxels, bool mips) {
   NaiveSlots out;
   if (!voxels.empty()) enumerate(voxels, 0, voxels.codes.size(), 0, mips, out);
+  return out;
+}
+
+std::vector<std::uint64_t> naive_mirror_nodes_per_level(const VoxelSet& voxels) {
+  const std::uint32_t L = voxels.levels;
+  std::vector<std::uint64_t> out(L - 1, 0);
+  using Pts = std::vector<std::array<std::uint32_t, 3>>;
+  for (std::uint32_t level = 0; level + 1 < L; ++level) {
+    const std::uint32_t size = 1u << (L - level);
+    std::map<std::array<std::uint32_t, 3>, Pts> cells;  // cell coordinates -> local voxels
+    for (const std::uint64_t code : voxels.codes) {
+      const Coord3 c = morton_decode3(code);
+      const std::array<std::uint32_t, 3> p{c.x, c.y, c.z};
+      std::array<std::uint32_t, 3> cell{}, local{};
+      for (int a = 0; a < 3; ++a) cell[a] = p[a] / size, local[a] = p[a] % size;
+      cells[cell].push_back(local);
+    }
+    std::set<Pts> classes;
+    for (auto& [cell, pts] : cells) {
+      Pts best;
+      for (std::uint32_t m = 0; m < 8; ++m) {
+        Pts img = pts;
+        for (auto& q : img) {
+          for (int a = 0; a < 3; ++a) {
+            if ((m >> a) & 1) q[a] = size - 1 - q[a];
+          }
+        }
+        std::sort(img.begin(), img.end());
+        if (m == 0 || img < best) best = std::move(img);
+      }
+      classes.insert(std::move(best));
+    }
+    out[level] = classes.size();
+  }
   return out;
 }
 

@@ -1,0 +1,304 @@
+// voxdag/packed_dag.hpp — DAG variants with geometry compression: subtrees merged up to mirroring
+// (SSVDAG, Villanueva et al. 2016) and bit-packed nodes (child references and counts with as few
+// bits as their level needs), with exact per-node color counts.
+//
+// A PackedDag is built from a plain Dag (a post-pass; PackedDag::from_dag) and answers the same
+// queries through its DagView, PackedView, so voxel_index / node_index / for_each_voxel and the
+// ray caster of dag_view.hpp / render.hpp run on it unchanged and give the same answers.
+//
+// Mirroring (settings.mirrors): a child reference carries 3 mirror bits m (bit a set: mirrored
+// along axis a, x -> size-1-x). A stored node K referenced with bits m stands for the subtree
+// mirror_m(K): its child c is the stored child c ^ m, itself mirrored by m ^ (that child's own
+// bits); a brick's voxel i is the stored voxel i ^ (m | m << 3). Every subtree is stored once
+// per class of subtrees equal up to the 8 mirror images (the canonical image: the least node key,
+// bottom-up), and the reference to it uses the least m that gives it, so the DAG is minimal
+// within the variant. Counts stay exact: v (color slots of a subgraph) is the same for every
+// mirror image; PackedView presents each instance as an ordinary octree (mirrored child mask,
+// children and preceding-sibling sums in the instance's own Morton order, mirrored brick masks),
+// so the color index is the DFS Morton order of the instance, as in the plain DAG.
+// The prefix index variant is not offered here: a stored per-child prefix depends on the
+// instance's mirror bits (8 possible orders of the children), so it would need 8 prefix tables
+// per node or lose the O(1) prefix; the counts form sums the children's counts instead.
+//
+// Packed node layout (one bit stream, little-endian bit order: bit i of the stream is bit i % 64
+// of 64-bit word i / 64; fields are stored low bit first). Level d (0 = root .. L-3) starts at
+// bit level_start[d]; its nodes follow one another:
+//   [mask 8] [count cw_d] ([pointer pw_d] [mirror mb]) x popcount(mask)
+// count = v of the node (cw_d = bits of the level's largest v); pointer = bit offset of the child
+// node from level_start[d+1] (for d = L-3: the index of the child brick; pw_d = bits of the
+// largest pointer); mb = 3 with mirrors, else 0. Bricks are 64-bit masks as in the plain Dag.
+// Field widths are at most 64 bits (widths of 0 are legal and read as 0).
+//
+// Thread safety: a built PackedDag and its views are immutable; all const members may be
+// called concurrently.
+#pragma once
+
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <string_view>
+#include <vector>
+
+#include "voxdag/dag.hpp"
+#include "voxdag/error.hpp"
+#include "voxdag/node_layout.hpp"
+
+namespace voxdag {
+
+// The DAG variants of a scene: the plain word layout, or a PackedDag with or without mirroring.
+enum class DagVariant : std::uint8_t {
+  kSvdag = 0,   // the plain minimal SVDAG (Dag, 32-bit words)
+  kSsvdag = 1,  // merged up to mirroring, bit-packed (PackedDag, mirrors on)
+  kPsvdag = 2,  // bit-packed only (PackedDag, mirrors off): isolates the packing's share
+};
+// "svdag", "ssvdag" or "psvdag".
+std::string_view dag_variant_name(DagVariant v);
+// Parses the names above; kInvalidArgument otherwise.
+Result<DagVariant> parse_dag_variant(std::string_view name);
+
+namespace mirror {
+
+namespace detail {
+struct MaskTable {
+  std::uint8_t t[8][256];
+};
+constexpr MaskTable make_mask_table() {
+  MaskTable r{};
+  for (std::uint32_t m = 0; m < 8; ++m) {
+    for (std::uint32_t mask = 0; mask < 256; ++mask) {
+      std::uint32_t out = 0;
+      for (std::uint32_t c = 0; c < 8; ++c) out |= ((mask >> (c ^ m)) & 1) << c;
+      r.t[m][mask] = static_cast<std::uint8_t>(out);
+    }
+  }
+  return r;
+}
+inline constexpr MaskTable kMaskTable = make_mask_table();
+}  // namespace detail
+
+// The 8-bit child mask of mirror_m(node) given the stored node's mask: bit c is stored bit c ^ m.
+// O(1) (a table), constexpr. m in [0, 8), mask in [0, 256).
+constexpr std::uint32_t child_mask(std::uint32_t mask, std::uint32_t m) {
+  return detail::kMaskTable.t[m][mask];
+}
+
+// The 64-bit brick mask of mirror_m(brick): bit i is stored bit i ^ (m | m << 3). O(1): at most
+// six delta swaps.
+constexpr std::uint64_t brick(std::uint64_t b, std::uint32_t m) {
+  // Flipping index bit k swaps blocks of 2^k bits.
+  constexpr std::uint64_t kLow[6] = {0x5555555555555555ull, 0x3333333333333333ull,
+                                     0x0F0F0F0F0F0F0F0Full, 0x00FF00FF00FF00FFull,
+                                     0x0000FFFF0000FFFFull, 0x00000000FFFFFFFFull};
+  const std::uint32_t flip = (m & 7) | (m & 7) << 3;
+  for (std::uint32_t k = 0; k < 6; ++k) {
+    if ((flip >> k) & 1) {
+      const std::uint32_t s = 1u << k;
+      b = ((b >> s) & kLow[k]) | ((b & kLow[k]) << s);
+    }
+  }
+  return b;
+}
+
+}  // namespace mirror
+
+struct PackedDagSettings {
+  bool mirrors = true;  // merge subtrees equal up to mirroring (ssvdag); false: psvdag
+};
+
+// Bytes of a DAG by component, for the size tables (bits are rounded up to bytes per component).
+struct DagByteBreakdown {
+  std::uint64_t masks = 0;     // child masks (plain: the header word shares them with counts)
+  std::uint64_t counts = 0;    // per-node color counts, escapes and big counts included
+  std::uint64_t pointers = 0;  // child references (mirror bits excluded)
+  std::uint64_t mirrors = 0;   // mirror bits of the child references
+  std::uint64_t bricks = 0;    // 64-bit brick masks
+  std::uint64_t total() const { return masks + counts + pointers + mirrors + bricks; }
+};
+
+// Raw arrays of a PackedDag (as a file would store them). PackedDag::from_parts validates them.
+struct PackedDagParts {
+  std::uint32_t levels = kMinLevels;
+  bool mips = false;
+  bool mirrors = false;
+  std::uint64_t voxel_count = 0;
+  std::uint64_t slot_count = 0;
+  std::uint32_t root_mirror = 0;           // mirror bits of the root instance (0 without mirrors)
+  std::vector<std::uint64_t> level_nodes;  // nodes per level, root first, levels-1 entries
+  std::vector<std::uint64_t> level_start;  // bit offset of each inner level, levels-2 entries
+  std::vector<std::uint8_t> count_bits;    // cw_d per inner level
+  std::vector<std::uint8_t> pointer_bits;  // pw_d per inner level
+  std::uint64_t bit_count = 0;             // bits of the node stream in use
+  std::vector<std::uint64_t> bits;         // the node stream, one spare zero word at the end
+  std::vector<std::uint64_t> bricks;       // brick masks
+};
+
+class PackedDag {
+ public:
+  PackedDag() = default;
+
+  // The variant of `dag` (counts or prefix, leaf colors or mips): canonical mirror images
+  // bottom-up when settings.mirrors, then the bit-packed layout. Cost O(nodes · 8 · children)
+  // plus hashing; memory: the result plus per-level tables of the canonical nodes. Single
+  // thread. Errors: kTooLarge when a level holds 2^29 nodes or more.
+  static Result<PackedDag> from_dag(const Dag& dag, const PackedDagSettings& settings = {});
+
+  // Adopts raw arrays after validate(); kCorrupt naming the level and bit offset otherwise.
+  static Result<PackedDag> from_parts(PackedDagParts parts);
+
+  // Checks every structural invariant: widths and level spans, pointers landing on node starts
+  // of the next level, non-zero masks, counts equal to the children's sum (mirror-invariant),
+  // node and voxel totals. Cost O(nodes + bricks).
+  Result<void> validate() const;
+
+  std::uint32_t levels() const { return p_.levels; }
+  bool mips() const { return p_.mips; }
+  bool mirrors() const { return p_.mirrors; }
+  bool empty() const { return p_.voxel_count == 0; }
+  DagVariant variant() const { return p_.mirrors ? DagVariant::kSsvdag : DagVariant::kPsvdag; }
+  std::uint64_t voxel_count() const { return p_.voxel_count; }
+  std::uint64_t slot_count() const { return p_.slot_count; }
+  const std::vector<std::uint64_t>& nodes_per_level() const { return p_.level_nodes; }
+  std::uint64_t node_count() const;
+  // Bytes of the node stream (bit_count rounded up to bytes) plus 8 per brick.
+  std::uint64_t byte_size() const;
+  // Bytes per level, root first (inner levels: their bits rounded up; bricks: 8 each).
+  std::vector<std::uint64_t> bytes_per_level() const;
+  // Bytes by component (mask, count, pointer and mirror fields; bricks).
+  DagByteBreakdown breakdown() const;
+  const PackedDagParts& parts() const { return p_; }
+
+ private:
+  explicit PackedDag(PackedDagParts p) : p_(std::move(p)) {}
+  PackedDagParts p_;
+};
+
+// Component bytes of a plain Dag (header words count as 1 byte mask + 3 bytes count).
+DagByteBreakdown plain_breakdown(const Dag& dag);
+
+// Bytes of the mirror-merged DAG of `dag` in the plain 32-bit word layout (mirror bits taken
+// from each pointer word): the share of mirroring alone, before packing. Cost of from_dag.
+Result<DagByteBreakdown> mirrored_word_breakdown(const Dag& dag);
+
+namespace packed_detail {
+
+// `width` bits (0..64) at bit `pos` of the stream (which has a spare word at its end). O(1).
+inline std::uint64_t read_bits(const std::uint64_t* s, std::uint64_t pos, std::uint32_t width) {
+  const std::uint64_t i = pos >> 6;
+  const std::uint32_t off = pos & 63;
+  std::uint64_t v = s[i] >> off;
+  if (off != 0 && off + width > 64) v |= s[i + 1] << (64 - off);
+  return width >= 64 ? v : v & ((std::uint64_t{1} << width) - 1);
+}
+
+struct SelectTable {
+  std::uint8_t t[256][8];
+};
+constexpr SelectTable make_select_table() {
+  SelectTable r{};
+  for (std::uint32_t mask = 0; mask < 256; ++mask) {
+    std::uint32_t rank = 0;
+    for (std::uint32_t c = 0; c < 8; ++c) {
+      if ((mask >> c) & 1) r.t[mask][rank++] = static_cast<std::uint8_t>(c);
+    }
+  }
+  return r;
+}
+inline constexpr SelectTable kSelectTable = make_select_table();
+
+// The position of the set bit of rank `rank` in an 8-bit mask (rank < popcount(mask)). O(1).
+constexpr std::uint32_t select_bit(std::uint32_t mask, std::uint32_t rank) {
+  return kSelectTable.t[mask][rank];
+}
+
+}  // namespace packed_detail
+
+// Handle of a node instance in a PackedView: bit offset of the stored node (or brick index),
+// its level and the mirror bits of this instance.
+struct PackedNodeRef {
+  std::uint64_t pos = 0;
+  std::uint32_t depth = 0;
+  std::uint32_t m = 0;
+  friend constexpr bool operator==(PackedNodeRef, PackedNodeRef) = default;
+};
+
+// DagView over a PackedDag (see the concept in dag_view.hpp): every instance appears as an
+// ordinary octree node in its own Morton order. child_mask / child / brick are O(1);
+// slots_before is O(rank) child count reads. O(1) construction, no allocation.
+class PackedView {
+ public:
+  using Node = PackedNodeRef;
+  explicit PackedView(const PackedDag& d)
+      : s_(d.parts().bits.data()),
+        bricks_(d.parts().bricks.data()),
+        start_(d.parts().level_start.data()),
+        cw_(d.parts().count_bits.data()),
+        pw_(d.parts().pointer_bits.data()),
+        levels_(d.levels()),
+        root_m_(d.parts().root_mirror),
+        mb_(d.mirrors() ? 3 : 0),
+        mips_(d.mips()),
+        empty_(d.empty()) {}
+  std::uint32_t levels() const { return levels_; }
+  bool empty() const { return empty_; }
+  bool mips() const { return mips_; }
+  Node root() const { return {levels_ == 2 ? 0 : start_[0], 0, root_m_}; }
+  std::uint32_t child_mask(Node n) const {
+    return mirror::child_mask(packed_detail::read_bits(s_, n.pos, 8), n.m);
+  }
+  Node child(Node n, std::uint32_t rank) const {
+    const auto stored = static_cast<std::uint32_t>(packed_detail::read_bits(s_, n.pos, 8));
+    const std::uint32_t c = packed_detail::select_bit(mirror::child_mask(stored, n.m), rank) ^ n.m;
+    return ref(n, node_layout::child_rank(stored, c));
+  }
+  std::uint64_t slots_before(Node n, std::uint32_t depth, std::uint32_t rank) const {
+    if (rank == 0) return 0;
+    const auto stored = static_cast<std::uint32_t>(packed_detail::read_bits(s_, n.pos, 8));
+    const bool to_bricks = depth + 3 == levels_;
+    std::uint64_t sum = 0;
+    if (n.m == 0) {  // the instance's order is the stored order
+      for (std::uint32_t j = 0; j < rank; ++j) sum += slots_of(ref_pos(n, j), to_bricks, depth);
+      return sum;
+    }
+    std::uint32_t inst = mirror::child_mask(stored, n.m);
+    for (std::uint32_t j = 0; j < rank; ++j) {
+      const auto c = static_cast<std::uint32_t>(std::countr_zero(inst));
+      inst &= inst - 1;
+      sum += slots_of(ref_pos(n, node_layout::child_rank(stored, c ^ n.m)), to_bricks, depth);
+    }
+    return sum;
+  }
+  std::uint64_t brick(Node n) const { return mirror::brick(bricks_[n.pos], n.m); }
+
+ private:
+  // Bit offset of the reference of stored child `j` of n.
+  std::uint64_t ref_bit(Node n, std::uint32_t j) const {
+    return n.pos + 8 + cw_[n.depth] + std::uint64_t{j} * (pw_[n.depth] + mb_);
+  }
+  // Position (bit offset or brick index) of stored child j.
+  std::uint64_t ref_pos(Node n, std::uint32_t j) const {
+    const std::uint64_t ptr = packed_detail::read_bits(s_, ref_bit(n, j), pw_[n.depth]);
+    return n.depth + 3 == levels_ ? ptr : start_[n.depth + 1] + ptr;
+  }
+  Node ref(Node n, std::uint32_t j) const {
+    const std::uint64_t b = ref_bit(n, j);
+    const std::uint64_t ptr = packed_detail::read_bits(s_, b, pw_[n.depth]);
+    const auto m = static_cast<std::uint32_t>(packed_detail::read_bits(s_, b + pw_[n.depth], mb_));
+    const std::uint64_t pos = n.depth + 3 == levels_ ? ptr : start_[n.depth + 1] + ptr;
+    return {pos, n.depth + 1, n.m ^ m};
+  }
+  // v of the child at `pos` (a brick index when to_bricks); `depth` is the parent's level.
+  std::uint64_t slots_of(std::uint64_t pos, bool to_bricks, std::uint32_t depth) const {
+    if (to_bricks) return brick_slot_count(bricks_[pos], mips_);
+    return packed_detail::read_bits(s_, pos + 8, cw_[depth + 1]);
+  }
+
+  const std::uint64_t* s_;
+  const std::uint64_t* bricks_;
+  const std::uint64_t* start_;
+  const std::uint8_t* cw_;
+  const std::uint8_t* pw_;
+  std::uint32_t levels_, root_m_, mb_;
+  bool mips_, empty_;
+};
+
+}  // namespace voxdag

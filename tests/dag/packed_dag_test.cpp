@@ -1,0 +1,293 @@
+// The packed DAG variants (ssvdag: merged up to mirroring; psvdag: bit-packed only) against the
+// plain DAG and the naive references: node counts per level equal the naive mirror-class count
+// (minimal within the variant), and every query (for_each_voxel, for_each_voxel_from,
+// voxel_index, node_index) gives exactly the plain DAG's answers, leaf colors and mips, both
+// index variants of the source. The rapidcheck seed is fixed unless RC_PARAMS is set.
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include "dag/naive_dag.hpp"
+#include "random_voxels.hpp"
+#include "voxdag/dag_view.hpp"
+#include "voxdag/import.hpp"
+#include "voxdag/morton.hpp"
+#include "voxdag/packed_dag.hpp"
+
+namespace voxdag {
+namespace {
+
+const bool kFixedSeed = [] {
+  if (!std::getenv("RC_PARAMS")) setenv("RC_PARAMS", "seed=20261218", 0);
+  return true;
+}();
+
+// A set and its mirror images in the other octants of a twice larger grid (plus some noise), so
+// that mirroring has classes to merge.
+VoxelSet mirrored_set(std::uint32_t levels, std::size_t count, std::uint64_t seed) {
+  const VoxelSet base = test::random_set(levels, count, static_cast<int>(seed % 3), seed);
+  std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ull);
+  VoxelSet v;
+  v.levels = levels + 1;
+  const std::uint32_t n = 1u << levels;
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    const Coord3 c = morton_decode3(base.codes[i]);
+    for (std::uint32_t m = 0; m < 8; ++m) {
+      if (rng() % 4 == 0) continue;  // leave some images out
+      const std::uint32_t x = m & 1 ? 2 * n - 1 - c.x : c.x;
+      const std::uint32_t y = m & 2 ? 2 * n - 1 - c.y : c.y;
+      const std::uint32_t z = m & 4 ? 2 * n - 1 - c.z : c.z;
+      v.add(x, y, z, base.colors[i]);
+    }
+  }
+  EXPECT_TRUE(v.normalize(DuplicateRule::kLast).has_value());
+  return v;
+}
+
+// Every query of the packed view equals the plain view's answer.
+template <DagView P, DagView V>
+void check_same(const P& packed, const V& plain, std::uint64_t seed) {
+  const std::uint32_t L = plain.levels();
+  RC_ASSERT(packed.levels() == L);
+  RC_ASSERT(packed.mips() == plain.mips());
+  RC_ASSERT(packed.empty() == plain.empty());
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> a, b;
+  for_each_voxel(plain,
+                 [&](std::uint64_t code, std::uint64_t slot) { a.emplace_back(code, slot); });
+  for_each_voxel(packed,
+                 [&](std::uint64_t code, std::uint64_t slot) { b.emplace_back(code, slot); });
+  RC_ASSERT(a == b);
+  std::mt19937_64 rng(seed);
+  // Every voxel's and, with mips, every ancestor's slot; then random cells, mostly empty.
+  for (std::size_t i = 0; i < a.size(); i += 1 + a.size() / 200) {
+    const Coord3 c = morton_decode3(a[i].first);
+    for (std::uint32_t level = 0; level <= L; ++level) {
+      const std::uint32_t up = L - level;
+      RC_ASSERT(node_index(packed, level, c.x >> up, c.y >> up, c.z >> up) ==
+                node_index(plain, level, c.x >> up, c.y >> up, c.z >> up));
+    }
+    RC_ASSERT(voxel_index(packed, c.x, c.y, c.z) == std::optional<std::uint64_t>(a[i].second));
+  }
+  for (int i = 0; i < 200; ++i) {
+    const auto level = static_cast<std::uint32_t>(rng() % (L + 1));
+    const std::uint32_t n = 1u << level;
+    const auto x = static_cast<std::uint32_t>(rng() % (n + 1)),
+               y = static_cast<std::uint32_t>(rng() % n), z = static_cast<std::uint32_t>(rng() % n);
+    RC_ASSERT(node_index(packed, level, x, y, z) == node_index(plain, level, x, y, z));
+  }
+  // Walks that start inside the stream.
+  if (!a.empty()) {
+    for (int i = 0; i < 4; ++i) {
+      const std::uint64_t first = rng() % (a.back().second + 2);
+      std::vector<std::pair<std::uint64_t, std::uint64_t>> c, d;
+      auto take = [](auto& out) {
+        return [&out](std::uint64_t code, std::uint64_t slot) {
+          out.emplace_back(code, slot);
+          return out.size() < 50;
+        };
+      };
+      for_each_voxel_from(plain, first, take(c));
+      for_each_voxel_from(packed, first, take(d));
+      RC_ASSERT(c == d);
+    }
+  }
+}
+
+// Builds every variant of `v` and checks node counts and answers.
+void check_set(const VoxelSet& v, std::uint64_t seed) {
+  const std::vector<std::uint64_t> naive_plain = test::naive_nodes_per_level(v);
+  const std::vector<std::uint64_t> naive_mirror = test::naive_mirror_nodes_per_level(v);
+  for (bool mips : {false, true}) {
+    for (IndexVariant index : {IndexVariant::kCounts, IndexVariant::kPrefix}) {
+      DagBuildSettings s;
+      s.index = index;
+      s.mips = mips;
+      auto dag = Dag::build(v, s);
+      RC_ASSERT(dag.has_value());
+      for (bool mirrors : {false, true}) {
+        auto packed = PackedDag::from_dag(*dag, PackedDagSettings{.mirrors = mirrors});
+        RC_ASSERT(packed.has_value());
+        RC_ASSERT(packed->validate().has_value());
+        RC_ASSERT(packed->voxel_count() == dag->voxel_count());
+        RC_ASSERT(packed->slot_count() == dag->slot_count());
+        if (!v.codes.empty()) {
+          RC_ASSERT(packed->nodes_per_level() == (mirrors ? naive_mirror : naive_plain));
+        }
+        // Four bit-field components, each rounded up to whole bytes: at most 3 bytes more.
+        const std::uint64_t parts = packed->breakdown().total();
+        RC_ASSERT(parts >= packed->byte_size() && parts <= packed->byte_size() + 3);
+        visit_view(*dag, [&](const auto& plain) { check_same(PackedView(*packed), plain, seed); });
+      }
+    }
+  }
+}
+
+RC_GTEST_PROP(PackedDag, VariantsMatchPlainAndNaiveCounts, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 7);
+  const auto count = *rc::gen::inRange<std::size_t>(0, 600);
+  const auto kind = *rc::gen::inRange<int>(0, 3);
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  check_set(test::random_set(levels, count, kind, seed), seed);
+}
+
+// Sets built from mirror images, where the ssvdag must merge (fewer nodes than the plain DAG).
+RC_GTEST_PROP(PackedDag, MirroredSetsMergeAndMatch, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 6);
+  const auto count = *rc::gen::inRange<std::size_t>(1, 200);
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  check_set(mirrored_set(levels, count, seed), seed);
+}
+
+TEST(PackedDag, MirrorImagesShareOneNode) {
+  // An asymmetric 8^3 shape and its x-mirror side by side: one class at level 1.
+  VoxelSet v;
+  v.levels = 4;
+  const std::uint32_t pts[][3] = {{0, 0, 0}, {1, 0, 0}, {2, 1, 0}, {5, 6, 7}, {3, 3, 1}, {7, 2, 4}};
+  for (const auto& p : pts) {
+    v.add(p[0], p[1], p[2], Rgb8{1, 2, 3});
+    v.add(15 - p[0], p[1], p[2], Rgb8{4, 5, 6});
+  }
+  ASSERT_TRUE(v.normalize(DuplicateRule::kLast));
+  auto dag = Dag::build(v, {});
+  ASSERT_TRUE(dag);
+  auto packed = PackedDag::from_dag(*dag);
+  ASSERT_TRUE(packed);
+  EXPECT_EQ(dag->nodes_per_level()[1], 2u);
+  EXPECT_EQ(packed->nodes_per_level()[1], 1u);
+  EXPECT_EQ(packed->nodes_per_level(), test::naive_mirror_nodes_per_level(v));
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> a, b;
+  dag->for_each_voxel([&](std::uint64_t c, std::uint64_t s) { a.emplace_back(c, s); });
+  for_each_voxel(PackedView(*packed),
+                 [&](std::uint64_t c, std::uint64_t s) { b.emplace_back(c, s); });
+  EXPECT_EQ(a, b);
+}
+
+TEST(PackedDag, MirrorFunctionsMatchTheirDefinition) {
+  std::mt19937_64 rng(5);
+  for (int t = 0; t < 200; ++t) {
+    const std::uint64_t b = rng() & rng();
+    const auto mask = static_cast<std::uint32_t>(rng() & 0xff);
+    for (std::uint32_t m = 0; m < 8; ++m) {
+      std::uint64_t want = 0;
+      for (std::uint32_t i = 0; i < 64; ++i) want |= ((b >> (i ^ (m | m << 3))) & 1) << i;
+      EXPECT_EQ(mirror::brick(b, m), want);
+      EXPECT_EQ(mirror::brick(mirror::brick(b, m), m), b);
+      std::uint32_t cm = 0;
+      for (std::uint32_t c = 0; c < 8; ++c) cm |= ((mask >> (c ^ m)) & 1) << c;
+      EXPECT_EQ(mirror::child_mask(mask, m), cm);
+    }
+  }
+  // Brick voxel (x, y, z) mirrored along x lands on (3 - x, y, z).
+  const std::uint64_t one = 1ull << morton_encode3(1, 2, 3);
+  EXPECT_EQ(mirror::brick(one, 1), 1ull << morton_encode3(2, 2, 3));
+  EXPECT_EQ(mirror::brick(one, 6), 1ull << morton_encode3(1, 1, 0));
+}
+
+TEST(PackedDag, EmptyAndSingleBrick) {
+  for (std::uint32_t levels : {2u, 5u}) {
+    VoxelSet v;
+    v.levels = levels;
+    auto empty = Dag::build(v, {});
+    ASSERT_TRUE(empty);
+    auto pe = PackedDag::from_dag(*empty);
+    ASSERT_TRUE(pe);
+    EXPECT_TRUE(pe->validate());
+    EXPECT_FALSE(voxel_index(PackedView(*pe), 0, 0, 0).has_value());
+    v.add(3, 0, 1, Rgb8{});
+    v.add(1, 2, 0, Rgb8{});
+    ASSERT_TRUE(v.normalize(DuplicateRule::kLast));
+    auto dag = Dag::build(v, {});
+    ASSERT_TRUE(dag);
+    auto p = PackedDag::from_dag(*dag);
+    ASSERT_TRUE(p);
+    EXPECT_EQ(voxel_index(PackedView(*p), 3, 0, 1), dag->voxel_index(3, 0, 1));
+    EXPECT_EQ(voxel_index(PackedView(*p), 1, 2, 0), dag->voxel_index(1, 2, 0));
+    EXPECT_FALSE(voxel_index(PackedView(*p), 0, 0, 0).has_value());
+  }
+}
+
+TEST(PackedDag, ValidateRejectsCorruption) {
+  const VoxelSet v = test::random_set(6, 500, 0, 3);
+  auto dag = Dag::build(v, {});
+  ASSERT_TRUE(dag);
+  auto packed = PackedDag::from_dag(*dag);
+  ASSERT_TRUE(packed);
+  const PackedDagParts good = packed->parts();
+  auto expect_corrupt = [](PackedDagParts p, const char* what) {
+    auto r = PackedDag::from_parts(std::move(p));
+    ASSERT_FALSE(r) << what;
+    EXPECT_EQ(r.error().code, ErrorCode::kCorrupt) << what;
+    EXPECT_NE(r.error().message.find("packed dag"), std::string::npos) << r.error().message;
+  };
+  {  // the root's count field (bits 8..)
+    PackedDagParts p = good;
+    p.bits[0] ^= 1ull << 8;
+    expect_corrupt(p, "root count");
+  }
+  {  // a pointer of the root beyond the next level
+    PackedDagParts p = good;
+    p.pointer_bits[0] = 1;
+    expect_corrupt(p, "pointer width");
+  }
+  {
+    PackedDagParts p = good;
+    p.level_nodes[1] += 1;
+    expect_corrupt(p, "node count");
+  }
+  {
+    PackedDagParts p = good;
+    p.bricks[0] = 0;
+    expect_corrupt(p, "empty brick");
+  }
+  {
+    PackedDagParts p = good;
+    p.bits.pop_back();
+    expect_corrupt(p, "stream size");
+  }
+  {
+    PackedDagParts p = good;
+    p.count_bits[2] = 65;
+    expect_corrupt(p, "width");
+  }
+  {
+    PackedDagParts p = good;
+    p.level_start[1] += 1;
+    expect_corrupt(p, "level start");
+  }
+  // Any single bit flip of the node stream is caught or leaves a DAG that validates and answers
+  // without reading out of bounds.
+  for (std::uint64_t bit = 0; bit < good.bit_count; bit += 7) {
+    PackedDagParts p = good;
+    p.bits[bit / 64] ^= 1ull << (bit % 64);
+    auto r = PackedDag::from_parts(std::move(p));
+    if (r) for_each_voxel(PackedView(*r), [](std::uint64_t, std::uint64_t) {});
+  }
+  EXPECT_TRUE(PackedDag::from_parts(good));
+}
+
+// A real scene, leaf colors and mips: same voxels and color indices as the plain DAG.
+TEST(PackedDag, RealSceneMatchesPlain) {
+  const std::filesystem::path file =
+      std::filesystem::path(VOXDAG_SHARED_DATA) / "vox/mmmm/obj_house3.vox";
+  if (!std::filesystem::exists(file)) GTEST_SKIP() << "no " << file;
+  auto v = import_file(file, {});
+  ASSERT_TRUE(v);
+  for (bool mips : {false, true}) {
+    DagBuildSettings s;
+    s.mips = mips;
+    auto dag = Dag::build(*v, s);
+    ASSERT_TRUE(dag);
+    auto packed = PackedDag::from_dag(*dag);
+    ASSERT_TRUE(packed);
+    ASSERT_TRUE(packed->validate());
+    EXPECT_LT(packed->node_count(), dag->node_count());
+    EXPECT_LT(packed->byte_size(), dag->byte_size());
+    EXPECT_NO_THROW(check_same(PackedView(*packed), CountsView(*dag), 1)) << "mips " << mips;
+  }
+}
+
+}  // namespace
+}  // namespace voxdag
