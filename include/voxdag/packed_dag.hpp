@@ -27,7 +27,8 @@
 // count = v of the node (cw_d = bits of the level's largest v); pointer = bit offset of the child
 // node from level_start[d+1] (for d = L-3: the index of the child brick; pw_d = bits of the
 // largest pointer); mb = 3 with mirrors, else 0. Bricks are 64-bit masks as in the plain Dag.
-// Field widths are at most 64 bits (widths of 0 are legal and read as 0).
+// Count widths are at most 64 bits, pointer widths at most kMaxPointerBits (widths of 0 are
+// legal and read as 0).
 //
 // Thread safety: a built PackedDag and its views are immutable; all const members may be
 // called concurrently.
@@ -85,21 +86,32 @@ constexpr std::uint32_t child_mask(std::uint32_t mask, std::uint32_t m) {
 // The 64-bit brick mask of mirror_m(brick): bit i is stored bit i ^ (m | m << 3). O(1): at most
 // six delta swaps.
 constexpr std::uint64_t brick(std::uint64_t b, std::uint32_t m) {
-  // Flipping index bit k swaps blocks of 2^k bits.
+  // Flipping index bit k swaps blocks of 2^k bits; branch-free, since m varies from node to node.
   constexpr std::uint64_t kLow[6] = {0x5555555555555555ull, 0x3333333333333333ull,
                                      0x0F0F0F0F0F0F0F0Full, 0x00FF00FF00FF00FFull,
                                      0x0000FFFF0000FFFFull, 0x00000000FFFFFFFFull};
   const std::uint32_t flip = (m & 7) | (m & 7) << 3;
   for (std::uint32_t k = 0; k < 6; ++k) {
-    if ((flip >> k) & 1) {
-      const std::uint32_t s = 1u << k;
-      b = ((b >> s) & kLow[k]) | ((b & kLow[k]) << s);
-    }
+    const std::uint32_t s = 1u << k;
+    const std::uint64_t swapped = ((b >> s) & kLow[k]) | ((b & kLow[k]) << s);
+    const std::uint64_t take = 0 - static_cast<std::uint64_t>((flip >> k) & 1);
+    b = (swapped & take) | (b & ~take);
   }
   return b;
 }
 
 }  // namespace mirror
+
+inline constexpr std::uint32_t kMaxPointerBits = 56;
+
+// Per inner level, what a traversal needs to decode its nodes (derived from PackedDagParts).
+struct PackedLevelInfo {
+  std::uint64_t child_start = 0;  // bit offset of the next inner level (0 for bricks)
+  std::uint32_t ref_offset = 0;   // 8 + count width: first reference's bit offset in a node
+  std::uint32_t ref_bits = 0;     // pointer width + mirror bits
+  std::uint32_t pointer_bits = 0;
+  std::uint32_t child_count_bits = 0;  // count width of the next inner level (0 for bricks)
+};
 
 struct PackedDagSettings {
   bool mirrors = true;  // merge subtrees equal up to mirroring (ssvdag); false: psvdag
@@ -166,10 +178,13 @@ class PackedDag {
   // Bytes by component (mask, count, pointer and mirror fields; bricks).
   DagByteBreakdown breakdown() const;
   const PackedDagParts& parts() const { return p_; }
+  // Decoding parameters per inner level (levels()-2 entries).
+  const std::vector<PackedLevelInfo>& level_info() const { return info_; }
 
  private:
-  explicit PackedDag(PackedDagParts p) : p_(std::move(p)) {}
+  explicit PackedDag(PackedDagParts p);
   PackedDagParts p_;
+  std::vector<PackedLevelInfo> info_;
 };
 
 // Component bytes of a plain Dag (header words count as 1 byte mask + 3 bytes count).
@@ -181,12 +196,19 @@ Result<DagByteBreakdown> mirrored_word_breakdown(const Dag& dag);
 
 namespace packed_detail {
 
-// `width` bits (0..64) at bit `pos` of the stream (which has a spare word at its end). O(1).
+// `width` bits (0..64) at bit `pos` of the stream (which has a spare word at its end). O(1):
+// one unaligned 64-bit load, a second only when the field straddles it (width > 56 bits).
 inline std::uint64_t read_bits(const std::uint64_t* s, std::uint64_t pos, std::uint32_t width) {
-  const std::uint64_t i = pos >> 6;
-  const std::uint32_t off = pos & 63;
-  std::uint64_t v = s[i] >> off;
-  if (off != 0 && off + width > 64) v |= s[i + 1] << (64 - off);
+  const auto* bytes = reinterpret_cast<const unsigned char*>(s);
+  const std::uint32_t off = pos & 7;
+  std::uint64_t v;
+  std::memcpy(&v, bytes + (pos >> 3), sizeof v);  // little-endian hosts (as the format)
+  v >>= off;
+  if (off + width > 64) [[unlikely]] {
+    std::uint64_t hi;
+    std::memcpy(&hi, bytes + (pos >> 3) + 8, sizeof hi);
+    v |= hi << (64 - off);
+  }
   return width >= 64 ? v : v & ((std::uint64_t{1} << width) - 1);
 }
 
@@ -213,11 +235,13 @@ constexpr std::uint32_t select_bit(std::uint32_t mask, std::uint32_t rank) {
 }  // namespace packed_detail
 
 // Handle of a node instance in a PackedView: bit offset of the stored node (or brick index),
-// its level and the mirror bits of this instance.
+// its level, the mirror bits of this instance and the stored node's child mask (read once when
+// the handle is made, so child_mask costs no memory access).
 struct PackedNodeRef {
   std::uint64_t pos = 0;
   std::uint32_t depth = 0;
-  std::uint32_t m = 0;
+  std::uint16_t m = 0;
+  std::uint16_t stored_mask = 0;  // 0 for bricks
   friend constexpr bool operator==(PackedNodeRef, PackedNodeRef) = default;
 };
 
@@ -231,73 +255,74 @@ class PackedView {
       : s_(d.parts().bits.data()),
         bricks_(d.parts().bricks.data()),
         start_(d.parts().level_start.data()),
-        cw_(d.parts().count_bits.data()),
-        pw_(d.parts().pointer_bits.data()),
+        info_(d.level_info().data()),
         levels_(d.levels()),
         root_m_(d.parts().root_mirror),
-        mb_(d.mirrors() ? 3 : 0),
         mips_(d.mips()),
         empty_(d.empty()) {}
   std::uint32_t levels() const { return levels_; }
   bool empty() const { return empty_; }
   bool mips() const { return mips_; }
-  Node root() const { return {levels_ == 2 ? 0 : start_[0], 0, root_m_}; }
-  std::uint32_t child_mask(Node n) const {
-    return mirror::child_mask(packed_detail::read_bits(s_, n.pos, 8), n.m);
+  Node root() const {
+    if (levels_ == 2 || empty_) return {0, 0, static_cast<std::uint16_t>(root_m_), 0};
+    return make(start_[0], 0, root_m_);
   }
+  std::uint32_t child_mask(Node n) const { return mirror::child_mask(n.stored_mask, n.m); }
   Node child(Node n, std::uint32_t rank) const {
-    const auto stored = static_cast<std::uint32_t>(packed_detail::read_bits(s_, n.pos, 8));
-    const std::uint32_t c = packed_detail::select_bit(mirror::child_mask(stored, n.m), rank) ^ n.m;
-    return ref(n, node_layout::child_rank(stored, c));
+    const std::uint32_t c =
+        packed_detail::select_bit(mirror::child_mask(n.stored_mask, n.m), rank) ^ n.m;
+    const std::uint32_t j = node_layout::child_rank(n.stored_mask, c);
+    const PackedLevelInfo& li = info_[n.depth];
+    const std::uint32_t pw = li.pointer_bits;
+    const std::uint64_t r =
+        packed_detail::read_bits(s_, n.pos + li.ref_offset + j * li.ref_bits, li.ref_bits);
+    const std::uint64_t ptr = r & ((std::uint64_t{1} << pw) - 1);  // pw <= kMaxPointerBits
+    const auto m = n.m ^ static_cast<std::uint32_t>(r >> pw);
+    if (n.depth + 3 == levels_) return {ptr, n.depth + 1, static_cast<std::uint16_t>(m), 0};
+    return make(li.child_start + ptr, n.depth + 1, m);
   }
   std::uint64_t slots_before(Node n, std::uint32_t depth, std::uint32_t rank) const {
     if (rank == 0) return 0;
-    const auto stored = static_cast<std::uint32_t>(packed_detail::read_bits(s_, n.pos, 8));
     const bool to_bricks = depth + 3 == levels_;
     std::uint64_t sum = 0;
     if (n.m == 0) {  // the instance's order is the stored order
       for (std::uint32_t j = 0; j < rank; ++j) sum += slots_of(ref_pos(n, j), to_bricks, depth);
       return sum;
     }
-    std::uint32_t inst = mirror::child_mask(stored, n.m);
+    std::uint32_t inst = mirror::child_mask(n.stored_mask, n.m);
     for (std::uint32_t j = 0; j < rank; ++j) {
       const auto c = static_cast<std::uint32_t>(std::countr_zero(inst));
       inst &= inst - 1;
-      sum += slots_of(ref_pos(n, node_layout::child_rank(stored, c ^ n.m)), to_bricks, depth);
+      sum +=
+          slots_of(ref_pos(n, node_layout::child_rank(n.stored_mask, c ^ n.m)), to_bricks, depth);
     }
     return sum;
   }
   std::uint64_t brick(Node n) const { return mirror::brick(bricks_[n.pos], n.m); }
 
  private:
-  // Bit offset of the reference of stored child `j` of n.
-  std::uint64_t ref_bit(Node n, std::uint32_t j) const {
-    return n.pos + 8 + cw_[n.depth] + std::uint64_t{j} * (pw_[n.depth] + mb_);
+  Node make(std::uint64_t pos, std::uint32_t depth, std::uint32_t m) const {
+    return {pos, depth, static_cast<std::uint16_t>(m),
+            static_cast<std::uint16_t>(packed_detail::read_bits(s_, pos, 8))};
   }
   // Position (bit offset or brick index) of stored child j.
   std::uint64_t ref_pos(Node n, std::uint32_t j) const {
-    const std::uint64_t ptr = packed_detail::read_bits(s_, ref_bit(n, j), pw_[n.depth]);
-    return n.depth + 3 == levels_ ? ptr : start_[n.depth + 1] + ptr;
-  }
-  Node ref(Node n, std::uint32_t j) const {
-    const std::uint64_t b = ref_bit(n, j);
-    const std::uint64_t ptr = packed_detail::read_bits(s_, b, pw_[n.depth]);
-    const auto m = static_cast<std::uint32_t>(packed_detail::read_bits(s_, b + pw_[n.depth], mb_));
-    const std::uint64_t pos = n.depth + 3 == levels_ ? ptr : start_[n.depth + 1] + ptr;
-    return {pos, n.depth + 1, n.m ^ m};
+    const PackedLevelInfo& li = info_[n.depth];
+    const std::uint64_t ptr = packed_detail::read_bits(
+        s_, n.pos + li.ref_offset + std::uint64_t{j} * li.ref_bits, li.pointer_bits);
+    return li.child_start + ptr;
   }
   // v of the child at `pos` (a brick index when to_bricks); `depth` is the parent's level.
   std::uint64_t slots_of(std::uint64_t pos, bool to_bricks, std::uint32_t depth) const {
     if (to_bricks) return brick_slot_count(bricks_[pos], mips_);
-    return packed_detail::read_bits(s_, pos + 8, cw_[depth + 1]);
+    return packed_detail::read_bits(s_, pos + 8, info_[depth].child_count_bits);
   }
 
   const std::uint64_t* s_;
   const std::uint64_t* bricks_;
   const std::uint64_t* start_;
-  const std::uint8_t* cw_;
-  const std::uint8_t* pw_;
-  std::uint32_t levels_, root_m_, mb_;
+  const PackedLevelInfo* info_;
+  std::uint32_t levels_, root_m_;
   bool mips_, empty_;
 };
 

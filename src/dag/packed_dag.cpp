@@ -319,6 +319,23 @@ Result<PackedDag> PackedDag::from_dag(const Dag& dag, const PackedDagSettings& s
   return PackedDag(lay_out(dag, *c, settings.mirrors));
 }
 
+PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
+  const std::uint32_t mb = p_.mirrors ? 3 : 0;
+  const std::size_t n = p_.level_start.size();
+  // Widths are checked by validate(); clamp here so that a bad part list cannot overflow.
+  auto width = [](std::uint8_t w) { return std::min<std::uint32_t>(w, 64); };
+  if (p_.count_bits.size() != n || p_.pointer_bits.size() != n) return;
+  info_.resize(n);
+  for (std::size_t d = 0; d < n; ++d) {
+    PackedLevelInfo& li = info_[d];
+    li.child_start = d + 1 < n ? p_.level_start[d + 1] : 0;
+    li.ref_offset = 8 + width(p_.count_bits[d]);
+    li.pointer_bits = std::min<std::uint32_t>(p_.pointer_bits[d], kMaxPointerBits);
+    li.ref_bits = li.pointer_bits + mb;
+    li.child_count_bits = d + 1 < n ? width(p_.count_bits[d + 1]) : 0;
+  }
+}
+
 std::uint64_t PackedDag::node_count() const {
   std::uint64_t n = 0;
   for (auto c : p_.level_nodes) n += c;

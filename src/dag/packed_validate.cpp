@@ -35,9 +35,11 @@ Result<void> check_shape(const PackedDagParts& p) {
         p.level_nodes.size(), p.level_start.size(), p.count_bits.size(), p.pointer_bits.size(), L));
   }
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
-    if (p.count_bits[d] > 64 || p.pointer_bits[d] > 64) {
-      return corrupt(fmt::format("level {}: field widths {} / {} exceed 64 bits", d,
-                                 p.count_bits[d], p.pointer_bits[d]));
+    if (p.count_bits[d] > 64 || p.pointer_bits[d] > kMaxPointerBits) {
+      return corrupt(
+          fmt::format("level {}: count width {} (at most 64) or pointer width {} (at "
+                      "most {}) too large",
+                      d, p.count_bits[d], p.pointer_bits[d], kMaxPointerBits));
     }
   }
   if (p.bits.size() != (p.bit_count + 63) / 64 + 1) {
