@@ -34,12 +34,7 @@ using Clock = std::chrono::steady_clock;
 
 using bench::median;
 
-template <class F>
-double time_s(F&& f) {
-  const auto t0 = Clock::now();
-  f();
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using bench::time_s;
 
 // Resident bytes of this process now (/proc/self/statm).
 std::uint64_t current_rss() {

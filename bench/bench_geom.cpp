@@ -42,12 +42,7 @@ using namespace voxdag;
 using Clock = std::chrono::steady_clock;
 using bench::median;
 
-template <class F>
-double time_s(F&& f) {
-  const auto t0 = Clock::now();
-  f();
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using bench::time_s;
 
 nlohmann::json breakdown_json(const DagByteBreakdown& b, std::uint64_t voxels) {
   return {{"masks", b.masks},
