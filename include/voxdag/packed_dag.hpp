@@ -37,6 +37,8 @@
 #include <bit>
 #include <cstdint>
 #include <cstring>
+#include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -157,6 +159,13 @@ class PackedDag {
   // Adopts raw arrays after validate(); kCorrupt naming the level and bit offset otherwise.
   static Result<PackedDag> from_parts(PackedDagParts parts);
 
+  // The plain Dag of the same voxels (un-mirrored, minimal), with the given index variant and
+  // this DAG's color mode: byte-identical to Dag::build of the voxels. Streams the voxels chunk by
+  // chunk (for_each_voxel over PackedView into a DagBuilder), so memory is the result, the
+  // builder's tables and one chunk's codes. Cost about one plain build from voxels. Errors as
+  // DagBuilder (kTooLarge).
+  Result<Dag> to_dag(IndexVariant index = IndexVariant::kCounts) const;
+
   // Checks every structural invariant: widths and level spans, pointers landing on node starts
   // of the next level, non-zero masks, counts equal to the children's sum (mirror-invariant),
   // node and voxel totals. Cost O(nodes + bricks).
@@ -186,6 +195,19 @@ class PackedDag {
   PackedDagParts p_;
   std::vector<PackedLevelInfo> info_;
 };
+
+// The DAG variant section of a .vdag file (docs/format.md, "DVAR"): a versioned, self-contained
+// little-endian serialization of the parts. Deterministic; allocates the section size.
+inline constexpr std::uint32_t kDvarVersion = 1;
+std::vector<std::uint8_t> encode_dvar(const PackedDag& dag);
+// Size of the section encode_dvar writes.
+std::uint64_t dvar_size(const PackedDag& dag);
+// Parses and validates a DVAR section; errors name `file` and the byte offset `base` + the offset
+// of the bad field inside the section: kTruncated, kUnsupported (newer section version or unknown
+// variant/flags), kCorrupt (from validate, or reserved fields), kTooLarge (declared sizes beyond
+// the section). Cost O(section size).
+Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::string& file = {},
+                              std::int64_t base = 0);
 
 // Component bytes of a plain Dag (header words count as 1 byte mask + 3 bytes count).
 DagByteBreakdown plain_breakdown(const Dag& dag);

@@ -2,4 +2,5 @@ target_sources(voxdag PRIVATE
   src/dag/build.cpp
   src/dag/dag.cpp
   src/dag/packed_dag.cpp
+  src/dag/packed_io.cpp
   src/dag/packed_validate.cpp)

@@ -96,6 +96,13 @@ void check_same(const P& packed, const V& plain, std::uint64_t seed) {
   }
 }
 
+bool same_parts(const DagParts& a, const DagParts& b) {
+  return a.levels == b.levels && a.index == b.index && a.mips == b.mips &&
+         a.voxel_count == b.voxel_count && a.slot_count == b.slot_count &&
+         a.level_nodes == b.level_nodes && a.level_starts == b.level_starts && a.words == b.words &&
+         a.bricks == b.bricks && a.big_counts == b.big_counts;
+}
+
 // Builds every variant of `v` and checks node counts and answers.
 void check_set(const VoxelSet& v, std::uint64_t seed) {
   const std::vector<std::uint64_t> naive_plain = test::naive_nodes_per_level(v);
@@ -120,6 +127,14 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
         const std::uint64_t parts = packed->breakdown().total();
         RC_ASSERT(parts >= packed->byte_size() && parts <= packed->byte_size() + 3);
         visit_view(*dag, [&](const auto& plain) { check_same(PackedView(*packed), plain, seed); });
+        // The DVAR section round-trips, and the expansion gives back the plain DAG exactly.
+        auto back = decode_dvar(encode_dvar(*packed));
+        RC_ASSERT(back.has_value());
+        RC_ASSERT(encode_dvar(*back) == encode_dvar(*packed));
+        RC_ASSERT(dvar_size(*packed) == encode_dvar(*packed).size());
+        auto plain = back->to_dag(index);
+        RC_ASSERT(plain.has_value());
+        RC_ASSERT(same_parts(plain->parts(), dag->parts()));
       }
     }
   }
@@ -266,6 +281,45 @@ TEST(PackedDag, ValidateRejectsCorruption) {
     if (r) for_each_voxel(PackedView(*r), [](std::uint64_t, std::uint64_t) {});
   }
   EXPECT_TRUE(PackedDag::from_parts(good));
+}
+
+TEST(PackedDag, DvarDecoderRejectsBadSections) {
+  const VoxelSet v = test::random_set(6, 400, 1, 9);
+  DagBuildSettings s;
+  s.mips = true;
+  auto dag = Dag::build(v, s);
+  ASSERT_TRUE(dag);
+  auto packed = PackedDag::from_dag(*dag);
+  ASSERT_TRUE(packed);
+  const std::vector<std::uint8_t> good = encode_dvar(*packed);
+  ASSERT_TRUE(decode_dvar(good, "f.vdag", 100));
+  // Every truncation fails with an error naming the file, never a crash.
+  for (std::size_t n = 0; n < good.size(); n += 3) {
+    auto r = decode_dvar(std::span(good.data(), n), "f.vdag", 100);
+    ASSERT_FALSE(r) << n;
+    EXPECT_EQ(r.error().file, "f.vdag");
+    EXPECT_GE(r.error().offset, 100);
+  }
+  auto with = [&](std::size_t at, std::uint8_t value) {
+    std::vector<std::uint8_t> b = good;
+    b[at] = value;
+    return decode_dvar(b, "f.vdag", 0);
+  };
+  EXPECT_EQ(with(0, 2).error().code, ErrorCode::kUnsupported);   // section version
+  EXPECT_EQ(with(4, 7).error().code, ErrorCode::kUnsupported);   // variant
+  EXPECT_EQ(with(8, 40).error().code, ErrorCode::kCorrupt);      // levels
+  EXPECT_EQ(with(12, 3).error().code, ErrorCode::kUnsupported);  // flags
+  EXPECT_EQ(with(36, 1).error().code, ErrorCode::kCorrupt);      // reserved
+  EXPECT_EQ(with(32, 9).error().code, ErrorCode::kCorrupt);      // root mirror bits
+  EXPECT_EQ(with(47, 0x40).error().code, ErrorCode::kTooLarge);  // bit_count
+  auto msg = with(24, good[24] ^ 1);                             // slot count
+  ASSERT_FALSE(msg);
+  EXPECT_NE(msg.error().message.find("DVAR"), std::string::npos) << msg.error().message;
+  // Every single byte flip is caught or leaves a valid DAG.
+  for (std::size_t i = 0; i < good.size(); ++i) {
+    auto r = with(i, static_cast<std::uint8_t>(good[i] ^ 0x5a));
+    if (r) for_each_voxel(PackedView(*r), [](std::uint64_t, std::uint64_t) {});
+  }
 }
 
 // A real scene, leaf colors and mips: same voxels and color indices as the plain DAG.
