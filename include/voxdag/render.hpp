@@ -38,6 +38,7 @@
 #include "voxdag/dag.hpp"
 #include "voxdag/dag_view.hpp"
 #include "voxdag/error.hpp"
+#include "voxdag/packed_dag.hpp"
 
 namespace voxdag {
 
@@ -344,8 +345,8 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max) {
   if (L == 2) {
     const double nearp[3] = {root.p[0][0], root.p[1][0], root.p[2][0]};
     const double farp[3] = {root.p[0][2], root.p[1][2], root.p[2][2]};
-    if (trace_brick<kLod>(v, s, v.brick(v.root()), 0, 0, 0, nearp, farp, tn, tf, axis, lod,
-                          t_max, out))
+    if (trace_brick<kLod>(v, s, v.brick(v.root()), 0, 0, 0, nearp, farp, tn, tf, axis, lod, t_max,
+                          out))
       return finish(out);
     return out;
   }
@@ -398,8 +399,8 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max) {
     const double nearp[3] = {f.p[0][k[0]], f.p[1][k[1]], f.p[2][k[2]]};
     const double farp[3] = {f.p[0][k[0] + 1], f.p[1][k[1] + 1], f.p[2][k[2] + 1]};
     if (level + 2 == L) {
-      if (trace_brick<kLod>(v, s, v.brick(child), cx, cy, cz, nearp, farp, tn, tf, axis, lod,
-                            t_max, out)) {
+      if (trace_brick<kLod>(v, s, v.brick(child), cx, cy, cz, nearp, farp, tn, tf, axis, lod, t_max,
+                            out)) {
         out.slot += path_base(depth);
         return finish(out);
       }
@@ -501,6 +502,9 @@ struct RenderSettings {
   double ao_range = 0;        // their length in voxels; 0: automatic (see render), else > 0
   Rgb8 background{40, 44, 52};
   unsigned threads = 0;  // 0: all cores
+  // A DAG variant of the same voxels and color mode as `dag` (packed_dag.hpp: ssvdag, psvdag)
+  // to trace instead of dag's own view; the image is the same. Null: trace dag.
+  const PackedDag* geometry = nullptr;
 };
 
 struct RenderResult {
@@ -529,7 +533,9 @@ struct RenderResult {
 //     deterministic per pixel and sample (ao_direction), of length ao_range (0:
 //     default_ao_range of the occupied bounds); the ambient term is scaled by the share that
 //     escape.
-// Secondary rays use occluded_ray without LOD. Everything is deterministic: the same settings
+// With settings.geometry the rays are traced through that variant's view (kInvalidArgument when
+// its voxel count, slot count, levels or color mode differ from dag's). Secondary rays use
+// occluded_ray without LOD. Everything is deterministic: the same settings
 // give the same image on any number of threads. Allocates 38 bytes per pixel. Cost per pixel:
 // spp x (1 + shadows + ao_rays) traversals. Errors: kInvalidArgument for a bad size, camera,
 // spp, AO count or range, or LOD without mips; kCorrupt when the decoder's size differs from the

@@ -143,6 +143,11 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
     return fail(ErrorCode::kCorrupt, fmt::format("render: {} colors for {} color slots",
                                                  colors.size(), dag.slot_count()));
   }
+  if (s.geometry && (s.geometry->voxel_count() != dag.voxel_count() ||
+                     s.geometry->slot_count() != dag.slot_count() ||
+                     s.geometry->levels() != dag.levels() || s.geometry->mips() != dag.mips())) {
+    return bad("render: the DAG variant to trace does not hold the same voxels as the DAG");
+  }
   RenderResult r;
   r.width = s.width;
   r.height = s.height;
@@ -171,7 +176,7 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
   std::atomic<std::uint64_t> shadow_rays{0}, ao_rays{0};
   const auto start = std::chrono::steady_clock::now();
   tbb::task_arena arena(s.threads ? static_cast<int>(s.threads) : tbb::task_arena::automatic);
-  visit_view(dag, [&](const auto& view) {
+  auto trace_image = [&](const auto& view) {
     arena.execute([&] {
       tbb::parallel_for(
           tbb::blocked_range2d<std::uint32_t>(0, s.height, 16, 0, s.width, 16),
@@ -222,7 +227,12 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
           tbb::simple_partitioner());
     });
     return 0;
-  });
+  };
+  if (s.geometry) {
+    trace_image(PackedView(*s.geometry));
+  } else {
+    visit_view(dag, trace_image);
+  }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.primary_rays = static_cast<std::uint64_t>(n) * s.spp;
   r.shadow_rays = shadow_rays;
