@@ -2,13 +2,16 @@
 // most mutations) and with its checksums recomputed (reseal_vdag_checksums), so that mutations
 // reach the header, table and section checks behind them. An accepted file must validate, answer
 // queries that agree with a full traversal, open its color stream, and serialize back to bytes
-// that parse to the same contents.
+// that parse to the same contents; a DAG variant file's DVAR must validate and answer as the DAG
+// it expands to.
 #include <cstdint>
 #include <vector>
 
 #include "fuzz_util.hpp"
+#include "voxdag/dag_view.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/packed_dag.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag::fuzz {
@@ -67,6 +70,21 @@ void check_accepted(const VdagContents& c) {
       }
     }
   }
+  // A DAG variant file (DVAR): the variant validates and answers as the expanded DAG.
+  if (c.variant) {
+    const PackedDag& v = *c.variant;
+    VOXDAG_FUZZ_CHECK(v.validate().has_value());
+    VOXDAG_FUZZ_CHECK(v.voxel_count() == dag.voxel_count() && v.slot_count() == dag.slot_count());
+    if (dag.voxel_count() <= (1u << 16)) {
+      std::uint64_t n = 0;
+      for_each_voxel(PackedView(v), [&](std::uint64_t code, std::uint64_t slot) {
+        if (n++ >= 256) return;
+        const auto [x, y, z] = morton_decode3(code);
+        VOXDAG_FUZZ_CHECK(dag.voxel_index(x, y, z) == slot);
+      });
+      VOXDAG_FUZZ_CHECK(n == dag.voxel_count());
+    }
+  }
   // Serialize and parse again: the same contents.
   auto bytes = serialize_vdag(c);
   VOXDAG_FUZZ_CHECK(bytes.has_value());
@@ -75,6 +93,8 @@ void check_accepted(const VdagContents& c) {
   VOXDAG_FUZZ_CHECK(same_parts(again->dag.parts(), dag.parts()));
   VOXDAG_FUZZ_CHECK(again->codec == c.codec && again->color_payload == c.color_payload);
   VOXDAG_FUZZ_CHECK(again->color_count == c.color_count);
+  VOXDAG_FUZZ_CHECK(!again->variant == !c.variant);
+  if (c.variant) VOXDAG_FUZZ_CHECK(encode_dvar(*again->variant) == encode_dvar(*c.variant));
 }
 
 void parse_one(std::span<const std::uint8_t> bytes) {

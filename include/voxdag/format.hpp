@@ -26,6 +26,7 @@
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
 #include "voxdag/io.hpp"
+#include "voxdag/packed_dag.hpp"
 
 namespace voxdag {
 
@@ -43,6 +44,11 @@ struct VdagContents {
   // (ByteSource::contiguous() gives its bytes). Writers stream it from there; parse_vdag never
   // sets it.
   std::shared_ptr<const ByteSource> payload_source;
+  // The DAG variant the file stores (section DVAR: ssvdag or psvdag), of the same voxels and
+  // color mode as `dag`; null for a plain (svdag) file. Writers store it instead of the plain
+  // node arrays (NODE, BRCK and BIGC are then empty); readers decode it, check it and expand it
+  // into `dag` (PackedDag::to_dag with DAGH's index variant).
+  std::shared_ptr<const PackedDag> variant;
 
   // Bytes of the payload, wherever it is.
   std::uint64_t payload_size() const {

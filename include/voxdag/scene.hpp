@@ -41,13 +41,13 @@ struct BuildSettings {
   // would have to spill. docs/voxelize.md, "Memory budget".
   std::uint64_t memory_budget = 0;
   std::filesystem::path spill_dir;  // temporary files; "" : $TMPDIR, else /tmp
-  ImportSettings import;      // resolution is copied from `resolution`
+  ImportSettings import;            // resolution is copied from `resolution`
   // Up axis recorded in META "up_axis" (0 x, 1 y, 2 z) for the renderer's views; the voxels
   // are not rotated. Unset: "y" for glTF and OBJ, none (z) for the rest.
   std::optional<std::uint32_t> up_axis;
   // Meshes: VoxelizeSettings::blend_cutoff, the alpha from which a BLEND surface is kept.
   float blend_cutoff = 0.5f;
-  ProgressFn progress;        // stages "import", "voxelize", "dag", "colors"
+  ProgressFn progress;  // stages "import", "voxelize", "dag", "colors"
 };
 
 // Builds .vdag contents from a normalized voxel set, through the same streaming builder and
@@ -76,6 +76,10 @@ struct SceneInfo {
   std::uint64_t dag_bytes = 0, color_count = 0, color_bytes = 0;
   double bits_per_voxel = 0, bits_per_color = 0;
   std::string codec, index;
+  // The stored DAG form: "svdag" (plain words) or the variant of VdagContents::variant; the node
+  // and byte figures above describe that stored form, `dag_parts` splits its bytes.
+  std::string dag_variant = "svdag";
+  DagByteBreakdown dag_parts;
   std::string codec_spec;  // the full spec from the metadata (e.g. "image:avif:q=60"), else codec
   bool mips = false;
   // Error of the stored colors as build / recode measured it (metadata "color_quality"); nullopt
@@ -88,6 +92,10 @@ struct SceneInfo {
 // The info of contents that need not be opened (e.g. a build's result whose payload is in
 // temporary files): no color is decoded. Scene::info() / info_json() are these.
 SceneInfo scene_info(const VdagContents& contents);
+
+// Sets the DAG variant `contents` stores: kSvdag drops contents.variant; kSsvdag / kPsvdag
+// computes it from contents.dag (PackedDag::from_dag). Errors from from_dag (kTooLarge).
+Result<void> set_dag_variant(VdagContents& contents, DagVariant variant);
 std::string scene_info_json(const VdagContents& contents);
 
 class Scene {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "format/vdag_layout.hpp"
+#include "format/vdag_variant.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/node_layout.hpp"
@@ -277,9 +278,18 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
 
   // Tags: each v1 section once, in order; unknown optional sections skipped.
   const VdagSection* found[kV1SectionCount] = {};
-  std::size_t next = 0;  // index into kV1Tags of the next section expected
+  std::size_t next = 0;               // index into kV1Tags of the next section expected
+  const VdagSection* dvar = nullptr;  // a DAG variant file's DVAR (vdag_variant.hpp)
   for (std::size_t i = 0; i < layout.sections.size(); ++i) {
     const VdagSection& s = layout.sections[i];
+    if (s.tag_view() == kTagVariant) {
+      if (s.flags != 0 || dvar || next != kV1SectionCount - 1)
+        return fail(ErrorCode::kCorrupt,
+                    "section 'DVAR' must be required, single, and between 'BIGC' and 'COLR'", name,
+                    entry_field(i, 0));
+      dvar = &s;
+      continue;
+    }
     const auto it = std::find(std::begin(kV1Tags), std::end(kV1Tags), s.tag_view());
     if (it == std::end(kV1Tags)) {
       if (s.flags & kSectionOptional) continue;
@@ -489,7 +499,16 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
   parts.bricks = load_vector_le<std::uint64_t>(base + brck.offset, dh.brick_count);
   parts.big_counts = load_vector_le<std::uint64_t>(base + bigc.offset, dh.big_count_count);
 
-  auto dag = Dag::from_parts(std::move(parts));
+  std::shared_ptr<const PackedDag> variant;
+  Result<Dag> dag = Dag();
+  if (dvar) {  // a DAG variant file: the nodes are in DVAR (vdag_variant.hpp)
+    auto v = read_variant_section(bytes, dvar->offset, dvar->size, dh, dagh.offset, name);
+    if (!v) return tl::unexpected(v.error());
+    variant = std::move(v->variant);
+    dag = std::move(v->dag);
+  } else {
+    dag = Dag::from_parts(std::move(parts));
+  }
   if (!dag) {
     Error e = dag.error();  // "dag: ..." naming the word offset; the byte offset is NODE's start
     e.file = name;
@@ -504,6 +523,7 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name_
 
   Parsed out;
   out.contents.dag = std::move(*dag);
+  out.contents.variant = std::move(variant);
   out.contents.codec = codec;
   out.contents.color_count = ch.color_count;
   out.contents.metadata_json.assign(meta_text);

@@ -6,6 +6,7 @@
 #include <xxhash.h>
 
 #include "format/vdag_layout.hpp"
+#include "format/vdag_variant.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 
@@ -45,7 +46,7 @@ Result<void> check_contents(const VdagContents& c) {
                             kMaxCodecName));
   if (!is_json_object(c.metadata_json))
     return fail(ErrorCode::kInvalidArgument, "metadata is not a JSON object");
-  return {};
+  return check_variant(c);
 }
 
 // The file up to the color payload: header, section table, every section before COLR, and
@@ -64,21 +65,26 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
   const std::uint64_t dagh_size =
       sizeof(DagHeader) + 8 * (p.level_nodes.size() + p.level_starts.size());
   const std::uint64_t name_padded = align8(c.codec.size());
-  PendingSection sections[kV1SectionCount] = {
+  // A DAG variant file stores its nodes in DVAR (before COLR) and none in NODE, BRCK, BIGC.
+  const bool plain = !c.variant;
+  const std::vector<std::uint8_t> dvar =
+      plain ? std::vector<std::uint8_t>{} : encode_dvar(*c.variant);
+  std::vector<PendingSection> sections = {
       {kTagMeta, c.metadata_json.size()},
       {kTagDagHeader, dagh_size},
-      {kTagNodes, 4 * std::uint64_t{p.words.size()}},
-      {kTagBricks, 8 * std::uint64_t{p.bricks.size()}},
-      {kTagBigCounts, 8 * std::uint64_t{p.big_counts.size()}},
-      {kTagColors, sizeof(ColorHeader) + name_padded + payload_size},
+      {kTagNodes, plain ? 4 * std::uint64_t{p.words.size()} : 0},
+      {kTagBricks, plain ? 8 * std::uint64_t{p.bricks.size()} : 0},
+      {kTagBigCounts, plain ? 8 * std::uint64_t{p.big_counts.size()} : 0},
   };
-  std::uint64_t pos = sizeof(FileHeader) + kV1SectionCount * sizeof(SectionEntry);
+  if (!plain) sections.push_back({kTagVariant, dvar.size()});
+  sections.push_back({kTagColors, sizeof(ColorHeader) + name_padded + payload_size});
+  std::uint64_t pos = sizeof(FileHeader) + sections.size() * sizeof(SectionEntry);
   for (auto& s : sections) {
     s.offset = pos;
     pos = align8(pos + s.size);
   }
   const std::uint64_t file_size = pos;
-  constexpr std::size_t kColors = kV1SectionCount - 1;  // COLR is last
+  const std::size_t kColors = sections.size() - 1;  // COLR is last
   const std::uint64_t prefix_size = sections[kColors].offset + sizeof(ColorHeader) + name_padded;
 
   Prefix out;
@@ -98,18 +104,24 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
     h.reserved = 0;
     h.voxel_count = p.voxel_count;
     h.slot_count = p.slot_count;
-    h.word_count = p.words.size();
-    h.brick_count = p.bricks.size();
-    h.big_count_count = p.big_counts.size();
+    h.word_count = plain ? p.words.size() : 0;
+    h.brick_count = plain ? p.bricks.size() : 0;
+    h.big_count_count = plain ? p.big_counts.size() : 0;
     encode_dag_header(d, h);
     d += sizeof(DagHeader);
-    store_array_le<std::uint64_t>(d, p.level_nodes);
-    d += 8 * p.level_nodes.size();
-    store_array_le<std::uint64_t>(d, p.level_starts);
+    if (plain) {  // a variant file leaves the level arrays zero
+      store_array_le<std::uint64_t>(d, p.level_nodes);
+      d += 8 * p.level_nodes.size();
+      store_array_le<std::uint64_t>(d, p.level_starts);
+    }
   }
-  store_array_le<std::uint32_t>(base + sections[2].offset, p.words);
-  store_array_le<std::uint64_t>(base + sections[3].offset, p.bricks);
-  store_array_le<std::uint64_t>(base + sections[4].offset, p.big_counts);
+  if (plain) {
+    store_array_le<std::uint32_t>(base + sections[2].offset, p.words);
+    store_array_le<std::uint64_t>(base + sections[3].offset, p.bricks);
+    store_array_le<std::uint64_t>(base + sections[4].offset, p.big_counts);
+  } else {
+    std::memcpy(base + sections[5].offset, dvar.data(), dvar.size());
+  }
   // COLR header and codec name
   {
     std::uint8_t* d = base + sections[kColors].offset;
@@ -123,7 +135,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
   }
 
   // Table, then the header with the checksum over header[0, 32) and the table.
-  for (std::size_t i = 0; i < kV1SectionCount; ++i) {
+  for (std::size_t i = 0; i < sections.size(); ++i) {
     SectionEntry e{};
     std::memcpy(e.tag, sections[i].tag.data(), 4);
     e.flags = 0;  // every v1 section is required
@@ -154,7 +166,7 @@ Result<Prefix> serialize_prefix(const VdagContents& c) {
   std::memcpy(fh.magic, kMagic, 8);
   fh.version = kVersion;
   fh.flags = 0;
-  fh.section_count = static_cast<std::uint32_t>(kV1SectionCount);
+  fh.section_count = static_cast<std::uint32_t>(sections.size());
   fh.reserved = 0;
   fh.file_size = file_size;
   fh.table_checksum = 0;

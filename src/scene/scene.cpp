@@ -104,6 +104,7 @@ Result<VdagContents> Scene::recode(const std::string& spec) const {
   if (!payload) return tl::unexpected(payload.error());
   VdagContents c;
   c.dag = contents_.dag;
+  c.variant = contents_.variant;
   c.codec = parse_codec_spec(spec).name;
   c.color_count = colors.size();
   c.color_payload = std::move(*payload);
@@ -144,10 +145,21 @@ SceneInfo scene_info(const VdagContents& contents) {
   i.resolution = d.resolution();
   i.levels = d.levels();
   i.voxel_count = d.voxel_count();
-  i.node_count = d.node_count();
-  i.nodes_per_level = d.nodes_per_level();
-  i.bytes_per_level = d.bytes_per_level();
-  i.dag_bytes = d.byte_size();
+  if (contents.variant) {
+    const PackedDag& v = *contents.variant;
+    i.dag_variant = std::string(dag_variant_name(v.variant()));
+    i.node_count = v.node_count();
+    i.nodes_per_level = v.nodes_per_level();
+    i.bytes_per_level = v.bytes_per_level();
+    i.dag_bytes = v.byte_size();
+    i.dag_parts = v.breakdown();
+  } else {
+    i.node_count = d.node_count();
+    i.nodes_per_level = d.nodes_per_level();
+    i.bytes_per_level = d.bytes_per_level();
+    i.dag_bytes = d.byte_size();
+    i.dag_parts = plain_breakdown(d);
+  }
   i.color_count = contents.color_count;
   i.color_bytes = contents.payload_size();
   i.bits_per_voxel = i.voxel_count ? 8.0 * static_cast<double>(i.dag_bytes) / i.voxel_count : 0;
@@ -191,6 +203,12 @@ std::string scene_info_json(const VdagContents& contents) {
   }
   j["index"] = i.index;
   j["mips"] = i.mips;
+  j["dag_variant"] = i.dag_variant;
+  j["dag_mask_bytes"] = i.dag_parts.masks;
+  j["dag_count_bytes"] = i.dag_parts.counts;
+  j["dag_pointer_bytes"] = i.dag_parts.pointers;
+  j["dag_mirror_bytes"] = i.dag_parts.mirrors;
+  j["dag_brick_bytes"] = i.dag_parts.bricks;
   j["metadata"] = nlohmann::json::parse(contents.metadata_json, nullptr, false);
   return j.dump(2);
 }

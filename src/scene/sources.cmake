@@ -1,6 +1,7 @@
 target_sources(voxdag PRIVATE
   src/scene/batch.cpp
   src/scene/build.cpp
+  src/scene/dag_variant.cpp
   src/scene/demo.cpp
   src/scene/export.cpp
   src/scene/inspect.cpp

@@ -12,10 +12,12 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <memory>
 
 #include "voxdag/codec.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/format.hpp"
+#include "voxdag/packed_dag.hpp"
 #include "voxdag/voxels.hpp"
 
 namespace voxdag::test {
@@ -292,6 +294,20 @@ inline std::vector<GoldenCase> golden_cases() {
                  contents_from_parts(full_cube_parts(8, IndexVariant::kCounts, false))});
   out.push_back({"full2048_prefix_wide.vdag", VoxelSet{},
                  contents_from_parts(full_cube_parts(11, IndexVariant::kPrefix, false))});
+  // DAG variant files (section DVAR, issue 15): the same fixtures stored as ssvdag / psvdag.
+  auto add_variant = [&](std::string file, VoxelSet v, bool mips, bool mirrors) {
+    const std::string meta = R"({"fixture":")" + file + R"(","dag":")" +
+                             (mirrors ? "ssvdag" : "psvdag") + R"(","mips":)" +
+                             (mips ? "true" : "false") + "}";
+    VdagContents c = contents_from_voxels(v, IndexVariant::kCounts, mips, meta);
+    auto packed = PackedDag::from_dag(c.dag, {.mirrors = mirrors});
+    EXPECT_TRUE(packed.has_value());
+    if (packed) c.variant = std::make_shared<const PackedDag>(std::move(*packed));
+    out.push_back({std::move(file), std::move(v), std::move(c)});
+  };
+  add_variant("sphere16_ssvdag.vdag", fixture_sphere16(), false, true);
+  add_variant("checker64_ssvdag_mips.vdag", fixture_checker64(), true, true);
+  add_variant("sphere16_psvdag_mips.vdag", fixture_sphere16(), true, false);
   return out;
 }
 

@@ -90,6 +90,7 @@ struct RejectCase {
   ErrorCode code;
   std::string message;  // substring of the error message
   std::function<void(std::vector<std::uint8_t>&)> mutate;
+  std::string base = "sphere16_counts.vdag";  // the golden the mutation starts from
 };
 
 void reseal(std::vector<std::uint8_t>& f) {
@@ -263,12 +264,48 @@ std::vector<RejectCase> reject_cases() {
                }});
   v.push_back({"trailing_bytes.vdag", ErrorCode::kCorrupt, "follow the declared end",
                [](F& f) { f.insert(f.end(), 8, 0); }});
+  // DVAR, the DAG variant section (from v1/sphere16_ssvdag.vdag: 4 levels, so the node stream
+  // starts 104 bytes into the section, with the root's 8-bit mask, then its count).
+  const std::string ss = "sphere16_ssvdag.vdag";
+  v.push_back({"dvar_newer_section_version.vdag", ErrorCode::kUnsupported,
+               "DVAR: section version 2",
+               [](F& f) {
+                 put_u32(f, section_offset(f, "DVAR"), 2);
+                 reseal(f);
+               },
+               ss});
+  v.push_back({"dvar_unknown_variant.vdag", ErrorCode::kUnsupported, "unknown DAG variant 9",
+               [](F& f) {
+                 put_u32(f, section_offset(f, "DVAR") + 4, 9);
+                 reseal(f);
+               },
+               ss});
+  v.push_back({"dvar_bits_past_section.vdag", ErrorCode::kTooLarge, "bits and",
+               [](F& f) {
+                 put_u64(f, section_offset(f, "DVAR") + 40, std::uint64_t{1} << 40);
+                 reseal(f);
+               },
+               ss});
+  v.push_back({"dvar_count_does_not_add_up.vdag", ErrorCode::kCorrupt,
+               "packed dag: node at bit 0 counts",
+               [](F& f) {
+                 f[section_offset(f, "DVAR") + 105] ^= 1;
+                 reseal(f);
+               },
+               ss});
+  v.push_back({"dvar_voxel_count_mismatch.vdag", ErrorCode::kCorrupt, "voxels, header says",
+               [](F& f) {
+                 put_u64(f, section_offset(f, "DVAR") + 16,
+                         get_u64(f, section_offset(f, "DVAR") + 16) + 1);
+                 reseal(f);
+               },
+               ss});
   return v;
 }
 
-std::vector<std::uint8_t> reject_base() {
+std::vector<std::uint8_t> reject_base(const std::string& file = "sphere16_counts.vdag") {
   for (auto& g : test::golden_cases())
-    if (g.file == "sphere16_counts.vdag") return serialize_ok(g.contents);
+    if (g.file == file) return serialize_ok(g.contents);
   ADD_FAILURE() << "no base golden";
   return {};
 }
@@ -285,7 +322,7 @@ TEST(VdagReject, CorpusMatchesManifestAndGenerator) {
   if (test::regenerate_golden()) {
     nlohmann::ordered_json manifest = nlohmann::ordered_json::object();
     for (const auto& c : cases) {
-      auto f = base;
+      auto f = reject_base(c.base);
       c.mutate(f);
       write_bytes(reject_dir() / c.file, f);
       manifest[c.file] = {{"code", std::string(error_code_name(c.code))}, {"message", c.message}};
@@ -317,7 +354,7 @@ TEST(VdagReject, CorpusMatchesManifestAndGenerator) {
   for (const auto& c : cases) {
     SCOPED_TRACE(c.file);
     EXPECT_TRUE(listed.count(c.file));
-    auto f = base;
+    auto f = reject_base(c.base);
     c.mutate(f);
     auto committed = read_file_bytes(reject_dir() / c.file);
     ASSERT_TRUE(committed.has_value());

@@ -122,8 +122,12 @@ void print_info(const std::string& file, const VdagContents& contents) {
   fmt::print("grid      {}^3 ({} levels)\n", i.resolution, i.levels);
   fmt::print("voxels    {}\n", grouped(i.voxel_count));
   print_bounds(contents.dag);
-  fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}\n", grouped(i.node_count),
-             human_bytes(i.dag_bytes), i.bits_per_voxel, i.index);
+  fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}, variant {}\n",
+             grouped(i.node_count), human_bytes(i.dag_bytes), i.bits_per_voxel, i.index,
+             i.dag_variant);
+  fmt::print("DAG bytes masks {}, counts {}, pointers {}, mirror bits {}, bricks {}\n",
+             grouped(i.dag_parts.masks), grouped(i.dag_parts.counts), grouped(i.dag_parts.pointers),
+             grouped(i.dag_parts.mirrors), grouped(i.dag_parts.bricks));
   fmt::print("colors    {} {} ({}), codec {}, {:.2f} bits/color\n", grouped(i.color_count),
              i.mips ? "slots at all levels" : "leaf colors", human_bytes(i.color_bytes),
              i.codec_spec, i.bits_per_color);
@@ -215,9 +219,12 @@ int build_one(const GlobalOptions& g, const BuildOptions& o, const std::string& 
   if (settings.spill_dir.empty()) {
     settings.spill_dir = std::filesystem::absolute(output).parent_path();
   }
+  auto variant = parse_dag_variant(o.dag);
+  if (!variant) return report_error(variant.error());
   auto contents = build_from_file(input, settings);
   bar.finish();
   if (!contents) return report_error(contents.error());
+  if (auto v = set_dag_variant(*contents, *variant); !v) return report_error(v.error());
   if (auto w = write_vdag(output, *contents); !w) return report_error(w.error());
   // Printed from the contents, not an opened Scene: the payload may be in temporary files or be
   // the color stream itself, and is never copied for this.
@@ -373,8 +380,16 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
   if (int c = check_output(o.output, "recode -o", {".vdag"}); c != 0) return c;
   auto scene = Scene::open(o.file, {.verify_colors = true});  // reads every color anyway
   if (!scene) return report_error(scene.error());
-  auto contents = scene->recode(o.codec);
+  if (o.codec.empty() && o.dag.empty()) return usage_error("recode: give --codec, --dag or both");
+  // --dag alone keeps the color payload byte for byte.
+  auto contents =
+      o.codec.empty() ? Result<VdagContents>(scene->contents()) : scene->recode(o.codec);
   if (!contents) return report_error(contents.error());
+  if (!o.dag.empty()) {
+    auto variant = parse_dag_variant(o.dag);
+    if (!variant) return report_error(variant.error());
+    if (auto v = set_dag_variant(*contents, *variant); !v) return report_error(v.error());
+  }
   if (auto w = write_vdag(o.output, *contents); !w) return report_error(w.error());
   auto out = Scene::from_contents(std::move(*contents));
   if (!out) return report_error(out.error());
@@ -386,7 +401,7 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
   nlohmann::json j{{"input", o.file},
                    {"output", o.output},
                    {"from_codec", scene->codec()},
-                   {"to_codec", o.codec},
+                   {"to_codec", o.codec.empty() ? scene->codec() : o.codec},
                    {"colors", after.size()},
                    {"bytes_before", old_bytes},
                    {"bytes_after", new_bytes},

@@ -33,7 +33,8 @@ int check_vdag_memory(const GlobalOptions& g, const std::string& file);
 struct BuildOptions {
   std::vector<std::string> inputs;
   std::string output, index = "counts";
-  std::string up;  // "x", "y", "z"; empty: the format's convention
+  std::string dag = "svdag";  // DAG variant stored: svdag, ssvdag, psvdag
+  std::string up;             // "x", "y", "z"; empty: the format's convention
   BuildSettings settings;
   bool json = false;
 };
@@ -64,6 +65,7 @@ int run_export(const GlobalOptions& g, const ExportOptions& o);
 
 struct RecodeOptions {
   std::string file, output, codec;
+  std::string dag;  // DAG variant to store; empty: keep the input's
   bool json = false;
 };
 int run_recode(const GlobalOptions& g, const RecodeOptions& o);

@@ -94,6 +94,10 @@ int main(int argc, char** argv) {
   b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
   b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
       ->check(CLI::IsMember({"counts", "prefix"}));
+  b->add_option("--dag", build.dag,
+                "DAG variant to store: svdag (plain 32-bit words, default), ssvdag (subtrees "
+                "merged up to mirroring, bit-packed; docs/algorithms.md), psvdag (bit-packed only)")
+      ->check(CLI::IsMember({"svdag", "ssvdag", "psvdag"}));
   b->add_option("--codec", build.settings.codec,
                 "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable), "
                 "palette (lossless, <= 65536 colors), image[:png|webp|avif|jxl|jpeg][:q=Q] (2D "
@@ -151,8 +155,12 @@ int main(int argc, char** argv) {
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
   rc->add_option("--codec", recode.codec,
-                 "Codec spec: raw, bc1, vbr[:threshold=0.05], palette, image:avif:q=60 ...")
-      ->required();
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], palette, image:avif:q=60 ... "
+                 "(default: keep the colors as they are)");
+  rc->add_option("--dag", recode.dag,
+                 "DAG variant to store: svdag (plain), ssvdag (merged up to mirroring, packed), "
+                 "psvdag (packed); default: keep the input's")
+      ->check(CLI::IsMember({"svdag", "ssvdag", "psvdag"}));
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -221,7 +229,8 @@ int main(int argc, char** argv) {
   vw->footer("Example: voxdag view demo.vdag, then open the printed URL (docs/web.md)");
 
   ExportWebOptions eweb;
-  auto* ew = app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
+  auto* ew =
+      app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
   ew->add_option("file", eweb.file, ".vdag file")->required()->check(CLI::ExistingFile);
   ew->add_option("-o,--output", eweb.output, "Output folder")->required();
   ew->footer("Example: voxdag export-web demo.vdag -o site && python3 -m http.server -d site");

@@ -137,6 +137,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu0 = cpu_seconds();
+  s.geometry = scene->contents().variant.get();  // trace the stored DAG variant, if any
   auto image = render(scene->dag(), scene->colors(), s);
   const double cpu = cpu_seconds() - cpu0;
   if (!image) return report_error(with_file(image.error(), o.file));
@@ -187,9 +188,10 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
     fmt::print(report, "rays      {} primary ({} per pixel), {} shadow, {} AO (range {:.1f})\n",
                image->primary_rays, o.spp, image->shadow_rays, image->ao_rays, image->ao_range);
     fmt::print(report,
-        "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
-        "{:.3f} s open\n",
-        image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0, open_s);
+               "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
+               "{:.3f} s open\n",
+               image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0,
+               open_s);
     fmt::print(report, "camera    --camera {} --fov {}\n", camera, c.fov_deg);
   }
   return 0;
