@@ -34,12 +34,7 @@ using Clock = std::chrono::steady_clock;
 
 using bench::median;
 
-template <class F>
-double time_s(F&& f) {
-  const auto t0 = Clock::now();
-  f();
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using bench::time_s;
 
 // Memory a build adds at its peak (bytes): the peak RSS of a forked child that builds the DAG
 // once, less the resident size it started with (the parent's, shared at fork).

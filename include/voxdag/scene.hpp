@@ -78,6 +78,10 @@ struct SceneInfo {
   std::uint64_t dag_bytes = 0, color_count = 0, color_bytes = 0;
   double bits_per_voxel = 0, bits_per_color = 0;
   std::string codec, index;
+  // The stored DAG form: "svdag" (plain words) or the variant of VdagContents::variant; the node
+  // and byte figures above describe that stored form, `dag_parts` splits its bytes.
+  std::string dag_variant = "svdag";
+  DagByteBreakdown dag_parts;
   std::string codec_spec;  // the full spec from the metadata (e.g. "image:avif:q=60"), else codec
   bool mips = false;
   // Error of the stored colors as build / recode measured it (metadata "color_quality"); nullopt
@@ -90,6 +94,10 @@ struct SceneInfo {
 // The info of contents that need not be opened (e.g. a build's result whose payload is in
 // temporary files): no color is decoded. Scene::info() / info_json() are these.
 SceneInfo scene_info(const VdagContents& contents);
+
+// Sets the DAG variant `contents` stores: kSvdag drops contents.variant; kSsvdag / kPsvdag
+// computes it from contents.dag (PackedDag::from_dag). Errors from from_dag (kTooLarge).
+Result<void> set_dag_variant(VdagContents& contents, DagVariant variant);
 std::string scene_info_json(const VdagContents& contents);
 
 class Scene {

@@ -7,6 +7,7 @@ target_link_libraries(voxdag_query PUBLIC voxdag_core voxdag_format PRIVATE ${VO
 # The build pipeline (voxdag::build): inputs to .vdag contents, the demo scene.
 target_sources(voxdag_build PRIVATE
   src/scene/build.cpp
+  src/scene/dag_variant.cpp
   src/scene/demo.cpp
   src/scene/mesh_build.cpp
   src/scene/partition.cpp

@@ -100,8 +100,12 @@ void print_info(const std::string& file, const VdagContents& contents) {
   fmt::print("grid      {}^3 ({} levels)\n", i.resolution, i.levels);
   fmt::print("voxels    {}\n", grouped(i.voxel_count));
   print_bounds(contents.dag);
-  fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}\n", grouped(i.node_count),
-             human_bytes(i.dag_bytes), i.bits_per_voxel, i.index);
+  fmt::print("DAG       {} nodes, {}, {:.3f} bits/voxel, index {}, variant {}\n",
+             grouped(i.node_count), human_bytes(i.dag_bytes), i.bits_per_voxel, i.index,
+             i.dag_variant);
+  fmt::print("DAG bytes masks {}, counts {}, pointers {}, mirror bits {}, bricks {}\n",
+             grouped(i.dag_parts.masks), grouped(i.dag_parts.counts), grouped(i.dag_parts.pointers),
+             grouped(i.dag_parts.mirrors), grouped(i.dag_parts.bricks));
   fmt::print("colors    {} {} ({}), codec {}, {:.2f} bits/color\n", grouped(i.color_count),
              i.mips ? "slots at all levels" : "leaf colors", human_bytes(i.color_bytes),
              i.codec_spec, i.bits_per_color);
@@ -187,9 +191,12 @@ int build_one(const GlobalOptions& g, const BuildOptions& o, const std::string& 
   if (settings.spill_dir.empty()) {
     settings.spill_dir = std::filesystem::absolute(output).parent_path();
   }
+  auto variant = parse_dag_variant(o.dag);
+  if (!variant) return report_error(variant.error());
   auto contents = build_from_file(input, settings);
   bar.finish();
   if (!contents) return report_error(contents.error());
+  if (auto v = set_dag_variant(*contents, *variant); !v) return report_error(v.error());
   if (auto w = write_vdag(output, *contents); !w) return report_error(w.error());
   print_built(o.json, output, *contents);
   return 0;
@@ -350,20 +357,33 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
   if (int c = check_output(o.output, "recode -o", {".vdag"}); c != 0) return c;
   auto scene = Scene::open(o.file, {.verify_colors = true});  // reads every color anyway
   if (!scene) return report_error(scene.error());
-  auto recoded = scene->recode(o.codec);
-  if (!recoded) return report_error(recoded.error());
-  const VdagContents& contents = recoded->contents;
+  if (o.codec.empty() && o.dag.empty()) return usage_error("recode: give --codec, --dag or both");
+  // --dag alone keeps the color payload byte for byte (no color error to report).
+  Scene::Recoded recoded;
+  if (o.codec.empty()) {
+    recoded.contents = scene->contents();
+  } else {
+    auto r = scene->recode(o.codec);
+    if (!r) return report_error(r.error());
+    recoded = std::move(*r);
+  }
+  VdagContents& contents = recoded.contents;
+  if (!o.dag.empty()) {
+    auto variant = parse_dag_variant(o.dag);
+    if (!variant) return report_error(variant.error());
+    if (auto v = set_dag_variant(contents, *variant); !v) return report_error(v.error());
+  }
   if (auto w = write_vdag(o.output, contents); !w) return report_error(w.error());
   // Error of the new colors against the file's previous colors (the reference when it was raw),
   // as the recode measured it.
-  const std::optional<ColorErrorStats>& err = recoded->quality.error;
+  const std::optional<ColorErrorStats>& err = recoded.quality.error;
   const std::uint64_t colors = contents.color_count;
   const std::uint64_t old_bytes = scene->contents().payload_size();
   const std::uint64_t new_bytes = contents.payload_size();
   nlohmann::json j{{"input", o.file},
                    {"output", o.output},
                    {"from_codec", scene->codec()},
-                   {"to_codec", o.codec},
+                   {"to_codec", o.codec.empty() ? scene->codec() : o.codec},
                    {"colors", colors},
                    {"bytes_before", old_bytes},
                    {"bytes_after", new_bytes},
@@ -377,7 +397,7 @@ int run_recode(const GlobalOptions&, const RecodeOptions& o) {
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
-  fmt::print("{} -> {}: {} colors, {} -> {} ({:.3f} bits/color)\n", scene->codec(), o.codec,
+  fmt::print("{} -> {}: {} colors, {} -> {} ({:.3f} bits/color)\n", scene->codec(), contents.codec,
              grouped(colors), human_bytes(old_bytes), human_bytes(new_bytes),
              bits_per_color(new_bytes, colors));
   if (err) {

@@ -39,7 +39,8 @@ void print_built(bool json, const std::string& output, const VdagContents& conte
 struct BuildOptions {
   std::vector<std::string> inputs;
   std::string output, index = "counts";
-  std::string up;  // "x", "y", "z"; empty: the format's convention
+  std::string dag = "svdag";  // DAG variant stored: svdag, ssvdag, psvdag
+  std::string up;             // "x", "y", "z"; empty: the format's convention
   BuildSettings settings;
   bool json = false;
   std::string part;  // --part I/N: build part I of N into a .vdagp (partition_command.cpp)
@@ -86,6 +87,7 @@ int run_export(const GlobalOptions& g, const ExportOptions& o);
 
 struct RecodeOptions {
   std::string file, output, codec;
+  std::string dag;  // DAG variant to store; empty: keep the input's
   bool json = false;
 };
 int run_recode(const GlobalOptions& g, const RecodeOptions& o);

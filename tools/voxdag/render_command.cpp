@@ -128,6 +128,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu0 = process_cpu_seconds();
+  s.geometry = scene->contents().variant.get();  // trace the stored DAG variant, if any
   auto image = render(scene->dag(), scene->colors(), s);
   const double cpu = process_cpu_seconds() - cpu0;
   if (!image) return report_error(with_file(image.error(), o.file));
