@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "format/vdag_layout.hpp"
+#include "format/vdag_variant.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/node_layout.hpp"
@@ -275,14 +276,24 @@ namespace {
 // The six v1 sections, found in the table in their order.
 struct V1Sections {
   const VdagSection *meta, *dag_header, *nodes, *bricks, *big_counts, *colors;
+  const VdagSection* variant = nullptr;  // a DAG variant file's DVAR (vdag_variant.hpp)
 };
 
 // Tags: each v1 section once, in order; unknown optional sections skipped.
 Result<V1Sections> find_v1_sections(const Input& in, const VdagLayout& layout) {
   const VdagSection* found[kV1SectionCount] = {};
-  std::size_t next = 0;  // index into kV1Tags of the next section expected
+  std::size_t next = 0;               // index into kV1Tags of the next section expected
+  const VdagSection* dvar = nullptr;  // a DAG variant file's DVAR (vdag_variant.hpp)
   for (std::size_t i = 0; i < layout.sections.size(); ++i) {
     const VdagSection& s = layout.sections[i];
+    if (s.tag_view() == kTagVariant) {
+      if (s.flags != 0 || dvar || next != kV1SectionCount - 1)
+        return fail(ErrorCode::kCorrupt,
+                    "section 'DVAR' must be required, single, and between 'BIGC' and 'COLR'",
+                    in.name, entry_field(i, 0));
+      dvar = &s;
+      continue;
+    }
     const auto it = std::find(std::begin(kV1Tags), std::end(kV1Tags), s.tag_view());
     if (it == std::end(kV1Tags)) {
       if (s.flags & kSectionOptional) continue;
@@ -309,7 +320,7 @@ Result<V1Sections> find_v1_sections(const Input& in, const VdagLayout& layout) {
     VOXDAG_RETURN_IF_ERROR(in.require(found[k] != nullptr, ErrorCode::kCorrupt,
                                       offsetof(FileHeader, section_count),
                                       "required section '{}' is missing", kV1Tags[k]));
-  return V1Sections{found[0], found[1], found[2], found[3], found[4], found[5]};
+  return V1Sections{found[0], found[1], found[2], found[3], found[4], found[5], dvar};
 }
 
 // DAGH's fixed part and where its two level tables lie.
@@ -507,21 +518,40 @@ Result<ColorSection> read_color_section(const Input& in, const VdagSection& colr
   return c;
 }
 
+// The DAG of the file and, for a DAG variant file, the variant it was expanded from.
+struct LoadedDag {
+  Dag dag;
+  std::shared_ptr<const PackedDag> variant;
+};
+
 // NODE, BRCK and BIGC loaded into `parts` (their sizes were checked against the input) and
-// Dag::from_parts, whose errors name the file and, when they name no word, NODE's start.
-Result<Dag> load_dag(const Input& in, const V1Sections& v1, const DagHeader& dh, DagParts parts) {
-  parts.words = load_vector_le<std::uint32_t>(in.base() + v1.nodes->offset, dh.word_count);
-  parts.bricks = load_vector_le<std::uint64_t>(in.base() + v1.bricks->offset, dh.brick_count);
-  parts.big_counts =
-      load_vector_le<std::uint64_t>(in.base() + v1.big_counts->offset, dh.big_count_count);
-  auto dag = Dag::from_parts(std::move(parts));
+// Dag::from_parts, whose errors name the file and, when they name no word, NODE's start; a
+// variant file's DVAR read and expanded instead (vdag_variant.hpp).
+Result<LoadedDag> load_dag(const Input& in, const V1Sections& v1, const DagHeaderRead& dagh,
+                           DagParts parts) {
+  const DagHeader& dh = dagh.header;
+  std::shared_ptr<const PackedDag> variant;
+  Result<Dag> dag = Dag();
+  if (v1.variant) {
+    auto v = read_variant_section(in.bytes, v1.variant->offset, v1.variant->size, dh, dagh.offset,
+                                  in.name);
+    VOXDAG_RETURN_IF_ERROR(v);
+    variant = std::move(v->variant);
+    dag = std::move(v->dag);
+  } else {
+    parts.words = load_vector_le<std::uint32_t>(in.base() + v1.nodes->offset, dh.word_count);
+    parts.bricks = load_vector_le<std::uint64_t>(in.base() + v1.bricks->offset, dh.brick_count);
+    parts.big_counts =
+        load_vector_le<std::uint64_t>(in.base() + v1.big_counts->offset, dh.big_count_count);
+    dag = Dag::from_parts(std::move(parts));
+  }
   if (!dag) {
     Error e = dag.error();  // "dag: ..." naming the word offset; the byte offset is NODE's start
     e.file = in.name;
     if (e.offset < 0) e.offset = at(v1.nodes->offset);
     return tl::unexpected(std::move(e));
   }
-  return dag;
+  return LoadedDag{std::move(*dag), std::move(variant)};
 }
 
 // A parsed file whose payload is still in the input bytes.
@@ -545,14 +575,16 @@ Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name,
   VOXDAG_ASSIGN_OR_RETURN(DagParts parts, read_level_tables(in, dagh));
   VOXDAG_ASSIGN_OR_RETURN(const std::string_view meta, read_meta(in, *v1.meta));
   VOXDAG_ASSIGN_OR_RETURN(ColorSection colors, read_color_section(in, *v1.colors));
-  VOXDAG_ASSIGN_OR_RETURN(Dag dag, load_dag(in, v1, dagh.header, std::move(parts)));
+  VOXDAG_ASSIGN_OR_RETURN(LoadedDag loaded, load_dag(in, v1, dagh, std::move(parts)));
+  const Dag& dag = loaded.dag;
   VOXDAG_RETURN_IF_ERROR(in.require(colors.header.color_count == dag.slot_count(),
                                     ErrorCode::kCorrupt,
                                     at(v1.colors->offset, offsetof(ColorHeader, color_count)),
                                     "color count {} does not match the DAG's {} color slots",
                                     colors.header.color_count, dag.slot_count()));
   Parsed out;
-  out.contents.dag = std::move(dag);
+  out.contents.dag = std::move(loaded.dag);
+  out.contents.variant = std::move(loaded.variant);
   out.contents.codec = std::move(colors.codec);
   out.contents.color_count = colors.header.color_count;
   out.contents.metadata_json.assign(meta);

@@ -47,7 +47,7 @@ void describe_build(VdagMetadata& meta, const Dag& dag, const BuildSettings& set
 
 Result<SceneStreamBuilder> SceneStreamBuilder::create(const BuildSettings& settings) {
   auto codec = find_codec(parse_codec_spec(settings.codec).name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   return SceneStreamBuilder(settings, (*codec)->capabilities().streams);
 }
 
@@ -57,7 +57,7 @@ Result<void> SceneStreamBuilder::start(std::uint32_t levels, std::uint32_t chunk
   ds.mips = settings_->mips;
   ds.threads = settings_->threads;
   auto b = DagBuilder::create(levels, chunk_bits, ds);
-  if (!b) return tl::unexpected(b.error());
+  VOXDAG_RETURN_IF_ERROR(b);
   dag_.emplace(std::move(*b));
   colors_.emplace(levels, settings_->mips);
   return {};
@@ -101,13 +101,44 @@ Result<void> SceneStreamBuilder::add_chunk(std::uint64_t chunk_code,
 Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
   auto t0 = Clock::now();
   auto dag = dag_->finish();
-  if (!dag) return tl::unexpected(dag.error());
+  VOXDAG_RETURN_IF_ERROR(dag);
   auto t1 = Clock::now();
   auto stream = colors_->finish_stream();
-  if (!stream) return tl::unexpected(stream.error());
+  VOXDAG_RETURN_IF_ERROR(stream);
   return Built{std::move(*dag), std::make_shared<const ColorStream>(std::move(*stream)),
                spilled_after_, dag_seconds_ + std::chrono::duration<double>(t1 - t0).count(),
                color_seconds_ + seconds_since(t1)};
+}
+
+Result<SceneStreamBuilder::BuiltPart> SceneStreamBuilder::finish_part() {
+  auto stream = colors_->finish_stream();
+  if (!stream) return tl::unexpected(stream.error());
+  return BuiltPart{dag_->take_partial(), std::make_shared<const ColorStream>(std::move(*stream)),
+                   spilled_after_};
+}
+
+Result<void> add_voxel_chunks(SceneStreamBuilder& b, const VoxelSet& voxels,
+                              const BuildSettings& settings, std::uint64_t chunk_first,
+                              std::uint64_t chunk_end) {
+  const std::uint32_t chunk_bits = voxel_set_chunk_bits(voxels.levels);
+  if (auto r = b.start(voxels.levels, chunk_bits); !r) return r;
+  // A chunk is the run of codes that share the bits above the chunk's 3 * chunk_bits.
+  const unsigned shift = 3 * chunk_bits;
+  const std::span<const std::uint64_t> codes(voxels.codes);
+  const std::span<const Rgb8> colors(voxels.colors);
+  for (std::size_t first = 0; first < codes.size();) {
+    const std::uint64_t chunk = shift >= 64 ? 0 : codes[first] >> shift;
+    std::size_t end = first + 1;
+    while (end < codes.size() && (shift >= 64 ? 0 : codes[end] >> shift) == chunk) ++end;
+    if (chunk >= chunk_first && chunk < chunk_end) {
+      auto r =
+          b.add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
+      if (!r) return r;
+    }
+    if (!report(settings.progress, "dag", end, codes.size())) return interrupted();
+    first = end;
+  }
+  return {};
 }
 
 Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
@@ -118,23 +149,8 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
   }
   auto b = SceneStreamBuilder::create(settings);
   if (!b) return tl::unexpected(b.error());
-  const std::uint32_t chunk_bits = std::min<std::uint32_t>(voxels.levels, 6);
-  if (auto r = b->start(voxels.levels, chunk_bits); !r) return tl::unexpected(r.error());
-  // A chunk is the run of codes that share the bits above the chunk's 3 * chunk_bits.
-  const unsigned shift = 3 * chunk_bits;
-  const std::span<const std::uint64_t> codes(voxels.codes);
-  const std::span<const Rgb8> colors(voxels.colors);
-  for (std::size_t first = 0; first < codes.size();) {
-    const std::uint64_t chunk = shift >= 64 ? 0 : codes[first] >> shift;
-    std::size_t end = first + 1;
-    while (end < codes.size() && (shift >= 64 ? 0 : codes[end] >> shift) == chunk) ++end;
-    auto r =
-        b->add_chunk(chunk, codes.subspan(first, end - first), colors.subspan(first, end - first));
-    if (!r) return tl::unexpected(r.error());
-    if (!report(settings.progress, "dag", end, codes.size()))
-      return tl::unexpected(interrupted().error());
-    first = end;
-  }
+  if (auto r = add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}); !r)
+    return tl::unexpected(r.error());
   return b->finish();
 }
 
@@ -147,7 +163,7 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   if (!report(settings.progress, "colors", 0, count)) return tl::unexpected(interrupted().error());
   const CodecSpec spec = parse_codec_spec(settings.codec);
   auto codec = find_codec(spec.name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   StreamEncodeSettings es;
   es.spec = settings.codec;
   es.spill_dir = settings.spill_dir;
@@ -165,7 +181,7 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
     return {};
   };
   auto payload = (*codec)->encode_stream(stream, spec.options, es);
-  if (!payload) return tl::unexpected(payload.error());
+  VOXDAG_RETURN_IF_ERROR(payload);
   meta.seconds["color_encode"] = seconds_since(t0);
 
   VdagContents c;

@@ -16,8 +16,10 @@ struct GlobalOptions {
   std::uint64_t max_memory = 0;  // --max-memory in bytes, 0: no limit
 };
 
-// Prints "voxdag: error: <e>" to stderr and returns the exit code: 2 for kInvalidArgument (a
-// setting the user gave is out of range: a usage error), else 1.
+// The CLI's one error printer: "voxdag: error: <what>" on stderr; returns exit_code.
+int print_error(std::string_view what, int exit_code);
+// print_error of e.to_string(); the exit code is 2 for kInvalidArgument (a setting the user gave
+// is out of range: a usage error), else 1.
 int report_error(const Error& e);
 // Prints "voxdag: error: <msg>" to stderr and returns 2.
 int usage_error(const std::string& msg);
@@ -30,14 +32,35 @@ int check_output(const std::string& path, const char* what, std::vector<std::str
 // about 3 times its size in memory. Prints the error and returns 1 when over the limit, else 0.
 int check_vdag_memory(const GlobalOptions& g, const std::string& file);
 
+// Prints a built file's info (JSON with "file" and "occupied_bounds", or the info table), from
+// the contents without opening the file.
+void print_built(bool json, const std::string& output, const VdagContents& contents);
+
 struct BuildOptions {
   std::vector<std::string> inputs;
   std::string output, index = "counts";
-  std::string up;  // "x", "y", "z"; empty: the format's convention
+  std::string dag = "svdag";  // DAG variant stored: svdag, ssvdag, psvdag
+  std::string up;             // "x", "y", "z"; empty: the format's convention
   BuildSettings settings;
   bool json = false;
+  std::string part;  // --part I/N: build part I of N into a .vdagp (partition_command.cpp)
+  bool mpi = false;  // --mpi: one part per MPI rank, merged by a reduction tree
 };
 int run_build(const GlobalOptions& g, BuildOptions& o);
+// build --part I/N and build --mpi (partition_command.cpp); o as run_build got it.
+int run_build_part(const GlobalOptions& g, const BuildOptions& o);
+int run_build_mpi(const GlobalOptions& g, const BuildOptions& o);
+
+struct MergeOptions {
+  std::vector<std::string> parts;
+  std::string output;
+  std::uint64_t memory_budget = 0;
+  std::string spill_dir;
+  unsigned threads = 0;
+  bool json = false;
+};
+// voxdag merge part-*.vdagp -o scene.vdag.
+int run_merge(const GlobalOptions& g, const MergeOptions& o);
 
 struct InfoOptions {
   std::string file;
@@ -64,6 +87,7 @@ int run_export(const GlobalOptions& g, const ExportOptions& o);
 
 struct RecodeOptions {
   std::string file, output, codec;
+  std::string dag;  // DAG variant to store; empty: keep the input's
   bool json = false;
 };
 int run_recode(const GlobalOptions& g, const RecodeOptions& o);

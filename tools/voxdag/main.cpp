@@ -94,6 +94,10 @@ int main(int argc, char** argv) {
   b->add_flag("--mips", build.settings.mips, "Store colors at all levels (3D mipmaps)");
   b->add_option("--index", build.index, "Color index layout: counts (smaller) or prefix (faster)")
       ->check(CLI::IsMember({"counts", "prefix"}));
+  b->add_option("--dag", build.dag,
+                "DAG variant to store: svdag (plain 32-bit words, default), ssvdag (subtrees "
+                "merged up to mirroring, bit-packed; docs/algorithms.md), psvdag (bit-packed only)")
+      ->check(CLI::IsMember({"svdag", "ssvdag", "psvdag"}));
   b->add_option("--codec", build.settings.codec,
                 "Color codec: raw (24 bits), bc1 (4 bits), vbr[:threshold=0.05] (variable), "
                 "palette (lossless, <= 65536 colors), image[:png|webp|avif|jxl|jpeg][:q=Q] (2D "
@@ -115,8 +119,27 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0f, 1.0f))
       ->default_str("0.5");
   b->add_flag("--json", build.json, "Print the result's info as JSON");
+  b->add_option("--part", build.part,
+                "I/N: build part I (from 0) of N chunk ranges into a .vdagp for voxdag merge "
+                "(raw, vbr, bc1; leaf colors)");
+  b->add_flag("--mpi", build.mpi,
+              "Under mpirun: one part per rank, merged by a reduction tree, rank 0 writes -o");
   b->footer(
       "Example: voxdag build ../shared/data/vox/mmmm/obj_house3.vox -o house.vdag --index prefix");
+
+  MergeOptions merge;
+  auto* mg = app.add_subcommand("merge", "Merge the parts of a build --part I/N into one .vdag");
+  mg->add_option("parts", merge.parts, "The N part files (.vdagp), any order")
+      ->required()
+      ->check(CLI::ExistingFile);
+  mg->add_option("-o,--output", merge.output, "Output .vdag file")->required();
+  mg->add_option("--memory", merge.memory_budget, "Memory budget for the color encoding (e.g. 2G)")
+      ->transform(CLI::AsSizeValue(false));
+  mg->add_option("--spill-dir", merge.spill_dir,
+                 "Folder for the merged stream's temporary files (default: the output's folder)");
+  mg->add_option("-j,--threads", merge.threads, "Worker threads (default: all cores)");
+  mg->add_flag("--json", merge.json, "Print the result's info as JSON");
+  mg->footer("Example: voxdag merge part-*.vdagp -o scene.vdag");
 
   InfoOptions info;
   auto* i = app.add_subcommand("info", "Sizes, counts and settings of a .vdag");
@@ -151,8 +174,12 @@ int main(int argc, char** argv) {
   rc->add_option("file", recode.file, ".vdag file")->required()->check(CLI::ExistingFile);
   rc->add_option("-o,--output", recode.output, "Output .vdag")->required();
   rc->add_option("--codec", recode.codec,
-                 "Codec spec: raw, bc1, vbr[:threshold=0.05], palette, image:avif:q=60 ...")
-      ->required();
+                 "Codec spec: raw, bc1, vbr[:threshold=0.05], palette, image:avif:q=60 ... "
+                 "(default: keep the colors as they are)");
+  rc->add_option("--dag", recode.dag,
+                 "DAG variant to store: svdag (plain), ssvdag (merged up to mirroring, packed), "
+                 "psvdag (packed); default: keep the input's")
+      ->check(CLI::IsMember({"svdag", "ssvdag", "psvdag"}));
   rc->add_flag("--json", recode.json, "Print sizes and errors as JSON");
   rc->footer("Example: voxdag recode scene.vdag -o scene-vbr.vdag --codec vbr:threshold=0.03");
 
@@ -221,7 +248,8 @@ int main(int argc, char** argv) {
   vw->footer("Example: voxdag view demo.vdag, then open the printed URL (docs/web.md)");
 
   ExportWebOptions eweb;
-  auto* ew = app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
+  auto* ew =
+      app.add_subcommand("export-web", "Write the viewer and a .vdag's data as a static site");
   ew->add_option("file", eweb.file, ".vdag file")->required()->check(CLI::ExistingFile);
   ew->add_option("-o,--output", eweb.output, "Output folder")->required();
   ew->footer("Example: voxdag export-web demo.vdag -o site && python3 -m http.server -d site");
@@ -231,16 +259,14 @@ int main(int argc, char** argv) {
     for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
       names += (names.empty() ? "" : ", ") + sub->get_name();
     }
-    fmt::print(stderr, "voxdag: error: unknown subcommand '{}' (one of: {}; see voxdag --help)\n",
-               *unknown, names);
-    return 2;
+    return usage_error(
+        fmt::format("unknown subcommand '{}' (one of: {}; see voxdag --help)", *unknown, names));
   }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
     if (err.get_exit_code() == 0) return app.exit(err);  // --help, --version
-    fmt::print(stderr, "voxdag: error: {}\nRun with --help for more information.\n", err.what());
-    return 2;
+    return usage_error(fmt::format("{}\nRun with --help for more information.", err.what()));
   }
   spdlog::set_level(global.quiet ? spdlog::level::warn
                                  : (global.verbose ? spdlog::level::debug : spdlog::level::info));
@@ -263,6 +289,7 @@ int main(int argc, char** argv) {
     if (*cmd && check_vdag_memory(global, *file) != 0) return 1;
   }
   if (*b) return run_build(global, build);
+  if (*mg) return run_merge(global, merge);
   if (*i) return run_info(global, info);
   if (*q) return run_query(global, query);
   if (*e) return run_export(global, exp);

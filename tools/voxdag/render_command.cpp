@@ -24,7 +24,7 @@ Result<void> write_color_png_to_stdout(const RenderResult& r) {
   samples.reserve(r.color.size() * 3);
   for (const Rgb8& c : r.color) samples.insert(samples.end(), {c.r, c.g, c.b});
   auto png = encode_png(samples, r.width, r.height, 3, 8);
-  if (!png) return tl::unexpected(png.error());
+  VOXDAG_RETURN_IF_ERROR(png);
   if (std::fwrite(png->data(), 1, png->size(), stdout) != png->size() || std::fflush(stdout) != 0) {
     return tl::unexpected(Error{ErrorCode::kIo, "writing the PNG to stdout failed", "-"});
   }
@@ -128,6 +128,7 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   const double open_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu0 = process_cpu_seconds();
+  s.geometry = scene->contents().variant.get();  // trace the stored DAG variant, if any
   auto image = render(scene->dag(), scene->colors(), s);
   const double cpu = process_cpu_seconds() - cpu0;
   if (!image) return report_error(with_file(image.error(), o.file));
