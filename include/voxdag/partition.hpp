@@ -13,9 +13,8 @@
 // Why the slices are kept unencoded: a codec block (vbr's 16 384-color macro blocks, bc1's 16)
 // starts at a fixed index of the whole stream, and a part does not know its first color's index
 // until the parts before it are voxelized. Codecs that cannot stream (capabilities().streams
-// false: image, one 2D image of the whole stream; palette, one global palette; block, one
-// per-file probability table and a global quantizer search) would make the merge hold every
-// color, and are refused by build_part with kInvalidArgument. So are --mips builds (a mip color
+// false: image, one 2D image of the whole stream; palette, one global palette) would make the
+// merge hold every color, and are refused by build_part with kInvalidArgument. So are --mips builds (a mip color
 // above the chunk level averages voxels of several parts, and its slot falls between slices).
 //
 // The part file (.vdagp, spec in docs/format.md "Partial files") has its own header naming the

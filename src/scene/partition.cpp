@@ -80,10 +80,9 @@ Result<void> check_partitionable(const BuildSettings& settings) {
   if (!(*codec)->capabilities().streams) {
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("codec {} cannot be partitioned: it encodes the whole color stream at "
-                            "once (image: one 2D image; palette: one global palette; block: one "
-                            "per-file probability table and a global quantizer search), so the "
-                            "merge would hold every color; use raw, vbr or bc1, or recode the "
-                            "merged file",
+                            "once (image: one 2D image; palette: one global palette), so the "
+                            "merge would hold every color; use raw, vbr, bc1 or block, or recode "
+                            "the merged file",
                             spec.name));
   }
   return {};

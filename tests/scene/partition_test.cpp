@@ -203,7 +203,7 @@ TEST_F(PartitionExact, MeshRawEveryN) {
 }
 
 TEST_F(PartitionExact, MeshBlockCodecs) {
-  for (const char* codec : {"vbr", "bc1", "vbr:threshold=0.02"}) {
+  for (const char* codec : {"vbr", "bc1", "vbr:threshold=0.02", "block", "block:lossless"}) {
     BuildSettings s;
     s.resolution = 256;
     s.codec = codec;
@@ -245,7 +245,8 @@ TEST_F(PartitionExact, PartsAreBalancedByEstimatedVoxels) {
 // ---- refusals and the rejection corpus ---------------------------------------------------------
 
 TEST_F(PartitionExact, RefusesCodecsThatCannotBePartitionedAndMips) {
-  for (const char* codec : {"image", "palette", "block"}) {
+  // block streams (capabilities().streams) since its streaming encoder: the merge encodes it.
+  for (const char* codec : {"image", "palette"}) {
     BuildSettings s;
     s.codec = codec;
     auto p = build_part(*dir_ / "demo.ply", s, {0, 2});
