@@ -12,11 +12,13 @@ namespace {
 
 using test::TempDir;
 
-// mpirun with what running as root needs (OpenMPI refuses root otherwise).
+// mpirun with what running as root needs (OpenMPI refuses root otherwise). Under the
+// sanitizer build the ranks run without LeakSanitizer: OpenMPI's plugins keep allocations until
+// exit and are unloaded before LSan looks, so their frames cannot be named or suppressed.
 std::string mpirun(int ranks) {
   return fmt::format(
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-      "OMPI_MCA_rmaps_base_oversubscribe=1 "
+      "OMPI_MCA_rmaps_base_oversubscribe=1 ASAN_OPTIONS=detect_leaks=0 "
       "mpirun -np {} --oversubscribe ",
       ranks);
 }

@@ -265,6 +265,12 @@ Table table_from_bytes(const std::uint8_t* p) {
   for (std::size_t i = 0; i < t.p.size(); ++i) t.p[i] = static_cast<block::Prob>(16 * p[i] + 8);
   return t;
 }
+// The table of the payload's mode from its stored bytes (the other mode's table stays default:
+// the bytes hold one table, sized for the mode).
+template <class Table>
+Table table_for_mode(std::span<const std::uint8_t> bytes, bool mode) {
+  return mode && bytes.size() >= Table{}.p.size() ? table_from_bytes<Table>(bytes.data()) : Table{};
+}
 
 // The bytes before the blocks: header, table and index (block sizes and checksums), with the
 // header checksum.
@@ -635,8 +641,8 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
   }
   const Quantizer quant = quantizer_for(options, step);
   const std::vector<std::uint8_t> tbytes = table_of(options, sample);
-  const auto table = table_from_bytes<ContextTable>(tbytes.data());
-  const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
+  const auto table = table_for_mode<ContextTable>(tbytes, !options.lossless);
+  const auto ltable = table_for_mode<block::LosslessTable>(tbytes, options.lossless);
   detail::PayloadSection section;
   if (auto o = section.open(settings.spill, settings.spill_dir); !o)
     return tl::unexpected(o.error());
@@ -858,8 +864,8 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
   for (int attempt = 0;; ++attempt) {
     quant = quantizer_for(options, step);
     tbytes = table_of(options, sample);
-    const auto table = table_from_bytes<ContextTable>(tbytes.data());
-    const auto ltable = table_from_bytes<block::LosslessTable>(tbytes.data());
+    const auto table = table_for_mode<ContextTable>(tbytes, !options.lossless);
+    const auto ltable = table_for_mode<block::LosslessTable>(tbytes, options.lossless);
     tbb::combinable<double> acc;
     tbb::parallel_for(std::uint64_t{0}, job.blocks, [&](std::uint64_t b) {
       Scratch& s = scratch();
