@@ -93,16 +93,34 @@ struct VdagOpenSettings {
 // Opens a file for reading in place: maps it (FileBytes::open), runs every check of parse_vdag
 // except the COLR checksum unless settings.verify_colors (header, table, padding, the checksums
 // of META, DAGH, NODE, BRCK and BIGC, section contents, Dag::from_parts, the color count), copies
-// the metadata out and leaves the DAG and the payload in the mapping: the Dag's arrays borrow
-// NODE, BRCK and BIGC (DagParts, dag_array.hpp; on a big-endian machine they are copied) and
-// payload_source borrows the payload (contiguous() is its bytes); both keep the mapping alive.
-// Cost: O(DAG) reads (checksums and Dag::validate, on all threads of the TBB arena) and no copy;
-// memory the DAG's pages of the mapping plus validation's scratch (about 20 bytes per node of
-// two adjacent inner levels); the payload's pages are read only when decoded. Errors as parse_vdag, naming the path;
-// kIo when the file cannot be opened. The mapping's guarantees: FileBytes (a file truncated in
-// place by another program while open can raise SIGBUS on a later color access).
+// the metadata out and reads NODE, BRCK and BIGC into memory of their own (FileBytes::hold: a
+// pread into transparent huge pages, cheaper than faulting the mapping in page by page), which
+// the Dag's arrays borrow (DagParts, dag_array.hpp; on a big-endian machine they are copied,
+// byte-swapped); payload_source borrows the payload in the mapping (contiguous() is its bytes)
+// and keeps the mapping alive. Cost: O(DAG) reads (the copy, checksums and Dag::validate, on all
+// threads of the TBB arena); memory the DAG (rounded up to 2 MiB) plus validation's scratch
+// (vdag_open_memory); the payload's pages are read only when decoded. Errors as parse_vdag,
+// naming the path; kIo when the file cannot be opened or read. The mapping's guarantees:
+// FileBytes (a file truncated in place by another program while open can raise SIGBUS on a
+// later color access).
 Result<VdagContents> open_vdag(const std::filesystem::path& path,
                                const VdagOpenSettings& settings = {});
+
+// The memory open_vdag(path) and opening its colors hold, estimated from the header, the section
+// table, DAGH and COLR's header alone (a few pages of the file; no section checksum, no
+// validation): the DAG's arrays (the copy of NODE + BRCK + BIGC; a DAG variant file: 3x its
+// DVAR, for the section and the Dag it expands to), validation's scratch (2 bytes per brick, 16
+// bytes per 64 words of each inner level, two arrays of 8 bytes per node of the largest level
+// with at most 10 levels below it and two of 16 per node of the largest above), each block of
+// 256 KiB or more rounded up to 2 MiB as on huge pages, and the codec's needs: 3 bytes per color
+// for a codec that decodes at open (or one this program does not know: `voxdag` knows only the
+// codecs in core), else the tables of its decoder, opened on the payload in place (what
+// ColorDecoder::memory_bytes() counts beyond the payload; nothing when that open fails, which the
+// real open then reports). The payload itself stays in the mapping: it costs address space, not
+// memory. What the CLI's --max-memory checks. Errors: those of parse_vdag's steps 1-8, 10-13 and
+// 15, naming the path; kIo when the file cannot be opened. Cost: O(sections + levels) plus the
+// decoder's open (raw O(1); vbr reads its macro-block headers).
+Result<std::uint64_t> vdag_open_memory(const std::filesystem::path& path);
 
 // The COLR checksum of contents from open_vdag without verify_colors, checked now: kChecksum
 // naming the file and the section's offset on a mismatch. Success without work for any other

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "voxdag/error.hpp"
@@ -31,7 +32,7 @@ Result<std::vector<std::uint8_t>> read_file_bytes(const std::filesystem::path& p
 // one, which leaves the mapped inode intact). A file truncated in place by another program
 // while mapped makes a later access past the new end raise SIGBUS; that is the one case where
 // a mapped reader can crash, and `read` (mapped = false) avoids it. Thread-safe (const).
-class FileBytes {
+class FileBytes : public std::enable_shared_from_this<FileBytes> {
  public:
   // Opens `path`. map = false forces the read fallback. kIo naming the file when it cannot be
   // opened or read; kTooLarge when it is larger than max_bytes. Cost: mapped O(1) (no page
@@ -45,6 +46,20 @@ class FileBytes {
 
   std::span<const std::uint8_t> bytes() const { return {data_, size_}; }
   bool mapped() const { return map_ != nullptr; }
+  // Bytes [offset, offset + size) (within bytes(); checked by the caller) in memory of their own,
+  // for data that will be read in full: mapped, a copy read with pread (in parallel 4 MiB pieces
+  // in the current TBB arena) into a block on transparent huge pages (huge_pages.hpp), so that
+  // reading them costs a few huge-page faults instead of one fault per 4 KiB to 64 KiB of the
+  // mapping (on the development VM, faulting 26.5 MiB of a mapping costs more than copying it);
+  // not mapped, a view of the bytes already read (no copy). `owner` keeps the memory alive (the
+  // copy, or this FileBytes). Cost: O(size) copy; memory: size rounded up to 2 MiB. kIo naming
+  // the file and the offset when a read fails or the file is shorter than it was at open.
+  struct Held {
+    std::span<const std::uint8_t> bytes;
+    std::shared_ptr<const void> owner;
+  };
+  Result<Held> hold(std::uint64_t offset, std::uint64_t size) const;
+
   // Hints that bytes [offset, offset + size) will not be needed soon: mapped, their whole pages
   // leave this process's resident memory (they are read again from the file if touched); read,
   // a no-op. No effect on the bytes' values.
@@ -53,6 +68,8 @@ class FileBytes {
  private:
   FileBytes() = default;
   void* map_ = nullptr;  // the mapping, or null
+  int fd_ = -1;          // mapped: the file, kept open for hold()
+  std::string name_;     // for messages
   std::vector<std::uint8_t> read_;
   const std::uint8_t* data_ = nullptr;
   std::size_t size_ = 0;

@@ -13,7 +13,7 @@
 //     applied to the stored coordinates.
 //   - Vertex colors and factors are linear RGBA in [0, 1]. glTF vertex colors are linear by the
 //     spec; vertex colors of other formats (PLY, OBJ extensions) are taken as sRGB and converted.
-//   - Texture alpha is carried but the voxelizer ignores it (no alpha cut-outs).
+//   - Alpha (texture x factor x vertex) is linear; the material's AlphaMode says what it cuts out.
 // Thread safety: loading functions are reentrant; a Mesh is a plain value.
 #pragma once
 

@@ -13,6 +13,10 @@
 #include <cstring>
 
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/huge_pages.hpp"
 
 namespace voxdag {
 namespace {
@@ -90,7 +94,8 @@ Result<std::shared_ptr<const FileBytes>> FileBytes::open(const std::filesystem::
     }
     void* m = ::mmap(nullptr, static_cast<std::size_t>(size), PROT_READ, MAP_PRIVATE, fd, 0);
     if (m != MAP_FAILED) {
-      ::close(fd);  // the mapping keeps the file
+      out->fd_ = fd;  // kept for hold()
+      out->name_ = name;
       out->map_ = m;
       out->data_ = static_cast<const std::uint8_t*>(m);
       out->size_ = static_cast<std::size_t>(size);
@@ -109,6 +114,43 @@ Result<std::shared_ptr<const FileBytes>> FileBytes::open(const std::filesystem::
 
 FileBytes::~FileBytes() {
   if (map_) ::munmap(map_, size_);
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Result<FileBytes::Held> FileBytes::hold(std::uint64_t offset, std::uint64_t size) const {
+  if (!map_) return Held{bytes().subspan(offset, size), shared_from_this()};
+  auto copy = std::make_shared<HugePageVector<std::uint8_t>>(static_cast<std::size_t>(size));
+  std::uint8_t* dst = copy->data();
+  constexpr std::uint64_t kPiece = 4 << 20;
+  const std::uint64_t pieces = (size + kPiece - 1) / kPiece;
+  std::atomic<std::int64_t> bad{-1};  // the file offset of a failed read, else -1
+  std::atomic<int> bad_errno{0};
+  tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, pieces, 1), [&](auto r) {
+    for (std::uint64_t i = r.begin(); i < r.end(); ++i) {
+      std::uint64_t at = i * kPiece;
+      const std::uint64_t end = std::min(size, at + kPiece);
+      while (at < end) {
+        const ssize_t n = ::pread(fd_, dst + at, static_cast<std::size_t>(end - at),
+                                  static_cast<off_t>(offset + at));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+          bad_errno.store(n < 0 ? errno : 0);
+          bad.store(static_cast<std::int64_t>(offset + at));
+          return;
+        }
+        at += static_cast<std::uint64_t>(n);
+      }
+    }
+  });
+  if (bad.load() >= 0) {
+    const int e = bad_errno.load();
+    return fail(ErrorCode::kIo,
+                e ? "read failed: " + std::string(std::strerror(e))
+                  : std::string("read failed: the file is shorter than when it was opened"),
+                name_, bad.load());
+  }
+  const std::span<const std::uint8_t> bytes(dst, static_cast<std::size_t>(size));
+  return Held{bytes, std::shared_ptr<const void>(std::move(copy))};
 }
 
 void FileBytes::release(std::uint64_t offset, std::uint64_t size) const {

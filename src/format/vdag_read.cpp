@@ -19,6 +19,7 @@
 
 #include "format/vdag_layout.hpp"
 #include "format/vdag_variant.hpp"
+#include "voxdag/color_stream.hpp"
 #include "voxdag/format.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/node_layout.hpp"
@@ -85,9 +86,22 @@ namespace {
 struct Input {
   std::span<const std::uint8_t> bytes;
   std::string name;
+  // A copy of bytes [held_at, held_at + held.size()) of the input (FileBytes::hold: an opened
+  // file's NODE, BRCK and BIGC), read instead of the input for the sections inside it; empty
+  // when none. `held_owner` keeps it alive.
+  std::span<const std::uint8_t> held;
+  std::uint64_t held_at = 0;
+  std::shared_ptr<const void> held_owner;
 
   const std::uint8_t* base() const { return bytes.data(); }
   std::uint64_t size() const { return bytes.size(); }
+  bool in_held(const VdagSection& s) const {
+    return !held.empty() && s.offset >= held_at && s.offset + s.size <= held_at + held.size();
+  }
+  // The bytes of section `s` (bounds checked by read_section_table): from the copy when held.
+  std::span<const std::uint8_t> section(const VdagSection& s) const {
+    return in_held(s) ? held.subspan(s.offset - held_at, s.size) : bytes.subspan(s.offset, s.size);
+  }
 
   // Ok when `ok`; else the error `code` at byte `offset` of the file, with the message formatted
   // (only then) from `message` and `args`. The arguments are evaluated either way: they must be
@@ -221,7 +235,7 @@ Result<void> check_section_checksums(const Input& in, std::span<const VdagSectio
                                      bool check_colors) {
   for (const VdagSection& s : sections) {
     if (!check_colors && s.tag_view() == kTagColors) continue;
-    const std::uint64_t sum = vdag_checksum(in.bytes.subspan(s.offset, s.size));
+    const std::uint64_t sum = vdag_checksum(in.section(s));
     VOXDAG_RETURN_IF_ERROR(
         in.require(sum == s.checksum, ErrorCode::kChecksum, at(s.offset),
                    "section '{}' checksum mismatch: stored {:016x}, computed {:016x}",
@@ -230,13 +244,38 @@ Result<void> check_section_checksums(const Input& in, std::span<const VdagSectio
   return {};
 }
 
-// read_vdag_layout; the COLR section's checksum is checked only when `check_colors`.
-Result<VdagLayout> read_layout(const Input& in, bool check_colors) {
+// The sections an open copies out of the mapping (FileBytes::hold): from the first section tagged
+// NODE to the end of the first tagged BIGC after it, when both are there (a variant file's are
+// empty); the checks that follow name whatever else is wrong. Sets in.held.
+Result<void> hold_dag_sections(Input& in, std::span<const VdagSection> sections,
+                               const FileBytes& file) {
+  auto tagged = [&](std::string_view tag, std::size_t from) {
+    for (std::size_t i = from; i < sections.size(); ++i)
+      if (sections[i].tag_view() == tag) return i;
+    return sections.size();
+  };
+  const std::size_t nodes = tagged(kTagNodes, 0);
+  const std::size_t big = nodes < sections.size() ? tagged(kTagBigCounts, nodes) : nodes;
+  if (big >= sections.size()) return {};
+  const std::uint64_t begin = sections[nodes].offset;
+  const std::uint64_t end = sections[big].offset + sections[big].size;
+  if (end <= begin) return {};
+  VOXDAG_ASSIGN_OR_RETURN(FileBytes::Held h, file.hold(begin, end - begin));
+  in.held = h.bytes;
+  in.held_at = begin;
+  in.held_owner = std::move(h.owner);
+  return {};
+}
+
+// read_vdag_layout; the COLR section's checksum is checked only when `check_colors`; NODE, BRCK
+// and BIGC read from a copy (hold_dag_sections) when `file` is given.
+Result<VdagLayout> read_layout(Input& in, bool check_colors, const FileBytes* file = nullptr) {
   VOXDAG_ASSIGN_OR_RETURN(const FileHeader h, read_header(in));
   VdagLayout layout;
   layout.version = h.version;
   layout.file_size = h.file_size;
   VOXDAG_ASSIGN_OR_RETURN(layout.sections, read_section_table(in, h));
+  if (file) VOXDAG_RETURN_IF_ERROR(hold_dag_sections(in, layout.sections, *file));
   VOXDAG_RETURN_IF_ERROR(check_section_checksums(in, layout.sections, check_colors));
   return layout;
 }
@@ -244,7 +283,8 @@ Result<VdagLayout> read_layout(const Input& in, bool check_colors) {
 }  // namespace
 
 Result<VdagLayout> read_vdag_layout(std::span<const std::uint8_t> bytes, std::string_view name) {
-  return read_layout(Input{bytes, std::string(name)}, true);
+  Input in{.bytes = bytes, .name = std::string(name)};
+  return read_layout(in, true);
 }
 
 Result<void> reseal_vdag_checksums(std::span<std::uint8_t> bytes) {
@@ -525,19 +565,22 @@ struct LoadedDag {
   std::shared_ptr<const PackedDag> variant;
 };
 
-// One array section of `n` elements at byte `offset`: borrowed from the input when `owner` keeps
-// the input's bytes alive and the machine is little-endian (the file's byte order; sections are
-// 8-byte aligned in a page-aligned mapping or a new[]-aligned buffer), else copied.
+// Array section `s` of `n` elements: borrowed from the copy of an opened file's DAG sections
+// (in.held) or from the input when `owner` keeps the input's bytes alive, on a little-endian
+// machine (the file's byte order; sections are 8-byte aligned, and so are a page-aligned
+// mapping, a huge-page copy starting at NODE, and a new[]-aligned buffer), else copied.
 template <class T>
-DagArray<T> array_section(const Input& in, std::uint64_t offset, std::uint64_t n,
+DagArray<T> array_section(const Input& in, const VdagSection& s, std::uint64_t n,
                           const std::shared_ptr<const void>& owner) {
+  const std::uint8_t* bytes = in.section(s).data();
   if constexpr (std::endian::native == std::endian::little) {
-    if (owner) {
-      const auto* p = reinterpret_cast<const T*>(in.base() + offset);
-      return DagArray<T>::borrow({p, static_cast<std::size_t>(n)}, owner);
+    const std::shared_ptr<const void>& keep = in.in_held(s) ? in.held_owner : owner;
+    if (keep) {
+      const auto* p = reinterpret_cast<const T*>(bytes);
+      return DagArray<T>::borrow({p, static_cast<std::size_t>(n)}, keep);
     }
   }
-  return load_vector_le<T>(in.base() + offset, n);
+  return load_vector_le<T>(bytes, n);
 }
 
 // NODE, BRCK and BIGC into `parts` (their sizes were checked against the input; borrowed when
@@ -556,10 +599,9 @@ Result<LoadedDag> load_dag(const Input& in, const V1Sections& v1, const DagHeade
     variant = std::move(v->variant);
     dag = std::move(v->dag);
   } else {
-    parts.words = array_section<std::uint32_t>(in, v1.nodes->offset, dh.word_count, owner);
-    parts.bricks = array_section<std::uint64_t>(in, v1.bricks->offset, dh.brick_count, owner);
-    parts.big_counts =
-        array_section<std::uint64_t>(in, v1.big_counts->offset, dh.big_count_count, owner);
+    parts.words = array_section<std::uint32_t>(in, *v1.nodes, dh.word_count, owner);
+    parts.bricks = array_section<std::uint64_t>(in, *v1.bricks, dh.brick_count, owner);
+    parts.big_counts = array_section<std::uint64_t>(in, *v1.big_counts, dh.big_count_count, owner);
     dag = Dag::from_parts(std::move(parts));
   }
   if (!dag) {
@@ -578,14 +620,15 @@ struct Parsed {
   VdagSection colors;  // the COLR section's table entry
 };
 
-// parse_vdag without copying the payload; COLR's checksum checked only when `check_colors`; the
-// DAG's arrays borrowed from `bytes` when `owner` (non-null) keeps them alive, else copied.
+// parse_vdag without copying the payload; COLR's checksum checked only when `check_colors`; with
+// `file` (whose bytes `bytes` are), the DAG's arrays are a copy held apart (hold_dag_sections),
+// else borrowed from `bytes` when `owner` (non-null) keeps them alive, else copied.
 // The steps in docs/format.md's order: layout, section order, DAGH, arrays, counts, level
 // tables, META, COLR, the DAG itself, the color count.
 Result<Parsed> parse(std::span<const std::uint8_t> bytes, std::string_view name, bool check_colors,
-                     const std::shared_ptr<const void>& owner) {
-  const Input in{bytes, std::string(name)};
-  VOXDAG_ASSIGN_OR_RETURN(const VdagLayout layout, read_layout(in, check_colors));
+                     const std::shared_ptr<const void>& owner, const FileBytes* file = nullptr) {
+  Input in{.bytes = bytes, .name = std::string(name)};
+  VOXDAG_ASSIGN_OR_RETURN(const VdagLayout layout, read_layout(in, check_colors, file));
   VOXDAG_ASSIGN_OR_RETURN(const V1Sections v1, find_v1_sections(in, layout));
   VOXDAG_ASSIGN_OR_RETURN(const DagHeaderRead dagh, read_dag_header(in, *v1.dag_header));
   VOXDAG_RETURN_IF_ERROR(check_array_sections(in, v1, dagh));
@@ -667,11 +710,64 @@ Result<VdagContents> open_vdag(const std::filesystem::path& path,
                                const VdagOpenSettings& settings) {
   VOXDAG_ASSIGN_OR_RETURN(auto file, FileBytes::open(path, settings.map));
   // The DAG's arrays borrow the mapping (or the read buffer), which they keep alive.
-  VOXDAG_ASSIGN_OR_RETURN(Parsed p,
-                          parse(file->bytes(), path.string(), settings.verify_colors, file));
+  VOXDAG_ASSIGN_OR_RETURN(
+      Parsed p, parse(file->bytes(), path.string(), settings.verify_colors, file, file.get()));
   p.contents.payload_source = std::make_shared<const FilePayload>(
       file, p.payload, p.colors, path.string(), settings.verify_colors);
   return std::move(p.contents);
+}
+
+Result<std::uint64_t> vdag_open_memory(const std::filesystem::path& path) {
+  VOXDAG_ASSIGN_OR_RETURN(auto file, FileBytes::open(path));
+  const Input in{.bytes = file->bytes(), .name = path.string()};
+  VOXDAG_ASSIGN_OR_RETURN(const FileHeader h, read_header(in));
+  VdagLayout layout;
+  VOXDAG_ASSIGN_OR_RETURN(layout.sections, read_section_table(in, h));
+  VOXDAG_ASSIGN_OR_RETURN(const V1Sections v1, find_v1_sections(in, layout));
+  VOXDAG_ASSIGN_OR_RETURN(const DagHeaderRead dagh, read_dag_header(in, *v1.dag_header));
+  VOXDAG_ASSIGN_OR_RETURN(const ColorSection colors, read_color_section(in, *v1.colors));
+  VOXDAG_RETURN_IF_ERROR(check_array_sections(in, v1, dagh));
+  VOXDAG_RETURN_IF_ERROR(check_counts(in, dagh));
+  // Bounded now: level_nodes[d] <= 8^d, the level starts and arrays within the file.
+  VOXDAG_ASSIGN_OR_RETURN(const DagParts p, read_level_tables(in, dagh));
+  // A block as HugePageAllocator allocates it: from 256 KiB on, whole 2 MiB pages.
+  auto block = [](std::uint64_t n) {
+    constexpr std::uint64_t kHuge = std::uint64_t{2} << 20;
+    return n < kHuge / 8 ? n : (n + kHuge - 1) / kHuge * kHuge;
+  };
+  std::uint64_t bytes = 0;
+  if (v1.variant) {
+    bytes = 3 * v1.variant->size;
+  } else {
+    const DagHeader& dh = dagh.header;
+    bytes = block(v1.nodes->size + v1.bricks->size + v1.big_counts->size);  // the held copy
+    // dag_validate.cpp: brick counts, per inner level its node starts (16 bytes per 64 words),
+    // and two per-node arrays of 8 bytes (levels with at most 10 below) or 16 (the others).
+    bytes += block(2 * dh.brick_count);
+    const std::uint32_t L = dh.levels;
+    std::uint64_t narrow_nodes = 0, wide_nodes = 0;
+    for (std::uint32_t d = 0; d + 2 < L; ++d) {
+      const std::uint64_t end = d + 3 == L ? dh.word_count : p.level_starts[d + 1];
+      bytes += block(16 * ((end - p.level_starts[d] + 63) / 64));
+      std::uint64_t& n = L - d <= 10 ? narrow_nodes : wide_nodes;
+      n = std::max(n, p.level_nodes[d]);
+    }
+    bytes += 2 * block(8 * narrow_nodes) + 2 * block(16 * wide_nodes);
+  }
+  auto codec = find_codec(colors.codec);
+  if (!codec || (*codec)->capabilities().decodes_at_open) {
+    // color_count: at most slot_count (checked against the DAG at open), which a valid DAG
+    // bounds by 8^L * 8/7; saturated here, where nothing has checked it yet.
+    return bytes + 3 * std::min<std::uint64_t>(colors.header.color_count, std::uint64_t{1} << 61);
+  }
+  // A decoder that reads the payload in place: its tables, what memory_bytes() counts beyond the
+  // borrowed payload (raw none; vbr its buckets). Opening one reads only its headers.
+  auto decoder = (*codec)->open(colors.payload, colors.header.color_count);
+  if (decoder) {
+    const std::uint64_t held = (*decoder)->memory_bytes();
+    bytes += held - std::min<std::uint64_t>(held, colors.payload.size());
+  }  // else the open fails the same way and the command reports it
+  return bytes;
 }
 
 Result<void> verify_vdag_colors(const VdagContents& contents) {

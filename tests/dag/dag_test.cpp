@@ -323,9 +323,11 @@ TEST(Dag, ValidateRejectsDamage) {
 
 // The fast structural check (parallel, O(1) per pointer) gives the reference's verdict on every
 // DAG, intact or damaged: random sets, every variant, 1 to 3 random edits of the raw arrays.
+// Grids up to 2^13 per axis, so that some levels keep 64-bit sums (narrow_level: levels with
+// more than 10 levels below them).
 RC_GTEST_PROP(DagProperty, FastValidationAgreesWithReference, ()) {
-  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 8);
-  const auto count = *rc::gen::inRange<std::size_t>(1, 1500);
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 14);
+  const auto count = *rc::gen::inRange<std::size_t>(1, levels > 8 ? 300 : 1500);
   const VoxelSet v =
       random_set(levels, count, *rc::gen::inRange(0, 3), *rc::gen::arbitrary<std::uint64_t>());
   DagBuildSettings s;

@@ -121,8 +121,9 @@ TEST(OpenVdag, CorruptPayloadIsFoundByVerifyOnly) {
   EXPECT_EQ(v.error().file, path.string());
 }
 
-// open_vdag's DAG borrows its arrays from the file (mapped or read), which lives as long as the
-// DAG or any copy of it; parse_vdag's owns them. The borrowed DAG answers as the read one does.
+// open_vdag's DAG borrows its arrays from a copy of the file's DAG sections (mapped:
+// FileBytes::hold) or from the bytes read, which live as long as the DAG or any copy of it;
+// parse_vdag's owns them. The borrowed DAG answers as the read one does.
 TEST(OpenVdag, DagBorrowsTheFileAndKeepsItAlive) {
   test::TempDir dir;
   const fs::path path = dir / "b.vdag";
@@ -202,6 +203,38 @@ TEST(OpenVdag, PayloadPagesAreNotReadAtOpen) {
   // verify_colors reads the whole payload (and it checks out): the measure sees it.
   EXPECT_TRUE(scene->verify_colors().has_value());
   EXPECT_GT(mapped_resident_bytes(path), 3 * kColors * 9 / 10);
+}
+
+// hold() of a mapped file is a copy of its own, read without faulting the mapping in, that
+// outlives the FileBytes; of a file that was read, a view of the bytes read.
+TEST(FileBytes, HoldCopiesMappedBytesAndViewsReadOnes) {
+  test::TempDir dir;
+  const fs::path path = dir / "f.bin";
+  std::vector<std::uint8_t> data(9 << 20);
+  for (std::size_t i = 0; i < data.size(); ++i)
+    data[i] = static_cast<std::uint8_t>(i * 7 + i / 4099);
+  ASSERT_TRUE(write_file_atomic(path, data).has_value());
+  constexpr std::uint64_t kAt = 1000, kSize = (9 << 20) - 3000;  // more than two 4 MiB pieces
+  FileBytes::Held held;
+  {
+    auto m = FileBytes::open(path);
+    ASSERT_TRUE(m.has_value());
+    auto h = (*m)->hold(kAt, kSize);
+    ASSERT_TRUE(h.has_value()) << h.error().to_string();
+    const auto mapped = (*m)->bytes();
+    EXPECT_TRUE(h->bytes.data() < mapped.data() ||
+                h->bytes.data() >= mapped.data() + mapped.size());
+    EXPECT_LT(mapped_resident_bytes(path), std::uint64_t{1} << 20);
+    held = *h;
+  }  // the FileBytes is gone; the copy stays
+  ASSERT_EQ(held.bytes.size(), kSize);
+  EXPECT_TRUE(std::equal(held.bytes.begin(), held.bytes.end(), data.begin() + kAt));
+  auto r = FileBytes::open(path, false);
+  ASSERT_TRUE(r.has_value());
+  auto v = (*r)->hold(kAt, kSize);
+  ASSERT_TRUE(v.has_value());
+  EXPECT_EQ(v->bytes.data(), (*r)->bytes().data() + kAt);  // no copy
+  EXPECT_EQ(v->owner.get(), static_cast<const void*>(r->get()));
 }
 
 TEST(FileBytes, MapsRegularFilesAndReadsPipes) {

@@ -12,6 +12,7 @@
 #include "import/vox_writer.hpp"
 #include "robustness/cli_child.hpp"
 #include "test_util.hpp"
+#include "voxdag/format.hpp"
 #include "voxdag/import.hpp"
 
 namespace voxdag {
@@ -145,11 +146,51 @@ TEST(MaxMemory, CliFailsFastOnBuildAndOpen) {
                                 dir.path, &err),
             0)
       << err;
-  EXPECT_EQ(test::run_cli_child({"info", out.string(), "--max-memory", "1K"}, dir.path, &err), 1);
+  EXPECT_EQ(test::run_cli_child({"info", out.string(), "--max-memory", "16"}, dir.path, &err), 1);
   EXPECT_NE(err.find("--max-memory"), std::string::npos) << err;
   EXPECT_EQ(test::run_cli_child({"info", out.string(), "--max-memory", "1G"}, dir.path, &err), 0)
       << err;
   EXPECT_EQ(test::run_cli_child({"info", out.string(), "--max-memory", "lots"}, dir.path, &err), 2);
+}
+
+// --max-memory on a .vdag checks what opening it holds (vdag_open_memory): the DAG and the
+// checks' scratch, not the payload, which stays in the mapping. The estimate covers the DAG's
+// arrays and is far below the file when the payload dominates; the CLI refuses one byte below
+// it and opens at it.
+TEST(MaxMemory, OpenEstimateIsTheDagNotThePayload) {
+  test::TempDir dir;
+  const auto file = dir / "demo.vdag";
+  std::string err;
+  const auto demo = dir / "demo-vbr.vdag";
+  ASSERT_EQ(
+      test::run_cli_child({"demo", "-q", "--resolution", "128", "--mips", "-o", demo.string()},
+                          dir.path, &err),
+      0)
+      << err;
+  ASSERT_EQ(
+      test::run_cli_child({"recode", "-q", demo.string(), "-o", file.string(), "--codec", "raw"},
+                          dir.path, &err),
+      0)
+      << err;
+  const auto need = vdag_open_memory(file);
+  ASSERT_TRUE(need) << need.error().to_string();
+  auto opened = open_vdag(file);
+  ASSERT_TRUE(opened) << opened.error().to_string();
+  const std::uint64_t dag = opened->dag.byte_size();
+  EXPECT_GE(*need, dag);  // raw needs no tables
+  // The scratch is a fraction of the DAG here (every array under 256 KiB: no rounding).
+  EXPECT_LE(*need, 4 * dag);
+  EXPECT_LT(*need, std::filesystem::file_size(file));
+  EXPECT_EQ(test::run_cli_child({"info", file.string(), "--max-memory", std::to_string(*need - 1)},
+                                dir.path, &err),
+            1);
+  EXPECT_NE(err.find("--max-memory"), std::string::npos) << err;
+  EXPECT_EQ(test::run_cli_child(
+                {"query", file.string(), "1", "2", "3", "--max-memory", std::to_string(*need)},
+                dir.path, &err),
+            0)
+      << err;
+  EXPECT_FALSE(vdag_open_memory(dir / "missing.vdag"));
 }
 
 }  // namespace

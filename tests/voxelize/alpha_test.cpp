@@ -4,6 +4,9 @@
 // tests/data/voxelize (make.py).
 #include <gtest/gtest.h>
 
+#include <array>
+#include <fstream>
+
 #include "test_util.hpp"
 #include "voxdag/voxelize.hpp"
 
@@ -100,6 +103,75 @@ TEST(Alpha, OpaqueMaterialsIgnoreAlpha) {
     if (c.x == 3 || c.x == 4) continue;  // the border, filtered across both halves
     EXPECT_EQ(r->colors[i], c.x < 4 ? (Rgb8{255, 0, 0}) : (Rgb8{0, 0, 255})) << c.x;
   }
+}
+
+// OBJ/MTL (issue 16 §1): dissolve d < 1 makes a kBlend material of alpha d, dropped or kept by
+// blend_cutoff like glTF BLEND (kept below 0.3, the edge being float rounding); d 0 (the MTL "Tr"
+// ambiguity) is taken as opaque with a warning; an opacity map that is not the diffuse texture is a
+// warning, not alpha.
+TEST(Alpha, ObjDissolveIsBlendAlpha) {
+  voxdag::test::TempDir dir;
+  auto write_obj = [&](const std::string& stem, const std::string& mtl) {
+    std::ofstream(dir / (stem + ".mtl")) << "newmtl m\nKd 1 1 1\n" + mtl;
+    std::ofstream(dir / (stem + ".obj"))
+        << "mtllib " + stem + ".mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl m\n"
+        << "f 1 2 3\nf 1 3 4\n";
+    return dir / (stem + ".obj");
+  };
+  const auto blend = write_obj("blend", "d 0.3\n");
+  // The quad's material (assimp puts a default one first).
+  auto material = [](const voxdag::Mesh& mesh) {
+    return mesh.materials.at(mesh.triangles.at(0).material);
+  };
+  auto m = voxdag::load_mesh(blend);
+  ASSERT_TRUE(m) << m.error().to_string();
+  EXPECT_EQ(material(*m).alpha_mode, voxdag::AlphaMode::kBlend);
+  EXPECT_FLOAT_EQ(material(*m).base_color[3], 0.3f);
+  auto dropped = voxdag::voxelize_file(blend, res(8));
+  ASSERT_FALSE(dropped);
+  EXPECT_EQ(dropped.error().code, voxdag::ErrorCode::kEmpty);
+  auto kept = voxdag::voxelize_file(blend, res(8, 0.29f));
+  ASSERT_TRUE(kept) << kept.error().to_string();
+  EXPECT_EQ(kept->size(), 64u);
+
+  auto zero = voxdag::load_mesh(write_obj("zero", "d 0\n"));
+  ASSERT_TRUE(zero) << zero.error().to_string();
+  EXPECT_EQ(material(*zero).alpha_mode, voxdag::AlphaMode::kOpaque);
+  ASSERT_EQ(zero->warnings.size(), 1u);
+  EXPECT_NE(zero->warnings[0].find("opacity 0"), std::string::npos) << zero->warnings[0];
+
+  auto map = voxdag::load_mesh(write_obj("map", "map_d other.png\n"));
+  ASSERT_TRUE(map) << map.error().to_string();
+  EXPECT_EQ(material(*map).alpha_mode, voxdag::AlphaMode::kOpaque);
+  bool warned = false;
+  for (const std::string& w : map->warnings) warned |= w.find("other.png") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+// Vertex alpha multiplies the material's (mesh.hpp, AlphaMode): a BLEND quad whose corners have
+// alpha 0.2 is dropped at the default cutoff and kept below 0.2 (its filtered alpha is 0.2 up to
+// float rounding, so a cutoff of exactly 0.2 is the edge); the same corners on an opaque
+// material change nothing.
+TEST(Alpha, VertexAlphaCountsForBlend) {
+  voxdag::Mesh mesh;
+  voxdag::Material mat;
+  mat.alpha_mode = voxdag::AlphaMode::kBlend;
+  mesh.materials.push_back(mat);
+  const std::array<float, 3> a{0, 0, 0}, b{1, 0, 0}, c{1, 1, 0}, d{0, 1, 0};
+  for (const auto& t : {std::array{a, b, c}, std::array{a, c, d}}) {
+    voxdag::MeshTriangle tri;
+    tri.p = t;
+    for (auto& col : tri.color) col = {1, 1, 1, 0.2f};
+    mesh.triangles.push_back(tri);
+  }
+  EXPECT_FALSE(voxdag::voxelize(mesh, res(8)));
+  auto kept = voxdag::voxelize(mesh, res(8, 0.19f));
+  ASSERT_TRUE(kept) << kept.error().to_string();
+  EXPECT_EQ(kept->size(), 64u);
+  mesh.materials[0].alpha_mode = voxdag::AlphaMode::kOpaque;
+  auto opaque = voxdag::voxelize(mesh, res(8));
+  ASSERT_TRUE(opaque) << opaque.error().to_string();
+  EXPECT_EQ(opaque->size(), 64u);
 }
 
 }  // namespace

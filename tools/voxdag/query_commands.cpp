@@ -242,13 +242,14 @@ int check_output(const std::string& path, const char* what, std::vector<std::str
 }
 
 int check_vdag_memory(const GlobalOptions& g, const std::string& file) {
-  std::error_code ec;
-  const std::uint64_t size = std::filesystem::file_size(file, ec);
-  if (g.max_memory == 0 || ec || size <= g.max_memory / 3) return 0;
+  if (g.max_memory == 0) return 0;
+  const auto need = vdag_open_memory(file);
+  if (!need || *need <= g.max_memory) return 0;  // a bad file: the command names its error
   return report_error(Error{ErrorCode::kTooLarge,
-                            fmt::format("opening a .vdag of {} bytes needs about {} bytes of "
-                                        "memory, more than --max-memory {} bytes",
-                                        size, 3 * size, g.max_memory),
+                            fmt::format("opening this .vdag needs about {} bytes of memory (its "
+                                        "DAG, the checks' scratch and the codec's needs), more "
+                                        "than --max-memory {} bytes",
+                                        *need, g.max_memory),
                             file, -1});
 }
 

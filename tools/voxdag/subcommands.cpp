@@ -241,7 +241,8 @@ void add_global_options(CLI::App& app, GlobalOptions& g) {
   app.add_flag("-q,--quiet", g.quiet, "No progress bars or log messages");
   app.add_flag("-v,--verbose", g.verbose, "Log each stage");
   app.add_option("--max-memory", g.max_memory,
-                 "Refuse, before loading, an input whose estimated needs (a .vdag: 3x its size; "
+                 "Refuse, before loading, an input whose estimated needs (a .vdag: its DAG, the "
+                 "checks' scratch and the codec's needs, not the payload it reads in place; "
                  "voxel files: their voxel count; meshes: the voxels and color stream) exceed this "
                  "(e.g. 512M, 4G). A check, not a cap on the process (see build --memory)")
       ->transform(CLI::AsSizeValue(false));
