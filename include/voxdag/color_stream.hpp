@@ -42,10 +42,30 @@ std::vector<Rgb8> build_color_stream(const VoxelSet& voxels, bool mips);
 
 // A color stream as a build produces it: in memory as blocks of kBlockColors colors (so that a
 // multi-GiB stream never needs one contiguous buffer or a regrowth copy), or spilled to an
-// unnamed temporary file (SpillFile) when a memory budget asked for it. Copies share the data;
-// reads are const and thread-safe.
+// unnamed temporary file (SpillFile) when a memory budget asked for it; or, for a merge of
+// partitioned builds, borrowed in place from byte ranges of other files (the parts' COLS
+// sections, mapped), one after another, never copied whole. Copies share the data; reads are
+// const and thread-safe.
 class ColorStream {
  public:
+  // Colors borrowed in place: 3 bytes per color (r g b) that `owner` keeps alive and unchanged,
+  // with the XXH3-64 of those bytes, checked on every pass over them.
+  struct Borrowed {
+    std::span<const std::uint8_t> bytes;  // size a multiple of 3
+    std::shared_ptr<const void> owner;
+    // When the bytes lie in this mapped file (kept alive by owner), the pages of each piece read
+    // leave resident memory after use (FileBytes::release); may be null.
+    const FileBytes* file = nullptr;
+    std::uint64_t checksum = 0;   // XXH3-64 of `bytes`
+    std::string name;             // for messages: the file
+    std::string what = "colors";  // and what the bytes are there (e.g. "COLS section")
+    std::uint64_t offset = 0;     // of the bytes in that file, for messages
+    std::uint64_t colors() const { return bytes.size() / 3; }
+  };
+  // The stream that concatenates `ranges` in order (none copied), read in pieces of
+  // block_colors (rounded up to a multiple of kMinBlockColors; tests use small ones). O(ranges).
+  static ColorStream borrow(std::vector<Borrowed> ranges,
+                            std::uint64_t block_colors = kBlockColors);
   static constexpr std::uint64_t kBlockColors = std::uint64_t{1} << 20;
   // Every block size is a multiple of this (block codecs' blocks divide it: vbr macro blocks of
   // 16384 colors, bc1 blocks of 16), so blocks encode as whole codec blocks.
@@ -56,20 +76,33 @@ class ColorStream {
   bool spilled() const { return file_ != nullptr; }
   // Colors per block (kBlockColors unless a builder was given another size).
   std::uint64_t block_colors() const { return block_; }
-  // Bytes of the stream in its temporary file (0 when in memory).
+  // Whether the colors are borrowed from other files (borrow()): like a spilled stream, not in
+  // this process's memory.
+  bool borrowed() const { return !borrowed_.empty(); }
+  // Bytes of the stream in its temporary file (0 when in memory or borrowed).
   std::uint64_t spilled_bytes() const;
   // Calls fn(first, colors) for consecutive pieces of block_colors() colors (the last shorter)
   // covering the stream. In memory the pieces are the stream's own blocks (no copy); spilled,
-  // each is read into one reused buffer. Errors: fn's, kIo reading the file.
+  // each is read into one reused buffer; borrowed, a piece inside one range is that range's
+  // bytes (no copy) and a piece across ranges is gathered into one reused buffer, and each
+  // range's checksum is checked when the pass has read it whole. Errors: fn's, kIo reading the
+  // file, kChecksum naming a borrowed range whose bytes do not match (after fn saw them).
   Result<void> for_each_block(
       const std::function<Result<void>(std::uint64_t first, std::span<const Rgb8>)>& fn) const;
+  // Colors [first, first + out.size()) into out (precondition: within size()): random access,
+  // e.g. to a sample of blocks. Borrowed ranges are not checksummed here. kIo reading the file.
+  Result<void> read(std::uint64_t first, std::span<Rgb8> out) const;
   // The whole stream in one vector (reads the file when spilled). Cost O(size), allocates it.
   Result<std::vector<Rgb8>> to_vector() const;
 
  private:
   friend class ColorStreamBuilder;
-  std::vector<std::vector<Rgb8>> blocks_;  // in memory; each full but the last
-  std::shared_ptr<SpillFile> file_;        // spilled: 3 bytes per color, in order
+  Result<void> for_each_borrowed_block(
+      const std::function<Result<void>(std::uint64_t first, std::span<const Rgb8>)>& fn) const;
+  std::vector<std::vector<Rgb8>> blocks_;      // in memory; each full but the last
+  std::shared_ptr<SpillFile> file_;            // spilled: 3 bytes per color, in order
+  std::vector<Borrowed> borrowed_;             // borrowed: the ranges in order
+  std::vector<std::uint64_t> borrowed_first_;  // first color of each range
   std::uint64_t size_ = 0, block_ = kBlockColors;
 };
 

@@ -14,8 +14,20 @@
 // starts at a fixed index of the whole stream, and a part does not know its first color's index
 // until the parts before it are voxelized. Codecs that cannot stream (capabilities().streams
 // false: image, one 2D image of the whole stream; palette, one global palette) would make the
-// merge hold every color, and are refused by build_part with kInvalidArgument. So are --mips builds (a mip color
-// above the chunk level averages voxels of several parts, and its slot falls between slices).
+// merge hold every color, and are refused by build_part with kInvalidArgument. So are --mips builds
+// (a mip color above the chunk level averages voxels of several parts, and its slot falls between
+// slices).
+//
+// The merge reads the parts' colors in place (ColorStream::borrow over the mapped COLS sections):
+// no temporary copy of the stream. What encoding the blocks where the colors are (each part or
+// MPI rank its aligned codec blocks, once an exclusive scan of the voxel counts gives its first
+// color's index; the straddling blocks where their colors meet; the merge only stitching) needs
+// per codec, not done yet: raw, nothing (the payload is the stream); bc1, nothing (fixed 16-color
+// blocks, a header and the blocks); vbr, nothing without psnr= (standalone 16384-color payloads
+// stitch, block_stitch.hpp), but vbr:psnr= searches its threshold on the whole stream; block, the
+// per-file context table (and with psnr= the step) from a sample of every blocks/256-th block,
+// which must be gathered before any block is coded; image and palette, impossible (one image,
+// one palette of the whole stream).
 //
 // The part file (.vdagp, spec in docs/format.md "Partial files") has its own header naming the
 // scene (a hash of the input file), the settings (a hash of their canonical JSON), N, I and the
@@ -102,7 +114,7 @@ Result<DagPartial> parse_dag_partial(std::span<const std::uint8_t> bytes, std::u
 
 // An opened part file: header, META and DAG read and checked (magic, version, header checksum,
 // sizes against the file size, META and DAGP checksums, the DAG's shape); the colors stay in the
-// file and are checked against their checksum when read (PartFile::read_colors).
+// file and are checked against their checksum when read (PartFile::colors_in_place).
 class PartFile {
  public:
   // Opens `path`. kIo, kBadMagic, kUnsupported (version), kTruncated, kChecksum, kCorrupt, each
@@ -115,25 +127,25 @@ class PartFile {
   const std::string& name() const { return name_; }
   // Moves the DAG out (once).
   DagPartial take_dag() { return std::move(dag_); }
-  // Calls fn with the colors in order, in pieces of at most 1 Mi colors, then checks the COLS
-  // checksum: kChecksum naming the file when it does not match (after fn saw the colors), kIo.
-  Result<void> read_colors(const std::function<Result<void>(std::span<const Rgb8>)>& fn) const;
+  // The COLS section in place, for ColorStream::borrow (which checks its checksum on every pass
+  // and releases the mapped pages it has read). The range keeps the file open. O(1), no copy.
+  ColorStream::Borrowed colors_in_place() const;
 
  private:
   static Result<PartFile> from(std::shared_ptr<const FileBytes> file,
                                std::vector<std::uint8_t> bytes, std::string name);
-  std::span<const std::uint8_t> bytes() const { return file_ ? file_->bytes() : bytes_; }
+  std::span<const std::uint8_t> bytes() const { return file_ ? file_->bytes() : *bytes_; }
   PartHeader header_;
   std::string meta_, name_;
   DagPartial dag_;
-  std::shared_ptr<const FileBytes> file_;  // open(): the mapped file
-  std::vector<std::uint8_t> bytes_;        // parse(): the whole part
+  std::shared_ptr<const FileBytes> file_;                   // open(): the mapped file
+  std::shared_ptr<const std::vector<std::uint8_t>> bytes_;  // parse(): the whole part
   std::uint64_t colors_offset_ = 0, colors_checksum_ = 0;
 };
 
 struct MergeSettings {
   std::uint64_t memory_budget = 0;  // as BuildSettings::memory_budget for the encoding
-  std::filesystem::path spill_dir;  // the merged stream and payload's temporary files
+  std::filesystem::path spill_dir;  // the payload's temporary files (MPI: the received stream's)
   unsigned threads = 0;             // 0: all cores
   ProgressFn progress;              // stages "merge", "colors"
 };
@@ -141,8 +153,9 @@ struct MergeSettings {
 // Merges parts (in any order on input; sorted by index) into .vdag contents: checks that they
 // are parts 0..N-1 of one scene, one settings and one version, each exactly once (kInvalidArgument
 // naming the differing, missing or duplicated part), that their chunk ranges follow each other
-// (kCorrupt), merges the sub-DAGs, streams the colors from the parts into a temporary file
-// (never holding them; every COLS checksum checked) and encodes them with the build's codec.
+// (kCorrupt), merges the sub-DAGs, and encodes the parts' colors with the build's codec reading
+// them in place from the parts' COLS sections (ColorStream::borrow: no temporary copy of the
+// stream, never all in memory; every COLS checksum checked on every pass).
 // The result's DAG and payload are the single-process build's; META records "parts".
 Result<VdagContents> merge_parts(std::vector<PartFile> parts, const MergeSettings& settings);
 

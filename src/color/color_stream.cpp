@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cstring>
 
+#include <fmt/format.h>
+#include <xxhash.h>
+
 #include "voxdag/color_stream.hpp"
 
 namespace voxdag {
@@ -33,8 +36,108 @@ std::uint64_t ColorStream::spilled_bytes() const {
   return file_ ? file_->size() : 0;
 }
 
+ColorStream ColorStream::borrow(std::vector<Borrowed> ranges, std::uint64_t block_colors) {
+  ColorStream s;
+  s.block_ = std::max<std::uint64_t>(1, (block_colors + kMinBlockColors - 1) / kMinBlockColors) *
+             kMinBlockColors;
+  for (const Borrowed& b : ranges) {
+    s.borrowed_first_.push_back(s.size_);
+    s.size_ += b.colors();
+  }
+  s.borrowed_ = std::move(ranges);
+  return s;
+}
+
+Result<void> ColorStream::for_each_borrowed_block(
+    const std::function<Result<void>(std::uint64_t, std::span<const Rgb8>)>& fn) const {
+  std::unique_ptr<XXH3_state_t, decltype(&XXH3_freeState)> state(XXH3_createState(),
+                                                                 &XXH3_freeState);
+  XXH3_64bits_reset(state.get());
+  std::size_t r = 0;     // the range being read
+  std::uint64_t at = 0;  // its colors read so far
+  // Checks and leaves every range read whole (empty ones included).
+  auto close_ranges = [&]() -> Result<void> {
+    while (r < borrowed_.size() && at == borrowed_[r].colors()) {
+      const Borrowed& b = borrowed_[r];
+      if (XXH3_64bits_digest(state.get()) != b.checksum)
+        return fail(ErrorCode::kChecksum,
+                    fmt::format("{} checksum mismatch ({} colors at byte {})", b.what, b.colors(),
+                                b.offset),
+                    b.name, static_cast<std::int64_t>(b.offset));
+      ++r;
+      at = 0;
+      XXH3_64bits_reset(state.get());
+    }
+    return {};
+  };
+  // Takes n colors of range r from `at` (hashed); returns their bytes.
+  auto take = [&](std::uint64_t n) {
+    const Borrowed& b = borrowed_[r];
+    const std::uint8_t* p = b.bytes.data() + 3 * at;
+    XXH3_64bits_update(state.get(), p, 3 * n);
+    at += n;
+    return p;
+  };
+  auto release = [&](const Borrowed& b, const std::uint8_t* p, std::uint64_t n) {
+    if (b.file) b.file->release(static_cast<std::uint64_t>(p - b.file->bytes().data()), 3 * n);
+  };
+  VOXDAG_RETURN_IF_ERROR(close_ranges());
+  std::vector<Rgb8> buf;
+  for (std::uint64_t first = 0; first < size_; first += block_) {
+    const std::uint64_t n = std::min(block_, size_ - first);
+    if (borrowed_[r].colors() - at >= n) {  // inside one range: its own bytes
+      const Borrowed& b = borrowed_[r];
+      const std::uint8_t* p = take(n);
+      auto res = fn(first, std::span<const Rgb8>(reinterpret_cast<const Rgb8*>(p), n));
+      release(b, p, n);
+      VOXDAG_RETURN_IF_ERROR(res);
+    } else {  // across ranges: gathered
+      buf.resize(n);
+      for (std::uint64_t got = 0; got < n;) {
+        const Borrowed& b = borrowed_[r];
+        const std::uint64_t k = std::min(n - got, b.colors() - at);
+        const std::uint8_t* p = take(k);
+        std::memcpy(buf.data() + got, p, 3 * k);
+        release(b, p, k);
+        got += k;
+        VOXDAG_RETURN_IF_ERROR(close_ranges());
+      }
+      VOXDAG_RETURN_IF_ERROR(fn(first, buf));
+    }
+    VOXDAG_RETURN_IF_ERROR(close_ranges());
+  }
+  return {};
+}
+
+Result<void> ColorStream::read(std::uint64_t first, std::span<Rgb8> out) const {
+  if (file_) {
+    return file_->read_at(first * sizeof(Rgb8),
+                          {reinterpret_cast<std::uint8_t*>(out.data()), out.size() * sizeof(Rgb8)});
+  }
+  std::uint64_t done = 0;
+  while (done < out.size()) {
+    const std::uint64_t i = first + done;
+    std::span<const Rgb8> src;
+    if (!borrowed_.empty()) {
+      const std::size_t r = static_cast<std::size_t>(
+          std::upper_bound(borrowed_first_.begin(), borrowed_first_.end(), i) -
+          borrowed_first_.begin() - 1);
+      const Borrowed& b = borrowed_[r];
+      src = std::span<const Rgb8>(reinterpret_cast<const Rgb8*>(b.bytes.data()), b.colors())
+                .subspan(i - borrowed_first_[r]);
+    } else {
+      src = std::span<const Rgb8>(blocks_[i / block_]).subspan(i % block_);
+    }
+    const std::uint64_t k = std::min<std::uint64_t>(src.size(), out.size() - done);
+    std::copy_n(src.begin(), k, out.begin() + done);
+    done += k;
+  }
+  return {};
+}
+
 Result<void> ColorStream::for_each_block(
     const std::function<Result<void>(std::uint64_t, std::span<const Rgb8>)>& fn) const {
+  if (!borrowed_.empty()) return for_each_borrowed_block(fn);
   if (!file_) {
     std::uint64_t first = 0;
     for (const auto& b : blocks_) {

@@ -20,7 +20,6 @@ constexpr std::size_t kSectionsAt = 72;           // 3 entries of 32 bytes
 constexpr std::size_t kChecksumAt = 168;
 constexpr std::size_t kHeaderBytes = 176;
 constexpr const char* kTags[3] = {"META", "DAGP", "COLS"};
-constexpr std::uint64_t kPieceColors = std::uint64_t{1} << 20;
 
 }  // namespace
 
@@ -250,7 +249,7 @@ Result<PartFile> PartFile::from(std::shared_ptr<const FileBytes> file,
                                 std::vector<std::uint8_t> bytes, std::string name) {
   PartFile pf;
   pf.file_ = std::move(file);
-  pf.bytes_ = std::move(bytes);
+  pf.bytes_ = std::make_shared<const std::vector<std::uint8_t>>(std::move(bytes));
   pf.name_ = std::move(name);
   const std::span<const std::uint8_t> b = pf.bytes();
   const std::uint8_t* q = b.data();
@@ -337,29 +336,20 @@ Result<PartFile> PartFile::from(std::shared_ptr<const FileBytes> file,
   return pf;
 }
 
-Result<void> PartFile::read_colors(
-    const std::function<Result<void>(std::span<const Rgb8>)>& fn) const {
-  const std::span<const std::uint8_t> b = bytes();
-  XXH3_state_t* state = XXH3_createState();
-  XXH3_64bits_reset(state);
-  Result<void> r;
-  std::vector<Rgb8> piece;
-  for (std::uint64_t first = 0; first < header_.color_count && r; first += kPieceColors) {
-    const std::uint64_t n = std::min(kPieceColors, header_.color_count - first);
-    const std::uint8_t* p = b.data() + colors_offset_ + 3 * first;
-    XXH3_64bits_update(state, p, 3 * n);
-    piece.resize(n);
-    std::memcpy(piece.data(), p, 3 * n);
-    if (file_) file_->release(colors_offset_ + 3 * first, 3 * n);
-    r = fn(piece);
+ColorStream::Borrowed PartFile::colors_in_place() const {
+  ColorStream::Borrowed b;
+  b.bytes = bytes().subspan(colors_offset_, 3 * header_.color_count);
+  if (file_) {
+    b.owner = file_;
+    b.file = file_.get();
+  } else {
+    b.owner = bytes_;
   }
-  const std::uint64_t got = XXH3_64bits_digest(state);
-  XXH3_freeState(state);
-  if (!r) return r;
-  if (got != colors_checksum_)
-    return fail(ErrorCode::kChecksum, "part file: COLS section checksum mismatch", name_,
-                static_cast<std::int64_t>(colors_offset_));
-  return {};
+  b.checksum = colors_checksum_;
+  b.name = name_;
+  b.what = "part file: COLS section";
+  b.offset = colors_offset_;
+  return b;
 }
 
 }  // namespace voxdag

@@ -234,7 +234,13 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
       VdagMetadata input_meta =
           metadata_from_json(nlohmann::json::parse(part->meta_json)["input"].dump());
       figures.insert(figures.begin(), nlohmann::json::parse(part->meta_json)["part"]);
-      c = detail::contents_of_merge(std::move(*builder), settings, ms, feed, std::move(input_meta));
+      auto stream = detail::spill_feed(feed, builder->voxel_count(), part->header.levels, ms);
+      if (stream) {
+        c = detail::contents_of_merge(std::move(*builder), settings, ms, std::move(*stream),
+                                      std::move(input_meta));
+      } else {
+        c = tl::unexpected(stream.error());
+      }
     } else {
       (void)feed([](std::span<const Rgb8>) -> Result<void> { return {}; });
     }

@@ -281,41 +281,49 @@ Result<std::vector<std::size_t>> check_part_set(std::span<const PartHeader> head
   return order;
 }
 
-Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
-                                       const MergeSettings& settings, const ColorFeed& colors,
-                                       VdagMetadata meta) {
-  auto t0 = Clock::now();
-  auto merged = dag.finish();
-  if (!merged) return tl::unexpected(merged.error());
-  const double dag_seconds = seconds_since(t0);
-  t0 = Clock::now();
-  // The merged stream goes to a temporary file from the first color: the merge never holds it.
-  ColorStreamBuilder stream(merged->levels(), false);
+Result<std::shared_ptr<const ColorStream>> spill_feed(const ColorFeed& colors,
+                                                      std::uint64_t expected, std::uint32_t levels,
+                                                      const MergeSettings& settings) {
+  ColorStreamBuilder stream(levels, false);
   if (auto r = stream.spill(settings.spill_dir); !r) return tl::unexpected(r.error());
   std::uint64_t done = 0;
   auto r = colors([&](std::span<const Rgb8> c) -> Result<void> {
     if (auto a = stream.add({}, c); !a) return a;
     done += c.size();
-    if (!report(settings.progress, "merge", done, merged->slot_count()))
+    if (!report(settings.progress, "merge", done, expected))
       return fail(ErrorCode::kInterrupted, "interrupted");
     return {};
   });
   if (!r) return tl::unexpected(r.error());
-  if (done != merged->slot_count()) {
-    return fail(ErrorCode::kCorrupt,
-                fmt::format("merge: the parts hold {} colors, their DAGs {} voxels", done,
-                            merged->slot_count()));
+  if (done != expected) {
+    return fail(
+        ErrorCode::kCorrupt,
+        fmt::format("merge: the parts hold {} colors, their DAGs {} voxels", done, expected));
   }
   auto s = stream.finish_stream();
   if (!s) return tl::unexpected(s.error());
+  return std::make_shared<const ColorStream>(std::move(*s));
+}
+
+Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
+                                       const MergeSettings& settings,
+                                       std::shared_ptr<const ColorStream> colors,
+                                       VdagMetadata meta) {
+  auto t0 = Clock::now();
+  auto merged = dag.finish();
+  if (!merged) return tl::unexpected(merged.error());
+  const double dag_seconds = seconds_since(t0);
+  if (colors->size() != merged->slot_count()) {
+    return fail(ErrorCode::kCorrupt,
+                fmt::format("merge: the parts hold {} colors, their DAGs {} voxels", colors->size(),
+                            merged->slot_count()));
+  }
   BuildSettings b = build;
   b.memory_budget = settings.memory_budget;
   b.spill_dir = settings.spill_dir;
   b.threads = settings.threads;
   b.progress = settings.progress;
-  detail::SceneStreamBuilder::Built built{std::move(*merged),
-                                          std::make_shared<const ColorStream>(std::move(*s)), 0,
-                                          dag_seconds, seconds_since(t0)};
+  detail::SceneStreamBuilder::Built built{std::move(*merged), std::move(colors), 0, dag_seconds, 0};
   return detail::finish_contents(std::move(built), b, std::move(meta));
 }
 
@@ -359,12 +367,12 @@ Result<VdagContents> merge_parts_unbounded(std::vector<PartFile> parts,
   }
   const double dag_seconds = seconds_since(t0);
   VdagMetadata meta = metadata_from_json(nlohmann::json::parse(first.meta_json())["input"].dump());
-  auto feed = [&](const std::function<Result<void>(std::span<const Rgb8>)>& add) -> Result<void> {
-    for (const std::size_t i : *order)
-      if (auto r = parts[i].read_colors(add); !r) return r;
-    return {};
-  };
-  auto c = detail::contents_of_merge(std::move(*dag), *build, settings, feed, std::move(meta));
+  // The parts' colors in place, one after another: the merged stream is never copied.
+  std::vector<ColorStream::Borrowed> ranges;
+  for (const std::size_t i : *order) ranges.push_back(parts[i].colors_in_place());
+  auto stream = std::make_shared<const ColorStream>(ColorStream::borrow(std::move(ranges)));
+  auto c = detail::contents_of_merge(std::move(*dag), *build, settings, std::move(stream),
+                                     std::move(meta));
   if (!c) return c;
   nlohmann::json m = nlohmann::json::parse(c->metadata_json);
   m["parts"] = {{"count", headers[0].part.count},           {"engine", "merge"},

@@ -30,12 +30,22 @@ Result<std::vector<std::size_t>> check_part_set(std::span<const PartHeader> head
 using ColorFeed =
     std::function<Result<void>(const std::function<Result<void>(std::span<const Rgb8>)>& add)>;
 
+// The colors a feed gives, in a temporary file in settings.spill_dir (the MPI engine's colors
+// received from the ranks); `expected` colors (kCorrupt naming both counts otherwise). Reports
+// progress as stage "merge". Errors: the feed's, kIo, kInterrupted.
+Result<std::shared_ptr<const ColorStream>> spill_feed(const ColorFeed& colors,
+                                                      std::uint64_t expected, std::uint32_t levels,
+                                                      const MergeSettings& settings);
+
 // The .vdag contents of a merged sub-DAG (all parts' partials added in order, see
-// dag_partial.hpp) and its colors: the levels above the chunks built, the colors streamed into
-// a temporary file in settings.spill_dir, encoded as a single build encodes them
-// (finish_contents). `meta` holds the input entries; "parts" is added by the caller.
+// dag_partial.hpp) and its colors in stream order (e.g. the parts' COLS borrowed in place):
+// the levels above the chunks built, the colors encoded as a single build encodes them
+// (finish_contents: the payload to temporary files when the stream is spilled or the budget
+// would be passed; a borrowed stream counts as in memory). kCorrupt when the stream's size is not the DAG's voxel count. `meta` holds the
+// input entries; "parts" is added by the caller.
 Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& build,
-                                       const MergeSettings& settings, const ColorFeed& colors,
+                                       const MergeSettings& settings,
+                                       std::shared_ptr<const ColorStream> colors,
                                        VdagMetadata meta);
 
 }  // namespace voxdag::detail

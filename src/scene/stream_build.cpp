@@ -169,8 +169,10 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   StreamEncodeSettings es;
   es.spill_dir = settings.spill_dir;
   es.codes = slot_codes_of(built.dag);
-  // The payload goes to temporary files with the stream, or when holding it (at most about a
-  // byte per color for vbr and bc1) would pass the budget.
+  // The payload goes to temporary files with a spilled stream, or when holding it (at most about
+  // a byte per color for vbr and bc1) would pass the budget. A stream borrowed from part files
+  // (a merge) counts as one in memory: its payload stays in memory unless the budget says not,
+  // so that a merge without --memory needs disk for the parts and the output only.
   es.spill = stream->spilled() ||
              (settings.memory_budget && current_rss_bytes() + count > settings.memory_budget);
   // A plain spec is encoded by its codec; an auto spec by each candidate (auto_codec.hpp).

@@ -1,8 +1,14 @@
-// The color stream: pre-order mip means, and the piecewise builder against one pass.
+// The color stream: pre-order mip means, the piecewise builder against one pass, and a stream
+// borrowed from ranges of other buffers against the same colors in memory.
 #include <gtest/gtest.h>
 #include <rapidcheck/gtest.h>
 
+#include <random>
+
+#include <fmt/format.h>
+
 #include "voxdag/color_stream.hpp"
+#include "voxdag/format.hpp"  // vdag_checksum: XXH3-64
 
 namespace voxdag {
 namespace {
@@ -55,6 +61,71 @@ RC_GTEST_PROP(ColorStream, BuilderInPiecesEqualsOnePass, ()) {
     }
     RC_ASSERT(b.finish() == build_color_stream(v, mips));
   }
+}
+
+// A stream borrowed from ranges of other buffers (a merge's part files) reads as the same colors
+// in pieces of its block size whatever the cuts (empty ranges, pieces across ranges), gives the
+// same codec payloads, reads any slice, and names a range whose checksum does not match.
+RC_GTEST_PROP(ColorStream, BorrowedRangesReadAsOneStream, ()) {
+  const auto count = *rc::gen::inRange<std::size_t>(0, 50000);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());  // colors: a smooth ramp plus noise
+  std::vector<Rgb8> all(count);
+  for (std::size_t i = 0; i < count; ++i)
+    all[i] = {static_cast<std::uint8_t>(i / 200 + rng() % 4), static_cast<std::uint8_t>(i / 300),
+              static_cast<std::uint8_t>(rng() % 8)};
+  auto bytes = std::make_shared<std::vector<std::uint8_t>>(
+      reinterpret_cast<const std::uint8_t*>(all.data()),
+      reinterpret_cast<const std::uint8_t*>(all.data()) + 3 * count);
+  std::vector<ColorStream::Borrowed> ranges;
+  for (std::size_t at = 0; at < count || ranges.empty();) {
+    // Range sizes: often empty or small, sometimes the rest.
+    const std::size_t n = std::min<std::size_t>(count - at, rng() % 3 == 0 ? 0 : rng() % 30000);
+    ColorStream::Borrowed b;
+    b.bytes = std::span<const std::uint8_t>(*bytes).subspan(3 * at, 3 * n);
+    b.owner = bytes;
+    b.checksum = vdag_checksum(b.bytes);
+    b.name = fmt::format("range-{}", ranges.size());
+    ranges.push_back(b);
+    at += n;
+  }
+  const auto s = std::make_shared<const ColorStream>(ColorStream::borrow(ranges, 16384));
+  RC_ASSERT(s->borrowed() && s->size() == count && !s->spilled() && s->spilled_bytes() == 0);
+  std::vector<Rgb8> seen;
+  auto r = s->for_each_block([&](std::uint64_t first, std::span<const Rgb8> c) -> Result<void> {
+    RC_ASSERT(first == seen.size() && first % 16384 == 0);
+    RC_ASSERT(c.size() == std::min<std::uint64_t>(16384, count - first));
+    seen.insert(seen.end(), c.begin(), c.end());
+    return {};
+  });
+  RC_ASSERT(r.has_value());
+  RC_ASSERT(seen == all);
+  if (count > 0) {
+    const auto first = *rc::gen::inRange<std::size_t>(0, count);
+    std::vector<Rgb8> slice(*rc::gen::inRange<std::size_t>(0, count - first + 1));
+    RC_ASSERT(s->read(first, slice).has_value());
+    RC_ASSERT(std::equal(slice.begin(), slice.end(), all.begin() + first));
+  }
+  for (const char* spec : {"raw", "block:lossless", "bc1"}) {
+    StreamEncodeSettings es;
+    es.spec = spec;
+    auto p = encode_color_stream(s, es);
+    RC_ASSERT(p.has_value());
+    std::vector<std::uint8_t> got;
+    RC_ASSERT(p->read([&](std::span<const std::uint8_t> b) -> Result<void> {
+                 got.insert(got.end(), b.begin(), b.end());
+                 return {};
+               }).has_value());
+    RC_ASSERT(got == *encode_colors(all, spec));
+  }
+  // A range whose bytes changed after its checksum was taken.
+  const auto bad = *rc::gen::inRange<std::size_t>(0, ranges.size());
+  ranges[bad].checksum ^= 1;
+  const ColorStream damaged = ColorStream::borrow(ranges, 16384);
+  auto d =
+      damaged.for_each_block([](std::uint64_t, std::span<const Rgb8>) { return Result<void>{}; });
+  RC_ASSERT(!d.has_value());
+  RC_ASSERT(d.error().code == ErrorCode::kChecksum);
+  RC_ASSERT(d.error().file == ranges[bad].name);
 }
 
 }  // namespace

@@ -587,21 +587,21 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
                             colors.block_colors()));
   const std::uint64_t blocks = count / B + (count % B != 0);
   const std::uint64_t stride = std::max<std::uint64_t>(1, blocks / 256);
+  // The keys checked piece by piece, and the sample's blocks read alone: this pass reads only
+  // the sample's colors (a stream borrowed from part files or spilled is read whole once, by the
+  // coding pass, unless a PSNR is searched).
+  for (std::uint64_t first = 0; mode == BlockKeys::kMorton && first < count;
+       first += colors.block_colors())
+    if (!keys_increase(keys, first, std::min(colors.block_colors(), count - first), options.block))
+      return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   std::vector<Rgb8> sample_colors;
-  bool increasing = true;
-  auto r = colors.for_each_block([&](std::uint64_t first, std::span<const Rgb8> piece) {
-    for (std::uint64_t off = 0; off < piece.size(); off += B)
-      if (((first + off) / B) % stride == 0) {
-        const auto part = piece.subspan(off, std::min<std::uint64_t>(B, piece.size() - off));
-        sample_colors.insert(sample_colors.end(), part.begin(), part.end());
-      }
-    if (mode == BlockKeys::kMorton && !keys_increase(keys, first, piece.size(), options.block))
-      increasing = false;
-    return Result<void>{};
-  });
-  if (!r) return tl::unexpected(r.error());
-  if (!increasing)
-    return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
+  for (std::uint64_t b = 0; b < blocks; b += stride) {
+    const std::size_t at = sample_colors.size();
+    sample_colors.resize(at + std::min(B, count - b * B));
+    auto r = colors.read(b * B, std::span<Rgb8>(sample_colors).subspan(at));
+    if (!r) return tl::unexpected(r.error());
+  }
+  Result<void> r;
   // The sample as a stream of its own: its block k is the stream's block k·stride.
   const BlockKeySource sample_keys =
       keys ? BlockKeySource([&keys, stride, B](std::uint64_t f, std::span<std::uint64_t> out) {
@@ -939,7 +939,8 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
+  const std::uint64_t index_at =
+      kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
   if (blocks > p.size() / kIndexEntryBytes) return false;
   const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
   if (p.size() < data_at) return false;
