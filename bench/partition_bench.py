@@ -223,7 +223,11 @@ def markdown(res):
 def projection(res):
     """Projection from CPU seconds (wall times depend on the load): per-part
     fixed cost (load + bin) and voxel rate from the N=1 and largest-N runs, the merge's CPU rate,
-    plus the merge's disk traffic at an assumed 1 GB/s; 4x the voxels per doubling."""
+    plus the merge's disk traffic at an assumed 1 GB/s; 4x the voxels per doubling. The merge
+    reads the parts' colors in place since bench/merge_io.py's change (raw: read the parts once,
+    write the output: 6 bytes per color; it was 15 with the temporary copy of the stream); a run
+    measured with the older merge (res["merge_copied_stream"], the default for results without
+    the key) has its merge CPU taken as it is, an upper bound of the in-place merge's."""
     runs = sorted((x for x in res["runs"] if "parts" in x), key=lambda x: x["n"])
     if not runs:
         return []
@@ -242,15 +246,19 @@ def projection(res):
     merge_cpu = sum(x["merge"]["cpu_s"] for x in runs) / len(runs)
     merge_rate = res["voxels"] / max(merge_cpu, 1e-9)  # colors per CPU second
     disk = 1e9  # bytes per second, assumed
+    traffic = 6  # bytes per color: read the parts' COLS in place (3), write the output (3), raw
+    copied = res.get("merge_copied_stream", True)
+    cpu_note = (" (measured with the older merge that copied the stream to a temporary file "
+                "first: an upper bound of the in-place merge's CPU)" if copied else "")
     L = ["## Projection (not measured)", "",
          f"From the CPU seconds (wall times depend on the load): a part costs "
          f"{fixed:.1f} CPU s fixed (loading the mesh and binning every triangle, paid by every "
          f"part; from the {a_name} and N={b['n']} runs) plus {rate / 1e6:.2f} M voxels per CPU "
-         f"second; the merge costs {merge_rate / 1e6:.0f} M colors per CPU second (raw: "
-         "hash-consing plus copying; vbr or bc1 would add their encoding, which a single build "
-         "pays too) plus its disk traffic, taken at 1 GB/s: 15 bytes per color (read the parts, "
-         "write the temporary stream, read it twice: checksum, then the write; write the "
-         "output). Voxels scale 4x per doubling "
+         f"second; the merge costs {merge_rate / 1e6:.0f} M colors per CPU second{cpu_note} "
+         "(raw: hash-consing plus copying; vbr or bc1 would add their encoding, which a single "
+         "build pays too) plus its disk traffic, taken at 1 GB/s: 6 bytes per color (the merge "
+         "reads the parts' colors in place, once, while writing the output; it was 15 with the "
+         "temporary copy of the stream). Voxels scale 4x per doubling "
          "of the resolution (surface), so 128K³ is 1024x and 256K³ 4096x this run's voxels. One "
          "part per machine on one core, parts in parallel (a part's own threads would divide its "
          "time by its cores); the merge on one machine. Binning grows with the triangle/chunk "
@@ -262,16 +270,17 @@ def projection(res):
         v = res["voxels"] * (grid // base) ** 2
         for R in (16, 64, 256, 1024):
             part = fixed + v / R / rate
-            merge = v / merge_rate + 15 * v / disk
+            merge = v / merge_rate + traffic * v / disk
             L.append(f"| {grid // 1024}K³ | {v:.3g} | {R} | {v / R:.3g} | {part:,.0f} | "
                      f"{merge:,.0f} | {part + merge:,.0f} | {merge / (part + merge):.2f} |")
     L.append("")
     L.append("Disk per part (its .vdagp: 3 bytes per color plus its sub-DAG) and for the merge "
-             "(the parts, a temporary copy of the stream, the output) follow the same 4x; at 128K³ "
-             "the raw stream is ~190 GB. The merge is sequential and dominates from R = 16 on: it "
-             "is the next thing to distribute (parts encoding their aligned codec blocks once the "
-             "color offsets are known, e.g. an MPI exclusive scan of the voxel counts, and the "
-             "merge only stitching payloads).")
+             "(the parts and the output; no temporary copy of the stream any more) follow the "
+             "same 4x; at 128K³ the raw stream is ~190 GB. The merge is sequential and dominates "
+             "from R = 16 on: it is the next thing to distribute (parts encoding their aligned "
+             "codec blocks once the color offsets are known, e.g. an MPI exclusive scan of the "
+             "voxel counts, and the merge only stitching payloads; include/voxdag/partition.hpp "
+             "says what each codec needs for it).")
     return L
 
 
