@@ -54,13 +54,14 @@ set(BUILD_SHARED_LIBS ${VOXDAG_SHARED})
 # exported as voxdag::<name>, lists its sources in src/<module>/sources.cmake and links only what
 # it needs. core, format and query need no codec or mesh library.
 #   voxdag_core         src/core, src/dag, src/color (stream, registry, raw vbr bc1 palette block)
+#   voxdag_png          src/png: PNG encoding and PNG files (libpng), the one PNG writer
 #   voxdag_format       src/format (.vdag read/write)
 #   voxdag_query        Scene (open, query, recode), batch lookups, inspect (src/scene)
 #   voxdag_image_codec  src/color/image: png webp avif jxl jpeg (register_image_codec)
 #   voxdag_import       src/import: .vox .ply .binvox, meshes (assimp, meshoptimizer), writers
 #   voxdag_voxelize     src/voxelize: the surface voxelizer
 #   voxdag_build        the build pipeline (src/scene: build_from_file, build_contents, demo)
-#   voxdag_render       src/render: the CPU ray caster, cameras, PNG
+#   voxdag_render       src/render: the CPU ray caster, cameras, render results as PNG
 #   voxdag_web          src/web: the browser viewer and its HTTP server
 # voxdag (voxdag::voxdag) is all of them, with every codec registered.
 function(voxdag_component name)
@@ -90,10 +91,10 @@ endfunction()
 set(VOXDAG_HEADER_ONLY $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>
                        $<BUILD_INTERFACE:tsl::robin_map>)
 
-foreach(component core format query image_codec import voxelize build render web)
+foreach(component core png format query image_codec import voxelize build render web)
   voxdag_component(${component})
 endforeach()
-foreach(module core dag color color/image format import voxelize scene render web)
+foreach(module core dag color color/image png format import voxelize scene render web)
   include(src/${module}/sources.cmake)
 endforeach()
 target_link_libraries(voxdag_core PRIVATE ${VOXDAG_HEADER_ONLY} TBB::tbb PkgConfig::XXHASH)

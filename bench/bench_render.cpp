@@ -44,7 +44,7 @@
 
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/png.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/up_axis.hpp"

@@ -9,4 +9,9 @@ add_test(NAME Install.ConsumerOfCoreFormatQuery
           -DSOURCE=${PROJECT_SOURCE_DIR}/tests/install/consumer -DCXX=${CMAKE_CXX_COMPILER}
           -DVDAG=${PROJECT_SOURCE_DIR}/tests/data/format/v1/sphere16_counts.vdag
           -P ${PROJECT_SOURCE_DIR}/tests/install/consumer_test.cmake)
+# find_package(voxdag COMPONENTS png): the PNG writer alone, with libpng and core only.
+add_test(NAME Install.ConsumerOfPng
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_png
+          -DSOURCE=${PROJECT_SOURCE_DIR}/tests/install/png_consumer -DCXX=${CMAKE_CXX_COMPILER}
+          -P ${PROJECT_SOURCE_DIR}/tests/install/consumer_test.cmake)
 endif()

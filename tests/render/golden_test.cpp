@@ -8,7 +8,7 @@
 
 #include "render/reference_marcher.hpp"
 #include "test_util.hpp"
-#include "voxdag/png.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 

@@ -16,7 +16,7 @@
 #include "render/reference_marcher.hpp"
 #include "test_util.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/png.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 
@@ -445,6 +445,14 @@ TEST(Render, PngRoundTrip) {
   }
   EXPECT_EQ(d[nearest], 65535);
   stbi_image_free(d);
+  // The in-place RGB path and the sample path are one encoder: the same bytes.
+  std::vector<std::uint16_t> samples;
+  for (const Rgb8& c : px) samples.insert(samples.end(), {c.r, c.g, c.b});
+  auto a = encode_png_rgb(px, 5, 3);
+  auto b = encode_png(samples, 5, 3, 3, 8);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(*a, *b);
+  EXPECT_FALSE(encode_png_rgb(px, 5, 4));
   EXPECT_FALSE(encode_png(std::vector<std::uint16_t>(5), 2, 2, 1, 8));
   EXPECT_FALSE(encode_png(std::vector<std::uint16_t>(4), 2, 2, 2, 8));
   EXPECT_FALSE(write_png_rgb(dir / "no" / "such" / "dir.png", px, 5, 3));

@@ -19,7 +19,7 @@
 #include "voxdag/io.hpp"
 #include "voxdag/metadata.hpp"
 #include "voxdag/metrics.hpp"
-#include "voxdag/png.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/up_axis.hpp"
 

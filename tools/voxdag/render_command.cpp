@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "voxdag/png.hpp"
 #include "voxdag/process_stats.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/up_axis.hpp"
 
 namespace voxdag::cli {
@@ -20,10 +20,7 @@ namespace {
 
 // The shaded image as PNG bytes on stdout (render -o -).
 Result<void> write_color_png_to_stdout(const RenderResult& r) {
-  std::vector<std::uint16_t> samples;
-  samples.reserve(r.color.size() * 3);
-  for (const Rgb8& c : r.color) samples.insert(samples.end(), {c.r, c.g, c.b});
-  auto png = encode_png(samples, r.width, r.height, 3, 8);
+  auto png = encode_png_rgb(r.color, r.width, r.height);
   VOXDAG_RETURN_IF_ERROR(png);
   if (std::fwrite(png->data(), 1, png->size(), stdout) != png->size() || std::fflush(stdout) != 0) {
     return tl::unexpected(Error{ErrorCode::kIo, "writing the PNG to stdout failed", "-"});

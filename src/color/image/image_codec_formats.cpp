@@ -28,6 +28,7 @@
 #include "core/threads.hpp"
 #include "image_codec.hpp"
 #include "voxdag/image_codec.hpp"
+#include "voxdag/png.hpp"
 
 namespace voxdag {
 namespace {
@@ -113,20 +114,9 @@ tl::unexpected<Error> size_mismatch(std::string_view format, std::uint64_t w, st
 
 Result<void> encode_png_bits(std::span<const Rgb8> image, ImageLayout l,
                              std::vector<std::uint8_t>& out) {
-  png_image img{};
-  img.version = PNG_IMAGE_VERSION;
-  img.width = l.width;
-  img.height = l.height;
-  img.format = PNG_FORMAT_RGB;
-  png_alloc_size_t size = 0;
-  if (!png_image_write_to_memory(&img, nullptr, &size, 0, bytes_of(image), 0, nullptr)) {
-    return fail(ErrorCode::kIo, fmt::format("png encoder: {}", img.message));
-  }
-  out.resize(size);
-  if (!png_image_write_to_memory(&img, out.data(), &size, 0, bytes_of(image), 0, nullptr)) {
-    return fail(ErrorCode::kIo, fmt::format("png encoder: {}", img.message));
-  }
-  out.resize(size);
+  auto png = encode_png_rgb(image, l.width, l.height);  // voxdag/png.hpp, the one PNG writer
+  if (!png) return fail(ErrorCode::kIo, fmt::format("png encoder: {}", png.error().message));
+  out = std::move(*png);
   return {};
 }
 

@@ -7,4 +7,4 @@ target_sources(voxdag_image_codec PRIVATE
 pkg_check_modules(IMAGE_CODECS REQUIRED IMPORTED_TARGET libwebp libavif libjxl libjxl_threads
                   libturbojpeg)
 target_link_libraries(voxdag_image_codec PUBLIC voxdag_core
-                      PRIVATE TBB::tbb PkgConfig::PNG PkgConfig::IMAGE_CODECS)
+                      PRIVATE voxdag_png TBB::tbb PkgConfig::PNG PkgConfig::IMAGE_CODECS)
