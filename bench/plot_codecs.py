@@ -8,7 +8,8 @@ around 38.5 dB, on log bits; "-" when the sweep does not reach 38.5 dB on both s
 Each PNG (DIR/codecs-rd-SCENE.png) has one panel per JSON file (leaf colors, all levels):
 RGB-PSNR against bits per color (log scale) with one line per codec family over its quality
 knob, bc1 as a point, lossless codings as markers on the top edge, and the 38.5 dB line of
-../shared/REFERENCES.md.
+../shared/REFERENCES.md; on the leaf panels of the jungle, the robot and scene_store8 also the
+TMC13 RAHT points of ../shared/REFERENCES.md (measured on the same voxels, sequential).
 """
 import argparse
 import json
@@ -24,10 +25,19 @@ import matplotlib.ticker  # noqa: E402
 
 def family(r):
     """Series name of a result row."""
+    if r["codec"] == "block":
+        variants = [v for v in r["setting"].split(",") if not v.startswith("psnr=")]
+        return "block" + ("" if not variants else " " + ",".join(variants))
     if r["codec"] == "image":
         fmt = r["setting"].split(":")[0]
         return f"image {fmt}" + (" lossy" if "q=" in r["setting"] else " lossless")
     return r["codec"]
+
+
+def swept(r):
+    """Whether a row is a point of a quality sweep (vbr thresholds, image q, block psnr)."""
+    return r["codec"] in ("vbr", "TMC13 RAHT") or "q=" in r["setting"] or (
+        r["codec"] == "block" and "psnr=" in r["setting"])
 
 
 STYLE = {
@@ -41,7 +51,28 @@ STYLE = {
     "image png lossless": ("tab:brown", "*"),
     "image webp lossless": ("tab:green", "*"),
     "image jxl lossless": ("tab:purple", "*"),
+    "block": ("tab:cyan", "h-"),
+    "block lossless": ("tab:cyan", "*"),
+    "palette": ("tab:pink", "*"),
+    "TMC13 RAHT": ("darkgoldenrod", "X:"),
 }
+
+# MPEG G-PCC TMC13 v23 RAHT on voxdag's own leaf voxels (../shared/REFERENCES.md, "MPEG G-PCC
+# TMC13 ... on voxdag's own voxels"): (bits per color, RGB-PSNR dB) at attribute QP 16..34.
+# Sequential, not randomly accessible: the anchor, not a competitor of the same kind.
+RAHT = {
+    "jungle-1024": [(1.545, 45.57), (0.821, 42.04), (0.579, 40.24), (0.387, 38.38), (0.245, 36.57),
+                    (0.151, 34.94)],
+    "steampunk-robot-1024": [(2.358, 45.17), (1.424, 40.71), (1.084, 38.62), (0.786, 36.41),
+                             (0.538, 34.15), (0.359, 32.14)],
+    "scene_store8.vox": [(1.209, 50.27), (0.794, 44.42), (0.632, 42.48), (0.512, 40.60),
+                         (0.401, 37.88), (0.298, 35.80)],
+}
+
+
+def raht_rows(scene):
+    return [{"codec": "TMC13 RAHT", "setting": "qp", "bits_per_color": b, "rgb_psnr": p}
+            for b, p in RAHT.get(scene, [])]
 
 
 def xs_all(rows):
@@ -82,7 +113,8 @@ def panel(ax, rows, title):
 DEFAULTS = [("vbr", "threshold=0.05", "vbr"), ("bc1", "-", "bc1"),
             ("image", "webp", "image (= image:webp, lossless)"), ("image", "png", "image:png"),
             ("image", "jxl", "image:jxl (lossless)"), ("image", "avif:q=60", "image:avif (q=60)"),
-            ("image", "jpeg:q=90", "image:jpeg (q=90)")]
+            ("image", "jpeg:q=90", "image:jpeg (q=90)"), ("palette", "-", "palette (lossless)"),
+            ("block", "lossless", "block:lossless"), ("block", "psnr=38.5", "block:psnr=38.5")]
 
 
 def bits_at(rows, target=38.5):
@@ -108,8 +140,8 @@ def summary(data, scenes, path):
                         psnr = "lossless" if r["rgb_psnr"] is None else f"{r['rgb_psnr']:.2f}"
                         lines.append(f"| {scene} | {kind} | {label} | {r['bits_per_color']:.3f} | {psnr} |")
             fams = {}
-            for r in rows:
-                if r["codec"] == "vbr" or "q=" in r["setting"]:
+            for r in rows + ([] if kind == "mips" else raht_rows(scene)):
+                if swept(r):
                     fams.setdefault(family(r), []).append(r)
             for name, rs in fams.items():
                 b = bits_at(rs)
@@ -145,6 +177,8 @@ def main():
         for ax, d in zip(axes[0], data):
             rows = [r for r in d["results"] if r["scene"] == scene and r["codec"] != "raw"]
             n = rows[0]["colors"] if rows else 0
+            if not d.get("mips"):
+                rows += raht_rows(scene)
             kind = "all levels (--mips)" if d.get("mips") else "leaf colors"
             panel(ax, rows, f"{scene}: {kind}, {n:,} colors")
         fig.tight_layout()

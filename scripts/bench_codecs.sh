@@ -4,7 +4,7 @@
 # Usage: scripts/bench_codecs.sh [BUILD_DIR]   (default build/release; needs voxdag and
 #        voxdag_bench_codecs built there)
 # Voxelizes ../shared/data/mesh/{jungle,steampunk-robot} at 1024^3 once into a cache folder
-# (VOXDAG_BENCH_CACHE, default /tmp/voxdag-bench-cache), then runs voxdag_bench_codecs --images
+# (VOXDAG_BENCH_CACHE, default /tmp/voxdag-bench-cache), then runs voxdag_bench_codecs --images --block
 # on them and three .vox scenes, leaf colors and all levels, at nice 19. Writes
 # bench/results/codecs-{leaf,mips}.{md,json} and one rate-distortion plot per scene,
 # bench/results/codecs-rd-SCENE.png and bench/results/codecs-summary.md (defaults and bits at
@@ -36,7 +36,7 @@ for kind in leaf mips; do
   echo "== $kind colors"
   {
     echo "<!-- scripts/bench_codecs.sh $(date -u +%Y-%m-%d), runs=$RUNS, $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg) -->"
-    nice -n 19 "$BUILD/bin/voxdag_bench_codecs" "${flag[@]}" --images --runs "$RUNS" \
+    nice -n 19 "$BUILD/bin/voxdag_bench_codecs" "${flag[@]}" --images --block --runs "$RUNS" \
       --json "$OUT/codecs-$kind.json" "${scenes[@]}"
   } | tee "$OUT/codecs-$kind.md.tmp"
   mv "$OUT/codecs-$kind.md.tmp" "$OUT/codecs-$kind.md"
