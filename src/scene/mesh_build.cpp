@@ -57,8 +57,7 @@ Result<StreamedMesh> stream_mesh(const std::filesystem::path& input, const Build
     // A part without voxels keeps the chunk size of the others.
     const std::uint32_t chunk = chunk_size ? chunk_size : std::min(vs.resolution, 64u);
     const auto bits = part ? static_cast<std::uint32_t>(std::countr_zero(chunk)) : 2;
-    if (auto r = builder->start(std::max(levels, kMinLevels), bits); !r)
-      return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(builder->start(std::max(levels, kMinLevels), bits));
     if (part) out.chunk_size = chunk;
   }
   if (part) {

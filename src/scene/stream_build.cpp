@@ -117,7 +117,7 @@ Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
 
 Result<SceneStreamBuilder::BuiltPart> SceneStreamBuilder::finish_part() {
   auto stream = colors_->finish_stream();
-  if (!stream) return tl::unexpected(stream.error());
+  VOXDAG_RETURN_IF_ERROR(stream);
   return BuiltPart{dag_->take_partial(), std::make_shared<const ColorStream>(std::move(*stream)),
                    spilled_after_};
 }
@@ -153,9 +153,8 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
                 "voxel set is not normalized (sorted, unique, in grid)");
   }
   auto b = SceneStreamBuilder::create(settings);
-  if (!b) return tl::unexpected(b.error());
-  if (auto r = add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}); !r)
-    return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(b);
+  VOXDAG_RETURN_IF_ERROR(add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}));
   return b->finish();
 }
 

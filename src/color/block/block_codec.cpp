@@ -599,7 +599,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
       increasing = false;
     return Result<void>{};
   });
-  if (!r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(r);
   if (!increasing)
     return fail(ErrorCode::kInvalidArgument, "block: voxel codes not increasing within a block");
   // The sample as a stream of its own: its block k is the stream's block k·stride.
@@ -634,7 +634,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
       sse += acc.combine(std::plus<>());  // sums of integers: exact in any order
       return Result<void>{};
     });
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
     if (sse <= target || attempt == 8 || step <= 0.02) break;
     step *= 0.97;
     sample = sampled_pass(sample_job, step, 1);
@@ -644,8 +644,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
   const auto table = table_for_mode<ContextTable>(tbytes, !options.lossless);
   const auto ltable = table_for_mode<block::LosslessTable>(tbytes, options.lossless);
   detail::PayloadSection section;
-  if (auto o = section.open(settings.spill, settings.spill_dir); !o)
-    return tl::unexpected(o.error());
+  VOXDAG_RETURN_IF_ERROR(section.open(settings.spill, settings.spill_dir));
   std::vector<std::uint32_t> sizes, sums;
   sizes.reserve(blocks);
   sums.reserve(blocks);
@@ -677,8 +676,8 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
     if (!settings.compare) return {};
     return settings.compare(piece, options.lossless ? piece : std::span<const Rgb8>(decoded));
   });
-  if (!r) return tl::unexpected(r.error());
-  if (auto f = section.flush(); !f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(r);
+  VOXDAG_RETURN_IF_ERROR(section.flush());
   std::vector<std::uint8_t> head = payload_head(options, mode, count, quant, tbytes, sizes, sums);
   EncodedPayload out;
   if (section.file()) {
@@ -744,7 +743,7 @@ class BlockCodec final : public ColorCodec {
                                        std::string_view options,
                                        const StreamEncodeSettings& settings) const override {
     auto opt = parse_block_options(options);
-    if (!opt) return tl::unexpected(opt.error());
+    VOXDAG_RETURN_IF_ERROR(opt);
     return encode_block_stream(*colors, *opt, settings);
   }
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
@@ -939,7 +938,8 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
-  const std::uint64_t index_at = kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
+  const std::uint64_t index_at =
+      kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
   if (blocks > p.size() / kIndexEntryBytes) return false;
   const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
   if (p.size() < data_at) return false;
