@@ -109,5 +109,24 @@ TEST(QueryOpen, OtherCodecsAndCommandsRunInVoxdagFull) {
   EXPECT_NE(info.out.find("codec image"), std::string::npos) << info.out;
 }
 
+// A lone copy of `voxdag` (without voxdag-full beside it or in ../libexec/voxdag) still runs
+// query and info on core files, and for other commands names what it is missing.
+TEST(QueryOpen, LoneVoxdagNamesTheMissingVoxdagFull) {
+  test::TempDir dir;
+  ASSERT_EQ(cli(dir.path, "demo -q --resolution 16 -o d.vdag").code, 0);
+  const auto lone = dir / "lone" / "bin" / "voxdag";
+  std::filesystem::create_directories(lone.parent_path());
+  std::filesystem::copy_file(VOXDAG_CLI, lone);
+  const CliRun query = test::run_cli(lone.string(), dir.path, "query d.vdag 8 8 1");
+  EXPECT_EQ(query.code, 0) << query.err;
+  EXPECT_EQ(query.out, cli(dir.path, "query d.vdag 8 8 1").out);
+  const CliRun merge = test::run_cli(lone.string(), dir.path, "recode d.vdag -o r.vdag");
+  EXPECT_EQ(merge.code, 1);
+  EXPECT_NE(merge.err.find("needs voxdag-full"), std::string::npos) << merge.err;
+  EXPECT_NE(merge.err.find((dir / "lone" / "bin" / "voxdag-full").string()), std::string::npos)
+      << merge.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "r.vdag"));
+}
+
 }  // namespace
 }  // namespace voxdag

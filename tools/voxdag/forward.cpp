@@ -29,8 +29,17 @@ int hand_over() {
   std::error_code ec;
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
   if (ec) return print_error(fmt::format("cannot find this executable: {}", ec.message()), 1);
-  fs::path full = self.parent_path() / "voxdag-full";
+  const fs::path beside = self.parent_path() / "voxdag-full";
+  fs::path full = beside;
   if (!fs::exists(full, ec)) full = self.parent_path() / VOXDAG_FULL_FROM_BIN;
+  if (!fs::exists(full, ec)) {
+    // A lone copy of bin/voxdag: say what is missing and where it was looked for.
+    return print_error(fmt::format("this command needs voxdag-full, which is neither beside this "
+                                   "executable ({}) nor installed ({}); copy both executables "
+                                   "or use `cmake --install` (README, \"The command-line tool\")",
+                                   beside.string(), full.lexically_normal().string()),
+                       1);
+  }
   std::ifstream in("/proc/self/cmdline", std::ios::binary);
   const std::string cmdline{std::istreambuf_iterator<char>(in), {}};
   std::vector<char*> argv;
