@@ -51,66 +51,71 @@ bool parse_double(std::string_view s, double& v) {
   return ec == std::errc() && p == e && b != e;
 }
 
-}  // namespace
+// The header's facts the data needs.
+struct BinvoxHeader {
+  std::uint64_t dim = 0;       // the grid's side (dims checked equal)
+  std::int64_t dim_at = -1;    // byte offset of the dim line
+  std::size_t data_begin = 0;  // first byte of the runs
+};
 
-Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
-                              const ImportSettings& settings) {
-  const std::string file(name);
-  VOXDAG_RETURN_IF_ERROR(detail::check_resolution(settings.resolution, name));
-  // Header lines.
-  std::size_t pos = 0;
-  bool first = true;
-  bool have_dim = false;
+// One header line: [begin, end) without its '\n'; `next` the offset after it.
+struct HeaderLine {
+  std::string_view text;
+  std::size_t begin = 0, next = 0;
+  bool has_newline = false;
+};
+
+HeaderLine line_at(std::span<const std::uint8_t> bytes, std::size_t pos) {
+  const auto* nl = pos < bytes.size() ? static_cast<const std::uint8_t*>(std::memchr(
+                                            bytes.data() + pos, '\n', bytes.size() - pos))
+                                      : nullptr;
+  const std::size_t end = nl ? static_cast<std::size_t>(nl - bytes.data()) : bytes.size();
+  return {std::string_view(reinterpret_cast<const char*>(bytes.data() + pos), end - pos), pos,
+          nl ? end + 1 : bytes.size(), nl != nullptr};
+}
+
+// The "#binvox 1" line. kBadMagic, kUnsupported for another version.
+Result<void> check_magic(const HeaderLine& line, const std::string& file) {
+  const auto w = words(trim(line.text));
+  if (!line.has_newline || w.empty() || w[0] != "#binvox") {
+    return fail(ErrorCode::kBadMagic, "not a binvox file: missing '#binvox' line", file, 0);
+  }
+  if (w.size() != 2 || w[1] != "1") {
+    return fail(ErrorCode::kUnsupported,
+                fmt::format("unsupported binvox version line '{}'",
+                            line.text.substr(0, std::min<std::size_t>(line.text.size(), 32))),
+                file, 0);
+  }
+  return {};
+}
+
+// The lines after the magic, up to and including "data": dim (required), translate and scale
+// (checked, unused), comments and blank lines. kCorrupt, kTruncated without a data line.
+Result<BinvoxHeader> read_header(std::span<const std::uint8_t> bytes, const std::string& file) {
+  HeaderLine line = line_at(bytes, 0);
+  VOXDAG_RETURN_IF_ERROR(check_magic(line, file));
+  BinvoxHeader h;
   std::uint64_t dim[3] = {0, 0, 0};
-  std::int64_t dim_at = -1;
-  std::size_t data_begin = 0;
-  bool have_data = false;
-  while (!have_data) {
-    const std::size_t line_at = pos;
-    const auto* nl = pos < bytes.size() ? static_cast<const std::uint8_t*>(std::memchr(
-                                              bytes.data() + pos, '\n', bytes.size() - pos))
-                                        : nullptr;
-    if (first && !nl) {
-      return fail(ErrorCode::kBadMagic, "not a binvox file: missing '#binvox' line", file, 0);
-    }
-    const std::size_t line_end = nl ? static_cast<std::size_t>(nl - bytes.data()) : bytes.size();
-    std::string_view line(reinterpret_cast<const char*>(bytes.data() + pos), line_end - pos);
-    const auto at = static_cast<std::int64_t>(line_at);
-    if (first) {
-      const auto w = words(trim(line));
-      if (w.empty() || w[0] != "#binvox") {
-        return fail(ErrorCode::kBadMagic, "not a binvox file: missing '#binvox' line", file, 0);
-      }
-      if (w.size() != 2 || w[1] != "1") {
-        return fail(ErrorCode::kUnsupported,
-                    fmt::format("unsupported binvox version line '{}'",
-                                line.substr(0, std::min<std::size_t>(line.size(), 32))),
-                    file, 0);
-      }
-      first = false;
-      pos = line_end + 1;
-      continue;
-    }
-    if (!nl && trim(line) != "data") {
+  for (;;) {
+    line = line_at(bytes, line.next);
+    const auto at = static_cast<std::int64_t>(line.begin);
+    if (!line.has_newline && trim(line.text) != "data") {
       return fail(ErrorCode::kTruncated, "header has no 'data' line", file, at);
     }
-    pos = nl ? line_end + 1 : bytes.size();
-    if (const auto hash = line.find('#'); hash != std::string_view::npos) {
-      line = line.substr(0, hash);
-    }
-    const auto w = words(trim(line));
+    std::string_view text = line.text.substr(0, line.text.find('#'));
+    const auto w = words(trim(text));
     if (w.empty()) continue;
     if (w[0] == "data" && w.size() == 1) {
-      have_data = true;
-      data_begin = pos;
-    } else if (w[0] == "dim" && w.size() == 4) {
+      h.data_begin = line.next;
+      break;
+    }
+    if (w[0] == "dim" && w.size() == 4) {
       for (int k = 0; k < 3; ++k) {
         if (!parse_u64(w[static_cast<std::size_t>(k) + 1], dim[k])) {
           return fail(ErrorCode::kCorrupt, "malformed dim line", file, at);
         }
       }
-      have_dim = true;
-      dim_at = at;
+      h.dim_at = at;
     } else if (w[0] == "translate" && w.size() == 4) {
       double v = 0;
       for (int k = 1; k < 4; ++k) {
@@ -120,35 +125,39 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
       }
     } else if (w[0] == "scale" && w.size() == 2) {
       double v = 0;
-      if (!parse_double(w[1], v))
+      if (!parse_double(w[1], v)) {
         return fail(ErrorCode::kCorrupt, "malformed scale line", file, at);
+      }
     } else {
       return fail(ErrorCode::kCorrupt,
                   fmt::format("unknown header line '{}'",
-                              trim(line).substr(0, std::min<std::size_t>(trim(line).size(), 32))),
+                              trim(text).substr(0, std::min<std::size_t>(trim(text).size(), 32))),
                   file, at);
     }
   }
-  if (!have_dim) return fail(ErrorCode::kCorrupt, "header has no dim line", file, 0);
+  if (h.dim_at < 0) return fail(ErrorCode::kCorrupt, "header has no dim line", file, 0);
   if (dim[0] != dim[1] || dim[1] != dim[2]) {
     return fail(ErrorCode::kUnsupported,
-                fmt::format("dims {} {} {} are not equal", dim[0], dim[1], dim[2]), file, dim_at);
+                fmt::format("dims {} {} {} are not equal", dim[0], dim[1], dim[2]), file, h.dim_at);
   }
-  const std::uint64_t d = dim[0];
-  if (d == 0) return fail(ErrorCode::kCorrupt, "dim 0 has no voxels", file, dim_at);
-  if (d > (std::uint64_t{1} << kMaxLevels)) {
+  h.dim = dim[0];
+  if (h.dim == 0) return fail(ErrorCode::kCorrupt, "dim 0 has no voxels", file, h.dim_at);
+  if (h.dim > (std::uint64_t{1} << kMaxLevels)) {
     return fail(ErrorCode::kTooLarge,
-                fmt::format("dim {} exceeds the largest grid 2^{}", d, kMaxLevels), file, dim_at);
+                fmt::format("dim {} exceeds the largest grid 2^{}", h.dim, kMaxLevels), file,
+                h.dim_at);
   }
-  auto levels = detail::grid_levels(d, settings.resolution, name);
-  VOXDAG_RETURN_IF_ERROR(levels);
+  return h;
+}
 
-  // Runs. A first pass validates and counts, so the voxel arrays are allocated once and only
-  // when the whole file is sound.
-  const std::uint64_t total = d * d * d;
+// Validates the (value, count) runs against the dim^3 cells and counts the filled ones, so the
+// voxel arrays are allocated once and only when the whole file is sound. kCorrupt, kTruncated.
+Result<std::uint64_t> count_filled(std::span<const std::uint8_t> bytes, const BinvoxHeader& h,
+                                   const std::string& file) {
+  const std::uint64_t total = h.dim * h.dim * h.dim;
   std::uint64_t index = 0;
   std::uint64_t filled = 0;
-  std::size_t p = data_begin;
+  std::size_t p = h.data_begin;
   for (; p + 1 < bytes.size() && index < total; p += 2) {
     const std::uint8_t value = bytes[p];
     const std::uint8_t count = bytes[p + 1];
@@ -176,21 +185,16 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
                 fmt::format("run lengths sum past the {} voxels of the grid", total), file,
                 static_cast<std::int64_t>(p));
   }
-  if (filled > settings.max_voxels) {
-    return fail(ErrorCode::kTooLarge,
-                fmt::format("{} filled voxels exceed the limit {}", filled, settings.max_voxels),
-                file, static_cast<std::int64_t>(data_begin));
-  }
-  VOXDAG_RETURN_IF_ERROR(
-      detail::check_memory_budget(filled, settings, file, static_cast<std::int64_t>(data_begin)));
+  return filled;
+}
 
-  VoxelSet out;
-  out.levels = *levels;
-  out.codes.reserve(static_cast<std::size_t>(filled));
-  out.colors.reserve(static_cast<std::size_t>(filled));
-  // index = x * d * d + z * d + y: y fastest, then z, then x.
+// Adds the filled cells of validated runs to `out`, in the file's order
+// index = x * d * d + z * d + y (y fastest, then z, then x).
+void expand_runs(std::span<const std::uint8_t> bytes, const BinvoxHeader& h, Rgb8 color,
+                 VoxelSet& out) {
+  const std::uint64_t d = h.dim;
   std::uint64_t x = 0, y = 0, z = 0;
-  for (std::size_t q = data_begin; q + 1 < bytes.size(); q += 2) {
+  for (std::size_t q = h.data_begin; q + 1 < bytes.size(); q += 2) {
     const std::uint8_t value = bytes[q];
     std::uint64_t count = bytes[q + 1];
     if (!value) {
@@ -203,7 +207,7 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
     }
     for (; count > 0; --count) {
       out.add(static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y),
-              static_cast<std::uint32_t>(z), settings.default_color);
+              static_cast<std::uint32_t>(z), color);
       if (++y == d) {
         y = 0;
         if (++z == d) {
@@ -213,6 +217,30 @@ Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_v
       }
     }
   }
+}
+
+}  // namespace
+
+Result<VoxelSet> parse_binvox(std::span<const std::uint8_t> bytes, std::string_view name,
+                              const ImportSettings& settings) {
+  const std::string file(name);
+  VOXDAG_RETURN_IF_ERROR(detail::check_resolution(settings.resolution, name));
+  VOXDAG_ASSIGN_OR_RETURN(const BinvoxHeader header, read_header(bytes, file));
+  VOXDAG_ASSIGN_OR_RETURN(const std::uint32_t levels,
+                          detail::grid_levels(header.dim, settings.resolution, name));
+  VOXDAG_ASSIGN_OR_RETURN(const std::uint64_t filled, count_filled(bytes, header, file));
+  const auto data_at = static_cast<std::int64_t>(header.data_begin);
+  if (filled > settings.max_voxels) {
+    return fail(ErrorCode::kTooLarge,
+                fmt::format("{} filled voxels exceed the limit {}", filled, settings.max_voxels),
+                file, data_at);
+  }
+  VOXDAG_RETURN_IF_ERROR(detail::check_memory_budget(filled, settings, file, data_at));
+  VoxelSet out;
+  out.levels = levels;
+  out.codes.reserve(static_cast<std::size_t>(filled));
+  out.colors.reserve(static_cast<std::size_t>(filled));
+  expand_runs(bytes, header, settings.default_color, out);
   if (auto ok = out.normalize(DuplicateRule::kLast); !ok) {
     return tl::unexpected(with_file(ok.error(), name));
   }
