@@ -51,10 +51,8 @@ std::optional<std::vector<double>> parse_numbers(const std::string& text, std::s
   return out;
 }
 
-}  // namespace
-
-int run_render(const GlobalOptions& g, const RenderOptions& o) {
-  // PNG only; "-" writes it to stdout (the report then goes to stderr).
+// The output paths: PNG only; "-" writes the image to stdout. 0, or the usage exit code.
+int check_outputs(const RenderOptions& o) {
   if (int c = check_output(o.output, "render -o", {".png"}, true); c != 0) return c;
   if (!o.depth.empty()) {
     if (int c = check_output(o.depth, "render --depth", {".png"}); c != 0) return c;
@@ -62,9 +60,12 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
   if (!o.normals.empty()) {
     if (int c = check_output(o.normals, "render --normals", {".png"}); c != 0) return c;
   }
-  const bool to_stdout = o.output == "-";
-  std::FILE* report = to_stdout ? stderr : stdout;
-  RenderSettings s;
+  return 0;
+}
+
+// The options as RenderSettings (the up axis aside, which needs the file); each out-of-range
+// value is a usage error. 0, or the usage exit code.
+int fill_settings(const RenderOptions& o, RenderSettings& s) {
   s.width = o.width;
   s.height = o.height;
   s.fov_deg = o.fov;
@@ -109,7 +110,85 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
     s.background = {static_cast<std::uint8_t>((*v)[0]), static_cast<std::uint8_t>((*v)[1]),
                     static_cast<std::uint8_t>((*v)[2])};
   }
+  return 0;
+}
 
+// The color PNG (or stdout), and the depth and normal PNGs asked for. 0, or the error's code.
+int write_outputs(const RenderOptions& o, const RenderResult& image) {
+  if (auto w =
+          o.output == "-" ? write_color_png_to_stdout(image) : write_color_png(o.output, image);
+      !w) {
+    return report_error(w.error());
+  }
+  if (!o.depth.empty()) {
+    if (auto w = write_depth_png(o.depth, image); !w) return report_error(w.error());
+  }
+  if (!o.normals.empty()) {
+    if (auto w = write_normal_png(o.normals, image); !w) return report_error(w.error());
+  }
+  return 0;
+}
+
+// What a render measured: seconds to open the file and CPU seconds of the render itself.
+struct RenderCosts {
+  double open_seconds = 0, cpu_seconds = 0;
+};
+
+// The report, as JSON (--json) or lines (unless --quiet), on `report`.
+void print_report(std::FILE* report, const GlobalOptions& g, const RenderOptions& o,
+                  const RenderSettings& s, const RenderResult& image, RenderCosts costs) {
+  std::uint64_t hits = 0;
+  for (const RayHit& h : image.hits) hits += h.hit;
+  const Camera& c = image.camera;
+  const std::string camera = fmt::format(
+      "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", c.eye[0], c.eye[1],
+      c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1], c.up[2]);
+  const auto rays = static_cast<double>(image.rays());
+  const double cpu = costs.cpu_seconds;
+  if (o.json) {
+    nlohmann::json j{{"file", o.file},
+                     {"output", o.output},
+                     {"width", image.width},
+                     {"height", image.height},
+                     {"rays", image.rays()},
+                     {"hits", hits},
+                     {"seconds", image.seconds},
+                     {"open_seconds", costs.open_seconds},
+                     {"cpu_seconds", cpu},
+                     {"mrays_per_cpu_second", cpu > 0 ? rays / cpu / 1e6 : 0.0},
+                     {"mrays_per_second", image.mrays_per_second()},
+                     {"camera", camera},
+                     {"fov", c.fov_deg},
+                     {"up_axis", std::string(1, "xyz"[s.up_axis])},
+                     {"lod", o.lod},
+                     {"spp", o.spp},
+                     {"shadows", o.shadows},
+                     {"ao", o.ao},
+                     {"ao_range", image.ao_range},
+                     {"primary_rays", image.primary_rays},
+                     {"shadow_rays", image.shadow_rays},
+                     {"ao_rays", image.ao_rays}};
+    fmt::print(report, "{}\n", j.dump());
+  } else if (!g.quiet) {
+    fmt::print(report, "rendered  {}x{} ({:.1f}% hit) -> {}\n", image.width, image.height,
+               100.0 * hits / image.hits.size(), o.output);
+    fmt::print(report, "rays      {} primary ({} per pixel), {} shadow, {} AO (range {:.1f})\n",
+               image.primary_rays, o.spp, image.shadow_rays, image.ao_rays, image.ao_range);
+    fmt::print(report,
+               "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
+               "{:.3f} s open\n",
+               image.seconds, image.mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0,
+               costs.open_seconds);
+    fmt::print(report, "camera    --camera {} --fov {}\n", camera, c.fov_deg);
+  }
+}
+
+}  // namespace
+
+int run_render(const GlobalOptions& g, const RenderOptions& o) {
+  if (int c = check_outputs(o); c != 0) return c;
+  RenderSettings s;
+  if (int c = fill_settings(o, s); c != 0) return c;
   const auto t0 = std::chrono::steady_clock::now();
   auto scene = Scene::open(o.file, {.verify_colors = true});
   if (!scene) return report_error(scene.error());
@@ -122,66 +201,16 @@ int run_render(const GlobalOptions& g, const RenderOptions& o) {
     if (!up) return report_error(with_file(up.error(), o.file));
     s.up_axis = up->value_or(2);
   }
-  const double open_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RenderCosts costs;
+  costs.open_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu0 = process_cpu_seconds();
   s.geometry = scene->contents().variant.get();  // trace the stored DAG variant, if any
   auto image = render(scene->dag(), scene->colors(), s);
-  const double cpu = process_cpu_seconds() - cpu0;
+  costs.cpu_seconds = process_cpu_seconds() - cpu0;
   if (!image) return report_error(with_file(image.error(), o.file));
-  if (auto w = to_stdout ? write_color_png_to_stdout(*image) : write_color_png(o.output, *image);
-      !w) {
-    return report_error(w.error());
-  }
-  if (!o.depth.empty()) {
-    if (auto w = write_depth_png(o.depth, *image); !w) return report_error(w.error());
-  }
-  if (!o.normals.empty()) {
-    if (auto w = write_normal_png(o.normals, *image); !w) return report_error(w.error());
-  }
-  std::uint64_t hits = 0;
-  for (const RayHit& h : image->hits) hits += h.hit;
-  const Camera& c = image->camera;
-  const std::string camera = fmt::format(
-      "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", c.eye[0], c.eye[1],
-      c.eye[2], c.target[0], c.target[1], c.target[2], c.up[0], c.up[1], c.up[2]);
-  const auto rays = static_cast<double>(image->rays());
-  if (o.json) {
-    nlohmann::json j{{"file", o.file},
-                     {"output", o.output},
-                     {"width", image->width},
-                     {"height", image->height},
-                     {"rays", image->rays()},
-                     {"hits", hits},
-                     {"seconds", image->seconds},
-                     {"open_seconds", open_s},
-                     {"cpu_seconds", cpu},
-                     {"mrays_per_cpu_second", cpu > 0 ? rays / cpu / 1e6 : 0.0},
-                     {"mrays_per_second", image->mrays_per_second()},
-                     {"camera", camera},
-                     {"fov", c.fov_deg},
-                     {"up_axis", std::string(1, "xyz"[s.up_axis])},
-                     {"lod", o.lod},
-                     {"spp", o.spp},
-                     {"shadows", o.shadows},
-                     {"ao", o.ao},
-                     {"ao_range", image->ao_range},
-                     {"primary_rays", image->primary_rays},
-                     {"shadow_rays", image->shadow_rays},
-                     {"ao_rays", image->ao_rays}};
-    fmt::print(report, "{}\n", j.dump());
-  } else if (!g.quiet) {
-    fmt::print(report, "rendered  {}x{} ({:.1f}% hit) -> {}\n", image->width, image->height,
-               100.0 * hits / image->hits.size(), o.output);
-    fmt::print(report, "rays      {} primary ({} per pixel), {} shadow, {} AO (range {:.1f})\n",
-               image->primary_rays, o.spp, image->shadow_rays, image->ao_rays, image->ao_range);
-    fmt::print(report,
-               "time      {:.3f} s render ({:.2f} Mrays/s; {:.3f} CPU s, {:.2f} Mrays per CPU s), "
-               "{:.3f} s open\n",
-               image->seconds, image->mrays_per_second(), cpu, cpu > 0 ? rays / cpu / 1e6 : 0.0,
-               open_s);
-    fmt::print(report, "camera    --camera {} --fov {}\n", camera, c.fov_deg);
-  }
+  if (int c = write_outputs(o, *image); c != 0) return c;
+  // "-" put the image on stdout: the report goes to stderr.
+  print_report(o.output == "-" ? stderr : stdout, g, o, s, *image, costs);
   return 0;
 }
 
