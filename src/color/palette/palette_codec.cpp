@@ -341,14 +341,13 @@ class PaletteDecoder final : public ColorDecoder {
   Layout l_;
 };
 
-Result<void> corrupt(std::string what, std::size_t offset) {
+tl::unexpected<Error> corrupt(std::string what, std::size_t offset) {
   return fail(ErrorCode::kCorrupt, "palette colors: " + what, {},
               static_cast<std::int64_t>(offset));
 }
 
-// Checks the header and section sizes, every macro and block header, and every palette entry
-// and index (so at() and decode() stay inside the payload and return palette colors only).
-Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t count) {
+// The 40-byte header and the section offsets and sizes it implies, against the payload's size.
+Result<Layout> validate_header(std::span<const std::uint8_t> payload, std::uint64_t count) {
   const std::uint8_t* p = payload.data();
   const std::size_t size = payload.size();
   if (size < kPaletteHeaderBytes)
@@ -364,23 +363,18 @@ Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t cou
   Layout l;
   l.count = load_le<std::uint64_t>(p + 8);
   if (l.count != count)
-    return tl::unexpected(
-        corrupt(fmt::format("payload holds {} colors, expected {}", l.count, count), 8).error());
+    return corrupt(fmt::format("payload holds {} colors, expected {}", l.count, count), 8);
   l.palette = load_le<std::uint32_t>(p + 16);
   if (l.palette > kPaletteMaxColors || (l.palette == 0) != (count == 0))
-    return tl::unexpected(
-        corrupt(fmt::format("palette of {} colors for {} colors", l.palette, count), 16).error());
-  if (load_le<std::uint32_t>(p + 20) != 0)
-    return tl::unexpected(corrupt("reserved field is not 0", 20).error());
+    return corrupt(fmt::format("palette of {} colors for {} colors", l.palette, count), 16);
+  if (load_le<std::uint32_t>(p + 20) != 0) return corrupt("reserved field is not 0", 20);
   l.blocks = load_le<std::uint64_t>(p + 24);
   l.bits = load_le<std::uint64_t>(p + 32);
   l.macros = macros_of(count);
   l.palette_bits = index_bits(l.palette);
   if (l.blocks < l.macros || l.blocks > count)
-    return tl::unexpected(corrupt(fmt::format("{} blocks for {} macro blocks and {} colors",
-                                              l.blocks, l.macros, count),
-                                  24)
-                              .error());
+    return corrupt(
+        fmt::format("{} blocks for {} macro blocks and {} colors", l.blocks, l.macros, count), 24);
   l.palette_off = kPaletteHeaderBytes;
   l.macro_off = l.palette_off + 3 * std::size_t{l.palette};
   // Blocks <= count, and count can exceed the size only for long constant runs: bound the
@@ -396,85 +390,89 @@ Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t cou
         ErrorCode::kTruncated,
         fmt::format("palette colors: payload of {} bytes, its sections need {}", size, need), {},
         static_cast<std::int64_t>(size));
-  if (size > need)
-    return tl::unexpected(corrupt("trailing bytes after the bit stream", need).error());
+  if (size > need) return corrupt("trailing bytes after the bit stream", need);
+  return l;
+}
+
+// Block b of a macro block [b0, b1) of `msize` colors whose data starts at stream bit `at`
+// (`mbits` into the macro block): its span, its palette entries and every index. Returns the
+// block's data bits.
+Result<std::uint64_t> validate_block(std::span<const std::uint8_t> payload, const Layout& l,
+                                     std::uint64_t b, std::uint64_t b0, std::uint64_t b1,
+                                     std::uint32_t msize, std::uint64_t bit, std::uint64_t mbits) {
+  const std::uint8_t* p = payload.data();
   const std::uint8_t* s = p + l.stream_off;
+  const std::size_t ho = l.header_off + kPaletteBlockHeaderBytes * b;
+  const BlockHeader h = unpack_header(load48(p + ho));
+  const std::uint32_t end =
+      b + 1 < b1 ? unpack_header(load48(p + ho + kPaletteBlockHeaderBytes)).start : msize;
+  if ((b == b0 && h.start != 0) || end <= h.start || end > msize)
+    return corrupt(
+        fmt::format("block {} spans colors {}..{} of a macro block of {}", b, h.start, end, msize),
+        ho);
+  if (h.count > end - h.start || h.offset != mbits)
+    return corrupt(fmt::format("block {} has {} palette entries for {} colors, data at bit {} "
+                               "(expected {})",
+                               b, h.count, end - h.start, h.offset, mbits),
+                   ho);
+  const unsigned w = index_bits(h.count);
+  const std::uint64_t at = bit + mbits;
+  const Groups gr{h.start, end};
+  const std::uint64_t entry_bits = std::uint64_t{h.count} * l.palette_bits;
+  if (at + entry_bits + (w ? gr.count() : 0) > l.bits)
+    return corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8);
+  for (std::uint32_t e = 0; e < h.count && l.palette_bits; ++e) {
+    const std::uint64_t eb = at + std::uint64_t{e} * l.palette_bits;
+    if (read_bits(s, eb, l.palette_bits) >= l.palette)
+      return corrupt(fmt::format("block {}: palette entry {} is not a palette color", b, e),
+                     l.stream_off + eb / 8);
+  }
+  const std::uint64_t data = block_bits(s, at, l.palette_bits, h.count, gr);
+  if (at + data > l.bits)
+    return corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8);
+  for (std::uint32_t x = h.start; x < end && w; ++x) {
+    const std::uint64_t xb = index_bit(s, at, l.palette_bits, h.count, w, gr, x);
+    if (read_bits(s, xb, w) >= h.count)
+      return corrupt(
+          fmt::format("block {}: index of color {} is not one of its {} entries", b, x, h.count),
+          l.stream_off + xb / 8);
+  }
+  return data;
+}
+
+// Checks the header and section sizes, every macro and block header, and every palette entry
+// and index (so at() and decode() stay inside the payload and return palette colors only).
+Result<Layout> validate(std::span<const std::uint8_t> payload, std::uint64_t count) {
+  VOXDAG_ASSIGN_OR_RETURN(const Layout l, validate_header(payload, count));
+  const std::uint8_t* p = payload.data();
+  const std::size_t size = payload.size();
   std::uint64_t bit = 0;
   for (std::uint64_t m = 0; m < l.macros; ++m) {
     const std::size_t mo = l.macro_off + 16 * m;
     const std::uint64_t b0 = load_le<std::uint64_t>(p + mo);
     const std::uint64_t b1 = m + 1 < l.macros ? load_le<std::uint64_t>(p + mo + 16) : l.blocks;
     if ((m == 0 && b0 != 0) || b0 >= b1 || b1 > l.blocks)
-      return tl::unexpected(corrupt(fmt::format("macro block {} has first block {} (next {}, "
-                                                "{} blocks)",
-                                                m, b0, b1, l.blocks),
-                                    mo)
-                                .error());
+      return corrupt(fmt::format("macro block {} has first block {} (next {}, {} blocks)", m, b0,
+                                 b1, l.blocks),
+                     mo);
     if (load_le<std::uint64_t>(p + mo + 8) != bit)
-      return tl::unexpected(corrupt(fmt::format("macro block {} starts at bit {}, expected {}", m,
-                                                load_le<std::uint64_t>(p + mo + 8), bit),
-                                    mo + 8)
-                                .error());
+      return corrupt(fmt::format("macro block {} starts at bit {}, expected {}", m,
+                                 load_le<std::uint64_t>(p + mo + 8), bit),
+                     mo + 8);
     const std::uint32_t msize = macro_size(count, m);
     std::uint64_t mbits = 0;
     for (std::uint64_t b = b0; b < b1; ++b) {
-      const std::size_t ho = l.header_off + kPaletteBlockHeaderBytes * b;
-      const BlockHeader h = unpack_header(load48(p + ho));
-      const std::uint32_t end =
-          b + 1 < b1 ? unpack_header(load48(p + ho + kPaletteBlockHeaderBytes)).start : msize;
-      if ((b == b0 && h.start != 0) || end <= h.start || end > msize)
-        return tl::unexpected(
-            corrupt(fmt::format("block {} spans colors {}..{} of a macro block of {}", b, h.start,
-                                end, msize),
-                    ho)
-                .error());
-      if (h.count > end - h.start || h.offset != mbits)
-        return tl::unexpected(
-            corrupt(fmt::format("block {} has {} palette entries for {} colors, data at bit {} "
-                                "(expected {})",
-                                b, h.count, end - h.start, h.offset, mbits),
-                    ho)
-                .error());
-      const unsigned w = index_bits(h.count);
-      const std::uint64_t at = bit + mbits;
-      const Groups gr{h.start, end};
-      const std::uint64_t entry_bits = std::uint64_t{h.count} * l.palette_bits;
-      if (at + entry_bits + (w ? gr.count() : 0) > l.bits)
-        return tl::unexpected(
-            corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8)
-                .error());
-      for (std::uint32_t e = 0; e < h.count && l.palette_bits; ++e) {
-        const std::uint64_t eb = at + std::uint64_t{e} * l.palette_bits;
-        if (read_bits(s, eb, l.palette_bits) >= l.palette)
-          return tl::unexpected(
-              corrupt(fmt::format("block {}: palette entry {} is not a palette color", b, e),
-                      l.stream_off + eb / 8)
-                  .error());
-      }
-      const std::uint64_t data = block_bits(s, at, l.palette_bits, h.count, gr);
-      if (at + data > l.bits)
-        return tl::unexpected(
-            corrupt(fmt::format("block {} runs past the bit stream", b), l.stream_off + at / 8)
-                .error());
-      for (std::uint32_t x = h.start; x < end && w; ++x) {
-        const std::uint64_t xb = index_bit(s, at, l.palette_bits, h.count, w, gr, x);
-        if (read_bits(s, xb, w) >= h.count)
-          return tl::unexpected(
-              corrupt(fmt::format("block {}: index of color {} is not one of its {} entries", b, x,
-                                  h.count),
-                      l.stream_off + xb / 8)
-                  .error());
-      }
+      VOXDAG_ASSIGN_OR_RETURN(const std::uint64_t data,
+                              validate_block(payload, l, b, b0, b1, msize, bit, mbits));
       mbits += data;
     }
     bit += mbits;
   }
   if (bit != l.bits)
-    return tl::unexpected(
-        corrupt(fmt::format("blocks hold {} bits, header says {}", bit, l.bits), 32).error());
+    return corrupt(fmt::format("blocks hold {} bits, header says {}", bit, l.bits), 32);
   for (std::size_t i = 0; i < kPalettePadding; ++i)
     if (p[size - kPalettePadding + i] != 0)
-      return tl::unexpected(corrupt("padding is not zero", size - kPalettePadding + i).error());
+      return corrupt("padding is not zero", size - kPalettePadding + i);
   return l;
 }
 
