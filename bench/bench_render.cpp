@@ -9,7 +9,10 @@
 // Per file: four views at S x S pixels (front, iso, top from voxdag's automatic cameras, and
 // "close", the iso camera moved to 30% of its distance from the target).
 // The camera rays are computed once per view (camera_ray) and traced by
-//   - the DAG caster: trace_ray over the file's index variant (hit flag, voxel, t; no color);
+//   - the DAG caster: trace_ray over the file's index variant (hit flag, voxel, t, color slot;
+//     no color decode), in 8x8 pixel blocks that start their rays at the block's beam distance
+//     (beam.hpp, as render() does; its time included), and again without the beam ("DAG without
+//     beam"; the two must agree on every field of every hit, or the benchmark fails);
 //   - Embree 3 over the exposed faces of the same voxels (one quad per face between an occupied
 //     and an empty cell, shared vertices, RTC_GEOMETRY_TYPE_QUAD, default build quality):
 //     rtcIntersect1 per ray and rtcIntersect8 / rtcIntersect16 packets of 4x2 / 4x4 pixels;
@@ -42,6 +45,7 @@
 #include <xxhash.h>
 #include <nlohmann/json.hpp>
 
+#include "voxdag/beam.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
 #include "voxdag/png.hpp"
@@ -332,23 +336,49 @@ double embree_trace_packets(const EmbreeScene& e, const FloatRays& rays, std::ui
 // ---------------------------------------------------------------------------------------------
 // DAG side.
 
+// The primary rays through the DAG in blocks of kBeamBlock x kBeamBlock pixels; with `frame`,
+// each block first gets its beam distance (beam.hpp) and its rays start there, as in render().
+constexpr std::uint32_t kBeamBlock = 8;
+
 template <class V>
 double dag_trace(const V& view, const std::vector<Ray>& rays, std::uint32_t w, std::uint32_t h,
-                 tbb::task_arena& arena, std::vector<RayHit>& out) {
+                 const CameraFrame* frame, tbb::task_arena& arena, std::vector<RayHit>& out) {
   const auto t0 = Clock::now();
-  for_tiles(arena, w, h, 1, 1, [&](std::uint32_t px, std::uint32_t py) {
-    const std::size_t i = static_cast<std::size_t>(py) * w + px;
-    out[i] = trace_ray(view, rays[i]);
+  for_tiles(arena, w, h, kBeamBlock, kBeamBlock, [&](std::uint32_t x0, std::uint32_t y0) {
+    const std::uint32_t x1 = std::min(w, x0 + kBeamBlock), y1 = std::min(h, y0 + kBeamBlock);
+    double distance = 0;
+    if (frame) {
+      if (auto b = block_beam(*frame, w, h, x0, y0, x1, y1)) distance = beam_distance(view, *b);
+    }
+    for (std::uint32_t py = y0; py < y1; ++py) {
+      for (std::uint32_t px = x0; px < x1; ++px) {
+        const std::size_t i = static_cast<std::size_t>(py) * w + px;
+        TraceOptions opt;
+        opt.t_start = beam_t_start(distance, rays[i].dir);
+        out[i] = trace_ray(view, rays[i], opt);
+      }
+    }
   });
   return seconds_since(t0);
 }
 
 double dag_trace_any(const Dag& dag, const std::vector<Ray>& rays, std::uint32_t w, std::uint32_t h,
-                     tbb::task_arena& arena, std::vector<RayHit>& out) {
+                     const CameraFrame* frame, tbb::task_arena& arena, std::vector<RayHit>& out) {
   if (dag.index_variant() == IndexVariant::kPrefix) {
-    return dag_trace(PrefixView(dag), rays, w, h, arena, out);
+    return dag_trace(PrefixView(dag), rays, w, h, frame, arena, out);
   }
-  return dag_trace(CountsView(dag), rays, w, h, arena, out);
+  return dag_trace(CountsView(dag), rays, w, h, frame, arena, out);
+}
+
+// Pixels whose two DAG hits differ in any field (the beam must change none).
+std::size_t hit_differences(const std::vector<RayHit>& a, const std::vector<RayHit>& b) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const RayHit &x = a[i], &y = b[i];
+    n += x.hit != y.hit || x.axis != y.axis || x.normal != y.normal || x.level != y.level ||
+         x.x != y.x || x.y != y.y || x.z != y.z || x.t != y.t || x.slot != y.slot;
+  }
+  return n;
 }
 
 struct Agreement {
@@ -688,13 +718,14 @@ int main(int argc, char** argv) {
         first_image_s);
 
     const char* head =
-        "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7}\n";
-    fmt::print(fmt::runtime(head), "view", "hit%", "DAG", "E-1", "E-8", "E-16", "DAG/E1",
+        "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7}\n";
+    fmt::print(fmt::runtime(head), "view", "hit%", "DAG", "DAG-nb", "E-1", "E-8", "E-16", "DAG/E1",
                "DAG/Ebst", "agree%", "rnd-raw", "rnd-vbr", "vbr+%", "rnd-lod");
     md +=
-        "| view | hit % | DAG trace | Embree 1 | Embree 8 | Embree 16 | DAG / Embree 1 | DAG / "
+        "| view | hit % | DAG trace | DAG without beam | Embree 1 | Embree 8 | Embree 16 | DAG / "
+        "Embree 1 | DAG / "
         "best Embree | same voxel % | same hit/miss % | render raw | render vbr | vbr over raw | "
-        "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
     nlohmann::json jviews = nlohmann::json::array();
     std::string secondary_md, secondary_txt;
@@ -714,7 +745,8 @@ int main(int argc, char** argv) {
           }
         }
       }
-      std::vector<RayHit> dhits(npix);
+      const CameraFrame frame = camera_frame(view.camera, w, h);
+      std::vector<RayHit> dhits(npix), dhits_plain(npix);
       EmbreeHits e1{std::vector<std::uint32_t>(npix), std::vector<float>(npix)}, e8 = e1, e16 = e1;
       RenderSettings rs;
       rs.width = w;
@@ -723,9 +755,10 @@ int main(int argc, char** argv) {
       rs.threads = threads;
       RenderSettings lod = rs;
       lod.lod_pixels = 1;
-      std::vector<double> t_dag, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod;
+      std::vector<double> t_dag, t_plain, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod;
       for (int r = 0; r < runs; ++r) {
-        t_dag.push_back(dag_trace_any(dag, rays, w, h, arena, dhits));
+        t_dag.push_back(dag_trace_any(dag, rays, w, h, &frame, arena, dhits));
+        t_plain.push_back(dag_trace_any(dag, rays, w, h, nullptr, arena, dhits_plain));
         t_e1.push_back(embree_trace1(*embree, frays, w, h, arena, e1));
         t_e8.push_back(embree_trace_packets<8>(*embree, frays, w, h, arena, e8));
         t_e16.push_back(embree_trace_packets<16>(*embree, frays, w, h, arena, e16));
@@ -777,6 +810,13 @@ int main(int argc, char** argv) {
       const Agreement ag16 = compare(dag, dhits, *embree, e16);
       const double mr = static_cast<double>(npix) / 1e6;
       auto rate = [&](const std::vector<double>& t) { return t.empty() ? 0.0 : mr / median(t); };
+      const std::size_t beam_diff = hit_differences(dhits, dhits_plain);
+      if (beam_diff != 0) {
+        fmt::print(stderr, "voxdag_bench_render: the beam changed {} hits in view {}\n", beam_diff,
+                   view.name);
+        return 1;
+      }
+      const double plain_r = rate(t_plain);
       const double dag_r = rate(t_dag), e1_r = rate(t_e1), e8_r = rate(t_e8), e16_r = rate(t_e16),
                    raw_r = rate(t_raw), vbr_r = rate(t_vbr), lod_r = rate(t_lod);
       const double best = std::max({e1_r, e8_r, e16_r});
@@ -784,20 +824,21 @@ int main(int argc, char** argv) {
       const double hit_pct = 100.0 * static_cast<double>(hits) / static_cast<double>(npix);
       fmt::print(
           "{:<6} {:>5.1f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} "
-          "{:>7.2f} {:>6.1f} {:>7}\n",
-          view.name, hit_pct, dag_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best, 100 * ag.voxel,
-          raw_r, vbr_r, 100 * vbr_over,
+          "{:>7.2f} {:>7.2f} {:>6.1f} {:>7}\n",
+          view.name, hit_pct, dag_r, plain_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best,
+          100 * ag.voxel, raw_r, vbr_r, 100 * vbr_over,
           dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
       md += fmt::format(
           "| {} | {:.1f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | "
-          "{:.2f} | {:.2f} | {:+.1f}% | {} |\n",
-          view.name, hit_pct, dag_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best, 100 * ag.voxel,
-          100 * ag.hit_miss, raw_r, vbr_r, 100 * vbr_over,
+          "{:.2f} | {:.2f} | {:.2f} | {:+.1f}% | {} |\n",
+          view.name, hit_pct, dag_r, plain_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best,
+          100 * ag.voxel, 100 * ag.hit_miss, raw_r, vbr_r, 100 * vbr_over,
           dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
       jviews.push_back({{"view", view.name},
                         {"camera", camera_string(view.camera)},
                         {"hit_share", hit_pct / 100},
                         {"dag_trace_mrays", dag_r},
+                        {"dag_trace_no_beam_mrays", plain_r},
                         {"embree1_mrays", e1_r},
                         {"embree8_mrays", e8_r},
                         {"embree16_mrays", e16_r},
@@ -822,6 +863,7 @@ int main(int argc, char** argv) {
                         {"agree_ao", agree_a},
                         {"seconds",
                          {{"dag", t_dag},
+                          {"dag_no_beam", t_plain},
                           {"embree1", t_e1},
                           {"embree8", t_e8},
                           {"embree16", t_e16},

@@ -110,6 +110,12 @@ struct TraceOptions {
   // Range: cells entered at or after t_max (ray parameter) are not hit; the traversal stops at
   // the first cell it would enter there. INFINITY: the whole ray. Shadow and AO rays use it.
   double t_max = INFINITY;
+  // Safe start (beam.hpp's pre-pass gives one for primary rays): a ray parameter before which
+  // the ray enters no occupied voxel, or enters only the one it also leaves after t_start. The
+  // walk starts at max(root entry, t_start) instead of the root entry, which gives the same hit
+  // (every field) when that promise holds. Ignored with LOD, whose node tests depend on the
+  // walk's entry parameters. 0: from the root entry.
+  double t_start = 0;
 };
 
 namespace render_detail {
@@ -279,7 +285,7 @@ RayHit hit_at(const V& v, const MirroredPlanes& planes, const WalkSlot<typename 
 // the hit and its t are those of a per-node child cursor. The hit itself is built after the
 // loop (hit_at), so nothing in the loop has its address taken.
 template <bool kLod, bool kAnyHit, DagView V>
-RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max) {
+RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, double t_start = 0) {
   using Node = typename V::Node;
   const std::uint32_t levels = v.levels();
   const std::uint32_t n = 1u << levels;
@@ -298,6 +304,10 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max) {
     }
     t = cell_entry(near, axis);
   }
+  // A safe start (no LOD): the descent below picks the cell holding t_start, as the walk from
+  // the root entry would reach it; only the entry t and axis of that first cell differ, and a
+  // voxel hit takes both from its own box test.
+  if constexpr (!kLod) t = t_start > t ? t_start : t;
   if (!(t < std::min(far[0], std::min(far[1], far[2])))) return RayHit{};
   if (t >= t_max) return RayHit{};
   if constexpr (kLod) {
@@ -434,7 +444,7 @@ RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
   const RaySetup s = make_ray_setup(ray);
   const double lod = v.mips() ? opt.lod_per_t : 0;
   if (lod > 0) return render_detail::trace_ray_impl<true, false>(v, s, lod, opt.t_max);
-  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max);
+  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max, opt.t_start);
 }
 
 // Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
@@ -501,6 +511,10 @@ struct RenderSettings {
   double ao_range = 0;        // their length in voxels; 0: automatic (see render), else > 0
   Rgb8 background{40, 44, 52};
   unsigned threads = 0;  // 0: all cores
+  // Beam pre-pass (beam.hpp): blocks of beam_block x beam_block pixels share one coarse walk of
+  // their cone, which gives their primary rays a safe start; the image is the same. 0: off;
+  // at most 64. Not used with LOD.
+  std::uint32_t beam_block = 8;
   // A DAG variant of the same voxels and color mode as `dag` (packed_dag.hpp: ssvdag, psvdag)
   // to trace instead of dag's own view; the image is the same. Null: trace dag.
   const PackedDag* geometry = nullptr;

@@ -2,6 +2,8 @@
 // parallel render loop with antialiasing.
 #include "voxdag/render.hpp"
 
+#include "voxdag/beam.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -138,6 +140,9 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
     return bad(fmt::format("render: AO range {} must be a positive number of voxels (0: auto)",
                            s.ao_range));
   }
+  if (s.beam_block > 64) {
+    return bad(fmt::format("render: beam block {} outside [0, 64] pixels", s.beam_block));
+  }
   if (s.up_axis > 2) return bad(fmt::format("render: up axis {} is not 0, 1 or 2", s.up_axis));
   if (colors.size() != dag.slot_count()) {
     return fail(ErrorCode::kCorrupt, fmt::format("render: {} colors for {} color slots",
@@ -177,6 +182,9 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
                        .levels = dag.levels()};
 
   const CameraFrame frame = camera_frame(r.camera, s.width, s.height);
+  // The beam pre-pass (beam.hpp) gives each block of primary rays a safe start; not with LOD,
+  // whose node tests depend on the walk's entry parameters.
+  const bool beam = s.beam_block > 0 && !(opt.lod_per_t > 0 && dag.mips());
   std::atomic<std::uint64_t> shadow_rays{0}, ao_rays{0};
   const auto start = std::chrono::steady_clock::now();
   tbb::task_arena arena(s.threads ? static_cast<int>(s.threads) : tbb::task_arena::automatic);
@@ -186,43 +194,62 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
           tbb::blocked_range2d<std::uint32_t>(0, s.height, 16, 0, s.width, 16),
           [&](const tbb::blocked_range2d<std::uint32_t>& tile) {
             RayCounts counts;
-            for (std::uint32_t py = tile.rows().begin(); py < tile.rows().end(); ++py) {
-              for (std::uint32_t px = tile.cols().begin(); px < tile.cols().end(); ++px) {
-                const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
-                float acc[3] = {0, 0, 0};
-                for (std::uint32_t k = 0; k < s.spp; ++k) {
-                  double fx = px + 0.5, fy = py + 0.5;
-                  if (s.spp > 1) {
-                    double s0, s1, u, v;
-                    render_sampling::unit_pair(render_sampling::hash(px, py, 0, kTagPixel), s0, s1);
-                    render_sampling::stratified(k, s.spp, s0, s1, u, v);
-                    fx = px + u;
-                    fy = py + v;
-                  }
-                  const Ray ray = frame_ray_at(frame, s.width, s.height, fx, fy);
-                  const RayHit h = trace_ray(view, ray, opt);
-                  Rgb8 a = s.background;
-                  float f = 1;
-                  if (h.hit) {
-                    a = colors.at(h.slot);
-                    f = light_factor(view, light, ray, h, px, py, k, counts);
-                  }
-                  if (k == 0) {
-                    r.hits[i] = h;
-                    r.albedo[i] = a;
-                  }
-                  if (s.spp == 1) {  // exact sRGB background, no averaging
-                    r.color[i] = h.hit ? scale_linear(a, f) : a;
-                    break;
-                  }
-                  acc[0] += srgb_to_linear(a.r) * f;
-                  acc[1] += srgb_to_linear(a.g) * f;
-                  acc[2] += srgb_to_linear(a.b) * f;
+            // One pixel: its samples, their shading and the pixel's outputs. `distance` is the
+            // block's beam distance (0: none).
+            auto pixel = [&](std::uint32_t px, std::uint32_t py, double distance) {
+              const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
+              float acc[3] = {0, 0, 0};
+              for (std::uint32_t k = 0; k < s.spp; ++k) {
+                double fx = px + 0.5, fy = py + 0.5;
+                if (s.spp > 1) {
+                  double s0, s1, u, v;
+                  render_sampling::unit_pair(render_sampling::hash(px, py, 0, kTagPixel), s0, s1);
+                  render_sampling::stratified(k, s.spp, s0, s1, u, v);
+                  fx = px + u;
+                  fy = py + v;
                 }
-                if (s.spp == 1) continue;
-                const float inv = 1.0f / static_cast<float>(s.spp);
-                r.color[i] = {linear_to_srgb(acc[0] * inv), linear_to_srgb(acc[1] * inv),
-                              linear_to_srgb(acc[2] * inv)};
+                const Ray ray = frame_ray_at(frame, s.width, s.height, fx, fy);
+                TraceOptions ray_opt = opt;
+                ray_opt.t_start = beam_t_start(distance, ray.dir);
+                const RayHit h = trace_ray(view, ray, ray_opt);
+                Rgb8 a = s.background;
+                float f = 1;
+                if (h.hit) {
+                  a = colors.at(h.slot);
+                  f = light_factor(view, light, ray, h, px, py, k, counts);
+                }
+                if (k == 0) {
+                  r.hits[i] = h;
+                  r.albedo[i] = a;
+                }
+                if (s.spp == 1) {  // exact sRGB background, no averaging
+                  r.color[i] = h.hit ? scale_linear(a, f) : a;
+                  break;
+                }
+                acc[0] += srgb_to_linear(a.r) * f;
+                acc[1] += srgb_to_linear(a.g) * f;
+                acc[2] += srgb_to_linear(a.b) * f;
+              }
+              if (s.spp == 1) return;
+              const float inv = 1.0f / static_cast<float>(s.spp);
+              r.color[i] = {linear_to_srgb(acc[0] * inv), linear_to_srgb(acc[1] * inv),
+                            linear_to_srgb(acc[2] * inv)};
+            };
+            // Blocks of beam_block x beam_block pixels, each with its beam distance.
+            const std::uint32_t step = beam ? s.beam_block : 16;
+            for (std::uint32_t y0 = tile.rows().begin(); y0 < tile.rows().end(); y0 += step) {
+              const std::uint32_t y1 = std::min(y0 + step, tile.rows().end());
+              for (std::uint32_t x0 = tile.cols().begin(); x0 < tile.cols().end(); x0 += step) {
+                const std::uint32_t x1 = std::min(x0 + step, tile.cols().end());
+                double distance = 0;
+                if (beam) {
+                  if (auto b = block_beam(frame, s.width, s.height, x0, y0, x1, y1)) {
+                    distance = beam_distance(view, *b);
+                  }
+                }
+                for (std::uint32_t py = y0; py < y1; ++py) {
+                  for (std::uint32_t px = x0; px < x1; ++px) pixel(px, py, distance);
+                }
               }
             }
             shadow_rays += counts.shadow;

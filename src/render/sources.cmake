@@ -1,4 +1,5 @@
 target_sources(voxdag_render PRIVATE
+  src/render/beam.cpp
   src/render/camera.cpp
   src/render/png.cpp
   src/render/render.cpp

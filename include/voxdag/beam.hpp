@@ -1,0 +1,202 @@
+// voxdag/beam.hpp — the beam pre-pass of primary rays: one safe start distance per pixel block.
+//
+// Primary rays of a pinhole camera share their origin (the eye), and the rays of a small pixel
+// block (8x8) lie inside a narrow cone around their mean direction. One coarse walk of that cone
+// through the DAG finds a distance before which none of them can enter an occupied voxel: the
+// least distance from the eye to an occupied node that meets the cone, the nodes taken down to
+// about the cone's width (Laine & Karras 2010, section 6, "beam optimization", here made
+// conservative by testing a cone that holds every ray instead of sampling corner rays). Each ray
+// then starts its walk there (TraceOptions::t_start), skipping the empty space in front of the
+// block, and its hit is unchanged in every field.
+//
+// The bound is exact arithmetic up to rounding, and the start is taken a relative 1e-9 before
+// it, far more than the rounding of the walk's plane parameters (a few 1e-16 relative), so a
+// ray never starts past the voxel it hits. Blocks whose cone meets no occupied node get an
+// infinite start: their rays miss at once.
+//
+// Thread safety: every function here is reentrant; views are immutable.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <span>
+
+#include "voxdag/camera.hpp"
+#include "voxdag/dag_view.hpp"
+#include "voxdag/render.hpp"
+
+namespace voxdag {
+
+// A cone from `origin` around the unit `axis` with half angle theta < 60 degrees.
+struct Beam {
+  Vec3 origin{}, axis{};
+  double cos_half = 1, sin_half = 0, tan_half = 0;
+};
+
+// The cone from `origin` around the normalized mean of `dirs` that holds every direction in
+// `dirs` (each need not be unit length) and so every ray from `origin` whose direction is a
+// positive combination of them; its half angle is padded by 1e-7 radians against rounding.
+// nullopt when dirs is empty, a direction is zero or not finite, or the half angle is 60 degrees
+// or more (the pre-pass would not pay). O(dirs.size()), no allocation.
+std::optional<Beam> make_beam(const Vec3& origin, std::span<const Vec3> dirs);
+
+// The beam of the pixel block [x0, x1) x [y0, y1) of a width x height image seen through
+// `frame` (camera.hpp): the cone holding the rays through the block's four corners, which holds
+// every ray through a point of the block (frame_ray_at, pixel centers and antialiasing samples
+// alike). Precondition: x0 < x1 <= width, y0 < y1 <= height. O(1).
+std::optional<Beam> block_beam(const CameraFrame& frame, std::uint32_t width, std::uint32_t height,
+                               std::uint32_t x0, std::uint32_t y0, std::uint32_t x1,
+                               std::uint32_t y1);
+
+// How finely the pre-pass looks. A node is taken as solid (its distance is the bound) when its
+// size is at most max(min_cell, width_factor x the cone's diameter at the node's distance).
+struct BeamSettings {
+  std::uint32_t min_cell = 4;  // voxels: 1, 2 (brick sub-cubes), 4 (bricks) or more
+  double width_factor = 1;
+};
+
+// The ray parameter where a ray of direction `dir` from the beam's origin starts for a beam
+// distance `distance` (beam_distance): distance / |dir|, less a relative 1e-9. O(1).
+inline double beam_t_start(double distance, const Vec3& dir) {
+  if (!(distance > 0)) return 0;
+  if (std::isinf(distance)) return distance;
+  const double len = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+  return distance / len * (1 - 1e-9);
+}
+
+namespace beam_detail {
+
+// Squared distance from p to the box [lo, lo + size]^3. O(1).
+inline double box_distance2(const Vec3& p, const std::uint32_t (&lo)[3], std::uint32_t size) {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double l = lo[a], h = static_cast<double>(lo[a]) + size;
+    const double d = p[a] < l ? l - p[a] : (p[a] > h ? p[a] - h : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+// Whether the ball around the box [lo, lo + size]^3 (center, radius half the diagonal, padded)
+// meets the cone: the exact sphere-cone test (Eberly, "Intersection of a Sphere and a Cone"):
+// the center lies in the cone moved back by r / sin(theta) along its axis, and, when it lies
+// behind the apex's normal cone, within r of the apex. Conservative for the box. O(1).
+inline bool meets_cone(const Beam& b, const std::uint32_t (&lo)[3], std::uint32_t size) {
+  const double half = 0.5 * size;
+  const double r = half * 1.7320508075688774 * (1 + 1e-9) + 1e-9;
+  Vec3 v;  // center - apex
+  for (int a = 0; a < 3; ++a) v[a] = (static_cast<double>(lo[a]) + half) - b.origin[a];
+  const double along = v[0] * b.axis[0] + v[1] * b.axis[1] + v[2] * b.axis[2];
+  const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+  if (len2 <= r * r) return true;  // the apex is inside the ball
+  // Center relative to the moved apex origin - (r / sin) axis.
+  const double back = r / b.sin_half;
+  const double along_u = along + back;
+  if (along_u <= 0) return false;
+  const double len2_u = len2 + 2 * back * along + back * back;
+  if (along_u * along_u < len2_u * b.cos_half * b.cos_half) return false;
+  // Inside the moved cone; behind the apex the ball must hold the apex (tested above).
+  if (-along >= std::sqrt(len2) * b.sin_half) return false;
+  return true;
+}
+
+}  // namespace beam_detail
+
+// The beam distance of `beam` through `v`: a distance d from the beam's origin such that no ray
+// from the origin inside the cone meets an occupied voxel closer than d (so each such ray may
+// start at beam_t_start(d, dir)); INFINITY when the cone meets no occupied node. A best-first
+// walk from the root over the occupied nodes that meet the cone, nearest first, pruned by the
+// best distance so far, that stops at nodes as small as `settings` says (bricks are split into
+// sub-cubes and voxels from their mask, without memory reads). Cost: the nodes near the first
+// occupied ones in the cone, typically tens to a few hundred node visits; a fixed stack of 8
+// entries per level, no allocation.
+template <DagView V>
+double beam_distance(const V& v, const Beam& beam, const BeamSettings& settings = {}) {
+  using Node = typename V::Node;
+  if (v.empty()) return INFINITY;
+  const std::uint32_t levels = v.levels();
+  struct Item {
+    Node node;            // inner node or brick (unused below the brick)
+    std::uint64_t brick;  // the brick mask on the path (levels - depth <= 2)
+    std::uint32_t lo[3];  // corner, voxels
+    std::uint32_t depth;  // 0 = root; the cell's size is 2^(levels - depth)
+    std::uint32_t bits;   // sub-cube bits below the brick (depth == levels - 1)
+    double d2;            // squared distance from the origin
+  };
+  Item stack[8 * (kMaxLevels + 1)];
+  std::uint32_t top = 0;
+  double best2 = INFINITY;
+  const std::uint32_t root_lo[3] = {0, 0, 0};
+  if (!beam_detail::meets_cone(beam, root_lo, 1u << levels)) return INFINITY;
+  {
+    Item root{.node = v.root(),
+              .brick = 0,
+              .lo = {0, 0, 0},
+              .depth = 0,
+              .bits = 0,
+              .d2 = beam_detail::box_distance2(beam.origin, root_lo, 1u << levels)};
+    if (levels == 2) root.brick = v.brick(root.node);
+    stack[top++] = root;
+  }
+  const double width_per_distance = 2 * beam.tan_half * settings.width_factor;
+  while (top > 0) {
+    const Item it = stack[--top];
+    if (it.d2 >= best2) continue;
+    const std::uint32_t size = 1u << (levels - it.depth);
+    const double stop =
+        std::max(static_cast<double>(settings.min_cell), width_per_distance * std::sqrt(it.d2));
+    if (size <= stop || size == 1) {
+      best2 = it.d2;
+      continue;
+    }
+    // The occupied children: mask and handles per kind of node.
+    const std::uint32_t half = size >> 1;
+    std::uint32_t mask;
+    const std::uint32_t brick_depth = levels - 2;
+    if (it.depth < brick_depth) {
+      mask = v.child_mask(it.node);
+    } else if (it.depth == brick_depth) {
+      mask = render_detail::brick_sub_cube_mask(it.brick);
+    } else {
+      mask = it.bits;
+    }
+    Item kids[8];
+    std::uint32_t nk = 0;
+    std::uint32_t rank = 0;
+    for (std::uint32_t c = 0; c < 8; ++c) {
+      if (!((mask >> c) & 1)) continue;
+      const std::uint32_t r = rank++;
+      Item k{.node = it.node,
+             .brick = it.brick,
+             .lo = {it.lo[0] + (c & 1 ? half : 0), it.lo[1] + (c & 2 ? half : 0),
+                    it.lo[2] + (c & 4 ? half : 0)},
+             .depth = it.depth + 1,
+             .bits = 0,
+             .d2 = 0};
+      k.d2 = beam_detail::box_distance2(beam.origin, k.lo, half);
+      if (k.d2 >= best2 || !beam_detail::meets_cone(beam, k.lo, half)) continue;
+      if (it.depth < brick_depth) {
+        k.node = v.child(it.node, r);
+        if (it.depth + 1 == brick_depth) k.brick = v.brick(k.node);
+      } else if (it.depth == brick_depth) {
+        k.bits = static_cast<std::uint32_t>(it.brick >> (8 * c)) & 0xff;
+      }
+      kids[nk++] = k;
+    }
+    // Nearest on top of the stack: insert each child below the nearer ones pushed before it.
+    const std::uint32_t base = top;
+    for (std::uint32_t j = 0; j < nk; ++j) {
+      std::uint32_t at = top++;
+      while (at > base && stack[at - 1].d2 < kids[j].d2) {
+        stack[at] = stack[at - 1];
+        --at;
+      }
+      stack[at] = kids[j];
+    }
+  }
+  return std::sqrt(best2);
+}
+
+}  // namespace voxdag
