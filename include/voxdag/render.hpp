@@ -546,6 +546,8 @@ struct RenderResult {
 //     deterministic per pixel and sample (ao_direction), of length ao_range (0:
 //     default_ao_range of the occupied bounds); the ambient term is scaled by the share that
 //     escape.
+// Without LOD the primary rays of each beam_block x beam_block pixel block start at the block's
+// beam distance (beam.hpp: one best-first walk of the block's cone), which changes no hit.
 // With settings.geometry the rays are traced through that variant's view (kInvalidArgument when
 // its voxel count, slot count, levels or color mode differ from dag's). Secondary rays use
 // occluded_ray without LOD. Everything is deterministic: the same settings
