@@ -48,7 +48,7 @@
 #include "voxdag/beam.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/png.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/up_axis.hpp"
