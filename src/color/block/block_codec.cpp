@@ -598,8 +598,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
   for (std::uint64_t b = 0; b < blocks; b += stride) {
     const std::size_t at = sample_colors.size();
     sample_colors.resize(at + std::min(B, count - b * B));
-    auto r = colors.read(b * B, std::span<Rgb8>(sample_colors).subspan(at));
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(colors.read(b * B, std::span<Rgb8>(sample_colors).subspan(at)));
   }
   Result<void> r;
   // The sample as a stream of its own: its block k is the stream's block k·stride.
@@ -634,7 +633,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
       sse += acc.combine(std::plus<>());  // sums of integers: exact in any order
       return Result<void>{};
     });
-    if (!r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(r);
     if (sse <= target || attempt == 8 || step <= 0.02) break;
     step *= 0.97;
     sample = sampled_pass(sample_job, step, 1);
@@ -644,8 +643,7 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
   const auto table = table_for_mode<ContextTable>(tbytes, !options.lossless);
   const auto ltable = table_for_mode<block::LosslessTable>(tbytes, options.lossless);
   detail::PayloadSection section;
-  if (auto o = section.open(settings.spill, settings.spill_dir); !o)
-    return tl::unexpected(o.error());
+  VOXDAG_RETURN_IF_ERROR(section.open(settings.spill, settings.spill_dir));
   std::vector<std::uint32_t> sizes, sums;
   sizes.reserve(blocks);
   sums.reserve(blocks);
@@ -677,8 +675,8 @@ Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const Bloc
     if (!settings.compare) return {};
     return settings.compare(piece, options.lossless ? piece : std::span<const Rgb8>(decoded));
   });
-  if (!r) return tl::unexpected(r.error());
-  if (auto f = section.flush(); !f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(r);
+  VOXDAG_RETURN_IF_ERROR(section.flush());
   std::vector<std::uint8_t> head = payload_head(options, mode, count, quant, tbytes, sizes, sums);
   EncodedPayload out;
   if (section.file()) {
@@ -744,7 +742,7 @@ class BlockCodec final : public ColorCodec {
                                        std::string_view options,
                                        const StreamEncodeSettings& settings) const override {
     auto opt = parse_block_options(options);
-    if (!opt) return tl::unexpected(opt.error());
+    VOXDAG_RETURN_IF_ERROR(opt);
     return encode_block_stream(*colors, *opt, settings);
   }
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
