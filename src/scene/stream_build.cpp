@@ -117,7 +117,7 @@ Result<SceneStreamBuilder::Built> SceneStreamBuilder::finish() {
 
 Result<SceneStreamBuilder::BuiltPart> SceneStreamBuilder::finish_part() {
   auto stream = colors_->finish_stream();
-  if (!stream) return tl::unexpected(stream.error());
+  VOXDAG_RETURN_IF_ERROR(stream);
   return BuiltPart{dag_->take_partial(), std::make_shared<const ColorStream>(std::move(*stream)),
                    spilled_after_};
 }
@@ -153,9 +153,8 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
                 "voxel set is not normalized (sorted, unique, in grid)");
   }
   auto b = SceneStreamBuilder::create(settings);
-  if (!b) return tl::unexpected(b.error());
-  if (auto r = add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}); !r)
-    return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(b);
+  VOXDAG_RETURN_IF_ERROR(add_voxel_chunks(*b, voxels, settings, 0, ~std::uint64_t{0}));
   return b->finish();
 }
 
@@ -169,8 +168,10 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
   StreamEncodeSettings es;
   es.spill_dir = settings.spill_dir;
   es.codes = slot_codes_of(built.dag);
-  // The payload goes to temporary files with the stream, or when holding it (at most about a
-  // byte per color for vbr and bc1) would pass the budget.
+  // The payload goes to temporary files with a spilled stream, or when holding it (at most about
+  // a byte per color for vbr and bc1) would pass the budget. A stream borrowed from part files
+  // (a merge) counts as one in memory: its payload stays in memory unless the budget says not,
+  // so that a merge without --memory needs disk for the parts and the output only.
   es.spill = stream->spilled() ||
              (settings.memory_budget && current_rss_bytes() + count > settings.memory_budget);
   // A plain spec is encoded by its codec; an auto spec by each candidate (auto_codec.hpp).
