@@ -7,8 +7,9 @@
 //   - sizes, one technique after the other, each a layout actually built (PackedDagSettings):
 //     plain SVDAG (32-bit words), mirroring alone (still 32-bit words), packing alone (psvdag in
 //     DVAR v1's layout), mirroring + packing (ssvdag, v1 layout), + frequency-ordered ids with 1
-//     and 2 tag bits, + count base, + derived last-level counts (= ssvdag), and psvdag (all but
-//     mirroring), by component (masks, counts, pointers = offsets + tags, mirror bits, bricks);
+//     and 2 tag bits, + count base, + derived last-level counts (DVAR v2's layout), + node
+//     alignment (= ssvdag, DVAR v3), and psvdag (all but mirroring), by component (masks, counts,
+//     pointers = offsets + tags, mirror bits, bricks);
 //   - pointer schemes estimated on the v1 layout's references (exact bit counts, not built):
 //     absolute offsets; node indices plus an index-to-offset table; Dado-style hot-id table (a
 //     1-bit tag, then a k-bit index into a per-level table of the 2^k most referenced nodes'
@@ -28,6 +29,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "bench_util.hpp"
@@ -214,22 +216,40 @@ int main(int argc, char** argv) {
     };
     const Step steps[] = {
         {"packing alone (psvdag, v1 layout)",
-         {.mirrors = false, .frequency = false, .count_base = false, .derived_counts = false}},
+         {.mirrors = false,
+          .frequency = false,
+          .count_base = false,
+          .derived_counts = false,
+          .node_align = 0}},
         {"mirroring + packing (ssvdag, v1 layout)",
-         {.mirrors = true, .frequency = false, .count_base = false, .derived_counts = false}},
+         {.mirrors = true,
+          .frequency = false,
+          .count_base = false,
+          .derived_counts = false,
+          .node_align = 0}},
         {"+ frequency ids, 1 tag bit",
-         {.mirrors = true, .max_tag_bits = 1, .count_base = false, .derived_counts = false}},
+         {.mirrors = true,
+          .max_tag_bits = 1,
+          .count_base = false,
+          .derived_counts = false,
+          .node_align = 0}},
         {"+ frequency ids, 2 tag bits",
-         {.mirrors = true, .max_tag_bits = 2, .count_base = false, .derived_counts = false}},
-        {"+ count base", {.mirrors = true, .count_base = true, .derived_counts = false}},
-        {"+ derived last-level counts (ssvdag)", {.mirrors = true}},
+         {.mirrors = true,
+          .max_tag_bits = 2,
+          .count_base = false,
+          .derived_counts = false,
+          .node_align = 0}},
+        {"+ count base",
+         {.mirrors = true, .count_base = true, .derived_counts = false, .node_align = 0}},
+        {"+ derived last-level counts (v2 layout)", {.mirrors = true, .node_align = 0}},
+        {"+ node alignment (ssvdag)", {.mirrors = true}},
         {"all but mirroring (psvdag)", {.mirrors = false}},
     };
     std::vector<PackedDag> built;
     for (std::size_t i = 0; i < std::size(steps); ++i) {
       // --only builds just the variant it traces (callgrind runs stay short).
-      const bool needed = only.empty() || (only == "ssvdag" && i == 5) ||
-                          (only == "psvdag" && i == 6) || (only == "ssvdag1" && i == 1);
+      const bool needed = only.empty() || (only == "ssvdag" && i == 6) ||
+                          (only == "psvdag" && i == 7) || (only == "ssvdag1" && i == 1);
       if (!needed) {
         built.emplace_back();
         continue;
@@ -241,8 +261,8 @@ int main(int argc, char** argv) {
       }
       built.push_back(std::move(*d));
     }
-    const PackedDag* ss = &built[5];
-    const PackedDag* ps = &built[6];
+    const PackedDag* ss = &built[6];
+    const PackedDag* ps = &built[7];
     const PackedDag* ss1 = &built[1];
     double build_plain = 0, build_ss = 0;
     if (only.empty()) {
@@ -272,7 +292,10 @@ int main(int argc, char** argv) {
             steps[i].name, built[i].byte_size(), ratio, 8.0 * built[i].byte_size() / nv, b.masks,
             b.counts, b.pointers, b.mirrors, b.bricks);
       }
+      fmt::print("  ssvdag node alignment per inner level (2^a bits, root first): {}\n",
+                 fmt::join(ss->parts().node_align, " "));
       j["techniques"] = tech;
+      j["ssvdag_node_align"] = ss->parts().node_align;
       j["byte_size"] = {
           {"svdag", dag.byte_size()}, {"psvdag", ps->byte_size()}, {"ssvdag", ss->byte_size()}};
       j["nodes"] = {{"svdag", dag.node_count()},

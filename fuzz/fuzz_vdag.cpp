@@ -2,8 +2,8 @@
 // most mutations) and with its checksums recomputed (reseal_vdag_checksums), so that mutations
 // reach the header, table and section checks behind them. An accepted file must validate, answer
 // queries that agree with a full traversal, open its color stream, and serialize back to bytes
-// that parse to the same contents; a DAG variant file's DVAR must validate and answer as the DAG
-// it expands to.
+// that parse to the same contents; a DAG variant file's DVAR must validate and answer (voxels,
+// slots, ray hits) as the DAG it expands to.
 #include <cstdint>
 #include <vector>
 
@@ -12,6 +12,7 @@
 #include "voxdag/format.hpp"
 #include "voxdag/morton.hpp"
 #include "voxdag/packed_dag.hpp"
+#include "voxdag/render.hpp"
 #include "voxdag/scene.hpp"
 
 namespace voxdag::fuzz {
@@ -83,6 +84,20 @@ void check_accepted(const VdagContents& c) {
         VOXDAG_FUZZ_CHECK(dag.voxel_index(x, y, z) == slot);
       });
       VOXDAG_FUZZ_CHECK(n == dag.voxel_count());
+      // Rays through the variant hit what they hit in the plain DAG, slot for slot (child
+      // decode and the preceding siblings' sums of mirrored instances, as the renderer uses them).
+      const double r = res;
+      const Ray rays[] = {{{-1, 0.5 * r, 0.5 * r}, {1, 0.01, 0.02}},
+                          {{r + 1, 0.3 * r, 0.7 * r}, {-1, 0.1, -0.05}},
+                          {{0.5 * r, -1, 0.5 * r}, {0.03, 1, -0.02}},
+                          {{-1, -1, -1}, {1, 1.01, 0.99}},
+                          {{r + 1, r + 1, r + 1}, {-1, -0.98, -1.02}}};
+      for (const Ray& ray : rays) {
+        const RayHit a = trace_ray(PackedView(v), ray);
+        const RayHit b = visit_view(dag, [&](const auto& pv) { return trace_ray(pv, ray); });
+        VOXDAG_FUZZ_CHECK(a.hit == b.hit && a.x == b.x && a.y == b.y && a.z == b.z &&
+                          a.slot == b.slot && a.t == b.t);
+      }
     }
   }
   // Serialize and parse again: the same contents.

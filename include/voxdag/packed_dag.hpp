@@ -22,24 +22,26 @@
 //
 // Packed node layout (one bit stream, little-endian bit order: bit i of the stream is bit i % 64
 // of 64-bit word i / 64; fields are stored low bit first). Level d (0 = root .. L-3) starts at
-// bit level_start[d]; its nodes follow one another:
+// bit level_start[d]; its nodes follow one another, each starting at a multiple of 2^a_d bits
+// from level_start[d] (zero padding before it; a_d = node_align[d]):
 //   [mask 8] [tags tb_d x k] [count cw_d] [ref 0] .. [ref k-1]        (k = popcount(mask))
 // The tags pick, per child reference, one of the level's 2^tb_d reference formats (tb_d in 0..2;
 // the tags are two bit planes: bit j of the first k bits is bit 0 of ref j's tag, bit j of the
 // next k bits its bit 1). Format f is [offset w_f] ([mirror 3] when it carries mirror bits; a
 // format without them means m = 0), so ref j starts after the sizes of refs 0..j-1: O(1) with
-// three popcounts. offset = bit offset of the child node from level_start[d+1] (for d = L-3: the
-// index of the child brick); count = v of the node minus the level's count_base (cw_d = bits of
-// the level's largest v - count_base), or no count at all (cw_d = 0) in a level marked
-// count_derived: the last inner level, where v = mips + the slots of the node's bricks, so a
-// count there costs up to 8 brick reads instead of a field. The builder stores each level's nodes
-// (and the bricks) in decreasing reference count, so the most referenced nodes have the smallest
-// offsets and take the short formats (frequency-ordered ids, Dado et al. 2016), and re-bases each
-// stored node to the mirror image its references use most, so that most references need no mirror
-// bits. DVAR version 1 files are the special case tb_d = 0, one format (pointer width, mirror bits
-// iff ssvdag), count_base 0, and load as such. Bricks are 64-bit masks as in the plain Dag. Count
-// widths are at most 64 bits, offset widths at most kMaxPointerBits (widths of 0 are legal and
-// read as 0).
+// three popcounts. offset = bit offset of the child node from level_start[d+1], divided by
+// 2^a_{d+1} (for d = L-3: the index of the child brick); count = v of the node minus the level's
+// count_base (cw_d = bits of the level's largest v - count_base), or no count at all (cw_d = 0) in
+// a level marked count_derived: the last inner level, where v = mips + the slots of the node's
+// bricks, so a count there costs up to 8 brick reads instead of a field. The builder stores each
+// level's nodes (and the bricks) in decreasing reference count, so the most referenced nodes have
+// the smallest offsets and take the short formats (frequency-ordered ids, Dado et al. 2016), and
+// re-bases each stored node to the mirror image its references use most, so that most references
+// need no mirror bits, and picks per level the alignment a_d that makes the level's padding plus
+// the bits of the references into it least. DVAR version 2 files are the special case a_d = 0,
+// version 1 files also tb_d = 0, one format (pointer width, mirror bits iff ssvdag), count_base 0;
+// both load as such. Bricks are 64-bit masks as in the plain Dag. Count widths are at most 64 bits,
+// offset widths at most kMaxPointerBits (widths of 0 are legal and read as 0).
 //
 // Thread safety: a built PackedDag and its views are immutable; all const members may be
 // called concurrently.
@@ -122,17 +124,27 @@ inline constexpr std::uint32_t kMaxPointerBits = 56;
 // carries 3 mirror bits after its offset.
 inline constexpr std::uint8_t kRefMirror = 0x80;
 inline constexpr std::uint32_t kMaxTagBits = 2;
+// Nodes of a level start at multiples of 2^a bits from its start, a <= this (DVAR v3).
+inline constexpr std::uint32_t kMaxNodeAlign = 3;
+inline constexpr std::int32_t kChooseNodeAlign = -1;  // PackedDagSettings::node_align
 
 // Per inner level, what a traversal needs to decode its nodes (derived from PackedDagParts).
 struct PackedLevelInfo {
   std::uint64_t child_start = 0;  // bit offset of the next inner level (0 for bricks)
+  std::uint32_t child_shift = 0;  // a of the next inner level: child bit = offset << this
   std::uint64_t count_base = 0;
-  std::uint32_t tag_bits = 0;    // tb: tag bits per child reference
-  std::uint32_t count_bits = 0;  // cw
-  bool count_derived = false;    // v = mips + the children bricks' slots
-  std::uint32_t size[4]{};       // bits of a reference of format f
-  std::uint32_t width[4]{};      // its offset bits
-  std::int64_t delta[4]{};       // size[f] - size[0]
+  std::uint32_t tag_bits = 0;      // tb: tag bits per child reference
+  std::uint32_t count_bits = 0;    // cw
+  bool count_derived = false;      // v = mips + the children bricks' slots
+  std::uint32_t size[4]{};         // bits of a reference of format f
+  std::uint32_t width[4]{};        // its offset bits
+  std::int64_t delta[4]{};         // size[f] - size[0]
+  std::uint64_t offset_mask[4]{};  // the low width[f] bits
+  std::uint32_t mirror_mask[4]{};  // 7 when format f carries mirror bits, else 0
+  std::uint64_t count_mask = 0;    // the low count_bits bits
+  // Bits of the references before ref j, given the tag planes lo, hi masked to refs < j:
+  // j·size[0] + popcount(lo)·skip_lo + popcount(hi)·skip_hi + popcount(lo & hi)·skip_both.
+  std::int64_t skip_lo = 0, skip_hi = 0, skip_both = 0;
 };
 
 struct PackedDagSettings {
@@ -145,6 +157,11 @@ struct PackedDagSettings {
   bool count_base = true;
   // No counts in the last inner level (L-3): v is derived from its bricks; false: stored.
   bool derived_counts = true;
+  // Node alignment 2^a bits per inner level below the root (references store offsets in units
+  // of 2^a): kChooseNodeAlign picks per level the a in 0..kMaxNodeAlign that makes the level's
+  // padding plus the references into it smallest; 0..kMaxNodeAlign fixes a for every level
+  // (0: nodes back to back, DVAR v2's layout).
+  std::int32_t node_align = kChooseNodeAlign;
 };
 
 // Bytes of a DAG by component, for the size tables (bits are rounded up to bytes per component).
@@ -176,6 +193,10 @@ struct PackedDagParts {
   std::vector<std::uint8_t> count_derived;
   // Per inner level, the 4 reference formats (width | kRefMirror); those past 2^tb_d are 0.
   std::vector<std::array<std::uint8_t, 4>> ref_formats;
+  // Per inner level, a_d in 0..kMaxNodeAlign: its nodes start at level_start[d] + multiples of
+  // 2^a_d bits (zero padding between them), and references into it store offset >> a_d; 0 for
+  // the root level.
+  std::vector<std::uint8_t> node_align;
   std::uint64_t bit_count = 0;        // bits of the node stream in use
   std::vector<std::uint64_t> bits;    // the node stream, one spare zero word at the end
   std::vector<std::uint64_t> bricks;  // brick masks
@@ -233,7 +254,7 @@ class PackedDag {
 
 // The DAG variant section of a .vdag file (docs/format.md, "DVAR"): a versioned, self-contained
 // little-endian serialization of the parts. Deterministic; allocates the section size.
-inline constexpr std::uint32_t kDvarVersion = 2;
+inline constexpr std::uint32_t kDvarVersion = 3;
 std::vector<std::uint8_t> encode_dvar(const PackedDag& dag);
 // Size of the section encode_dvar writes.
 std::uint64_t dvar_size(const PackedDag& dag);
@@ -253,9 +274,10 @@ Result<DagByteBreakdown> mirrored_word_breakdown(const Dag& dag);
 
 namespace packed_detail {
 
-// `width` bits (0..64) at bit `pos` of the stream (which has a spare word at its end). O(1):
-// one unaligned 64-bit load, a second only when the field straddles it (width > 56 bits).
-inline std::uint64_t read_bits(const std::uint64_t* s, std::uint64_t pos, std::uint32_t width) {
+// At least `width` bits (0..64) from bit `pos` of the stream, low bit first; the bits above
+// `width` are those that follow in the stream (callers mask them). O(1): one unaligned 64-bit
+// load, a second only when the field straddles it (width > 57 bits).
+inline std::uint64_t read_window(const std::uint64_t* s, std::uint64_t pos, std::uint32_t width) {
   const auto* bytes = reinterpret_cast<const unsigned char*>(s);
   const std::uint32_t off = pos & 7;
   std::uint64_t v;
@@ -266,6 +288,13 @@ inline std::uint64_t read_bits(const std::uint64_t* s, std::uint64_t pos, std::u
     std::memcpy(&hi, bytes + (pos >> 3) + 8, sizeof hi);
     v |= hi << (64 - off);
   }
+  return v;
+}
+
+// `width` bits (0..64) at bit `pos` of the stream (which has a spare word at its end). O(1), as
+// read_window.
+inline std::uint64_t read_bits(const std::uint64_t* s, std::uint64_t pos, std::uint32_t width) {
+  const std::uint64_t v = read_window(s, pos, width);
   return width >= 64 ? v : v & ((std::uint64_t{1} << width) - 1);
 }
 
@@ -291,9 +320,10 @@ constexpr std::uint32_t select_bit(std::uint32_t mask, std::uint32_t rank) {
 
 }  // namespace packed_detail
 
-// Handle of a node instance in a PackedView: bit offset of the stored node (or brick index),
-// its level, the mirror bits of this instance, the stored node's child mask and its reference
-// tags (read once when the handle is made, so child_mask costs no memory access).
+// Handle of a node instance in a PackedView: for an inner node the bit offset of its first child
+// reference (its mask, tags and count lie just before), for a brick its index; its level, the
+// mirror bits of this instance, the stored node's child mask and its reference tags (read once
+// when the handle is made, so child_mask costs no memory access).
 struct PackedNodeRef {
   std::uint64_t pos = 0;
   std::uint16_t depth = 0;
@@ -305,8 +335,9 @@ struct PackedNodeRef {
 
 // DagView over a PackedDag (see the concept in dag_view.hpp): every instance appears as an
 // ordinary octree node in its own Morton order. child_mask / child / brick are O(1);
-// slots_before is O(rank) child count reads (each up to 8 brick reads in a count_derived level).
-// O(1) construction, no allocation.
+// slots_before decodes the node's references once, in order, up to the last preceding sibling
+// (O(rank) reads; each child's count is one read, or in a count_derived level its bricks'
+// popcounts). O(1) construction, no allocation.
 class PackedView {
  public:
   using Node = PackedNodeRef;
@@ -330,80 +361,101 @@ class PackedView {
   Node child(Node n, std::uint32_t rank) const {
     const std::uint32_t c =
         packed_detail::select_bit(mirror::child_mask(n.stored_mask, n.m), rank) ^ n.m;
-    std::uint32_t m;
-    const std::uint64_t ptr = ref(n, node_layout::child_rank(n.stored_mask, c), m);
-    m ^= n.m;
+    const PackedLevelInfo& li = info_[n.depth];
+    const Ref r = ref(li, n, node_layout::child_rank(n.stored_mask, c));
+    const std::uint32_t m = r.m ^ n.m;
     const auto depth = static_cast<std::uint32_t>(n.depth) + 1;
     if (depth + 2 == levels_) {
-      return {ptr, static_cast<std::uint16_t>(depth), static_cast<std::uint16_t>(m), 0, 0};
+      return {r.offset, static_cast<std::uint16_t>(depth), static_cast<std::uint16_t>(m), 0, 0};
     }
-    return make(info_[n.depth].child_start + ptr, depth, m);
+    return make(li.child_start + (r.offset << li.child_shift), depth, m);
   }
   std::uint64_t slots_before(Node n, std::uint32_t depth, std::uint32_t rank) const {
     if (rank == 0) return 0;
+    const PackedLevelInfo& li = info_[depth];
+    // The stored children to sum: the mirror image (stored index c ^ m) of the instance's
+    // children before the one of this rank. The references are read in stored order, each
+    // once, up to the last of them.
+    const std::uint32_t inst = mirror::child_mask(n.stored_mask, n.m);
+    std::uint32_t want =
+        mirror::child_mask(inst & ((1u << packed_detail::select_bit(inst, rank)) - 1), n.m);
+    std::uint32_t stored = n.stored_mask;
+    const auto k = static_cast<std::uint32_t>(std::popcount(stored));
+    const std::uint32_t lo = n.tags & ((1u << k) - 1), hi = n.tags >> k;
     const bool to_bricks = depth + 3 == levels_;
-    std::uint64_t sum = 0;
-    std::uint32_t m;
-    if (n.m == 0) {  // the instance's order is the stored order
-      for (std::uint32_t j = 0; j < rank; ++j) sum += slots_of(ref(n, j, m), to_bricks, depth);
-      return sum;
-    }
-    std::uint32_t inst = mirror::child_mask(n.stored_mask, n.m);
-    for (std::uint32_t j = 0; j < rank; ++j) {
-      const auto c = static_cast<std::uint32_t>(std::countr_zero(inst));
-      inst &= inst - 1;
-      sum += slots_of(ref(n, node_layout::child_rank(n.stored_mask, c ^ n.m), m), to_bricks, depth);
+    std::uint64_t at = n.pos, sum = 0;
+    for (std::uint32_t j = 0; want != 0; ++j) {
+      const auto c = static_cast<std::uint32_t>(std::countr_zero(stored));
+      stored &= stored - 1;
+      const std::uint32_t f = ((lo >> j) & 1) | ((hi >> j) & 1) << 1;
+      if ((want >> c) & 1) {  // c is want's lowest bit: both walk the stored children upwards
+        want &= want - 1;
+        const std::uint64_t off =
+            packed_detail::read_window(s_, at, li.size[f]) & li.offset_mask[f];
+        sum += to_bricks ? brick_slot_count(bricks_[off], mips_) : inner_slots(li, depth, off);
+      }
+      at += li.size[f];
     }
     return sum;
   }
   std::uint64_t brick(Node n) const { return mirror::brick(bricks_[n.pos], n.m); }
 
  private:
+  struct Ref {
+    std::uint64_t offset;  // in the next level (bit offset from its start, or brick index)
+    std::uint32_t m;       // the reference's own mirror bits
+  };
   Node make(std::uint64_t pos, std::uint32_t depth, std::uint32_t m) const {
     const PackedLevelInfo& li = info_[depth];
-    const std::uint64_t head = packed_detail::read_bits(s_, pos, 24);
+    const std::uint64_t head = packed_detail::read_window(s_, pos, 24);
     const auto mask = static_cast<std::uint32_t>(head & 0xff);
     const std::uint32_t tb = li.tag_bits * static_cast<std::uint32_t>(std::popcount(mask));
-    return {pos, static_cast<std::uint16_t>(depth), static_cast<std::uint16_t>(m),
-            static_cast<std::uint16_t>(mask),
+    return {pos + 8 + tb + li.count_bits, static_cast<std::uint16_t>(depth),
+            static_cast<std::uint16_t>(m), static_cast<std::uint16_t>(mask),
             static_cast<std::uint16_t>((head >> 8) & ((1u << tb) - 1))};
   }
-  // Stored child j of n: its offset in the next level (or brick index); its own mirror bits in m.
-  std::uint64_t ref(Node n, std::uint32_t j, std::uint32_t& m) const {
-    const PackedLevelInfo& li = info_[n.depth];
-    const auto k = static_cast<std::uint32_t>(std::popcount(std::uint32_t{n.stored_mask}));
-    const std::uint32_t lo = n.tags & ((1u << k) - 1), hi = n.tags >> k, below = (1u << j) - 1;
-    const std::int64_t skip = std::int64_t{j} * li.size[0] +
-                              std::popcount(lo & ~hi & below) * li.delta[1] +
-                              std::popcount(hi & ~lo & below) * li.delta[2] +
-                              std::popcount(lo & hi & below) * li.delta[3];
-    const std::uint32_t f = ((lo >> j) & 1) | ((hi >> j) & 1) << 1;
-    const std::uint64_t r = packed_detail::read_bits(
-        s_, n.pos + 8 + li.tag_bits * k + li.count_bits + static_cast<std::uint64_t>(skip),
-        li.size[f]);
-    m = static_cast<std::uint32_t>(r >> li.width[f]);
-    return r & ((std::uint64_t{1} << li.width[f]) - 1);  // width <= kMaxPointerBits
-  }
-  // v of the child at `pos` (a brick index when to_bricks); `depth` is the parent's level.
-  std::uint64_t slots_of(std::uint64_t pos, bool to_bricks, std::uint32_t depth) const {
-    if (to_bricks) return brick_slot_count(bricks_[pos], mips_);
-    const PackedLevelInfo& li = info_[depth + 1];
-    const std::uint64_t p = info_[depth].child_start + pos;
-    if (li.count_derived) {  // the last inner level: mips + the bricks' slots
-      const Node n = make(p, depth + 1, 0);
-      std::uint64_t v = mips_ ? 1 : 0;
-      std::uint32_t m;
-      for (std::uint32_t j = 0, k = static_cast<std::uint32_t>(std::popcount(n.stored_mask)); j < k;
-           ++j) {
-        v += brick_slot_count(bricks_[ref(n, j, m)], mips_);
-      }
-      return v;
+  // Stored child reference j of n (level li): O(1), three popcounts when n has tags.
+  Ref ref(const PackedLevelInfo& li, Node n, std::uint32_t j) const {
+    std::uint64_t at = n.pos + std::uint64_t{j} * li.size[0];
+    std::uint32_t f = 0;
+    if (n.tags != 0) {  // no tags: every reference has format 0
+      const auto k = static_cast<std::uint32_t>(std::popcount(std::uint32_t{n.stored_mask}));
+      const std::uint32_t below = (1u << j) - 1;
+      const std::uint32_t lo = n.tags & ((1u << k) - 1), hi = n.tags >> k;
+      at += static_cast<std::uint64_t>(std::popcount(lo & below) * li.skip_lo +
+                                       std::popcount(hi & below) * li.skip_hi +
+                                       std::popcount(lo & hi & below) * li.skip_both);
+      f = ((lo >> j) & 1) | ((hi >> j) & 1) << 1;
     }
-    const auto mask = static_cast<std::uint32_t>(packed_detail::read_bits(s_, p, 8));
-    return li.count_base +
-           packed_detail::read_bits(
-               s_, p + 8 + li.tag_bits * static_cast<std::uint32_t>(std::popcount(mask)),
-               li.count_bits);
+    const std::uint64_t r = packed_detail::read_window(s_, at, li.size[f]);
+    return {r & li.offset_mask[f],
+            static_cast<std::uint32_t>(r >> li.width[f]) & li.mirror_mask[f]};
+  }
+  // v of the inner node at offset `off` of the level below li (= info_[depth]): its count
+  // field, or in a count_derived level mips + its bricks' slots. One window read for the
+  // node's head (mask, tags, count), then the references of a derived node in order.
+  std::uint64_t inner_slots(const PackedLevelInfo& li, std::uint32_t depth,
+                            std::uint64_t off) const {
+    const PackedLevelInfo& ci = info_[depth + 1];
+    const std::uint64_t p = li.child_start + (off << li.child_shift);
+    const std::uint64_t head = packed_detail::read_window(s_, p, 57);
+    const auto mask = static_cast<std::uint32_t>(head & 0xff);
+    const auto k = static_cast<std::uint32_t>(std::popcount(mask));
+    const std::uint32_t tb = ci.tag_bits * k, at = 8 + tb;
+    if (!ci.count_derived) {
+      if (at + ci.count_bits <= 57) return ci.count_base + ((head >> at) & ci.count_mask);
+      return ci.count_base + packed_detail::read_bits(s_, p + at, ci.count_bits);
+    }
+    const auto tags = static_cast<std::uint32_t>(head >> 8) & ((1u << tb) - 1);
+    const std::uint32_t lo = tags & ((1u << k) - 1), hi = tags >> k;
+    std::uint64_t v = mips_ ? 1 : 0, r = p + at;  // cw = 0 in a derived level
+    for (std::uint32_t j = 0; j < k; ++j) {
+      const std::uint32_t f = ((lo >> j) & 1) | ((hi >> j) & 1) << 1;
+      v += brick_slot_count(
+          bricks_[packed_detail::read_window(s_, r, ci.size[f]) & ci.offset_mask[f]], mips_);
+      r += ci.size[f];
+    }
+    return v;
   }
 
   const std::uint64_t* s_;

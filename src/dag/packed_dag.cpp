@@ -375,6 +375,41 @@ std::vector<std::uint32_t> stored_order(const std::vector<std::uint64_t>& refs,
   return order;
 }
 
+// The node alignment a of a level whose nodes, of `size` bits, are stored in `order`:
+// settings.node_align when fixed (clamped to kMaxNodeAlign), else the a in 0..kMaxNodeAlign that
+// makes the padding between them plus the references into the level from `up` (the level
+// above, its formats chosen for the offsets in units of 2^a) least; ties to the smaller a. Cost
+// per a: one pass over the nodes and references, and choose_formats.
+std::uint32_t choose_align(const Canon& up, const std::vector<std::uint32_t>& order,
+                           const std::vector<std::uint64_t>& size, const PackedDagSettings& s) {
+  if (s.node_align >= 0) return std::min(static_cast<std::uint32_t>(s.node_align), kMaxNodeAlign);
+  std::uint32_t best_a = 0;
+  std::uint64_t best = ~std::uint64_t{0};
+  std::vector<std::uint64_t> unit_offset(size.size());
+  for (std::uint32_t a = 0; a <= kMaxNodeAlign; ++a) {
+    const std::uint64_t unit = std::uint64_t{1} << a;
+    std::uint64_t pos = 0, pad = 0, last = 0;
+    for (const std::uint32_t i : order) {
+      const std::uint64_t at = (pos + unit - 1) & ~(unit - 1);
+      pad += at - pos;
+      unit_offset[i] = last = at >> a;
+      pos = at + size[i];
+    }
+    const std::uint32_t full = bits_for(last);
+    RefHist hist(full + 1, std::array<std::uint64_t, 2>{});
+    for (std::size_t i = 0; i < up.size(); ++i) {
+      for (std::uint64_t e = up.offset[i] + 1; e < up.offset[i + 1]; ++e) {
+        const std::uint32_t ref = up.content[e];
+        ++hist[bits_for(unit_offset[ref >> 3])][(ref & 7) != 0];
+      }
+    }
+    const std::uint64_t cost =
+        pad + choose_formats(hist, full, s.mirrors, s.frequency, s.max_tag_bits).bits;
+    if (cost < best) best = cost, best_a = a;
+  }
+  return best_a;
+}
+
 // References into each level: refs[d][id] for d = 0 .. L-2 (bricks last; the root counts 1).
 std::vector<std::vector<std::uint64_t>> reference_counts(const CanonDag& c, std::uint32_t L) {
   std::vector<std::vector<std::uint64_t>> refs(L - 1);
@@ -410,6 +445,7 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
   p.tag_bits.assign(L - 2, 0);
   p.count_derived.assign(L - 2, 0);
   p.ref_formats.assign(L - 2, std::array<std::uint8_t, 4>{});
+  p.node_align.assign(L - 2, 0);
   const auto refs = reference_counts(c, L);
   // Bricks: frequency order, offsets = positions.
   const std::vector<std::uint32_t> brick_order =
@@ -457,15 +493,20 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
       size[i] = bits;
     }
     ll.order = stored_order(refs[d], size, s.frequency);
+    const std::uint32_t align = d == 0 ? 0 : choose_align(c.inner[d - 1], ll.order, size, s);
+    const std::uint64_t unit = std::uint64_t{1} << align;
     ll.offset.assign(lv.size(), 0);
+    below_offset.assign(lv.size(), 0);
     std::uint64_t pos = 0;
     for (const std::uint32_t i : ll.order) {
+      pos = (pos + unit - 1) & ~(unit - 1);
       ll.offset[i] = pos;
-      below_max = pos;
+      below_offset[i] = pos >> align;
+      below_max = pos >> align;
       pos += size[i];
     }
     ll.bits = pos;
-    below_offset = ll.offset;
+    p.node_align[d] = static_cast<std::uint8_t>(align);
     p.count_bits[d] = static_cast<std::uint8_t>(ll.count_bits);
     p.count_base[d] = ll.count_base;
     p.tag_bits[d] = static_cast<std::uint8_t>(tb);
@@ -493,7 +534,8 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
       pos = tags_at + tb * k + ll.count_bits;
       for (std::uint32_t j = 0; j < k; ++j) {
         const std::uint32_t ref = w[j + 1], id = ref >> 3;
-        const std::uint64_t off = to_bricks ? brick_pos[id] : lay[d + 1].offset[id];
+        const std::uint64_t off =
+            to_bricks ? brick_pos[id] : lay[d + 1].offset[id] >> p.node_align[d + 1];
         const std::uint32_t f = pick_format(ll.formats.fmt, nf, bits_for(off), (ref & 7) != 0);
         if (f & 1) packed_detail::write_bits(p.bits, tags_at + j, 1, 1);
         if (f & 2) packed_detail::write_bits(p.bits, tags_at + k + j, 1, 1);
@@ -526,6 +568,7 @@ Result<PackedDag> PackedDag::from_dag(const Dag& dag, const PackedDagSettings& s
     p.tag_bits.assign(L - 2, 0);
     p.count_derived.assign(L - 2, 0);
     p.ref_formats.assign(L - 2, std::array<std::uint8_t, 4>{});
+    p.node_align.assign(L - 2, 0);
     p.bits.assign(1, 0);
     return PackedDag(std::move(p));
   }
@@ -539,13 +582,14 @@ PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
   const std::size_t n = p_.level_start.size();
   // Widths are checked by validate(); clamp here so that a bad part list cannot overflow.
   if (p_.count_bits.size() != n || p_.count_base.size() != n || p_.tag_bits.size() != n ||
-      p_.count_derived.size() != n || p_.ref_formats.size() != n) {
+      p_.count_derived.size() != n || p_.ref_formats.size() != n || p_.node_align.size() != n) {
     return;
   }
   info_.resize(n);
   for (std::size_t d = 0; d < n; ++d) {
     PackedLevelInfo& li = info_[d];
     li.child_start = d + 1 < n ? p_.level_start[d + 1] : 0;
+    li.child_shift = d + 1 < n ? std::min<std::uint32_t>(p_.node_align[d + 1], kMaxNodeAlign) : 0;
     li.count_base = p_.count_base[d];
     li.count_bits = std::min<std::uint32_t>(p_.count_bits[d], 64);
     li.tag_bits = std::min<std::uint32_t>(p_.tag_bits[d], kMaxTagBits);
@@ -555,8 +599,16 @@ PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
       li.width[f] = std::min<std::uint32_t>(fb & ~kRefMirror, kMaxPointerBits);
       li.size[f] = li.width[f] + ((fb & kRefMirror) ? 3 : 0);
     }
-    for (std::uint32_t f = 0; f < 4; ++f)
+    for (std::uint32_t f = 0; f < 4; ++f) {
       li.delta[f] = static_cast<std::int64_t>(li.size[f]) - li.size[0];
+      li.offset_mask[f] = (std::uint64_t{1} << li.width[f]) - 1;  // width <= kMaxPointerBits
+      li.mirror_mask[f] = (p_.ref_formats[d][f] & kRefMirror) ? 7 : 0;
+    }
+    li.count_mask =
+        li.count_bits >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << li.count_bits) - 1;
+    li.skip_lo = li.delta[1];
+    li.skip_hi = li.delta[2];
+    li.skip_both = li.delta[3] - li.delta[1] - li.delta[2];
   }
 }
 
@@ -582,22 +634,22 @@ std::vector<std::uint64_t> PackedDag::bytes_per_level() const {
 
 DagByteBreakdown PackedDag::breakdown() const {
   DagByteBreakdown b;
-  std::uint64_t mask_bits = 0, count_bits = 0, ptr_bits = 0, mirror_bits = 0;
+  std::uint64_t mask_bits = 0, count_bits = 0, mirror_bits = 0;
   for (std::uint32_t d = 0; d < p_.level_start.size(); ++d) {
     const auto& fmt = p_.ref_formats[d];
     packed_detail::walk_level(p_, d, packed_detail::level_end(p_, d),
                               [&](const packed_detail::WalkNode& n) {
-                                ptr_bits += std::uint64_t{p_.tag_bits[d]} * n.children;
                                 for (std::uint32_t j = 0; j < n.children; ++j) {
-                                  const std::uint8_t f = fmt[n.format[j]];
-                                  ptr_bits += f & ~kRefMirror;
-                                  mirror_bits += (f & kRefMirror) ? 3 : 0;
+                                  mirror_bits += (fmt[n.format[j]] & kRefMirror) ? 3 : 0;
                                 }
                                 return true;
                               });
     mask_bits += 8 * p_.level_nodes[d];
     count_bits += p_.count_bits[d] * p_.level_nodes[d];
   }
+  // The rest of the stream: offsets, tags and the alignment padding between nodes (the price
+  // of the shorter offsets).
+  const std::uint64_t ptr_bits = p_.bit_count - mask_bits - count_bits - mirror_bits;
   b.masks = (mask_bits + 7) / 8;
   b.counts = (count_bits + 7) / 8;
   b.pointers = (ptr_bits + 7) / 8;

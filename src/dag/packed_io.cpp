@@ -19,11 +19,12 @@ using vdag::store_le;
 inline constexpr std::uint64_t kDvarFixed = 56;
 inline constexpr std::uint32_t kDvarFlagMips = 1;
 
-// Bytes of the per-level arrays: v2 level_nodes, level_start, count_base (u64), then count_bits,
-// count_derived, tag_bits, ref_formats (u8; 7 per inner level) padded to 8; v1 level_nodes,
-// level_start, then count_bits and pointer_bits (2 bytes per inner level) padded to 8.
+// Bytes of the per-level arrays: v2 and v3 level_nodes, level_start, count_base (u64), then
+// count_bits, count_derived, tag_bits, ref_formats (u8; 7 per inner level), v3 also node_align
+// (8 per inner level), padded to 8; v1 level_nodes, level_start, then count_bits and
+// pointer_bits (2 bytes per inner level) padded to 8.
 std::uint64_t small_fields(std::uint32_t version, std::uint32_t L) {
-  return (version == 1 ? 2 : 7) * (std::uint64_t{L} - 2);
+  return (version == 1 ? 2 : version == 2 ? 7 : 8) * (std::uint64_t{L} - 2);
 }
 std::uint64_t arrays_size(std::uint32_t version, std::uint32_t L) {
   return 8 * (std::uint64_t{L} - 1) + 8 * (std::uint64_t{L} - 2) * (version == 1 ? 1 : 2) +
@@ -65,6 +66,7 @@ std::vector<std::uint8_t> encode_dvar(const PackedDag& dag) {
     b[o + n + d] = p.count_derived[d];
     b[o + 2 * n + d] = p.tag_bits[d];
     for (std::uint32_t f = 0; f < 4; ++f) b[o + 3 * n + 4 * d + f] = p.ref_formats[d][f];
+    b[o + 7 * n + d] = p.node_align[d];
   }
   o += vdag::align8(small_fields(kDvarVersion, L));
   const std::size_t words = (p.bit_count + 63) / 64;
@@ -138,6 +140,7 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
   p.tag_bits.assign(n, 0);
   p.count_derived.assign(n, 0);
   p.ref_formats.assign(n, std::array<std::uint8_t, 4>{});
+  p.node_align.assign(n, 0);  // versions 1 and 2: nodes back to back
   for (auto& c : p.level_nodes) c = load_le<std::uint64_t>(b + o), o += 8;
   for (auto& s : p.level_start) s = load_le<std::uint64_t>(b + o), o += 8;
   if (version == 1) {
@@ -158,6 +161,7 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
       p.count_derived[d] = b[o + n + d];
       p.tag_bits[d] = b[o + 2 * n + d];
       for (std::uint32_t f = 0; f < 4; ++f) p.ref_formats[d][f] = b[o + 3 * n + 4 * d + f];
+      if (version >= 3) p.node_align[d] = b[o + 7 * n + d];
     }
   }
   for (std::uint64_t i = small_fields(version, L); i < vdag::align8(small_fields(version, L));

@@ -29,12 +29,13 @@ Result<void> check_shape(const PackedDagParts& p) {
   }
   if (p.level_nodes.size() != L - 1 || p.level_start.size() != L - 2 ||
       p.count_bits.size() != L - 2 || p.count_base.size() != L - 2 || p.tag_bits.size() != L - 2 ||
-      p.count_derived.size() != L - 2 || p.ref_formats.size() != L - 2) {
+      p.count_derived.size() != L - 2 || p.ref_formats.size() != L - 2 ||
+      p.node_align.size() != L - 2) {
     return corrupt(fmt::format(
-        "{} level node counts, {} level starts, {} count widths, {} count bases, {} tag widths "
-        "and {} reference format sets for {} levels",
+        "{} level node counts, {} level starts, {} count widths, {} count bases, {} tag widths, "
+        "{} reference format sets and {} node alignments for {} levels",
         p.level_nodes.size(), p.level_start.size(), p.count_bits.size(), p.count_base.size(),
-        p.tag_bits.size(), p.ref_formats.size(), L));
+        p.tag_bits.size(), p.ref_formats.size(), p.node_align.size(), L));
   }
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
     if (p.count_bits[d] > 64) {
@@ -50,6 +51,11 @@ Result<void> check_shape(const PackedDagParts& p) {
           "level {}: derived-count flag {} (only 0, or 1 on the last inner level with no count "
           "field and base 0)",
           d, p.count_derived[d]));
+    }
+    if (p.node_align[d] > kMaxNodeAlign || (d == 0 && p.node_align[0] != 0)) {
+      return corrupt(
+          fmt::format("level {}: node alignment 2^{} bits (at most 2^{}; 2^0 for the root)", d,
+                      p.node_align[d], kMaxNodeAlign));
     }
     if (p.tag_bits[d] > kMaxTagBits) {
       return corrupt(
@@ -142,7 +148,7 @@ Result<void> PackedDag::validate() const {
               }
               child = w.ptr[j];
             } else {
-              const std::uint64_t target = p.level_start[d + 1] + w.ptr[j];
+              const std::uint64_t target = p.level_start[d + 1] + (w.ptr[j] << p.node_align[d + 1]);
               const auto it = std::lower_bound(below_start.begin(), below_start.end(), target);
               if (it == below_start.end() || *it != target) {
                 err = fmt::format("node at bit {} points to bit {}, not a node of level {}", w.pos,
@@ -165,6 +171,9 @@ Result<void> PackedDag::validate() const {
           return true;
         });
     if (!err.empty()) return corrupt(err);
+    if (stop == packed_detail::kWalkBadPadding) {
+      return corrupt(fmt::format("level {}: padding bits between nodes not 0", d));
+    }
     if (stop != end) {
       return corrupt(fmt::format("a node of level {} runs past the level's end at bit {}", d, end));
     }

@@ -42,29 +42,36 @@ inline std::uint32_t ref_size(std::uint8_t f) {
   return (f & ~kRefMirror) + ((f & kRefMirror) ? 3u : 0u);
 }
 
-// Calls fn(const WalkNode&) for the nodes of inner level d, in stream order, reading only inside
-// [level_start[d], end); returns the bit offset where the walk stopped, or ~0 when a node runs
-// past `end` (the caller reports it). The parts' widths and formats must have been checked.
+inline constexpr std::uint64_t kWalkPastEnd = ~std::uint64_t{0};
+inline constexpr std::uint64_t kWalkBadPadding = ~std::uint64_t{1};
+
+// Calls fn(const WalkNode&) for the nodes of inner level d, in stream order (each at the next
+// multiple of 2^node_align[d] bits from the level's start), reading only inside
+// [level_start[d], end); returns the bit offset where the walk stopped, kWalkPastEnd when a node
+// (or the padding after it) runs past `end`, kWalkBadPadding when padding bits are not 0 (the
+// caller reports them). The parts' widths, formats and alignments must have been checked.
 template <class F>
 std::uint64_t walk_level(const PackedDagParts& p, std::uint32_t d, std::uint64_t end, F&& fn) {
   const std::uint32_t cw = p.count_bits[d], tb = p.tag_bits[d];
   const auto& fmt = p.ref_formats[d];
-  std::uint64_t pos = p.level_start[d];
+  const std::uint64_t start = p.level_start[d];
+  const std::uint64_t unit = std::uint64_t{1} << p.node_align[d];
+  std::uint64_t pos = start;
   while (pos < end) {
     WalkNode n;
     n.pos = pos;
-    if (end - pos < 8) return ~std::uint64_t{0};
+    if (end - pos < 8) return kWalkPastEnd;
     n.mask = static_cast<std::uint32_t>(read_bits(p.bits.data(), pos, 8));
     n.children = static_cast<std::uint32_t>(std::popcount(n.mask));
     const std::uint32_t k = n.children;
-    if (end - pos < 8u + tb * k + cw) return ~std::uint64_t{0};
+    if (end - pos < 8u + tb * k + cw) return kWalkPastEnd;
     const auto tags = static_cast<std::uint32_t>(read_bits(p.bits.data(), pos + 8, tb * k));
     n.count = p.count_base[d] + read_bits(p.bits.data(), pos + 8 + tb * k, cw);
     std::uint64_t b = pos + 8 + tb * k + cw;
     for (std::uint32_t j = 0; j < k; ++j) {
       const std::uint32_t f = ((tags >> j) & 1) | ((tags >> (k + j)) & 1) << 1;
       const std::uint32_t size = ref_size(fmt[f]), width = fmt[f] & ~kRefMirror;
-      if (end - b < size) return ~std::uint64_t{0};
+      if (end - b < size) return kWalkPastEnd;
       const std::uint64_t r = read_bits(p.bits.data(), b, size);
       n.ptr[j] = width == 0 ? 0 : r & (~std::uint64_t{0} >> (64 - width));
       n.m[j] = static_cast<std::uint32_t>(r >> width);
@@ -73,6 +80,13 @@ std::uint64_t walk_level(const PackedDagParts& p, std::uint32_t d, std::uint64_t
     }
     if (!fn(static_cast<const WalkNode&>(n))) return pos;
     pos = b;
+    if (pos < end && unit > 1) {
+      const std::uint64_t next = start + (pos - start + unit - 1) / unit * unit;
+      if (next > end) return kWalkPastEnd;
+      if (next > pos && read_bits(p.bits.data(), pos, static_cast<std::uint32_t>(next - pos)) != 0)
+        return kWalkBadPadding;
+      pos = next;
+    }
   }
   return pos;
 }

@@ -11,6 +11,7 @@
 #include <rapidcheck/gtest.h>
 
 #include "dag/naive_dag.hpp"
+#include "format/format_fixtures.hpp"
 #include "random_voxels.hpp"
 #include "voxdag/dag_view.hpp"
 #include "voxdag/import.hpp"
@@ -114,13 +115,19 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
       s.mips = mips;
       auto dag = Dag::build(v, s);
       RC_ASSERT(dag.has_value());
-      for (int layout = 0; layout < 4; ++layout) {
-        // ssvdag / psvdag, each in the frequency layout and in DVAR v1's layout.
+      for (int layout = 0; layout < 8; ++layout) {
+        // ssvdag / psvdag, each in the frequency layout with chosen node alignments (DVAR v3),
+        // in DVAR v1's layout, in DVAR v2's (nodes back to back) and with every level aligned
+        // to 8 bits (padding everywhere).
         const bool mirrors = layout & 1;
+        const bool frequency = layout < 2 || layout >= 4;
         const PackedDagSettings ps{.mirrors = mirrors,
-                                   .frequency = layout < 2,
-                                   .count_base = layout < 2,
-                                   .derived_counts = layout < 2};
+                                   .frequency = frequency,
+                                   .count_base = frequency,
+                                   .derived_counts = frequency,
+                                   .node_align = layout < 2    ? kChooseNodeAlign
+                                                 : layout >= 6 ? 3
+                                                               : 0};
         auto packed = PackedDag::from_dag(*dag, ps);
         RC_ASSERT(packed.has_value());
         RC_ASSERT(packed->validate().has_value());
@@ -285,6 +292,29 @@ TEST(PackedDag, ValidateRejectsCorruption) {
     p.level_start[1] += 1;
     expect_corrupt(p, "level start");
   }
+  {
+    PackedDagParts p = good;
+    p.node_align[1] = kMaxNodeAlign + 1;
+    expect_corrupt(p, "node alignment too large");
+  }
+  {
+    PackedDagParts p = good;
+    p.node_align[0] = 1;
+    expect_corrupt(p, "root level aligned");
+  }
+  {  // every level aligned to 8 bits: a set padding bit, and an offset off the alignment
+    auto aligned = PackedDag::from_dag(*dag, {.node_align = 3});
+    ASSERT_TRUE(aligned);
+    const PackedDagParts a = aligned->parts();
+    const std::uint64_t pad_bit = test::first_padding_bit(a);
+    ASSERT_NE(pad_bit, ~std::uint64_t{0}) << "no padding in an 8-bit aligned layout";
+    PackedDagParts p = a;
+    p.bits[pad_bit / 64] ^= 1ull << (pad_bit % 64);
+    expect_corrupt(p, "padding bit");
+    p = a;
+    p.node_align[1] = 2;  // the references now land between the level's nodes
+    expect_corrupt(p, "alignment of the references");
+  }
   // Any single bit flip of the node stream is caught or leaves a DAG that validates and answers
   // without reading out of bounds.
   for (std::uint64_t bit = 0; bit < good.bit_count; bit += 7) {
@@ -318,8 +348,9 @@ TEST(PackedDag, DvarDecoderRejectsBadSections) {
     b[at] = value;
     return decode_dvar(b, "f.vdag", 0);
   };
-  EXPECT_EQ(with(0, 3).error().code, ErrorCode::kUnsupported);  // section version
-  EXPECT_FALSE(with(0, 1));  // version 2 bytes read as version 1: rejected
+  EXPECT_EQ(with(0, 4).error().code, ErrorCode::kUnsupported);  // section version
+  EXPECT_FALSE(with(0, 1));  // version 3 bytes read as version 1: rejected
+  EXPECT_FALSE(with(0, 2));  // or as version 2 (one small field fewer per level)
   EXPECT_EQ(with(4, 7).error().code, ErrorCode::kUnsupported);   // variant
   EXPECT_EQ(with(8, 40).error().code, ErrorCode::kCorrupt);      // levels
   EXPECT_EQ(with(12, 3).error().code, ErrorCode::kUnsupported);  // flags
@@ -355,8 +386,11 @@ TEST(PackedDag, RealSceneMatchesPlain) {
     EXPECT_LT(packed->byte_size(), dag->byte_size());
     EXPECT_NO_THROW(check_same(PackedView(*packed), CountsView(*dag), 1)) << "mips " << mips;
     // The frequency layout is smaller than DVAR v1's one-format layout of the same nodes.
-    auto v1 = PackedDag::from_dag(
-        *dag, {.mirrors = true, .frequency = false, .count_base = false, .derived_counts = false});
+    auto v1 = PackedDag::from_dag(*dag, {.mirrors = true,
+                                         .frequency = false,
+                                         .count_base = false,
+                                         .derived_counts = false,
+                                         .node_align = 0});
     ASSERT_TRUE(v1);
     EXPECT_EQ(v1->nodes_per_level(), packed->nodes_per_level());
     EXPECT_LT(packed->byte_size(), v1->byte_size());

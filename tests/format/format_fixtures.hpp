@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <memory>
 
+#include "dag/packed_walk.hpp"
 #include "voxdag/color_stream.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/format.hpp"
@@ -268,6 +269,28 @@ inline VoxelSet fixture_empty8() {
   return v;
 }
 
+// The first padding bit between two nodes of a packed DAG's stream (a node whose end is not on
+// its level's alignment, followed by another node), or ~0 when there is none. O(nodes).
+inline std::uint64_t first_padding_bit(const PackedDagParts& p) {
+  for (std::uint32_t d = 1; d + 2 < p.levels; ++d) {
+    std::uint64_t prev_end = 0, pad = ~std::uint64_t{0};
+    packed_detail::walk_level(
+        p, d, packed_detail::level_end(p, d), [&](const packed_detail::WalkNode& w) {
+          if (prev_end != 0 && prev_end < w.pos) {
+            pad = prev_end;
+            return false;
+          }
+          std::uint64_t end = w.pos + 8 + p.tag_bits[d] * w.children + p.count_bits[d];
+          for (std::uint32_t j = 0; j < w.children; ++j)
+            end += packed_detail::ref_size(p.ref_formats[d][w.format[j]]);
+          prev_end = end;
+          return true;
+        });
+    if (pad != ~std::uint64_t{0}) return pad;
+  }
+  return ~std::uint64_t{0};
+}
+
 // The golden files of format v1: file name, contents.
 struct GoldenCase {
   std::string file;
@@ -289,18 +312,28 @@ inline GoldenCase variant_case(std::string file, VoxelSet v, bool mips,
 }
 
 // DVAR version 1 goldens (one reference format per level, counts without a base: the layout
-// the settings {frequency = false, count_base = false} still build). The writer now writes
-// version 2, so these are kept to be read, not re-serialized: they must load, hold the
+// the settings {frequency = false, count_base = false, node_align = 0} still build) and version
+// 2 goldens (the frequency layout with nodes back to back: node_align = 0). The writer now
+// writes version 3, so these are kept to be read, not re-serialized: they must load, hold the
 // fixture's voxels and decode to the same node stream.
 inline std::vector<GoldenCase> legacy_variant_cases() {
-  const PackedDagSettings v1{
-      .mirrors = true, .frequency = false, .count_base = false, .derived_counts = false};
+  const PackedDagSettings v1{.mirrors = true,
+                             .frequency = false,
+                             .count_base = false,
+                             .derived_counts = false,
+                             .node_align = 0};
   PackedDagSettings v1p = v1;
   v1p.mirrors = false;
   std::vector<GoldenCase> out;
   out.push_back(variant_case("sphere16_ssvdag.vdag", fixture_sphere16(), false, v1));
   out.push_back(variant_case("checker64_ssvdag_mips.vdag", fixture_checker64(), true, v1));
   out.push_back(variant_case("sphere16_psvdag_mips.vdag", fixture_sphere16(), true, v1p));
+  out.push_back(variant_case("sphere16_ssvdag_dvar2.vdag", fixture_sphere16(), false,
+                             {.mirrors = true, .node_align = 0}));
+  out.push_back(variant_case("checker64_ssvdag_mips_dvar2.vdag", fixture_checker64(), true,
+                             {.mirrors = true, .node_align = 0}));
+  out.push_back(variant_case("sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true,
+                             {.mirrors = false, .node_align = 0}));
   return out;
 }
 
@@ -323,14 +356,17 @@ inline std::vector<GoldenCase> golden_cases() {
                  contents_from_parts(full_cube_parts(8, IndexVariant::kCounts, false))});
   out.push_back({"full2048_prefix_wide.vdag", VoxelSet{},
                  contents_from_parts(full_cube_parts(11, IndexVariant::kPrefix, false))});
-  // DAG variant files (section DVAR version 2, issue 15): the same fixtures stored as ssvdag /
-  // psvdag in the frequency layout.
-  auto add_variant = [&](std::string file, VoxelSet v, bool mips, bool mirrors) {
-    out.push_back(variant_case(std::move(file), std::move(v), mips, {.mirrors = mirrors}));
+  // DAG variant files (section DVAR version 3, issue 15): the same fixtures stored as ssvdag /
+  // psvdag in the frequency layout with chosen node alignments, and one with every level
+  // aligned to 8 bits (padding between nodes).
+  auto add_variant = [&](std::string file, VoxelSet v, bool mips, PackedDagSettings s) {
+    out.push_back(variant_case(std::move(file), std::move(v), mips, s));
   };
-  add_variant("sphere16_ssvdag_dvar2.vdag", fixture_sphere16(), false, true);
-  add_variant("checker64_ssvdag_mips_dvar2.vdag", fixture_checker64(), true, true);
-  add_variant("sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true, false);
+  add_variant("sphere16_ssvdag_dvar3.vdag", fixture_sphere16(), false, {.mirrors = true});
+  add_variant("checker64_ssvdag_mips_dvar3.vdag", fixture_checker64(), true, {.mirrors = true});
+  add_variant("sphere16_psvdag_mips_dvar3.vdag", fixture_sphere16(), true, {.mirrors = false});
+  add_variant("checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
+              {.mirrors = true, .node_align = 3});
   return out;
 }
 

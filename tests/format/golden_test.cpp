@@ -77,7 +77,7 @@ TEST(VdagGolden, V1FilesParseAndReserializeByteForByte) {
   }
 }
 
-TEST(VdagGolden, DvarVersion1FilesStillLoad) {
+TEST(VdagGolden, DvarVersion1And2FilesStillLoad) {
   for (const auto& g : test::legacy_variant_cases()) {
     SCOPED_TRACE(g.file);
     auto bytes = read_file_bytes(golden_dir() / g.file);
@@ -86,7 +86,8 @@ TEST(VdagGolden, DvarVersion1FilesStillLoad) {
     ASSERT_TRUE(c.has_value()) << c.error().to_string();
     EXPECT_EQ(c->metadata_json, g.contents.metadata_json);
     ASSERT_TRUE(c->variant && g.contents.variant);
-    // The version-1 stream, read as a version-2 layout with one format per level.
+    // The version-1 or -2 stream, read as a version-3 layout (one format per level in v1, no
+    // node alignment in both).
     EXPECT_EQ(c->variant->parts().bits, g.contents.variant->parts().bits);
     EXPECT_EQ(c->variant->parts().bricks, g.contents.variant->parts().bricks);
     std::vector<std::uint64_t> codes;
@@ -94,7 +95,7 @@ TEST(VdagGolden, DvarVersion1FilesStillLoad) {
                    [&](std::uint64_t code, std::uint64_t) { codes.push_back(code); });
     EXPECT_EQ(codes, g.voxels.codes);
     EXPECT_EQ(c->color_payload, g.contents.color_payload);
-    // Written again, it becomes a version-2 section of the same DAG.
+    // Written again, it becomes a version-3 section of the same DAG.
     auto again = parse_vdag(serialize_ok(*c), "again");
     ASSERT_TRUE(again.has_value()) << again.error().to_string();
     EXPECT_EQ(again->variant->parts().bits, c->variant->parts().bits);
@@ -294,9 +295,9 @@ std::vector<RejectCase> reject_cases() {
   // node stream starts 104 bytes into the section, with the root's 8-bit mask, then its count).
   const std::string ss = "sphere16_ssvdag.vdag";
   v.push_back({"dvar_newer_section_version.vdag", ErrorCode::kUnsupported,
-               "DVAR: section version 3",
+               "DVAR: section version 4",
                [](F& f) {
-                 put_u32(f, section_offset(f, "DVAR"), 3);
+                 put_u32(f, section_offset(f, "DVAR"), 4);
                  reseal(f);
                },
                ss});
@@ -373,13 +374,43 @@ std::vector<RejectCase> reject_cases() {
                  reseal(f);
                },
                "sphere16_psvdag_mips_dvar2.vdag"});
+  // DVAR version 3 (from v1/sphere16_ssvdag_dvar3.vdag, 4 levels: as version 2, node_align at
+  // 126; and v1/checker64_ssvdag_align8_dvar3.vdag, every level below the root aligned to 8 bits).
+  const std::string ss3 = "sphere16_ssvdag_dvar3.vdag";
+  v.push_back({"dvar3_node_align_too_large.vdag", ErrorCode::kCorrupt,
+               "level 1: node alignment 2^4 bits",
+               [](F& f) {
+                 f[section_offset(f, "DVAR") + 127] = 4;
+                 reseal(f);
+               },
+               ss3});
+  v.push_back({"dvar3_root_level_aligned.vdag", ErrorCode::kCorrupt,
+               "level 0: node alignment 2^1 bits",
+               [](F& f) {
+                 f[section_offset(f, "DVAR") + 126] = 1;
+                 reseal(f);
+               },
+               ss3});
+  v.push_back({"dvar3_padding_not_zero.vdag", ErrorCode::kCorrupt, "padding bits between nodes",
+               [](F& f) {
+                 auto c = parse_vdag(f, "base");
+                 ASSERT_TRUE(c.has_value() && c->variant);
+                 const std::uint64_t pad = test::first_padding_bit(c->variant->parts());
+                 ASSERT_NE(pad, ~std::uint64_t{0});
+                 const std::uint32_t L = c->variant->levels();
+                 const std::uint64_t stream =
+                     section_offset(f, "DVAR") + 56 + 8 * (L - 1) + 16 * (L - 2) + 8 * (L - 2);
+                 f[stream + pad / 8] ^= static_cast<std::uint8_t>(1u << (pad % 8));
+                 reseal(f);
+               },
+               "checker64_ssvdag_align8_dvar3.vdag"});
   return v;
 }
 
 std::vector<std::uint8_t> reject_base(const std::string& file = "sphere16_counts.vdag") {
   for (auto& g : test::golden_cases())
     if (g.file == file) return serialize_ok(g.contents);
-  // A DVAR version 1 golden is the committed file itself (the writer writes version 2).
+  // A DVAR version 1 or 2 golden is the committed file itself (the writer writes version 3).
   for (auto& g : test::legacy_variant_cases()) {
     if (g.file != file) continue;
     auto b = read_file_bytes(golden_dir() / file);
