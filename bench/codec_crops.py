@@ -27,7 +27,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = os.path.join(ROOT, "build/release/bin/voxdag")
 ROBOT = os.path.join(ROOT, "../shared/data/mesh/steampunk-robot/scene.gltf")
-DEFAULT_CODECS = "raw,bc1,vbr,vbr:psnr=38.5,block:psnr=38.5,image:avif:psnr=38.5"
+DEFAULT_CODECS = ("raw;bc1;vbr;vbr:psnr=38.5,error=max,refine=0;vbr:psnr=38.5;"
+                  "block:psnr=38.5;image:avif:psnr=38.5;vbr:psnr=38.5,luma=4")
 
 
 def run(args):
@@ -40,7 +41,8 @@ def run(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--vdag", help="a .vdag with raw colors (default: build the robot at 1024³)")
-    ap.add_argument("--codecs", default=DEFAULT_CODECS)
+    ap.add_argument("--codecs", default=DEFAULT_CODECS,
+                    help="codec specs separated by ',' or, when a spec has options, by ';'")
     ap.add_argument("--camera", default="472,615,700,472,615,512,0,1,0")
     ap.add_argument("--fov", default="30")
     ap.add_argument("--width", type=int, default=480)
@@ -57,7 +59,9 @@ def main():
         if not os.path.exists(raw):
             run([a.cli, "-q", "build", ROBOT, "-r", "1024", "--codec", "raw", "-o", raw])
     rows = []
-    for spec in a.codecs.split(","):
+    # Specs are separated by ';' when the list has one (specs with options such as
+    # "vbr:psnr=38.5,refine=1" hold commas), else by ','.
+    for spec in a.codecs.split(";" if ";" in a.codecs else ","):
         name = spec.replace(":", "_").replace("=", "")
         vdag = raw
         row = {"codec": spec, "bits_per_color": 24.0, "rgb_psnr": None}

@@ -163,12 +163,15 @@ RC_GTEST_PROP(QualityTarget, VbrPsnrReachesTheTargetWithFewerBitsThanTheSafeThre
   const auto colors = kind == 0   ? smooth_stream(seed, n)
                       : kind == 1 ? few_color_stream(seed, n)
                                   : noise_stream(seed, n);
-  auto p = encode_colors(colors, fmt::format("vbr:psnr={}", psnr));
+  // The paper's test and the options beyond it (error=rms keeps the same PSNR guarantee).
+  const std::string extra = *rc::gen::element<std::string>(
+      "", ",refine=1", ",error=rms,refine=1", ",error=rms,cap=3", ",luma=4", ",error=max,refine=0");
+  auto p = encode_colors(colors, fmt::format("vbr:psnr={}{}", psnr, extra));
   RC_ASSERT(p.has_value());
   RC_ASSERT(decoded_psnr("vbr", *p, colors) >= psnr);
   // The threshold that provably reaches the target costs at least as many bits.
   const double safe = std::sqrt(3.0) * std::pow(10.0, -psnr / 20.0);
-  auto q = encode_colors(colors, fmt::format("vbr:threshold={:.17g}", safe));
+  auto q = encode_colors(colors, fmt::format("vbr:threshold={:.17g}{}", safe, extra));
   RC_ASSERT(q.has_value());
   RC_ASSERT(decoded_psnr("vbr", *q, colors) >= psnr);  // the bound the search relies on
   RC_ASSERT(p->size() <= q->size());
@@ -180,7 +183,7 @@ RC_GTEST_PROP(QualityTarget, VbrPsnrReachesTheTargetWithFewerBitsThanTheSafeThre
   auto stream = b.finish_stream();
   RC_ASSERT(stream.has_value());
   StreamEncodeSettings es;
-  es.spec = fmt::format("vbr:psnr={}", psnr);
+  es.spec = fmt::format("vbr:psnr={}{}", psnr, extra);
   auto streamed = encode_color_stream(std::make_shared<const ColorStream>(std::move(*stream)), es);
   RC_ASSERT(streamed.has_value());
   auto bytes = streamed->take_buffer();
@@ -191,6 +194,12 @@ RC_GTEST_PROP(QualityTarget, VbrPsnrReachesTheTargetWithFewerBitsThanTheSafeThre
 TEST(QualityTarget, VbrPsnrOptionErrors) {
   EXPECT_TRUE(parse_vbr_options("psnr=38.5"));
   EXPECT_EQ(parse_vbr_options("psnr=38.5,refine=1")->psnr, 38.5);
+  // psnr= implies error=rms and refine=1 unless given; the paper's encoder stays reachable.
+  EXPECT_TRUE(parse_vbr_options("psnr=38.5")->rms_error);
+  EXPECT_TRUE(parse_vbr_options("psnr=38.5")->refine);
+  EXPECT_FALSE(parse_vbr_options("psnr=38.5,error=max,refine=0")->rms_error);
+  EXPECT_FALSE(parse_vbr_options("psnr=38.5,error=max,refine=0")->refine);
+  EXPECT_FALSE(parse_vbr_options("threshold=0.05")->rms_error);
   for (const char* bad : {"psnr=5", "psnr=abc", "psnr", "psnr=40,threshold=0.1"}) {
     auto r = parse_vbr_options(bad);
     EXPECT_FALSE(r) << bad;

@@ -33,7 +33,9 @@ struct RefVbr {
   std::uint64_t blocks() const { return bits(16 * 8, 64); }
 
   // Every color, block by block: for each block its start, width, offset and color fields.
-  std::vector<Rgb8> decode_all() const {
+  // `ranges`, when given, receives each block's [first, end) color indices.
+  std::vector<Rgb8> decode_all(
+      std::vector<std::pair<std::uint64_t, std::uint64_t>>* ranges = nullptr) const {
     const std::uint64_t n = count(), nb = blocks();
     const std::uint64_t macros = (n + 16383) / 16384;
     const std::uint64_t macro_base = 40 * 8;
@@ -55,6 +57,7 @@ struct RefVbr {
         const std::uint64_t end = b + 1 < last ? bits(hb + 32, 14) : msize;
         const int bpw = int(bits(hb + 14, 2)) + 1;
         const std::uint64_t off = bits(hb + 16, 16);
+        if (ranges) ranges->emplace_back(m * 16384 + start, m * 16384 + end);
         for (std::uint64_t local = start; local < end; ++local) {
           if (off == 0xFFFF) {
             out.push_back({expand(bits(cb, 10), 1023), expand(bits(cb + 10, 12), 4095),
@@ -221,6 +224,79 @@ RC_GTEST_PROP(Vbr, RandomStreamsMatchReferenceWithinThreshold, ()) {
   check_stream(random_stream(seed, n), thr, seed);
 }
 
+// The error the encoder bounds, from its description (docs/codecs.md): sqrt(|Δrgb|² +
+// 3·(luma − 1)·ΔY²) with ΔY = (Δr + 2Δg + Δb)/4, channels on a 0–1 scale.
+double luma_error01(Rgb8 a, Rgb8 b, int luma) {
+  const double dr = a.r - b.r, dg = a.g - b.g, db = a.b - b.b, dy = (dr + 2 * dg + db) / 4;
+  return std::sqrt(dr * dr + dg * dg + db * db + 3.0 * (luma - 1) * dy * dy) / 255.0;
+}
+
+// error=rms: every block's RMS error within the threshold and every color within cap times it,
+// so the whole stream's RMS RGB error is within the threshold; luma=W measures the error with
+// the luma penalty, which the RGB distance never exceeds. Random access == sequential ==
+// reference decode.
+RC_GTEST_PROP(Vbr, RmsErrorAndLumaKeepTheirBounds, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto n = *rc::gen::inRange(0, 5) == 0 ? *rc::gen::inRange<std::size_t>(16385, 40000)
+                                              : *rc::gen::inRange<std::size_t>(1, 3000);
+  const double thr = *rc::gen::element(0.0, 0.01, 0.03, 0.05, 0.12);
+  const bool rms = *rc::gen::arbitrary<bool>();
+  const double cap = *rc::gen::element(1.0, 2.0, 3.5);
+  const int luma = *rc::gen::element(1, 2, 4, 16);
+  const bool refine = *rc::gen::arbitrary<bool>();
+  const auto colors =
+      *rc::gen::arbitrary<bool>() ? structured_stream(seed, n) : random_stream(seed, n);
+  std::string opt = "threshold=" + std::to_string(thr) + ",luma=" + std::to_string(luma);
+  if (rms) opt += ",error=rms,cap=" + std::to_string(cap);
+  if (refine) opt += ",refine=1";
+  const auto payload = encode(colors, opt);
+  RC_ASSERT(!payload.empty());
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
+  const auto ref = RefVbr{payload}.decode_all(&ranges);
+  RC_ASSERT(ref.size() == n);
+  auto dec = open_ok(payload, n);
+  RC_ASSERT(dec != nullptr);
+  std::vector<Rgb8> seq(n);
+  dec->decode(0, seq);
+  const double t = std::stod(std::to_string(thr));  // the value the options string carries
+  const double per_color = rms ? t * cap : t;
+  double total_rgb2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    RC_ASSERT(dec->at(i) == ref[i]);
+    RC_ASSERT(seq[i] == ref[i]);
+    RC_ASSERT(luma_error01(ref[i], colors[i], luma) <= per_color + 1e-9);
+    RC_ASSERT(euclid01(ref[i], colors[i]) <= luma_error01(ref[i], colors[i], luma) + 1e-12);
+    total_rgb2 += euclid01(ref[i], colors[i]) * euclid01(ref[i], colors[i]);
+  }
+  for (const auto& [first, end] : ranges) {
+    double sum = 0;
+    for (std::uint64_t i = first; i < end; ++i)
+      sum += luma_error01(ref[i], colors[i], luma) * luma_error01(ref[i], colors[i], luma);
+    RC_ASSERT(sum <= double(end - first) * t * t + 1e-9);
+  }
+  RC_ASSERT(total_rgb2 <= double(n) * t * t + 1e-9);
+  // threshold=0 stays lossless in every mode.
+  if (thr == 0)
+    for (std::size_t i = 0; i < n; ++i) RC_ASSERT(ref[i] == colors[i]);
+}
+
+// The paper's encoder is the default: spelled-out defaults give the same bytes. On structured
+// streams error=rms at the same threshold is smaller (its blocks may hold colors up to twice the
+// threshold), and cap=1 bounds every color by the threshold like the paper's test.
+TEST(Vbr, DefaultsAreThePapersEncoderAndRmsIsSmaller) {
+  const auto colors = structured_stream(5, 60000);
+  for (double t : {0.02, 0.05, 0.12}) {
+    const std::string th = "threshold=" + std::to_string(t);
+    const auto plain = encode(colors, th);
+    EXPECT_EQ(plain, encode(colors, th + ",error=max,luma=1")) << t;
+    EXPECT_LT(encode(colors, th + ",error=rms").size(), plain.size()) << t;
+    auto dec = open_ok(encode(colors, th + ",error=rms,cap=1"), colors.size());
+    ASSERT_TRUE(dec);
+    for (std::size_t i = 0; i < colors.size(); ++i)
+      ASSERT_LE(euclid01(dec->at(i), colors[i]), std::stod(std::to_string(t)) + 1e-9) << i;
+  }
+}
+
 TEST(Vbr, ThresholdZeroIsLossless) {
   const auto colors = structured_stream(7, 50000);
   auto dec = open_ok(encode(colors, "threshold=0"), colors.size());
@@ -311,6 +387,27 @@ TEST(Vbr, RegistryAndOptions) {
   EXPECT_FALSE(parse_vbr_options("refine"));
   EXPECT_TRUE(parse_vbr_options("endpoints=lsq")->lsq_endpoints);
   EXPECT_FALSE(parse_vbr_options("endpoints=lsq")->inset_endpoints);
+  EXPECT_FALSE(parse_vbr_options("")->rms_error);
+  EXPECT_EQ(parse_vbr_options("")->luma, 1);
+  EXPECT_TRUE(parse_vbr_options("error=rms")->rms_error);
+  EXPECT_DOUBLE_EQ(parse_vbr_options("error=rms")->cap, 2.0);
+  EXPECT_DOUBLE_EQ(parse_vbr_options("error=rms,cap=3.5")->cap, 3.5);
+  EXPECT_EQ(parse_vbr_options("luma=4")->luma, 4);
+  for (const char* bad : {"error=mean", "error", "cap=2", "error=rms,cap=0.5", "error=rms,cap=17",
+                          "error=rms,cap=x", "luma=0", "luma=17", "luma=2.5", "luma=x", "luma"})
+    EXPECT_FALSE(parse_vbr_options(bad)) << bad;
+  const VbrOptions every{.threshold = 0.0312345,
+                         .lsq_endpoints = true,
+                         .refine = true,
+                         .rms_error = true,
+                         .cap = 2.75,
+                         .luma = 3};
+  auto back = parse_vbr_options(vbr_options_string(every));
+  ASSERT_TRUE(back) << vbr_options_string(every);
+  EXPECT_EQ(vbr_options_string(*back), vbr_options_string(every));
+  EXPECT_TRUE(back->rms_error && back->lsq_endpoints && back->refine);
+  EXPECT_DOUBLE_EQ(back->cap, 2.75);
+  EXPECT_EQ(back->luma, 3);
   auto both = parse_vbr_options("endpoints=inset,threshold=0.02");
   ASSERT_TRUE(both);
   EXPECT_TRUE(both->inset_endpoints);

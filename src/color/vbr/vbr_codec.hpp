@@ -22,6 +22,7 @@ inline constexpr std::size_t kVbrHeaderBytes = 40;
 inline constexpr std::size_t kVbrWeightPadding = 8;
 inline constexpr std::uint32_t kVbrConstantOffset = 0xFFFF;
 inline constexpr double kVbrDefaultThreshold = 0.05;
+inline constexpr double kVbrDefaultCap = 2.0;
 
 // Settings of the vbr encoder, parsed from an options string such as "threshold=0.03".
 struct VbrOptions {
@@ -41,15 +42,29 @@ struct VbrOptions {
   // for the chosen weights, weights recomputed) whenever the result is still within the
   // threshold and has a lower squared error. Same blocks and bits, lower MSE.
   bool refine = false;
+  // error=max|rms. max (default, as published): every color within `threshold`. rms: each block's
+  // root-mean-square error within `threshold` and every color within cap·threshold, so the whole
+  // stream's RMS error is within `threshold` (the same PSNR guarantee at a given threshold) while
+  // blocks may hold a few colors past it.
+  bool rms_error = false;
+  // cap=C (error=rms only), in [1, 16]: the per-color bound as a multiple of the threshold.
+  double cap = kVbrDefaultCap;
+  // luma=W, an integer in [1, 16]: the error is measured as sqrt(|Δrgb|² + 3·(W−1)·ΔY²), ΔY the
+  // YCoCg luma (Δr + 2Δg + Δb)/4: luma errors weigh W times their RGB share, chroma errors as in
+  // RGB. 1 (default) is the paper's RGB distance; the RGB distance never exceeds the measured one.
+  int luma = 1;
   // psnr=DB: the largest threshold whose RGB-PSNR against the exact colors reaches DB dB (fewest
-  // bits), found by vbr_resolve_psnr; 0 = use `threshold`. Excludes threshold=.
+  // bits), found by vbr_resolve_psnr; 0 = use `threshold`. Excludes threshold=. Implies error=rms
+  // and refine=1 unless the options give error= or refine= (the paper's encoder at a PSNR
+  // target: psnr=DB,error=max,refine=0).
   double psnr = 0;
 };
 
-// Parses "key=value[,key=value]" with keys threshold, psnr, endpoints and refine; "" gives the
-// defaults. kInvalidArgument for an unknown key, a threshold that is not a number in
+// Parses "key=value[,key=value]" with keys threshold, psnr, endpoints, refine, error, cap and luma;
+// "" gives the defaults. kInvalidArgument for an unknown key, a threshold that is not a number in
 // [0, sqrt(3)], a psnr outside [10, 99], both threshold and psnr, an endpoints value other than
-// extreme / inset / lsq, or a refine other than 0 / 1. No allocation on success.
+// extreme / inset / lsq, a refine other than 0 / 1, an error other than max / rms, a cap not in
+// [1, 16] or given without error=rms, a luma not an integer in [1, 16]. No allocation on success.
 Result<VbrOptions> parse_vbr_options(std::string_view options);
 
 // The options string that parse_vbr_options reads back as `o` exactly (threshold printed to
@@ -61,8 +76,8 @@ std::string vbr_options_string(const VbrOptions& o);
 // reaches the target (each color's error is at most the threshold, so the MSE per channel is at
 // most (255·t)²/3); the search bisects log(threshold) between t_safe and 0.5 on a sample of 32
 // macro blocks spread over the stream (8 encodes of at most 512 Ki colors), then checks the
-// whole stream (one encode and decode, block by block) and lowers the threshold (×0.85 twice,
-// then t_safe) while it misses. When the stream is the sample the check is skipped. The same
+// whole stream (one encode and decode, block by block) and lowers the threshold while it misses
+// (twice to 0.97·t·sqrt(target MSE / measured MSE), then t_safe). When the stream is the sample the check is skipped. The same
 // colors give the same threshold whether in a span or a ColorStream. Errors: kIo reading a
 // spilled stream.
 Result<VbrOptions> vbr_resolve_psnr(std::span<const Rgb8> colors, const VbrOptions& o);

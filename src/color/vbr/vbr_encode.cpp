@@ -17,9 +17,14 @@
 namespace voxdag::detail::vbr {
 namespace {
 
-inline int dist2(Rgb8 a, Rgb8 b) {
+// The encoder's error of decoded color b for exact color a, in 1/16 squared 8-bit units:
+// 16·|Δrgb|² + 3·(luma − 1)·(Δr + 2Δg + Δb)², i.e. 16·(|Δrgb|² + 3·(luma − 1)·ΔY²) with Y the
+// YCoCg luma (r + 2g + b)/4. luma = 1 is the paper's RGB distance; a larger luma adds a luma
+// penalty, so the RGB distance never exceeds the measured one.
+inline int dist2(Rgb8 a, Rgb8 b, int luma) {
   const int dr = int(a.r) - b.r, dg = int(a.g) - b.g, db = int(a.b) - b.b;
-  return dr * dr + dg * dg + db * db;
+  const int dy = dr + 2 * dg + db;
+  return 16 * (dr * dr + dg * dg + db * db) + 3 * (luma - 1) * dy * dy;
 }
 
 std::uint32_t pack_constant(double r, double g, double b) {
@@ -36,14 +41,26 @@ std::uint32_t pack565(const double c[3]) {
   return q(c[0], 31) << 11 | q(c[1], 63) << 5 | q(c[2], 31);
 }
 
-// A block's encoder: the colors of one macro block and the error bound in squared 8-bit units.
+// A block's encoder: the colors of one macro block and the error bounds in the units of dist2.
+// A block is valid when every color's error is at most cap2 and the block's summed error at
+// most its length times mean2 (error=max: cap2 = mean2, the paper's test).
 struct BlockFitter {
   const Rgb8* colors;
-  std::int64_t limit2;  // largest allowed squared distance (0–255 scale)
-  bool inset = false;   // also try endpoints inset by half a weight step
-  bool lsq = false;     // also try least-squares endpoints for the extreme fit's weights
+  std::int64_t cap2;        // largest allowed error of one color (dist2 units)
+  std::int64_t mean2;       // largest allowed mean error over a block (dist2 units)
+  int luma = 1;             // dist2's luma weight
+  bool inset = false;       // also try endpoints inset by half a weight step
+  bool lsq = false;         // also try least-squares endpoints for the extreme fit's weights
+  bool mean_first = false;  // constant fits try the mean before the box center (error=rms)
 
-  // Squared error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within the bound.
+  int dist(Rgb8 a, Rgb8 b) const { return dist2(a, b, luma); }
+
+  // A block of `len` colors with summed error `sum` whose colors are all within cap2.
+  bool sum_ok(std::uint32_t len, std::int64_t sum) const {
+    return sum <= std::int64_t(len) * mean2;
+  }
+
+  // Summed error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within cap2.
   std::int64_t sse(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
                    bool* valid) const {
     std::int64_t sum = 0;
@@ -53,11 +70,11 @@ struct BlockFitter {
     for (std::uint32_t i = s; i < e; ++i) {
       int d = 0;
       if (bpw == 0) {
-        d = dist2(colors[i], c);
+        d = dist(colors[i], c);
       } else {
         best_weight(en, colors[i], bpw, &d);
       }
-      *valid = *valid && d <= limit2;
+      *valid = *valid && d <= cap2;
       sum += d;
     }
     return sum;
@@ -130,7 +147,7 @@ struct BlockFitter {
     int best_err = std::numeric_limits<int>::max();
     for (std::int64_t w = w0 - 1; w <= w0 + 1; ++w) {
       if (w < 0 || w > std::int64_t(m)) continue;
-      const int err = dist2(lerp(e, static_cast<std::uint32_t>(w), bpw), c);
+      const int err = dist(c, lerp(e, static_cast<std::uint32_t>(w), bpw));
       if (err < best_err) {
         best_err = err;
         best = static_cast<std::uint32_t>(w);
@@ -140,25 +157,39 @@ struct BlockFitter {
     return best;
   }
 
-  // True when every color of [s, e) is within the bound under `word` at `bpw` (0 = constant).
-  bool check(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word) const {
+  // True when every color of [s, e) is within cap2 under `word` at `bpw` (0 = constant); adds
+  // the colors' summed error to *sum. Stops at the first color past cap2.
+  bool check_part(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+                  std::int64_t* sum) const {
     if (bpw == 0) {
       const Rgb8 c = unpack_constant(word);
-      for (std::uint32_t i = s; i < e; ++i)
-        if (dist2(colors[i], c) > limit2) return false;
+      for (std::uint32_t i = s; i < e; ++i) {
+        const int d = dist(colors[i], c);
+        if (d > cap2) return false;
+        *sum += d;
+      }
       return true;
     }
     const Ends en = unpack_ends(word);
     int err = 0;
     for (std::uint32_t i = s; i < e; ++i) {
       best_weight(en, colors[i], bpw, &err);
-      if (err > limit2) return false;
+      if (err > cap2) return false;
+      *sum += err;
     }
     return true;
   }
 
-  // A fresh fit of [s, e) at `bpw`; true and *word when it is valid.
-  bool fit(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t* word) const {
+  // True (and *sum, the block's summed error) when the block [s, e) is valid under `word`.
+  bool check(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+             std::int64_t* sum) const {
+    *sum = 0;
+    return check_part(s, e, bpw, word, sum) && sum_ok(e - s, *sum);
+  }
+
+  // A fresh fit of [s, e) at `bpw`; true, *word and its summed error *err when it is valid.
+  bool fit(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t* word,
+           std::int64_t* err) const {
     int lo[3] = {255, 255, 255}, hi[3] = {0, 0, 0};
     double sum[3] = {0, 0, 0};
     for (std::uint32_t i = s; i < e; ++i) {
@@ -172,15 +203,17 @@ struct BlockFitter {
     const double n = e - s;
     const double mean[3] = {sum[0] / n, sum[1] / n, sum[2] / n};
     if (bpw == 0) {
-      // Two colors whose distance exceeds twice the bound (a channel range alone suffices)
-      // cannot both lie within the bound of one color.
+      // Two colors whose distance exceeds twice the bound (a channel range alone suffices:
+      // dist2 is at least 16 times the squared RGB distance) cannot both lie within the bound
+      // of one color.
       for (int k = 0; k < 3; ++k)
-        if (std::int64_t(hi[k] - lo[k]) * (hi[k] - lo[k]) > 4 * limit2) return false;
+        if (16 * std::int64_t(hi[k] - lo[k]) * (hi[k] - lo[k]) > 4 * cap2) return false;
       const std::uint32_t box =
           pack_constant((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0);
-      if (check(s, e, 0, box)) return *word = box, true;
       const std::uint32_t avg = pack_constant(mean[0], mean[1], mean[2]);
-      if (avg != box && check(s, e, 0, avg)) return *word = avg, true;
+      const std::uint32_t first = mean_first ? avg : box, second = mean_first ? box : avg;
+      if (check(s, e, 0, first, err)) return *word = first, true;
+      if (second != first && check(s, e, 0, second, err)) return *word = second, true;
       return false;
     }
     // Covariance and its principal axis by power iteration.
@@ -221,7 +254,7 @@ struct BlockFitter {
       const double a[3] = {mean[0] + t0 * v[0], mean[1] + t0 * v[1], mean[2] + t0 * v[2]};
       const double b[3] = {mean[0] + t1 * v[0], mean[1] + t1 * v[1], mean[2] + t1 * v[2]};
       const std::uint32_t w = pack565(a) | pack565(b) << 16;
-      if (!check(s, e, bpw, w)) return false;
+      if (!check(s, e, bpw, w, err)) return false;
       *word = w;
       return true;
     };
@@ -235,7 +268,7 @@ struct BlockFitter {
       const double b[3] = {mean[0] + tmax * v[0], mean[1] + tmax * v[1], mean[2] + tmax * v[2]};
       const std::uint32_t start = pack565(a) | pack565(b) << 16;
       const std::uint32_t w = refine(s, e, bpw, start);
-      if (w != start && check(s, e, bpw, w)) return *word = w, true;
+      if (w != start && check(s, e, bpw, w, err)) return *word = w, true;
     }
     return false;
   }
@@ -258,19 +291,23 @@ std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::u
     Candidate c;
     c.start = starts[i];
     std::uint32_t e = end_of(i);
-    c.valid = f.fit(c.start, e, bpw, &c.word);
+    std::int64_t sum = 0;  // the block's summed error under c.word (when valid)
+    c.valid = f.fit(c.start, e, bpw, &c.word, &sum);
     std::size_t j = i + 1;
     while (j < nb) {
       const std::uint32_t e2 = end_of(j);
-      if (c.valid && f.check(e, e2, bpw, c.word)) {
+      std::int64_t grown = sum;
+      if (c.valid && f.check_part(e, e2, bpw, c.word, &grown) && f.sum_ok(e2 - c.start, grown)) {
+        sum = grown;
         e = e2;
         ++j;
         continue;
       }
       std::uint32_t w = 0;
-      if (f.fit(c.start, e2, bpw, &w)) {
+      if (f.fit(c.start, e2, bpw, &w, &grown)) {
         c.word = w;
         c.valid = true;
+        sum = grown;
         e = e2;
         ++j;
         continue;
@@ -291,9 +328,7 @@ struct MacroOut {
   std::uint64_t weight_bits = 0;
 };
 
-void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool inset, bool lsq,
-                  bool refine, MacroOut& out) {
-  const BlockFitter f{colors, limit2, inset, lsq};
+void encode_macro(std::uint32_t n, const BlockFitter& f, bool refine, MacroOut& out) {
   std::vector<Candidate> passes[5];
   std::vector<std::uint32_t> starts(n);
   for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
@@ -346,7 +381,7 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
       } else {
         for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
           out.headers.push_back(i | kVbrConstantOffset << 16);
-          out.colors.push_back(pack_constant(colors[i].r, colors[i].g, colors[i].b));
+          out.colors.push_back(pack_constant(f.colors[i].r, f.colors[i].g, f.colors[i].b));
         }
       }
       continue;
@@ -359,7 +394,7 @@ void encode_macro(const Rgb8* colors, std::uint32_t n, std::int64_t limit2, bool
     const Ends e = unpack_ends(word);
     int err = 0;
     for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
-      out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, colors[i], bpw, &err)));
+      out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, f.colors[i], bpw, &err)));
       out.widths.push_back(static_cast<std::uint8_t>(bpw));
     }
     out.weight_bits += std::uint64_t(bpw) * cd->len;
@@ -372,16 +407,28 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
                    std::span<std::uint8_t> out) {
   const std::uint64_t count = colors.size();
   const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
-  // Squared bound in 8-bit units; the tiny slack absorbs rounding of thr·255 only.
-  const double lim = opt.threshold * 255.0;
-  const auto limit2 = static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
+  // Squared bounds in 8-bit units (the tiny slack absorbs rounding of thr·255 only), in dist2's
+  // units (×16). error=rms: each color within cap·threshold, each block's mean within threshold².
+  auto bound2 = [](double t) {
+    const double lim = t * 255.0;
+    return 16 * static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
+  };
+  const std::int64_t mean2 = bound2(opt.threshold);
+  const std::int64_t cap2 = opt.rms_error ? bound2(opt.threshold * opt.cap) : mean2;
   std::vector<MacroOut> parts(macros);
   tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
                     [&](const tbb::blocked_range<std::uint64_t>& r) {
-                      for (std::uint64_t m = r.begin(); m != r.end(); ++m)
-                        encode_macro(colors.data() + m * kVbrMacroSize,
-                                     static_cast<std::uint32_t>(macro_size(count, m)), limit2,
-                                     opt.inset_endpoints, opt.lsq_endpoints, opt.refine, parts[m]);
+                      for (std::uint64_t m = r.begin(); m != r.end(); ++m) {
+                        const BlockFitter f{.colors = colors.data() + m * kVbrMacroSize,
+                                            .cap2 = cap2,
+                                            .mean2 = mean2,
+                                            .luma = opt.luma,
+                                            .inset = opt.inset_endpoints,
+                                            .lsq = opt.lsq_endpoints,
+                                            .mean_first = opt.rms_error};
+                        encode_macro(static_cast<std::uint32_t>(macro_size(count, m)), f,
+                                     opt.refine, parts[m]);
+                      }
                     });
   std::uint64_t blocks = 0, bits = 0;
   for (const MacroOut& p : parts) {

@@ -11,13 +11,27 @@
 
 namespace voxdag {
 
+namespace {
+
+// True and *v when `value` is exactly a finite number in [lo, hi].
+bool parse_number(std::string_view value, double lo, double hi, double* v) {
+  const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), *v);
+  return ec == std::errc{} && end == value.data() + value.size() && std::isfinite(*v) && *v >= lo &&
+         *v <= hi;
+}
+
+}  // namespace
+
 Result<VbrOptions> parse_vbr_options(std::string_view options) {
   VbrOptions o;
-  bool psnr_given = false, threshold_given = false;
+  bool psnr_given = false, threshold_given = false, cap_given = false, error_given = false,
+       refine_given = false;
   for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
-    if (key != "threshold" && key != "psnr" && key != "endpoints" && key != "refine")
-      return fail(ErrorCode::kInvalidArgument, "unknown vbr option '" + std::string(key) +
-                                                   "' (known: threshold, psnr, endpoints, refine)");
+    if (key != "threshold" && key != "psnr" && key != "endpoints" && key != "refine" &&
+        key != "error" && key != "cap" && key != "luma")
+      return fail(ErrorCode::kInvalidArgument,
+                  "unknown vbr option '" + std::string(key) +
+                      "' (known: threshold, psnr, endpoints, refine, error, cap, luma)");
     if (!has_value)
       return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
     if (key == "psnr") {
@@ -40,12 +54,36 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
         return fail(ErrorCode::kInvalidArgument,
                     "vbr refine '" + std::string(value) + "' is not 0 or 1");
       o.refine = value == "1";
+      refine_given = true;
+      continue;
+    }
+    if (key == "error") {
+      if (value != "max" && value != "rms")
+        return fail(ErrorCode::kInvalidArgument,
+                    "vbr error '" + std::string(value) + "' is not max or rms");
+      o.rms_error = value == "rms";
+      error_given = true;
+      continue;
+    }
+    if (key == "cap" || key == "luma") {
+      double v = 0;
+      const bool number = parse_number(value, 1, 16, &v);
+      if (key == "cap") {
+        if (!number)
+          return fail(ErrorCode::kInvalidArgument,
+                      "vbr cap '" + std::string(value) + "' is not a number in [1, 16]");
+        o.cap = v;
+        cap_given = true;
+      } else {
+        if (!number || v != std::floor(v))
+          return fail(ErrorCode::kInvalidArgument,
+                      "vbr luma '" + std::string(value) + "' is not an integer in [1, 16]");
+        o.luma = static_cast<int>(v);
+      }
       continue;
     }
     double t = 0;
-    const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), t);
-    if (ec != std::errc{} || ptr != value.data() + value.size() || !std::isfinite(t) || t < 0 ||
-        t > std::sqrt(3.0))
+    if (!parse_number(value, 0, std::sqrt(3.0), &t))
       return fail(ErrorCode::kInvalidArgument,
                   "vbr threshold '" + std::string(value) + "' is not a number in [0, 1.732]");
     o.threshold = t;
@@ -53,6 +91,11 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
   }
   if (psnr_given && threshold_given)
     return fail(ErrorCode::kInvalidArgument, "vbr options threshold and psnr exclude each other");
+  // psnr=: error=rms and refine=1 unless given (fewer bits at the same PSNR, docs/codecs.md).
+  if (psnr_given && !error_given) o.rms_error = true;
+  if (psnr_given && !refine_given) o.refine = true;
+  if (cap_given && !o.rms_error)
+    return fail(ErrorCode::kInvalidArgument, "vbr option cap needs error=rms");
   return o;
 }
 
@@ -61,6 +104,8 @@ std::string vbr_options_string(const VbrOptions& o) {
   if (o.inset_endpoints) s += ",endpoints=inset";
   if (o.lsq_endpoints) s += ",endpoints=lsq";
   if (o.refine) s += ",refine=1";
+  if (o.rms_error) s += fmt::format(",error=rms,cap={:.17g}", o.cap);
+  if (o.luma != 1) s += fmt::format(",luma={}", o.luma);
   return s;
 }
 

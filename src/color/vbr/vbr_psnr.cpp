@@ -47,9 +47,22 @@ Result<VbrOptions> resolve(const std::vector<Rgb8>& sample, bool sample_is_whole
                                [&](double k, std::span<const Rgb8> c) { return vbr_sse(c, o, k); });
   VOXDAG_RETURN_IF_ERROR(t);
   if (!sample_is_whole) {
+    // While the whole stream misses, the threshold scaled by the measured error: the RMS error
+    // grows about linearly with the threshold, so t·sqrt(target / measured) lands near the
+    // target; 3 % lower (and at least ×0.97) so that a miss is not repeated, t_safe last.
     int fixes = 0;
-    auto dearer = [&](double k) { return ++fixes < 3 ? std::max(safe, 0.85 * k) : safe; };
-    t = detail::meet_on_whole(*t, o.psnr, count, 3, dearer, whole_sse, "vbr", "threshold");
+    double last_sse = 0;
+    const double target_sse = detail::mse_for_psnr(o.psnr) * 3.0 * static_cast<double>(count);
+    auto measured = [&](double k) -> Result<double> {
+      auto sse = whole_sse(k);
+      if (sse) last_sse = *sse;
+      return sse;
+    };
+    auto dearer = [&](double k) {
+      const double scale = last_sse > 0 ? std::sqrt(target_sse / last_sse) : 0.85;
+      return ++fixes < 3 ? std::max(safe, 0.97 * std::min(1.0, scale) * k) : safe;
+    };
+    t = detail::meet_on_whole(*t, o.psnr, count, 3, dearer, measured, "vbr", "threshold");
     VOXDAG_RETURN_IF_ERROR(t);
   }
   out.threshold = *t;
