@@ -35,7 +35,7 @@ struct MetaSettings {
   // The auto spec the codec was chosen by ("auto:lossless"); absent when codec was asked for.
   std::optional<std::string> requested_codec;
   std::optional<std::uint64_t> requested_resolution;  // BuildSettings::resolution (0: native)
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // META "memory": a build's memory budget and what went to temporary files.
@@ -43,7 +43,7 @@ struct MetaMemory {
   std::uint64_t budget_bytes = 0;          // 0: no budget
   std::uint64_t spilled_bytes = 0;         // stream and payload bytes in temporary files
   std::uint64_t spilled_after_colors = 0;  // stream size when it spilled, 0 if it did not
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // META "color_quality": the error of the stored colors against a reference, as the build (or the
@@ -54,13 +54,13 @@ struct MetaColorQuality {
   // empty stream, when only "reference" is written. count is not stored (0 when read).
   std::optional<ColorErrorStats> error;
   double bits_per_color = 0;  // written with `error`
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // META "recoded": the codec a recoded file came from and the spec it went to.
 struct MetaRecoded {
   std::string from_codec, to_codec;
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // One candidate of an auto codec spec as measured (META "auto" "candidates"): its spec and either
@@ -73,7 +73,7 @@ struct MetaAutoCandidate {
   double bits_per_color = 0;
   double rgb_psnr = 0;
   bool meets = false;
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // META "auto": how an auto codec spec chose (docs/codecs.md, "auto").
@@ -81,7 +81,7 @@ struct MetaAuto {
   std::string request;  // "psnr=38.5" or "lossless"
   std::string chosen;   // the spec chosen (= settings.codec)
   std::vector<MetaAutoCandidate> candidates;
-  UnknownJsonKeys unknown;
+  UnknownJsonKeys unknown{};
 };
 
 // The whole META object. Every member is optional in the file (a hand-written "{}" is valid);
@@ -105,7 +105,7 @@ struct VdagMetadata {
   std::optional<std::uint64_t> chunk_size, triangle_chunk_pairs;
   std::optional<double> blend_cutoff;  // VoxelizeSettings::blend_cutoff (a float, widened)
   std::optional<MetaRecoded> recoded;  // set by Scene::recode
-  UnknownJsonKeys unknown;             // every other key, written back as it came
+  UnknownJsonKeys unknown{};             // every other key, written back as it came
 };
 
 // Reads META text. Never fails: anything but a JSON object gives an empty VdagMetadata. O(size).

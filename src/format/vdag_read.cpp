@@ -89,9 +89,9 @@ struct Input {
   // A copy of bytes [held_at, held_at + held.size()) of the input (FileBytes::hold: an opened
   // file's NODE, BRCK and BIGC), read instead of the input for the sections inside it; empty
   // when none. `held_owner` keeps it alive.
-  std::span<const std::uint8_t> held;
+  std::span<const std::uint8_t> held{};
   std::uint64_t held_at = 0;
-  std::shared_ptr<const void> held_owner;
+  std::shared_ptr<const void> held_owner{};
 
   const std::uint8_t* base() const { return bytes.data(); }
   std::uint64_t size() const { return bytes.size(); }
