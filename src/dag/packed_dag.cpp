@@ -222,7 +222,7 @@ Result<CanonDag> canonicalize(const Dag& dag, bool mirrors) {
   for (int d = static_cast<int>(L) - 3; d >= 0; --d) {
     auto refs = canon_level(dag, static_cast<std::uint32_t>(d), mirrors, below, below_group,
                             c.inner[static_cast<std::size_t>(d)]);
-    if (!refs) return tl::unexpected(refs.error());
+    VOXDAG_RETURN_IF_ERROR(refs);
     below = std::move(*refs);
     below_group = c.inner[static_cast<std::size_t>(d)].group;
   }
@@ -573,7 +573,7 @@ Result<PackedDag> PackedDag::from_dag(const Dag& dag, const PackedDagSettings& s
     return PackedDag(std::move(p));
   }
   auto c = canonicalize(dag, settings.mirrors);
-  if (!c) return tl::unexpected(c.error());
+  VOXDAG_RETURN_IF_ERROR(c);
   if (settings.mirrors && settings.frequency) rebase_mirrors(*c, L);
   return PackedDag(lay_out(dag, *c, settings));
 }
@@ -683,7 +683,7 @@ DagByteBreakdown plain_breakdown(const Dag& dag) {
 
 Result<DagByteBreakdown> mirrored_word_breakdown(const Dag& dag) {
   auto c = canonicalize(dag, true);
-  if (!c) return tl::unexpected(c.error());
+  VOXDAG_RETURN_IF_ERROR(c);
   DagByteBreakdown b;
   for (const Canon& lv : c->inner) {
     const std::uint64_t refs = lv.content.size() - lv.size();

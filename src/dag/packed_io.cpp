@@ -191,7 +191,7 @@ Result<Dag> PackedDag::to_dag(IndexVariant index) const {
   // Chunks of 2^chunk_bits cells per axis: small enough that one chunk's codes stay small.
   const std::uint32_t chunk_bits = std::min<std::uint32_t>(L, 7);
   auto builder = DagBuilder::create(L, chunk_bits, s);
-  if (!builder) return tl::unexpected(builder.error());
+  VOXDAG_RETURN_IF_ERROR(builder);
   const std::uint32_t shift = 3 * chunk_bits;
   std::vector<std::uint64_t> codes;
   std::uint64_t chunk = 0;
@@ -207,9 +207,9 @@ Result<Dag> PackedDag::to_dag(IndexVariant index) const {
     codes.push_back(code);
     return true;
   });
-  if (!status) return tl::unexpected(status.error());
+  VOXDAG_RETURN_IF_ERROR(status);
   if (!codes.empty()) {
-    if (auto r = builder->add_chunk(chunk, codes); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(builder->add_chunk(chunk, codes));
   }
   return builder->finish();
 }

@@ -11,7 +11,7 @@ namespace voxdag {
 
 Result<PackedDag> PackedDag::from_parts(PackedDagParts parts) {
   PackedDag dag(std::move(parts));
-  if (auto ok = dag.validate(); !ok) return tl::unexpected(ok.error());
+  VOXDAG_RETURN_IF_ERROR(dag.validate());
   return dag;
 }
 

@@ -78,19 +78,19 @@ Result<DagPartial> parse_dag_partial(std::span<const std::uint8_t> s, std::uint6
     at += 4;
     return v;
   };
-  if (auto r = need(2, 8); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(2, 8));
   d.levels = get32();
   d.chunk_bits = get32();
   d.voxel_count = get64();
   if (d.levels < kMinLevels || d.levels > kMaxLevels || d.chunk_bits < 2 || d.chunk_bits > d.levels)
     return fail(ErrorCode::kCorrupt, "DAGP section: levels or chunk bits out of range", name,
                 static_cast<std::int64_t>(base));
-  if (auto r = need(1, 8); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(1, 8));
   const std::uint64_t bricks = get64();
-  if (auto r = need(bricks, 8); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(bricks, 8));
   d.bricks.resize(bricks);
   for (auto& b : d.bricks) b = get64();
-  if (auto r = need(1, 8); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(1, 8));
   const std::uint32_t levels = get32();
   at += 4;
   if (levels != d.chunk_bits - 2)
@@ -101,16 +101,16 @@ Result<DagPartial> parse_dag_partial(std::span<const std::uint8_t> s, std::uint6
                 name, static_cast<std::int64_t>(base + at - 8));
   d.levels_nodes.resize(levels);
   for (auto& level : d.levels_nodes) {
-    if (auto r = need(1, 8); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(need(1, 8));
     const std::uint64_t words = get64();
-    if (auto r = need(words, 4); !r) return tl::unexpected(r.error());
+    VOXDAG_RETURN_IF_ERROR(need(words, 4));
     level.resize(words);
     for (auto& w : level) w = get32();
     at = std::min<std::uint64_t>(align8(at), s.size());
   }
-  if (auto r = need(1, 8); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(1, 8));
   const std::uint64_t roots = get64();
-  if (auto r = need(roots, 12); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(need(roots, 12));
   d.top_cells.resize(roots);
   d.top_ids.resize(roots);
   for (auto& c : d.top_cells) c = get64();
@@ -141,7 +141,7 @@ Result<Layout> layout_part(const PartContents& p) {
   });
   const std::uint64_t colors_sum = XXH3_64bits_digest(state);
   XXH3_freeState(state);
-  if (!r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(r);
 
   const std::vector<std::uint8_t> dag = serialize_dag_partial(p.dag);
   Layout out;
@@ -217,27 +217,27 @@ Result<PartId> parse_part_id(std::string_view text) {
 
 Result<void> write_part(const std::filesystem::path& path, const PartContents& part) {
   auto l = layout_part(part);
-  if (!l) return tl::unexpected(l.error());
+  VOXDAG_RETURN_IF_ERROR(l);
   return write_file_atomic_stream(
       path, [&](const ByteSink& sink) { return write_layout(*l, part, sink); });
 }
 
 Result<std::vector<std::uint8_t>> serialize_part(const PartContents& part) {
   auto l = layout_part(part);
-  if (!l) return tl::unexpected(l.error());
+  VOXDAG_RETURN_IF_ERROR(l);
   std::vector<std::uint8_t> out;
   out.reserve(l->prefix.size() + align8(l->colors_bytes));
   auto r = write_layout(*l, part, [&](std::span<const std::uint8_t> b) -> Result<void> {
     out.insert(out.end(), b.begin(), b.end());
     return {};
   });
-  if (!r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(r);
   return out;
 }
 
 Result<PartFile> PartFile::open(const std::filesystem::path& path) {
   auto f = FileBytes::open(path);
-  if (!f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(f);
   return from(std::move(*f), {}, path.string());
 }
 
@@ -325,7 +325,7 @@ Result<PartFile> PartFile::from(std::shared_ptr<const FileBytes> file,
   // Parts hold leaf colors only (build_part refuses --mips).
   auto dag = parse_dag_partial(b.subspan(offset[1], align8(offset[1] + size[1]) - offset[1]),
                                offset[1], pf.name_);
-  if (!dag) return tl::unexpected(dag.error());
+  VOXDAG_RETURN_IF_ERROR(dag);
   if (dag->levels != h.levels || dag->chunk_bits != h.chunk_bits ||
       dag->voxel_count != h.voxel_count)
     return bad(ErrorCode::kCorrupt, "part file: DAGP disagrees with the header (grid or voxels)",

@@ -18,7 +18,7 @@ Result<DecodedVariant> read_variant_section(std::span<const std::uint8_t> bytes,
                 name, at(offsetof(DagHeader, word_count)));
   }
   auto packed = decode_dvar(bytes.subspan(offset, size), name, static_cast<std::int64_t>(offset));
-  if (!packed) return tl::unexpected(packed.error());
+  VOXDAG_RETURN_IF_ERROR(packed);
   const bool mips = (dh.flags & kDagFlagMips) != 0;
   if (packed->levels() != dh.levels || packed->mips() != mips ||
       packed->voxel_count() != dh.voxel_count || packed->slot_count() != dh.slot_count) {

@@ -70,10 +70,10 @@ Result<DagPartial> merge_two(DagPartial a, const DagPartial& b, IndexVariant ind
   DagBuildSettings ds;
   ds.index = index;
   auto builder = DagBuilder::create(a.levels, a.chunk_bits, ds);
-  if (!builder) return tl::unexpected(builder.error());
-  if (auto r = builder->add_partial(a); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(builder);
+  VOXDAG_RETURN_IF_ERROR(builder->add_partial(a));
   a = {};
-  if (auto r = builder->add_partial(b); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(builder->add_partial(b));
   return builder->take_partial();
 }
 
@@ -111,7 +111,7 @@ Result<DagPartial> reduce_tree(DagPartial own, IndexVariant index, int rank, int
       own = std::move(*merged);
     }
   }
-  if (!status) return tl::unexpected(status.error());
+  VOXDAG_RETURN_IF_ERROR(status);
   return own;
 }
 
@@ -160,7 +160,7 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
   if (const char* f = std::getenv("VOXDAG_MPI_FAIL_RANK"); ok && f && std::atoi(f) == rank)
     ok = fail(ErrorCode::kIo, "failing on purpose (VOXDAG_MPI_FAIL_RANK)");
   stats.part_seconds = seconds_since(t0);
-  if (auto r = agree(ok, rank, ranks); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(agree(ok, rank, ranks));
 
   // 2. The headers must agree (they do unless the ranks saw different inputs).
   const auto t1 = Clock::now();
@@ -175,7 +175,7 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
     auto order = detail::check_part_set(headers, names);
     if (!order) checked = tl::unexpected(order.error());
   }
-  if (auto r = agree(checked, rank, ranks); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(agree(checked, rank, ranks));
   // The parts' figures, gathered on rank 0 for META.
   nlohmann::json figures = nlohmann::json::array();
   for (int r = 1; r < ranks; ++r) {
@@ -189,7 +189,7 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
   // 3. The reduction tree over the sub-DAGs.
   auto merged = reduce_tree(std::move(part->dag), settings.index, rank, ranks, stats);
   Result<void> tree = merged ? Result<void>{} : Result<void>(tl::unexpected(merged.error()));
-  if (auto r = agree(tree, rank, ranks); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(agree(tree, rank, ranks));
 
   // 4. Colors to rank 0, which encodes and writes.
   Result<void> done;
@@ -257,7 +257,7 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
     }
   }
   stats.merge_seconds = seconds_since(t1);
-  if (auto r = agree(done, rank, ranks); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(agree(done, rank, ranks));
   std::uint64_t mine_bytes[2] = {stats.dag_bytes_sent, stats.color_bytes_sent}, total[2] = {};
   MPI_Reduce(mine_bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
   stats.dag_bytes_total = total[0];

@@ -9,7 +9,7 @@ Result<void> set_dag_variant(VdagContents& contents, DagVariant variant) {
     return {};
   }
   auto packed = PackedDag::from_dag(contents.dag, {.mirrors = variant == DagVariant::kSsvdag});
-  if (!packed) return tl::unexpected(packed.error());
+  VOXDAG_RETURN_IF_ERROR(packed);
   contents.variant = std::make_shared<const PackedDag>(std::move(*packed));
   return {};
 }

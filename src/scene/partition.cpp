@@ -29,7 +29,7 @@ double seconds_since(Clock::time_point t0) {
 // XXH3-64 of a file's bytes (mapped, released as it goes). kIo.
 Result<std::uint64_t> file_hash(const std::filesystem::path& path) {
   auto f = FileBytes::open(path);
-  if (!f) return tl::unexpected(f.error());
+  VOXDAG_RETURN_IF_ERROR(f);
   XXH3_state_t* state = XXH3_createState();
   XXH3_64bits_reset(state);
   const auto b = (*f)->bytes();
@@ -50,7 +50,7 @@ Result<std::uint64_t> scene_hash(const std::filesystem::path& input) {
   auto h = file_hash(input);
   if (!h || lower_extension(input) != ".gltf") return h;
   auto bytes = read_file_bytes(input);
-  if (!bytes) return tl::unexpected(bytes.error());
+  VOXDAG_RETURN_IF_ERROR(bytes);
   const auto j = nlohmann::json::parse(bytes->begin(), bytes->end(), nullptr, false);
   if (j.is_discarded()) return h;  // the mesh loader reports it
   std::vector<std::uint64_t> all{*h};
@@ -85,7 +85,7 @@ Result<void> check_partitionable(const BuildSettings& settings) {
                             settings.codec, settings.codec));
   }
   auto codec = find_codec(spec.name);
-  if (!codec) return tl::unexpected(codec.error());
+  VOXDAG_RETURN_IF_ERROR(codec);
   if (!(*codec)->capabilities().streams) {
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("codec {} cannot be partitioned: it encodes the whole color stream at "
@@ -129,7 +129,7 @@ Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
 
 Result<PartContents> build_part(const std::filesystem::path& input, const BuildSettings& settings,
                                 PartId part) {
-  if (auto r = check_partitionable(settings); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(check_partitionable(settings));
   if (part.count == 0 || part.index >= part.count)
     return fail(ErrorCode::kInvalidArgument,
                 fmt::format("part {}/{} does not exist", part.index, part.count));
@@ -141,7 +141,7 @@ Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
                                           const BuildSettings& settings, PartId part) {
   const auto t0 = Clock::now();
   auto scene_id = scene_hash(input);
-  if (!scene_id) return tl::unexpected(scene_id.error());
+  VOXDAG_RETURN_IF_ERROR(scene_id);
 
   PartContents out;
   PartHeader& h = out.header;
@@ -154,7 +154,7 @@ Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
   std::uint64_t estimate_part = 0, estimate_total = 0;
   if (is_mesh_file(input)) {
     auto m = detail::stream_mesh(input, settings, settings.chunk_size, part);
-    if (!m) return tl::unexpected(m.error());
+    VOXDAG_RETURN_IF_ERROR(m);
     input_meta = nlohmann::json::parse(to_json(detail::streamed_mesh_meta(input, *m, settings)));
     h.chunk_first = m->stats.chunk_first;
     h.chunk_end = m->stats.chunk_end;
@@ -163,7 +163,7 @@ Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
     built = std::move(m->part);
   } else {
     auto voxels = load_voxels(input, settings);
-    if (!voxels) return tl::unexpected(voxels.error());
+    VOXDAG_RETURN_IF_ERROR(voxels);
     // Voxel files: the cuts balance the voxels counted per chunk.
     const std::uint32_t bits = detail::voxel_set_chunk_bits(voxels->levels);
     const unsigned shift = 3 * bits;
@@ -179,12 +179,12 @@ Result<PartContents> build_part_unbounded(const std::filesystem::path& input,
     h.chunk_end = cuts[part.index + 1];
     estimate_total = voxels->codes.size();
     auto b = detail::SceneStreamBuilder::create(settings);
-    if (!b) return tl::unexpected(b.error());
+    VOXDAG_RETURN_IF_ERROR(b);
     auto r = detail::add_voxel_chunks(*b, *voxels, settings, h.chunk_first, h.chunk_end);
     if (!r) return tl::unexpected(with_file(r.error(), input.string()));
     *voxels = {};
     auto p = b->finish_part();
-    if (!p) return tl::unexpected(p.error());
+    VOXDAG_RETURN_IF_ERROR(p);
     built = std::move(*p);
     estimate_part = built->dag.voxel_count;
     input_meta = {{"source", input.filename().string()}};
@@ -285,7 +285,7 @@ Result<std::shared_ptr<const ColorStream>> spill_feed(const ColorFeed& colors,
                                                       std::uint64_t expected, std::uint32_t levels,
                                                       const MergeSettings& settings) {
   ColorStreamBuilder stream(levels, false);
-  if (auto r = stream.spill(settings.spill_dir); !r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(stream.spill(settings.spill_dir));
   std::uint64_t done = 0;
   auto r = colors([&](std::span<const Rgb8> c) -> Result<void> {
     if (auto a = stream.add({}, c); !a) return a;
@@ -294,14 +294,14 @@ Result<std::shared_ptr<const ColorStream>> spill_feed(const ColorFeed& colors,
       return fail(ErrorCode::kInterrupted, "interrupted");
     return {};
   });
-  if (!r) return tl::unexpected(r.error());
+  VOXDAG_RETURN_IF_ERROR(r);
   if (done != expected) {
     return fail(
         ErrorCode::kCorrupt,
         fmt::format("merge: the parts hold {} colors, their DAGs {} voxels", done, expected));
   }
   auto s = stream.finish_stream();
-  if (!s) return tl::unexpected(s.error());
+  VOXDAG_RETURN_IF_ERROR(s);
   return std::make_shared<const ColorStream>(std::move(*s));
 }
 
@@ -311,7 +311,7 @@ Result<VdagContents> contents_of_merge(DagBuilder dag, const BuildSettings& buil
                                        VdagMetadata meta) {
   auto t0 = Clock::now();
   auto merged = dag.finish();
-  if (!merged) return tl::unexpected(merged.error());
+  VOXDAG_RETURN_IF_ERROR(merged);
   const double dag_seconds = seconds_since(t0);
   if (colors->size() != merged->slot_count()) {
     return fail(ErrorCode::kCorrupt,
@@ -347,15 +347,15 @@ Result<VdagContents> merge_parts_unbounded(std::vector<PartFile> parts,
     names.push_back(p.name());
   }
   auto order = detail::check_part_set(headers, names);
-  if (!order) return tl::unexpected(order.error());
+  VOXDAG_RETURN_IF_ERROR(order);
   const PartFile& first = parts[(*order)[0]];
   auto build = detail::settings_of_part(first.meta_json(), first.name());
-  if (!build) return tl::unexpected(build.error());
+  VOXDAG_RETURN_IF_ERROR(build);
   DagBuildSettings ds;
   ds.index = build->index;
   ds.threads = settings.threads;
   auto dag = DagBuilder::create(first.header().levels, first.header().chunk_bits, ds);
-  if (!dag) return tl::unexpected(dag.error());
+  VOXDAG_RETURN_IF_ERROR(dag);
   nlohmann::json figures = nlohmann::json::array();
   for (const std::size_t i : *order) {
     PartFile& p = parts[i];
@@ -387,11 +387,11 @@ Result<void> merge_part_files(std::span<const std::filesystem::path> paths,
   std::vector<PartFile> parts;
   for (const auto& p : paths) {
     auto f = PartFile::open(p);
-    if (!f) return tl::unexpected(f.error());
+    VOXDAG_RETURN_IF_ERROR(f);
     parts.push_back(std::move(*f));
   }
   auto c = merge_parts(std::move(parts), settings);
-  if (!c) return tl::unexpected(c.error());
+  VOXDAG_RETURN_IF_ERROR(c);
   return write_vdag(output, *c);
 }
 

@@ -169,9 +169,14 @@ RC_GTEST_PROP(QualityTarget, VbrPsnrReachesTheTargetWithFewerBitsThanTheSafeThre
   auto p = encode_colors(colors, fmt::format("vbr:psnr={}{}", psnr, extra));
   RC_ASSERT(p.has_value());
   RC_ASSERT(decoded_psnr("vbr", *p, colors) >= psnr);
-  // The threshold that provably reaches the target costs at least as many bits.
+  // The threshold that provably reaches the target, with the options psnr= implies (error=rms,
+  // refine=1 unless given), costs at least as many bits: the search keeps it when it is smaller
+  // (bytes are not monotone in the threshold).
   const double safe = std::sqrt(3.0) * std::pow(10.0, -psnr / 20.0);
-  auto q = encode_colors(colors, fmt::format("vbr:threshold={:.17g}{}", safe, extra));
+  std::string implied = extra;
+  if (implied.find("error=") == std::string::npos) implied += ",error=rms";
+  if (implied.find("refine=") == std::string::npos) implied += ",refine=1";
+  auto q = encode_colors(colors, fmt::format("vbr:threshold={:.17g}{}", safe, implied));
   RC_ASSERT(q.has_value());
   RC_ASSERT(decoded_psnr("vbr", *q, colors) >= psnr);  // the bound the search relies on
   RC_ASSERT(p->size() <= q->size());

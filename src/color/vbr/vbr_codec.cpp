@@ -48,7 +48,7 @@ class VbrCodec final : public ColorCodec {
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {
     auto l = detail::vbr::validate(payload, count);
-    if (!l) return tl::unexpected(l.error());
+    VOXDAG_RETURN_IF_ERROR(l);
     return detail::vbr::make_decoder(payload, *l);
   }
 };

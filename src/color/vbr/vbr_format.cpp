@@ -119,7 +119,7 @@ using bytes::load_le;
 
 Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::uint64_t count) {
   auto l = detail::vbr::validate(payload, count);
-  if (!l) return tl::unexpected(l.error());
+  VOXDAG_RETURN_IF_ERROR(l);
   VbrStats s;
   s.colors = count;
   s.blocks = l->blocks;

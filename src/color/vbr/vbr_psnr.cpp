@@ -27,6 +27,15 @@ Result<double> vbr_sse(std::span<const Rgb8> colors, VbrOptions o, double t) {
   return detail::rgb_sse(colors, decoded);
 }
 
+// Payload bytes of `colors` through vbr at threshold t (the other options from `o`).
+Result<std::size_t> vbr_bytes(std::span<const Rgb8> colors, VbrOptions o, double t) {
+  o.psnr = 0;
+  o.threshold = t;
+  const ColorCodec& vbr = vbr_codec();
+  std::vector<std::uint8_t> payload(vbr.encode_bound(colors.size()));
+  return vbr.encode(colors, vbr_options_string(o), payload);
+}
+
 // The threshold that always reaches `psnr` (see vbr_codec.hpp).
 double safe_threshold(double psnr) {
   return std::sqrt(3.0) * std::pow(10.0, -psnr / 20.0);
@@ -64,6 +73,15 @@ Result<VbrOptions> resolve(const std::vector<Rgb8>& sample, bool sample_is_whole
     };
     t = detail::meet_on_whole(*t, o.psnr, count, 3, dearer, measured, "vbr", "threshold");
     VOXDAG_RETURN_IF_ERROR(t);
+  } else if (*t != safe) {
+    // Bytes are not monotone in the threshold (greedy merges, then the cut): on a stream the
+    // sample holds whole, keep the safe threshold when it is the smaller payload, so psnr= never
+    // costs more than the threshold that provably reaches the target.
+    auto at_t = vbr_bytes(sample, o, *t);
+    VOXDAG_RETURN_IF_ERROR(at_t);
+    auto at_safe = vbr_bytes(sample, o, safe);
+    VOXDAG_RETURN_IF_ERROR(at_safe);
+    if (*at_safe < *at_t) t = safe;
   }
   out.threshold = *t;
   return out;
