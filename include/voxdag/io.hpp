@@ -52,7 +52,8 @@ class FileBytes : public std::enable_shared_from_this<FileBytes> {
   // reading them costs a few huge-page faults instead of one fault per 4 KiB to 64 KiB of the
   // mapping (on the development VM, faulting 26.5 MiB of a mapping costs more than copying it);
   // not mapped, a view of the bytes already read (no copy). `owner` keeps the memory alive (the
-  // copy, or this FileBytes). Cost: O(size) copy; memory: size rounded up to 2 MiB. kIo naming
+  // copy, or this FileBytes). Cost: O(size) copy; memory: size rounded up to 2 MiB.
+  // kInvalidArgument when the range is not inside the file; kIo naming
   // the file and the offset when a read fails or the file is shorter than it was at open.
   struct Held {
     std::span<const std::uint8_t> bytes;

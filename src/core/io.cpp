@@ -118,6 +118,11 @@ FileBytes::~FileBytes() {
 }
 
 Result<FileBytes::Held> FileBytes::hold(std::uint64_t offset, std::uint64_t size) const {
+  if (offset > size_ || size > size_ - offset) {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("hold: bytes [{}, +{}) outside the {}-byte file", offset, size, size_),
+                name_, static_cast<std::int64_t>(offset));
+  }
   if (!map_) return Held{bytes().subspan(offset, size), shared_from_this()};
   auto copy = std::make_shared<HugePageVector<std::uint8_t>>(static_cast<std::size_t>(size));
   std::uint8_t* dst = copy->data();

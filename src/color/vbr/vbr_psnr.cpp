@@ -12,28 +12,26 @@ namespace {
 // Sample: 32 runs of one macro block each (at most 512 Ki colors).
 constexpr detail::SampleShape kVbrSample{kVbrMacroSize, 32};
 
-// Squared error of `colors` through vbr at threshold t (the other options from `o`).
-Result<double> vbr_sse(std::span<const Rgb8> colors, VbrOptions o, double t) {
+// The payload of `colors` through vbr at threshold t (the other options from `o`).
+Result<std::vector<std::uint8_t>> vbr_encode_at(std::span<const Rgb8> colors, VbrOptions o,
+                                                double t) {
   o.psnr = 0;
   o.threshold = t;
   const ColorCodec& vbr = vbr_codec();
   std::vector<std::uint8_t> payload(vbr.encode_bound(colors.size()));
-  auto n = vbr.encode(colors, vbr_options_string(o), payload);
-  VOXDAG_RETURN_IF_ERROR(n);
-  auto dec = vbr.open(std::span<const std::uint8_t>(payload).first(*n), colors.size());
+  VOXDAG_ASSIGN_OR_RETURN(const std::size_t n, vbr.encode(colors, vbr_options_string(o), payload));
+  payload.resize(n);
+  return payload;
+}
+
+// Squared error of `colors` through vbr at threshold t (the other options from `o`).
+Result<double> vbr_sse(std::span<const Rgb8> colors, const VbrOptions& o, double t) {
+  VOXDAG_ASSIGN_OR_RETURN(const std::vector<std::uint8_t> payload, vbr_encode_at(colors, o, t));
+  auto dec = vbr_codec().open(payload, colors.size());
   VOXDAG_RETURN_IF_ERROR(dec);
   std::vector<Rgb8> decoded(colors.size());
   (*dec)->decode(0, decoded);
   return detail::rgb_sse(colors, decoded);
-}
-
-// Payload bytes of `colors` through vbr at threshold t (the other options from `o`).
-Result<std::size_t> vbr_bytes(std::span<const Rgb8> colors, VbrOptions o, double t) {
-  o.psnr = 0;
-  o.threshold = t;
-  const ColorCodec& vbr = vbr_codec();
-  std::vector<std::uint8_t> payload(vbr.encode_bound(colors.size()));
-  return vbr.encode(colors, vbr_options_string(o), payload);
 }
 
 // The threshold that always reaches `psnr` (see vbr_codec.hpp).
@@ -77,11 +75,11 @@ Result<VbrOptions> resolve(const std::vector<Rgb8>& sample, bool sample_is_whole
     // Bytes are not monotone in the threshold (greedy merges, then the cut): on a stream the
     // sample holds whole, keep the safe threshold when it is the smaller payload, so psnr= never
     // costs more than the threshold that provably reaches the target.
-    auto at_t = vbr_bytes(sample, o, *t);
+    auto at_t = vbr_encode_at(sample, o, *t);
     VOXDAG_RETURN_IF_ERROR(at_t);
-    auto at_safe = vbr_bytes(sample, o, safe);
+    auto at_safe = vbr_encode_at(sample, o, safe);
     VOXDAG_RETURN_IF_ERROR(at_safe);
-    if (*at_safe < *at_t) t = safe;
+    if (at_safe->size() < at_t->size()) t = safe;
   }
   out.threshold = *t;
   return out;
