@@ -36,7 +36,7 @@ struct NodeRef {
 
 template <class V>
 concept DagView = requires(const V& v, typename V::Node node, std::uint32_t depth,
-                           std::uint32_t rank) {
+                           std::uint32_t rank, std::uint32_t mask, std::uint32_t c) {
   typename V::Node;
   { v.levels() } -> std::same_as<std::uint32_t>;          // L: grid 2^L per axis
   { v.empty() } -> std::same_as<bool>;                    // no voxels at all
@@ -45,6 +45,12 @@ concept DagView = requires(const V& v, typename V::Node node, std::uint32_t dept
   { v.child_mask(node) } -> std::same_as<std::uint32_t>;  // 8-bit mask of an inner node
   // The child with the given rank among the existing children (rank < popcount(mask)).
   { v.child(node, rank) } -> std::same_as<typename V::Node>;
+  // The child of index c (bit c of mask set), where mask == child_mask(node): the same node as
+  // child(node, node_layout::child_rank(mask, c)). Walks that know c call this one, so a view
+  // whose stored order differs from the instance's (a mirrored PackedView node) maps c directly
+  // instead of turning a rank back into an index; the mask is passed so a view need not read it
+  // again.
+  { v.child_at(node, mask, c) } -> std::same_as<typename V::Node>;
   // Sum of the color slots of the existing children before the one with this rank.
   { v.slots_before(node, depth, rank) } -> std::same_as<std::uint64_t>;
   { v.brick(node) } -> std::same_as<std::uint64_t>;  // 64-bit mask of a brick
@@ -85,6 +91,9 @@ class CountsView : public view_detail::WordsView {
  public:
   explicit CountsView(const Dag& d) : WordsView(d), big_(d.big_counts().data()) {}
   Node child(Node n, std::uint32_t rank) const { return {words_[first(n) + rank]}; }
+  Node child_at(Node n, std::uint32_t mask, std::uint32_t c) const {
+    return child(n, node_layout::child_rank(mask, c));
+  }
   std::uint64_t slots_before(Node n, std::uint32_t depth, std::uint32_t rank) const {
     const std::uint32_t* p = words_ + first(n);
     std::uint64_t sum = 0;
@@ -114,6 +123,9 @@ class PrefixView : public view_detail::WordsView {
  public:
   explicit PrefixView(const Dag& d) : WordsView(d) {}
   Node child(Node n, std::uint32_t rank) const { return {*entry(n, rank)}; }
+  Node child_at(Node n, std::uint32_t mask, std::uint32_t c) const {
+    return child(n, node_layout::child_rank(mask, c));
+  }
   std::uint64_t slots_before(Node n, std::uint32_t, std::uint32_t rank) const {
     return node_layout::prefix_value(words_[n.index], entry(n, rank));
   }
@@ -159,9 +171,8 @@ std::optional<std::uint64_t> node_index(const V& v, std::uint32_t level, std::ui
     const std::uint32_t shift = L - 1 - d;
     const std::uint32_t c = ((x >> shift) & 1) | ((y >> shift) & 1) << 1 | ((z >> shift) & 1) << 2;
     if (!((mask >> c) & 1)) return std::nullopt;
-    const std::uint32_t rank = node_layout::child_rank(mask, c);
-    idx += mip + v.slots_before(node, d, rank);
-    node = v.child(node, rank);
+    idx += mip + v.slots_before(node, d, node_layout::child_rank(mask, c));
+    node = v.child_at(node, mask, c);
   }
   // Brick level L-2.
   if (level == L - 2) return idx;
@@ -266,8 +277,7 @@ void for_each_voxel_from(const V& v, std::uint64_t first, F&& fn) {
     }
     const auto c = static_cast<std::uint32_t>(std::countr_zero(f.remaining));
     f.remaining &= f.remaining - 1;
-    const typename V::Node child =
-        v.child(f.node, node_layout::child_rank(v.child_mask(f.node), c));
+    const typename V::Node child = v.child_at(f.node, v.child_mask(f.node), c);
     const std::uint64_t prefix = f.prefix << 3 | c;
     if (f.depth + 3 == L) {
       visit_brick(v.brick(child), prefix);

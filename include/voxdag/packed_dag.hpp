@@ -54,7 +54,12 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
+
+#if defined(__SSSE3__) && defined(__x86_64__)
+#include <tmmintrin.h>
+#endif
 
 #include "voxdag/dag.hpp"
 #include "voxdag/error.hpp"
@@ -99,9 +104,30 @@ constexpr std::uint32_t child_mask(std::uint32_t mask, std::uint32_t m) {
   return detail::kMaskTable.t[m][mask];
 }
 
-// The 64-bit brick mask of mirror_m(brick): bit i is stored bit i ^ (m | m << 3). O(1): at most
-// six delta swaps.
-constexpr std::uint64_t brick(std::uint64_t b, std::uint32_t m) {
+namespace detail {
+// SSSE3 tables of mirror::brick, per m: the byte shuffle (byte s of the result is byte s ^ m;
+// bytes 8..15 zero) and the in-byte permutation of kMaskTable[m] split by nibble (a bit
+// permutation maps x to lo[x & 15] | hi[x >> 4]).
+struct BrickShuffle {
+  alignas(16) std::uint8_t perm[8][16];
+  alignas(16) std::uint8_t lo[8][16];
+  alignas(16) std::uint8_t hi[8][16];
+};
+constexpr BrickShuffle make_brick_shuffle() {
+  BrickShuffle r{};
+  for (std::uint32_t m = 0; m < 8; ++m) {
+    for (std::uint32_t i = 0; i < 16; ++i) {
+      r.perm[m][i] = static_cast<std::uint8_t>(i < 8 ? i ^ m : 0x80);
+      r.lo[m][i] = kMaskTable.t[m][i];
+      r.hi[m][i] = kMaskTable.t[m][i << 4];
+    }
+  }
+  return r;
+}
+inline constexpr BrickShuffle kBrickShuffle = make_brick_shuffle();
+
+// The six-swap form of mirror::brick, for constant evaluation and hosts without SSSE3.
+constexpr std::uint64_t brick_by_swaps(std::uint64_t b, std::uint32_t m) {
   // Flipping index bit k swaps blocks of 2^k bits; branch-free, since m varies from node to node.
   constexpr std::uint64_t kLow[6] = {0x5555555555555555ull, 0x3333333333333333ull,
                                      0x0F0F0F0F0F0F0F0Full, 0x00FF00FF00FF00FFull,
@@ -114,6 +140,29 @@ constexpr std::uint64_t brick(std::uint64_t b, std::uint32_t m) {
     b = (swapped & take) | (b & ~take);
   }
   return b;
+}
+}  // namespace detail
+
+// The 64-bit brick mask of mirror_m(brick): bit i is stored bit i ^ (m | m << 3). O(1): on
+// x86-64 with SSSE3 (the library's x86-64-v2 build) three byte shuffles (the bytes are the 2x2x2
+// sub-cubes, permuted by m, and each byte's bits are permuted by m), about 12 instructions;
+// elsewhere and in constant evaluation six branch-free delta swaps. m in [0, 8).
+constexpr std::uint64_t brick(std::uint64_t b, std::uint32_t m) {
+#if defined(__SSSE3__) && defined(__x86_64__)
+  if (!std::is_constant_evaluated()) {
+    const detail::BrickShuffle& t = detail::kBrickShuffle;
+    const __m128i nibble = _mm_set1_epi8(0x0f);
+    __m128i x = _mm_shuffle_epi8(_mm_cvtsi64_si128(static_cast<long long>(b)),
+                                 _mm_load_si128(reinterpret_cast<const __m128i*>(t.perm[m & 7])));
+    const __m128i lo = _mm_and_si128(x, nibble);
+    const __m128i hi = _mm_and_si128(_mm_srli_epi16(x, 4), nibble);
+    x = _mm_or_si128(
+        _mm_shuffle_epi8(_mm_load_si128(reinterpret_cast<const __m128i*>(t.lo[m & 7])), lo),
+        _mm_shuffle_epi8(_mm_load_si128(reinterpret_cast<const __m128i*>(t.hi[m & 7])), hi));
+    return static_cast<std::uint64_t>(_mm_cvtsi128_si64(x));
+  }
+#endif
+  return detail::brick_by_swaps(b, m);
 }
 
 }  // namespace mirror
@@ -359,10 +408,15 @@ class PackedView {
   }
   std::uint32_t child_mask(Node n) const { return mirror::child_mask(n.stored_mask, n.m); }
   Node child(Node n, std::uint32_t rank) const {
-    const std::uint32_t c =
-        packed_detail::select_bit(mirror::child_mask(n.stored_mask, n.m), rank) ^ n.m;
+    const std::uint32_t mask = mirror::child_mask(n.stored_mask, n.m);
+    return child_at(n, mask, packed_detail::select_bit(mask, rank));
+  }
+  // The instance's child c is the stored child c ^ m: its reference is the one of that rank in
+  // the stored mask (the instance mask is not needed). Inlined into the walks (always_inline:
+  // left to itself the compiler calls it, which costs a fifth of its instructions).
+  [[gnu::always_inline]] Node child_at(Node n, std::uint32_t, std::uint32_t c) const {
     const PackedLevelInfo& li = info_[n.depth];
-    const Ref r = ref(li, n, node_layout::child_rank(n.stored_mask, c));
+    const Ref r = ref(li, n, node_layout::child_rank(n.stored_mask, c ^ n.m));
     const std::uint32_t m = r.m ^ n.m;
     const auto depth = static_cast<std::uint32_t>(n.depth) + 1;
     if (depth + 2 == levels_) {
@@ -405,7 +459,7 @@ class PackedView {
     std::uint64_t offset;  // in the next level (bit offset from its start, or brick index)
     std::uint32_t m;       // the reference's own mirror bits
   };
-  Node make(std::uint64_t pos, std::uint32_t depth, std::uint32_t m) const {
+  [[gnu::always_inline]] Node make(std::uint64_t pos, std::uint32_t depth, std::uint32_t m) const {
     const PackedLevelInfo& li = info_[depth];
     const std::uint64_t head = packed_detail::read_window(s_, pos, 24);
     const auto mask = static_cast<std::uint32_t>(head & 0xff);
@@ -415,7 +469,7 @@ class PackedView {
             static_cast<std::uint16_t>((head >> 8) & ((1u << tb) - 1))};
   }
   // Stored child reference j of n (level li): O(1), three popcounts when n has tags.
-  Ref ref(const PackedLevelInfo& li, Node n, std::uint32_t j) const {
+  [[gnu::always_inline]] Ref ref(const PackedLevelInfo& li, Node n, std::uint32_t j) const {
     std::uint64_t at = n.pos + std::uint64_t{j} * li.size[0];
     std::uint32_t f = 0;
     if (n.tags != 0) {  // no tags: every reference has format 0

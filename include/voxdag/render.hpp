@@ -369,7 +369,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
           &stack[depth].f,
           WalkFrame<Node>{.node = node, .mask = mask, .far = {far[0], far[1], far[2]}});
       if (scale >= 2) {  // an inner node, or (scale 2) a brick
-        node = v.child(node, node_layout::child_rank(mask, c));
+        node = v.child_at(node, mask, c);
         if (scale == 2) {
           brick = v.brick(node);
           mask = brick_sub_cube_mask(brick);

@@ -53,10 +53,9 @@ void collect_bounds(const V& v, typename V::Node node, std::uint32_t depth, std:
     return;
   }
   const std::uint32_t mask = v.child_mask(node);
-  std::uint32_t rank = 0;
   for (std::uint32_t c = 0; c < 8; ++c) {
     if (!((mask >> c) & 1)) continue;
-    collect_bounds(v, v.child(node, rank++), depth + 1, x + (c & 1) * half,
+    collect_bounds(v, v.child_at(node, mask, c), depth + 1, x + (c & 1) * half,
                    y + ((c >> 1) & 1) * half, z + ((c >> 2) & 1) * half, max_depth, b);
   }
 }
@@ -72,10 +71,9 @@ void collect_cells(const V& v, typename V::Node node, std::uint32_t depth, std::
   }
   const std::uint32_t half = size / 2;
   const std::uint32_t mask = v.child_mask(node);
-  std::uint32_t rank = 0;
   for (std::uint32_t c = 0; c < 8; ++c) {
     if (!((mask >> c) & 1)) continue;
-    collect_cells(v, v.child(node, rank++), depth + 1, x + (c & 1) * half,
+    collect_cells(v, v.child_at(node, mask, c), depth + 1, x + (c & 1) * half,
                   y + ((c >> 1) & 1) * half, z + ((c >> 2) & 1) * half, max_depth, out);
   }
 }

@@ -143,9 +143,7 @@ std::size_t VoxelCursor::walk(const View& view, std::size_t max, std::uint32_t* 
     }
     const auto c = static_cast<std::uint32_t>(std::countr_zero(f.remaining));
     f.remaining &= f.remaining - 1;
-    const auto rank =
-        static_cast<std::uint32_t>(std::popcount(view.child_mask(f.node) & ((1u << c) - 1)));
-    const auto child = view.child(f.node, rank);
+    const auto child = view.child_at(f.node, view.child_mask(f.node), c);
     const std::uint64_t prefix = f.prefix << 3 | c;
     const std::uint32_t depth = f.depth + 1;
     if (depth + 2 == levels) {

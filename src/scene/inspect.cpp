@@ -56,7 +56,7 @@ class AxisExtreme {
     std::uint32_t best = max_ ? 0 : ~0u;
     for (std::uint32_t m = pick; m; m &= m - 1) {
       const auto c = static_cast<std::uint32_t>(std::countr_zero(m));
-      const typename V::Node child = v_.child(node, node_layout::child_rank(mask, c));
+      const typename V::Node child = v_.child_at(node, mask, c);
       const std::uint32_t x =
           depth + 3 == v_.levels() ? in_brick(v_.brick(child)) : in_node(child, depth + 1);
       best = max_ ? std::max(best, x) : std::min(best, x);

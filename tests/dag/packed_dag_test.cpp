@@ -203,6 +203,7 @@ TEST(PackedDag, MirrorFunctionsMatchTheirDefinition) {
       std::uint64_t want = 0;
       for (std::uint32_t i = 0; i < 64; ++i) want |= ((b >> (i ^ (m | m << 3))) & 1) << i;
       EXPECT_EQ(mirror::brick(b, m), want);
+      EXPECT_EQ(mirror::detail::brick_by_swaps(b, m), want);  // the portable form
       EXPECT_EQ(mirror::brick(mirror::brick(b, m), m), b);
       std::uint32_t cm = 0;
       for (std::uint32_t c = 0; c < 8; ++c) cm |= ((mask >> (c ^ m)) & 1) << c;
@@ -213,6 +214,7 @@ TEST(PackedDag, MirrorFunctionsMatchTheirDefinition) {
   const std::uint64_t one = 1ull << morton_encode3(1, 2, 3);
   EXPECT_EQ(mirror::brick(one, 1), 1ull << morton_encode3(2, 2, 3));
   EXPECT_EQ(mirror::brick(one, 6), 1ull << morton_encode3(1, 1, 0));
+  static_assert(mirror::brick(1ull << 0, 7) == 1ull << 63);  // constant evaluation
 }
 
 TEST(PackedDag, EmptyAndSingleBrick) {
