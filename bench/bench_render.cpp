@@ -11,7 +11,8 @@
 // The camera rays are computed once per view (camera_ray) and traced by
 //   - the DAG caster: trace_ray over the file's index variant (hit flag, voxel, t, color slot;
 //     no color decode), in 8x8 pixel blocks that start their rays at the block's beam distance
-//     (beam.hpp, as render() does; its time included), and again without the beam ("DAG without
+//     and start node (beam.hpp's block_start, as render() does; its time included), and again
+//     without the beam ("DAG without
 //     beam"; the two must agree on every field of every hit, or the benchmark fails);
 //   - Embree 3 over the exposed faces of the same voxels (one quad per face between an occupied
 //     and an empty cell, shared vertices, RTC_GEOMETRY_TYPE_QUAD, default build quality):
@@ -48,8 +49,8 @@
 #include "voxdag/beam.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/up_axis.hpp"
 
@@ -337,7 +338,8 @@ double embree_trace_packets(const EmbreeScene& e, const FloatRays& rays, std::ui
 // DAG side.
 
 // The primary rays through the DAG in blocks of kBeamBlock x kBeamBlock pixels; with `frame`,
-// each block first gets its beam distance (beam.hpp) and its rays start there, as in render().
+// each block first gets its beam distance and start node (beam.hpp: block_start) and its rays
+// start there, as in render().
 constexpr std::uint32_t kBeamBlock = 8;
 
 template <class V>
@@ -346,16 +348,14 @@ double dag_trace(const V& view, const std::vector<Ray>& rays, std::uint32_t w, s
   const auto t0 = Clock::now();
   for_tiles(arena, w, h, kBeamBlock, kBeamBlock, [&](std::uint32_t x0, std::uint32_t y0) {
     const std::uint32_t x1 = std::min(w, x0 + kBeamBlock), y1 = std::min(h, y0 + kBeamBlock);
-    double distance = 0;
-    if (frame) {
-      if (auto b = block_beam(*frame, w, h, x0, y0, x1, y1)) distance = beam_distance(view, *b);
-    }
+    using Start = BlockStart<typename V::Node>;
+    const Start start = frame ? block_start(view, *frame, w, h, x0, y0, x1, y1) : Start{};
     for (std::uint32_t py = y0; py < y1; ++py) {
       for (std::uint32_t px = x0; px < x1; ++px) {
         const std::size_t i = static_cast<std::size_t>(py) * w + px;
         TraceOptions opt;
-        opt.t_start = beam_t_start(distance, rays[i].dir);
-        out[i] = trace_ray(view, rays[i], opt);
+        opt.t_start = beam_t_start(start.distance, rays[i].dir);
+        out[i] = trace_ray(view, rays[i], opt, &start.node);
       }
     }
   });

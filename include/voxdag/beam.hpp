@@ -51,10 +51,15 @@ std::optional<Beam> block_beam(const CameraFrame& frame, std::uint32_t width, st
                                std::uint32_t y1);
 
 // How finely the pre-pass looks. A node is taken as solid (its distance is the bound) when its
-// size is at most max(min_cell, width_factor x the cone's diameter at the node's distance).
+// size is at most max(min_cell, width_factor x the cone's diameter at the node's distance), or,
+// with LOD, when a ray from the origin could stop at it: its size is below lod_per_distance x
+// the distance of its farthest corner.
 struct BeamSettings {
   std::uint32_t min_cell = 4;  // voxels: 1, 2 (brick sub-cubes), 4 (bricks) or more
   double width_factor = 1;
+  // The LOD threshold per unit distance of the rays that will start at the bound: for rays of
+  // unit direction TraceOptions::lod_per_t (the ray parameter is the distance). 0: no LOD.
+  double lod_per_distance = 0;
 };
 
 // The ray parameter where a ray of direction `dir` from the beam's origin starts for a beam
@@ -74,6 +79,16 @@ inline double box_distance2(const Vec3& p, const std::uint32_t (&lo)[3], std::ui
   for (int a = 0; a < 3; ++a) {
     const double l = lo[a], h = static_cast<double>(lo[a]) + size;
     const double d = p[a] < l ? l - p[a] : (p[a] > h ? p[a] - h : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+// Squared distance from p to the farthest point of the box [lo, lo + size]^3. O(1).
+inline double box_far_distance2(const Vec3& p, const std::uint32_t (&lo)[3], std::uint32_t size) {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = std::max(std::abs(lo[a] - p[a]), std::abs(lo[a] + double(size) - p[a]));
     d2 += d * d;
   }
   return d2;
@@ -147,7 +162,13 @@ double beam_distance(const V& v, const Beam& beam, const BeamSettings& settings 
     const std::uint32_t size = 1u << (levels - it.depth);
     const double stop =
         std::max(static_cast<double>(settings.min_cell), width_per_distance * std::sqrt(it.d2));
-    if (size <= stop || size == 1) {
+    // With LOD: a ray may stop at the node when size < lod x its entry t, and that t (its
+    // distance, for unit directions) is at most the farthest corner's; padded for rounding.
+    const bool lod_stop =
+        settings.lod_per_distance > 0 &&
+        size < settings.lod_per_distance * (1 + 1e-6) *
+                   std::sqrt(beam_detail::box_far_distance2(beam.origin, it.lo, size));
+    if (size <= stop || size == 1 || lod_stop) {
       best2 = it.d2;
       continue;
     }
@@ -197,6 +218,75 @@ double beam_distance(const V& v, const Beam& beam, const BeamSettings& settings 
     }
   }
   return std::sqrt(best2);
+}
+
+// The start node of the rays of `beam` that start at beam_t_start(distance, dir) (StartNode in
+// render.hpp): the path from the root towards the point at that distance on the cone's axis,
+// down to the deepest occupied node holding it (at most the brick). Each ray then begins in the
+// deepest node of the path that holds its own start point (render.hpp checks it exactly), so
+// the path only decides how much descent the rays skip. The root (depth 0) when distance is 0 or
+// infinite or the point is outside the grid. O(levels) child fetches, no allocation.
+template <DagView V>
+StartNode<typename V::Node> beam_start_node(const V& v, const Beam& beam, double distance) {
+  StartNode<typename V::Node> out;
+  if (v.empty() || !(distance > 0) || std::isinf(distance)) return out;
+  const std::uint32_t levels = v.levels();
+  const double n = std::ldexp(1.0, static_cast<int>(levels));
+  std::uint32_t point[3];
+  for (int a = 0; a < 3; ++a) {
+    const double p = beam.origin[a] + distance * (1 - 1e-9) * beam.axis[a];
+    if (!(p >= 0 && p < n)) return out;
+    point[a] = static_cast<std::uint32_t>(p);
+  }
+  auto node = v.root();
+  std::uint64_t brick = levels == 2 ? v.brick(node) : 0;
+  std::uint32_t mask = levels == 2 ? render_detail::brick_sub_cube_mask(brick) : v.child_mask(node);
+  out.node[0] = node;
+  out.mask[0] = mask;
+  for (std::uint32_t depth = 0; depth + 2 < levels; ++depth) {
+    const std::uint32_t bit = levels - 1 - depth;
+    const std::uint32_t c =
+        ((point[0] >> bit) & 1) | ((point[1] >> bit) & 1) << 1 | ((point[2] >> bit) & 1) << 2;
+    if (!((mask >> c) & 1)) break;  // the point is in an empty child
+    node = v.child(node, node_layout::child_rank(mask, c));
+    if (depth + 1 == levels - 2) {
+      brick = v.brick(node);
+      mask = render_detail::brick_sub_cube_mask(brick);
+    } else {
+      mask = v.child_mask(node);
+    }
+    out.depth = depth + 1;
+    out.node[depth + 1] = node;
+    out.mask[depth + 1] = mask;
+    out.brick = brick;
+    for (int a = 0; a < 3; ++a) out.lo[a] = point[a] >> bit << bit;
+  }
+  return out;
+}
+
+// What the rays of one pixel block start from: the beam distance of the block's cone and the
+// start node for it. Each ray of the block then runs trace_ray(v, ray, opt, &node) with
+// opt.t_start = beam_t_start(distance, ray.dir).
+template <class Node>
+struct BlockStart {
+  double distance = 0;  // 0: start at the root entry; INFINITY: every ray of the block misses
+  StartNode<Node> node;
+};
+
+// The BlockStart of the pixel block [x0, x1) x [y0, y1) (block_beam, beam_distance,
+// beam_start_node); distance 0 and the root when the block has no beam. Same preconditions as
+// block_beam. Cost: one beam_distance and O(levels) child fetches; no allocation.
+template <DagView V>
+BlockStart<typename V::Node> block_start(const V& v, const CameraFrame& frame, std::uint32_t width,
+                                         std::uint32_t height, std::uint32_t x0, std::uint32_t y0,
+                                         std::uint32_t x1, std::uint32_t y1,
+                                         const BeamSettings& settings = {}) {
+  BlockStart<typename V::Node> b;
+  if (const auto beam = block_beam(frame, width, height, x0, y0, x1, y1)) {
+    b.distance = beam_distance(v, *beam, settings);
+    b.node = beam_start_node(v, *beam, b.distance);
+  }
+  return b;
 }
 
 }  // namespace voxdag

@@ -111,11 +111,31 @@ struct TraceOptions {
   // the first cell it would enter there. INFINITY: the whole ray. Shadow and AO rays use it.
   double t_max = INFINITY;
   // Safe start (beam.hpp's pre-pass gives one for primary rays): a ray parameter before which
-  // the ray enters no occupied voxel, or enters only the one it also leaves after t_start. The
-  // walk starts at max(root entry, t_start) instead of the root entry, which gives the same hit
-  // (every field) when that promise holds. Ignored with LOD, whose node tests depend on the
-  // walk's entry parameters. 0: from the root entry.
+  // the ray enters no cell where the walk from the root entry would stop (an occupied voxel or,
+  // with LOD, an occupied node below the LOD threshold), or enters only the one it also leaves
+  // after t_start. The walk starts at max(root entry, t_start) instead of the root entry, which
+  // gives the same hit (every field) when that promise holds; with LOD the cells holding the
+  // start point are tested at their own entry parameters, as the walk from the root entry tests
+  // them. Meant for t_max = INFINITY. 0: from the root entry.
   double t_start = 0;
+};
+
+// A path of nodes where walks may begin instead of the root (beam.hpp's pre-pass gives one per
+// pixel block): the nodes and masks from the root down to a node of depth `depth`. A walk given
+// one begins in the deepest node of the path whose cell holds the point where it starts
+// (max(root entry, t_start)): the common high bits of that point's voxel and the path's corner
+// name it, and the walk's own plane tests confirm it (else the node above it is tried, then the
+// root); with LOD the node must also be above the LOD threshold there. The ancestors' frames come
+// from the path. Either way the hit is the same in every field. depth 0 is the root alone;
+// depth <= levels - 2 (the node of depth levels - 2 is a brick, whose mask here is that of its
+// sub-cubes).
+template <class Node>
+struct StartNode {
+  std::uint32_t depth = 0;           // of the deepest node
+  std::uint32_t lo[3] = {0, 0, 0};   // real corner of its cell, voxels (size 2^(levels - depth))
+  Node node[kMaxLevels]{};           // node[d]: the node of depth d on the path, d <= depth
+  std::uint32_t mask[kMaxLevels]{};  // its 8-bit child mask (a brick: of its non-empty sub-cubes)
+  std::uint64_t brick = 0;           // the brick mask when depth == levels - 2
 };
 
 namespace render_detail {
@@ -284,8 +304,20 @@ RayHit hit_at(const V& v, const MirroredPlanes& planes, const WalkSlot<typename 
 // as in a walk of the children in ray order with equal t in axis order, so the visited cells,
 // the hit and its t are those of a per-node child cursor. The hit itself is built after the
 // loop (hit_at), so nothing in the loop has its address taken.
+//
+// A start (t_start > root entry) descends to the cell holding the start point with the same
+// middle-plane rule; planes are monotone in the coordinate, so that cell is the one the walk
+// from the root entry reaches, with the same far planes. A start node (`start`) skips that
+// descent down to its depth: its cell holds the start point when its near planes are at or
+// before t and its far planes after (the descent's binary choices), and the ancestors' frames
+// get their node and mask from the path; their far planes are a function of `pos` (the far face
+// of the child on the path) and are computed when the walk first leaves to them (`lazy`: the
+// frames below that depth hold no far planes). With LOD, the cells holding the start point
+// (`chain`, until the first step) are tested at their own entry parameter, max(0, their near
+// planes), which is the walk's t there when it comes from the root entry.
 template <bool kLod, bool kAnyHit, DagView V>
-RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, double t_start = 0) {
+RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, double t_start = 0,
+                      const StartNode<typename V::Node>* start = nullptr) {
   using Node = typename V::Node;
   const std::uint32_t levels = v.levels();
   const std::uint32_t n = 1u << levels;
@@ -304,11 +336,8 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
     }
     t = cell_entry(near, axis);
   }
-  // A safe start (no LOD): the descent below picks the cell holding t_start, as the walk from
-  // the root entry would reach it; only the entry t and axis of that first cell differ, and a
-  // voxel hit takes both from its own box test.
-  if constexpr (!kLod) t = t_start > t ? t_start : t;
-  if (!(t < std::min(far[0], std::min(far[1], far[2])))) return RayHit{};
+  const double t_root_exit = std::min(far[0], std::min(far[1], far[2]));
+  if (!(t < t_root_exit)) return RayHit{};
   if (t >= t_max) return RayHit{};
   if constexpr (kLod) {
     if (static_cast<double>(n) < lod * t) {
@@ -318,20 +347,80 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
                     .t = t};
     }
   }
+  // A safe start: the descent below picks the cell holding t_start, as the walk from the root
+  // entry would reach it; only the entry t and axis of that first cell differ, and a voxel hit
+  // takes both from its own box test (an LOD hit from the chain's own entry test).
+  [[maybe_unused]] bool chain = false;
+  if (t_start > t) {
+    t = t_start;
+    if (!(t < t_root_exit)) return RayHit{};
+    if (t >= t_max) return RayHit{};
+    chain = true;
+  }
 
   WalkSlot<Node> stack[kMaxLevels];
   std::uint32_t depth = 0;
   std::uint32_t scale = levels - 1;  // the current child's size is 2^scale
+  std::uint32_t lazy = 0;            // frames below this depth hold no far planes
   Node node = v.root();
   std::uint64_t brick = 0;  // the brick of the current path (depth >= levels - 2)
   std::uint32_t mask;
-  if (levels == 2) {
-    brick = v.brick(node);
-    mask = brick_sub_cube_mask(brick);
-  } else {
-    mask = v.child_mask(node);
-  }
   std::uint32_t pos[3] = {0, 0, 0};
+  bool handed = false;
+  if (start && start->depth > 0) {
+    // The deepest node of the path that may hold the start point: the common high bits of its
+    // voxel (rounded; clamped to the grid) and the path's corner.
+    std::uint32_t d = start->depth;
+    for (std::uint32_t a = 0; a < 3; ++a) {
+      const double x = s.origin[a] + t / s.inv[a];
+      const std::uint32_t q = x >= 0 ? static_cast<std::uint32_t>(std::min(x, n - 1.0)) : 0u;
+      d = std::min(d, levels - static_cast<std::uint32_t>(std::bit_width(q ^ start->lo[a])));
+    }
+    // Its cell, mirrored, or the one above it (the rounding may have picked a neighbour): does
+    // it hold the start point by the walk's plane tests (and, with LOD, is it above the
+    // threshold at its entry)?
+    for (std::uint32_t tries = 0; tries < 2 && d > 0 && !handed; ++tries, --d) {
+      const std::uint32_t size = 1u << (levels - d);
+      std::uint32_t c[3];
+      double near[3], far_s[3];
+      bool inside = true;
+      for (std::uint32_t a = 0; a < 3; ++a) {
+        const std::uint32_t lo = start->lo[a] & ~(size - 1);
+        c[a] = planes.flip[a] ? n - lo - size : lo;
+        near[a] = planes.plane(a, c[a]);
+        far_s[a] = planes.plane(a, c[a] + size);
+        inside &= near[a] <= t && t < far_s[a];
+      }
+      if constexpr (kLod) {
+        std::uint32_t entry_axis;
+        if (inside) inside = !(static_cast<double>(size) < lod * cell_entry(near, entry_axis));
+      }
+      if (!inside) continue;
+      for (std::uint32_t k = 0; k < d; ++k) {
+        std::construct_at(
+            &stack[k].f,
+            WalkFrame<Node>{.node = start->node[k], .mask = start->mask[k], .far = {}});
+      }
+      depth = lazy = d;
+      scale = levels - 1 - d;
+      node = start->node[d];
+      mask = start->mask[d];
+      if (d == levels - 2) brick = start->brick;
+      for (std::uint32_t a = 0; a < 3; ++a) {
+        pos[a] = c[a];
+        far[a] = far_s[a];
+      }
+      handed = true;
+    }
+  }
+  if (!handed) {
+    if (levels == 2) {
+      brick = v.brick(node);
+      mask = brick_sub_cube_mask(brick);
+    } else {
+      mask = v.child_mask(node);
+    }
+  }
   std::uint32_t m = 0;
   // Enters the current cell at t: the child holding the entry point is the far half of every
   // axis whose middle plane lies at or before t (its far plane stays); else the middle plane
@@ -361,7 +450,20 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
       // Occupied, and the ray spends positive length in it.
       if (t >= t_max) return RayHit{};  // cells come in increasing t: none left in range
       if constexpr (kLod) {
-        if (scale >= 1 && static_cast<double>(1u << scale) < lod * t) break;
+        if (scale >= 1) {
+          double t_lod = t;  // the walk's t from the root entry: the cell's own entry in the chain
+          std::uint32_t axis_lod = axis;
+          if (chain) {
+            double near[3];
+            for (std::uint32_t a = 0; a < 3; ++a) near[a] = planes.plane(a, pos[a]);
+            t_lod = cell_entry(near, axis_lod);
+          }
+          if (static_cast<double>(1u << scale) < lod * t_lod) {
+            t = t_lod;
+            axis = axis_lod;
+            break;
+          }
+        }
       }
       if (scale == 0) break;  // a voxel
       // Descend.
@@ -400,11 +502,16 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
       pos[exit_axis] = next;
       m = 0;
       for (std::uint32_t a = 0; a < 3; ++a) {
-        far[a] = f.far[a];
         pos[a] &= keep;
         m |= ((pos[a] >> top) & 1) << a;
       }
-      far[exit_axis] = planes.plane(exit_axis, next + (1u << top));
+      if (depth < lazy) {  // a frame of the start node's path: far planes from the position
+        for (std::uint32_t a = 0; a < 3; ++a) far[a] = planes.plane(a, pos[a] + (1u << top));
+        lazy = depth;
+      } else {
+        for (std::uint32_t a = 0; a < 3; ++a) far[a] = f.far[a];
+        far[exit_axis] = planes.plane(exit_axis, next + (1u << top));
+      }
     } else {
       pos[exit_axis] += size;
       m |= 1u << exit_axis;
@@ -412,6 +519,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
     }
     t = t_exit;
     axis = exit_axis;
+    if constexpr (kLod) chain = false;
   }
   if constexpr (kAnyHit) return RayHit{.hit = true};
   std::construct_at(&stack[depth].f, WalkFrame<Node>{.node = node, .mask = mask, .far = {}});
@@ -437,14 +545,19 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
 // slot is summed along the path only once a hit is found (counts variant: with sibling loops),
 // so missed subtrees cost nothing. Every t is the slab_test expression of its plane, so the hit
 // t equals a slab test of the hit cell bit for bit. O(L) frames on the C++ stack, no
-// allocation; cost proportional to the cells the ray visits.
+// allocation; cost proportional to the cells the ray visits. `start` (optional, beam.hpp's
+// pre-pass gives one per pixel block): a node of the same view to begin in, see StartNode; it
+// changes no field of the hit.
 template <DagView V>
-RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {},
+                 const StartNode<typename V::Node>* start = nullptr) {
   if (v.empty()) return RayHit{};
   const RaySetup s = make_ray_setup(ray);
   const double lod = v.mips() ? opt.lod_per_t : 0;
-  if (lod > 0) return render_detail::trace_ray_impl<true, false>(v, s, lod, opt.t_max);
-  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max, opt.t_start);
+  if (lod > 0) {
+    return render_detail::trace_ray_impl<true, false>(v, s, lod, opt.t_max, opt.t_start, start);
+  }
+  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max, opt.t_start, start);
 }
 
 // Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
@@ -512,8 +625,8 @@ struct RenderSettings {
   Rgb8 background{40, 44, 52};
   unsigned threads = 0;  // 0: all cores
   // Beam pre-pass (beam.hpp): blocks of beam_block x beam_block pixels share one coarse walk of
-  // their cone, which gives their primary rays a safe start; the image is the same. 0: off;
-  // at most 64. Not used with LOD.
+  // their cone, which gives their primary rays a safe start and a start node; the image is the
+  // same. 0: off; at most 64. With LOD too.
   std::uint32_t beam_block = 8;
   // A DAG variant of the same voxels and color mode as `dag` (packed_dag.hpp: ssvdag, psvdag)
   // to trace instead of dag's own view; the image is the same. Null: trace dag.
@@ -546,8 +659,9 @@ struct RenderResult {
 //     deterministic per pixel and sample (ao_direction), of length ao_range (0:
 //     default_ao_range of the occupied bounds); the ambient term is scaled by the share that
 //     escape.
-// Without LOD the primary rays of each beam_block x beam_block pixel block start at the block's
-// beam distance (beam.hpp: one best-first walk of the block's cone), which changes no hit.
+// The primary rays of each beam_block x beam_block pixel block start at the block's beam
+// distance and start node (beam.hpp: one best-first walk of the block's cone, with LOD stopping
+// where a ray may stop), which changes no hit.
 // With settings.geometry the rays are traced through that variant's view (kInvalidArgument when
 // its voxel count, slot count, levels or color mode differ from dag's). Secondary rays use
 // occluded_ray without LOD. Everything is deterministic: the same settings

@@ -182,9 +182,10 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
                        .levels = dag.levels()};
 
   const CameraFrame frame = camera_frame(r.camera, s.width, s.height);
-  // The beam pre-pass (beam.hpp) gives each block of primary rays a safe start; not with LOD,
-  // whose node tests depend on the walk's entry parameters.
-  const bool beam = s.beam_block > 0 && !(opt.lod_per_t > 0 && dag.mips());
+  // The beam pre-pass (beam.hpp) gives each block of primary rays a safe start and a start
+  // node; with LOD its cone walk also stops at nodes the rays may stop at.
+  const bool beam = s.beam_block > 0;
+  const BeamSettings beam_settings{.lod_per_distance = dag.mips() ? opt.lod_per_t : 0};
   std::atomic<std::uint64_t> shadow_rays{0}, ao_rays{0};
   const auto start = std::chrono::steady_clock::now();
   tbb::task_arena arena(s.threads ? static_cast<int>(s.threads) : tbb::task_arena::automatic);
@@ -194,9 +195,10 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
           tbb::blocked_range2d<std::uint32_t>(0, s.height, 16, 0, s.width, 16),
           [&](const tbb::blocked_range2d<std::uint32_t>& tile) {
             RayCounts counts;
-            // One pixel: its samples, their shading and the pixel's outputs. `distance` is the
-            // block's beam distance (0: none).
-            auto pixel = [&](std::uint32_t px, std::uint32_t py, double distance) {
+            // One pixel: its samples, their shading and the pixel's outputs. `start` is the
+            // block's beam distance and start node (distance 0: none).
+            using Start = BlockStart<typename std::decay_t<decltype(view)>::Node>;
+            auto pixel = [&](std::uint32_t px, std::uint32_t py, const Start& start) {
               const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
               float acc[3] = {0, 0, 0};
               for (std::uint32_t k = 0; k < s.spp; ++k) {
@@ -210,8 +212,8 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
                 }
                 const Ray ray = frame_ray_at(frame, s.width, s.height, fx, fy);
                 TraceOptions ray_opt = opt;
-                ray_opt.t_start = beam_t_start(distance, ray.dir);
-                const RayHit h = trace_ray(view, ray, ray_opt);
+                ray_opt.t_start = beam_t_start(start.distance, ray.dir);
+                const RayHit h = trace_ray(view, ray, ray_opt, &start.node);
                 Rgb8 a = s.background;
                 float f = 1;
                 if (h.hit) {
@@ -241,14 +243,11 @@ Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors, const Re
               const std::uint32_t y1 = std::min(y0 + step, tile.rows().end());
               for (std::uint32_t x0 = tile.cols().begin(); x0 < tile.cols().end(); x0 += step) {
                 const std::uint32_t x1 = std::min(x0 + step, tile.cols().end());
-                double distance = 0;
-                if (beam) {
-                  if (auto b = block_beam(frame, s.width, s.height, x0, y0, x1, y1)) {
-                    distance = beam_distance(view, *b);
-                  }
-                }
+                const Start start = beam ? block_start(view, frame, s.width, s.height, x0, y0, x1,
+                                                       y1, beam_settings)
+                                         : Start{};
                 for (std::uint32_t py = y0; py < y1; ++py) {
-                  for (std::uint32_t px = x0; px < x1; ++px) pixel(px, py, distance);
+                  for (std::uint32_t px = x0; px < x1; ++px) pixel(px, py, start);
                 }
               }
             }

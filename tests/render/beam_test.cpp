@@ -2,6 +2,8 @@
 // bound of every hit in the cone; rays started there give the same RayHit, field for field, as
 // rays walked from the root entry; render() gives the same image with and without it.
 #include <cmath>
+#include <numbers>
+#include <optional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -27,36 +29,66 @@ double angle(const Vec3& a, const Vec3& b) {
   return std::acos(std::clamp(d / (la * lb), -1.0, 1.0));
 }
 
-// Every pixel of a width x height image, in blocks of `block` pixels, traced with and without
-// the block's beam start: the same hit in every field, and no hit before the start. Returns
-// the number of blocks whose start was positive (finite or infinite), so that callers can
-// check that the pre-pass did something.
+// What check_image saw: blocks whose start was positive (finite or infinite), finite, and blocks
+// whose start path went below the root, so that callers can check that the pre-pass did
+// something.
+struct Useful {
+  int started = 0, finite = 0, handed = 0;
+};
+
+// A random scene of the properties (rapidcheck): 4^3 .. 1024^3, 1 to 3000 voxels of a random
+// kind, leaf colors or mips, either index variant; and the seed its voxels came from.
+std::pair<Dag, std::uint64_t> random_dag() {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 11);
+  const auto count = *rc::gen::inRange<std::size_t>(1, 3000);
+  const auto kind = *rc::gen::inRange<int>(0, 3);
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  DagBuildSettings bs;
+  bs.mips = *rc::gen::arbitrary<bool>();
+  bs.index = *rc::gen::arbitrary<bool>() ? IndexVariant::kPrefix : IndexVariant::kCounts;
+  auto dag = Dag::build(test::random_set(levels, count, kind, seed), bs);
+  RC_ASSERT(dag.has_value());
+  return {std::move(*dag), seed};
+}
+
+// Every pixel of a width x height image, in blocks of `block` pixels, traced from the root entry
+// and from the block's start (beam distance alone, then with the start node): the same hit in
+// every field, and no hit before the start. lod_pixels > 0 (views with mips): LOD at that many
+// pixels, the pre-pass told so. nullopt after the first failure.
 template <DagView V>
-int check_image(const V& view, const Camera& cam, std::uint32_t width, std::uint32_t height,
-                std::uint32_t block, const BeamSettings& settings) {
+std::optional<Useful> check_image(const V& view, const Camera& cam, std::uint32_t width,
+                                  std::uint32_t height, std::uint32_t block, BeamSettings settings,
+                                  double lod_pixels = 0) {
   const CameraFrame frame = camera_frame(cam, width, height);
-  int useful = 0;
+  TraceOptions full;
+  full.lod_per_t = lod_pixels * 2 * std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180) / height;
+  settings.lod_per_distance = view.mips() ? full.lod_per_t : 0;
+  Useful useful;
   for (std::uint32_t y0 = 0; y0 < height; y0 += block) {
     for (std::uint32_t x0 = 0; x0 < width; x0 += block) {
       const std::uint32_t x1 = std::min(width, x0 + block), y1 = std::min(height, y0 + block);
-      const auto beam = block_beam(frame, width, height, x0, y0, x1, y1);
-      if (!beam) continue;
-      const double distance = beam_distance(view, *beam, settings);
-      useful += distance > 0;
+      const auto start = block_start(view, frame, width, height, x0, y0, x1, y1, settings);
+      useful.started += start.distance > 0;
+      useful.finite += start.distance > 0 && std::isfinite(start.distance);
+      useful.handed += start.node.depth > 0;
       for (std::uint32_t py = y0; py < y1; ++py) {
         for (std::uint32_t px = x0; px < x1; ++px) {
           const Ray ray = frame_ray(frame, width, height, px, py);
-          TraceOptions opt;
-          opt.t_start = beam_t_start(distance, ray.dir);
-          const RayHit want = trace_ray(view, ray);
+          TraceOptions opt = full;
+          opt.t_start = beam_t_start(start.distance, ray.dir);
+          const RayHit want = trace_ray(view, ray, full);
           const RayHit got = trace_ray(view, ray, opt);
-          if (!test::same_hit(got, want) || (want.hit && want.t < opt.t_start)) {
+          const RayHit handed = trace_ray(view, ray, opt, &start.node);
+          if (!test::same_hit(got, want) || !test::same_hit(handed, want) ||
+              (want.hit && want.t < opt.t_start)) {
             ADD_FAILURE() << "pixel " << px << "," << py << " of block " << x0 << "," << y0
-                          << ": start " << opt.t_start << " hit " << want.hit << " at " << want.t
+                          << ": start " << opt.t_start << " node depth " << start.node.depth
+                          << " hit " << want.hit << " at " << want.t << " level " << int(want.level)
                           << " voxel " << want.x << "," << want.y << "," << want.z << " got "
                           << got.hit << " at " << got.t << " voxel " << got.x << "," << got.y << ","
-                          << got.z;
-            return -1;
+                          << got.z << " from the node " << handed.hit << " at " << handed.t
+                          << " voxel " << handed.x << "," << handed.y << "," << handed.z;
+            return std::nullopt;
           }
         }
       }
@@ -140,17 +172,9 @@ TEST(Beam, DistanceOfOneVoxel) {
 // Random scenes (4^3 .. 1024^3), cameras outside and inside the grid, block sizes and
 // pre-pass settings: the started walk hits exactly what the full walk hits.
 RC_GTEST_PROP(Beam, StartedRaysHitWhatTheFullWalkHits, ()) {
-  const auto levels = *rc::gen::inRange<std::uint32_t>(2, 11);
-  const auto count = *rc::gen::inRange<std::size_t>(1, 3000);
-  const auto kind = *rc::gen::inRange<int>(0, 3);
-  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
-  DagBuildSettings bs;
-  bs.mips = *rc::gen::arbitrary<bool>();
-  bs.index = *rc::gen::arbitrary<bool>() ? IndexVariant::kPrefix : IndexVariant::kCounts;
-  auto dag = Dag::build(test::random_set(levels, count, kind, seed), bs);
-  RC_ASSERT(dag.has_value());
+  const auto [dag, seed] = random_dag();
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ull);
-  const double n = dag->resolution();
+  const double n = dag.resolution();
   std::uniform_real_distribution<double> inner(0, n), outer(-n, 2 * n), u(0, 1), fov(10, 100);
   const bool inside = u(rng) < 0.3;
   Camera cam;
@@ -164,8 +188,9 @@ RC_GTEST_PROP(Beam, StartedRaysHitWhatTheFullWalkHits, ()) {
   const auto block = *rc::gen::inRange<std::uint32_t>(1, 13);
   const BeamSettings settings{.min_cell = 1u << *rc::gen::inRange<std::uint32_t>(0, 4),
                               .width_factor = u(rng) < 0.3 ? 0.0 : 4 * u(rng)};
-  visit_view(*dag, [&](const auto& view) {
-    RC_ASSERT(check_image(view, cam, 24, 18, block, settings) >= 0);
+  const double lod = dag.mips() && u(rng) < 0.5 ? 0.25 + 4 * u(rng) : 0;
+  visit_view(dag, [&](const auto& view) {
+    RC_ASSERT(check_image(view, cam, 24, 18, block, settings, lod).has_value());
     return 0;
   });
 }
@@ -179,34 +204,167 @@ TEST(Beam, CameraImagesOfBoxScene) {
   const Camera cams[] = {{{-80, -60, 100}, {64, 64, 64}, {0, 0, 1}, 50},
                          {{64, 64, 400}, {64, 64, 0}, {0, 1, 0}, 30},
                          {{60, 61, 63}, {0, 128, 20}, {0, 0, 1}, 90}};
-  int useful = 0;
+  Useful useful;
   for (const Camera& cam : cams) {
-    const int u = check_image(view, cam, 64, 48, 8, BeamSettings{});
-    ASSERT_GE(u, 0);
-    useful += u;
+    const auto u = check_image(view, cam, 128, 96, 8, BeamSettings{});
+    ASSERT_TRUE(u.has_value());
+    useful.started += u->started;
+    useful.finite += u->finite;
+    useful.handed += u->handed;
   }
-  EXPECT_GE(useful, 48 * 2);  // every block of the two outside cameras (of 3 x 48 blocks)
+  EXPECT_GE(useful.started, 192 * 2);  // every block of the two outside cameras (of 3 x 192)
+  // Of the blocks that see a voxel, most start below the root (here: all 59).
+  EXPECT_GE(useful.finite, 40);
+  EXPECT_GE(useful.handed, useful.finite * 3 / 4);
 }
 
-// render() with and without the pre-pass: the same hits and colors, with antialiasing too.
+// The same with LOD (the box scene with mips, LOD at 1 and 3 pixels): the pre-pass stops where
+// a ray may stop, and started rays still hit what the full walk hits, LOD cells included.
+TEST(Beam, CameraImagesWithLod) {
+  auto dag = Dag::build(test::random_set(8, 20000, 1, 7), DagBuildSettings{.mips = true});
+  ASSERT_TRUE(dag.has_value());
+  const CountsView view(*dag);
+  const Camera cams[] = {{{-300, -200, 400}, {128, 128, 128}, {0, 0, 1}, 40},
+                         {{128, 128, 900}, {128, 128, 0}, {0, 1, 0}, 30}};
+  for (double lod : {1.0, 3.0}) {
+    Useful useful;
+    for (const Camera& cam : cams) {
+      const auto u = check_image(view, cam, 128, 96, 8, BeamSettings{}, lod);
+      ASSERT_TRUE(u.has_value());
+      useful.started += u->started;
+      useful.finite += u->finite;
+      useful.handed += u->handed;
+    }
+    EXPECT_GE(useful.started, 192) << lod;
+    EXPECT_GE(useful.finite, 40) << lod;
+    EXPECT_GE(useful.handed, useful.finite * 3 / 4) << lod;
+  }
+}
+
+// With LOD a started walk tests the cells holding its start point at their own entry, as the
+// walk from the root entry does: along +x from (0.5, 0.5, 0.5) to the one voxel (63, 0, 0) of a
+// 64^3 grid at LOD 1 (size < t), the node [32, 64) entered at t = 31.5 is not small enough and
+// [48, 64) at 47.5 is; a start at t = 40 inside [32, 64) must not stop there (32 < 40).
+TEST(Beam, LodStartTestsCellsAtTheirOwnEntry) {
+  VoxelSet set;
+  set.levels = 6;
+  set.add(63, 0, 0, {200, 10, 10});
+  auto dag = Dag::build(std::move(set), DagBuildSettings{.mips = true});
+  ASSERT_TRUE(dag.has_value());
+  const Ray ray{{0.5, 0.5, 0.5}, {1, 0, 0}};
+  TraceOptions opt{.lod_per_t = 1};
+  const RayHit want = trace_dag(*dag, ray, opt);
+  ASSERT_TRUE(want.hit);
+  EXPECT_EQ(want.t, 47.5);
+  EXPECT_EQ(want.level, 2);
+  opt.t_start = 40;
+  EXPECT_TRUE(test::same_hit(trace_dag(*dag, ray, opt), want));
+}
+
+// The descent path from the root towards voxel (x, y, z), down to `depth` or to the deepest
+// occupied node on the way (test helper; beam_start_node finds such paths for the pre-pass).
+template <DagView V>
+StartNode<typename V::Node> path_towards(const V& v, const std::uint32_t (&p)[3],
+                                         std::uint32_t depth) {
+  const std::uint32_t levels = v.levels();
+  StartNode<typename V::Node> s;
+  auto node = v.root();
+  auto mask_of = [&](std::uint32_t d) {
+    if (d == levels - 2) {
+      s.brick = v.brick(node);
+      return render_detail::brick_sub_cube_mask(s.brick);
+    }
+    return v.child_mask(node);
+  };
+  s.node[0] = node;
+  s.mask[0] = mask_of(0);
+  for (std::uint32_t d = 0; d < depth && d + 2 < levels; ++d) {
+    const std::uint32_t bit = levels - 1 - d;
+    const std::uint32_t c =
+        ((p[0] >> bit) & 1) | ((p[1] >> bit) & 1) << 1 | ((p[2] >> bit) & 1) << 2;
+    if (!((s.mask[d] >> c) & 1)) break;
+    node = v.child(node, node_layout::child_rank(s.mask[d], c));
+    s.depth = d + 1;
+    for (int a = 0; a < 3; ++a) s.lo[a] = p[a] >> bit << bit;
+    s.node[d + 1] = node;
+    s.mask[d + 1] = mask_of(d + 1);
+  }
+  return s;
+}
+
+// Any start node, holding the ray's start or not, with or without a start t, LOD or not, and
+// random rays from inside and outside the grid in every octant (axis-parallel ones too): the
+// hit is the full walk's in every field. Rays from inside start in the node of their origin
+// about half the time (the case of shadow and AO rays).
+RC_GTEST_PROP(Beam, StartNodeChangesNoHit, ()) {
+  const auto [dag, seed] = random_dag();
+  std::mt19937_64 rng(seed ^ 0x51ed270b27a1d8c3ull);
+  const double n = dag.resolution();
+  std::uniform_real_distribution<double> inner(0, n), outer(-n, 2 * n), u(0, 1), dir(-1, 1);
+  visit_view(dag, [&](const auto& view) {
+    for (int k = 0; k < 200; ++k) {
+      const bool inside = u(rng) < 0.6;
+      Ray ray;
+      for (int a = 0; a < 3; ++a) {
+        ray.origin[a] = inside ? inner(rng) : outer(rng);
+        ray.dir[a] = u(rng) < 0.15 ? 0.0 : dir(rng);
+      }
+      const double len =
+          std::sqrt(ray.dir[0] * ray.dir[0] + ray.dir[1] * ray.dir[1] + ray.dir[2] * ray.dir[2]);
+      if (!(len > 0)) continue;
+      for (int a = 0; a < 3; ++a) ray.dir[a] /= len;
+      TraceOptions opt;
+      if (dag.mips() && u(rng) < 0.4) opt.lod_per_t = 0.002 + 0.05 * u(rng);
+      // The start node: towards the origin (inside), or towards a random point.
+      std::uint32_t p[3];
+      for (int a = 0; a < 3; ++a) {
+        const double x = inside && u(rng) < 0.8 ? ray.origin[a] : inner(rng);
+        p[a] = std::min(static_cast<std::uint32_t>(x), dag.resolution() - 1);
+      }
+      const auto start = path_towards(view, p, *rc::gen::inRange<std::uint32_t>(0, dag.levels()));
+      const RayHit want = trace_ray(view, ray, opt);
+      RC_ASSERT(test::same_hit(trace_ray(view, ray, opt, &start), want));
+      // A start t from the full walk's own hit (a safe start: at or before the hit's entry).
+      if (want.hit && u(rng) < 0.5) {
+        opt.t_start = want.t * u(rng);
+        RC_ASSERT(test::same_hit(trace_ray(view, ray, opt, &start), want));
+      }
+    }
+    return 0;
+  });
+}
+
+// render() with and without the pre-pass: the same hits and colors, with antialiasing too, and
+// with LOD (mips) at 1 and 2 pixels.
 TEST(Beam, RenderIsTheSameWithAndWithoutBeam) {
   auto scene =
       test::make_scene(test::random_set(6, 3000, 1, 9), IndexVariant::kCounts, /*mips=*/false);
-  for (std::uint32_t spp : {1u, 3u}) {
+  auto mips = test::make_scene(test::random_set(7, 9000, 1, 9), IndexVariant::kPrefix, true);
+  struct Case {
+    const test::TestScene* scene;
+    std::uint32_t spp;
+    double lod;
+  };
+  for (const Case& c : {Case{&scene, 1, 0}, Case{&scene, 3, 0}, Case{&mips, 1, 1},
+                        Case{&mips, 3, 1}, Case{&mips, 1, 2}}) {
     RenderSettings s;
     s.width = 50;
     s.height = 37;
-    s.spp = spp;
+    s.spp = c.spp;
+    s.lod_pixels = c.lod;
     s.threads = 2;
     s.camera = Camera{{-40, -30, 90}, {32, 32, 32}, {0, 0, 1}, 50};
-    auto with = render(scene.dag, *scene.colors, s);
+    auto with = render(c.scene->dag, *c.scene->colors, s);
     s.beam_block = 0;
-    auto without = render(scene.dag, *scene.colors, s);
+    auto without = render(c.scene->dag, *c.scene->colors, s);
     ASSERT_TRUE(with.has_value() && without.has_value());
+    std::size_t lod_hits = 0;
     for (std::size_t i = 0; i < with->hits.size(); ++i) {
       ASSERT_TRUE(test::same_hit(with->hits[i], without->hits[i])) << i;
       ASSERT_EQ(with->color[i], without->color[i]) << i;
+      lod_hits += with->hits[i].hit && with->hits[i].level < c.scene->dag.levels();
     }
+    if (c.lod > 0) EXPECT_GT(lod_hits, 0u) << c.lod;  // LOD cells are among the hits
   }
   RenderSettings bad;
   bad.beam_block = 65;
