@@ -209,7 +209,7 @@ inline std::uint64_t mip_sub_base(std::uint64_t mask, std::uint32_t sc) {
 template <class Node>
 struct WalkFrame {
   Node node;
-  std::uint32_t mask;
+  std::uint32_t mask = 0;
   double far[3];
 };
 
@@ -364,7 +364,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
   std::uint32_t lazy = 0;            // frames below this depth hold no far planes
   Node node = v.root();
   std::uint64_t brick = 0;  // the brick of the current path (depth >= levels - 2)
-  std::uint32_t mask;
+  std::uint32_t mask = 0;
   std::uint32_t pos[3] = {0, 0, 0};
   bool handed = false;
   if (start && start->depth > 0) {
