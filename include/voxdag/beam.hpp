@@ -248,7 +248,7 @@ StartNode<typename V::Node> beam_start_node(const V& v, const Beam& beam, double
     const std::uint32_t c =
         ((point[0] >> bit) & 1) | ((point[1] >> bit) & 1) << 1 | ((point[2] >> bit) & 1) << 2;
     if (!((mask >> c) & 1)) break;  // the point is in an empty child
-    node = v.child(node, node_layout::child_rank(mask, c));
+    node = v.child_at(node, mask, c);
     if (depth + 1 == levels - 2) {
       brick = v.brick(node);
       mask = render_detail::brick_sub_cube_mask(brick);

@@ -283,7 +283,7 @@ StartNode<typename V::Node> path_towards(const V& v, const std::uint32_t (&p)[3]
     const std::uint32_t c =
         ((p[0] >> bit) & 1) | ((p[1] >> bit) & 1) << 1 | ((p[2] >> bit) & 1) << 2;
     if (!((s.mask[d] >> c) & 1)) break;
-    node = v.child(node, node_layout::child_rank(s.mask[d], c));
+    node = v.child_at(node, s.mask[d], c);
     s.depth = d + 1;
     for (int a = 0; a < 3; ++a) s.lo[a] = p[a] >> bit << bit;
     s.node[d + 1] = node;
