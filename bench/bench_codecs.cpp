@@ -2,7 +2,7 @@
 //
 //   voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] [--runs N] [--json
 //   PATH]
-//                       [--synthetic N] [--resolution N] [--block] SCENE...
+//                       [--synthetic N] [--resolution N] [--block] [--cpu] SCENE...
 //
 // Each scene is imported with load_voxels (meshes voxelized at --resolution, default 1024; a
 // .vdag is opened and its voxels taken, so voxelized scenes can be cached), its color stream
@@ -20,7 +20,8 @@
 // gets the slots' voxel codes (leaf streams), which only the block codec uses. Lookups: "random"
 // = 1M uniformly random slots; "coherent" = 1M slots in 4096 walks of 256 steps of -8..+8 slots
 // from a random start (a stand-in for the ray order of a tile); each lookup loop stops after a
-// second (rates are lookups done / time). After each scene a summary gives
+// second (rates are lookups done / time). --cpu takes every time from the process's CPU time
+// (rates per core; encode runs on every core, the rest on one). After each scene a summary gives
 // every codec family's bits per color at 38.5 dB (linear interpolation in PSNR between its two
 // settings around it) and the ratios against vbr and AVIF of the same run.
 #include <algorithm>
@@ -28,6 +29,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -52,13 +54,25 @@ using Clock = std::chrono::steady_clock;
 
 using voxdag::bench::median;
 
+// --cpu: every rate from the process's CPU time instead of the wall clock, i.e. per core (the
+// lookups and decode() are single-threaded; encode's TBB passes use every core), which a loaded
+// machine distorts far less.
+bool g_cpu_time = false;
+
+double now_seconds() {
+  if (!g_cpu_time) return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 template <class F>
 double median_seconds(int runs, F&& f) {
   std::vector<double> t;
   for (int r = 0; r < runs; ++r) {
-    const auto t0 = Clock::now();
+    const double t0 = now_seconds();
     f();
-    t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    t.push_back(now_seconds() - t0);
   }
   return median(t);
 }
@@ -203,7 +217,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     auto lookups = [&](const std::vector<std::uint64_t>& order) {
       std::vector<double> rates;
       for (int r = 0; r < runs; ++r) {
-        const auto t0 = Clock::now();
+        const double t0 = now_seconds();
         std::size_t done = 0;
         double t = 0;
         while (done < order.size()) {
@@ -212,7 +226,7 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
             const voxdag::Rgb8 c = (*dec)->at(order[done]);
             sink += c.r + c.g + c.b;
           }
-          t = std::chrono::duration<double>(Clock::now() - t0).count();
+          t = now_seconds() - t0;
           if (t > 1.0) break;
         }
         rates.push_back(done / t / 1e6);
@@ -357,6 +371,8 @@ int main(int argc, char** argv) {
       images = true;
     } else if (a == "--block") {
       block = true;
+    } else if (a == "--cpu") {
+      g_cpu_time = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--runs" && i + 1 < argc) {
@@ -371,7 +387,7 @@ int main(int argc, char** argv) {
       std::puts(
           "usage: voxdag_bench_codecs [--mips] [--inset] [--refine] [--images] [--only SUBSTR] "
           "[--runs N] "
-          "[--json PATH] [--synthetic N] [--resolution N] [--block] SCENE...");
+          "[--json PATH] [--synthetic N] [--resolution N] [--block] [--cpu] SCENE...");
       return a == "--help" || a == "-h" ? 0 : 2;
     } else {
       scenes.push_back(a);
@@ -432,6 +448,7 @@ int main(int argc, char** argv) {
     j["mips"] = mips;
     j["inset"] = inset;
     j["runs"] = runs;
+    j["rates_from"] = g_cpu_time ? "process CPU time (per core)" : "wall clock";
     j["scenes"] = scenes_json;
     j["at_38_5_db"] = summary_json;
     j["results"] = nlohmann::json::array();

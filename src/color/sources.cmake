@@ -18,6 +18,12 @@ target_sources(voxdag_core PRIVATE
   src/color/bc1/bc1_codec.cpp
   src/color/palette/palette_codec.cpp
   src/color/block/block_codec.cpp
+  src/color/block/block_decoder.cpp
+  src/color/block/block_encoder.cpp
+  src/color/block/block_options.cpp
+  src/color/block/block_payload.cpp
+  src/color/block/block_search.cpp
+  src/color/block/block_stream_encoder.cpp
   src/color/block/block_transform.cpp
   src/color/block/coef_coder.cpp)
 # The image codec (its own component, needing the format libraries): src/color/image/sources.cmake.

@@ -57,6 +57,23 @@ void build_block_tree_reference(std::span<const std::uint64_t> keys, BlockTree& 
 // The tree of positions 0..n-1 (n >= 1): the same as block_tree of those keys.
 BlockTree position_tree(std::uint32_t n);
 
+// The merge trees of position-keyed blocks of a stream of `count` colors cut into blocks of
+// `block`: one for the full blocks, one for the last (the same tree when it is full). Allocates
+// both trees at construction; read-only afterwards (thread-safe to share).
+struct PositionTrees {
+  BlockTree full, last;
+  PositionTrees(std::uint64_t count, std::uint32_t block) {
+    if (count == 0) return;
+    full = position_tree(static_cast<std::uint32_t>(count < block ? count : block));
+    const auto rest = static_cast<std::uint32_t>(count % block);
+    last = rest == 0 ? full : position_tree(rest);
+  }
+  // The tree of block b of `blocks`.
+  const BlockTree& of(std::uint64_t b, std::uint64_t blocks) const {
+    return b + 1 == blocks ? last : full;
+  }
+};
+
 // Three channels per value (Y, Co, Cg).
 using Vec3f = std::array<float, 3>;
 
