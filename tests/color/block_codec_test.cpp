@@ -273,6 +273,76 @@ RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
   }
 }
 
+// The decoder's fused pass (decode_values: coefficients and inverse butterflies at once) against
+// the obviously-correct two-pass path (decode_coefficients, then reconstruct without
+// prediction): bit-identical node values, and the same verdict on a block cut short. Trees over
+// positions or random sorted keys; coefficients of random, smooth or uniformly random streams
+// quantized at a random step, or raw random values of any magnitude.
+RC_GTEST_PROP(BlockCoefCoder, FusedDecodeEqualsReference, ()) {
+  const auto n = *rc::gen::inRange<std::uint32_t>(1, 3000);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  const bool positions = *rc::gen::arbitrary<bool>();
+  const BlockTree tree =
+      positions ? block::position_tree(n) : block::block_tree(sorted_keys(n, rng, 1ull << 36));
+  block::Quantizer quant;
+  quant.predict = false;
+  const float step = *rc::gen::element(0.5f, 2.0f, 7.5f, 24.0f);
+  quant.step = {step, step * 1.2247449f, step};
+  const int kind = *rc::gen::inRange(0, 4);
+  std::vector<Vec3i> q(tree.merges.size());
+  Vec3i dc{};
+  if (kind < 3) {  // a stream's quantized coefficients
+    const auto colors = kind == 0   ? random_stream(n, rng())
+                        : kind == 1 ? smooth_stream(n, rng())
+                                    : few_color_stream(n, rng());
+    std::vector<Vec3f> leaves(n), coefs(tree.merges.size()), work, work2, recon(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const float r = colors[i].r, g = colors[i].g, b = colors[i].b;
+      leaves[i] = {(r + 2 * g + b) * 0.25f, (r - b) * 0.5f, (2 * g - r - b) * 0.25f};
+    }
+    Vec3f fdc;
+    block::forward(tree, leaves, fdc, coefs, work);
+    block::quantize(tree, work, quant, dc, q, recon, work2);
+  } else {  // raw values of any magnitude the coder allows
+    const int spread = *rc::gen::element(1, 3, 40, 5000, block::kMaxMagnitude);
+    auto value = [&] {
+      if (rng() % 3 == 0) return 0;
+      const int v = int(rng() % (std::uint32_t(spread) + 1));
+      return rng() % 2 ? -v : v;
+    };
+    for (auto& v : q) v = {value(), value(), value()};
+    dc = {value(), value(), -value()};
+  }
+  block::ContextCounts counts;
+  block::count_contexts(tree, dc, q, counts);
+  const block::ContextTable table = block::ContextTable::from_counts(counts);
+  std::vector<std::uint8_t> bytes;
+  block::encode_coefficients(tree, dc, q, table, bytes);
+  auto reference = [&](std::span<const std::uint8_t> in, std::vector<Vec3f>& leaves) {
+    Vec3i rdc;
+    std::vector<Vec3i> rq(tree.merges.size());
+    if (!block::decode_coefficients(tree, in, table, rdc, rq)) return false;
+    std::vector<Vec3f> work;
+    leaves.resize(n);
+    block::reconstruct(tree, rdc, rq, quant, leaves, work);
+    return true;
+  };
+  auto fused = [&](std::span<const std::uint8_t> in, std::vector<Vec3f>& leaves) {
+    std::vector<Vec3f> nodes(n + tree.merges.size());
+    std::vector<std::uint8_t> classes;
+    if (!block::decode_values(tree, in, table, quant.step, nodes, classes)) return false;
+    leaves.assign(nodes.begin(), nodes.begin() + n);
+    return true;
+  };
+  std::vector<Vec3f> a, b;
+  RC_ASSERT(reference(bytes, a));
+  RC_ASSERT(fused(bytes, b));
+  RC_ASSERT(std::memcmp(a.data(), b.data(), n * sizeof(Vec3f)) == 0);
+  const std::size_t cut = bytes.size() / 2;
+  const std::span<const std::uint8_t> half(bytes.data(), cut);
+  RC_ASSERT(reference(half, a) == fused(half, b));
+}
+
 // ---- the codec --------------------------------------------------------------------------------
 
 std::vector<Rgb8> decode_all(const ColorDecoder& d) {
@@ -386,7 +456,7 @@ RC_GTEST_PROP(BlockCodec, LosslessRoundTripIsExact, ()) {
   auto p = encode_block_payload(colors, source, *o, &report);
   RC_ASSERT(p.has_value());
   RC_ASSERT(bytes::load_le<std::uint32_t>(p->data() + 4) == 2u);  // version 2
-  RC_ASSERT((*p)[21] == 2);                                          // the lossless flag
+  RC_ASSERT((*p)[21] == 2);                                       // the lossless flag
   RC_ASSERT((*p)[20] == (morton ? 1 : 0));
   RC_ASSERT(std::isinf(report.rgb_psnr));
   auto d = open_block_payload(*p, n, source);

@@ -19,6 +19,7 @@ struct Scratch {
   std::vector<Vec3f> leaves, work;
   std::vector<Vec3i> q;
   std::vector<std::uint64_t> keys;
+  std::vector<std::uint8_t> classes;
   BlockTree tree;
 };
 
@@ -47,6 +48,16 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
     if (decode_lossless(*tree, bytes, v.ltable, out)) return true;
     std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
     return false;
+  }
+  if (!v.quant.predict) {  // the fused pass (decode_values)
+    s.work.resize(len + tree->merges.size());
+    if (!decode_values(*tree, bytes, v.table, v.quant.step, s.work, s.classes)) {
+      std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
+      return false;
+    }
+    const Vec3f* leaf = s.work.data();
+    for (std::size_t i = 0; i < len; ++i) out[i] = to_rgb(leaf[i]);
+    return true;
   }
   s.q.resize(tree->merges.size());
   Vec3i qdc;

@@ -40,8 +40,7 @@ const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, EncodeScratch& s
 
 // Quantizes block b at `quant`: fills s.q (and dc), returns the block's squared RGB error.
 double quantize_block(const EncodeJob& job, std::uint64_t b, const Quantizer& quant,
-                      EncodeScratch& s, const BlockTree*& tree_out, Vec3i& qdc,
-                      Rgb8* decoded) {
+                      EncodeScratch& s, const BlockTree*& tree_out, Vec3i& qdc, Rgb8* decoded) {
   const std::uint64_t first = b * job.options.block;
   const std::size_t len = std::min<std::uint64_t>(job.options.block, job.colors.size() - first);
   const BlockTree& tree = tree_of(job, b, s);

@@ -220,14 +220,7 @@ void inverse(const BlockTree& tree, const Vec3f& dc, std::span<const Vec3f> coef
   work[tree.root] = dc;
   for (std::size_t m = tree.merges.size(); m-- > 0;) {
     const Merge& g = tree.merges[m];
-    const Vec3f lo = work[n + m], hi = coefs[m];
-    Vec3f a, b;
-    for (int c = 0; c < 3; ++c) {
-      a[c] = g.ca * lo[c] - g.cb * hi[c];
-      b[c] = g.cb * lo[c] + g.ca * hi[c];
-    }
-    work[g.a] = a;
-    work[g.b] = b;
+    unmerge(g, work[n + m], coefs[m], work.data());
   }
   for (std::size_t i = 0; i < n; ++i) leaves[i] = work[i];
 }
@@ -264,14 +257,7 @@ inline std::int32_t quantize_value(float v, float step, float rounding) {
 // The children of merge m from its reconstructed output and high-pass value.
 inline void split(const BlockTree& tree, const Merge& g, std::size_t m, const Vec3f& hi,
                   std::span<Vec3f> work) {
-  const Vec3f lo = work[tree.leaves + m];
-  Vec3f a, b;
-  for (int c = 0; c < 3; ++c) {
-    a[c] = g.ca * lo[c] - g.cb * hi[c];
-    b[c] = g.cb * lo[c] + g.ca * hi[c];
-  }
-  work[g.a] = a;
-  work[g.b] = b;
+  unmerge(g, work[tree.leaves + m], hi, work.data());
 }
 
 }  // namespace

@@ -77,6 +77,18 @@ struct PositionTrees {
 // Three channels per value (Y, Co, Cg).
 using Vec3f = std::array<float, 3>;
 
+// The inverse butterfly of merge g: its children's values from its low-pass value `lo` and
+// high-pass value `hi`, written to nodes[g.a] and nodes[g.b]. Inline: every decoder's inner loop.
+inline void unmerge(const Merge& g, const Vec3f& lo, const Vec3f& hi, Vec3f* nodes) {
+  Vec3f a, b;
+  for (int c = 0; c < 3; ++c) {
+    a[c] = g.ca * lo[c] - g.cb * hi[c];
+    b[c] = g.cb * lo[c] + g.ca * hi[c];
+  }
+  nodes[g.a] = a;
+  nodes[g.b] = b;
+}
+
 // Forward transform: leaf values (tree.leaves of them) -> dc and one coefficient per merge
 // (coefs.size() == tree.merges.size()). `work` is scratch of leaves + merges values (resized).
 void forward(const BlockTree& tree, std::span<const Vec3f> leaves, Vec3f& dc,

@@ -59,6 +59,25 @@ bool get_golomb(BinDecoder& d, Prob* prefix, std::uint32_t& u) {
   return true;
 }
 
+// One coefficient value of channel c at level bucket lv in context ctx (code_block's
+// binarization). False when its Exp-Golomb code is longer than kMaxMagnitude allows.
+inline bool get_value(BinDecoder& d, Model& model, int c, int lv, int ctx, std::int32_t& v) {
+  v = 0;
+  if (d.bit(model.zero[c][lv][ctx]) == 0) return true;
+  const bool negative = d.direct(1) != 0;
+  std::uint32_t a = 1;
+  if (d.bit(model.gt1[c][lv][ctx]) != 0) {
+    a = 2;
+    if (d.bit(model.gt2[c][lv]) != 0) {
+      std::uint32_t u = 0;
+      if (!get_golomb(d, model.prefix[c], u) || u > kMaxMagnitude - 3u) return false;
+      a = u + 3;
+    }
+  }
+  v = negative ? -static_cast<std::int32_t>(a) : static_cast<std::int32_t>(a);
+  return true;
+}
+
 template <class Coder>
 void code_block(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs, Model& model,
                 Coder& e) {
@@ -123,22 +142,52 @@ bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in
       const int p = g.parent >= 0 ? magnitude_class(coefs[g.parent][c]) : 0;
       const int ctx = p * 3 + prev[c] + (c > 0 && q[0] != 0 ? 9 : 0);
       std::int32_t v = 0;
-      if (d.bit(model.zero[c][lv][ctx]) != 0) {
-        const bool negative = d.direct(1) != 0;
-        std::uint32_t a = 1;
-        if (d.bit(model.gt1[c][lv][ctx]) != 0) {
-          a = 2;
-          if (d.bit(model.gt2[c][lv]) != 0) {
-            std::uint32_t u = 0;
-            if (!get_golomb(d, model.prefix[c], u) || u > kMaxMagnitude - 3u) return false;
-            a = u + 3;
-          }
-        }
-        v = negative ? -static_cast<std::int32_t>(a) : static_cast<std::int32_t>(a);
-      }
+      if (!get_value(d, model, c, lv, ctx, v)) return false;
       q[c] = v;
       prev[c] = magnitude_class(v);
     }
+  }
+  return !d.overrun();
+}
+
+bool decode_values(const BlockTree& tree, std::span<const std::uint8_t> in,
+                   const ContextTable& init, const std::array<float, 3>& step,
+                   std::span<Vec3f> nodes, std::vector<std::uint8_t>& classes) {
+  Model model(init);
+  BinDecoder d(in);
+  const std::size_t n = tree.leaves, merges = tree.merges.size();
+  classes.resize(merges);
+  std::uint8_t* cls = classes.data();  // per merge: the three channels' classes, 2 bits each
+  Vec3f* node = nodes.data();
+  const Merge* merge = tree.merges.data();
+  Vec3f dc;
+  for (int c = 0; c < 3; ++c) {
+    std::uint32_t u = 0;
+    if (!get_golomb(d, model.dc_prefix[c], u)) return false;
+    dc[c] = static_cast<float>(unzigzag(u)) * step[c];
+  }
+  node[tree.root] = dc;
+  int prev[3] = {0, 0, 0};
+  for (std::size_t m = merges; m-- > 0;) {
+    const Merge& g = merge[m];
+    const int lv = level_bucket(g.level);
+    const unsigned parent = g.parent >= 0 ? cls[g.parent] : 0u;
+    unsigned packed = 0;
+    Vec3f hi;
+    bool y_nonzero = false;
+    for (int c = 0; c < 3; ++c) {
+      const int p = static_cast<int>((parent >> (2 * c)) & 3u);
+      const int ctx = p * 3 + prev[c] + (c > 0 && y_nonzero ? 9 : 0);
+      std::int32_t v = 0;
+      if (!get_value(d, model, c, lv, ctx, v)) return false;
+      const int k = magnitude_class(v);
+      if (c == 0) y_nonzero = v != 0;
+      prev[c] = k;
+      packed |= static_cast<unsigned>(k) << (2 * c);
+      hi[c] = static_cast<float>(v) * step[c];
+    }
+    cls[m] = static_cast<std::uint8_t>(packed);
+    unmerge(g, node[n + m], hi, node);  // reconstruct()'s split with prediction 0: h = q·step
   }
   return !d.overrun();
 }
