@@ -21,10 +21,10 @@
 // voxel). Then shadow rays (one per lit hit towards the light) and AO rays (4 per hit, the
 // default range) built from the DAG's hits as render() builds them, traced as any-hit queries by
 // occluded_ray and by Embree's rtcOccluded1 on the same rays. Then full renders (render(): rays,
-// traversal, color decode, shading) with the raw and the vbr colors (the file's colors re-encoded
-// in memory) and, for files with mips, with LOD at 1 pixel. Every figure is the median of N runs
-// (default 5), the variants interleaved in each run so that load on a shared machine hits all of
-// them alike.
+// traversal, color decode, shading) with the raw, the vbr and the block colors (the file's
+// colors re-encoded in memory; block at its default 38.5 dB, Morton-keyed) and, for files with
+// mips, with LOD at 1 pixel. Every figure is the median of N runs (default 5), the variants
+// interleaved in each run so that load on a shared machine hits all of them alike.
 #include <unistd.h>
 
 #include <algorithm>
@@ -48,8 +48,8 @@
 #include "voxdag/beam.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
-#include "voxdag/render_png.hpp"
 #include "voxdag/render.hpp"
+#include "voxdag/render_png.hpp"
 #include "voxdag/scene.hpp"
 #include "voxdag/up_axis.hpp"
 
@@ -646,7 +646,7 @@ int main(int argc, char** argv) {
       VOXDAG_RETURN_IF_ERROR(c);
       return Scene::from_contents(std::move(c->contents));
     };
-    std::optional<Scene> raw_scene, vbr_scene;
+    std::optional<Scene> raw_scene, vbr_scene, block_scene;
     if (scene->codec() != "raw") {
       auto s = open_recoded("raw");
       if (!s) return fail_with(s.error());
@@ -657,8 +657,14 @@ int main(int argc, char** argv) {
       if (!s) return fail_with(s.error());
       vbr_scene.emplace(std::move(*s));
     }
+    if (scene->codec() != "block") {
+      auto s = open_recoded("block");
+      if (!s) return fail_with(s.error());
+      block_scene.emplace(std::move(*s));
+    }
     const Scene& raw = raw_scene ? *raw_scene : *scene;
     const Scene& vbr = vbr_scene ? *vbr_scene : *scene;
+    const Scene& blk = block_scene ? *block_scene : *scene;
 
     const std::vector<std::uint64_t> codes = scene->voxels().codes;
     auto embree = build_embree(dag, codes, nthreads, arena);
@@ -682,6 +688,7 @@ int main(int argc, char** argv) {
                       {"dag_bytes", dag.byte_size()},
                       {"raw_color_bytes", raw.colors().memory_bytes()},
                       {"vbr_color_bytes", vbr.colors().memory_bytes()},
+                      {"block_color_bytes", blk.colors().memory_bytes()},
                       {"embree_quads", nquads},
                       {"embree_vertices", (embree->vertices.size() - 1) / 3},
                       {"embree_geometry_bytes", embree->geometry_bytes()},
@@ -718,14 +725,16 @@ int main(int argc, char** argv) {
         first_image_s);
 
     const char* head =
-        "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7}\n";
+        "{:<6} {:>5} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7} {:>7} "
+        "{:>6}\n";
     fmt::print(fmt::runtime(head), "view", "hit%", "DAG", "DAG-nb", "E-1", "E-8", "E-16", "DAG/E1",
-               "DAG/Ebst", "agree%", "rnd-raw", "rnd-vbr", "vbr+%", "rnd-lod");
+               "DAG/Ebst", "agree%", "rnd-raw", "rnd-vbr", "vbr+%", "rnd-lod", "rnd-blk", "blk+%");
     md +=
         "| view | hit % | DAG trace | DAG without beam | Embree 1 | Embree 8 | Embree 16 | DAG / "
         "Embree 1 | DAG / "
         "best Embree | same voxel % | same hit/miss % | render raw | render vbr | vbr over raw | "
-        "render LOD 1 px |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "render LOD 1 px | render block | block over raw |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
     nlohmann::json jviews = nlohmann::json::array();
     std::string secondary_md, secondary_txt;
@@ -755,7 +764,7 @@ int main(int argc, char** argv) {
       rs.threads = threads;
       RenderSettings lod = rs;
       lod.lod_pixels = 1;
-      std::vector<double> t_dag, t_plain, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod;
+      std::vector<double> t_dag, t_plain, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod, t_blk;
       for (int r = 0; r < runs; ++r) {
         t_dag.push_back(dag_trace_any(dag, rays, w, h, &frame, arena, dhits));
         t_plain.push_back(dag_trace_any(dag, rays, w, h, nullptr, arena, dhits_plain));
@@ -768,6 +777,9 @@ int main(int argc, char** argv) {
         auto b = render(vbr.dag(), vbr.colors(), rs);
         if (!b) return fail_with(b.error());
         t_vbr.push_back(b->seconds);
+        auto k = render(blk.dag(), blk.colors(), rs);
+        if (!k) return fail_with(k.error());
+        t_blk.push_back(k->seconds);
         if (dag.mips()) {
           auto c = render(raw.dag(), raw.colors(), lod);
           if (!c) return fail_with(c.error());
@@ -821,19 +833,20 @@ int main(int argc, char** argv) {
                    raw_r = rate(t_raw), vbr_r = rate(t_vbr), lod_r = rate(t_lod);
       const double best = std::max({e1_r, e8_r, e16_r});
       const double vbr_over = median(t_vbr) / median(t_raw) - 1;
+      const double blk_r = rate(t_blk), blk_over = median(t_blk) / median(t_raw) - 1;
       const double hit_pct = 100.0 * static_cast<double>(hits) / static_cast<double>(npix);
       fmt::print(
           "{:<6} {:>5.1f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} "
-          "{:>7.2f} {:>7.2f} {:>6.1f} {:>7}\n",
+          "{:>7.2f} {:>7.2f} {:>6.1f} {:>7} {:>7.2f} {:>6.1f}\n",
           view.name, hit_pct, dag_r, plain_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best,
           100 * ag.voxel, raw_r, vbr_r, 100 * vbr_over,
-          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
+          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"), blk_r, 100 * blk_over);
       md += fmt::format(
           "| {} | {:.1f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | "
-          "{:.2f} | {:.2f} | {:.2f} | {:+.1f}% | {} |\n",
+          "{:.2f} | {:.2f} | {:.2f} | {:+.1f}% | {} | {:.2f} | {:+.1f}% |\n",
           view.name, hit_pct, dag_r, plain_r, e1_r, e8_r, e16_r, dag_r / e1_r, dag_r / best,
           100 * ag.voxel, 100 * ag.hit_miss, raw_r, vbr_r, 100 * vbr_over,
-          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"));
+          dag.mips() ? fmt::format("{:.2f}", lod_r) : std::string("-"), blk_r, 100 * blk_over);
       jviews.push_back({{"view", view.name},
                         {"camera", camera_string(view.camera)},
                         {"hit_share", hit_pct / 100},
@@ -851,6 +864,8 @@ int main(int argc, char** argv) {
                         {"render_raw_mrays", raw_r},
                         {"render_vbr_mrays", vbr_r},
                         {"vbr_over_raw", vbr_over},
+                        {"render_block_mrays", blk_r},
+                        {"block_over_raw", blk_over},
                         {"render_lod1_mrays", dag.mips() ? nlohmann::json(lod_r) : nullptr},
                         {"shadow_rays", ds.size()},
                         {"dag_shadow_mrays", ds_r},
@@ -869,6 +884,7 @@ int main(int argc, char** argv) {
                           {"embree16", t_e16},
                           {"render_raw", t_raw},
                           {"render_vbr", t_vbr},
+                          {"render_block", t_blk},
                           {"render_lod1", t_lod},
                           {"dag_shadow", t_ds},
                           {"embree_occluded1_shadow", t_es},

@@ -90,7 +90,8 @@ class BlockDecoder final : public ColorDecoder {
         v_(std::move(view)),
         trees_(v_.count, v_.block),
         keys_(std::move(keys)),
-        id_(next_decoder_id.fetch_add(1)) {}
+        id_(next_decoder_id.fetch_add(1)),
+        cache_slots_(std::clamp<std::uint32_t>((1u << 18) / v_.block, 8, kCacheSlots)) {}
   std::uint64_t size() const override { return v_.count; }
   Rgb8 at(std::uint64_t i) const override {
     const std::uint64_t b = i / v_.block;
@@ -122,32 +123,31 @@ class BlockDecoder final : public ColorDecoder {
   std::size_t block_len(std::uint64_t b) const {
     return static_cast<std::size_t>(std::min<std::uint64_t>(v_.block, v_.count - b * v_.block));
   }
-  // The decoded colors of block b from this thread's cache (8 blocks, round robin).
+  // The decoded colors of block b from this thread's cache: direct-mapped by block index
+  // (consecutive blocks, i.e. nearby voxels in Morton order, never evict each other), 64 slots,
+  // of which a decoder uses cache_slots_ (256 Ki colors' worth, 8 to 64), each keyed by decoder id
+  // and block.
   std::span<const Rgb8> cached_block(std::uint64_t b) const {
     struct Entry {
       std::uint64_t owner = 0, block = 0;
       std::vector<Rgb8> colors;
     };
-    struct Cache {
-      std::array<Entry, 8> e;
-      unsigned next = 0;
-    };
-    thread_local Cache cache;
-    for (Entry& e : cache.e)
-      if (e.owner == id_ && e.block == b) return e.colors;
-    Entry& e = cache.e[cache.next];
-    cache.next = (cache.next + 1) % cache.e.size();
+    thread_local std::array<Entry, kCacheSlots> cache;
+    Entry& e = cache[b % cache_slots_];
+    if (e.owner == id_ && e.block == b) return e.colors;
     e.owner = id_;
     e.block = b;
     e.colors.resize(block_len(b));
     decode_block(v_, payload_, trees_, keys_, b, e.colors);
     return e.colors;
   }
+  static constexpr std::uint32_t kCacheSlots = 64;
   std::span<const std::uint8_t> payload_;  // borrowed
   PayloadView v_;
   PositionTrees trees_;
   BlockKeySource keys_;
   std::uint64_t id_;
+  std::uint32_t cache_slots_;  // slots of the per-thread cache this decoder uses
 };
 }  // namespace
 
