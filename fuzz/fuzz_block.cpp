@@ -6,10 +6,13 @@
 //         through at() and decode(), and verify_block_payload must not crash.
 //   1:    coefficients — bytes 1..2 the block size n (1..4096), the rest one coded block given
 //         to decode_coefficients over the position tree of n; on success, reconstruct() runs.
+//         The fused decoder (decode_values) must give the same verdict and, without
+//         prediction, bit-identical leaves.
 //   2:    lossless — bytes 1..2 the block size n, the rest one block of the lossless mode given to
 //         decode_lossless over the position tree of n (uniform table); on success it is coded
 //         again from the decoded colors, and that decodes to the same colors.
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "color/block/block_codec.hpp"
@@ -62,10 +65,22 @@ void coefficient_mode(Bytes& in) {
   block::Vec3i dc;
   std::vector<block::Vec3i> q(tree.merges.size());
   const block::ContextTable table = block::ContextTable::uniform();
-  if (!block::decode_coefficients(tree, rest, table, dc, q)) return;
+  // The fused decoder (decode_values) must agree with the two-pass one on every input: the same
+  // verdict and, without prediction, bit-identical leaves.
+  block::Quantizer plain;
+  plain.predict = false;
+  plain.step = {1.5f, 2.0f, 0.75f};
+  std::vector<block::Vec3f> nodes(n + tree.merges.size());
+  std::vector<std::uint8_t> classes;
+  const bool fused = block::decode_values(tree, rest, table, plain.step, nodes, classes);
+  const bool ok = block::decode_coefficients(tree, rest, table, dc, q);
+  VOXDAG_FUZZ_CHECK(fused == ok);
+  if (!ok) return;
   block::Quantizer quant;
   std::vector<block::Vec3f> leaves(n), work;
   block::reconstruct(tree, dc, q, quant, leaves, work);
+  block::reconstruct(tree, dc, q, plain, leaves, work);
+  VOXDAG_FUZZ_CHECK(std::memcmp(leaves.data(), nodes.data(), n * sizeof(block::Vec3f)) == 0);
 }
 
 void lossless_mode(Bytes& in) {
