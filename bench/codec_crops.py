@@ -27,8 +27,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = os.path.join(ROOT, "build/release/bin/voxdag")
 ROBOT = os.path.join(ROOT, "../shared/data/mesh/steampunk-robot/scene.gltf")
-DEFAULT_CODECS = ("raw;bc1;vbr;vbr:psnr=38.5,error=max,refine=0;vbr:psnr=38.5;"
-                  "block:psnr=38.5;image:avif:psnr=38.5;vbr:psnr=38.5,luma=4")
+# vbr:psnr=38.5 writes payload version 2; version=1 spells out the earlier default and the paper.
+DEFAULT_CODECS = ("raw;bc1;vbr;vbr:psnr=38.5,error=max,refine=0,version=1;"
+                  "vbr:psnr=38.5,version=1;vbr:psnr=38.5;block:psnr=38.5;image:avif:psnr=38.5")
 
 
 def run(args):

@@ -256,6 +256,13 @@ class ColorCodec {
   virtual std::string_view name() const = 0;
   // What this codec can do (the same answer every call).
   virtual CodecCapabilities capabilities() const = 0;
+  // Whether the viewer's shader decodes this payload as it is: capabilities().gpu_decodable by
+  // default; a codec whose newer payload versions have no shader yet says false for those (vbr
+  // version 2). No allocation.
+  virtual bool gpu_decodes(std::span<const std::uint8_t> payload) const {
+    (void)payload;
+    return capabilities().gpu_decodable;
+  }
   // Upper bound of the payload size in bytes for `count` colors under any options.
   virtual std::size_t encode_bound(std::uint64_t count) const = 0;
   // Encodes `colors` into `out` (out.size() >= encode_bound(colors.size())); returns the bytes

@@ -44,7 +44,8 @@ struct WebAsset {
 std::span<const WebAsset> web_assets();
 
 // True when the codec says capabilities().gpu_decodable: the shader decodes its payload as it
-// is (today raw, vbr, bc1); the others are transcoded to raw at start.
+// is (today raw, vbr, bc1); the others, and payloads the codec says its shader cannot read
+// (ColorCodec::gpu_decodes: vbr version 2), are transcoded to raw at start.
 bool gpu_decodes_codec(std::string_view codec);
 
 // The viewer's site for one scene: the assets plus the scene's data files. Holds the scene (its

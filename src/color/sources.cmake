@@ -10,6 +10,7 @@ target_sources(voxdag_core PRIVATE
   src/color/raw/raw_codec.cpp
   src/color/vbr/vbr_codec.cpp
   src/color/vbr/vbr_decode.cpp
+  src/color/vbr/vbr_decode_v2.cpp
   src/color/vbr/vbr_encode.cpp
   src/color/vbr/vbr_format.cpp
   src/color/vbr/vbr_options.cpp

@@ -96,7 +96,7 @@ Result<std::shared_ptr<const WebSite>> make_web_site(std::shared_ptr<const Scene
   }
   std::string codec = scene->codec();
   std::span<const std::uint8_t> payload = scene->payload_bytes();
-  if (!gpu_decodes_codec(codec)) {
+  if (!gpu_decodes_codec(codec) || !(*find_codec(codec))->gpu_decodes(payload)) {
     // Decoded once to raw: 3 bytes per slot, r g b (the raw codec's payload).
     const std::vector<Rgb8> colors = scene->decoded_colors();
     site->payload_.resize(colors.size() * 3);

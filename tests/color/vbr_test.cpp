@@ -10,25 +10,24 @@
 
 #include "color/owned_decoder.hpp"
 #include "color/vbr/vbr_codec.hpp"
+#include "color/vbr_streams.hpp"
 #include "voxdag/color_stream.hpp"
 #include "voxdag/metrics.hpp"
 
 namespace voxdag {
 namespace {
 
+using test::clamp_rgb;
+using test::euclid01;
+using test::random_stream;
+using test::structured_stream;
+
 // ---- reference decoder: one bit reader, one field at a time, linear block search ---------------
 
 struct RefVbr {
   const std::vector<std::uint8_t>& p;
 
-  std::uint64_t bits(std::uint64_t pos, int n) const {
-    std::uint64_t v = 0;
-    for (int k = 0; k < n; ++k) {
-      const std::uint64_t bit = pos + k;
-      v |= std::uint64_t((p.at(bit / 8) >> (bit % 8)) & 1) << k;
-    }
-    return v;
-  }
+  std::uint64_t bits(std::uint64_t pos, int n) const { return test::read_bits_lsb(p, pos, n); }
   std::uint64_t count() const { return bits(8 * 8, 64); }
   std::uint64_t blocks() const { return bits(16 * 8, 64); }
 
@@ -81,55 +80,6 @@ struct RefVbr {
   }
 };
 
-// ---- streams ------------------------------------------------------------------------------------
-
-Rgb8 clamp_rgb(double r, double g, double b) {
-  auto c = [](double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0l, 255l)); };
-  return {c(r), c(g), c(b)};
-}
-
-// Runs of constants, linear ramps, noisy ramps and noise, like surfaces in Morton order.
-std::vector<Rgb8> structured_stream(std::uint32_t seed, std::size_t n) {
-  std::mt19937 rng(seed);
-  std::vector<Rgb8> out;
-  out.reserve(n);
-  auto u = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
-  while (out.size() < n) {
-    const int kind = u(0, 4);
-    const std::size_t len = std::min<std::size_t>(n - out.size(), u(1, kind == 0 ? 3000 : 400));
-    const double a[3] = {double(u(0, 255)), double(u(0, 255)), double(u(0, 255))};
-    const double b[3] = {double(u(0, 255)), double(u(0, 255)), double(u(0, 255))};
-    const int noise = kind == 2 ? u(1, 12) : kind == 4 ? 0 : 0;
-    for (std::size_t i = 0; i < len; ++i) {
-      const double t = len > 1 ? double(i) / double(len - 1) : 0.0;
-      if (kind == 0) {
-        out.push_back(clamp_rgb(a[0], a[1], a[2]));
-      } else if (kind == 3) {
-        out.push_back(
-            Rgb8{std::uint8_t(u(0, 255)), std::uint8_t(u(0, 255)), std::uint8_t(u(0, 255))});
-      } else if (kind == 4) {
-        // Small jitter around one color: near-constant surfaces.
-        out.push_back(clamp_rgb(a[0] + u(-3, 3), a[1] + u(-3, 3), a[2] + u(-3, 3)));
-      } else {
-        out.push_back(clamp_rgb(a[0] + t * (b[0] - a[0]) + (noise ? u(-noise, noise) : 0),
-                                a[1] + t * (b[1] - a[1]) + (noise ? u(-noise, noise) : 0),
-                                a[2] + t * (b[2] - a[2]) + (noise ? u(-noise, noise) : 0)));
-      }
-    }
-  }
-  return out;
-}
-
-std::vector<Rgb8> random_stream(std::uint32_t seed, std::size_t n) {
-  std::mt19937 rng(seed);
-  std::vector<Rgb8> out(n);
-  for (Rgb8& c : out) {
-    const std::uint32_t v = rng();
-    c = {std::uint8_t(v), std::uint8_t(v >> 8), std::uint8_t(v >> 16)};
-  }
-  return out;
-}
-
 std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors, std::string_view options) {
   std::vector<std::uint8_t> out(vbr_codec().encode_bound(colors.size()));
   auto n = vbr_codec().encode(colors, options, out);
@@ -140,11 +90,6 @@ std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors, std::string_vi
 
 test::OwnedDecoder open_ok(std::vector<std::uint8_t> payload, std::uint64_t count) {
   return test::open_owned(vbr_codec(), std::move(payload), count);
-}
-
-double euclid01(Rgb8 a, Rgb8 b) {
-  const double dr = a.r - b.r, dg = a.g - b.g, db = a.b - b.b;
-  return std::sqrt(dr * dr + dg * dg + db * db) / 255.0;
 }
 
 const double kThresholds[] = {0.0, 0.01, 0.03, 0.05, 0.12, 0.3};

@@ -86,6 +86,16 @@ TEST(WebSite, GpuCodecsAreServedAsStoredOthersAsRaw) {
     const auto colors = site->find("/data/colors.bin")->bytes;
     EXPECT_EQ(colors.size(), scene->contents().color_payload.size()) << codec;
   }
+  // vbr payload version 2 has no shader yet: transcoded, to the colors it decodes to.
+  {
+    auto v2 = demo_scene("vbr:threshold=0.05,version=2");
+    auto v2_site = site_of(v2);
+    EXPECT_TRUE(v2_site->transcoded());
+    const auto bytes = v2_site->find("/data/colors.bin")->bytes;
+    const std::vector<Rgb8> decoded = v2->decoded_colors();
+    ASSERT_EQ(bytes.size(), decoded.size() * 3);
+    for (std::size_t i = 0; i < decoded.size(); ++i) ASSERT_EQ(bytes[3 * i + 1], decoded[i].g);
+  }
   auto scene = demo_scene("image:png");
   auto site = site_of(scene);
   EXPECT_TRUE(site->transcoded());

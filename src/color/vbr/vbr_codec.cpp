@@ -42,6 +42,11 @@ class VbrCodec final : public ColorCodec {
     return vbr_encode_stream(*this, std::move(colors), vbr_options_string(*resolved), settings);
   }
 
+  // The viewer's shader (web/colors.js) reads payload version 1 only.
+  bool gpu_decodes(std::span<const std::uint8_t> payload) const override {
+    return payload.size() >= 8 && bytes::load_le<std::uint32_t>(payload.data() + 4) == kVbrVersion;
+  }
+
   // threshold=0: every color within distance 0 of its decoded value.
   std::optional<std::string> lossless_options() const override { return "threshold=0"; }
 
@@ -49,7 +54,8 @@ class VbrCodec final : public ColorCodec {
                                              std::uint64_t count) const override {
     auto l = detail::vbr::validate(payload, count);
     VOXDAG_RETURN_IF_ERROR(l);
-    return detail::vbr::make_decoder(payload, *l);
+    return l->version == 1 ? detail::vbr::make_decoder(payload, *l)
+                           : detail::vbr::make_decoder_v2(payload, *l);
   }
 };
 

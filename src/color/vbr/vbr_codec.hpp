@@ -1,9 +1,11 @@
 // vbr_codec.hpp (private) — the vbr color codec (variable-bit-rate blocks, Dolonius et al.,
-// i3D 2017, the authors' layout).
+// i3D 2017: payload version 1 is the authors' layout, version 2 the same blocks with cheaper
+// block headers).
 //
 // Reached at run time through find_codec("vbr"); this header gives the registry the singleton
 // and gives tests and benchmarks the layout constants, the options parser and payload
-// statistics. The payload layout is specified in docs/codecs.md ("vbr — payload, version 1").
+// statistics. The payload layouts are specified in docs/codecs.md ("vbr — payload, version 1" and
+// "vbr — payload, version 2").
 #pragma once
 
 #include <cstdint>
@@ -17,6 +19,9 @@ namespace voxdag {
 // Layout constants (docs/codecs.md).
 inline constexpr std::uint32_t kVbrMagic = 0x31524256u;  // "VBR1"
 inline constexpr std::uint32_t kVbrVersion = 1;
+inline constexpr std::uint32_t kVbrVersion2 = 2;
+inline constexpr std::size_t kVbr2HeaderBytes = 32;
+inline constexpr std::uint32_t kVbr2GroupBlocks = 8;  // blocks per record-offset entry
 inline constexpr std::uint32_t kVbrMacroSize = 16384;
 inline constexpr std::size_t kVbrHeaderBytes = 40;
 inline constexpr std::size_t kVbrWeightPadding = 8;
@@ -54,17 +59,24 @@ struct VbrOptions {
   // RGB. 1 (default) is the paper's RGB distance; the RGB distance never exceeds the measured one.
   int luma = 1;
   // psnr=DB: the largest threshold whose RGB-PSNR against the exact colors reaches DB dB (fewest
-  // bits), found by vbr_resolve_psnr; 0 = use `threshold`. Excludes threshold=. Implies error=rms
-  // and refine=1 unless the options give error= or refine= (the paper's encoder at a PSNR
-  // target: psnr=DB,error=max,refine=0).
+  // bits), found by vbr_resolve_psnr; 0 = use `threshold`. Excludes threshold=. Implies error=rms,
+  // refine=1 and version=2 unless the options give error=, refine= or version= (the paper's
+  // encoder at a PSNR target: psnr=DB,error=max,refine=0,version=1).
   double psnr = 0;
+  // version=1|2: the payload layout (docs/codecs.md). 1 (default for threshold=): the paper's
+  // layout, 64 bits per block besides its weights. 2 (default for psnr=): 16-bit block shapes,
+  // 24-bit constant colors, a record offset per 8 blocks and a per-macro-block table of three
+  // weight widths; the encoder's cut minimizes version 2's bits.
+  int version = 1;
 };
 
-// Parses "key=value[,key=value]" with keys threshold, psnr, endpoints, refine, error, cap and luma;
+// Parses "key=value[,key=value]" with keys threshold, psnr, endpoints, refine, error, cap, luma
+// and version;
 // "" gives the defaults. kInvalidArgument for an unknown key, a threshold that is not a number in
 // [0, sqrt(3)], a psnr outside [10, 99], both threshold and psnr, an endpoints value other than
 // extreme / inset / lsq, a refine other than 0 / 1, an error other than max / rms, a cap not in
-// [1, 16] or given without error=rms, a luma not an integer in [1, 16]. No allocation on success.
+// [1, 16] or given without error=rms, a luma not an integer in [1, 16], a version other than 1 / 2.
+// No allocation on success.
 Result<VbrOptions> parse_vbr_options(std::string_view options);
 
 // The options string that parse_vbr_options reads back as `o` exactly (threshold printed to
@@ -77,20 +89,26 @@ std::string vbr_options_string(const VbrOptions& o);
 // most (255·t)²/3); the search bisects log(threshold) between t_safe and 0.5 on a sample of 32
 // macro blocks spread over the stream (8 encodes of at most 512 Ki colors), then checks the
 // whole stream (one encode and decode, block by block) and lowers the threshold while it misses
-// (twice to 0.97·t·sqrt(target MSE / measured MSE), then t_safe). When the stream is the sample the check is skipped. The same
-// colors give the same threshold whether in a span or a ColorStream. Errors: kIo reading a
-// spilled stream.
+// (twice to 0.97·t·sqrt(target MSE / measured MSE), then t_safe). When the stream is the sample the
+// check is skipped. The same colors give the same threshold whether in a span or a ColorStream.
+// Errors: kIo reading a spilled stream.
 Result<VbrOptions> vbr_resolve_psnr(std::span<const Rgb8> colors, const VbrOptions& o);
 Result<VbrOptions> vbr_resolve_psnr(const ColorStream& colors, const VbrOptions& o);
 
 // What a vbr payload holds, for benchmarks and `info`.
 struct VbrStats {
+  std::uint32_t version = 0;
   std::uint64_t colors = 0;
   std::uint64_t blocks = 0;
   std::uint64_t constant_blocks = 0;
   std::uint64_t constant_colors = 0;    // colors that lie in constant blocks
   std::uint64_t blocks_by_bpw[5] = {};  // [0] = constant, [1..4] = bits per weight
   std::uint64_t weight_bits = 0;
+  // Where the payload's bits go (their sum is 8 x the payload size): the fixed header and the
+  // macro headers / directory; block headers (v1: 32 bits each; v2: 16-bit shapes and chunk
+  // headers); the record offsets (v2 only); block colors (endpoints or constants); weights;
+  // padding.
+  std::uint64_t header_bits = 0, shape_bits = 0, index_bits = 0, color_bits = 0, pad_bits = 0;
 };
 
 // Validates a vbr payload of `count` colors (the same checks as open()) and counts its blocks.

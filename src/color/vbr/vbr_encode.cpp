@@ -321,40 +321,44 @@ std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::u
   return out;
 }
 
-struct MacroOut {
-  std::vector<std::uint32_t> headers, colors;
-  std::vector<std::uint8_t> weights;  // one weight per entry, packed later
-  std::vector<std::uint8_t> widths;   // bits of each weight
-  std::uint64_t weight_bits = 0;
+// One block of the chosen cut: colors [start, start + len) of its macro block, its weight width
+// (0 = constant) and its color word (constant: 10-12-10; weighted: two RGB565 endpoints), after
+// refine.
+struct Chosen {
+  std::uint32_t start = 0, len = 0, word = 0;
+  int bpw = 0;
 };
 
-void encode_macro(std::uint32_t n, const BlockFitter& f, bool refine, MacroOut& out) {
-  std::vector<Candidate> passes[5];
-  std::vector<std::uint32_t> starts(n);
-  for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
-  for (int bpw = 0; bpw <= 4; ++bpw) {
-    passes[bpw] = merge_pass(f, starts, n, bpw);
-    starts.clear();
-    for (const Candidate& c : passes[bpw]) starts.push_back(c.start);
-  }
-  // Cheapest cut: best[p] = fewest bits for [0, p); a block costs 64 + bpw·len bits.
+// The bits a block costs in each payload version (docs/codecs.md): v1 a 32-bit header and a
+// 32-bit color word; v2 a 16-bit shape, an eighth of a 32-bit record offset, a 24-bit constant or
+// 32 bits of endpoints. Both plus bpw bits per color.
+std::uint64_t block_bits(int version, int bpw, std::uint32_t len) {
+  const std::uint64_t fixed = version == 1 ? 64 : bpw == 0 ? 16 + 4 + 24 : 16 + 4 + 32;
+  return fixed + std::uint64_t(bpw) * len;
+}
+
+// The weight widths a version-2 macro block may use besides constant blocks: three of 1..4.
+constexpr std::array<std::array<int, 3>, 4> kV2Tables = {
+    {{1, 2, 3}, {1, 2, 4}, {1, 3, 4}, {2, 3, 4}}};
+
+// Cheapest cut of [0, n) into valid candidates of `passes` whose widths `allowed` admits
+// (constant blocks always: a one-color constant block is valid at every threshold); *bits its
+// cost. The cut in block order.
+std::vector<std::pair<int, const Candidate*>> cheapest_cut(
+    const std::vector<Candidate> (&passes)[5], const std::vector<std::int32_t> (&at)[5],
+    std::uint32_t n, int version, const bool (&allowed)[5], std::uint64_t* bits) {
   constexpr std::uint64_t kInf = std::numeric_limits<std::uint64_t>::max();
   std::vector<std::uint64_t> best(n + 1, kInf);
-  std::vector<std::int32_t> at[5];
-  for (int k = 0; k <= 4; ++k) {
-    at[k].assign(n, -1);
-    for (std::size_t c = 0; c < passes[k].size(); ++c)
-      if (passes[k][c].valid) at[k][passes[k][c].start] = static_cast<std::int32_t>(c);
-  }
   std::vector<std::pair<std::int8_t, std::int32_t>> choice(n + 1, {-1, -1});
   best[0] = 0;
   for (std::uint32_t p = 0; p < n; ++p) {
     if (best[p] == kInf) continue;
     for (int k = 0; k <= 4; ++k) {
+      if (!allowed[k]) continue;
       const std::int32_t c = at[k][p];
       if (c < 0) continue;
       const Candidate& cd = passes[k][c];
-      const std::uint64_t cost = best[p] + 64 + std::uint64_t(k) * cd.len;
+      const std::uint64_t cost = best[p] + block_bits(version, k, cd.len);
       if (cost < best[p + cd.len]) {
         best[p + cd.len] = cost;
         choice[p + cd.len] = {static_cast<std::int8_t>(k), c};
@@ -369,73 +373,104 @@ void encode_macro(std::uint32_t n, const BlockFitter& f, bool refine, MacroOut& 
     p = cd->start;
   }
   std::reverse(chosen.begin(), chosen.end());
-  for (const auto& [bpw, cd] : chosen) {
+  *bits = best[n];
+  return chosen;
+}
+
+// The blocks of one macro block of n colors: merge passes at every width, then the cheapest cut
+// for `version` (v2: under the best of the four width tables, *table its index), then refine.
+std::vector<Chosen> encode_macro(std::uint32_t n, const BlockFitter& f, bool refine, int version,
+                                 int* table) {
+  std::vector<Candidate> passes[5];
+  std::vector<std::uint32_t> starts(n);
+  for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
+  for (int bpw = 0; bpw <= 4; ++bpw) {
+    passes[bpw] = merge_pass(f, starts, n, bpw);
+    starts.clear();
+    for (const Candidate& c : passes[bpw]) starts.push_back(c.start);
+  }
+  std::vector<std::int32_t> at[5];
+  for (int k = 0; k <= 4; ++k) {
+    at[k].assign(n, -1);
+    for (std::size_t c = 0; c < passes[k].size(); ++c)
+      if (passes[k][c].valid) at[k][passes[k][c].start] = static_cast<std::int32_t>(c);
+  }
+  std::vector<std::pair<int, const Candidate*>> cut;
+  std::uint64_t bits = 0;
+  *table = 0;
+  if (version == 1) {
+    const bool all[5] = {true, true, true, true, true};
+    cut = cheapest_cut(passes, at, n, 1, all, &bits);
+  } else {
+    std::uint64_t best = std::numeric_limits<std::uint64_t>::max();
+    for (int t = 0; t < 4; ++t) {
+      bool allowed[5] = {true, false, false, false, false};
+      for (int w : kV2Tables[t]) allowed[w] = true;
+      auto c = cheapest_cut(passes, at, n, 2, allowed, &bits);
+      if (bits < best) {
+        best = bits;
+        cut = std::move(c);
+        *table = t;
+      }
+    }
+  }
+  std::vector<Chosen> out;
+  out.reserve(cut.size());
+  for (const auto& [bpw, cd] : cut)
+    out.push_back({cd->start, cd->len,
+                   refine ? f.refine(cd->start, cd->start + cd->len, bpw, cd->word) : cd->word,
+                   bpw});
+  return out;
+}
+
+// ---- version 1 sections ------------------------------------------------------------------------
+
+struct MacroOut {
+  std::vector<std::uint32_t> headers, colors;
+  std::vector<std::uint8_t> weights;  // one weight per entry, packed later
+  std::vector<std::uint8_t> widths;   // bits of each weight
+  std::uint64_t weight_bits = 0;
+};
+
+// The version-1 block headers, colors and weights of a macro block's chosen blocks.
+void pack_v1(const BlockFitter& f, const std::vector<Chosen>& blocks, MacroOut& out) {
+  for (const Chosen& cd : blocks) {
     // A weight offset that would not fit in 16 bits (0xFFFF is the constant marker) cannot occur
     // with at most 4·16384 weight bits unless a 1-color 1-bit block ends the macro block; should
     // any block start past it, its colors are split into exact 1-color constant blocks.
-    if (bpw == 0 || out.weight_bits >= kVbrConstantOffset) {
-      if (bpw == 0) {
-        out.headers.push_back(cd->start | kVbrConstantOffset << 16);
-        out.colors.push_back(refine ? f.refine(cd->start, cd->start + cd->len, 0, cd->word)
-                                    : cd->word);
+    if (cd.bpw == 0 || out.weight_bits >= kVbrConstantOffset) {
+      if (cd.bpw == 0) {
+        out.headers.push_back(cd.start | kVbrConstantOffset << 16);
+        out.colors.push_back(cd.word);
       } else {
-        for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
+        for (std::uint32_t i = cd.start; i < cd.start + cd.len; ++i) {
           out.headers.push_back(i | kVbrConstantOffset << 16);
           out.colors.push_back(pack_constant(f.colors[i].r, f.colors[i].g, f.colors[i].b));
         }
       }
       continue;
     }
-    out.headers.push_back(cd->start | std::uint32_t(bpw - 1) << 14 |
+    out.headers.push_back(cd.start | std::uint32_t(cd.bpw - 1) << 14 |
                           static_cast<std::uint32_t>(out.weight_bits) << 16);
-    const std::uint32_t word =
-        refine ? f.refine(cd->start, cd->start + cd->len, bpw, cd->word) : cd->word;
-    out.colors.push_back(word);
-    const Ends e = unpack_ends(word);
+    out.colors.push_back(cd.word);
+    const Ends e = unpack_ends(cd.word);
     int err = 0;
-    for (std::uint32_t i = cd->start; i < cd->start + cd->len; ++i) {
-      out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, f.colors[i], bpw, &err)));
-      out.widths.push_back(static_cast<std::uint8_t>(bpw));
+    for (std::uint32_t i = cd.start; i < cd.start + cd.len; ++i) {
+      out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, f.colors[i], cd.bpw, &err)));
+      out.widths.push_back(static_cast<std::uint8_t>(cd.bpw));
     }
-    out.weight_bits += std::uint64_t(bpw) * cd->len;
+    out.weight_bits += std::uint64_t(cd.bpw) * cd.len;
   }
 }
 
-}  // namespace
-
-std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
-                   std::span<std::uint8_t> out) {
-  const std::uint64_t count = colors.size();
-  const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
-  // Squared bounds in 8-bit units (the tiny slack absorbs rounding of thr·255 only), in dist2's
-  // units (×16). error=rms: each color within cap·threshold, each block's mean within threshold².
-  auto bound2 = [](double t) {
-    const double lim = t * 255.0;
-    return 16 * static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
-  };
-  const std::int64_t mean2 = bound2(opt.threshold);
-  const std::int64_t cap2 = opt.rms_error ? bound2(opt.threshold * opt.cap) : mean2;
-  std::vector<MacroOut> parts(macros);
-  tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
-                    [&](const tbb::blocked_range<std::uint64_t>& r) {
-                      for (std::uint64_t m = r.begin(); m != r.end(); ++m) {
-                        const BlockFitter f{.colors = colors.data() + m * kVbrMacroSize,
-                                            .cap2 = cap2,
-                                            .mean2 = mean2,
-                                            .luma = opt.luma,
-                                            .inset = opt.inset_endpoints,
-                                            .lsq = opt.lsq_endpoints,
-                                            .mean_first = opt.rms_error};
-                        encode_macro(static_cast<std::uint32_t>(macro_size(count, m)), f,
-                                     opt.refine, parts[m]);
-                      }
-                    });
+std::size_t write_v1(std::uint64_t count, const VbrOptions& opt, const std::vector<MacroOut>& parts,
+                     std::uint8_t* o) {
+  const std::uint64_t macros = parts.size();
   std::uint64_t blocks = 0, bits = 0;
   for (const MacroOut& p : parts) {
     blocks += p.headers.size();
     bits += p.weight_bits;
   }
-  std::uint8_t* o = out.data();
   store_le<std::uint32_t>(o, kVbrMagic);
   store_le<std::uint32_t>(o + 4, kVbrVersion);
   store_le<std::uint64_t>(o + 8, count);
@@ -466,6 +501,121 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
     }
   }
   return static_cast<std::size_t>(wt + weight_bytes - o);
+}
+
+// ---- version 2 chunks --------------------------------------------------------------------------
+
+// Appends `n` (<= 32) bits of v to a little-endian bit stream.
+struct BitWriter {
+  std::vector<std::uint8_t> bytes;
+  std::uint64_t bits = 0;
+  void put(std::uint32_t v, int n) {
+    for (int k = 0; k < n; ++k, ++bits) {
+      if ((bits & 7) == 0) bytes.push_back(0);
+      bytes.back() |= static_cast<std::uint8_t>(((v >> k) & 1) << (bits & 7));
+    }
+  }
+};
+
+// The version-2 chunk of a macro block (docs/codecs.md): count, width table, shapes, record
+// offsets, records, zero padding to 8 bytes.
+std::vector<std::uint8_t> pack_v2(const BlockFitter& f, const std::vector<Chosen>& blocks,
+                                  int table) {
+  const auto& widths = kV2Tables[table];
+  auto code_of = [&](int bpw) {
+    for (int c = 0; c < 3; ++c)
+      if (widths[c] == bpw) return c + 1;
+    return 0;
+  };
+  const std::size_t nb = blocks.size();
+  std::vector<std::uint8_t> chunk(v2_records_at(nb), 0);
+  store_le<std::uint16_t>(chunk.data(), static_cast<std::uint16_t>(nb));
+  store_le<std::uint16_t>(chunk.data() + 2,
+                          static_cast<std::uint16_t>(widths[0] | widths[1] << 4 | widths[2] << 8));
+  BitWriter rec;
+  const std::size_t groups_at = v2_groups_at(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const Chosen& cd = blocks[b];
+    store_le<std::uint16_t>(chunk.data() + 4 + 2 * b,
+                            static_cast<std::uint16_t>(cd.start | code_of(cd.bpw) << 14));
+    if (b % kVbr2GroupBlocks == 0)
+      store_le<std::uint32_t>(chunk.data() + groups_at + 4 * (b / kVbr2GroupBlocks),
+                              static_cast<std::uint32_t>(rec.bits));
+    if (cd.bpw == 0) {
+      const Rgb8 c = unpack_constant(cd.word);
+      rec.put(c.r | c.g << 8 | c.b << 16, 24);
+      continue;
+    }
+    rec.put(cd.word, 32);
+    const Ends e = unpack_ends(cd.word);
+    int err = 0;
+    for (std::uint32_t i = cd.start; i < cd.start + cd.len; ++i)
+      rec.put(f.best_weight(e, f.colors[i], cd.bpw, &err), cd.bpw);
+  }
+  chunk.insert(chunk.end(), rec.bytes.begin(), rec.bytes.end());
+  chunk.resize((chunk.size() + 7) / 8 * 8, 0);
+  return chunk;
+}
+
+std::size_t write_v2(std::uint64_t count, const VbrOptions& opt,
+                     const std::vector<std::vector<std::uint8_t>>& chunks, std::uint8_t* o) {
+  const std::uint64_t macros = chunks.size();
+  store_le<std::uint32_t>(o, kVbrMagic);
+  store_le<std::uint32_t>(o + 4, kVbrVersion2);
+  store_le<std::uint64_t>(o + 8, count);
+  store_le<std::uint32_t>(o + 16, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
+  store_le<std::uint32_t>(o + 20, 0);
+  std::uint64_t blocks = 0;
+  for (const auto& c : chunks) blocks += load_le<std::uint16_t>(c.data());
+  store_le<std::uint64_t>(o + 24, blocks);
+  std::uint64_t at = kVbr2HeaderBytes + 8 * macros;
+  for (std::uint64_t m = 0; m < macros; ++m) {
+    store_le<std::uint64_t>(o + kVbr2HeaderBytes + 8 * m, at);
+    std::memcpy(o + at, chunks[m].data(), chunks[m].size());
+    at += chunks[m].size();
+  }
+  std::memset(o + at, 0, kVbrWeightPadding);
+  return static_cast<std::size_t>(at + kVbrWeightPadding);
+}
+
+}  // namespace
+
+std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                   std::span<std::uint8_t> out) {
+  const std::uint64_t count = colors.size();
+  const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
+  // Squared bounds in 8-bit units (the tiny slack absorbs rounding of thr·255 only), in dist2's
+  // units (×16). error=rms: each color within cap·threshold, each block's mean within threshold².
+  auto bound2 = [](double t) {
+    const double lim = t * 255.0;
+    return 16 * static_cast<std::int64_t>(std::floor(lim * lim + 1e-9));
+  };
+  const std::int64_t mean2 = bound2(opt.threshold);
+  const std::int64_t cap2 = opt.rms_error ? bound2(opt.threshold * opt.cap) : mean2;
+  std::vector<MacroOut> parts(opt.version == 1 ? macros : 0);
+  std::vector<std::vector<std::uint8_t>> chunks(opt.version == 1 ? 0 : macros);
+  tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, macros, 1),
+                    [&](const tbb::blocked_range<std::uint64_t>& r) {
+                      for (std::uint64_t m = r.begin(); m != r.end(); ++m) {
+                        const BlockFitter f{.colors = colors.data() + m * kVbrMacroSize,
+                                            .cap2 = cap2,
+                                            .mean2 = mean2,
+                                            .luma = opt.luma,
+                                            .inset = opt.inset_endpoints,
+                                            .lsq = opt.lsq_endpoints,
+                                            .mean_first = opt.rms_error};
+                        int table = 0;
+                        const auto blocks =
+                            encode_macro(static_cast<std::uint32_t>(macro_size(count, m)), f,
+                                         opt.refine, opt.version, &table);
+                        if (opt.version == 1)
+                          pack_v1(f, blocks, parts[m]);
+                        else
+                          chunks[m] = pack_v2(f, blocks, table);
+                      }
+                    });
+  return opt.version == 1 ? write_v1(count, opt, parts, out.data())
+                          : write_v2(count, opt, chunks, out.data());
 }
 
 }  // namespace voxdag::detail::vbr

@@ -4,14 +4,124 @@
 namespace voxdag {
 namespace detail::vbr {
 
+namespace {
+
+// fail() at a byte offset.
+tl::unexpected<Error> at_offset(ErrorCode code, std::string what, std::size_t offset) {
+  return fail(code, std::move(what), {}, static_cast<std::int64_t>(offset));
+}
+
+// Version 2 (docs/codecs.md "vbr — payload, version 2"): the chunk directory, then each chunk's
+// block count, width table, shapes, padding, record offsets, and the records' size and padding.
+Result<Layout> validate_v2(std::span<const std::uint8_t> p, std::uint64_t count) {
+  const std::size_t n = p.size();
+  const std::uint8_t* base = p.data();
+  if (n < kVbr2HeaderBytes)
+    return fail(ErrorCode::kTruncated, "vbr payload shorter than its 32-byte header", {},
+                static_cast<std::int64_t>(n));
+  Layout l;
+  l.version = 2;
+  l.count = load_le<std::uint64_t>(base + 8);
+  if (l.count != count)
+    return fail(ErrorCode::kCorrupt,
+                "vbr payload holds " + std::to_string(l.count) + " colors, expected " +
+                    std::to_string(count),
+                {}, 8);
+  if (load_le<std::uint32_t>(base + 20) != 0)
+    return fail(ErrorCode::kCorrupt, "vbr reserved header field is not zero", {}, 20);
+  l.macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
+  l.dir_off = kVbr2HeaderBytes;
+  if (l.macros > (n - kVbr2HeaderBytes) / 8)
+    return fail(ErrorCode::kTruncated, "vbr payload ends inside the chunk directory", {},
+                static_cast<std::int64_t>(n));
+  std::size_t expected = kVbr2HeaderBytes + 8 * l.macros;
+  // Every chunk must leave the final 8 bytes of padding after it.
+  const std::size_t limit = n >= kVbrWeightPadding ? n - kVbrWeightPadding : 0;
+  for (std::uint64_t m = 0; m < l.macros; ++m) {
+    const std::size_t dir = kVbr2HeaderBytes + 8 * m;
+    const std::uint64_t off = load_le<std::uint64_t>(base + dir);
+    if (off != expected)
+      return at_offset(ErrorCode::kCorrupt,
+                       "vbr chunk " + std::to_string(m) + " does not follow the previous one", dir);
+    if (off + 4 > limit)
+      return at_offset(ErrorCode::kTruncated,
+                       "vbr payload ends inside chunk " + std::to_string(m) + "'s header", n);
+    const std::uint64_t msize = macro_size(count, m);
+    const std::uint32_t nb = load_le<std::uint16_t>(base + off);
+    if (nb == 0 || nb > msize)
+      return at_offset(ErrorCode::kCorrupt, "vbr chunk block count out of range", off);
+    const std::uint32_t table = load_le<std::uint16_t>(base + off + 2);
+    const int w1 = v2_width(table, 1), w2 = v2_width(table, 2), w3 = v2_width(table, 3);
+    if ((table >> 12) != 0 || w1 < 1 || w1 >= w2 || w2 >= w3 || w3 > 4)
+      return at_offset(ErrorCode::kCorrupt,
+                       "vbr chunk width table is not three increasing widths in 1..4", off + 2);
+    if (off + v2_records_at(nb) > limit)
+      return at_offset(
+          ErrorCode::kTruncated,
+          "vbr payload ends inside chunk " + std::to_string(m) + "'s shapes or record offsets", n);
+    for (std::size_t z = off + 4 + 2 * nb; z < off + v2_groups_at(nb); ++z)
+      if (base[z] != 0) return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", z);
+    std::uint64_t bits = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      const std::size_t so = off + 4 + 2 * b;
+      const std::uint32_t shape = load_le<std::uint16_t>(base + so);
+      const std::uint32_t start = shape & 0x3FFF;
+      const std::uint32_t end = b + 1 < nb ? (load_le<std::uint16_t>(base + so + 2) & 0x3FFF)
+                                           : static_cast<std::uint32_t>(msize);
+      if (b == 0 && start != 0)
+        return at_offset(ErrorCode::kCorrupt, "vbr first block of a chunk does not start at 0", so);
+      if (end <= start || end > msize)
+        return at_offset(ErrorCode::kCorrupt, "vbr block starts out of order", so);
+      if (b % kVbr2GroupBlocks == 0) {
+        const std::size_t go = off + v2_groups_at(nb) + 4 * (b / kVbr2GroupBlocks);
+        if (load_le<std::uint32_t>(base + go) != bits)
+          return at_offset(ErrorCode::kCorrupt,
+                           "vbr record offset disagrees with the blocks before it", go);
+      }
+      bits += v2_record_bits(v2_width(table, shape >> 14), end - start);
+    }
+    const std::size_t rec = off + v2_records_at(nb);
+    const std::size_t end = (rec + (bits + 7) / 8 + 7) / 8 * 8;
+    if (end > limit)
+      return at_offset(ErrorCode::kTruncated,
+                       "vbr payload ends inside chunk " + std::to_string(m) + "'s records", n);
+    if (bits % 8 != 0 && (base[rec + bits / 8] >> (bits % 8)) != 0)
+      return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", rec + bits / 8);
+    for (std::size_t z = rec + (bits + 7) / 8; z < end; ++z)
+      if (base[z] != 0) return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", z);
+    l.blocks += nb;
+    expected = end;
+  }
+  if (expected + kVbrWeightPadding != n)
+    return fail(expected + kVbrWeightPadding > n ? ErrorCode::kTruncated : ErrorCode::kCorrupt,
+                expected + kVbrWeightPadding > n ? "vbr payload ends inside its final padding"
+                                                 : "vbr payload has trailing bytes",
+                {}, static_cast<std::int64_t>(std::min(n, expected + kVbrWeightPadding)));
+  for (std::size_t z = expected; z < n; ++z)
+    if (base[z] != 0)
+      return fail(ErrorCode::kCorrupt, "vbr final padding is not zero", {},
+                  static_cast<std::int64_t>(z));
+  if (load_le<std::uint64_t>(base + 24) != l.blocks)
+    return fail(ErrorCode::kCorrupt, "vbr block count disagrees with the chunks", {}, 24);
+  l.total = n;
+  return l;
+}
+
+}  // namespace
+
 Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
-  if (p.size() < kVbrHeaderBytes)
-    return fail(ErrorCode::kTruncated, "vbr payload shorter than its 40-byte header", {},
+  if (p.size() < 8)
+    return fail(ErrorCode::kTruncated, "vbr payload shorter than its magic and version", {},
                 static_cast<std::int64_t>(p.size()));
   if (load_le<std::uint32_t>(p.data()) != kVbrMagic)
     return fail(ErrorCode::kBadMagic, "not a vbr payload (magic)", {}, 0);
-  if (load_le<std::uint32_t>(p.data() + 4) != kVbrVersion)
+  const std::uint32_t version = load_le<std::uint32_t>(p.data() + 4);
+  if (version == kVbrVersion2) return validate_v2(p, count);
+  if (version != kVbrVersion)
     return fail(ErrorCode::kUnsupported, "unsupported vbr payload version", {}, 4);
+  if (p.size() < kVbrHeaderBytes)
+    return fail(ErrorCode::kTruncated, "vbr payload shorter than its 40-byte header", {},
+                static_cast<std::int64_t>(p.size()));
   Layout l;
   l.count = load_le<std::uint64_t>(p.data() + 8);
   l.blocks = load_le<std::uint64_t>(p.data() + 16);
@@ -117,32 +227,74 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
 
 using bytes::load_le;
 
+namespace {
+
+// Counts one block of width `bpw` and `len` colors.
+void count_block(VbrStats& s, int bpw, std::uint64_t len) {
+  ++s.blocks_by_bpw[bpw];
+  if (bpw == 0) {
+    ++s.constant_blocks;
+    s.constant_colors += len;
+  }
+  s.weight_bits += std::uint64_t(bpw) * len;
+}
+
+void stats_v1(std::span<const std::uint8_t> payload, const detail::vbr::Layout& l, VbrStats& s) {
+  const std::uint8_t* base = payload.data();
+  for (std::uint64_t m = 0; m < l.macros; ++m) {
+    const std::uint64_t first = load_le<std::uint64_t>(base + l.macro_off + m * 16);
+    const std::uint64_t last =
+        m + 1 < l.macros ? load_le<std::uint64_t>(base + l.macro_off + m * 16 + 16) : l.blocks;
+    for (std::uint64_t b = first; b < last; ++b) {
+      const std::uint32_t h = load_le<std::uint32_t>(base + l.header_off + b * 4);
+      const std::uint32_t end =
+          b + 1 < last ? (load_le<std::uint32_t>(base + l.header_off + b * 4 + 4) & 0x3FFF)
+                       : static_cast<std::uint32_t>(detail::vbr::macro_size(l.count, m));
+      const bool constant = (h >> 16) == kVbrConstantOffset;
+      count_block(s, constant ? 0 : int((h >> 14) & 3) + 1, end - (h & 0x3FFF));
+    }
+  }
+  s.header_bits = 8 * (kVbrHeaderBytes + 16 * l.macros);
+  s.shape_bits = 32 * l.blocks;
+  s.color_bits = 32 * l.blocks;
+  s.pad_bits = 8 * payload.size() - s.header_bits - s.shape_bits - s.color_bits - s.weight_bits;
+}
+
+void stats_v2(std::span<const std::uint8_t> payload, const detail::vbr::Layout& l, VbrStats& s) {
+  const std::uint8_t* base = payload.data();
+  for (std::uint64_t m = 0; m < l.macros; ++m) {
+    const std::uint8_t* c = base + load_le<std::uint64_t>(base + l.dir_off + 8 * m);
+    const std::uint32_t nb = load_le<std::uint16_t>(c), table = load_le<std::uint16_t>(c + 2);
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      const std::uint32_t shape = load_le<std::uint16_t>(c + 4 + 2 * b);
+      const std::uint32_t end =
+          b + 1 < nb ? (load_le<std::uint16_t>(c + 6 + 2 * b) & 0x3FFF)
+                     : static_cast<std::uint32_t>(detail::vbr::macro_size(l.count, m));
+      const int bpw = detail::vbr::v2_width(table, shape >> 14);
+      count_block(s, bpw, end - (shape & 0x3FFF));
+      s.color_bits += bpw == 0 ? 24 : 32;
+    }
+    s.shape_bits += 32 + 16 * nb;
+    s.index_bits += 32 * ((nb + kVbr2GroupBlocks - 1) / kVbr2GroupBlocks);
+  }
+  s.header_bits = 8 * (kVbr2HeaderBytes + 8 * l.macros);
+  s.pad_bits = 8 * payload.size() - s.header_bits - s.shape_bits - s.index_bits - s.color_bits -
+               s.weight_bits;
+}
+
+}  // namespace
+
 Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::uint64_t count) {
   auto l = detail::vbr::validate(payload, count);
   VOXDAG_RETURN_IF_ERROR(l);
   VbrStats s;
+  s.version = l->version;
   s.colors = count;
   s.blocks = l->blocks;
-  s.weight_bits = l->weight_bits;
-  const std::uint8_t* base = payload.data();
-  for (std::uint64_t m = 0; m < l->macros; ++m) {
-    const std::uint64_t first = load_le<std::uint64_t>(base + l->macro_off + m * 16);
-    const std::uint64_t last =
-        m + 1 < l->macros ? load_le<std::uint64_t>(base + l->macro_off + m * 16 + 16) : l->blocks;
-    for (std::uint64_t b = first; b < last; ++b) {
-      const std::uint32_t h = load_le<std::uint32_t>(base + l->header_off + b * 4);
-      const std::uint32_t end =
-          b + 1 < last ? (load_le<std::uint32_t>(base + l->header_off + b * 4 + 4) & 0x3FFF)
-                       : static_cast<std::uint32_t>(detail::vbr::macro_size(count, m));
-      if ((h >> 16) == kVbrConstantOffset) {
-        ++s.constant_blocks;
-        ++s.blocks_by_bpw[0];
-        s.constant_colors += end - (h & 0x3FFF);
-      } else {
-        ++s.blocks_by_bpw[((h >> 14) & 3) + 1];
-      }
-    }
-  }
+  if (l->version == 1)
+    stats_v1(payload, *l, s);
+  else
+    stats_v2(payload, *l, s);
   return s;
 }
 

@@ -88,11 +88,47 @@ inline std::uint32_t read_weight(const std::uint8_t* weights, std::uint64_t bit,
   return (two >> (bit & 7)) & ((1u << bpw) - 1);
 }
 
+// ---- version 2: chunk geometry and record reads -------------------------------------------------
+
+// Byte offsets within a version-2 chunk of nb blocks: the record offsets after the 4-byte chunk
+// header and nb 16-bit shapes padded to 4 bytes; the records after ceil(nb/8) u32 offsets.
+inline constexpr std::size_t v2_groups_at(std::size_t nb) {
+  return (4 + 2 * nb + 3) / 4 * 4;
+}
+inline constexpr std::size_t v2_records_at(std::size_t nb) {
+  return v2_groups_at(nb) + 4 * ((nb + kVbr2GroupBlocks - 1) / kVbr2GroupBlocks);
+}
+
+// The weight width of shape code `code` under a chunk's width table (code 0: constant, 0 bits).
+inline int v2_width(std::uint32_t table, std::uint32_t code) {
+  return static_cast<int>(((table << 4) >> (4 * code)) & 15);
+}
+
+// Bits of a version-2 record: 24 for a constant, 32 endpoint bits and bpw per color otherwise.
+inline std::uint64_t v2_record_bits(int bpw, std::uint32_t len) {
+  return bpw == 0 ? 24 : 32 + std::uint64_t(bpw) * len;
+}
+
+// The `n` (<= 32) bits at bit `bit` of a record stream; the payload's padding keeps the 8-byte
+// load inside it for every bit that a validated payload's records hold.
+inline std::uint32_t read_bits(const std::uint8_t* records, std::uint64_t bit, int n) {
+  const std::uint64_t v = load_le<std::uint64_t>(records + (bit >> 3)) >> (bit & 7);
+  return static_cast<std::uint32_t>(v & ((std::uint64_t(1) << n) - 1));
+}
+
+// The 8-bit color of a version-2 constant record's 24 bits.
+inline Rgb8 unpack_rgb24(std::uint32_t v) {
+  return {static_cast<std::uint8_t>(v), static_cast<std::uint8_t>(v >> 8),
+          static_cast<std::uint8_t>(v >> 16)};
+}
+
 // ---- validated view of a payload -------------------------------------------------------------
 
 struct Layout {
+  std::uint32_t version = 1;
   std::uint64_t count = 0, macros = 0, blocks = 0, weight_bits = 0;
-  std::size_t macro_off = 0, header_off = 0, color_off = 0, weight_off = 0, total = 0;
+  // version 1: the sections; version 2: dir_off = the chunk directory (one u64 per macro block).
+  std::size_t macro_off = 0, header_off = 0, color_off = 0, weight_off = 0, dir_off = 0, total = 0;
 };
 
 inline std::uint64_t macro_size(std::uint64_t count, std::uint64_t m) {
@@ -100,14 +136,17 @@ inline std::uint64_t macro_size(std::uint64_t count, std::uint64_t m) {
 }
 
 // Checks every field that the decoder's at() and decode() rely on: magic, version, the count,
-// section sizes against the payload, every macro block's first block and weight bit, every
-// block's header. O(blocks), no allocation. kTruncated / kBadMagic / kUnsupported / kCorrupt with
-// the byte offset of the field.
+// section sizes against the payload, every macro block's first block and weight bit (v2: every
+// chunk's offset, block count, width table and record offsets), every block's header. O(blocks),
+// no allocation. kTruncated / kBadMagic / kUnsupported / kCorrupt with the byte offset of the
+// field.
 Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count);
 
 // A decoder over a validated payload (borrowed: it must outlive the decoder). Builds a coarse
 // index of 128 bytes per macro block. Thread-safe reads.
 std::unique_ptr<ColorDecoder> make_decoder(std::span<const std::uint8_t> payload, const Layout& l);
+std::unique_ptr<ColorDecoder> make_decoder_v2(std::span<const std::uint8_t> payload,
+                                              const Layout& l);
 
 // Encodes `colors` with `opt` into `out` (at least the codec's encode_bound bytes, checked by the
 // caller); returns the bytes written. Parallel over macro blocks (TBB); the output does not depend

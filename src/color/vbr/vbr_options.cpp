@@ -25,13 +25,13 @@ bool parse_number(std::string_view value, double lo, double hi, double* v) {
 Result<VbrOptions> parse_vbr_options(std::string_view options) {
   VbrOptions o;
   bool psnr_given = false, threshold_given = false, cap_given = false, error_given = false,
-       refine_given = false;
+       refine_given = false, version_given = false;
   for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
     if (key != "threshold" && key != "psnr" && key != "endpoints" && key != "refine" &&
-        key != "error" && key != "cap" && key != "luma")
+        key != "error" && key != "cap" && key != "luma" && key != "version")
       return fail(ErrorCode::kInvalidArgument,
                   "unknown vbr option '" + std::string(key) +
-                      "' (known: threshold, psnr, endpoints, refine, error, cap, luma)");
+                      "' (known: threshold, psnr, endpoints, refine, error, cap, luma, version)");
     if (!has_value)
       return fail(ErrorCode::kInvalidArgument, "vbr option " + std::string(key) + " needs a value");
     if (key == "psnr") {
@@ -55,6 +55,14 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
                     "vbr refine '" + std::string(value) + "' is not 0 or 1");
       o.refine = value == "1";
       refine_given = true;
+      continue;
+    }
+    if (key == "version") {
+      if (value != "1" && value != "2")
+        return fail(ErrorCode::kInvalidArgument,
+                    "vbr version '" + std::string(value) + "' is not 1 or 2");
+      o.version = value == "2" ? 2 : 1;
+      version_given = true;
       continue;
     }
     if (key == "error") {
@@ -94,6 +102,7 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
   // psnr=: error=rms and refine=1 unless given (fewer bits at the same PSNR, docs/codecs.md).
   if (psnr_given && !error_given) o.rms_error = true;
   if (psnr_given && !refine_given) o.refine = true;
+  if (psnr_given && !version_given) o.version = 2;
   if (cap_given && !o.rms_error)
     return fail(ErrorCode::kInvalidArgument, "vbr option cap needs error=rms");
   return o;
@@ -106,6 +115,7 @@ std::string vbr_options_string(const VbrOptions& o) {
   if (o.refine) s += ",refine=1";
   if (o.rms_error) s += fmt::format(",error=rms,cap={:.17g}", o.cap);
   if (o.luma != 1) s += fmt::format(",luma={}", o.luma);
+  if (o.version != 1) s += fmt::format(",version={}", o.version);
   return s;
 }
 

@@ -1,5 +1,5 @@
 // vbr_encode_stream: the vbr payload of a ColorStream, one standalone payload per block stitched
-// into the sections of the whole payload (block_stitch.hpp; layout in docs/codecs.md).
+// into the sections of the whole payload (block_stitch.hpp; layouts v1 and v2 in docs/codecs.md).
 #include <algorithm>
 
 #include "color/block_stitch.hpp"
@@ -105,12 +105,61 @@ class VbrStitcher final : public detail::Stitcher {
   std::uint64_t blocks_ = 0, bits_ = 0;
 };
 
+// Version 2: the parts' chunks are appended as they are (each is self-contained); the directory
+// entries are rebased onto the whole payload's directory, whose size is known at finish.
+class VbrStitcherV2 final : public detail::Stitcher {
+ public:
+  Result<void> open(bool spill, const std::filesystem::path& dir) override {
+    return chunks_.open(spill, dir);
+  }
+  Result<void> add(std::span<const std::uint8_t> part, std::uint64_t colors) override {
+    const std::uint8_t* p = part.data();
+    if (header_.empty()) header_.assign(p, p + kVbr2HeaderBytes);
+    const std::uint64_t macros = (colors + kVbrMacroSize - 1) / kVbrMacroSize;
+    const std::uint64_t first = kVbr2HeaderBytes + 8 * macros;
+    for (std::uint64_t m = 0; m < macros; ++m)
+      dir_.push_back(load_le<std::uint64_t>(p + kVbr2HeaderBytes + 8 * m) - first + bytes_);
+    const std::uint64_t n = part.size() - first - kVbrWeightPadding;
+    if (auto r = chunks_.append(p + first, n); !r) return r;
+    bytes_ += n;
+    blocks_ += load_le<std::uint64_t>(p + 24);
+    return {};
+  }
+  Result<void> finish(std::uint64_t count, std::vector<std::uint8_t>& header,
+                      std::vector<PayloadSection*>& sections) override {
+    header = std::move(header_);
+    header.resize(kVbr2HeaderBytes + 8 * dir_.size());
+    store_le<std::uint64_t>(header.data() + 8, count);
+    store_le<std::uint64_t>(header.data() + 24, blocks_);
+    for (std::size_t m = 0; m < dir_.size(); ++m)
+      store_le<std::uint64_t>(header.data() + kVbr2HeaderBytes + 8 * m,
+                              dir_[m] + kVbr2HeaderBytes + 8 * dir_.size());
+    const std::uint8_t pad[kVbrWeightPadding] = {};
+    if (auto r = chunks_.append(pad, sizeof pad); !r) return r;
+    if (auto r = chunks_.flush(); !r) return r;
+    sections = {&chunks_};
+    return {};
+  }
+
+ private:
+  std::vector<std::uint8_t> header_;
+  std::vector<std::uint64_t> dir_;  // chunk offsets within the chunk section
+  PayloadSection chunks_;
+  std::uint64_t bytes_ = 0, blocks_ = 0;
+};
+
 }  // namespace
 
 Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
                                          std::shared_ptr<const ColorStream> colors,
                                          std::string_view options,
                                          const StreamEncodeSettings& settings) {
+  auto parsed = parse_vbr_options(options);
+  VOXDAG_RETURN_IF_ERROR(parsed);
+  if (parsed->version == 2) {
+    VbrStitcherV2 stitcher;
+    return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
+  }
   VbrStitcher stitcher;
   return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
 }

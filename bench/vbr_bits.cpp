@@ -1,0 +1,153 @@
+// voxdag_vbr_bits — where a vbr payload's bits go, and its random-lookup rate.
+//
+//   voxdag_vbr_bits [--lookups N] [--json PATH] SCENE.vdag SPEC...
+//
+// SCENE's leaf colors (a .vdag, any codec; or a mesh/.vox voxelized at 1024³) are encoded with
+// each SPEC ("vbr:psnr=38.5", "vbr:threshold=0.03,version=2", "raw", ...). Per spec: bits per
+// color, RGB-PSNR, and for vbr payloads the bits per color of each part of the payload (header
+// and macro directory, block headers / shapes, record offsets, block colors, weights, padding;
+// vbr_payload_stats), the blocks per width and the mean block length; then N (default 4 Mi)
+// random at() lookups (one fixed sequence of uniformly random slots, the same for every spec) and
+// their rate on one thread. Rates depend on the machine's load: compare specs of one run.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "color/vbr/vbr_codec.hpp"
+#include "voxdag/color_stream.hpp"
+#include "voxdag/import.hpp"
+#include "voxdag/io.hpp"
+#include "voxdag/metrics.hpp"
+#include "voxdag/scene.hpp"
+
+#include "bench_util.hpp"
+
+int main(int argc, char** argv) {
+  std::size_t lookups = 4u << 20;
+  std::string json_path, scene;
+  std::vector<std::string> specs;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--lookups" && i + 1 < argc) {
+      lookups = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--json" && i + 1 < argc) {
+      json_path = argv[++i];
+    } else if (a.starts_with("--")) {
+      std::fputs("usage: voxdag_vbr_bits [--lookups N] [--json PATH] SCENE SPEC...\n", stderr);
+      return a == "--help" ? 0 : 2;
+    } else if (scene.empty()) {
+      scene = a;
+    } else {
+      specs.push_back(a);
+    }
+  }
+  if (scene.empty() || specs.empty()) {
+    std::fputs("usage: voxdag_vbr_bits [--lookups N] [--json PATH] SCENE SPEC...\n", stderr);
+    return 2;
+  }
+  auto voxels = [&]() -> voxdag::Result<voxdag::VoxelSet> {
+    if (std::filesystem::path(scene).extension() == ".vdag") {
+      auto s = voxdag::Scene::open(scene);
+      if (!s) return tl::unexpected(s.error());
+      return s->voxels();
+    }
+    voxdag::BuildSettings load;
+    load.resolution = 1024;
+    return voxdag::load_voxels(scene, load);
+  }();
+  if (!voxels) {
+    fmt::print(stderr, "{}\n", voxels.error().to_string());
+    return 1;
+  }
+  const std::vector<voxdag::Rgb8> colors = voxdag::build_color_stream(*voxels, false);
+  std::mt19937_64 rng(12345);
+  std::vector<std::uint64_t> order(lookups);
+  for (auto& i : order) i = colors.empty() ? 0 : rng() % colors.size();
+  const double n = static_cast<double>(colors.size());
+  fmt::print("scene {}: {} colors\n", scene, colors.size());
+  fmt::print(
+      "| spec | bits/color | RGB-PSNR dB | header | block headers | record offsets | block colors "
+      "| weights | padding | blocks (const/1/2/3/4) | mean length | encode s | random M/s |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  nlohmann::json rows = nlohmann::json::array();
+  for (const std::string& spec : specs) {
+    std::vector<std::uint8_t> payload;
+    double enc_s = 0;
+    const std::size_t colon = spec.find(':');
+    auto codec = voxdag::find_codec(spec.substr(0, colon));
+    if (!codec) {
+      fmt::print(stderr, "{}\n", codec.error().to_string());
+      return 1;
+    }
+    const std::string options = colon == std::string::npos ? "" : spec.substr(colon + 1);
+    payload.resize((*codec)->encode_bound(colors.size()));
+    voxdag::Result<std::size_t> size = 0;
+    enc_s = voxdag::bench::time_s([&] { size = (*codec)->encode(colors, options, payload); });
+    if (!size) {
+      fmt::print(stderr, "{}: {}\n", spec, size.error().to_string());
+      return 1;
+    }
+    payload.resize(*size);
+    auto dec = (*codec)->open(payload, colors.size());
+    if (!dec) {
+      fmt::print(stderr, "{}: {}\n", spec, dec.error().to_string());
+      return 1;
+    }
+    std::vector<voxdag::Rgb8> out(colors.size());
+    (*dec)->decode(0, out);
+    auto q = voxdag::compare_colors(colors, out);
+    std::uint64_t sink = 0;
+    const double look_s = voxdag::bench::time_s([&] {
+      for (std::uint64_t i : order) {
+        const voxdag::Rgb8 c = (*dec)->at(i);
+        sink += c.r ^ c.g ^ c.b;
+      }
+    });
+    if (sink == 1) std::puts("");
+    const double bpc = 8.0 * payload.size() / n, mrate = order.size() / look_s / 1e6;
+    nlohmann::json row{{"spec", spec},
+                       {"bits_per_color", bpc},
+                       {"rgb_psnr", q ? q->rgb_psnr : 0.0},
+                       {"encode_s", enc_s},
+                       {"random_mlookups_per_s", mrate}};
+    auto st = voxdag::vbr_payload_stats(payload, colors.size());
+    if ((*codec)->name() == "vbr" && st) {
+      auto per = [&](std::uint64_t bits) { return bits / n; };
+      fmt::print(
+          "| {} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | "
+          "{}/{}/{}/{}/{} | {:.1f} | {:.2f} | {:.2f} |\n",
+          spec, bpc, q ? q->rgb_psnr : 0.0, per(st->header_bits), per(st->shape_bits),
+          per(st->index_bits), per(st->color_bits), per(st->weight_bits), per(st->pad_bits),
+          st->blocks_by_bpw[0], st->blocks_by_bpw[1], st->blocks_by_bpw[2], st->blocks_by_bpw[3],
+          st->blocks_by_bpw[4], n / st->blocks, enc_s, mrate);
+      row["version"] = st->version;
+      row["blocks"] = st->blocks;
+      row["blocks_by_bpw"] = st->blocks_by_bpw;
+      row["bits"] = {{"header", st->header_bits},        {"block_headers", st->shape_bits},
+                     {"record_offsets", st->index_bits}, {"block_colors", st->color_bits},
+                     {"weights", st->weight_bits},       {"padding", st->pad_bits}};
+    } else {
+      fmt::print("| {} | {:.3f} | {:.2f} | | | | | | | | | {:.2f} | {:.2f} |\n", spec, bpc,
+                 q ? q->rgb_psnr : 0.0, enc_s, mrate);
+    }
+    std::fflush(stdout);
+    rows.push_back(row);
+  }
+  if (!json_path.empty()) {
+    nlohmann::json j{{"scene", scene}, {"colors", colors.size()}, {"rows", rows}};
+    const std::string text = j.dump(2) + "\n";
+    if (auto w = voxdag::write_file_atomic(
+            json_path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+        !w) {
+      fmt::print(stderr, "{}\n", w.error().to_string());
+      return 1;
+    }
+  }
+  return 0;
+}
