@@ -8,10 +8,14 @@
 // and macro directory, block headers / shapes, record offsets, block colors, weights, padding;
 // vbr_payload_stats), the blocks per width and the mean block length; then N (default 4 Mi)
 // random at() lookups (one fixed sequence of uniformly random slots, the same for every spec) and
-// their rate on one thread. Rates depend on the machine's load: compare specs of one run.
+// their rate on one thread. Rates depend on the machine's load: compare specs of one run. The spec
+// "stored" takes SCENE's own payload as it is (no encode; its PSNR is against SCENE's decoded
+// colors, so infinite): with `valgrind --tool=callgrind --toggle-collect='*lookup_loop*'` the
+// instructions of N lookups of a recoded file, exact whatever the load.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -27,6 +31,21 @@
 #include "voxdag/scene.hpp"
 
 #include "bench_util.hpp"
+
+namespace {
+
+// N random at() lookups (kept out of line so that callgrind can count it alone).
+[[gnu::noinline]] std::uint64_t lookup_loop(const voxdag::ColorDecoder& dec,
+                                            const std::vector<std::uint64_t>& order) {
+  std::uint64_t sink = 0;
+  for (std::uint64_t i : order) {
+    const voxdag::Rgb8 c = dec.at(i);
+    sink += c.r ^ c.g ^ c.b;
+  }
+  return sink;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   std::size_t lookups = 4u << 20;
@@ -51,11 +70,13 @@ int main(int argc, char** argv) {
     std::fputs("usage: voxdag_vbr_bits [--lookups N] [--json PATH] SCENE SPEC...\n", stderr);
     return 2;
   }
+  std::optional<voxdag::Scene> stored;
   auto voxels = [&]() -> voxdag::Result<voxdag::VoxelSet> {
     if (std::filesystem::path(scene).extension() == ".vdag") {
       auto s = voxdag::Scene::open(scene);
       if (!s) return tl::unexpected(s.error());
-      return s->voxels();
+      stored.emplace(std::move(*s));
+      return stored->voxels();
     }
     voxdag::BuildSettings load;
     load.resolution = 1024;
@@ -80,20 +101,25 @@ int main(int argc, char** argv) {
     std::vector<std::uint8_t> payload;
     double enc_s = 0;
     const std::size_t colon = spec.find(':');
-    auto codec = voxdag::find_codec(spec.substr(0, colon));
+    const bool use_stored = spec == "stored" && stored;
+    auto codec = voxdag::find_codec(use_stored ? stored->codec() : spec.substr(0, colon));
     if (!codec) {
       fmt::print(stderr, "{}\n", codec.error().to_string());
       return 1;
     }
     const std::string options = colon == std::string::npos ? "" : spec.substr(colon + 1);
-    payload.resize((*codec)->encode_bound(colors.size()));
-    voxdag::Result<std::size_t> size = 0;
-    enc_s = voxdag::bench::time_s([&] { size = (*codec)->encode(colors, options, payload); });
-    if (!size) {
-      fmt::print(stderr, "{}: {}\n", spec, size.error().to_string());
-      return 1;
+    if (use_stored) {
+      payload.assign(stored->payload_bytes().begin(), stored->payload_bytes().end());
+    } else {
+      payload.resize((*codec)->encode_bound(colors.size()));
+      voxdag::Result<std::size_t> size = 0;
+      enc_s = voxdag::bench::time_s([&] { size = (*codec)->encode(colors, options, payload); });
+      if (!size) {
+        fmt::print(stderr, "{}: {}\n", spec, size.error().to_string());
+        return 1;
+      }
+      payload.resize(*size);
     }
-    payload.resize(*size);
     auto dec = (*codec)->open(payload, colors.size());
     if (!dec) {
       fmt::print(stderr, "{}: {}\n", spec, dec.error().to_string());
@@ -103,12 +129,7 @@ int main(int argc, char** argv) {
     (*dec)->decode(0, out);
     auto q = voxdag::compare_colors(colors, out);
     std::uint64_t sink = 0;
-    const double look_s = voxdag::bench::time_s([&] {
-      for (std::uint64_t i : order) {
-        const voxdag::Rgb8 c = (*dec)->at(i);
-        sink += c.r ^ c.g ^ c.b;
-      }
-    });
+    const double look_s = voxdag::bench::time_s([&] { sink = lookup_loop(**dec, order); });
     if (sink == 1) std::puts("");
     const double bpc = 8.0 * payload.size() / n, mrate = order.size() / look_s / 1e6;
     nlohmann::json row{{"spec", spec},
