@@ -1,6 +1,6 @@
 // voxdag_vbr_bits — where a vbr payload's bits go, and its random-lookup rate.
 //
-//   voxdag_vbr_bits [--lookups N] [--json PATH] SCENE.vdag SPEC...
+//   voxdag_vbr_bits [--lookups N] [--json PATH] [--dump PREFIX] SCENE.vdag SPEC...
 //
 // SCENE's leaf colors (a .vdag, any codec; or a mesh/.vox voxelized at 1024³) are encoded with
 // each SPEC ("vbr:psnr=38.5", "vbr:threshold=0.03,version=2", "raw", ...). Per spec: bits per
@@ -11,7 +11,9 @@
 // their rate on one thread. Rates depend on the machine's load: compare specs of one run. The spec
 // "stored" takes SCENE's own payload as it is (no encode; its PSNR is against SCENE's decoded
 // colors, so infinite): with `valgrind --tool=callgrind --toggle-collect='*lookup_loop*'` the
-// instructions of N lookups of a recoded file, exact whatever the load.
+// instructions of N lookups of a recoded file, exact whatever the load. --dump writes each spec's
+// payload to PREFIX-K.bin (K = the spec's position, from 0) for voxdag_vbr_lookup_ir, which links
+// the core component only (callgrind cannot run the image codecs' libraries on this machine).
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -49,12 +51,14 @@ namespace {
 
 int main(int argc, char** argv) {
   std::size_t lookups = 4u << 20;
-  std::string json_path, scene;
+  std::string json_path, scene, dump;
   std::vector<std::string> specs;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--lookups" && i + 1 < argc) {
       lookups = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--dump" && i + 1 < argc) {
+      dump = argv[++i];
     } else if (a == "--json" && i + 1 < argc) {
       json_path = argv[++i];
     } else if (a.starts_with("--")) {
@@ -119,6 +123,13 @@ int main(int argc, char** argv) {
         return 1;
       }
       payload.resize(*size);
+    }
+    if (!dump.empty()) {
+      const auto path = fmt::format("{}-{}.bin", dump, rows.size());
+      if (auto w = voxdag::write_file_atomic(path, payload); !w) {
+        fmt::print(stderr, "{}\n", w.error().to_string());
+        return 1;
+      }
     }
     auto dec = (*codec)->open(payload, colors.size());
     if (!dec) {
