@@ -249,6 +249,26 @@ struct CodecCapabilities {
   bool decodes_at_open = false;
 };
 
+// The collective operations of a distributed encoding (encode_range): the processes (e.g. MPI
+// ranks) each encode one consecutive range of one stream, in process order, and process 0 (the
+// root) ends with the whole payload. Every process calls each operation in the same order. The
+// default object is a single process (the root). voxdag/mpi_build.hpp implements it over MPI.
+struct RangeCollective {
+  bool root = true;
+  // On the root: sink(p, bytes of process p) for every process p in order (its own first); the
+  // others send `mine` to the root and return {}. Errors: the sink's (the other processes' bytes
+  // are still received).
+  std::function<Result<void>(
+      std::vector<std::uint8_t> mine,
+      const std::function<Result<void>(int process, std::vector<std::uint8_t> bytes)>& sink)>
+      gather =
+          [](std::vector<std::uint8_t> mine, const auto& sink) { return sink(0, std::move(mine)); };
+  // The root's bytes to every process (in place).
+  std::function<void(std::vector<std::uint8_t>& bytes)> broadcast = [](auto&) {};
+  // The sum of x over the processes, on every process (the same double everywhere).
+  std::function<double(double x)> sum = [](double x) { return x; };
+};
+
 class ColorCodec {
  public:
   virtual ~ColorCodec() = default;
@@ -271,6 +291,26 @@ class ColorCodec {
   virtual Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,
                                                std::string_view options,
                                                const StreamEncodeSettings& settings) const;
+  // Distributed encoding. range_unit: 0 when a stream encoded under `options` cannot be cut into
+  // ranges encoded apart (image, palette: one image or palette of the whole stream; vbr psnr=: one
+  // threshold searched on the whole stream), else the colors every range but the last must be a
+  // multiple of (a codec block). Default 0.
+  virtual std::uint64_t range_unit(std::string_view options) const {
+    (void)options;
+    return 0;
+  }
+  // Encodes `range`, the colors [first, first + range->size()) of a stream of `total` colors
+  // (first a multiple of range_unit(options)), as one process of `collective`: on the root, the
+  // payload encode_stream gives for the whole stream, byte for byte; elsewhere an empty payload.
+  // settings.codes and settings.compare see the range's slots (codes(0, ..) is slot `first`);
+  // settings.spill as encode_stream. Errors: the codec's, kIo, the collective's;
+  // kUnsupported when range_unit(options) is 0 (the default). A process that fails mid-protocol
+  // leaves the others waiting: the collective's owner must abort the group (mpi_build does).
+  virtual Result<EncodedPayload> encode_range(std::shared_ptr<const ColorStream> range,
+                                              std::uint64_t first, std::uint64_t total,
+                                              std::string_view options,
+                                              const StreamEncodeSettings& settings,
+                                              const RangeCollective& collective) const;
   // Opens a payload holding `count` colors. Borrows the bytes: the caller keeps them alive and
   // unchanged while the decoder lives (a Scene keeps its file mapping or buffer). Checks the
   // payload's own structure (headers, sizes, tables) before returning, so that every later

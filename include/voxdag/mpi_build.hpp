@@ -11,12 +11,29 @@
 // A rank that dies (signal, OOM kill) makes mpirun abort the job; the output is still only ever
 // renamed into place by rank 0 after every phase succeeded.
 //
-// Test hook: the environment variable VOXDAG_MPI_FAIL_RANK=k makes rank k fail after its part.
+// Distributed encoding: where the codec cuts the stream into ranges of whole blocks
+// (ColorCodec::range_unit: vbr without psnr=, bc1, block), an exclusive scan of the ranks' color
+// counts gives each rank its first color, and rank r encodes [s_r, s_r+1), s_r its first color
+// rounded up to a block: its colors before s_r go to the rank(s) encoding them, the colors up to
+// s_r+1 come from the next ranks (with their voxel codes for the block codec's Morton keys), so
+// that a straddling block is encoded where its colors meet. vbr and bc1 ranks encode standalone
+// payloads that rank 0 stitches (block_stitch.hpp); the block codec gathers its sample on rank 0,
+// which searches the step and broadcasts it and the context table, sums the PSNR retries' errors
+// over the ranks, and gathers the coded blocks and their index. What stays central: raw (its
+// payload is the colors, which rank 0 writes anyway), vbr psnr= (one threshold searched on the
+// whole stream), image and palette (refused by build_part), and rank 0's writing of the file.
+// A rank failing inside the encoding's collectives aborts the job (MPI_Abort) after printing its
+// error; the output is never renamed into place.
+//
+// Test hooks: the environment variable VOXDAG_MPI_FAIL_RANK=k makes rank k fail after its part;
+// VOXDAG_MPI_CENTRAL_ENCODE=1 sends every color to rank 0 to be encoded there (the benchmark's
+// comparator).
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "voxdag/partition.hpp"
 
@@ -29,6 +46,15 @@ struct MpiBuildStats {
   std::uint64_t dag_bytes_total = 0, color_bytes_total = 0;      // all ranks (rank 0)
   double part_seconds = 0, merge_seconds = 0, total_seconds = 0;
   std::uint64_t peak_rss_bytes = 0;
+  // Distributed encoding (codecs whose ranges encode apart): this rank's bytes of the boundary
+  // exchange, and of all the encoding's messages (exchange, sample, table, payloads to rank 0)
+  // sent and received; all ranks' sent (rank 0); its wall and CPU seconds.
+  bool distributed_encoding = false;
+  std::uint64_t exchange_bytes_sent = 0, encode_bytes_sent = 0, encode_bytes_received = 0;
+  std::uint64_t encode_bytes_total = 0;
+  double encode_seconds = 0, encode_cpu_seconds = 0;
+  double cpu_seconds = 0;                // this rank's process CPU at the end
+  std::vector<double> rank_cpu_seconds;  // rank 0: every rank's
 };
 
 // Runs the engine (MPI_Init / MPI_Finalize around it when MPI is not yet initialized). Every

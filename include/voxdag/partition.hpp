@@ -19,15 +19,14 @@
 // slices).
 //
 // The merge reads the parts' colors in place (ColorStream::borrow over the mapped COLS sections):
-// no temporary copy of the stream. What encoding the blocks where the colors are (each part or
-// MPI rank its aligned codec blocks, once an exclusive scan of the voxel counts gives its first
-// color's index; the straddling blocks where their colors meet; the merge only stitching) needs
-// per codec, not done yet: raw, nothing (the payload is the stream); bc1, nothing (fixed 16-color
-// blocks, a header and the blocks); vbr, nothing without psnr= (standalone 16384-color payloads
-// stitch, block_stitch.hpp), but vbr:psnr= searches its threshold on the whole stream; block, the
-// per-file context table (and with psnr= the step) from a sample of every blocks/256-th block,
-// which must be gathered before any block is coded; image and palette, impossible (one image,
-// one palette of the whole stream).
+// no temporary copy of the stream. Encoding the blocks where the colors are needs per codec
+// (ColorCodec::range_unit / encode_range): raw, nothing (the payload is the stream); bc1, nothing
+// (fixed 16-color blocks, a header and the blocks); vbr, nothing without psnr= (standalone
+// 16384-color payloads stitch, block_stitch.hpp), but vbr:psnr= searches its threshold on the
+// whole stream; block, the per-file context table (and with psnr= the step) from a sample of every
+// blocks/256-th block, gathered before any block is coded; image and palette, impossible (one
+// image, one palette of the whole stream). The MPI engine does this (mpi_build.hpp); `merge`
+// encodes on one machine, the codecs' encoders using every core (TBB) over the blocks.
 //
 // The part file (.vdagp, spec in docs/format.md "Partial files") has its own header naming the
 // scene (a hash of the input file), the settings (a hash of their canonical JSON), N, I and the

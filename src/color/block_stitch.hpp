@@ -57,4 +57,22 @@ Result<EncodedPayload> encode_blocks_stitched(const ColorCodec& codec,
                                               const StreamEncodeSettings& settings,
                                               Stitcher& stitcher);
 
+// The stitcher's whole payload for `count` colors: one in-memory piece, or (spill) the header
+// followed by the sections' temporary files. kIo.
+Result<EncodedPayload> finish_stitched(Stitcher& stitcher, std::uint64_t count, bool spill);
+
+// A payload's bytes in one vector. kIo reading its temporary files.
+Result<std::vector<std::uint8_t>> payload_bytes(const EncodedPayload& payload);
+
+// ColorCodec::encode_range of a block codec whose standalone payloads stitch: each process
+// encodes its range with encode_stream and sends that payload to the root, which stitches them
+// in process order with `stitcher` (a fresh one). Empty ranges send nothing. Bytes sent: the
+// range's payload plus 8. Errors: encode_stream's, the collective's, kCorrupt when the ranges'
+// colors do not add up to `total`.
+Result<EncodedPayload> encode_range_stitched(const ColorCodec& codec,
+                                             std::shared_ptr<const ColorStream> range,
+                                             std::uint64_t total, std::string_view options,
+                                             const StreamEncodeSettings& settings,
+                                             const RangeCollective& collective, Stitcher& stitcher);
+
 }  // namespace voxdag::detail

@@ -26,6 +26,19 @@ Result<void> ColorQualityAccumulator::add(std::span<const Rgb8> reference,
   return {};
 }
 
+std::array<double, 5> ColorQualityAccumulator::sums() const {
+  return {static_cast<double>(count_), sq_, y_sq_, static_cast<double>(total_.max_abs_error),
+          total_.max_euclidean_error};
+}
+
+void ColorQualityAccumulator::merge(const std::array<double, 5>& s) {
+  count_ += static_cast<std::uint64_t>(s[0]);
+  sq_ += s[1];
+  y_sq_ += s[2];
+  total_.max_abs_error = std::max(total_.max_abs_error, static_cast<int>(s[3]));
+  total_.max_euclidean_error = std::max(total_.max_euclidean_error, s[4]);
+}
+
 MetaColorQuality ColorQualityAccumulator::result(std::string_view reference_kind,
                                                  std::uint64_t payload_bytes) const {
   MetaColorQuality q;

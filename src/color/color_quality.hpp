@@ -3,6 +3,7 @@
 // measured by builds (through encode_stream's compare) and Scene::recode.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <span>
 #include <string>
@@ -25,6 +26,11 @@ class ColorQualityAccumulator {
   // The figures so far for `payload_bytes` of payload (PSNRs infinite when the colors are
   // identical); an empty stream gives the reference only (error nullopt).
   MetaColorQuality result(std::string_view reference_kind, std::uint64_t payload_bytes) const;
+  // The figures as five numbers (colors, summed squared errors of all channels and of luma,
+  // largest absolute and Euclidean errors), for another process's merge(); merge() adds them
+  // (the accumulators of a stream's ranges, e.g. MPI ranks': sums and maxima).
+  std::array<double, 5> sums() const;
+  void merge(const std::array<double, 5>& sums);
 
  private:
   std::uint64_t count_ = 0;

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "block_stitch.hpp"
+#include "core/bytes.hpp"
 #include "voxdag/color_stream.hpp"
 
 namespace voxdag {
@@ -129,11 +130,15 @@ Result<EncodedPayload> encode_blocks_stitched(const ColorCodec& codec,
         [&](std::uint64_t, std::span<const Rgb8> c) { return encode_block(c); });
     VOXDAG_RETURN_IF_ERROR(r);
   }
+  return finish_stitched(stitcher, colors->size(), settings.spill);
+}
+
+Result<EncodedPayload> finish_stitched(Stitcher& stitcher, std::uint64_t count, bool spill) {
   std::vector<std::uint8_t> header;
   std::vector<PayloadSection*> sections;
-  VOXDAG_RETURN_IF_ERROR(stitcher.finish(colors->size(), header, sections));
+  VOXDAG_RETURN_IF_ERROR(stitcher.finish(count, header, sections));
   EncodedPayload out;
-  if (!settings.spill) {  // one buffer, as encode_colors gives it
+  if (!spill) {  // one buffer, as encode_colors gives it
     std::size_t total = header.size();
     for (PayloadSection* s : sections) total += s->memory().size();
     header.reserve(total);
@@ -149,7 +154,69 @@ Result<EncodedPayload> encode_blocks_stitched(const ColorCodec& codec,
   return out;
 }
 
+Result<std::vector<std::uint8_t>> payload_bytes(const EncodedPayload& payload) {
+  std::vector<std::uint8_t> out;
+  out.reserve(payload.size());
+  auto r = payload.read([&](std::span<const std::uint8_t> b) -> Result<void> {
+    out.insert(out.end(), b.begin(), b.end());
+    return {};
+  });
+  VOXDAG_RETURN_IF_ERROR(r);
+  return out;
+}
+
+Result<EncodedPayload> encode_range_stitched(const ColorCodec& codec,
+                                             std::shared_ptr<const ColorStream> range,
+                                             std::uint64_t total, std::string_view options,
+                                             const StreamEncodeSettings& settings,
+                                             const RangeCollective& collective,
+                                             Stitcher& stitcher) {
+  // This range's standalone payload, after its color count (nothing for an empty range).
+  std::vector<std::uint8_t> mine;
+  if (range->size() > 0) {
+    auto p = codec.encode_stream(range, options, settings);
+    VOXDAG_RETURN_IF_ERROR(p);
+    mine.resize(8);
+    bytes::store_le<std::uint64_t>(mine.data(), range->size());
+    VOXDAG_ASSIGN_OR_RETURN(const std::vector<std::uint8_t> b, payload_bytes(*p));
+    mine.insert(mine.end(), b.begin(), b.end());
+  }
+  if (!collective.root || total == 0) {
+    auto r = collective.gather(std::move(mine),
+                               [](int, std::vector<std::uint8_t>) { return Result<void>{}; });
+    VOXDAG_RETURN_IF_ERROR(r);
+    if (!collective.root) return EncodedPayload{};
+    return codec.encode_stream(std::move(range), options, settings);  // the empty stream's
+  }
+  VOXDAG_RETURN_IF_ERROR(stitcher.open(settings.spill, settings.spill_dir));
+  std::uint64_t stitched = 0;
+  auto r = collective.gather(
+      std::move(mine), [&](int process, std::vector<std::uint8_t> b) -> Result<void> {
+        if (b.empty()) return {};
+        if (b.size() < 8)
+          return fail(ErrorCode::kCorrupt,
+                      fmt::format("process {}: a range payload of {} bytes", process, b.size()));
+        const std::uint64_t n = bytes::load_le<std::uint64_t>(b.data());
+        stitched += n;
+        return stitcher.add(std::span<const std::uint8_t>(b).subspan(8), n);
+      });
+  VOXDAG_RETURN_IF_ERROR(r);
+  if (stitched != total)
+    return fail(ErrorCode::kCorrupt,
+                fmt::format("the ranges hold {} colors, the stream {}", stitched, total));
+  return finish_stitched(stitcher, total, settings.spill);
+}
+
 }  // namespace detail
+
+Result<EncodedPayload> ColorCodec::encode_range(std::shared_ptr<const ColorStream>, std::uint64_t,
+                                                std::uint64_t, std::string_view options,
+                                                const StreamEncodeSettings&,
+                                                const RangeCollective&) const {
+  return fail(ErrorCode::kUnsupported,
+              fmt::format("codec '{}' with options '{}' cannot encode a stream in ranges", name(),
+                          options));
+}
 
 // ---- codecs that encode the whole stream at once
 // ---------------------------------------------------

@@ -6,11 +6,15 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "color/color_quality.hpp"
+#include "mpi/mpi_ranges.hpp"
 #include "scene/partition_merge.hpp"
+#include "scene/stream_build.hpp"
 #include "voxdag/metadata.hpp"
 #include "voxdag/process_stats.hpp"
 
@@ -130,6 +134,129 @@ void send_colors(const ColorStream& colors, MpiBuildStats& stats) {
   if (!r) MPI_Abort(MPI_COMM_WORLD, 1);  // a spilled stream unreadable mid-protocol
 }
 
+// What a rank's distributed encoding leaves: on rank 0 the whole payload and the error
+// measured over every range; elsewhere nothing.
+struct RankEncoding {
+  EncodedPayload payload;
+  ColorQualityAccumulator quality;
+  std::uint64_t total = 0;
+};
+
+// Distributed encoding (mpi_ranges.hpp): the ranks' ranges of whole codec blocks from an
+// exclusive scan of their color counts, the colors (and, for a geometry-keyed codec, the voxel
+// codes, from a Dag of the rank's own sub-DAG) exchanged around the boundaries, each range
+// encoded with ColorCodec::encode_range, the error measured per range and summed on rank 0.
+// Errors before the encoding are returned (the caller agrees on them); a failing encode_range
+// leaves the other ranks in a collective, so it aborts the job after printing its error.
+Result<RankEncoding> distributed_encode(const ColorCodec& codec, std::string_view options,
+                                        PartContents& part, const BuildSettings& settings, int rank,
+                                        int ranks, MpiBuildStats& stats) {
+  const auto t0 = Clock::now();
+  const double cpu0 = process_cpu_seconds();
+  const detail::RangePlan plan =
+      detail::plan_ranges(part.colors->size(), codec.range_unit(options), ranks);
+  std::optional<Dag> own_dag;
+  SlotCodes own_codes;
+  Result<void> ok;
+  if (codec.capabilities().uses_geometry) {
+    DagBuildSettings ds;
+    ds.index = settings.index;
+    auto b = DagBuilder::create(part.dag.levels, part.dag.chunk_bits, ds);
+    if (b) ok = b->add_partial(part.dag);
+    auto d = b && ok ? b->finish() : Result<Dag>(tl::unexpected(b ? ok.error() : b.error()));
+    if (d) {
+      own_dag.emplace(std::move(*d));
+      SlotCodes codes = slot_codes_of(*own_dag);
+      own_codes = [codes](std::uint64_t f, std::span<std::uint64_t> out) {
+        if (codes) codes(f, out);  // an empty part has none (and is never asked)
+      };
+    } else {
+      ok = tl::unexpected(d.error());
+    }
+  }
+  VOXDAG_RETURN_IF_ERROR(agree(ok, rank, ranks));
+  detail::RangeTraffic traffic;
+  auto range = detail::exchange_ranges(part.colors, own_codes, plan, rank, part.header.levels,
+                                       settings.spill_dir, traffic);
+  stats.exchange_bytes_sent = traffic.sent;
+  Result<void> exchanged = range ? Result<void>{} : Result<void>(tl::unexpected(range.error()));
+  VOXDAG_RETURN_IF_ERROR(agree(exchanged, rank, ranks));
+  part.colors.reset();  // the range holds what this rank encodes
+  StreamEncodeSettings es;
+  es.spill_dir = settings.spill_dir;
+  es.codes = range->codes;
+  es.spill = range->colors->spilled() ||
+             (settings.memory_budget &&
+              current_rss_bytes() + range->colors->size() > settings.memory_budget);
+  RankEncoding out;
+  out.total = plan.total;
+  es.compare = [&](std::span<const Rgb8> a, std::span<const Rgb8> b) {
+    return out.quality.add(a, b);
+  };
+  const RangeCollective col = detail::mpi_collective(rank, ranks, traffic);
+  auto payload = codec.encode_range(range->colors, plan.starts[rank], plan.total, options, es, col);
+  if (!payload) {
+    const Error& e = payload.error();
+    fmt::print(stderr, "voxdag: MPI rank {} of {} failed encoding its colors: {}{}\n", rank, ranks,
+               e.file.empty() ? "" : e.file + ": ", e.message);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  out.payload = std::move(*payload);
+  // The error figures of every range, summed on rank 0.
+  const std::array<double, 5> mine = out.quality.sums();
+  std::vector<double> all(rank == 0 ? 5 * ranks : 0);
+  MPI_Gather(mine.data(), 5, MPI_DOUBLE, all.data(), 5, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (rank == 0) {
+    out.quality = {};
+    for (int r = 0; r < ranks; ++r) {
+      std::array<double, 5> s;
+      std::copy_n(all.begin() + 5 * r, 5, s.begin());
+      out.quality.merge(s);
+    }
+  }
+  stats.encode_bytes_sent = traffic.sent;
+  stats.encode_bytes_received = traffic.received;
+  stats.encode_seconds = seconds_since(t0);
+  stats.encode_cpu_seconds = process_cpu_seconds() - cpu0;
+  stats.distributed_encoding = true;
+  return out;
+}
+
+// Rank 0: the merged sub-DAG laid out, with the stitched payload.
+Result<VdagContents> contents_of_ranks(DagPartial merged, const BuildSettings& settings,
+                                       const PartContents& part, RankEncoding encoded) {
+  DagBuildSettings ds;
+  ds.index = settings.index;
+  ds.threads = settings.threads;
+  auto builder = DagBuilder::create(merged.levels, merged.chunk_bits, ds);
+  VOXDAG_RETURN_IF_ERROR(builder);
+  VOXDAG_RETURN_IF_ERROR(builder->add_partial(merged));
+  merged = {};
+  auto dag = builder->finish();
+  VOXDAG_RETURN_IF_ERROR(dag);
+  if (dag->slot_count() != encoded.total)
+    return fail(ErrorCode::kCorrupt, fmt::format("merge: the ranks hold {} colors, their DAGs {} "
+                                                 "voxels",
+                                                 encoded.total, dag->slot_count()));
+  VdagMetadata meta = metadata_from_json(nlohmann::json::parse(part.meta_json)["input"].dump());
+  return detail::contents_with_payload(std::move(*dag), settings, std::move(meta),
+                                       std::move(encoded.payload), encoded.quality, encoded.total);
+}
+
+// Rank 0: META's "parts" record, then the file (temporary file + rename).
+Result<void> write_output(VdagContents& c, const std::filesystem::path& output,
+                          VdagContents* written, nlohmann::json& figures, int ranks,
+                          Clock::time_point t1) {
+  nlohmann::json m = nlohmann::json::parse(c.metadata_json);
+  m["parts"] = {{"count", ranks},   {"engine", "mpi"},
+                {"ranks", ranks},   {"merge_seconds", seconds_since(t1)},
+                {"parts", figures}, {"merge_peak_rss_bytes", peak_rss_bytes()}};
+  c.metadata_json = m.dump();
+  VOXDAG_RETURN_IF_ERROR(write_vdag(output, c));
+  if (written) *written = std::move(c);
+  return {};
+}
+
 }  // namespace
 
 Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
@@ -186,14 +313,34 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
     }
   }
 
-  // 3. The reduction tree over the sub-DAGs.
+  // 3. Where the codec cuts the stream into ranges (ColorCodec::range_unit), every rank encodes
+  // its range and rank 0 only stitches (distributed_encode); otherwise rank 0 encodes below.
+  std::optional<RankEncoding> encoded;
+  const CodecSpec spec = parse_codec_spec(settings.codec);
+  auto codec = find_codec(spec.name);  // build_part found it
+  VOXDAG_RETURN_IF_ERROR(codec);
+  const char* central = std::getenv("VOXDAG_MPI_CENTRAL_ENCODE");  // the benchmark's comparator
+  if ((*codec)->range_unit(spec.options) > 0 && !(central && std::atoi(central) == 1)) {
+    auto e = distributed_encode(**codec, spec.options, *part, settings, rank, ranks, stats);
+    Result<void> ok_e = e ? Result<void>{} : Result<void>(tl::unexpected(e.error()));
+    VOXDAG_RETURN_IF_ERROR(agree(ok_e, rank, ranks));
+    encoded = std::move(*e);
+  }
+
+  // 4. The reduction tree over the sub-DAGs.
   auto merged = reduce_tree(std::move(part->dag), settings.index, rank, ranks, stats);
   Result<void> tree = merged ? Result<void>{} : Result<void>(tl::unexpected(merged.error()));
   VOXDAG_RETURN_IF_ERROR(agree(tree, rank, ranks));
 
-  // 4. Colors to rank 0, which encodes and writes.
+  // 5. Rank 0 writes: the stitched payload, or the colors of every rank encoded there.
   Result<void> done;
-  if (rank != 0) {
+  if (encoded) {
+    if (rank == 0) {
+      auto c = contents_of_ranks(std::move(*merged), settings, *part, std::move(*encoded));
+      done = c ? write_output(*c, output, written, figures, ranks, t1)
+               : Result<void>(tl::unexpected(c.error()));
+    }
+  } else if (rank != 0) {
     send_colors(*part->colors, stats);
   } else {
     DagBuildSettings ds;
@@ -245,23 +392,24 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
       (void)feed([](std::span<const Rgb8>) -> Result<void> { return {}; });
     }
     if (c) {
-      nlohmann::json m = nlohmann::json::parse(c->metadata_json);
-      m["parts"] = {{"count", ranks},   {"engine", "mpi"},
-                    {"ranks", ranks},   {"merge_seconds", seconds_since(t1)},
-                    {"parts", figures}, {"merge_peak_rss_bytes", peak_rss_bytes()}};
-      c->metadata_json = m.dump();
-      done = write_vdag(output, *c);
-      if (done && written) *written = std::move(*c);
+      done = write_output(*c, output, written, figures, ranks, t1);
     } else {
       done = tl::unexpected(c.error());
     }
   }
   stats.merge_seconds = seconds_since(t1);
   VOXDAG_RETURN_IF_ERROR(agree(done, rank, ranks));
-  std::uint64_t mine_bytes[2] = {stats.dag_bytes_sent, stats.color_bytes_sent}, total[2] = {};
-  MPI_Reduce(mine_bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+  std::uint64_t mine_bytes[3] = {stats.dag_bytes_sent, stats.color_bytes_sent,
+                                 stats.encode_bytes_sent},
+                total[3] = {};
+  MPI_Reduce(mine_bytes, total, 3, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
   stats.dag_bytes_total = total[0];
   stats.color_bytes_total = total[1];
+  stats.encode_bytes_total = total[2];
+  stats.cpu_seconds = process_cpu_seconds();
+  stats.rank_cpu_seconds.assign(rank == 0 ? ranks : 0, 0.0);
+  MPI_Gather(&stats.cpu_seconds, 1, MPI_DOUBLE, stats.rank_cpu_seconds.data(), 1, MPI_DOUBLE, 0,
+             MPI_COMM_WORLD);
   stats.total_seconds = seconds_since(t0);
   stats.peak_rss_bytes = peak_rss_bytes();
   return stats;

@@ -158,6 +158,40 @@ Result<SceneStreamBuilder::Built> stream_voxels(const VoxelSet& voxels,
   return b->finish();
 }
 
+namespace {
+
+// The contents of `dag` and an encoded payload: the codec, the metadata (build settings,
+// counts, the auto choice, the color error, memory), the payload in one buffer or its pieces.
+Result<VdagContents> assemble(Dag dag, const BuildSettings& settings, VdagMetadata meta,
+                              MeasuredPayload measured, std::uint64_t count,
+                              std::uint64_t stream_file, std::uint64_t spilled_after_colors) {
+  EncodedPayload* payload = &measured.payload;
+  VdagContents c;
+  c.codec = parse_codec_spec(measured.spec).name;
+  c.color_count = count;
+  describe_build(meta, dag, settings, count);
+  if (measured.auto_record) {  // the spec chosen, the one asked for, the candidates measured
+    meta.settings->codec = measured.spec;
+    meta.settings->requested_codec = settings.codec;
+    meta.auto_choice = std::move(measured.auto_record);
+  }
+  meta.color_quality = measured.quality.result("exact", payload->size());
+  meta.memory = MetaMemory{.budget_bytes = settings.memory_budget,
+                           .spilled_bytes = payload->spilled_bytes() + stream_file,
+                           .spilled_after_colors = spilled_after_colors};
+  meta.peak_rss_bytes = peak_rss_bytes();
+  c.metadata_json = to_json(meta);
+  if (auto buffer = payload->take_buffer()) {
+    c.color_payload = std::move(*buffer);
+  } else {
+    c.payload_source = std::make_shared<const EncodedPayload>(std::move(*payload));
+  }
+  c.dag = std::move(dag);
+  return c;
+}
+
+}  // namespace
+
 Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
                                      VdagMetadata meta) {
   const std::shared_ptr<const ColorStream> stream = std::move(built.stream);
@@ -182,33 +216,23 @@ Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const Buil
                                     return {};
                                   });
   VOXDAG_RETURN_IF_ERROR(measured);
-  EncodedPayload* payload = &measured->payload;
   meta.seconds["color_encode"] = seconds_since(t0);
-
-  VdagContents c;
-  c.codec = parse_codec_spec(measured->spec).name;
-  c.color_count = count;
-  describe_build(meta, built.dag, settings, count);
-  if (measured->auto_record) {  // the spec chosen, the one asked for, the candidates measured
-    meta.settings->codec = measured->spec;
-    meta.settings->requested_codec = settings.codec;
-    meta.auto_choice = std::move(measured->auto_record);
-  }
-  meta.color_quality = measured->quality.result("exact", payload->size());
   // A payload that borrows the spilled stream (raw) counts its file once.
-  const std::uint64_t stream_file = payload->borrows(*stream) ? 0 : stream->spilled_bytes();
-  meta.memory = MetaMemory{.budget_bytes = settings.memory_budget,
-                           .spilled_bytes = payload->spilled_bytes() + stream_file,
-                           .spilled_after_colors = built.spilled_after_colors};
-  meta.peak_rss_bytes = peak_rss_bytes();
-  c.metadata_json = to_json(meta);
-  if (auto buffer = payload->take_buffer()) {
-    c.color_payload = std::move(*buffer);
-  } else {
-    c.payload_source = std::make_shared<const EncodedPayload>(std::move(*payload));
-  }
-  c.dag = std::move(built.dag);
-  return c;
+  const std::uint64_t stream_file =
+      measured->payload.borrows(*stream) ? 0 : stream->spilled_bytes();
+  return assemble(std::move(built.dag), settings, std::move(meta), std::move(*measured), count,
+                  stream_file, built.spilled_after_colors);
+}
+
+Result<VdagContents> contents_with_payload(Dag dag, const BuildSettings& settings,
+                                           VdagMetadata meta, EncodedPayload payload,
+                                           const ColorQualityAccumulator& quality,
+                                           std::uint64_t count) {
+  MeasuredPayload m;
+  m.spec = settings.codec;
+  m.payload = std::move(payload);
+  m.quality = quality;
+  return assemble(std::move(dag), settings, std::move(meta), std::move(m), count, 0, 0);
 }
 
 }  // namespace voxdag::detail

@@ -11,6 +11,7 @@
 #include <optional>
 #include <span>
 
+#include "color/color_quality.hpp"
 #include "voxdag/dag.hpp"
 #include "voxdag/metadata.hpp"
 #include "voxdag/scene.hpp"
@@ -87,5 +88,13 @@ Result<void> add_voxel_chunks(SceneStreamBuilder& builder, const VoxelSet& voxel
 // The payload stays where it is: the stream itself for raw, temporary files, or one buffer.
 Result<VdagContents> finish_contents(SceneStreamBuilder::Built built, const BuildSettings& settings,
                                      VdagMetadata meta);
+
+// finish_contents' second half, for a payload encoded elsewhere (MPI ranks, encode_range): the
+// contents of `dag` with `payload` of `count` colors (spec settings.codec) and the error
+// `quality` measured on its ranges. Stream bytes spilled: none on this process.
+Result<VdagContents> contents_with_payload(Dag dag, const BuildSettings& settings,
+                                           VdagMetadata meta, EncodedPayload payload,
+                                           const ColorQualityAccumulator& quality,
+                                           std::uint64_t count);
 
 }  // namespace voxdag::detail

@@ -57,6 +57,42 @@ TEST(MpiBuild, ByteIdenticalToTheSingleBuildFor1To4Ranks) {
   }
 }
 
+// Distributed encoding: every rank encodes the codec blocks of its range (the straddling ones
+// where their colors meet), rank 0 stitches; the block codec's sample gathered, its step and
+// table broadcast, the PSNR retries' errors summed. block=65536 leaves most ranks of a 256³
+// scene without a whole block (empty ranges, colors passed over several ranks).
+TEST(MpiBuild, DistributedEncodingIsByteIdenticalForEveryCodecThatCuts) {
+  require_mpi();
+  if (::testing::Test::IsSkipped()) return;
+  TempDir dir;
+  test::write_shapes_ply(dir / "shapes.ply");
+  struct Case {
+    const char* codec;
+    int ranks_from, ranks_to;
+  };
+  for (const Case& k : {Case{"block:lossless", 1, 4}, Case{"block", 2, 3}, Case{"bc1", 3, 3},
+                        Case{"vbr:threshold=0.02", 4, 4}, Case{"block:lossless,block=65536", 4, 4},
+                        Case{"block:step=9,block=256", 3, 3}}) {
+    const auto single = dir / "single.vdag";
+    auto r = test::run_shell(fmt::format("{} -q build {} -r 256 --codec {} -o {} > /dev/null",
+                                         VOXDAG_CLI, (dir / "shapes.ply").string(), k.codec,
+                                         single.string()));
+    ASSERT_EQ(r.first, 0) << k.codec;
+    for (int ranks = k.ranks_from; ranks <= k.ranks_to; ++ranks) {
+      SCOPED_TRACE(fmt::format("{} ranks, {}", ranks, k.codec));
+      const auto out = dir / fmt::format("mpi-{}.vdag", ranks);
+      auto m = test::run_shell(fmt::format("{} {} -q build {} -r 256 --codec {} -o {} --mpi --json",
+                                           mpirun(ranks), VOXDAG_CLI, (dir / "shapes.ply").string(),
+                                           k.codec, out.string()));
+      ASSERT_EQ(m.first, 0) << m.second;
+      EXPECT_NE(m.second.find("\"distributed_encoding\":true"), std::string::npos) << m.second;
+      const auto a = test::sections_without_meta(single), b = test::sections_without_meta(out);
+      ASSERT_EQ(a.size(), 5u);
+      EXPECT_EQ(a, b);
+    }
+  }
+}
+
 TEST(MpiBuild, AFailedRankFailsTheJobWithoutOutput) {
   require_mpi();
   if (::testing::Test::IsSkipped()) return;

@@ -95,14 +95,21 @@ int run_build_mpi(const GlobalOptions& g, const BuildOptions& o) {
                 {"part_seconds_rank0", stats->part_seconds},
                 {"merge_seconds", stats->merge_seconds},
                 {"total_seconds", stats->total_seconds},
-                {"peak_rss_bytes_rank0", stats->peak_rss_bytes}};
+                {"peak_rss_bytes_rank0", stats->peak_rss_bytes},
+                {"distributed_encoding", stats->distributed_encoding},
+                {"encode_bytes_exchanged", stats->encode_bytes_total},
+                {"encode_seconds_rank0", stats->encode_seconds},
+                {"encode_cpu_seconds_rank0", stats->encode_cpu_seconds},
+                {"cpu_seconds_per_rank", stats->rank_cpu_seconds}};
     fmt::print("{}\n", j.dump());
   } else {
     print_built(false, o.output, written);
     if (!g.quiet)
-      fmt::print("mpi: {} ranks, {} bytes of sub-DAGs and {} bytes of colors exchanged, {:.2f} s\n",
-                 stats->ranks, stats->dag_bytes_total, stats->color_bytes_total,
-                 stats->total_seconds);
+      fmt::print(
+          "mpi: {} ranks, {} bytes of sub-DAGs, {} bytes of colors and {} bytes of the "
+          "{} encoding exchanged, {:.2f} s\n",
+          stats->ranks, stats->dag_bytes_total, stats->color_bytes_total, stats->encode_bytes_total,
+          stats->distributed_encoding ? "distributed" : "central", stats->total_seconds);
   }
   return 0;
 #else

@@ -312,6 +312,16 @@ class Bc1Codec final : public ColorCodec {
     Bc1Stitcher stitcher;
     return detail::encode_blocks_stitched(*this, std::move(colors), options, settings, stitcher);
   }
+  // Ranges of whole 16-color blocks encode apart; the root stitches their payloads.
+  std::uint64_t range_unit(std::string_view) const override { return 16; }
+  Result<EncodedPayload> encode_range(std::shared_ptr<const ColorStream> range, std::uint64_t,
+                                      std::uint64_t total, std::string_view options,
+                                      const StreamEncodeSettings& settings,
+                                      const RangeCollective& collective) const override {
+    Bc1Stitcher stitcher;
+    return detail::encode_range_stitched(*this, std::move(range), total, options, settings,
+                                         collective, stitcher);
+  }
 
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {

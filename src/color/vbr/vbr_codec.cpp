@@ -42,6 +42,21 @@ class VbrCodec final : public ColorCodec {
     return vbr_encode_stream(*this, std::move(colors), vbr_options_string(*resolved), settings);
   }
 
+  // psnr= searches one threshold on the whole stream (vbr_resolve_psnr), which a process
+  // holding one range cannot: such streams are encoded by one process.
+  std::uint64_t range_unit(std::string_view options) const override {
+    auto parsed = parse_vbr_options(options);
+    return parsed && parsed->psnr == 0 ? kVbrMacroSize : 0;
+  }
+  Result<EncodedPayload> encode_range(std::shared_ptr<const ColorStream> range, std::uint64_t,
+                                      std::uint64_t total, std::string_view options,
+                                      const StreamEncodeSettings& settings,
+                                      const RangeCollective& collective) const override {
+    if (range_unit(options) == 0)
+      return ColorCodec::encode_range(range, 0, total, options, settings, collective);
+    return vbr_encode_range(*this, std::move(range), total, options, settings, collective);
+  }
+
   // threshold=0: every color within distance 0 of its decoded value.
   std::optional<std::string> lossless_options() const override { return "threshold=0"; }
 

@@ -77,9 +77,9 @@ std::string vbr_options_string(const VbrOptions& o);
 // most (255·t)²/3); the search bisects log(threshold) between t_safe and 0.5 on a sample of 32
 // macro blocks spread over the stream (8 encodes of at most 512 Ki colors), then checks the
 // whole stream (one encode and decode, block by block) and lowers the threshold while it misses
-// (twice to 0.97·t·sqrt(target MSE / measured MSE), then t_safe). When the stream is the sample the check is skipped. The same
-// colors give the same threshold whether in a span or a ColorStream. Errors: kIo reading a
-// spilled stream.
+// (twice to 0.97·t·sqrt(target MSE / measured MSE), then t_safe). When the stream is the sample the
+// check is skipped. The same colors give the same threshold whether in a span or a ColorStream.
+// Errors: kIo reading a spilled stream.
 Result<VbrOptions> vbr_resolve_psnr(std::span<const Rgb8> colors, const VbrOptions& o);
 Result<VbrOptions> vbr_resolve_psnr(const ColorStream& colors, const VbrOptions& o);
 
@@ -107,5 +107,12 @@ Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
                                          std::shared_ptr<const ColorStream> colors,
                                          std::string_view options,
                                          const StreamEncodeSettings& settings);
+// ColorCodec::encode_range of vbr without psnr= (options already resolved): each range of whole
+// macro blocks encoded by its process, the payloads stitched on the root (block_stitch.hpp).
+Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
+                                        std::shared_ptr<const ColorStream> range,
+                                        std::uint64_t total, std::string_view options,
+                                        const StreamEncodeSettings& settings,
+                                        const RangeCollective& collective);
 
 }  // namespace voxdag

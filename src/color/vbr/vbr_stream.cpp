@@ -115,4 +115,14 @@ Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
   return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
 }
 
+Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
+                                        std::shared_ptr<const ColorStream> range,
+                                        std::uint64_t total, std::string_view options,
+                                        const StreamEncodeSettings& settings,
+                                        const RangeCollective& collective) {
+  VbrStitcher stitcher;
+  return detail::encode_range_stitched(vbr, std::move(range), total, options, settings, collective,
+                                       stitcher);
+}
+
 }  // namespace voxdag
