@@ -274,13 +274,51 @@ def projection(res):
             L.append(f"| {grid // 1024}K³ | {v:.3g} | {R} | {v / R:.3g} | {part:,.0f} | "
                      f"{merge:,.0f} | {part + merge:,.0f} | {merge / (part + merge):.2f} |")
     L.append("")
+    L += projection_distributed(base, res["voxels"], fixed, rate, merge_rate, disk)
+    L.append("")
     L.append("Disk per part (its .vdagp: 3 bytes per color plus its sub-DAG) and for the merge "
              "(the parts and the output; no temporary copy of the stream any more) follow the "
              "same 4x; at 128K³ the raw stream is ~190 GB. The merge is sequential and dominates "
-             "from R = 16 on: it is the next thing to distribute (parts encoding their aligned "
-             "codec blocks once the color offsets are known, e.g. an MPI exclusive scan of the "
-             "voxel counts, and the merge only stitching payloads; include/voxdag/partition.hpp "
-             "says what each codec needs for it).")
+             "from R = 16 on. Under --mpi the ranks now encode their own codec blocks (vbr, bc1, "
+             "block; mpi_build.hpp), which the second table projects for block:lossless; what "
+             "stays sequential on rank 0 is hash-consing the sub-DAGs, stitching and writing, "
+             "and for raw the colors themselves (its payload is the stream).")
+    return L
+
+
+# block:lossless under `--mpi` with distributed encoding (bench/results/mpi-encode.md,
+# merge-io.md; loaded figures, so a projection): encoding CPU per color on one core (the 16384³
+# in-place merge: 77 CPU s for 974.5 M colors, hash-consing included, so an upper bound), payload
+# bytes per color (3.4 bits at 16384³), and the sample and table (~256 blocks of 4096 colors, 11
+# bytes each: colors and voxel codes) that the block codec gathers on rank 0 per build.
+BLOCK_ENCODE_RATE = 974.5e6 / 77.0
+BLOCK_PAYLOAD_BYTES = 3.4 / 8
+BLOCK_SAMPLE_BYTES = 256 * 4096 * 11
+
+
+def projection_distributed(base, voxels, fixed, rate, merge_rate, disk):
+    """The same grids with block:lossless encoded by the ranks (mpi_build.hpp): each part also
+    encodes its range (its colors / BLOCK_ENCODE_RATE), rank 0 hash-conses (the raw merge's CPU
+    rate, which also copies 3 bytes per color: an upper bound) and receives and writes the
+    payload (BLOCK_PAYLOAD_BYTES per color at `disk`), against rank 0 encoding every color."""
+    L = ["### block:lossless with the encoding on the ranks (projection, not measured)", "",
+         f"Each part adds its colors at {BLOCK_ENCODE_RATE / 1e6:.1f} M colors per CPU s (the "
+         "16384³ in-place merge's rate, loaded, hash-consing included: an upper bound of the "
+         "encoding's cost); rank 0 hash-conses at the raw merge's rate (an upper bound: it also "
+         f"copied 3 bytes per color) and writes {BLOCK_PAYLOAD_BYTES:.3f} bytes of payload per "
+         f"color at 1 GB/s; the block codec's sample ({BLOCK_SAMPLE_BYTES / 1e6:.1f} MB) and the "
+         "boundary colors are a fixed cost per build. Central: rank 0 encodes every color.", "",
+         "| grid | machines R | part s | rank 0 s, distributed | total s | rank 0 s, central | "
+         "total s, central |", "|---|---|---|---|---|---|---|"]
+    for grid in (131072, 262144):
+        v = voxels * (grid // base) ** 2
+        for R in (16, 64, 256, 1024):
+            part = fixed + v / R / rate + v / R / BLOCK_ENCODE_RATE
+            rank0 = v / merge_rate + BLOCK_PAYLOAD_BYTES * v / disk + BLOCK_SAMPLE_BYTES / disk
+            central = v / BLOCK_ENCODE_RATE + 3 * v / disk
+            part_c = fixed + v / R / rate
+            L.append(f"| {grid // 1024}K³ | {R} | {part:,.0f} | {rank0:,.0f} | "
+                     f"{part + rank0:,.0f} | {central:,.0f} | {part_c + central:,.0f} |")
     return L
 
 

@@ -55,6 +55,9 @@ struct MpiBuildStats {
   double encode_seconds = 0, encode_cpu_seconds = 0;
   double cpu_seconds = 0;                // this rank's process CPU at the end
   std::vector<double> rank_cpu_seconds;  // rank 0: every rank's
+  // rank 0: every rank's CPU seconds in the distributed encoding (OpenMPI's blocking calls poll,
+  // so a rank waiting in a collective counts CPU too)
+  std::vector<double> rank_encode_cpu_seconds;
 };
 
 // Runs the engine (MPI_Init / MPI_Finalize around it when MPI is not yet initialized). Every

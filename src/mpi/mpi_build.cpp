@@ -410,6 +410,9 @@ Result<MpiBuildStats> mpi_build(const std::filesystem::path& input,
   stats.rank_cpu_seconds.assign(rank == 0 ? ranks : 0, 0.0);
   MPI_Gather(&stats.cpu_seconds, 1, MPI_DOUBLE, stats.rank_cpu_seconds.data(), 1, MPI_DOUBLE, 0,
              MPI_COMM_WORLD);
+  stats.rank_encode_cpu_seconds.assign(rank == 0 ? ranks : 0, 0.0);
+  MPI_Gather(&stats.encode_cpu_seconds, 1, MPI_DOUBLE, stats.rank_encode_cpu_seconds.data(), 1,
+             MPI_DOUBLE, 0, MPI_COMM_WORLD);
   stats.total_seconds = seconds_since(t0);
   stats.peak_rss_bytes = peak_rss_bytes();
   return stats;

@@ -100,7 +100,8 @@ int run_build_mpi(const GlobalOptions& g, const BuildOptions& o) {
                 {"encode_bytes_exchanged", stats->encode_bytes_total},
                 {"encode_seconds_rank0", stats->encode_seconds},
                 {"encode_cpu_seconds_rank0", stats->encode_cpu_seconds},
-                {"cpu_seconds_per_rank", stats->rank_cpu_seconds}};
+                {"cpu_seconds_per_rank", stats->rank_cpu_seconds},
+                {"encode_cpu_seconds_per_rank", stats->rank_encode_cpu_seconds}};
     fmt::print("{}\n", j.dump());
   } else {
     print_built(false, o.output, written);
