@@ -54,7 +54,20 @@ class BlockCodec final : public ColorCodec {
                                        const StreamEncodeSettings& settings) const override {
     auto opt = parse_block_options(options);
     VOXDAG_RETURN_IF_ERROR(opt);
-    return block::encode_block_stream(*colors, *opt, settings);
+    return block::encode_block_range(*colors, 0, colors->size(), *opt, settings, RangeCollective{});
+  }
+  // Ranges of whole blocks encode apart once the root's sample has fixed the step and table.
+  std::uint64_t range_unit(std::string_view options) const override {
+    auto opt = parse_block_options(options);
+    return opt ? opt->block : 0;
+  }
+  Result<EncodedPayload> encode_range(std::shared_ptr<const ColorStream> range, std::uint64_t first,
+                                      std::uint64_t total, std::string_view options,
+                                      const StreamEncodeSettings& settings,
+                                      const RangeCollective& collective) const override {
+    auto opt = parse_block_options(options);
+    VOXDAG_RETURN_IF_ERROR(opt);
+    return block::encode_block_range(*range, first, total, *opt, settings, collective);
   }
   Result<std::unique_ptr<ColorDecoder>> open(std::span<const std::uint8_t> payload,
                                              std::uint64_t count) const override {

@@ -77,16 +77,24 @@ std::vector<std::uint8_t> table_of(const BlockOptions& options, const PassStats&
 bool keys_increase(const BlockKeySource& keys, std::uint64_t first, std::uint64_t n,
                    std::uint32_t block);
 
-// The payload encode_block_payload writes for the stream's colors, read piece by piece: a pass
-// gathering the search's sample (every stride-th block) and checking the keys, the search on
-// the sample, where a PSNR is asked a quantization pass over the stream per attempt (the
-// in-memory encoder's retries, measured before coding), then one coding pass appending the
-// blocks to a PayloadSection (a temporary file when settings.spill) and calling
-// settings.compare per piece. Memory: the sample (~256 blocks of colors and keys), one piece's
-// coded blocks and decoded colors, 8 bytes of index per block. Errors: those of
-// encode_block_payload, the stream's read errors, the spill file's, and kInvalidArgument when
-// options.block does not divide the stream's blocks.
-Result<EncodedPayload> encode_block_stream(const ColorStream& colors, const BlockOptions& options,
-                                           const StreamEncodeSettings& settings);
+// The payload encode_block_payload writes for a stream's colors, read piece by piece, by one of
+// the processes of `col`, each holding one range of whole blocks starting at color `first` of a
+// stream of `total` colors (one process: first 0, total = the stream): a pass checking the keys,
+// the search's sample (every stride-th block of the whole stream) read alone and gathered on the
+// root, the search there and its step broadcast; where a PSNR is asked, a quantization pass over
+// each range per attempt with the squared errors summed over the processes (the in-memory
+// encoder's retries, measured before coding); the table of the root's sample broadcast; then one
+// coding pass appending the blocks to a PayloadSection (a temporary file when settings.spill)
+// and calling settings.compare per piece; the other processes' block sizes, checksums and bytes
+// gathered on the root after its own. Returns the whole payload on the root, an empty one
+// elsewhere. Memory: the sample (~256 blocks of colors and keys, on the root), one piece's coded
+// blocks and decoded colors, 8 bytes of index per block (the root: of the whole stream).
+// Errors: those of encode_block_payload, the stream's read errors, the spill file's, the
+// collective's, and kInvalidArgument when options.block does not divide the stream's blocks or
+// the range is not whole blocks.
+Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64_t first,
+                                          std::uint64_t total, const BlockOptions& options,
+                                          const StreamEncodeSettings& settings,
+                                          const RangeCollective& col);
 
 }  // namespace voxdag::block

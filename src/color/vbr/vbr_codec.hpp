@@ -125,5 +125,12 @@ Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
                                          std::shared_ptr<const ColorStream> colors,
                                          std::string_view options,
                                          const StreamEncodeSettings& settings);
+// ColorCodec::encode_range of vbr without psnr= (options already resolved): each range of whole
+// macro blocks encoded by its process, the payloads stitched on the root (block_stitch.hpp).
+Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
+                                        std::shared_ptr<const ColorStream> range,
+                                        std::uint64_t total, std::string_view options,
+                                        const StreamEncodeSettings& settings,
+                                        const RangeCollective& collective);
 
 }  // namespace voxdag

@@ -164,4 +164,21 @@ Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
   return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
 }
 
+Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
+                                        std::shared_ptr<const ColorStream> range,
+                                        std::uint64_t total, std::string_view options,
+                                        const StreamEncodeSettings& settings,
+                                        const RangeCollective& collective) {
+  auto parsed = parse_vbr_options(options);
+  VOXDAG_RETURN_IF_ERROR(parsed);
+  if (parsed->version == 2) {
+    VbrStitcherV2 stitcher;
+    return detail::encode_range_stitched(vbr, std::move(range), total, options, settings,
+                                         collective, stitcher);
+  }
+  VbrStitcher stitcher;
+  return detail::encode_range_stitched(vbr, std::move(range), total, options, settings, collective,
+                                       stitcher);
+}
+
 }  // namespace voxdag
