@@ -98,6 +98,7 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
   auto gathered = col.gather(std::move(mine), [&](int, std::vector<std::uint8_t> b) {
     const std::uint64_t n = load_le<std::uint64_t>(b.data());
     const std::size_t at = sample_colors.size();
+    if (n == 0) return Result<void>{};  // a range holding none of the sample's blocks
     sample_colors.resize(at + n);
     std::memcpy(sample_colors.data() + at, b.data() + 8, 3 * n);
     if (mode == BlockKeys::kMorton) {
@@ -197,8 +198,10 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
   if (!col.root) {
     coded_range.resize(8 + 8 * sizes.size());
     store_le<std::uint64_t>(coded_range.data(), sizes.size());
-    std::memcpy(coded_range.data() + 8, sizes.data(), 4 * sizes.size());
-    std::memcpy(coded_range.data() + 8 + 4 * sizes.size(), sums.data(), 4 * sums.size());
+    if (!sizes.empty()) {  // memcpy from an empty vector's null data() is undefined
+      std::memcpy(coded_range.data() + 8, sizes.data(), 4 * sizes.size());
+      std::memcpy(coded_range.data() + 8 + 4 * sizes.size(), sums.data(), 4 * sums.size());
+    }
     EncodedPayload p;
     if (section.file()) p.append(section.file());
     VOXDAG_ASSIGN_OR_RETURN(const std::vector<std::uint8_t> f, detail::payload_bytes(p));
