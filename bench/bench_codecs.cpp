@@ -473,13 +473,7 @@ int main(int argc, char** argv) {
       if (!r.blocks_by_bpw.empty()) o["blocks_by_bpw"] = r.blocks_by_bpw;
       j["results"].push_back(o);
     }
-    const std::string text = j.dump(2) + "\n";
-    if (auto w = voxdag::write_file_atomic(
-            json_path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
-        !w) {
-      fmt::print(stderr, "{}\n", w.error().to_string());
-      return 1;
-    }
+    if (!voxdag::bench::write_json(json_path, j)) return 1;
   }
   return 0;
 }

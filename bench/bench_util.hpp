@@ -3,7 +3,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <span>
+#include <string>
 #include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "voxdag/color_stream.hpp"
+#include "voxdag/io.hpp"
 
 namespace voxdag::bench {
 
@@ -19,6 +28,28 @@ double time_s(F&& f) {
   const auto t0 = std::chrono::steady_clock::now();
   f();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// j as indented JSON text written to `path` (atomically: temp file + rename); false after
+// printing the error on stderr.
+inline bool write_json(const std::string& path, const nlohmann::json& j) {
+  const std::string text = j.dump(2) + "\n";
+  auto w = write_file_atomic(
+      path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+  if (!w) fmt::print(stderr, "{}\n", w.error().to_string());
+  return static_cast<bool>(w);
+}
+
+// dec.at(i) for every i of `order`, folded into a checksum so the calls cannot be dropped (out
+// of line so that callgrind can count it alone).
+[[gnu::noinline]] inline std::uint64_t lookup_loop(const ColorDecoder& dec,
+                                                   const std::vector<std::uint64_t>& order) {
+  std::uint64_t sink = 0;
+  for (std::uint64_t i : order) {
+    const Rgb8 c = dec.at(i);
+    sink += c.r ^ c.g ^ c.b;
+  }
+  return sink;
 }
 
 }  // namespace voxdag::bench

@@ -34,21 +34,6 @@
 
 #include "bench_util.hpp"
 
-namespace {
-
-// N random at() lookups (kept out of line so that callgrind can count it alone).
-[[gnu::noinline]] std::uint64_t lookup_loop(const voxdag::ColorDecoder& dec,
-                                            const std::vector<std::uint64_t>& order) {
-  std::uint64_t sink = 0;
-  for (std::uint64_t i : order) {
-    const voxdag::Rgb8 c = dec.at(i);
-    sink += c.r ^ c.g ^ c.b;
-  }
-  return sink;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   std::size_t lookups = 4u << 20;
   std::string json_path, scene, dump;
@@ -140,7 +125,8 @@ int main(int argc, char** argv) {
     (*dec)->decode(0, out);
     auto q = voxdag::compare_colors(colors, out);
     std::uint64_t sink = 0;
-    const double look_s = voxdag::bench::time_s([&] { sink = lookup_loop(**dec, order); });
+    const double look_s =
+        voxdag::bench::time_s([&] { sink = voxdag::bench::lookup_loop(**dec, order); });
     if (sink == 1) std::puts("");
     const double bpc = 8.0 * payload.size() / n, mrate = order.size() / look_s / 1e6;
     nlohmann::json row{{"spec", spec},
@@ -173,13 +159,7 @@ int main(int argc, char** argv) {
   }
   if (!json_path.empty()) {
     nlohmann::json j{{"scene", scene}, {"colors", colors.size()}, {"rows", rows}};
-    const std::string text = j.dump(2) + "\n";
-    if (auto w = voxdag::write_file_atomic(
-            json_path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
-        !w) {
-      fmt::print(stderr, "{}\n", w.error().to_string());
-      return 1;
-    }
+    if (!voxdag::bench::write_json(json_path, j)) return 1;
   }
   return 0;
 }

@@ -17,19 +17,7 @@
 #include "voxdag/color_stream.hpp"
 #include "voxdag/io.hpp"
 
-namespace {
-
-[[gnu::noinline]] std::uint64_t lookup_loop(const voxdag::ColorDecoder& dec,
-                                            const std::vector<std::uint64_t>& order) {
-  std::uint64_t sink = 0;
-  for (std::uint64_t i : order) {
-    const voxdag::Rgb8 c = dec.at(i);
-    sink += c.r ^ c.g ^ c.b;
-  }
-  return sink;
-}
-
-}  // namespace
+#include "bench_util.hpp"
 
 int main(int argc, char** argv) {
   if (argc < 4) {
@@ -52,6 +40,6 @@ int main(int argc, char** argv) {
   std::mt19937_64 rng(12345);
   std::vector<std::uint64_t> order(n);
   for (auto& i : order) i = rng() % count;
-  fmt::print("{} lookups, sink {}\n", n, lookup_loop(**dec, order));
+  fmt::print("{} lookups, sink {}\n", n, voxdag::bench::lookup_loop(**dec, order));
   return 0;
 }
