@@ -148,20 +148,28 @@ class VbrStitcherV2 final : public detail::Stitcher {
   std::uint64_t bytes_ = 0, blocks_ = 0;
 };
 
+// f(stitcher) with the stitcher of the payload version `options` asks for (v1 or v2 chunks).
+template <class F>
+Result<EncodedPayload> with_stitcher(std::string_view options, F&& f) {
+  auto parsed = parse_vbr_options(options);
+  VOXDAG_RETURN_IF_ERROR(parsed);
+  if (parsed->version == 2) {
+    VbrStitcherV2 stitcher;
+    return f(stitcher);
+  }
+  VbrStitcher stitcher;
+  return f(stitcher);
+}
+
 }  // namespace
 
 Result<EncodedPayload> vbr_encode_stream(const ColorCodec& vbr,
                                          std::shared_ptr<const ColorStream> colors,
                                          std::string_view options,
                                          const StreamEncodeSettings& settings) {
-  auto parsed = parse_vbr_options(options);
-  VOXDAG_RETURN_IF_ERROR(parsed);
-  if (parsed->version == 2) {
-    VbrStitcherV2 stitcher;
+  return with_stitcher(options, [&](detail::Stitcher& stitcher) {
     return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
-  }
-  VbrStitcher stitcher;
-  return detail::encode_blocks_stitched(vbr, std::move(colors), options, settings, stitcher);
+  });
 }
 
 Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
@@ -169,16 +177,10 @@ Result<EncodedPayload> vbr_encode_range(const ColorCodec& vbr,
                                         std::uint64_t total, std::string_view options,
                                         const StreamEncodeSettings& settings,
                                         const RangeCollective& collective) {
-  auto parsed = parse_vbr_options(options);
-  VOXDAG_RETURN_IF_ERROR(parsed);
-  if (parsed->version == 2) {
-    VbrStitcherV2 stitcher;
+  return with_stitcher(options, [&](detail::Stitcher& stitcher) {
     return detail::encode_range_stitched(vbr, std::move(range), total, options, settings,
                                          collective, stitcher);
-  }
-  VbrStitcher stitcher;
-  return detail::encode_range_stitched(vbr, std::move(range), total, options, settings, collective,
-                                       stitcher);
+  });
 }
 
 }  // namespace voxdag
