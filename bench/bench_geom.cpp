@@ -1,21 +1,24 @@
 // voxdag_bench_geom — geometry compression (issue 15): bytes per technique, pointer schemes, build
 // time and ray-casting speed of the DAG variants (svdag, psvdag, ssvdag) on the same scenes.
 //
-// Usage: voxdag_bench_geom [--runs N] [--size S] [--no-rebuild] [--json OUT.json] [--md OUT.md]
-//                          [--only svdag|psvdag|ssvdag|ssvdag1] FILE.vdag[=LABEL] ...
+// Usage: voxdag_bench_geom [--runs N] [--size S] [--no-rebuild] [--sizes] [--json OUT.json]
+//                          [--md OUT.md] [--only svdag|psvdag|ssvdag|ssvdag1] FILE.vdag[=LABEL] ...
 // Per file (its DAG, counts included; leaf colors or mips as built):
 //   - sizes, one technique after the other, each a layout actually built (PackedDagSettings):
 //     plain SVDAG (32-bit words), mirroring alone (still 32-bit words), packing alone (psvdag in
 //     DVAR v1's layout), mirroring + packing (ssvdag, v1 layout), + frequency-ordered ids with 1
 //     and 2 tag bits, + count base, + derived last-level counts (DVAR v2's layout), + node
-//     alignment (= ssvdag, DVAR v3), and psvdag (all but mirroring), by component (masks, counts,
-//     pointers = offsets + tags, mirror bits, bricks);
+//     alignment a <= 3 (DVAR v3), + a <= 5 (= ssvdag, DVAR v4), and psvdag (all but mirroring),
+//     by component (masks, counts, pointers = offsets + tags, mirror bits, bricks); with --only
+//     just the rows of the forms it builds (ssvdag: the v3 and v4 alignments), next to svdag;
 //   - pointer schemes estimated on the v1 layout's references (exact bit counts, not built):
 //     absolute offsets; node indices plus an index-to-offset table; Dado-style hot-id table (a
 //     1-bit tag, then a k-bit index into a per-level table of the 2^k most referenced nodes'
 //     offsets, or the full offset; best k per level); relative offsets;
 //   - build: Dag::build from the voxels vs PackedDag::from_dag on it (median of N); with
-//     --no-rebuild only the post-pass on the file's DAG (a 16K³ scene's voxels do not fit);
+//     --no-rebuild only the post-pass on the file's DAG (a 16K³ scene's voxels do not fit; no
+//     ratio then: compare with the `voxdag build` of the file);
+//   - --sizes: the sizes alone (no build timing, no rays): one post-pass per row;
 //   - rays: S x S primary rays of three views (front, iso, close) traced single-threaded by
 //     trace_ray over svdag, ssvdag, psvdag and the ssvdag in the v1 layout, interleaved per run
 //     (median of N); every hit is compared with the plain DAG's (voxel, t, slot). --only builds
@@ -163,7 +166,7 @@ int main(int argc, char** argv) {
   int runs = 3;
   std::uint32_t size = 256;
   std::string json_path, md_path, only;
-  bool rebuild = true;
+  bool rebuild = true, sizes_only = false;
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -177,12 +180,14 @@ int main(int argc, char** argv) {
       md_path = argv[++i];
     } else if (a == "--no-rebuild") {
       rebuild = false;
+    } else if (a == "--sizes") {
+      sizes_only = true;
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
     } else if (a == "--help" || a == "-h") {
       fmt::print(
-          "usage: voxdag_bench_geom [--runs N] [--size S] [--no-rebuild] [--json OUT] [--md OUT] "
-          "[--only svdag|psvdag|ssvdag|ssvdag1] FILE.vdag[=LABEL] ...\n");
+          "usage: voxdag_bench_geom [--runs N] [--size S] [--no-rebuild] [--sizes] [--json OUT] "
+          "[--md OUT] [--only svdag|psvdag|ssvdag|ssvdag1] FILE.vdag[=LABEL] ...\n");
       return 0;
     } else {
       files.push_back(a);
@@ -242,14 +247,21 @@ int main(int argc, char** argv) {
         {"+ count base",
          {.mirrors = true, .count_base = true, .derived_counts = false, .node_align = 0}},
         {"+ derived last-level counts (v2 layout)", {.mirrors = true, .node_align = 0}},
-        {"+ node alignment (ssvdag)", {.mirrors = true}},
+        {"+ node alignment a <= 3 (v3 layout)",
+         {.mirrors = true, .max_node_align = kMaxNodeAlignV3}},
+        {"+ node alignment a <= 5 (ssvdag, v4)", {.mirrors = true}},
         {"all but mirroring (psvdag)", {.mirrors = false}},
     };
+    constexpr std::size_t kSs1 = 1, kSs3 = 6, kSs = 7, kPs = 8;
     std::vector<PackedDag> built;
+    std::vector<bool> have;
     for (std::size_t i = 0; i < std::size(steps); ++i) {
-      // --only builds just the variant it traces (callgrind runs stay short).
-      const bool needed = only.empty() || (only == "ssvdag" && i == 6) ||
-                          (only == "psvdag" && i == 7) || (only == "ssvdag1" && i == 1);
+      // --only builds just the variant it traces (callgrind runs stay short); with --sizes,
+      // --only ssvdag also builds the v3 alignment, the row before it.
+      const bool needed = only.empty() || (only == "ssvdag" && i == kSs) ||
+                          (only == "ssvdag" && sizes_only && i == kSs3) ||
+                          (only == "psvdag" && i == kPs) || (only == "ssvdag1" && i == kSs1);
+      have.push_back(needed);
       if (!needed) {
         built.emplace_back();
         continue;
@@ -261,25 +273,31 @@ int main(int argc, char** argv) {
       }
       built.push_back(std::move(*d));
     }
-    const PackedDag* ss = &built[6];
-    const PackedDag* ps = &built[7];
-    const PackedDag* ss1 = &built[1];
+    const PackedDag* ss = &built[kSs];
+    const PackedDag* ps = &built[kPs];
+    const PackedDag* ss1 = &built[kSs1];
     double build_plain = 0, build_ss = 0;
-    if (only.empty()) {
+    {
+      // The size table: every row with no --only, else svdag and the rows built.
       const auto plain_b = plain_breakdown(dag);
-      const auto words_b = mirrored_word_breakdown(dag);
       nlohmann::json tech = nlohmann::json::array();
       tech.push_back({{"technique", "svdag (plain 32-bit words)"},
                       {"bytes", breakdown_json(plain_b, nv)},
                       {"ratio", 1.0}});
-      tech.push_back({{"technique", "mirroring alone (32-bit words)"},
-                      {"bytes", breakdown_json(*words_b, nv)},
-                      {"ratio", static_cast<double>(words_b->total()) / dag.byte_size()}});
-      fmt::print("{}: {} voxels, svdag {} B ({:.3f} bpv); nodes {} -> {}\n", label, nv,
-                 dag.byte_size(), 8.0 * dag.byte_size() / nv, dag.node_count(), ss->node_count());
-      fmt::print("  {:<42} {:>10} B  {:.3f}x\n", "mirroring alone (32-bit words)", words_b->total(),
-                 static_cast<double>(words_b->total()) / dag.byte_size());
+      fmt::print("{}: {} voxels, svdag {} B ({:.3f} bpv); nodes {}", label, nv, dag.byte_size(),
+                 8.0 * dag.byte_size() / nv, dag.node_count());
+      if (have[kSs]) fmt::print(" -> {} (ssvdag)", ss->node_count());
+      fmt::print("\n");
+      if (only.empty()) {
+        const auto words_b = mirrored_word_breakdown(dag);
+        tech.push_back({{"technique", "mirroring alone (32-bit words)"},
+                        {"bytes", breakdown_json(*words_b, nv)},
+                        {"ratio", static_cast<double>(words_b->total()) / dag.byte_size()}});
+        fmt::print("  {:<42} {:>10} B  {:.3f}x\n", "mirroring alone (32-bit words)",
+                   words_b->total(), static_cast<double>(words_b->total()) / dag.byte_size());
+      }
       for (std::size_t i = 0; i < built.size(); ++i) {
+        if (!have[i]) continue;
         const auto b = built[i].breakdown();
         const double ratio = static_cast<double>(built[i].byte_size()) / dag.byte_size();
         tech.push_back({{"technique", steps[i].name},
@@ -292,17 +310,26 @@ int main(int argc, char** argv) {
             steps[i].name, built[i].byte_size(), ratio, 8.0 * built[i].byte_size() / nv, b.masks,
             b.counts, b.pointers, b.mirrors, b.bricks);
       }
-      fmt::print("  ssvdag node alignment per inner level (2^a bits, root first): {}\n",
-                 fmt::join(ss->parts().node_align, " "));
       j["techniques"] = tech;
-      j["ssvdag_node_align"] = ss->parts().node_align;
-      j["byte_size"] = {
-          {"svdag", dag.byte_size()}, {"psvdag", ps->byte_size()}, {"ssvdag", ss->byte_size()}};
-      j["nodes"] = {{"svdag", dag.node_count()},
-                    {"ssvdag", ss->node_count()},
-                    {"svdag_per_level", dag.nodes_per_level()},
-                    {"ssvdag_per_level", ss->nodes_per_level()},
-                    {"ssvdag_bytes_per_level", ss->bytes_per_level()}};
+      j["byte_size"] = {{"svdag", dag.byte_size()}};
+      if (have[kSs3]) {
+        fmt::print("  v3 node alignment per inner level (2^a bits, root first): {}\n",
+                   fmt::join(built[kSs3].parts().node_align, " "));
+      }
+      if (have[kSs]) {
+        fmt::print("  ssvdag node alignment per inner level (2^a bits, root first): {}\n",
+                   fmt::join(ss->parts().node_align, " "));
+        j["ssvdag_node_align"] = ss->parts().node_align;
+        j["byte_size"]["ssvdag"] = ss->byte_size();
+        j["nodes"] = {{"svdag", dag.node_count()},
+                      {"ssvdag", ss->node_count()},
+                      {"svdag_per_level", dag.nodes_per_level()},
+                      {"ssvdag_per_level", ss->nodes_per_level()},
+                      {"ssvdag_bytes_per_level", ss->bytes_per_level()}};
+      }
+      if (have[kPs]) j["byte_size"]["psvdag"] = ps->byte_size();
+    }
+    if (only.empty()) {
       // Pointer schemes estimated on the v1 layout's stored offsets (Dado's table among them).
       const PointerSchemes ptr = pointer_schemes(*ss1);
       const auto stored = ss->breakdown();
@@ -318,7 +345,9 @@ int main(int argc, char** argv) {
           8 * (stored.pointers + stored.mirrors));
       // Build times: the plain build from the voxels, and the post-pass on it.
       std::vector<double> tp, tpost;
-      if (rebuild) {
+      if (sizes_only) {
+        // no timing
+      } else if (rebuild) {
         const VoxelSet voxels = scene->voxels();
         DagBuildSettings bs;
         bs.mips = dag.mips();
@@ -332,12 +361,26 @@ int main(int argc, char** argv) {
         for (int r = 0; r < runs; ++r)
           tpost.push_back(time_s([&] { (void)PackedDag::from_dag(dag, {.mirrors = true}); }));
       }
-      build_plain = median(tp);
-      build_ss = median(tpost);
-      const double ratio = build_plain > 0 ? (build_plain + build_ss) / build_plain : 0.0;
-      j["build_s"] = {{"svdag", build_plain}, {"ssvdag_post_pass", build_ss}, {"ratio", ratio}};
-      fmt::print("  build: svdag {:.3f} s, post-pass {:.3f} s, ratio {:.3f}\n", build_plain,
-                 build_ss, ratio);
+      if (!sizes_only) {
+        build_ss = median(tpost);
+        if (rebuild) {
+          build_plain = median(tp);
+          const double ratio = (build_plain + build_ss) / build_plain;
+          j["build_s"] = {{"svdag", build_plain}, {"ssvdag_post_pass", build_ss}, {"ratio", ratio}};
+          fmt::print("  build: svdag {:.3f} s, post-pass {:.3f} s, ratio {:.3f}\n", build_plain,
+                     build_ss, ratio);
+        } else {
+          j["build_s"] = {{"ssvdag_post_pass", build_ss}};
+          fmt::print(
+              "  build: post-pass {:.3f} s (--no-rebuild: no plain build timed, no ratio; compare "
+              "with the file's voxdag build)\n",
+              build_ss);
+        }
+      }
+    }
+    if (sizes_only) {
+      all.push_back(j);
+      continue;
     }
     // Rays.
     const auto views = make_rays(dag, size, 2);
@@ -392,9 +435,11 @@ int main(int argc, char** argv) {
         "ssvdag-v1-layout {:.2f} Mrays/s; hits {} of {}, mismatches {}\n",
         size, size, views.size(), mr_plain, mr_ss, mr_ps, mr_ss1, hits, rays, mismatches);
     if (only.empty()) {
-      const double ratio = build_plain > 0 ? (build_plain + build_ss) / build_plain : 0.0;
+      // No ratio without a plain build timed (--no-rebuild).
+      const std::string ratio =
+          build_plain > 0 ? fmt::format("{:.2f}", (build_plain + build_ss) / build_plain) : "–";
       md += fmt::format(
-          "| {} | {} | {} | {:.3f} | {} | {} | {} | {:.3f} | {:.3f} | {} / {} | {:.2f} | {:.2f} | "
+          "| {} | {} | {} | {:.3f} | {} | {} | {} | {:.3f} | {:.3f} | {} / {} | {} | {:.2f} | "
           "{:.2f} | {:.2f} |\n",
           label, nv, dag.byte_size(), 8.0 * dag.byte_size() / nv,
           j["techniques"][1]["bytes"]["total"].get<std::uint64_t>(), ps->byte_size(),

@@ -38,7 +38,8 @@
 // the smallest offsets and take the short formats (frequency-ordered ids, Dado et al. 2016), and
 // re-bases each stored node to the mirror image its references use most, so that most references
 // need no mirror bits, and picks per level the alignment a_d that makes the level's padding plus
-// the bits of the references into it least. DVAR version 2 files are the special case a_d = 0,
+// the bits of the references into it least (a_d <= 5; DVAR version 3 files are the case
+// a_d <= 3). DVAR version 2 files are the special case a_d = 0,
 // version 1 files also tb_d = 0, one format (pointer width, mirror bits iff ssvdag), count_base 0;
 // both load as such. Bricks are 64-bit masks as in the plain Dag. Count widths are at most 64 bits,
 // offset widths at most kMaxPointerBits (widths of 0 are legal and read as 0).
@@ -173,8 +174,10 @@ inline constexpr std::uint32_t kMaxPointerBits = 56;
 // carries 3 mirror bits after its offset.
 inline constexpr std::uint8_t kRefMirror = 0x80;
 inline constexpr std::uint32_t kMaxTagBits = 2;
-// Nodes of a level start at multiples of 2^a bits from its start, a <= this (DVAR v3).
-inline constexpr std::uint32_t kMaxNodeAlign = 3;
+// Nodes of a level start at multiples of 2^a bits from its start, a <= this (DVAR v4; DVAR v3
+// allowed a <= kMaxNodeAlignV3).
+inline constexpr std::uint32_t kMaxNodeAlign = 5;
+inline constexpr std::uint32_t kMaxNodeAlignV3 = 3;
 inline constexpr std::int32_t kChooseNodeAlign = -1;  // PackedDagSettings::node_align
 
 // Per inner level, what a traversal needs to decode its nodes (derived from PackedDagParts).
@@ -207,10 +210,13 @@ struct PackedDagSettings {
   // No counts in the last inner level (L-3): v is derived from its bricks; false: stored.
   bool derived_counts = true;
   // Node alignment 2^a bits per inner level below the root (references store offsets in units
-  // of 2^a): kChooseNodeAlign picks per level the a in 0..kMaxNodeAlign that makes the level's
+  // of 2^a): kChooseNodeAlign picks per level the a in 0..max_node_align that makes the level's
   // padding plus the references into it smallest; 0..kMaxNodeAlign fixes a for every level
   // (0: nodes back to back, DVAR v2's layout).
   std::int32_t node_align = kChooseNodeAlign;
+  // The largest a kChooseNodeAlign tries (clamped to kMaxNodeAlign); kMaxNodeAlignV3 gives DVAR
+  // v3's choice.
+  std::uint32_t max_node_align = kMaxNodeAlign;
 };
 
 // Bytes of a DAG by component, for the size tables (bits are rounded up to bytes per component).
@@ -303,7 +309,7 @@ class PackedDag {
 
 // The DAG variant section of a .vdag file (docs/format.md, "DVAR"): a versioned, self-contained
 // little-endian serialization of the parts. Deterministic; allocates the section size.
-inline constexpr std::uint32_t kDvarVersion = 3;
+inline constexpr std::uint32_t kDvarVersion = 4;
 std::vector<std::uint8_t> encode_dvar(const PackedDag& dag);
 // Size of the section encode_dvar writes.
 std::uint64_t dvar_size(const PackedDag& dag);

@@ -376,7 +376,7 @@ std::vector<std::uint32_t> stored_order(const std::vector<std::uint64_t>& refs,
 }
 
 // The node alignment a of a level whose nodes, of `size` bits, are stored in `order`:
-// settings.node_align when fixed (clamped to kMaxNodeAlign), else the a in 0..kMaxNodeAlign that
+// settings.node_align when fixed (clamped to kMaxNodeAlign), else the a in 0..max_node_align that
 // makes the padding between them plus the references into the level from `up` (the level
 // above, its formats chosen for the offsets in units of 2^a) least; ties to the smaller a. Cost
 // per a: one pass over the nodes and references, and choose_formats.
@@ -386,7 +386,8 @@ std::uint32_t choose_align(const Canon& up, const std::vector<std::uint32_t>& or
   std::uint32_t best_a = 0;
   std::uint64_t best = ~std::uint64_t{0};
   std::vector<std::uint64_t> unit_offset(size.size());
-  for (std::uint32_t a = 0; a <= kMaxNodeAlign; ++a) {
+  const std::uint32_t max_a = std::min(s.max_node_align, kMaxNodeAlign);
+  for (std::uint32_t a = 0; a <= max_a; ++a) {
     const std::uint64_t unit = std::uint64_t{1} << a;
     std::uint64_t pos = 0, pad = 0, last = 0;
     for (const std::uint32_t i : order) {

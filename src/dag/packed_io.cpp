@@ -19,10 +19,10 @@ using vdag::store_le;
 inline constexpr std::uint64_t kDvarFixed = 56;
 inline constexpr std::uint32_t kDvarFlagMips = 1;
 
-// Bytes of the per-level arrays: v2 and v3 level_nodes, level_start, count_base (u64), then
-// count_bits, count_derived, tag_bits, ref_formats (u8; 7 per inner level), v3 also node_align
-// (8 per inner level), padded to 8; v1 level_nodes, level_start, then count_bits and
-// pointer_bits (2 bytes per inner level) padded to 8.
+// Bytes of the per-level arrays: v2 to v4 level_nodes, level_start, count_base (u64), then
+// count_bits, count_derived, tag_bits, ref_formats (u8; 7 per inner level), v3 and v4 also
+// node_align (8 per inner level; a <= 3 in v3, <= 5 in v4), padded to 8; v1 level_nodes,
+// level_start, then count_bits and pointer_bits (2 bytes per inner level) padded to 8.
 std::uint64_t small_fields(std::uint32_t version, std::uint32_t L) {
   return (version == 1 ? 2 : version == 2 ? 7 : 8) * (std::uint64_t{L} - 2);
 }
@@ -162,6 +162,11 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
       p.tag_bits[d] = b[o + 2 * n + d];
       for (std::uint32_t f = 0; f < 4; ++f) p.ref_formats[d][f] = b[o + 3 * n + 4 * d + f];
       if (version >= 3) p.node_align[d] = b[o + 7 * n + d];
+      if (version == 3 && p.node_align[d] > kMaxNodeAlignV3) {
+        return err(ErrorCode::kCorrupt, o + 7 * n + d,
+                   fmt::format("level {}: node alignment 2^{} bits (version 3 allows at most 2^{})",
+                               d, p.node_align[d], kMaxNodeAlignV3));
+      }
     }
   }
   for (std::uint64_t i = small_fields(version, L); i < vdag::align8(small_fields(version, L));

@@ -116,9 +116,9 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
       auto dag = Dag::build(v, s);
       RC_ASSERT(dag.has_value());
       for (int layout = 0; layout < 8; ++layout) {
-        // ssvdag / psvdag, each in the frequency layout with chosen node alignments (DVAR v3),
+        // ssvdag / psvdag, each in the frequency layout with chosen node alignments (DVAR v4),
         // in DVAR v1's layout, in DVAR v2's (nodes back to back) and with every level aligned
-        // to 8 bits (padding everywhere).
+        // to 8 bits (psvdag) or 32 bits (ssvdag: DVAR v4's largest; padding everywhere).
         const bool mirrors = layout & 1;
         const bool frequency = layout < 2 || layout >= 4;
         const PackedDagSettings ps{.mirrors = mirrors,
@@ -126,7 +126,7 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
                                    .count_base = frequency,
                                    .derived_counts = frequency,
                                    .node_align = layout < 2    ? kChooseNodeAlign
-                                                 : layout >= 6 ? 3
+                                                 : layout >= 6 ? (mirrors ? 5 : 3)
                                                                : 0};
         auto packed = PackedDag::from_dag(*dag, ps);
         RC_ASSERT(packed.has_value());
@@ -350,8 +350,8 @@ TEST(PackedDag, DvarDecoderRejectsBadSections) {
     b[at] = value;
     return decode_dvar(b, "f.vdag", 0);
   };
-  EXPECT_EQ(with(0, 4).error().code, ErrorCode::kUnsupported);  // section version
-  EXPECT_FALSE(with(0, 1));  // version 3 bytes read as version 1: rejected
+  EXPECT_EQ(with(0, 5).error().code, ErrorCode::kUnsupported);  // section version
+  EXPECT_FALSE(with(0, 1));  // version 4 bytes read as version 1: rejected
   EXPECT_FALSE(with(0, 2));  // or as version 2 (one small field fewer per level)
   EXPECT_EQ(with(4, 7).error().code, ErrorCode::kUnsupported);   // variant
   EXPECT_EQ(with(8, 40).error().code, ErrorCode::kCorrupt);      // levels

@@ -312,9 +312,10 @@ inline GoldenCase variant_case(std::string file, VoxelSet v, bool mips,
 }
 
 // DVAR version 1 goldens (one reference format per level, counts without a base: the layout
-// the settings {frequency = false, count_base = false, node_align = 0} still build) and version
-// 2 goldens (the frequency layout with nodes back to back: node_align = 0). The writer now
-// writes version 3, so these are kept to be read, not re-serialized: they must load, hold the
+// the settings {frequency = false, count_base = false, node_align = 0} still build), version
+// 2 goldens (the frequency layout with nodes back to back: node_align = 0) and version 3
+// goldens (node alignment chosen among a <= 3: max_node_align = kMaxNodeAlignV3). The writer now
+// writes version 4, so these are kept to be read, not re-serialized: they must load, hold the
 // fixture's voxels and decode to the same node stream.
 inline std::vector<GoldenCase> legacy_variant_cases() {
   const PackedDagSettings v1{.mirrors = true,
@@ -334,6 +335,14 @@ inline std::vector<GoldenCase> legacy_variant_cases() {
                              {.mirrors = true, .node_align = 0}));
   out.push_back(variant_case("sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true,
                              {.mirrors = false, .node_align = 0}));
+  const PackedDagSettings v3{.mirrors = true, .max_node_align = kMaxNodeAlignV3};
+  PackedDagSettings v3p = v3;
+  v3p.mirrors = false;
+  out.push_back(variant_case("sphere16_ssvdag_dvar3.vdag", fixture_sphere16(), false, v3));
+  out.push_back(variant_case("checker64_ssvdag_mips_dvar3.vdag", fixture_checker64(), true, v3));
+  out.push_back(variant_case("sphere16_psvdag_mips_dvar3.vdag", fixture_sphere16(), true, v3p));
+  out.push_back(variant_case("checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
+                             {.mirrors = true, .node_align = 3}));
   return out;
 }
 
@@ -356,17 +365,17 @@ inline std::vector<GoldenCase> golden_cases() {
                  contents_from_parts(full_cube_parts(8, IndexVariant::kCounts, false))});
   out.push_back({"full2048_prefix_wide.vdag", VoxelSet{},
                  contents_from_parts(full_cube_parts(11, IndexVariant::kPrefix, false))});
-  // DAG variant files (section DVAR version 3, issue 15): the same fixtures stored as ssvdag /
-  // psvdag in the frequency layout with chosen node alignments, and one with every level
-  // aligned to 8 bits (padding between nodes).
+  // DAG variant files (section DVAR version 4, issue 15): the same fixtures stored as ssvdag /
+  // psvdag in the frequency layout with chosen node alignments (a <= 5), and one with every
+  // level aligned to 32 bits (padding between nodes, alignments beyond version 3's).
   auto add_variant = [&](std::string file, VoxelSet v, bool mips, PackedDagSettings s) {
     out.push_back(variant_case(std::move(file), std::move(v), mips, s));
   };
-  add_variant("sphere16_ssvdag_dvar3.vdag", fixture_sphere16(), false, {.mirrors = true});
-  add_variant("checker64_ssvdag_mips_dvar3.vdag", fixture_checker64(), true, {.mirrors = true});
-  add_variant("sphere16_psvdag_mips_dvar3.vdag", fixture_sphere16(), true, {.mirrors = false});
-  add_variant("checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
-              {.mirrors = true, .node_align = 3});
+  add_variant("sphere16_ssvdag_dvar4.vdag", fixture_sphere16(), false, {.mirrors = true});
+  add_variant("checker64_ssvdag_mips_dvar4.vdag", fixture_checker64(), true, {.mirrors = true});
+  add_variant("sphere16_psvdag_mips_dvar4.vdag", fixture_sphere16(), true, {.mirrors = false});
+  add_variant("checker64_ssvdag_align32_dvar4.vdag", fixture_checker64(), false,
+              {.mirrors = true, .node_align = 5});
   return out;
 }
 

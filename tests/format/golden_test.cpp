@@ -77,7 +77,7 @@ TEST(VdagGolden, V1FilesParseAndReserializeByteForByte) {
   }
 }
 
-TEST(VdagGolden, DvarVersion1And2FilesStillLoad) {
+TEST(VdagGolden, DvarVersion1To3FilesStillLoad) {
   for (const auto& g : test::legacy_variant_cases()) {
     SCOPED_TRACE(g.file);
     auto bytes = read_file_bytes(golden_dir() / g.file);
@@ -86,8 +86,8 @@ TEST(VdagGolden, DvarVersion1And2FilesStillLoad) {
     ASSERT_TRUE(c.has_value()) << c.error().to_string();
     EXPECT_EQ(c->metadata_json, g.contents.metadata_json);
     ASSERT_TRUE(c->variant && g.contents.variant);
-    // The version-1 or -2 stream, read as a version-3 layout (one format per level in v1, no
-    // node alignment in both).
+    // The version-1, -2 or -3 stream, read as a version-4 layout (one format per level in v1,
+    // no node alignment in v1 and v2, a <= 3 in v3).
     EXPECT_EQ(c->variant->parts().bits, g.contents.variant->parts().bits);
     EXPECT_EQ(c->variant->parts().bricks, g.contents.variant->parts().bricks);
     std::vector<std::uint64_t> codes;
@@ -95,7 +95,7 @@ TEST(VdagGolden, DvarVersion1And2FilesStillLoad) {
                    [&](std::uint64_t code, std::uint64_t) { codes.push_back(code); });
     EXPECT_EQ(codes, g.voxels.codes);
     EXPECT_EQ(c->color_payload, g.contents.color_payload);
-    // Written again, it becomes a version-3 section of the same DAG.
+    // Written again, it becomes a version-4 section of the same DAG.
     auto again = parse_vdag(serialize_ok(*c), "again");
     ASSERT_TRUE(again.has_value()) << again.error().to_string();
     EXPECT_EQ(again->variant->parts().bits, c->variant->parts().bits);
@@ -295,9 +295,9 @@ std::vector<RejectCase> reject_cases() {
   // node stream starts 104 bytes into the section, with the root's 8-bit mask, then its count).
   const std::string ss = "sphere16_ssvdag.vdag";
   v.push_back({"dvar_newer_section_version.vdag", ErrorCode::kUnsupported,
-               "DVAR: section version 4",
+               "DVAR: section version 5",
                [](F& f) {
-                 put_u32(f, section_offset(f, "DVAR"), 4);
+                 put_u32(f, section_offset(f, "DVAR"), 5);
                  reseal(f);
                },
                ss});
@@ -378,7 +378,7 @@ std::vector<RejectCase> reject_cases() {
   // 126; and v1/checker64_ssvdag_align8_dvar3.vdag, every level below the root aligned to 8 bits).
   const std::string ss3 = "sphere16_ssvdag_dvar3.vdag";
   v.push_back({"dvar3_node_align_too_large.vdag", ErrorCode::kCorrupt,
-               "level 1: node alignment 2^4 bits",
+               "level 1: node alignment 2^4 bits (version 3 allows at most 2^3)",
                [](F& f) {
                  f[section_offset(f, "DVAR") + 127] = 4;
                  reseal(f);
@@ -404,6 +404,22 @@ std::vector<RejectCase> reject_cases() {
                  reseal(f);
                },
                "checker64_ssvdag_align8_dvar3.vdag"});
+  // DVAR version 4 (from v1/sphere16_ssvdag_dvar4.vdag: the version 3 layout, a <= 5).
+  const std::string ss4 = "sphere16_ssvdag_dvar4.vdag";
+  v.push_back({"dvar4_node_align_too_large.vdag", ErrorCode::kCorrupt,
+               "level 1: node alignment 2^6 bits (at most 2^5",
+               [](F& f) {
+                 f[section_offset(f, "DVAR") + 127] = 6;
+                 reseal(f);
+               },
+               ss4});
+  v.push_back({"dvar4_root_level_aligned.vdag", ErrorCode::kCorrupt,
+               "level 0: node alignment 2^4 bits",
+               [](F& f) {
+                 f[section_offset(f, "DVAR") + 126] = 4;
+                 reseal(f);
+               },
+               ss4});
   return v;
 }
 
