@@ -8,9 +8,10 @@
 //     plain SVDAG (32-bit words), mirroring alone (still 32-bit words), packing alone (psvdag in
 //     DVAR v1's layout), mirroring + packing (ssvdag, v1 layout), + frequency-ordered ids with 1
 //     and 2 tag bits, + count base, + derived last-level counts (DVAR v2's layout), + node
-//     alignment a <= 3 (DVAR v3), + a <= 5 (= ssvdag, DVAR v4), and psvdag (all but mirroring),
-//     by component (masks, counts, pointers = offsets + tags, mirror bits, bricks); with --only
-//     just the rows of the forms it builds (ssvdag: the v3 and v4 alignments), next to svdag;
+//     alignment a <= 3 (DVAR v3), + a <= 5, + short counts (= ssvdag, DVAR v4), and psvdag (all
+//     but mirroring), by component (masks, counts, pointers = offsets + tags, mirror bits,
+//     bricks); with --only just the rows of the forms it builds (ssvdag: the rows since v3),
+//     next to svdag;
 //   - pointer schemes estimated on the v1 layout's references (exact bit counts, not built):
 //     absolute offsets; node indices plus an index-to-offset table; Dado-style hot-id table (a
 //     1-bit tag, then a k-bit index into a per-level table of the 2^k most referenced nodes'
@@ -225,41 +226,51 @@ int main(int argc, char** argv) {
           .frequency = false,
           .count_base = false,
           .derived_counts = false,
+          .short_counts = false,
           .node_align = 0}},
         {"mirroring + packing (ssvdag, v1 layout)",
          {.mirrors = true,
           .frequency = false,
           .count_base = false,
           .derived_counts = false,
+          .short_counts = false,
           .node_align = 0}},
         {"+ frequency ids, 1 tag bit",
          {.mirrors = true,
           .max_tag_bits = 1,
           .count_base = false,
           .derived_counts = false,
+          .short_counts = false,
           .node_align = 0}},
         {"+ frequency ids, 2 tag bits",
          {.mirrors = true,
           .max_tag_bits = 2,
           .count_base = false,
           .derived_counts = false,
+          .short_counts = false,
           .node_align = 0}},
         {"+ count base",
-         {.mirrors = true, .count_base = true, .derived_counts = false, .node_align = 0}},
-        {"+ derived last-level counts (v2 layout)", {.mirrors = true, .node_align = 0}},
+         {.mirrors = true,
+          .count_base = true,
+          .derived_counts = false,
+          .short_counts = false,
+          .node_align = 0}},
+        {"+ derived last-level counts (v2 layout)",
+         {.mirrors = true, .short_counts = false, .node_align = 0}},
         {"+ node alignment a <= 3 (v3 layout)",
-         {.mirrors = true, .max_node_align = kMaxNodeAlignV3}},
-        {"+ node alignment a <= 5 (ssvdag, v4)", {.mirrors = true}},
+         {.mirrors = true, .short_counts = false, .max_node_align = kMaxNodeAlignV3}},
+        {"+ node alignment a <= 5", {.mirrors = true, .short_counts = false}},
+        {"+ short counts (ssvdag, v4)", {.mirrors = true}},
         {"all but mirroring (psvdag)", {.mirrors = false}},
     };
-    constexpr std::size_t kSs1 = 1, kSs3 = 6, kSs = 7, kPs = 8;
+    constexpr std::size_t kSs1 = 1, kSs3 = 6, kSs5 = 7, kSs = 8, kPs = 9;
     std::vector<PackedDag> built;
     std::vector<bool> have;
     for (std::size_t i = 0; i < std::size(steps); ++i) {
       // --only builds just the variant it traces (callgrind runs stay short); with --sizes,
-      // --only ssvdag also builds the v3 alignment, the row before it.
+      // --only ssvdag also builds the rows since DVAR v3's layout.
       const bool needed = only.empty() || (only == "ssvdag" && i == kSs) ||
-                          (only == "ssvdag" && sizes_only && i == kSs3) ||
+                          (only == "ssvdag" && sizes_only && (i == kSs3 || i == kSs5)) ||
                           (only == "psvdag" && i == kPs) || (only == "ssvdag1" && i == kSs1);
       have.push_back(needed);
       if (!needed) {

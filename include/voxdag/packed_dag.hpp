@@ -24,14 +24,18 @@
 // of 64-bit word i / 64; fields are stored low bit first). Level d (0 = root .. L-3) starts at
 // bit level_start[d]; its nodes follow one another, each starting at a multiple of 2^a_d bits
 // from level_start[d] (zero padding before it; a_d = node_align[d]):
-//   [mask 8] [tags tb_d x k] [count cw_d] [ref 0] .. [ref k-1]        (k = popcount(mask))
+//   [mask 8] [tags tb_d x k] [wide 0|1] [count ws_d|cw_d] [ref 0] .. [ref k-1]  (k =
+//   popcount(mask))
 // The tags pick, per child reference, one of the level's 2^tb_d reference formats (tb_d in 0..2;
 // the tags are two bit planes: bit j of the first k bits is bit 0 of ref j's tag, bit j of the
 // next k bits its bit 1). Format f is [offset w_f] ([mirror 3] when it carries mirror bits; a
 // format without them means m = 0), so ref j starts after the sizes of refs 0..j-1: O(1) with
 // three popcounts. offset = bit offset of the child node from level_start[d+1], divided by
 // 2^a_{d+1} (for d = L-3: the index of the child brick); count = v of the node minus the level's
-// count_base (cw_d = bits of the level's largest v - count_base), or no count at all (cw_d = 0) in
+// count_base (cw_d = bits of the level's largest v - count_base; in a level with short counts,
+// ws_d < cw_d, a 1-bit flag `wide` says whether the count has ws_d or cw_d bits, the writer
+// using ws_d where the value fits: v spans orders of magnitude in a level, most counts are
+// shorter than its widest), or no count at all (cw_d = 0) in
 // a level marked count_derived: the last inner level, where v = mips + the slots of the node's
 // bricks, so a count there costs up to 8 brick reads instead of a field. The builder stores each
 // level's nodes (and the bricks) in decreasing reference count, so the most referenced nodes have
@@ -187,6 +191,9 @@ struct PackedLevelInfo {
   std::uint64_t count_base = 0;
   std::uint32_t tag_bits = 0;      // tb: tag bits per child reference
   std::uint32_t count_bits = 0;    // cw
+  std::uint32_t count_short = 0;   // ws (= cw without short counts)
+  std::uint32_t count_flag = 0;    // 1 when the nodes carry the width flag (ws < cw), else 0
+  std::uint32_t count_delta = 0;   // cw - ws
   bool count_derived = false;      // v = mips + the children bricks' slots
   std::uint32_t size[4]{};         // bits of a reference of format f
   std::uint32_t width[4]{};        // its offset bits
@@ -194,6 +201,7 @@ struct PackedLevelInfo {
   std::uint64_t offset_mask[4]{};  // the low width[f] bits
   std::uint32_t mirror_mask[4]{};  // 7 when format f carries mirror bits, else 0
   std::uint64_t count_mask = 0;    // the low count_bits bits
+  std::uint64_t short_mask = 0;    // the low count_short bits
   // Bits of the references before ref j, given the tag planes lo, hi masked to refs < j:
   // j·size[0] + popcount(lo)·skip_lo + popcount(hi)·skip_hi + popcount(lo & hi)·skip_both.
   std::int64_t skip_lo = 0, skip_hi = 0, skip_both = 0;
@@ -209,6 +217,9 @@ struct PackedDagSettings {
   bool count_base = true;
   // No counts in the last inner level (L-3): v is derived from its bricks; false: stored.
   bool derived_counts = true;
+  // Per level a short count width ws with a 1-bit width flag per node, where it saves bits
+  // (DVAR v4); false: one count width per level (DVAR v1-v3).
+  bool short_counts = true;
   // Node alignment 2^a bits per inner level below the root (references store offsets in units
   // of 2^a): kChooseNodeAlign picks per level the a in 0..max_node_align that makes the level's
   // padding plus the references into it smallest; 0..kMaxNodeAlign fixes a for every level
@@ -240,8 +251,11 @@ struct PackedDagParts {
   std::vector<std::uint64_t> level_nodes;  // nodes per level, root first, levels-1 entries
   std::vector<std::uint64_t> level_start;  // bit offset of each inner level, levels-2 entries
   std::vector<std::uint8_t> count_bits;    // cw_d per inner level
-  std::vector<std::uint64_t> count_base;   // per inner level, added to every stored count
-  std::vector<std::uint8_t> tag_bits;      // tb_d per inner level, 0..kMaxTagBits
+  // ws_d per inner level, <= cw_d: when < cw_d the level's nodes carry a 1-bit width flag before
+  // their count (0: ws_d bits, 1: cw_d bits); == cw_d: no flag (DVAR v1-v3).
+  std::vector<std::uint8_t> count_short;
+  std::vector<std::uint64_t> count_base;  // per inner level, added to every stored count
+  std::vector<std::uint8_t> tag_bits;     // tb_d per inner level, 0..kMaxTagBits
   // Per inner level, 1 when its nodes store no count (cw_d = 0, base 0): v is derived from the
   // children, mips + the bricks' slots (only the last inner level, L-3, whose children are
   // bricks); else 0.
@@ -467,11 +481,14 @@ class PackedView {
   };
   [[gnu::always_inline]] Node make(std::uint64_t pos, std::uint32_t depth, std::uint32_t m) const {
     const PackedLevelInfo& li = info_[depth];
-    const std::uint64_t head = packed_detail::read_window(s_, pos, 24);
+    const std::uint64_t head = packed_detail::read_window(s_, pos, 25);
     const auto mask = static_cast<std::uint32_t>(head & 0xff);
     const std::uint32_t tb = li.tag_bits * static_cast<std::uint32_t>(std::popcount(mask));
-    return {pos + 8 + tb + li.count_bits, static_cast<std::uint16_t>(depth),
-            static_cast<std::uint16_t>(m), static_cast<std::uint16_t>(mask),
+    // The count field: [wide 1] [ws or cw bits] with short counts, else [cw bits].
+    const auto wide = static_cast<std::uint32_t>(head >> (8 + tb)) & li.count_flag;
+    const std::uint32_t count = li.count_flag + li.count_short + wide * li.count_delta;
+    return {pos + 8 + tb + count, static_cast<std::uint16_t>(depth), static_cast<std::uint16_t>(m),
+            static_cast<std::uint16_t>(mask),
             static_cast<std::uint16_t>((head >> 8) & ((1u << tb) - 1))};
   }
   // Stored child reference j of n (level li): O(1), three popcounts when n has tags.
@@ -501,11 +518,16 @@ class PackedView {
     const std::uint64_t head = packed_detail::read_window(s_, p, 57);
     const auto mask = static_cast<std::uint32_t>(head & 0xff);
     const auto k = static_cast<std::uint32_t>(std::popcount(mask));
-    const std::uint32_t tb = ci.tag_bits * k, at = 8 + tb;
+    const std::uint32_t tb = ci.tag_bits * k;
     if (!ci.count_derived) {
-      if (at + ci.count_bits <= 57) return ci.count_base + ((head >> at) & ci.count_mask);
-      return ci.count_base + packed_detail::read_bits(s_, p + at, ci.count_bits);
+      const auto wide = static_cast<std::uint32_t>(head >> (8 + tb)) & ci.count_flag;
+      const std::uint32_t at = 8 + tb + ci.count_flag;
+      const std::uint32_t width = wide ? ci.count_bits : ci.count_short;
+      if (at + width <= 57)
+        return ci.count_base + ((head >> at) & (wide ? ci.count_mask : ci.short_mask));
+      return ci.count_base + packed_detail::read_bits(s_, p + at, width);
     }
+    const std::uint32_t at = 8 + tb;
     const auto tags = static_cast<std::uint32_t>(head >> 8) & ((1u << tb) - 1);
     const std::uint32_t lo = tags & ((1u << k) - 1), hi = tags >> k;
     std::uint64_t v = mips_ ? 1 : 0, r = p + at;  // cw = 0 in a derived level

@@ -356,10 +356,34 @@ struct LevelLayout {
   LevelFormats formats;
   std::uint64_t count_base = 0;
   std::uint32_t count_bits = 0;
+  std::uint32_t count_short = 0;      // ws (= count_bits: no width flag)
   std::vector<std::uint32_t> order;   // stored position -> node id
   std::vector<std::uint64_t> offset;  // node id -> bit offset from the level's start
   std::uint64_t bits = 0;
 };
+
+// The short count width ws of a level whose counts are v - base in `cw` bits: the ws < cw that
+// makes the level's count fields (a 1-bit width flag, then ws or cw bits) least, or cw (no flag)
+// when none saves bits. O(nodes + 64^2).
+std::uint32_t choose_short_count(const std::vector<std::uint64_t>& v, std::uint64_t base,
+                                 std::uint32_t cw) {
+  std::array<std::uint64_t, 65> hist{};
+  for (const std::uint64_t x : v) ++hist[bits_for(x - base)];
+  std::uint32_t best_ws = cw;
+  std::uint64_t best = v.size() * std::uint64_t{cw};
+  for (std::uint32_t ws = 0; ws < cw; ++ws) {
+    std::uint64_t bits = v.size();
+    for (std::uint32_t b = 0; b <= cw; ++b) bits += hist[b] * (b <= ws ? ws : cw);
+    if (bits < best) best = bits, best_ws = ws;
+  }
+  return best_ws;
+}
+
+// Bits of the count field of a node with `v` slots in level layout `ll` (flag included).
+std::uint32_t count_field_bits(const LevelLayout& ll, std::uint64_t v) {
+  if (ll.count_short >= ll.count_bits) return ll.count_bits;
+  return 1 + (bits_for(v - ll.count_base) > ll.count_short ? ll.count_bits : ll.count_short);
+}
 
 // Stored order of `count` nodes: by decreasing references per bit of the node (so that the
 // short offsets cover the most references), ties in id order; the id order without `frequency`.
@@ -442,6 +466,7 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
   p.level_nodes.assign(L - 1, 0);
   p.level_start.assign(L - 2, 0);
   p.count_bits.assign(L - 2, 0);
+  p.count_short.assign(L - 2, 0);
   p.count_base.assign(L - 2, 0);
   p.tag_bits.assign(L - 2, 0);
   p.count_derived.assign(L - 2, 0);
@@ -480,11 +505,13 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
     const bool derived = s.derived_counts && d + 3 == L;
     ll.count_base = s.count_base && !derived ? vmin : 0;
     ll.count_bits = derived ? 0 : bits_for(vmax - ll.count_base);
+    ll.count_short =
+        s.short_counts ? choose_short_count(lv.v, ll.count_base, ll.count_bits) : ll.count_bits;
     p.count_derived[d] = derived ? 1 : 0;
     const std::uint32_t tb = ll.formats.tag_bits, nf = 1u << tb;
     std::vector<std::uint64_t> size(lv.size());
     for (std::size_t i = 0; i < lv.size(); ++i) {
-      std::uint64_t bits = 8 + ll.count_bits;
+      std::uint64_t bits = 8 + count_field_bits(ll, lv.v[i]);
       for (std::uint64_t e = lv.offset[i] + 1; e < lv.offset[i + 1]; ++e) {
         const std::uint32_t ref = lv.content[e];
         const std::uint32_t f =
@@ -509,6 +536,7 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
     ll.bits = pos;
     p.node_align[d] = static_cast<std::uint8_t>(align);
     p.count_bits[d] = static_cast<std::uint8_t>(ll.count_bits);
+    p.count_short[d] = static_cast<std::uint8_t>(ll.count_short);
     p.count_base[d] = ll.count_base;
     p.tag_bits[d] = static_cast<std::uint8_t>(tb);
     for (std::uint32_t f = 0; f < nf; ++f) p.ref_formats[d][f] = ll.formats.fmt[f];
@@ -531,8 +559,16 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
       std::uint64_t pos = p.level_start[d] + ll.offset[i];
       packed_detail::write_bits(p.bits, pos, 8, w[0]);
       const std::uint64_t tags_at = pos + 8;
-      packed_detail::write_bits(p.bits, tags_at + tb * k, ll.count_bits, lv.v[i] - ll.count_base);
-      pos = tags_at + tb * k + ll.count_bits;
+      const std::uint64_t count = lv.v[i] - ll.count_base;
+      pos = tags_at + tb * k;
+      if (ll.count_short < ll.count_bits) {
+        const bool wide = bits_for(count) > ll.count_short;
+        packed_detail::write_bits(p.bits, pos, 1, wide ? 1 : 0);
+        packed_detail::write_bits(p.bits, pos + 1, wide ? ll.count_bits : ll.count_short, count);
+      } else {
+        packed_detail::write_bits(p.bits, pos, ll.count_bits, count);
+      }
+      pos += count_field_bits(ll, lv.v[i]);
       for (std::uint32_t j = 0; j < k; ++j) {
         const std::uint32_t ref = w[j + 1], id = ref >> 3;
         const std::uint64_t off =
@@ -565,6 +601,7 @@ Result<PackedDag> PackedDag::from_dag(const Dag& dag, const PackedDagSettings& s
     p.level_nodes.assign(L - 1, 0);
     p.level_start.assign(L - 2, 0);
     p.count_bits.assign(L - 2, 0);
+    p.count_short.assign(L - 2, 0);
     p.count_base.assign(L - 2, 0);
     p.tag_bits.assign(L - 2, 0);
     p.count_derived.assign(L - 2, 0);
@@ -582,8 +619,9 @@ Result<PackedDag> PackedDag::from_dag(const Dag& dag, const PackedDagSettings& s
 PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
   const std::size_t n = p_.level_start.size();
   // Widths are checked by validate(); clamp here so that a bad part list cannot overflow.
-  if (p_.count_bits.size() != n || p_.count_base.size() != n || p_.tag_bits.size() != n ||
-      p_.count_derived.size() != n || p_.ref_formats.size() != n || p_.node_align.size() != n) {
+  if (p_.count_bits.size() != n || p_.count_short.size() != n || p_.count_base.size() != n ||
+      p_.tag_bits.size() != n || p_.count_derived.size() != n || p_.ref_formats.size() != n ||
+      p_.node_align.size() != n) {
     return;
   }
   info_.resize(n);
@@ -593,6 +631,9 @@ PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
     li.child_shift = d + 1 < n ? std::min<std::uint32_t>(p_.node_align[d + 1], kMaxNodeAlign) : 0;
     li.count_base = p_.count_base[d];
     li.count_bits = std::min<std::uint32_t>(p_.count_bits[d], 64);
+    li.count_short = std::min<std::uint32_t>(p_.count_short[d], li.count_bits);
+    li.count_flag = li.count_short < li.count_bits ? 1 : 0;
+    li.count_delta = li.count_bits - li.count_short;
     li.tag_bits = std::min<std::uint32_t>(p_.tag_bits[d], kMaxTagBits);
     li.count_derived = p_.count_derived[d] != 0;
     for (std::uint32_t f = 0; f < 4; ++f) {
@@ -607,6 +648,7 @@ PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
     }
     li.count_mask =
         li.count_bits >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << li.count_bits) - 1;
+    li.short_mask = (std::uint64_t{1} << li.count_short) - 1;  // count_short < 64 when < cw
     li.skip_lo = li.delta[1];
     li.skip_hi = li.delta[2];
     li.skip_both = li.delta[3] - li.delta[1] - li.delta[2];
@@ -643,10 +685,10 @@ DagByteBreakdown PackedDag::breakdown() const {
                                 for (std::uint32_t j = 0; j < n.children; ++j) {
                                   mirror_bits += (fmt[n.format[j]] & kRefMirror) ? 3 : 0;
                                 }
+                                count_bits += n.count_field;
                                 return true;
                               });
     mask_bits += 8 * p_.level_nodes[d];
-    count_bits += p_.count_bits[d] * p_.level_nodes[d];
   }
   // The rest of the stream: offsets, tags and the alignment padding between nodes (the price
   // of the shorter offsets).

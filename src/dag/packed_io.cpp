@@ -21,10 +21,11 @@ inline constexpr std::uint32_t kDvarFlagMips = 1;
 
 // Bytes of the per-level arrays: v2 to v4 level_nodes, level_start, count_base (u64), then
 // count_bits, count_derived, tag_bits, ref_formats (u8; 7 per inner level), v3 and v4 also
-// node_align (8 per inner level; a <= 3 in v3, <= 5 in v4), padded to 8; v1 level_nodes,
+// node_align (8 per inner level; a <= 3 in v3, <= 5 in v4), v4 also count_short (9 per inner
+// level), padded to 8; v1 level_nodes,
 // level_start, then count_bits and pointer_bits (2 bytes per inner level) padded to 8.
 std::uint64_t small_fields(std::uint32_t version, std::uint32_t L) {
-  return (version == 1 ? 2 : version == 2 ? 7 : 8) * (std::uint64_t{L} - 2);
+  return (version == 1 ? 2 : version == 2 ? 7 : version == 3 ? 8 : 9) * (std::uint64_t{L} - 2);
 }
 std::uint64_t arrays_size(std::uint32_t version, std::uint32_t L) {
   return 8 * (std::uint64_t{L} - 1) + 8 * (std::uint64_t{L} - 2) * (version == 1 ? 1 : 2) +
@@ -67,6 +68,7 @@ std::vector<std::uint8_t> encode_dvar(const PackedDag& dag) {
     b[o + 2 * n + d] = p.tag_bits[d];
     for (std::uint32_t f = 0; f < 4; ++f) b[o + 3 * n + 4 * d + f] = p.ref_formats[d][f];
     b[o + 7 * n + d] = p.node_align[d];
+    b[o + 8 * n + d] = p.count_short[d];
   }
   o += vdag::align8(small_fields(kDvarVersion, L));
   const std::size_t words = (p.bit_count + 63) / 64;
@@ -136,6 +138,7 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
   p.level_nodes.resize(L - 1);
   p.level_start.resize(n);
   p.count_bits.resize(n);
+  p.count_short.resize(n);
   p.count_base.assign(n, 0);
   p.tag_bits.assign(n, 0);
   p.count_derived.assign(n, 0);
@@ -147,6 +150,7 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
     // One format per level: the pointer width, with mirror bits in an ssvdag; counts as stored.
     for (std::uint32_t d = 0; d < n; ++d) {
       p.count_bits[d] = b[o + d];
+      p.count_short[d] = p.count_bits[d];
       const std::uint8_t pw = b[o + n + d];
       if (pw > kMaxPointerBits) {
         return err(ErrorCode::kCorrupt, o + n + d,
@@ -167,6 +171,8 @@ Result<PackedDag> decode_dvar(std::span<const std::uint8_t> bytes, const std::st
                    fmt::format("level {}: node alignment 2^{} bits (version 3 allows at most 2^{})",
                                d, p.node_align[d], kMaxNodeAlignV3));
       }
+      // Versions 1 to 3: one count width per level (no width flag).
+      p.count_short[d] = version >= 4 ? b[o + 8 * n + d] : p.count_bits[d];
     }
   }
   for (std::uint64_t i = small_fields(version, L); i < vdag::align8(small_fields(version, L));

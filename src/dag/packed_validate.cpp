@@ -28,18 +28,23 @@ Result<void> check_shape(const PackedDagParts& p) {
     return corrupt(fmt::format("levels {} outside [{}, {}]", L, kMinLevels, kMaxLevels));
   }
   if (p.level_nodes.size() != L - 1 || p.level_start.size() != L - 2 ||
-      p.count_bits.size() != L - 2 || p.count_base.size() != L - 2 || p.tag_bits.size() != L - 2 ||
+      p.count_bits.size() != L - 2 || p.count_short.size() != L - 2 ||
+      p.count_base.size() != L - 2 || p.tag_bits.size() != L - 2 ||
       p.count_derived.size() != L - 2 || p.ref_formats.size() != L - 2 ||
       p.node_align.size() != L - 2) {
     return corrupt(fmt::format(
-        "{} level node counts, {} level starts, {} count widths, {} count bases, {} tag widths, "
-        "{} reference format sets and {} node alignments for {} levels",
-        p.level_nodes.size(), p.level_start.size(), p.count_bits.size(), p.count_base.size(),
-        p.tag_bits.size(), p.ref_formats.size(), p.node_align.size(), L));
+        "{} level node counts, {} level starts, {} count widths, {} short count widths, {} count "
+        "bases, {} tag widths, {} reference format sets and {} node alignments for {} levels",
+        p.level_nodes.size(), p.level_start.size(), p.count_bits.size(), p.count_short.size(),
+        p.count_base.size(), p.tag_bits.size(), p.ref_formats.size(), p.node_align.size(), L));
   }
   for (std::uint32_t d = 0; d + 2 < L; ++d) {
     if (p.count_bits[d] > 64) {
       return corrupt(fmt::format("level {}: count width {} (at most 64)", d, p.count_bits[d]));
+    }
+    if (p.count_short[d] > p.count_bits[d]) {
+      return corrupt(fmt::format("level {}: short count width {} above the count width {}", d,
+                                 p.count_short[d], p.count_bits[d]));
     }
     if (p.count_base[d] > p.slot_count) {
       return corrupt(fmt::format("level {}: count base {} above the {} slots", d, p.count_base[d],

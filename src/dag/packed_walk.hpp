@@ -30,7 +30,8 @@ inline std::uint32_t bits_for(std::uint64_t max) {
 struct WalkNode {
   std::uint64_t pos = 0;  // bit offset of the node in the stream
   std::uint32_t mask = 0;
-  std::uint64_t count = 0;  // v (count_base added); 0 in a count_derived level
+  std::uint64_t count = 0;        // v (count_base added); 0 in a count_derived level
+  std::uint32_t count_field = 0;  // bits of the count field (the width flag included)
   std::uint32_t children = 0;
   std::uint64_t ptr[8]{};     // level-relative child offsets (brick indices), stored order
   std::uint32_t m[8]{};       // their mirror bits
@@ -52,7 +53,8 @@ inline constexpr std::uint64_t kWalkBadPadding = ~std::uint64_t{1};
 // caller reports them). The parts' widths, formats and alignments must have been checked.
 template <class F>
 std::uint64_t walk_level(const PackedDagParts& p, std::uint32_t d, std::uint64_t end, F&& fn) {
-  const std::uint32_t cw = p.count_bits[d], tb = p.tag_bits[d];
+  const std::uint32_t cw = p.count_bits[d], ws = p.count_short[d], tb = p.tag_bits[d];
+  const std::uint32_t flag = ws < cw ? 1 : 0;
   const auto& fmt = p.ref_formats[d];
   const std::uint64_t start = p.level_start[d];
   const std::uint64_t unit = std::uint64_t{1} << p.node_align[d];
@@ -64,10 +66,14 @@ std::uint64_t walk_level(const PackedDagParts& p, std::uint32_t d, std::uint64_t
     n.mask = static_cast<std::uint32_t>(read_bits(p.bits.data(), pos, 8));
     n.children = static_cast<std::uint32_t>(std::popcount(n.mask));
     const std::uint32_t k = n.children;
-    if (end - pos < 8u + tb * k + cw) return kWalkPastEnd;
+    if (end - pos < 8u + tb * k + flag) return kWalkPastEnd;
     const auto tags = static_cast<std::uint32_t>(read_bits(p.bits.data(), pos + 8, tb * k));
-    n.count = p.count_base[d] + read_bits(p.bits.data(), pos + 8 + tb * k, cw);
-    std::uint64_t b = pos + 8 + tb * k + cw;
+    const std::uint64_t at = pos + 8 + tb * k;
+    const std::uint32_t width = flag && read_bits(p.bits.data(), at, 1) == 0 ? ws : cw;
+    if (end - at - flag < width) return kWalkPastEnd;
+    n.count = p.count_base[d] + read_bits(p.bits.data(), at + flag, width);
+    n.count_field = flag + width;
+    std::uint64_t b = at + flag + width;
     for (std::uint32_t j = 0; j < k; ++j) {
       const std::uint32_t f = ((tags >> j) & 1) | ((tags >> (k + j)) & 1) << 1;
       const std::uint32_t size = ref_size(fmt[f]), width = fmt[f] & ~kRefMirror;

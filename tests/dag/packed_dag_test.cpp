@@ -125,6 +125,7 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
                                    .frequency = frequency,
                                    .count_base = frequency,
                                    .derived_counts = frequency,
+                                   .short_counts = frequency,
                                    .node_align = layout < 2    ? kChooseNodeAlign
                                                  : layout >= 6 ? (mirrors ? 5 : 3)
                                                                : 0};
@@ -301,6 +302,11 @@ TEST(PackedDag, ValidateRejectsCorruption) {
   }
   {
     PackedDagParts p = good;
+    p.count_short[1] = static_cast<std::uint8_t>(p.count_bits[1] + 1);
+    expect_corrupt(p, "short count width above the count width");
+  }
+  {
+    PackedDagParts p = good;
     p.node_align[0] = 1;
     expect_corrupt(p, "root level aligned");
   }
@@ -396,6 +402,18 @@ TEST(PackedDag, RealSceneMatchesPlain) {
     ASSERT_TRUE(v1);
     EXPECT_EQ(v1->nodes_per_level(), packed->nodes_per_level());
     EXPECT_LT(packed->byte_size(), v1->byte_size());
+    // Short counts (DVAR v4): some level takes a short width, and its counts get smaller than
+    // with one width per level (the same nodes, alignment fixed so only the counts differ).
+    auto one = PackedDag::from_dag(*dag, {.short_counts = false, .node_align = 0});
+    auto two = PackedDag::from_dag(*dag, {.node_align = 0});
+    ASSERT_TRUE(one && two);
+    const auto& tp = two->parts();
+    bool any_short = false;
+    for (std::size_t d = 0; d < tp.count_bits.size(); ++d)
+      any_short |= tp.count_short[d] < tp.count_bits[d];
+    EXPECT_TRUE(any_short);
+    EXPECT_LT(two->breakdown().counts, one->breakdown().counts);
+    EXPECT_NO_THROW(check_same(PackedView(*two), CountsView(*dag), 1)) << "mips " << mips;
   }
 }
 

@@ -280,7 +280,7 @@ inline std::uint64_t first_padding_bit(const PackedDagParts& p) {
             pad = prev_end;
             return false;
           }
-          std::uint64_t end = w.pos + 8 + p.tag_bits[d] * w.children + p.count_bits[d];
+          std::uint64_t end = w.pos + 8 + p.tag_bits[d] * w.children + w.count_field;
           for (std::uint32_t j = 0; j < w.children; ++j)
             end += packed_detail::ref_size(p.ref_formats[d][w.format[j]]);
           prev_end = end;
@@ -322,6 +322,7 @@ inline std::vector<GoldenCase> legacy_variant_cases() {
                              .frequency = false,
                              .count_base = false,
                              .derived_counts = false,
+                             .short_counts = false,
                              .node_align = 0};
   PackedDagSettings v1p = v1;
   v1p.mirrors = false;
@@ -330,19 +331,20 @@ inline std::vector<GoldenCase> legacy_variant_cases() {
   out.push_back(variant_case("checker64_ssvdag_mips.vdag", fixture_checker64(), true, v1));
   out.push_back(variant_case("sphere16_psvdag_mips.vdag", fixture_sphere16(), true, v1p));
   out.push_back(variant_case("sphere16_ssvdag_dvar2.vdag", fixture_sphere16(), false,
-                             {.mirrors = true, .node_align = 0}));
+                             {.mirrors = true, .short_counts = false, .node_align = 0}));
   out.push_back(variant_case("checker64_ssvdag_mips_dvar2.vdag", fixture_checker64(), true,
-                             {.mirrors = true, .node_align = 0}));
+                             {.mirrors = true, .short_counts = false, .node_align = 0}));
   out.push_back(variant_case("sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true,
-                             {.mirrors = false, .node_align = 0}));
-  const PackedDagSettings v3{.mirrors = true, .max_node_align = kMaxNodeAlignV3};
+                             {.mirrors = false, .short_counts = false, .node_align = 0}));
+  const PackedDagSettings v3{
+      .mirrors = true, .short_counts = false, .max_node_align = kMaxNodeAlignV3};
   PackedDagSettings v3p = v3;
   v3p.mirrors = false;
   out.push_back(variant_case("sphere16_ssvdag_dvar3.vdag", fixture_sphere16(), false, v3));
   out.push_back(variant_case("checker64_ssvdag_mips_dvar3.vdag", fixture_checker64(), true, v3));
   out.push_back(variant_case("sphere16_psvdag_mips_dvar3.vdag", fixture_sphere16(), true, v3p));
   out.push_back(variant_case("checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
-                             {.mirrors = true, .node_align = 3}));
+                             {.mirrors = true, .short_counts = false, .node_align = 3}));
   return out;
 }
 
@@ -366,8 +368,9 @@ inline std::vector<GoldenCase> golden_cases() {
   out.push_back({"full2048_prefix_wide.vdag", VoxelSet{},
                  contents_from_parts(full_cube_parts(11, IndexVariant::kPrefix, false))});
   // DAG variant files (section DVAR version 4, issue 15): the same fixtures stored as ssvdag /
-  // psvdag in the frequency layout with chosen node alignments (a <= 5), and one with every
-  // level aligned to 32 bits (padding between nodes, alignments beyond version 3's).
+  // psvdag in the frequency layout with chosen node alignments (a <= 5) and short counts where
+  // they save bits, and one with every level aligned to 32 bits (padding between nodes,
+  // alignments beyond version 3's).
   auto add_variant = [&](std::string file, VoxelSet v, bool mips, PackedDagSettings s) {
     out.push_back(variant_case(std::move(file), std::move(v), mips, s));
   };
