@@ -24,8 +24,12 @@
 // occluded_ray and by Embree's rtcOccluded1 on the same rays. Then full renders (render(): rays,
 // traversal, color decode, shading) with the raw, the vbr and the block colors (the file's
 // colors re-encoded in memory; block at its default 38.5 dB, Morton-keyed) and, for files with
-// mips, with LOD at 1 pixel. Every figure is the median of N runs (default 5), the variants
-// interleaved in each run so that load on a shared machine hits all of them alike.
+// mips, with LOD at 1 pixel. A file that stores a DAG variant (`build --dag ssvdag|psvdag`) is
+// also traced and rendered (raw colors) through its PackedView, in the same runs, against the
+// plain DAG it expands to (whose figures are the columns above): the variant's ratio to the
+// plain DAG, wall clock, hits checked field for field. Every figure is the median of N runs
+// (default 5), the variants interleaved in each run so that load on a shared machine hits all
+// of them alike.
 #include <unistd.h>
 
 #include <algorithm>
@@ -49,6 +53,7 @@
 #include "voxdag/beam.hpp"
 #include "voxdag/io.hpp"
 #include "voxdag/morton.hpp"
+#include "voxdag/packed_dag.hpp"
 #include "voxdag/render.hpp"
 #include "voxdag/render_png.hpp"
 #include "voxdag/scene.hpp"
@@ -736,8 +741,8 @@ int main(int argc, char** argv) {
         "render LOD 1 px | render block | block over raw |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
-    nlohmann::json jviews = nlohmann::json::array();
-    std::string secondary_md, secondary_txt;
+    nlohmann::json jviews = nlohmann::json::array(), jvariant = nlohmann::json::array();
+    std::string secondary_md, secondary_txt, variant_md, variant_txt;
     const Bounds bounds = occupied_bounds(dag);
     for (const View& view : make_views(dag, up)) {
       std::vector<Ray> rays(npix);
@@ -764,9 +769,21 @@ int main(int argc, char** argv) {
       rs.threads = threads;
       RenderSettings lod = rs;
       lod.lod_pixels = 1;
+      // The stored variant, traced through its own view (null for a plain file).
+      const PackedDag* packed = scene->contents().variant.get();
+      RenderSettings rs_packed = rs;
+      rs_packed.geometry = packed;
+      std::vector<RayHit> phits(packed ? npix : 0);
       std::vector<double> t_dag, t_plain, t_e1, t_e8, t_e16, t_raw, t_vbr, t_lod, t_blk;
+      std::vector<double> t_pdag, t_praw;
       for (int r = 0; r < runs; ++r) {
         t_dag.push_back(dag_trace_any(dag, rays, w, h, &frame, arena, dhits));
+        if (packed) {
+          t_pdag.push_back(dag_trace(PackedView(*packed), rays, w, h, &frame, arena, phits));
+          auto pr = render(raw.dag(), raw.colors(), rs_packed);
+          if (!pr) return fail_with(pr.error());
+          t_praw.push_back(pr->seconds);
+        }
         t_plain.push_back(dag_trace_any(dag, rays, w, h, nullptr, arena, dhits_plain));
         t_e1.push_back(embree_trace1(*embree, frays, w, h, arena, e1));
         t_e8.push_back(embree_trace_packets<8>(*embree, frays, w, h, arena, e8));
@@ -827,6 +844,28 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "voxdag_bench_render: the beam changed {} hits in view {}\n", beam_diff,
                    view.name);
         return 1;
+      }
+      if (packed) {
+        if (const std::size_t d = hit_differences(dhits, phits); d != 0) {
+          fmt::print(stderr, "voxdag_bench_render: the {} view changed {} hits in view {}\n",
+                     dag_variant_name(packed->variant()), d, view.name);
+          return 1;
+        }
+        const double pt = rate(t_pdag), pr = rate(t_praw), dt = rate(t_dag), rr = rate(t_raw);
+        variant_txt += fmt::format(
+            "{:<6} {} view: trace {:>6.2f} Mrays/s ({:.3f}x the plain DAG's {:.2f}), render raw "
+            "{:>6.2f} ({:.3f}x {:.2f}); hits identical\n",
+            view.name, dag_variant_name(packed->variant()), pt, pt / dt, dt, pr, pr / rr, rr);
+        variant_md +=
+            fmt::format("| {} | {:.2f} | {:.2f} | **{:.3f}** | {:.2f} | {:.2f} | {:.3f} |\n",
+                        view.name, dt, pt, pt / dt, rr, pr, pr / rr);
+        jvariant.push_back({{"view", view.name},
+                            {"variant", dag_variant_name(packed->variant())},
+                            {"trace_mrays", pt},
+                            {"trace_over_plain", pt / dt},
+                            {"render_raw_mrays", pr},
+                            {"render_raw_over_plain", pr / rr},
+                            {"seconds", {{"trace", t_pdag}, {"render_raw", t_praw}}}});
       }
       const double plain_r = rate(t_plain);
       const double dag_r = rate(t_dag), e1_r = rate(t_e1), e8_r = rate(t_e8), e16_r = rate(t_e16),
@@ -891,7 +930,17 @@ int main(int argc, char** argv) {
                           {"dag_ao", t_da},
                           {"embree_occluded1_ao", t_ea}}}});
     }
-    fmt::print("{}", secondary_txt);
+    fmt::print("{}{}", secondary_txt, variant_txt);
+    if (!variant_md.empty()) {
+      md += fmt::format(
+          "\nThe stored DAG variant ({}) through its PackedView, against the plain DAG (the DAG "
+          "trace and raw render columns above), same runs, Mrays/s:\n\n"
+          "| view | plain trace | variant trace | variant / plain | plain render raw | variant "
+          "render raw | variant / plain |\n|---|---|---|---|---|---|---|\n",
+          dag_variant_name(scene->contents().variant->variant()));
+      md += variant_md;
+      js["variant_views"] = jvariant;
+    }
     md +=
         "\nShadow and AO rays (any-hit) from the DAG's primary hits, DAG `occluded_ray` vs "
         "Embree `rtcOccluded1` on the same rays (4 AO rays per hit), Mrays/s:\n\n"
