@@ -34,3 +34,6 @@ set_target_properties(voxdag_vbr_bits PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJ
 add_executable(voxdag_vbr_lookup_ir vbr_lookup_ir.cpp)
 target_link_libraries(voxdag_vbr_lookup_ir PRIVATE voxdag::core fmt::fmt)
 set_target_properties(voxdag_vbr_lookup_ir PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+add_executable(voxdag_block_decode_ir block_decode_ir.cpp)
+target_link_libraries(voxdag_block_decode_ir PRIVATE voxdag::voxdag fmt::fmt)
+set_target_properties(voxdag_block_decode_ir PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

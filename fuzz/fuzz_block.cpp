@@ -70,9 +70,12 @@ void coefficient_mode(Bytes& in) {
   block::Quantizer plain;
   plain.predict = false;
   plain.step = {1.5f, 2.0f, 0.75f};
-  std::vector<block::Vec3f> nodes(n + tree.merges.size());
-  std::vector<std::uint8_t> classes;
-  const bool fused = block::decode_values(tree, rest, table, plain.step, nodes, classes);
+  static thread_local std::vector<block::SplitTree> splits(4097);
+  block::SplitTree& split = splits[n];
+  if (split.leaves != n) split = block::position_split_tree(n);
+  std::vector<block::Vec4f> nodes(2 * n - 1);
+  std::vector<std::uint32_t> classes;
+  const bool fused = block::decode_values(split, rest, table, plain.step, nodes, classes);
   const bool ok = block::decode_coefficients(tree, rest, table, dc, q);
   VOXDAG_FUZZ_CHECK(fused == ok);
   if (!ok) return;
@@ -80,7 +83,8 @@ void coefficient_mode(Bytes& in) {
   std::vector<block::Vec3f> leaves(n), work;
   block::reconstruct(tree, dc, q, quant, leaves, work);
   block::reconstruct(tree, dc, q, plain, leaves, work);
-  VOXDAG_FUZZ_CHECK(std::memcmp(leaves.data(), nodes.data(), n * sizeof(block::Vec3f)) == 0);
+  for (std::uint32_t i = 0; i < n; ++i)
+    VOXDAG_FUZZ_CHECK(std::memcmp(leaves[i].data(), &nodes[i], sizeof(block::Vec3f)) == 0);
 }
 
 void lossless_mode(Bytes& in) {

@@ -22,6 +22,7 @@
 #include "color/block/block_transform.hpp"
 #include "color/block/coef_coder.hpp"
 #include "color/block/range_coder.hpp"
+#include "color/block/ycocg.hpp"
 #include "core/bytes.hpp"
 #include "test_util.hpp"
 #include "voxdag/color_stream.hpp"
@@ -158,8 +159,9 @@ RC_GTEST_PROP(BlockTransform, MatchesNaiveRahtAndInverts, ()) {
     for (int c = 0; c < 3; ++c) RC_ASSERT(std::fabs(back[i][c] - leaves[i][c]) <= 1e-2f);
 }
 
-RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
-  const auto n = *rc::gen::inRange<std::size_t>(1, 2000);
+// n increasing keys for the tree properties: positions 0..n-1 (for a few bits of key width or
+// n < 3), else n distinct random keys of a random width in 12..64 bits.
+std::vector<std::uint64_t> tree_keys(std::size_t n) {
   const auto bits = *rc::gen::inRange(1, 64);
   std::mt19937_64 rng(*rc::gen::arbitrary<std::uint64_t>());
   std::vector<std::uint64_t> keys;
@@ -171,6 +173,12 @@ RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
     while (s.size() < n) s[rng() & mask] = 0;
     for (auto& [key, _] : s) keys.push_back(key);
   }
+  return keys;
+}
+
+RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 2000);
+  const std::vector<std::uint64_t> keys = tree_keys(n);
   BlockTree fast, ref;
   block::build_block_tree(keys, fast, false);
   block::build_block_tree_reference(keys, ref);
@@ -192,6 +200,61 @@ RC_GTEST_PROP(BlockTransform, FastTreeEqualsReference, ()) {
   for (std::size_t m = 0; m < ref.merges.size(); ++m) {
     RC_ASSERT(with.merges[m].left == ref.merges[m].left);
     RC_ASSERT(with.merges[m].right == ref.merges[m].right);
+  }
+}
+
+// The fused decoder's split tree is BlockTree renumbered: merge m is split order[m], BlockTree
+// node n + m is node n + order[m]; children, parents, levels and butterflies agree exactly.
+RC_GTEST_PROP(BlockTransform, SplitTreeEqualsBlockTree, ()) {
+  const auto n = *rc::gen::inRange<std::size_t>(1, 3000);
+  const std::vector<std::uint64_t> keys = tree_keys(n);
+  const BlockTree ref = block::block_tree(keys);
+  block::SplitTree split;
+  block::build_split_tree(keys, split);
+  RC_ASSERT(split.leaves == ref.leaves);
+  RC_ASSERT(split.splits.size() == ref.merges.size());
+  RC_ASSERT(split.order.size() == ref.merges.size());
+  const auto leaves = static_cast<std::uint32_t>(n);
+  // BlockTree node -> split-tree node.
+  auto node = [&](std::uint32_t v) { return v < leaves ? v : leaves + split.order[v - leaves]; };
+  RC_ASSERT(split.root == node(ref.root));
+  for (std::size_t m = 0; m < ref.merges.size(); ++m) {
+    const auto& r = ref.merges[m];
+    const auto& s = split.splits[split.order[m]];
+    RC_ASSERT(s.a == node(r.a));
+    RC_ASSERT(s.b == node(r.b));
+    RC_ASSERT(s.parent == (r.parent < 0 ? block::kNone : split.order[r.parent]));
+    RC_ASSERT(s.level == r.level);
+    RC_ASSERT(std::memcmp(&s.ca, &r.ca, sizeof(float)) == 0);
+    RC_ASSERT(std::memcmp(&s.cb, &r.cb, sizeof(float)) == 0);
+  }
+}
+
+// The fused decoder's YCoCg -> RGB (SSE4.1 where built with it) against the scalar one, on
+// values around the rounding ties and the clamps as well as anywhere.
+RC_GTEST_PROP(BlockTransform, VectorToRgbEqualsScalar, ()) {
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  for (int k = 0; k < 2000; ++k) {
+    Vec3f v;
+    for (auto& c : v) {
+      switch (rng() % 4) {
+        case 0:
+          c = float(int(rng() % 1200) - 600) * 0.5f;
+          break;  // halves: ties
+        case 1:
+          c = float(int(rng() % 1200) - 600) * 0.25f;
+          break;
+        case 2:
+          c = (rng() % 2 ? -0.0f : 0.0f);
+          break;
+        default:
+          c = std::ldexp(float(int(rng() % 2000001) - 1000000), -int(rng() % 24));
+          break;
+      }
+    }
+    const block::Vec4f w = {v[0], v[1], v[2], 0.0f};
+    const Rgb8 a = block::to_rgb(v), b = block::to_rgb(w);
+    RC_ASSERT(a == b);
   }
 }
 
@@ -282,8 +345,12 @@ RC_GTEST_PROP(BlockCoefCoder, FusedDecodeEqualsReference, ()) {
   const auto n = *rc::gen::inRange<std::uint32_t>(1, 3000);
   std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
   const bool positions = *rc::gen::arbitrary<bool>();
-  const BlockTree tree =
-      positions ? block::position_tree(n) : block::block_tree(sorted_keys(n, rng, 1ull << 36));
+  std::vector<std::uint64_t> keys(n);
+  if (positions)
+    for (std::uint32_t i = 0; i < n; ++i) keys[i] = i;
+  else
+    keys = sorted_keys(n, rng, 1ull << 36);
+  const BlockTree tree = block::block_tree(keys);
   block::Quantizer quant;
   quant.predict = false;
   const float step = *rc::gen::element(0.5f, 2.0f, 7.5f, 24.0f);
@@ -327,11 +394,14 @@ RC_GTEST_PROP(BlockCoefCoder, FusedDecodeEqualsReference, ()) {
     block::reconstruct(tree, rdc, rq, quant, leaves, work);
     return true;
   };
+  block::SplitTree split;
+  block::build_split_tree(keys, split);
   auto fused = [&](std::span<const std::uint8_t> in, std::vector<Vec3f>& leaves) {
-    std::vector<Vec3f> nodes(n + tree.merges.size());
-    std::vector<std::uint8_t> classes;
-    if (!block::decode_values(tree, in, table, quant.step, nodes, classes)) return false;
-    leaves.assign(nodes.begin(), nodes.begin() + n);
+    std::vector<block::Vec4f> nodes(2 * n - 1);
+    std::vector<std::uint32_t> classes;
+    if (!block::decode_values(split, in, table, quant.step, nodes, classes)) return false;
+    leaves.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) leaves[i] = {nodes[i][0], nodes[i][1], nodes[i][2]};
     return true;
   };
   std::vector<Vec3f> a, b;

@@ -17,10 +17,12 @@ namespace {
 // Per-thread scratch of the decoder.
 struct Scratch {
   std::vector<Vec3f> leaves, work;
+  std::vector<Vec4f> nodes;
   std::vector<Vec3i> q;
   std::vector<std::uint64_t> keys;
-  std::vector<std::uint8_t> classes;
+  std::vector<std::uint32_t> classes;
   BlockTree tree;
+  SplitTree split;
 };
 
 Scratch& scratch() {
@@ -36,28 +38,35 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
   Scratch& s = scratch();
   const std::uint64_t first = b * v.block;
   const std::size_t len = out.size();
-  const BlockTree* tree = &trees.of(b, v.blocks);
+  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
   if (v.keys == BlockKeys::kMorton) {
     s.keys.resize(len);
     keys(first, s.keys);
+  }
+  if (!v.lossless && !v.quant.predict) {  // the fused pass (decode_values) on the split tree
+    const SplitTree* split = &trees.split_of(b, v.blocks);
+    if (v.keys == BlockKeys::kMorton) {
+      build_split_tree(s.keys, s.split);
+      split = &s.split;
+    }
+    s.nodes.resize(2 * len - 1);
+    if (!decode_values(*split, bytes, v.table, v.quant.step, s.nodes, s.classes)) {
+      std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
+      return false;
+    }
+    const Vec4f* leaf = s.nodes.data();
+    for (std::size_t i = 0; i < len; ++i) out[i] = to_rgb(leaf[i]);
+    return true;
+  }
+  const BlockTree* tree = &trees.of(b, v.blocks);
+  if (v.keys == BlockKeys::kMorton) {
     build_block_tree(s.keys, s.tree, v.quant.predict);
     tree = &s.tree;
   }
-  const auto bytes = payload.subspan(v.offsets[b], v.offsets[b + 1] - v.offsets[b]);
   if (v.lossless) {
     if (decode_lossless(*tree, bytes, v.ltable, out)) return true;
     std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
     return false;
-  }
-  if (!v.quant.predict) {  // the fused pass (decode_values)
-    s.work.resize(len + tree->merges.size());
-    if (!decode_values(*tree, bytes, v.table, v.quant.step, s.work, s.classes)) {
-      std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
-      return false;
-    }
-    const Vec3f* leaf = s.work.data();
-    for (std::size_t i = 0; i < len; ++i) out[i] = to_rgb(leaf[i]);
-    return true;
   }
   s.q.resize(tree->merges.size());
   Vec3i qdc;
@@ -116,7 +125,9 @@ class BlockDecoder final : public ColorDecoder {
   }
   std::size_t memory_bytes() const override {
     return payload_.size() + v_.offsets.capacity() * 8 +
-           (trees_.full.merges.capacity() + trees_.last.merges.capacity()) * sizeof(block::Merge);
+           (trees_.full.merges.capacity() + trees_.last.merges.capacity()) * sizeof(block::Merge) +
+           (trees_.full_split.splits.capacity() + trees_.last_split.splits.capacity()) *
+               (sizeof(block::Split) + 4);
   }
 
  private:

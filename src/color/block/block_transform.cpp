@@ -126,7 +126,7 @@ void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t, bool ne
   scratch.resize(8 * static_cast<std::size_t>(splits));
   // Raw pointers: the loops below would otherwise reload the thread-local vectors every step.
   std::uint32_t* h = scratch.data();
-  std::uint32_t* left = h + splits;
+  std::uint32_t* left = h + splits;  // per split: its children's node indices
   std::uint32_t* right = left + splits;
   std::uint32_t* parent = right + splits;
   std::uint32_t* rank = parent + splits;
@@ -180,6 +180,80 @@ void build_block_tree(std::span<const std::uint64_t> keys, BlockTree& t, bool ne
     g.f = 0;
   }
   t.root = n + rank[root_split];
+}
+
+void build_split_tree(std::span<const std::uint64_t> keys, SplitTree& t) {
+  const auto n = static_cast<std::uint32_t>(keys.size());
+  t.leaves = n;
+  t.root = 0;
+  const std::uint32_t splits = n > 0 ? n - 1 : 0;
+  t.splits.resize(splits);
+  t.order.resize(splits);
+  if (n < 2) return;
+  // build_block_tree's Cartesian tree by h (the pairs' highest differing bits), but each split's
+  // record is written once, when the stack pops it: by then its children are known (left: the
+  // last split it popped, right: the last split pushed onto it), its parent is the split below
+  // it if that one pops too, else the popping split, and its voxels are the leaves between its
+  // nearest larger splits: (below, x] on the left, (x, popper] on the right. Equal h never meet
+  // inside one subtree (two pairs differing first at the same bit have a larger split between).
+  thread_local std::vector<std::uint32_t> scratch;
+  scratch.resize(4 * static_cast<std::size_t>(splits));
+  constexpr std::uint32_t kLeaf = 0xFFFFFFFFu;
+  std::uint32_t* h = scratch.data();
+  std::uint32_t* left = h + splits;  // per split: its children's node indices
+  std::uint32_t* right = left + splits;
+  std::uint32_t* stack = right + splits;
+  Split* rec = t.splits.data();
+  const auto& small = small_butterflies();
+  std::array<std::uint32_t, 65> bucket{};
+  std::size_t top = 0;
+  std::uint32_t last = kLeaf;
+  // Pops the stack's top split x (into `last`), whose subtree ends at leaf `last_leaf`, the
+  // popper having highest differing bit `popper_h` (64: the end) and index `popper`. Forced
+  // inline: gcc 12 called it otherwise, at twice the cost.
+  auto pop = [&](std::uint32_t last_leaf, std::uint32_t popper_h, std::uint32_t popper)
+      __attribute__((always_inline)) {
+    const std::uint32_t x = stack[--top];
+    const bool below = top > 0;
+    const std::uint32_t y = below ? stack[top - 1] : kLeaf;
+    const std::uint32_t wa = below ? x - y : x + 1, wb = last_leaf - x;
+    Split& r = rec[x];
+    r.a = left[x];
+    r.b = right[x];
+    r.parent = below && h[y] < popper_h ? y : popper;
+    r.level = h[x] + 1;
+    const Butterfly bf = wa <= kSmallWeight && wb <= kSmallWeight
+                             ? small[(wa - 1) * kSmallWeight + (wb - 1)]
+                             : butterfly_exact(wa, wb);
+    r.ca = bf.ca;
+    r.cb = bf.cb;
+    last = x;
+  };
+  for (std::uint32_t i = 0; i < splits; ++i) {
+    const auto hi = static_cast<std::uint32_t>(63 - __builtin_clzll(keys[i] ^ keys[i + 1]));
+    h[i] = hi;
+    ++bucket[hi + 1];
+    right[i] = i + 1;  // leaf i + 1 until a split is pushed onto split i
+    last = kLeaf;
+    while (top > 0 && h[stack[top - 1]] < hi) pop(i, hi, i);
+    left[i] = last == kLeaf ? i : n + last;
+    if (top > 0) right[stack[top - 1]] = n + i;
+    stack[top++] = i;
+  }
+  const std::uint32_t root = stack[0];
+  while (top > 0) pop(splits, 64, kNone);
+  t.root = n + root;
+  for (std::size_t b = 1; b < bucket.size(); ++b) bucket[b] += bucket[b - 1];
+  std::uint32_t* order = t.order.data();
+  for (std::uint32_t i = 0; i < splits; ++i) order[bucket[h[i]]++] = i;
+}
+
+SplitTree position_split_tree(std::uint32_t n) {
+  std::vector<std::uint64_t> keys(n);
+  for (std::uint32_t i = 0; i < n; ++i) keys[i] = i;
+  SplitTree t;
+  build_split_tree(keys, t);
+  return t;
 }
 
 BlockTree block_tree(std::span<const std::uint64_t> keys) {

@@ -57,20 +57,53 @@ void build_block_tree_reference(std::span<const std::uint64_t> keys, BlockTree& 
 // The tree of positions 0..n-1 (n >= 1): the same as block_tree of those keys.
 BlockTree position_tree(std::uint32_t n);
 
+// The merge tree in the fused decoder's form (decode_values): one record per split, i.e. per
+// adjacent key pair (i, i+1), indexed by i, and the merge order as a list of splits. Nodes are
+// the leaves 0..n-1 and split x's output n + x (not n + its merge rank, as in BlockTree): the
+// records are final when the builder's stack pops them, so no pass renumbers them.
+struct Split {
+  std::uint32_t a = 0, b = 0;    // the merged nodes (left, right)
+  std::uint32_t parent = kNone;  // the split whose merge consumes this one's output; kNone: root
+  std::uint32_t level = 0;       // as Merge::level (1 + the pair's highest differing key bit)
+  float ca = 0, cb = 0;          // the butterfly, bit-identical to BlockTree's
+};
+struct SplitTree {
+  std::uint32_t leaves = 0;
+  std::uint32_t root = 0;            // node index of the root (0 for one leaf)
+  std::vector<Split> splits;         // by split index: leaves - 1 of them
+  std::vector<std::uint32_t> order;  // order[m] = the split of BlockTree's merge m
+};
+
+// The split tree of the keys (strictly increasing; keys.size() >= 1) into `tree`, reusing its
+// capacity (no allocation once warm): one stack pass over the adjacent pairs (a Cartesian tree
+// of their highest differing bits, each split's weights from its nearest larger splits on either
+// side) and a counting sort by level. The same tree as build_block_tree's, renumbered (the tests
+// hold it to that, bit-identical butterflies included). O(n); thread-safe (per-thread scratch).
+void build_split_tree(std::span<const std::uint64_t> keys, SplitTree& tree);
+// The split tree of positions 0..n-1 (n >= 1). Allocates.
+SplitTree position_split_tree(std::uint32_t n);
+
 // The merge trees of position-keyed blocks of a stream of `count` colors cut into blocks of
 // `block`: one for the full blocks, one for the last (the same tree when it is full). Allocates
 // both trees at construction; read-only afterwards (thread-safe to share).
 struct PositionTrees {
   BlockTree full, last;
+  SplitTree full_split, last_split;  // the same trees in the fused decoder's form
   PositionTrees(std::uint64_t count, std::uint32_t block) {
     if (count == 0) return;
-    full = position_tree(static_cast<std::uint32_t>(count < block ? count : block));
+    const auto first = static_cast<std::uint32_t>(count < block ? count : block);
+    full = position_tree(first);
+    full_split = position_split_tree(first);
     const auto rest = static_cast<std::uint32_t>(count % block);
     last = rest == 0 ? full : position_tree(rest);
+    last_split = rest == 0 ? full_split : position_split_tree(rest);
   }
   // The tree of block b of `blocks`.
   const BlockTree& of(std::uint64_t b, std::uint64_t blocks) const {
     return b + 1 == blocks ? last : full;
+  }
+  const SplitTree& split_of(std::uint64_t b, std::uint64_t blocks) const {
+    return b + 1 == blocks ? last_split : full_split;
   }
 };
 

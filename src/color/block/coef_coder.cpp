@@ -59,11 +59,10 @@ bool get_golomb(BinDecoder& d, Prob* prefix, std::uint32_t& u) {
   return true;
 }
 
-// One coefficient value of channel c at level bucket lv in context ctx (code_block's
-// binarization). False when its Exp-Golomb code is longer than kMaxMagnitude allows.
-inline bool get_value(BinDecoder& d, Model& model, int c, int lv, int ctx, std::int32_t& v) {
-  v = 0;
-  if (d.bit(model.zero[c][lv][ctx]) == 0) return true;
+// The rest of a non-zero coefficient value of channel c at level bucket lv in context ctx (its
+// zero flag read): sign, > 1, > 2, Exp-Golomb. False when its Exp-Golomb code is longer than
+// kMaxMagnitude allows.
+inline bool get_nonzero(BinDecoder& d, Model& model, int c, int lv, int ctx, std::int32_t& v) {
   const bool negative = d.direct(1) != 0;
   std::uint32_t a = 1;
   if (d.bit(model.gt1[c][lv][ctx]) != 0) {
@@ -76,6 +75,14 @@ inline bool get_value(BinDecoder& d, Model& model, int c, int lv, int ctx, std::
   }
   v = negative ? -static_cast<std::int32_t>(a) : static_cast<std::int32_t>(a);
   return true;
+}
+
+// One coefficient value of channel c at level bucket lv in context ctx (code_block's
+// binarization). False when its Exp-Golomb code is longer than kMaxMagnitude allows.
+inline bool get_value(BinDecoder& d, Model& model, int c, int lv, int ctx, std::int32_t& v) {
+  v = 0;
+  if (d.bit(model.zero[c][lv][ctx]) == 0) return true;
+  return get_nonzero(d, model, c, lv, ctx, v);
 }
 
 template <class Coder>
@@ -150,44 +157,63 @@ bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in
   return !d.overrun();
 }
 
-bool decode_values(const BlockTree& tree, std::span<const std::uint8_t> in,
+bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
                    const ContextTable& init, const std::array<float, 3>& step,
-                   std::span<Vec3f> nodes, std::vector<std::uint8_t>& classes) {
+                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes) {
   Model model(init);
   BinDecoder d(in);
-  const std::size_t n = tree.leaves, merges = tree.merges.size();
-  classes.resize(merges);
-  std::uint8_t* cls = classes.data();  // per merge: the three channels' classes, 2 bits each
-  Vec3f* node = nodes.data();
-  const Merge* merge = tree.merges.data();
-  Vec3f dc;
-  for (int c = 0; c < 3; ++c) {
-    std::uint32_t u = 0;
-    if (!get_golomb(d, model.dc_prefix[c], u)) return false;
-    dc[c] = static_cast<float>(unzigzag(u)) * step[c];
-  }
-  node[tree.root] = dc;
-  int prev[3] = {0, 0, 0};
-  for (std::size_t m = merges; m-- > 0;) {
-    const Merge& g = merge[m];
-    const int lv = level_bucket(g.level);
-    const unsigned parent = g.parent >= 0 ? cls[g.parent] : 0u;
-    unsigned packed = 0;
-    Vec3f hi;
-    bool y_nonzero = false;
+  const std::size_t n = tree.leaves, splits = tree.splits.size();
+  classes.resize(splits);
+  // Per split: the three channels' magnitude classes, 2 bits each (32-bit words: a byte array
+  // would alias every other store of the loop and force reloads).
+  std::uint32_t* cls = classes.data();
+  Vec4f* node = nodes.data();
+  const Split* split = tree.splits.data();
+  const std::uint32_t* order = tree.order.data();
+  const Vec4f steps = {step[0], step[1], step[2], 0.0f};
+  {
+    Vec4f dc = {0, 0, 0, 0};
     for (int c = 0; c < 3; ++c) {
-      const int p = static_cast<int>((parent >> (2 * c)) & 3u);
-      const int ctx = p * 3 + prev[c] + (c > 0 && y_nonzero ? 9 : 0);
-      std::int32_t v = 0;
-      if (!get_value(d, model, c, lv, ctx, v)) return false;
-      const int k = magnitude_class(v);
-      if (c == 0) y_nonzero = v != 0;
-      prev[c] = k;
-      packed |= static_cast<unsigned>(k) << (2 * c);
-      hi[c] = static_cast<float>(v) * step[c];
+      std::uint32_t u = 0;
+      if (!get_golomb(d, model.dc_prefix[c], u)) return false;
+      dc[c] = static_cast<float>(unzigzag(u)) * step[c];
     }
-    cls[m] = static_cast<std::uint8_t>(packed);
-    unmerge(g, node[n + m], hi, node);  // reconstruct()'s split with prediction 0: h = q·step
+    node[tree.root] = dc;
+  }
+  auto cls_of = [](std::int32_t v) {
+    return static_cast<unsigned>(v == 0 ? 0 : (v == 1 || v == -1 ? 1 : 2));
+  };
+  unsigned prev = 0;  // the previous coefficient's classes, packed as cls
+  for (std::size_t m = splits; m-- > 0;) {
+    const std::uint32_t x = order[m];
+    const Split& g = split[x];
+    const int lv = level_bucket(static_cast<std::uint16_t>(g.level));
+    const unsigned parent = g.parent != kNone ? cls[g.parent] : 0u;
+    // code_block's contexts, channel by channel: 3·parent class + previous class, + 9 for Co /
+    // Cg when Y is non-zero.
+    const int c0 = static_cast<int>((parent & 3u) * 3 + (prev & 3u));
+    const int c1 = static_cast<int>(((parent >> 2) & 3u) * 3 + ((prev >> 2) & 3u));
+    const int c2 = static_cast<int>(((parent >> 4) & 3u) * 3 + ((prev >> 4) & 3u));
+    std::int32_t v0 = 0, v1 = 0, v2 = 0;
+    if (d.bit(model.zero[0][lv][c0]) != 0 && !get_nonzero(d, model, 0, lv, c0, v0)) return false;
+    const int y9 = v0 != 0 ? 9 : 0;
+    if (d.bit(model.zero[1][lv][c1 + y9]) != 0 && !get_nonzero(d, model, 1, lv, c1 + y9, v1))
+      return false;
+    if (d.bit(model.zero[2][lv][c2 + y9]) != 0 && !get_nonzero(d, model, 2, lv, c2 + y9, v2))
+      return false;
+    const unsigned packed = cls_of(v0) | cls_of(v1) << 2 | cls_of(v2) << 4;
+    cls[x] = packed;
+    prev = packed;
+    const Vec4f lo = node[n + x];
+    if (packed == 0) {  // all three zero: unmerge() with hi = +0 (b + 0 keeps its zero's sign)
+      node[g.a] = g.ca * lo;
+      node[g.b] = g.cb * lo + 0.0f;
+      continue;
+    }
+    const Vec4f q = {static_cast<float>(v0), static_cast<float>(v1), static_cast<float>(v2), 0.0f};
+    const Vec4f hi = q * steps;
+    node[g.a] = g.ca * lo - g.cb * hi;  // unmerge(): reconstruct()'s split with prediction 0
+    node[g.b] = g.cb * lo + g.ca * hi;
   }
   return !d.overrun();
 }

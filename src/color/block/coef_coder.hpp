@@ -51,14 +51,20 @@ void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const
 bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
                          const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs);
 
-// The fast decoder of a block without prediction: decodes what encode_coefficients wrote and
-// runs the inverse butterflies in the same coarse-to-fine pass, leaving every node's value in
-// `nodes` (size tree.leaves + tree.merges.size(); the leaves first). Bit-identical to
+// A node value of the fused decoder: Y, Co, Cg and one lane of padding (one SSE register; the
+// lanes' arithmetic is Vec3f's, operation for operation).
+using Vec4f = float __attribute__((vector_size(16)));
+
+// The fast decoder of a block without prediction: decodes what encode_coefficients wrote for the
+// tree of the same keys (`tree` in the split form) and runs the inverse butterflies in the same
+// coarse-to-fine pass, leaving every node's value in `nodes` (size 2·tree.leaves − 1: the leaves
+// first, then split x's output at tree.leaves + x). Its leaves' first three lanes are
+// bit-identical to
 // decode_coefficients followed by reconstruct() with steps `step` and no prediction (the tests
-// hold it to that). `classes` is scratch (resized to one byte per merge). Returns false where
+// hold it to that). `classes` is scratch (resized to one word per split). Returns false where
 // decode_coefficients does. No allocation once the scratch is warm.
-bool decode_values(const BlockTree& tree, std::span<const std::uint8_t> in,
+bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
                    const ContextTable& init, const std::array<float, 3>& step,
-                   std::span<Vec3f> nodes, std::vector<std::uint8_t>& classes);
+                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes);
 
 }  // namespace voxdag::block
