@@ -16,7 +16,7 @@
 // generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
 // vbr rows with endpoints=inset. --block adds the block codec (psnr 34 / 36.5 / 38.5 / 41 / 44,
 // keyed by the voxels' Morton codes for leaf streams; keys=position, block=1024 and block=256 at
-// 38.5 dB; lossless). Every codec
+// 38.5 dB, the compact payload version=3 at block=1024, 512 and 256; lossless). Every codec
 // gets the slots' voxel codes (leaf streams), which only the block codec uses. Lookups: "random"
 // = 1M uniformly random slots; "coherent" = 1M slots in 4096 walks of 256 steps of -8..+8 slots
 // from a random start (a stand-in for the ray order of a tile); each lookup loop stops after a
@@ -144,6 +144,8 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     configs.push_back({"block", "keys=position,psnr=38.5"});
     configs.push_back({"block", "block=1024,psnr=38.5"});  // smaller blocks: cheaper misses
     configs.push_back({"block", "block=256,psnr=38.5"});
+    for (const char* b : {"1024", "512", "256"})  // the compact payload (version 3)
+      configs.push_back({"block", fmt::format("version=3,block={},psnr=38.5", b)});
     configs.push_back({"block", "lossless"});
   }
   if (!only.empty()) {
@@ -269,7 +271,9 @@ std::string family(const Row& r) {
     return "image:" + r.setting.substr(0, colon);
   }
   if (r.codec == "block") {
-    for (const char* variant : {"keys=position", "block=1024", "block=256", "lossless"})
+    for (const char* variant :
+         {"version=3,block=1024", "version=3,block=512", "version=3,block=256", "keys=position",
+          "block=1024", "block=256", "lossless"})
       if (r.setting.find(variant) != std::string::npos) return std::string("block:") + variant;
     return "block";
   }

@@ -4,8 +4,9 @@
 //         input's own bytes, the rest a payload whose checksums are rewritten to match
 //         (block_payload_fix_checksums) before open(); an accepted payload must decode the same
 //         through at() and decode(), and verify_block_payload must not crash.
-//   1:    coefficients — bytes 1..2 the block size n (1..4096), the rest one coded block given
-//         to decode_coefficients over the position tree of n; on success, reconstruct() runs.
+//   1:    coefficients — bytes 1..2 the block size n (1..4096), byte 3 bit 0 the framing
+//         (compact when set), the rest one coded block given to decode_coefficients over the
+//         position tree of n; on success, reconstruct() runs.
 //         The fused decoder (decode_values) must give the same verdict and, without
 //         prediction, bit-identical leaves.
 //   2:    lossless — bytes 1..2 the block size n, the rest one block of the lossless mode given to
@@ -61,6 +62,7 @@ const block::BlockTree& tree_from(Bytes& in) {
 void coefficient_mode(Bytes& in) {
   const block::BlockTree& tree = tree_from(in);
   const std::uint32_t n = tree.leaves;
+  const auto framing = (in.u8() & 1) != 0 ? block::Framing::kCompact : block::Framing::kLzma;
   const auto rest = in.rest();
   block::Vec3i dc;
   std::vector<block::Vec3i> q(tree.merges.size());
@@ -75,8 +77,8 @@ void coefficient_mode(Bytes& in) {
   if (split.leaves != n) split = block::position_split_tree(n);
   std::vector<block::Vec4f> nodes(2 * n - 1);
   std::vector<std::uint32_t> classes;
-  const bool fused = block::decode_values(split, rest, table, plain.step, nodes, classes);
-  const bool ok = block::decode_coefficients(tree, rest, table, dc, q);
+  const bool fused = block::decode_values(split, rest, table, plain.step, nodes, classes, framing);
+  const bool ok = block::decode_coefficients(tree, rest, table, dc, q, framing);
   VOXDAG_FUZZ_CHECK(fused == ok);
   if (!ok) return;
   block::Quantizer quant;

@@ -301,6 +301,49 @@ RC_GTEST_PROP(BlockRangeCoder, RoundTripNearIdealLength, ()) {
   RC_ASSERT(!d.overrun());
 }
 
+// The compact framing (payload version 3): the same symbols decode from fewer bytes (no leading
+// byte, a short flush) and the decoder reads every byte and at most 4 past the end (changed or
+// appended bytes are the checksums' to catch: a decoder reading zeros past the end may not
+// notice them).
+RC_GTEST_PROP(BlockRangeCoder, CompactFramingRoundTrip, ()) {
+  const auto n = *rc::gen::inRange(0, 3000);
+  std::mt19937 rng(*rc::gen::arbitrary<std::uint32_t>());
+  const int skew = *rc::gen::inRange(1, 12);
+  std::vector<unsigned> bits(n);
+  std::vector<int> kind(n);
+  for (int i = 0; i < n; ++i) {
+    kind[i] = int(rng() % 5);  // 0..3: one of four adaptive contexts; 4: a direct bit
+    bits[i] = rng() % (1u << skew) == 0 ? 1u : 0u;
+  }
+  auto encode = [&](block::Framing f) {
+    std::vector<std::uint8_t> out;
+    block::BinEncoder e(out, f);
+    block::Prob p[4] = {block::kProbInit, block::kProbInit, block::kProbInit, block::kProbInit};
+    for (int i = 0; i < n; ++i)
+      if (kind[i] == 4)
+        e.direct(bits[i], 1);
+      else
+        e.bit(p[kind[i]], bits[i]);
+    e.finish();
+    return out;
+  };
+  auto decodes = [&](std::span<const std::uint8_t> in, block::Framing f) {
+    block::BinDecoder d(in, f);
+    block::Prob p[4] = {block::kProbInit, block::kProbInit, block::kProbInit, block::kProbInit};
+    for (int i = 0; i < n; ++i) {
+      const unsigned b = kind[i] == 4 ? d.direct(1) : d.bit(p[kind[i]]);
+      if (b != bits[i]) return false;
+    }
+    return d.whole();
+  };
+  const auto lzma = encode(block::Framing::kLzma), compact = encode(block::Framing::kCompact);
+  RC_ASSERT(lzma.size() >= 5);
+  RC_ASSERT(compact.size() + 1 <= lzma.size());
+  RC_ASSERT(lzma[0] == 0);  // the byte the compact framing leaves out
+  RC_ASSERT(decodes(lzma, block::Framing::kLzma));
+  RC_ASSERT(decodes(compact, block::Framing::kCompact));
+}
+
 RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
   const auto n = *rc::gen::inRange<std::uint32_t>(1, 2000);
   const BlockTree tree = block::position_tree(n);
@@ -449,6 +492,7 @@ RC_GTEST_PROP(BlockCodec, RoundTripWithinStepBound, ()) {
   o.rounding = *rc::gen::element(0.5, 0.35, 0.2);
   o.chroma = *rc::gen::element(1.0, 2.0);
   o.predict = *rc::gen::arbitrary<bool>();
+  o.version = *rc::gen::element(1u, 3u);
   BlockEncodeReport report;
   auto p = encode_block_payload(colors, {}, o, &report);
   RC_ASSERT(p.has_value());
@@ -487,7 +531,8 @@ RC_GTEST_PROP(BlockCodec, RandomAccessEqualsSequentialDecode, ()) {
   const auto colors =
       stream_of_kind(*rc::gen::inRange(0, 3), n, *rc::gen::arbitrary<std::uint32_t>());
   const auto block = *rc::gen::element(64, 512, 4096);
-  auto p = encode_colors(colors, fmt::format("block:step=6,block={}", block));
+  const auto version = *rc::gen::element(1, 3);
+  auto p = encode_colors(colors, fmt::format("block:step=6,block={},version={}", block, version));
   RC_ASSERT(p.has_value());
   auto d = block_codec().open(*p, n);
   RC_ASSERT(d.has_value());
@@ -639,8 +684,9 @@ void stream_encode_case(std::size_t n, const std::string& spec, bool morton, boo
 TEST(BlockCodec, StreamEncodeGivesTheSameBytes) {
   for (const std::size_t n :
        {std::size_t{0}, std::size_t{1}, std::size_t{5000}, std::size_t{40000}})
-    for (const char* spec : {"block:psnr=38,block=64", "block:psnr=46,block=64",
-                             "block:step=5,block=256", "block:lossless,block=64", "block"})
+    for (const char* spec :
+         {"block:psnr=38,block=64", "block:psnr=46,block=64", "block:step=5,block=256",
+          "block:lossless,block=64", "block", "block:psnr=38,block=64,version=3"})
       for (const bool morton : {false, true})
         for (const bool spill : {false, true}) {
           SCOPED_TRACE(fmt::format("n={} {} morton={} spill={}", n, spec, morton, spill));
@@ -662,6 +708,9 @@ TEST(BlockCodec, EmptyAndTinyStreams) {
     auto lossless = encode_colors(colors, "block:lossless");
     ASSERT_TRUE(lossless);
     EXPECT_EQ(decode_all(**block_codec().open(*lossless, n)), colors);
+    auto compact = encode_colors(colors, "block:step=0.05,block=64,version=3");
+    ASSERT_TRUE(compact);
+    EXPECT_EQ(decode_all(**block_codec().open(*compact, n)), colors);
   }
 }
 
@@ -677,10 +726,30 @@ TEST(BlockCodec, Options) {
   EXPECT_TRUE(parse_block_options("lossless")->lossless);
   EXPECT_TRUE(parse_block_options("lossless=1,block=256")->lossless);
   EXPECT_FALSE(parse_block_options("lossless=0")->lossless);
-  for (const char* bad :
-       {"psnr", "psnr=", "psnr=abc", "psnr=5", "step=0", "block=1000", "block=32", "block=131072",
-        "round=0.7", "predict=2", "keys=hilbert", "psnr=40,step=3", "foo=1", "psnr=40,",
-        "chroma=100", "lossless=2", "lossless,psnr=40", "lossless,step=2", "lossless,predict=1"}) {
+  EXPECT_EQ(parse_block_options("version=3,block=256")->version, 3u);
+  EXPECT_EQ(parse_block_options("psnr=40")->version, 1u);
+  for (const char* bad : {"psnr",
+                          "psnr=",
+                          "psnr=abc",
+                          "psnr=5",
+                          "step=0",
+                          "block=1000",
+                          "block=32",
+                          "block=131072",
+                          "round=0.7",
+                          "predict=2",
+                          "keys=hilbert",
+                          "psnr=40,step=3",
+                          "foo=1",
+                          "psnr=40,",
+                          "chroma=100",
+                          "lossless=2",
+                          "lossless,psnr=40",
+                          "lossless,step=2",
+                          "lossless,predict=1",
+                          "version=2",
+                          "version=",
+                          "lossless,version=3"}) {
     auto r = parse_block_options(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
@@ -713,7 +782,8 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
   const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024", false},
                         {"v1-psnr40-search2", "block:psnr=40,block=1024", true},
                         {"v1-step8-predict", "block:step=8,block=256,predict=1", true},
-                        {"v2-lossless", "block:lossless,block=512", true}};
+                        {"v2-lossless", "block:lossless,block=512", true},
+                        {"v3-psnr40", "block:psnr=40,block=256,version=3", true}};
   for (const auto& [name, spec, current] : cases) {
     SCOPED_TRACE(name);
     const auto path = test::test_data() / "color" / fmt::format("block-{}.bin", name);
@@ -746,7 +816,8 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
 
 TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
   const auto colors = golden_stream();
-  for (const char* spec : {"block:psnr=40,block=512", "block:lossless,block=512"}) {
+  for (const char* spec : {"block:psnr=40,block=512", "block:lossless,block=512",
+                           "block:psnr=40,block=128,version=3"}) {
     SCOPED_TRACE(spec);
     auto p = encode_colors(colors, spec);
     ASSERT_TRUE(p);
@@ -789,7 +860,16 @@ TEST(BlockCodec, VersionAndFlagsMustAgree) {
   expect_refused(*lossy, 21, 2, 21);     // lossless flag in a version-1 payload
   expect_refused(*lossless, 21, 3, 21);  // prediction with lossless
   expect_refused(*lossless, 4, 1, 21);   // version 1 with the lossless flag
-  expect_refused(*lossy, 4, 3, 4);       // an unknown version
+  expect_refused(*lossy, 4, 4, 4);       // an unknown version
+  auto compact = encode_colors(colors, "block:step=8,block=512,version=3");
+  ASSERT_TRUE(compact);
+  EXPECT_EQ(bytes::load_le<std::uint32_t>(compact->data() + 4), 3u);
+  EXPECT_LT(compact->size(), lossy->size());
+  EXPECT_EQ(decode_all(**block_codec().open(*compact, colors.size())),
+            decode_all(**block_codec().open(*lossy, colors.size())));  // the same colors
+  expect_refused(*compact, 21, 2, 21);  // lossless flag in a version-3 payload
+  expect_refused(*lossy, 4, 3, 40);     // a version-1 index read as version 3's
+  expect_refused(*compact, 4, 1, 40);   // version 3's index word in a version-1 payload
 }
 
 // ---- through a scene ------------------------------------------------------------------------

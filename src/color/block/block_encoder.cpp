@@ -208,7 +208,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
       const BlockTree* tree = nullptr;
       Vec3i qdc;
       acc.local() += quantize_block(job, b, quant, s, tree, qdc);
-      block::encode_coefficients(*tree, qdc, s.q, table, coded[b]);
+      block::encode_coefficients(*tree, qdc, s.q, table, coded[b], block::framing_of(options));
     });
     sse = acc.combine(std::plus<>());
     if (options.psnr <= 0 || sse <= target || attempt == 8 || step <= 0.02) break;

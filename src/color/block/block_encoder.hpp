@@ -42,6 +42,11 @@ std::array<float, 3> steps_for(double step, double chroma);
 // The quantizer of the options at luma step `step` (steps 1 when lossless).
 Quantizer quantizer_for(const BlockOptions& o, double step);
 
+// The framing of the options' coded blocks: kCompact for version 3.
+inline Framing framing_of(const BlockOptions& o) {
+  return o.version == 3 && !o.lossless ? Framing::kCompact : Framing::kLzma;
+}
+
 // The tree of block b of the job (Morton keys: built into s.tree; positions: the job's).
 const BlockTree& tree_of(const EncodeJob& job, std::uint64_t b, EncodeScratch& s);
 

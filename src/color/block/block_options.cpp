@@ -63,6 +63,11 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
         return fail(ErrorCode::kInvalidArgument,
                     fmt::format("block option predict={}: expected 0 or 1", value));
       o.predict = value == "1";
+    } else if (key == "version") {
+      if (value != "1" && value != "3")
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("block option version={}: expected 1 or 3", value));
+      o.version = value == "3" ? 3 : 1;
     } else if (key == "keys") {
       if (value != "position" && value != "morton" && value != "auto")
         return fail(ErrorCode::kInvalidArgument,
@@ -75,7 +80,7 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
     } else {
       return fail(ErrorCode::kInvalidArgument,
                   fmt::format("unknown block option '{}' (known: psnr, step, lossless, block, "
-                              "round, chroma, predict, keys)",
+                              "round, chroma, predict, keys, version)",
                               key));
     }
     VOXDAG_RETURN_IF_ERROR(x);
@@ -84,9 +89,9 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
     return fail(ErrorCode::kInvalidArgument, "block options psnr and step exclude each other");
   if (step_given) o.psnr = 0;
   if (o.lossless) {
-    if (step_given || psnr_given || o.predict)
+    if (step_given || psnr_given || o.predict || o.version != 1)
       return fail(ErrorCode::kInvalidArgument,
-                  "block option lossless excludes psnr, step and predict=1");
+                  "block option lossless excludes psnr, step, predict=1 and version=3");
     o.psnr = 0;
     o.step = 1;
   }

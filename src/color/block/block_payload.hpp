@@ -19,6 +19,12 @@
 namespace voxdag::block {
 
 inline constexpr std::size_t kIndexEntryBytes = 8;  // per block: u32 byte size, u32 checksum
+// Version 3: blocks per group checksum.
+inline constexpr std::size_t kGroupBlocks = 16;
+
+// The checksum of a group of version-3 blocks from their checksums (block_checksum; at most
+// kGroupBlocks): low 32 bits of XXH3_64 of those u32s, little-endian, back to back.
+std::uint32_t group_checksum(std::span<const std::uint32_t> sums);
 
 // Entries of the payload's table: the lossy coder's contexts, or the lossless mode's.
 constexpr std::size_t table_entries(bool lossless) {
@@ -69,14 +75,16 @@ struct PayloadView {
   std::uint32_t block = 0;
   BlockKeys keys = BlockKeys::kPositions;
   Quantizer quant;
-  bool lossless = false;  // version 2: `ltable` instead of quant and table
+  bool lossless = false;             // version 2: `ltable` instead of quant and table
+  Framing framing = Framing::kLzma;  // version 3: kCompact
   ContextTable table;
   LosslessTable ltable;
   std::vector<std::uint64_t> offsets;  // blocks + 1 byte offsets into the payload
 };
 
 // Checks a payload of `count` colors: every header field, the header checksum, each block's
-// size and checksum, no trailing bytes (O(payload bytes), no decoding). `have_keys`: whether the
+// size and checksum (version 3: each group's), no trailing bytes (O(payload bytes), no
+// decoding). `have_keys`: whether the
 // caller can give the slots' Morton codes (a Morton-keyed payload needs them). Allocates the
 // offsets (8 bytes per block). Errors: kBadMagic, kUnsupported (version, keys), kTruncated,
 // kCorrupt, kChecksum, each naming the byte offset.

@@ -181,7 +181,7 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
       Vec3i qdc;
       quantize_block(pj.job, b, quant, sc, tree, qdc,
                      settings.compare ? decoded.data() + b * B : nullptr);
-      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b]);
+      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b], block::framing_of(options));
     });
     for (const auto& c : coded) {
       sizes.push_back(static_cast<std::uint32_t>(c.size()));

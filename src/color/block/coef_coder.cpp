@@ -124,17 +124,19 @@ void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3
 }
 
 void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
-                         const ContextTable& init, std::vector<std::uint8_t>& out) {
+                         const ContextTable& init, std::vector<std::uint8_t>& out,
+                         Framing framing) {
   Model model(init);
-  BinEncoder e(out);
+  BinEncoder e(out, framing);
   code_block(tree, dc, coefs, model, e);
   e.finish();
 }
 
 bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
-                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs) {
+                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs,
+                         Framing framing) {
   Model model(init);
-  BinDecoder d(in);
+  BinDecoder d(in, framing);
   for (int c = 0; c < 3; ++c) {
     std::uint32_t u = 0;
     if (!get_golomb(d, model.dc_prefix[c], u)) return false;
@@ -154,14 +156,14 @@ bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in
       prev[c] = magnitude_class(v);
     }
   }
-  return !d.overrun();
+  return d.whole();
 }
 
 bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
                    const ContextTable& init, const std::array<float, 3>& step,
-                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes) {
+                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes, Framing framing) {
   Model model(init);
-  BinDecoder d(in);
+  BinDecoder d(in, framing);
   const std::size_t n = tree.leaves, splits = tree.splits.size();
   classes.resize(splits);
   // Per split: the three channels' magnitude classes, 2 bits each (32-bit words: a byte array
@@ -215,7 +217,7 @@ bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
     node[g.a] = g.ca * lo - g.cb * hi;  // unmerge(): reconstruct()'s split with prediction 0
     node[g.b] = g.cb * lo + g.ca * hi;
   }
-  return !d.overrun();
+  return d.whole();
 }
 
 }  // namespace voxdag::block

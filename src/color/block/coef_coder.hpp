@@ -40,16 +40,19 @@ using ContextTable = ProbTable<kContexts>;
 void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
                     ContextCounts& counts);
 
-// Appends the coded block (dc, coefs[m] for every merge of `tree`) to `out`. coefs.size() ==
-// tree.merges.size(); every |value| <= kMaxMagnitude. Allocates only by growing `out`.
+// Appends the coded block (dc, coefs[m] for every merge of `tree`) to `out`, framed as
+// `framing` says (range_coder.hpp). coefs.size() == tree.merges.size(); every |value| <=
+// kMaxMagnitude. Allocates only by growing `out`.
 void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
-                         const ContextTable& init, std::vector<std::uint8_t>& out);
+                         const ContextTable& init, std::vector<std::uint8_t>& out,
+                         Framing framing = Framing::kLzma);
 
-// Decodes what encode_coefficients wrote for `tree` from `in` (exactly one block's bytes).
-// Returns false when the bytes are inconsistent: a code longer than kMaxMagnitude allows, or the
-// decoder needing bytes past the end of `in`. No allocation.
+// Decodes what encode_coefficients wrote for `tree` from `in` (exactly one block's bytes, of
+// that framing). Returns false when the bytes are inconsistent: a code longer than kMaxMagnitude
+// allows, or the bytes not exactly one block (BinDecoder::whole). No allocation.
 bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
-                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs);
+                         const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs,
+                         Framing framing = Framing::kLzma);
 
 // A node value of the fused decoder: Y, Co, Cg and one lane of padding (one SSE register; the
 // lanes' arithmetic is Vec3f's, operation for operation).
@@ -65,6 +68,7 @@ using Vec4f = float __attribute__((vector_size(16)));
 // decode_coefficients does. No allocation once the scratch is warm.
 bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
                    const ContextTable& init, const std::array<float, 3>& step,
-                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes);
+                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes,
+                   Framing framing = Framing::kLzma);
 
 }  // namespace voxdag::block

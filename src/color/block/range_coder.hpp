@@ -22,6 +22,14 @@ inline constexpr Prob kProbInit = 2048;
 inline constexpr int kProbBits = 12;
 inline constexpr int kAdaptShift = 4;
 
+// How a coded block's bytes begin and end. kLzma (payload versions 1 and 2): LZMA's framing, a
+// leading 0 byte and 5 flush bytes, the decoder reading exactly the block's bytes. kCompact
+// (version 3): no leading byte (it is always 0), and the flush writes the value with the most
+// trailing zero bits in the final interval, then drops up to 4 trailing zero bytes of what the
+// flush wrote; the decoder reads 4 bytes to start, and missing bytes as 0. A compact block's
+// decoder must read every byte of the block and at most 4 past its end.
+enum class Framing : std::uint8_t { kLzma, kCompact };
+
 // Bit counts per context over some blocks, to derive a file's initial probabilities.
 template <std::size_t N>
 struct BitCounts {
@@ -69,8 +77,9 @@ struct BitCounter {
 
 class BinEncoder {
  public:
-  // Appends the coded bytes to `out` (which may hold earlier bytes).
-  explicit BinEncoder(std::vector<std::uint8_t>& out) : out_(out) {}
+  // Appends the coded bytes to `out` (which may hold earlier bytes), framed as `framing` says.
+  explicit BinEncoder(std::vector<std::uint8_t>& out, Framing framing = Framing::kLzma)
+      : out_(out), compact_(framing == Framing::kCompact), skip_first_(compact_) {}
 
   // Codes `bit` with the adaptive probability `p` and updates p.
   void bit(Prob& p, unsigned bit) {
@@ -101,7 +110,24 @@ class BinEncoder {
   }
   // Writes the final bytes; the encoder is spent afterwards.
   void finish() {
+    if (!compact_) {
+      for (int i = 0; i < 5; ++i) shift_low();
+      return;
+    }
+    // Any value in [low, low + range) decodes the same; take the one with the most trailing
+    // zero bits (range >= 2^24: one with 24 always exists), whose low bytes need not be written.
+    const std::uint64_t last = low_ + range_ - 1;
+    for (int k = 32; k >= 24; --k) {
+      const std::uint64_t unit = std::uint64_t{1} << k;
+      const std::uint64_t v = (low_ + unit - 1) & ~(unit - 1);
+      if (v <= last) {
+        low_ = v;
+        break;
+      }
+    }
+    const std::size_t before = out_.size();
     for (int i = 0; i < 5; ++i) shift_low();
+    for (int i = 0; i < 4 && out_.size() > before && out_.back() == 0; ++i) out_.pop_back();
   }
 
  private:
@@ -110,7 +136,10 @@ class BinEncoder {
       std::uint8_t carry = static_cast<std::uint8_t>(low_ >> 32);
       std::uint8_t temp = cache_;
       do {
-        out_.push_back(static_cast<std::uint8_t>(temp + carry));
+        if (skip_first_)
+          skip_first_ = false;  // compact framing: the leading byte (always 0) is implied
+        else
+          out_.push_back(static_cast<std::uint8_t>(temp + carry));
         temp = 0xFF;
       } while (--cache_size_ != 0);
       cache_ = static_cast<std::uint8_t>(low_ >> 24);
@@ -123,14 +152,16 @@ class BinEncoder {
   std::uint32_t range_ = 0xFFFFFFFFu;
   std::uint8_t cache_ = 0;
   std::uint64_t cache_size_ = 1;
+  bool compact_ = false, skip_first_ = false;
 };
 
 class BinDecoder {
  public:
-  // Decodes the bytes of `in` (one block's coded bytes). Bytes past the end read as 0.
-  explicit BinDecoder(std::span<const std::uint8_t> in)
-      : p_(in.data()), end_(in.data() + in.size()) {
-    for (int i = 0; i < 5; ++i) code_ = (code_ << 8) | next();
+  // Decodes the bytes of `in` (one block's coded bytes, framed as `framing` says). Bytes past
+  // the end read as 0.
+  explicit BinDecoder(std::span<const std::uint8_t> in, Framing framing = Framing::kLzma)
+      : p_(in.data()), end_(in.data() + in.size()), compact_(framing == Framing::kCompact) {
+    for (int i = compact_ ? 1 : 0; i < 5; ++i) code_ = (code_ << 8) | next();
   }
   unsigned bit(Prob& p) {
     const std::uint32_t bound = (range_ >> kProbBits) * p;
@@ -165,8 +196,12 @@ class BinDecoder {
     }
     return v;
   }
-  // True when the decoder needed bytes past the end of its input (a corrupt block).
-  bool overrun() const { return overrun_; }
+  // True when the decoder needed bytes past the end of its input (kLzma: a corrupt block; a
+  // compact block's decoder reads up to 4 past it).
+  bool overrun() const { return past_ > 0; }
+  // After a block's last symbol: whether the bytes were exactly one block of the framing
+  // (kLzma: none read past the end; kCompact: every byte read and at most 4 past the end).
+  bool whole() const { return compact_ ? past_ <= 4 && p_ == end_ : past_ == 0; }
   // Bytes consumed so far (past-the-end reads not counted).
   std::size_t consumed(const std::uint8_t* begin) const {
     return static_cast<std::size_t>(p_ - begin);
@@ -175,14 +210,15 @@ class BinDecoder {
  private:
   std::uint32_t next() {
     if (p_ < end_) return *p_++;
-    overrun_ = true;
+    ++past_;
     return 0;
   }
   const std::uint8_t* p_;
   const std::uint8_t* end_;
   std::uint32_t code_ = 0;
   std::uint32_t range_ = 0xFFFFFFFFu;
-  bool overrun_ = false;
+  std::uint32_t past_ = 0;  // bytes read past the end (as 0)
+  bool compact_ = false;
 };
 
 }  // namespace voxdag::block
