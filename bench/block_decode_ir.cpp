@@ -1,15 +1,20 @@
-// voxdag_block_decode_ir — decodes a .vdag's whole color stream (decode(0, all)) and then does a
-// coherent walk of lookups, in out-of-line loops, for callgrind:
+// voxdag_block_decode_ir — decodes a .vdag's whole color stream (decode(0, all)), or looks up
+// bench_codecs' random or coherent slot orders through at(), in out-of-line loops, for callgrind:
 //
-//   valgrind --tool=callgrind --toggle-collect='*decode_all*' voxdag_block_decode_ir FILE.vdag
-//   [RUNS]
+//   valgrind --tool=callgrind --toggle-collect='*decode_all*' \
+//     voxdag_block_decode_ir FILE.vdag [RUNS]
+//   valgrind --tool=callgrind --toggle-collect='*lookup_all*' \
+//     voxdag_block_decode_ir FILE.vdag 1 random|coherent
 //
-// With a block-coded file the collected instructions over the color count are the instructions
-// per decoded color (exact whatever the load). Also prints the CPU time per run (loaded machine:
-// read ratios) and a hash of the decoded colors.
+// With a block-coded file the collected instructions over the color count (lookup count) are
+// the instructions per decoded color (per lookup), exact whatever the load. Also prints the CPU
+// time per run (loaded machine: read ratios) and, decoding, a hash of the decoded colors.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <random>
+#include <string>
 #include <vector>
 
 #include <fmt/format.h>
@@ -39,18 +44,58 @@ std::uint64_t hash_colors(const std::vector<voxdag::Rgb8>& c) {
   return h;
 }
 
+// Lookups through at() (the per-thread cache): `order` in turn. Out of line for callgrind.
+[[gnu::noinline]] std::uint64_t lookup_all(const voxdag::ColorDecoder& dec,
+                                           const std::vector<std::uint64_t>& order) {
+  std::uint64_t sink = 0;
+  for (const std::uint64_t i : order) sink += dec.at(i).g;
+  return sink;
+}
+
+// bench_codecs' lookup orders: "random", 1M uniform slots; "coherent", 4096 walks of 256 steps
+// of -8..+8 slots from a random start.
+std::vector<std::uint64_t> lookup_order(const std::string& kind, std::uint64_t count) {
+  std::mt19937_64 rng(12345);
+  std::vector<std::uint64_t> order;
+  if (kind == "random") {
+    for (int k = 0; k < (1 << 20); ++k) order.push_back(rng() % count);
+    return order;
+  }
+  for (int w = 0; w < 4096; ++w) {
+    std::int64_t i = static_cast<std::int64_t>(rng() % count);
+    for (int k = 0; k < 256; ++k) {
+      i = std::clamp<std::int64_t>(i + static_cast<std::int64_t>(rng() % 17) - 8, 0,
+                                   static_cast<std::int64_t>(count) - 1);
+      order.push_back(static_cast<std::uint64_t>(i));
+    }
+  }
+  return order;
+}
+
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fputs("usage: voxdag_block_decode_ir FILE.vdag [RUNS]\n", stderr);
     return 2;
   }
   const int runs = argc > 2 ? std::atoi(argv[2]) : 1;
+  const std::string lookups = argc > 3 ? argv[3] : "";
   auto scene = voxdag::Scene::open(argv[1]);
   if (!scene) {
     fmt::print(stderr, "{}\n", scene.error().to_string());
     return 1;
   }
   const voxdag::ColorDecoder& dec = scene->colors();
+  if (!lookups.empty()) {  // LOOKUPS: random or coherent, through at()
+    const auto order = lookup_order(lookups, dec.size());
+    for (int r = 0; r < runs; ++r) {
+      const double t0 = cpu_seconds();
+      const std::uint64_t sink = lookup_all(dec, order);
+      const double t = cpu_seconds() - t0;
+      fmt::print("{} {} lookups, {:.3f} s CPU, {:.2f} M lookups/s, sink {}\n", order.size(),
+                 lookups, t, static_cast<double>(order.size()) / t * 1e-6, sink);
+    }
+    return 0;
+  }
   std::vector<voxdag::Rgb8> out(dec.size());
   for (int r = 0; r < runs; ++r) {
     const double t0 = cpu_seconds();

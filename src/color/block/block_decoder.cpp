@@ -135,9 +135,9 @@ class BlockDecoder final : public ColorDecoder {
     return static_cast<std::size_t>(std::min<std::uint64_t>(v_.block, v_.count - b * v_.block));
   }
   // The decoded colors of block b from this thread's cache: direct-mapped by block index
-  // (consecutive blocks, i.e. nearby voxels in Morton order, never evict each other), 64 slots,
-  // of which a decoder uses cache_slots_ (256 Ki colors' worth, 8 to 64), each keyed by decoder id
-  // and block.
+  // (consecutive blocks, i.e. nearby voxels in Morton order, never evict each other), 1024
+  // slots, of which a decoder uses cache_slots_ (256 Ki colors' worth, 8 to 1024: 64 blocks of
+  // 4096 colors, 512 of 512), each keyed by decoder id and block.
   std::span<const Rgb8> cached_block(std::uint64_t b) const {
     struct Entry {
       std::uint64_t owner = 0, block = 0;
@@ -152,7 +152,7 @@ class BlockDecoder final : public ColorDecoder {
     decode_block(v_, payload_, trees_, keys_, b, e.colors);
     return e.colors;
   }
-  static constexpr std::uint32_t kCacheSlots = 64;
+  static constexpr std::uint32_t kCacheSlots = 1024;
   std::span<const std::uint8_t> payload_;  // borrowed
   PayloadView v_;
   PositionTrees trees_;
