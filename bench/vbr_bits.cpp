@@ -139,14 +139,19 @@ int main(int argc, char** argv) {
       auto per = [&](std::uint64_t bits) { return bits / n; };
       fmt::print(
           "| {} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | "
-          "{}/{}/{}/{}/{} | {:.1f} | {:.2f} | {:.2f} |\n",
+          "{}/{}/{}/{}/{}{} | {:.1f} | {:.2f} | {:.2f} |\n",
           spec, bpc, q ? q->rgb_psnr : 0.0, per(st->header_bits), per(st->shape_bits),
           per(st->index_bits), per(st->color_bits), per(st->weight_bits), per(st->pad_bits),
           st->blocks_by_bpw[0], st->blocks_by_bpw[1], st->blocks_by_bpw[2], st->blocks_by_bpw[3],
-          st->blocks_by_bpw[4], n / st->blocks, enc_s, mrate);
+          st->blocks_by_bpw[4],
+          st->version < 3 ? std::string()
+                          : fmt::format(" pairs {}/{}/{}", st->pair_blocks_by_bpw[1],
+                                        st->pair_blocks_by_bpw[2], st->pair_blocks_by_bpw[3]),
+          n / st->blocks, enc_s, mrate);
       row["version"] = st->version;
       row["blocks"] = st->blocks;
       row["blocks_by_bpw"] = st->blocks_by_bpw;
+      if (st->version >= 3) row["pair_blocks_by_bpw"] = st->pair_blocks_by_bpw;
       row["bits"] = {{"header", st->header_bits},        {"block_headers", st->shape_bits},
                      {"record_offsets", st->index_bits}, {"block_colors", st->color_bits},
                      {"weights", st->weight_bits},       {"padding", st->pad_bits}};

@@ -64,7 +64,8 @@ void encode_mode(Bytes& in) {
     threshold = kThresholds[pick % 5];
     options = "threshold=" + std::to_string(threshold);
     if (pick & 8) options += ",endpoints=inset";
-    if (pick & 16) options += ",version=2";  // payload version 2 (threshold: the same promise)
+    // Payload versions 2 and 3 (threshold: the same promise).
+    if (pick & 16) options += (pick & 32) ? ",version=3" : ",version=2";
   } else if (name == "image") {
     // Fast efforts keep executions short; png, webp and jxl without q are lossless.
     static const char* const kOptions[] = {"png",       "webp:effort=0",       "jxl:effort=1",

@@ -52,8 +52,14 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(out);
     std::vector<std::string> specs{std::string(codec->name())};
     if (codec->name() == "vbr")
-      specs = {"vbr:threshold=0",           "vbr",           "vbr:threshold=0.2,endpoints=inset",
-               "vbr:threshold=0,version=2", "vbr:version=2", "vbr:psnr=38.5"};
+      specs = {"vbr:threshold=0",
+               "vbr",
+               "vbr:threshold=0.2,endpoints=inset",
+               "vbr:threshold=0,version=2",
+               "vbr:version=2",
+               "vbr:psnr=38.5",
+               "vbr:threshold=0,version=3",
+               "vbr:threshold=0.03,version=3"};
     if (codec->name() == "image") {
       specs = {"image:png",          "image:webp:effort=0",
                "image:webp:q=50",    "image:avif:q=60,effort=10",

@@ -11,8 +11,10 @@ target_sources(voxdag_core PRIVATE
   src/color/vbr/vbr_codec.cpp
   src/color/vbr/vbr_decode.cpp
   src/color/vbr/vbr_decode_v2.cpp
+  src/color/vbr/vbr_decode_v3.cpp
   src/color/vbr/vbr_encode.cpp
   src/color/vbr/vbr_format.cpp
+  src/color/vbr/vbr_format_v3.cpp
   src/color/vbr/vbr_options.cpp
   src/color/vbr/vbr_stream.cpp
   src/color/vbr/vbr_psnr.cpp

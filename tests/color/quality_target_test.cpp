@@ -171,13 +171,13 @@ RC_GTEST_PROP(QualityTarget, VbrPsnrReachesTheTargetWithFewerBitsThanTheSafeThre
   RC_ASSERT(p.has_value());
   RC_ASSERT(decoded_psnr("vbr", *p, colors) >= psnr);
   // The threshold that provably reaches the target, with the options psnr= implies (error=rms,
-  // refine=1 and version=2 unless given), costs at least as many bits: the search keeps it when it
+  // refine=1 and version=3 unless given), costs at least as many bits: the search keeps it when it
   // is smaller (bytes are not monotone in the threshold).
   const double safe = std::sqrt(3.0) * std::pow(10.0, -psnr / 20.0);
   std::string implied = extra;
   if (implied.find("error=") == std::string::npos) implied += ",error=rms";
   if (implied.find("refine=") == std::string::npos) implied += ",refine=1";
-  if (implied.find("version=") == std::string::npos) implied += ",version=2";
+  if (implied.find("version=") == std::string::npos) implied += ",version=3";
   auto q = encode_colors(colors, fmt::format("vbr:threshold={:.17g}{}", safe, implied));
   RC_ASSERT(q.has_value());
   RC_ASSERT(decoded_psnr("vbr", *q, colors) >= psnr);  // the bound the search relies on
@@ -207,7 +207,7 @@ TEST(QualityTarget, VbrPsnrOptionErrors) {
   EXPECT_FALSE(parse_vbr_options("psnr=38.5,error=max,refine=0")->rms_error);
   EXPECT_FALSE(parse_vbr_options("psnr=38.5,error=max,refine=0")->refine);
   EXPECT_FALSE(parse_vbr_options("threshold=0.05")->rms_error);
-  EXPECT_EQ(parse_vbr_options("psnr=38.5")->version, 2);
+  EXPECT_EQ(parse_vbr_options("psnr=38.5")->version, 3);
   EXPECT_EQ(parse_vbr_options("psnr=38.5,version=1")->version, 1);
   EXPECT_EQ(parse_vbr_options("threshold=0.05")->version, 1);
   for (const char* bad : {"psnr=5", "psnr=abc", "psnr", "psnr=40,threshold=0.1"}) {

@@ -131,6 +131,7 @@ TEST(EncodeColorStream, SameBytesAsEncodeColors) {
     const auto colors = smooth_colors(n, static_cast<std::uint32_t>(n));
     for (const char* spec : {"raw", "bc1", "vbr", "vbr:threshold=0.02", "vbr:threshold=0",
                              "vbr:threshold=0.02,version=2", "vbr:threshold=0,version=2",
+                             "vbr:threshold=0.02,version=3", "vbr:threshold=0,version=3",
                              "vbr:refine=1,endpoints=inset"}) {
       auto expected = encode_colors(colors, spec);
       ASSERT_TRUE(expected.has_value()) << spec;

@@ -1,5 +1,5 @@
 // Streams, a bit reader and an error measure shared by the vbr tests (vbr_test.cpp,
-// vbr_v2_test.cpp).
+// vbr_v2_test.cpp, vbr_v3_test.cpp).
 #pragma once
 
 #include <algorithm>
@@ -46,6 +46,23 @@ inline std::vector<Rgb8> structured_stream(std::uint32_t seed, std::size_t n) {
                                 a[2] + t * (b[2] - a[2]) + (noise ? u(-noise, noise) : 0)));
       }
     }
+  }
+  return out;
+}
+
+// Slow gradients with a little noise: the smooth surfaces where blotches show.
+inline std::vector<Rgb8> smooth_stream(std::uint32_t seed, std::size_t n) {
+  std::mt19937 rng(seed);
+  std::vector<Rgb8> out;
+  double c[3] = {128, 128, 128}, v[3] = {0, 0, 0};
+  std::uniform_real_distribution<double> u(-0.05, 0.05);
+  std::uniform_int_distribution<int> noise(-1, 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      v[k] = std::clamp(v[k] + u(rng), -0.6, 0.6);
+      c[k] = std::clamp(c[k] + v[k], 0.0, 255.0);
+    }
+    out.push_back(clamp_rgb(c[0] + noise(rng), c[1] + noise(rng), c[2] + noise(rng)));
   }
   return out;
 }

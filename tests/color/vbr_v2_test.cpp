@@ -16,6 +16,7 @@
 
 #include "color/owned_decoder.hpp"
 #include "color/vbr/vbr_codec.hpp"
+#include "color/vbr_checks.hpp"
 #include "color/vbr_streams.hpp"
 #include "test_util.hpp"
 #include "voxdag/color_stream.hpp"
@@ -24,8 +25,6 @@
 namespace voxdag {
 namespace {
 
-using test::euclid01;
-using test::random_stream;
 using test::structured_stream;
 
 // ---- reference decoder: one bit at a time, every block in order --------------------------------
@@ -85,30 +84,8 @@ struct RefVbr2 {
   }
 };
 
-// Slow gradients with a little noise: the smooth surfaces where blotches show.
-std::vector<Rgb8> smooth_stream(std::uint32_t seed, std::size_t n) {
-  std::mt19937 rng(seed);
-  std::vector<Rgb8> out;
-  double c[3] = {128, 128, 128}, v[3] = {0, 0, 0};
-  std::uniform_real_distribution<double> u(-0.05, 0.05);
-  std::uniform_int_distribution<int> noise(-1, 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < 3; ++k) {
-      v[k] = std::clamp(v[k] + u(rng), -0.6, 0.6);
-      c[k] = std::clamp(c[k] + v[k], 0.0, 255.0);
-    }
-    out.push_back(test::clamp_rgb(c[0] + noise(rng), c[1] + noise(rng), c[2] + noise(rng)));
-  }
-  return out;
-}
-
-std::vector<std::uint8_t> encode(const std::vector<Rgb8>& colors, const std::string& options) {
-  std::vector<std::uint8_t> out(vbr_codec().encode_bound(colors.size()));
-  auto n = vbr_codec().encode(colors, options, out);
-  EXPECT_TRUE(n) << n.error().to_string();
-  out.resize(n ? *n : 0);
-  return out;
-}
+using test::smooth_stream;
+using test::vbr_encode;
 
 // Reference == random access == sequential (from arbitrary starts) for every index; returns the
 // reference decode.
@@ -118,21 +95,7 @@ std::vector<Rgb8> check_decoders(const std::vector<std::uint8_t>& payload, std::
   const std::vector<Rgb8> ref = RefVbr2{payload}.decode_all(&offsets_ok);
   RC_ASSERT(offsets_ok);
   RC_ASSERT(ref.size() == n);
-  auto dec = test::open_owned(vbr_codec(), payload, n);
-  RC_ASSERT(dec != nullptr);
-  std::vector<Rgb8> seq(n);
-  dec->decode(0, seq);
-  for (std::size_t i = 0; i < n; ++i) {
-    RC_ASSERT(dec->at(i) == ref[i]);
-    RC_ASSERT(seq[i] == ref[i]);
-  }
-  std::mt19937 rng(seed);
-  for (int k = 0; k < 20 && n > 0; ++k) {
-    const std::size_t first = rng() % n, len = rng() % (n - first + 1);
-    std::vector<Rgb8> part(len);
-    dec->decode(first, part);
-    for (std::size_t j = 0; j < len; ++j) RC_ASSERT(part[j] == ref[first + j]);
-  }
+  test::check_vbr_decoders(payload, ref, seed);
   return ref;
 }
 
@@ -140,33 +103,11 @@ std::vector<Rgb8> check_decoders(const std::vector<std::uint8_t>& payload, std::
 // error=max every color within the threshold; error=rms every color within cap·threshold and the
 // whole stream's mean squared error within threshold² (each block's is). threshold=0 lossless.
 RC_GTEST_PROP(VbrV2, StreamsMatchReferenceWithinTheBound, ()) {
-  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
-  const auto n = *rc::gen::inRange(0, 5) == 0 ? *rc::gen::inRange<std::size_t>(16385, 40000)
-                                              : *rc::gen::inRange<std::size_t>(0, 3000);
-  const int kind = *rc::gen::inRange(0, 3);
-  const auto colors = kind == 0   ? structured_stream(seed, n)
-                      : kind == 1 ? smooth_stream(seed, n)
-                                  : random_stream(seed, n);
-  const double thr = *rc::gen::element(0.0, 0.01, 0.03, 0.05, 0.12, 0.3);
-  const bool rms = *rc::gen::arbitrary<bool>();
-  const double cap = *rc::gen::element(1.0, 2.0, 3.5);
-  std::string opt = fmt::format("version=2,threshold={}", thr);
-  if (rms) opt += fmt::format(",error=rms,cap={}", cap);
-  if (*rc::gen::arbitrary<bool>()) opt += ",refine=1";
-  if (*rc::gen::arbitrary<bool>())
-    opt += *rc::gen::element<std::string>(",endpoints=inset", ",endpoints=lsq");
-  const auto payload = encode(colors, opt);
-  RC_ASSERT(payload.size() <= vbr_codec().encode_bound(n));
+  const test::BoundCase c = test::gen_bound_case(2, false);
+  const auto payload = vbr_encode(c.colors, c.options);
+  RC_ASSERT(payload.size() <= vbr_codec().encode_bound(c.colors.size()));
   RC_ASSERT(bytes::load_le<std::uint32_t>(payload.data() + 4) == 2u);
-  const auto ref = check_decoders(payload, n, seed);
-  double total = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double e = euclid01(ref[i], colors[i]);
-    RC_ASSERT(e <= (rms ? cap * thr : thr) + 1e-9);
-    total += e * e;
-    if (thr == 0) RC_ASSERT(ref[i] == colors[i]);
-  }
-  RC_ASSERT(total <= double(n) * thr * thr + 1e-9);
+  test::check_within_bound(c, check_decoders(payload, c.colors.size(), c.seed));
 }
 
 // Version 2 changes how blocks are stored, not how colors decode: at a given set of blocks both
@@ -176,7 +117,8 @@ TEST(VbrV2, SmallerThanVersion1AtTheSameOptions) {
   for (std::uint32_t seed : {1u, 2u, 3u}) {
     for (const auto& colors : {structured_stream(seed, 50000), smooth_stream(seed, 50000)}) {
       for (const char* opt : {"threshold=0.02", "threshold=0.05,error=rms,refine=1"}) {
-        const auto v1 = encode(colors, opt), v2 = encode(colors, std::string(opt) + ",version=2");
+        const auto v1 = vbr_encode(colors, opt),
+                   v2 = vbr_encode(colors, std::string(opt) + ",version=2");
         EXPECT_LT(v2.size(), v1.size()) << seed << " " << opt;
       }
     }
@@ -186,9 +128,10 @@ TEST(VbrV2, SmallerThanVersion1AtTheSameOptions) {
 TEST(VbrV2, OptionsAndDefaults) {
   EXPECT_EQ(parse_vbr_options("")->version, 1);  // the paper's layout stays the default
   EXPECT_EQ(parse_vbr_options("threshold=0.03")->version, 1);
-  EXPECT_EQ(parse_vbr_options("psnr=38.5")->version, 2);
+  EXPECT_EQ(parse_vbr_options("psnr=38.5")->version, 3);
   EXPECT_EQ(parse_vbr_options("psnr=38.5,version=1")->version, 1);
-  for (const char* bad : {"version=3", "version=0", "version", "version=2.0"}) {
+  EXPECT_EQ(parse_vbr_options("psnr=38.5,version=2")->version, 2);
+  for (const char* bad : {"version=4", "version=0", "version", "version=2.0"}) {
     auto r = parse_vbr_options(bad);
     ASSERT_FALSE(r) << bad;
     EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
@@ -198,7 +141,7 @@ TEST(VbrV2, OptionsAndDefaults) {
   EXPECT_EQ(parse_vbr_options(vbr_options_string(o))->version, 2);
   // The empty stream: header, no chunks, padding.
   const std::vector<Rgb8> none;
-  const auto p = encode(none, "version=2");
+  const auto p = vbr_encode(none, "version=2");
   EXPECT_EQ(p.size(), kVbr2HeaderBytes + kVbrWeightPadding);
   auto d = test::open_owned(vbr_codec(), p, 0);
   ASSERT_TRUE(d);
@@ -209,7 +152,7 @@ TEST(VbrV2, OptionsAndDefaults) {
 TEST(VbrV2, StatsAddUpToThePayload) {
   const auto colors = structured_stream(4, 40000);
   for (const char* opt : {"threshold=0.03", "threshold=0.03,version=2"}) {
-    const auto p = encode(colors, opt);
+    const auto p = vbr_encode(colors, opt);
     auto st = vbr_payload_stats(p, colors.size());
     ASSERT_TRUE(st) << st.error().to_string();
     EXPECT_EQ(st->header_bits + st->shape_bits + st->index_bits + st->color_bits + st->weight_bits +
@@ -243,13 +186,16 @@ TEST(VbrV2, GoldenPayloadsDecode) {
       {"v1-rms-refine", "threshold=0.03,error=rms,refine=1"},
       {"v2-t03", "threshold=0.03,version=2"},
       {"v2-rms-refine", "threshold=0.03,error=rms,refine=1,version=2"},
-      {"v2-lossless", "threshold=0,version=2"}};
+      {"v2-lossless", "threshold=0,version=2"},
+      {"v3-t03", "threshold=0.03,version=3"},
+      {"v3-rms-refine", "threshold=0.03,error=rms,refine=1,version=3"},
+      {"v3-lossless", "threshold=0,version=3"}};
   for (const auto& [name, opt] : cases) {
-    const bool lossless = std::string_view(name) == "v2-lossless";
+    const bool lossless = std::string_view(name).ends_with("-lossless");
     SCOPED_TRACE(name);
     const auto path = test::test_data() / "color" / fmt::format("vbr-{}.bin", name);
     const auto decoded_path = test::test_data() / "color" / fmt::format("vbr-{}.rgb", name);
-    const auto p = encode(colors, opt);
+    const auto p = vbr_encode(colors, opt);
     if (regen) {
       ASSERT_TRUE(write_file_atomic(path, p));
     }
@@ -285,7 +231,7 @@ TEST(VbrV2, GoldenPayloadsDecode) {
 
 struct Fixture {
   std::vector<Rgb8> colors = structured_stream(5, 40000);  // three macro blocks
-  std::vector<std::uint8_t> payload = encode(colors, "threshold=0.03,version=2");
+  std::vector<std::uint8_t> payload = vbr_encode(colors, "threshold=0.03,version=2");
   std::uint64_t chunk(std::uint64_t m) const {
     return bytes::load_le<std::uint64_t>(payload.data() + 32 + 8 * m);
   }
@@ -306,15 +252,7 @@ struct Fixture {
   }
 };
 
-// The payload is refused with `code` and an error naming byte `offset`.
-void expect_refused(const std::vector<std::uint8_t>& p, std::uint64_t count, ErrorCode code,
-                    std::int64_t offset) {
-  auto d = vbr_codec().open(p, count);
-  ASSERT_FALSE(d);
-  EXPECT_EQ(d.error().code, code) << d.error().to_string();
-  EXPECT_EQ(d.error().offset, offset) << d.error().to_string();
-  EXPECT_FALSE(d.error().message.empty());
-}
+using test::expect_refused;
 
 TEST(VbrV2Corrupt, FieldsAreCheckedWithTheirOffsets) {
   {
@@ -390,41 +328,22 @@ TEST(VbrV2Corrupt, FieldsAreCheckedWithTheirOffsets) {
   }
   {
     Fixture f;  // an unknown version
-    f.set<std::uint32_t>(4, 3);
+    f.set<std::uint32_t>(4, 4);
     expect_refused(f.payload, f.colors.size(), ErrorCode::kUnsupported, 4);
   }
 }
 
 TEST(VbrV2Corrupt, EveryTruncationIsRefused) {
   const Fixture f;
-  for (std::size_t len = 0; len < f.payload.size(); len += 1 + len / 64) {
-    const std::vector<std::uint8_t> cut(f.payload.begin(), f.payload.begin() + len);
-    auto d = vbr_codec().open(cut, f.colors.size());
-    ASSERT_FALSE(d) << "truncated to " << len << " accepted";
-    EXPECT_GE(d.error().offset, 0) << d.error().to_string();
-  }
+  test::expect_truncations_refused(f.payload, f.colors.size());
 }
 
 // Any version-2 payload that open() accepts decodes every index alike through at() and decode()
 // without reading out of bounds (the sanitizer build turns such a read into a failure).
 RC_GTEST_PROP(VbrV2Corrupt, MutatedPayloadsFailCleanlyOrStayInBounds, ()) {
   static const std::vector<Rgb8> colors = structured_stream(9, 20000);
-  static const std::vector<std::uint8_t> good = encode(colors, "threshold=0.05,version=2");
-  std::vector<std::uint8_t> p = good;
-  const auto flips = *rc::gen::inRange(1, 8);
-  for (int k = 0; k < flips; ++k) {
-    const auto pos = *rc::gen::inRange<std::size_t>(0, p.size());
-    p[pos] ^= *rc::gen::inRange<int>(1, 256);
-  }
-  auto d = vbr_codec().open(p, colors.size());
-  if (!d) {
-    RC_ASSERT(!d.error().message.empty());
-    RC_ASSERT(d.error().offset >= 0);
-    return;
-  }
-  std::vector<Rgb8> all(colors.size());
-  (*d)->decode(0, all);
-  for (std::uint64_t i = 0; i < colors.size(); ++i) RC_ASSERT((*d)->at(i) == all[i]);
+  static const std::vector<std::uint8_t> good = vbr_encode(colors, "threshold=0.05,version=2");
+  test::check_mutated_payload(good, colors.size());
 }
 
 }  // namespace

@@ -69,8 +69,9 @@ class VbrCodec final : public ColorCodec {
                                              std::uint64_t count) const override {
     auto l = detail::vbr::validate(payload, count);
     VOXDAG_RETURN_IF_ERROR(l);
-    return l->version == 1 ? detail::vbr::make_decoder(payload, *l)
-                           : detail::vbr::make_decoder_v2(payload, *l);
+    if (l->version == 1) return detail::vbr::make_decoder(payload, *l);
+    if (l->version == 2) return detail::vbr::make_decoder_v2(payload, *l);
+    return detail::vbr::make_decoder_v3(payload, *l);
   }
 };
 

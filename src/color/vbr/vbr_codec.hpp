@@ -1,11 +1,13 @@
 // vbr_codec.hpp (private) — the vbr color codec (variable-bit-rate blocks, Dolonius et al.,
 // i3D 2017: payload version 1 is the authors' layout, version 2 the same blocks with cheaper
+// block headers, version 3 groups of 8 blocks, RGB666 endpoints and weights shared by pairs of
+// colors;
 // block headers).
 //
 // Reached at run time through find_codec("vbr"); this header gives the registry the singleton
 // and gives tests and benchmarks the layout constants, the options parser and payload
-// statistics. The payload layouts are specified in docs/codecs.md ("vbr — payload, version 1" and
-// "vbr — payload, version 2").
+// statistics. The payload layouts are specified in docs/codecs.md ("vbr — payload, version 1", "2"
+// and "3").
 #pragma once
 
 #include <cstdint>
@@ -22,6 +24,10 @@ inline constexpr std::uint32_t kVbrVersion = 1;
 inline constexpr std::uint32_t kVbrVersion2 = 2;
 inline constexpr std::size_t kVbr2HeaderBytes = 32;
 inline constexpr std::uint32_t kVbr2GroupBlocks = 8;  // blocks per record-offset entry
+inline constexpr std::uint32_t kVbrVersion3 = 3;
+inline constexpr std::uint32_t kVbr3GroupBlocks = 8;  // blocks per group header
+inline constexpr std::uint32_t kVbr3MaxBlock = 1024;  // colors per block at most
+inline constexpr int kVbr3EndBits = 18;               // bits per endpoint (RGB666)
 inline constexpr std::uint32_t kVbrMacroSize = 16384;
 inline constexpr std::size_t kVbrHeaderBytes = 40;
 inline constexpr std::size_t kVbrWeightPadding = 8;
@@ -60,13 +66,16 @@ struct VbrOptions {
   int luma = 1;
   // psnr=DB: the largest threshold whose RGB-PSNR against the exact colors reaches DB dB (fewest
   // bits), found by vbr_resolve_psnr; 0 = use `threshold`. Excludes threshold=. Implies error=rms,
-  // refine=1 and version=2 unless the options give error=, refine= or version= (the paper's
+  // refine=1 and version=3 unless the options give error=, refine= or version= (the paper's
   // encoder at a PSNR target: psnr=DB,error=max,refine=0,version=1).
   double psnr = 0;
-  // version=1|2: the payload layout (docs/codecs.md). 1 (default for threshold=): the paper's
-  // layout, 64 bits per block besides its weights. 2 (default for psnr=): 16-bit block shapes,
-  // 24-bit constant colors, a record offset per 8 blocks and a per-macro-block table of three
-  // weight widths; the encoder's cut minimizes version 2's bits.
+  // version=1|2|3: the payload layout (docs/codecs.md). 1 (default for threshold=): the paper's
+  // layout, 64 bits per block besides its weights. 2: 16-bit block shapes, 24-bit constant
+  // colors, a record offset per 8 blocks and a per-macro-block table of three weight widths.
+  // 3 (default for psnr=): a 128-bit header per group of 8 blocks (record offset, each block's
+  // mode and length, at most 1024 colors), RGB666 endpoints, and besides weights of 1..4 bits per
+  // color, modes with one weight of 1..3 bits per pair of colors. The encoder's cut minimizes the
+  // chosen version's bits.
   int version = 1;
 };
 
@@ -75,8 +84,8 @@ struct VbrOptions {
 // "" gives the defaults. kInvalidArgument for an unknown key, a threshold that is not a number in
 // [0, sqrt(3)], a psnr outside [10, 99], both threshold and psnr, an endpoints value other than
 // extreme / inset / lsq, a refine other than 0 / 1, an error other than max / rms, a cap not in
-// [1, 16] or given without error=rms, a luma not an integer in [1, 16], a version other than 1 / 2.
-// No allocation on success.
+// [1, 16] or given without error=rms, a luma not an integer in [1, 16], a version other than 1 / 2
+// / 3. No allocation on success.
 Result<VbrOptions> parse_vbr_options(std::string_view options);
 
 // The options string that parse_vbr_options reads back as `o` exactly (threshold printed to
@@ -101,8 +110,9 @@ struct VbrStats {
   std::uint64_t colors = 0;
   std::uint64_t blocks = 0;
   std::uint64_t constant_blocks = 0;
-  std::uint64_t constant_colors = 0;    // colors that lie in constant blocks
-  std::uint64_t blocks_by_bpw[5] = {};  // [0] = constant, [1..4] = bits per weight
+  std::uint64_t constant_colors = 0;         // colors that lie in constant blocks
+  std::uint64_t blocks_by_bpw[5] = {};       // [0] = constant, [1..4] = bits per weight
+  std::uint64_t pair_blocks_by_bpw[4] = {};  // v3: blocks with a weight per pair, [1..3]
   std::uint64_t weight_bits = 0;
   // Where the payload's bits go (their sum is 8 x the payload size): the fixed header and the
   // macro headers / directory; block headers (v1: 32 bits each; v2: 16-bit shapes and chunk

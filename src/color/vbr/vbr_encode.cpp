@@ -34,11 +34,14 @@ std::uint32_t pack_constant(double r, double g, double b) {
   return q(r, 1023) | q(g, 4095) << 10 | q(b, 1023) << 22;
 }
 
-std::uint32_t pack565(const double c[3]) {
-  auto q = [](double v, int levels) {
-    return static_cast<std::uint32_t>(std::lround(std::clamp(v, 0.0, 255.0) * levels / 255.0));
+// One endpoint quantized to `p`'s bits per channel, r in the top bits, b in the low bits (RGB565
+// for v1 and v2).
+std::uint64_t pack_end(const double c[3], EndBits p) {
+  auto q = [](double v, int bits) {
+    const int levels = (1 << bits) - 1;
+    return static_cast<std::uint64_t>(std::lround(std::clamp(v, 0.0, 255.0) * levels / 255.0));
   };
-  return q(c[0], 31) << 11 | q(c[1], 63) << 5 | q(c[2], 31);
+  return q(c[0], p.r) << (p.g + p.b) | q(c[1], p.g) << p.b | q(c[2], p.b);
 }
 
 // A block's encoder: the colors of one macro block and the error bounds in the units of dist2.
@@ -52,42 +55,81 @@ struct BlockFitter {
   bool inset = false;       // also try endpoints inset by half a weight step
   bool lsq = false;         // also try least-squares endpoints for the extreme fit's weights
   bool mean_first = false;  // constant fits try the mean before the box center (error=rms)
+  EndBits prec;             // endpoint precision (RGB565 but in version 3)
+
+  Ends ends(std::uint64_t word) const { return unpack_ends(word, prec); }
+  std::uint64_t pack_ends(const double a[3], const double b[3]) const {
+    return pack_end(a, prec) | pack_end(b, prec) << prec.one();
+  }
 
   int dist(Rgb8 a, Rgb8 b) const { return dist2(a, b, luma); }
+
+  // A block mode: 0 constant, 1..4 one weight of that width per color, 5..7 (version 3) one
+  // weight of width mode − 4 per pair of colors.
+  static int mode_bpw(int mode) { return mode <= 4 ? mode : mode - 4; }
+  static bool mode_pairs(int mode) { return mode > 4; }
 
   // A block of `len` colors with summed error `sum` whose colors are all within cap2.
   bool sum_ok(std::uint32_t len, std::int64_t sum) const {
     return sum <= std::int64_t(len) * mean2;
   }
 
-  // Summed error of [s, e) under `word` at `bpw` (0 = constant); *valid: all within cap2.
-  std::int64_t sse(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+  // Summed error of [s, e) under `word` in `mode` (0 = constant); *valid: all within cap2.
+  std::int64_t sse(std::uint32_t s, std::uint32_t e, int mode, std::uint64_t word,
                    bool* valid) const {
     std::int64_t sum = 0;
     *valid = true;
-    const Ends en = unpack_ends(word);
-    const Rgb8 c = unpack_constant(word);
-    for (std::uint32_t i = s; i < e; ++i) {
-      int d = 0;
-      if (bpw == 0) {
-        d = dist(colors[i], c);
-      } else {
-        best_weight(en, colors[i], bpw, &d);
+    if (mode == 0) {
+      const Rgb8 c = unpack_constant(static_cast<std::uint32_t>(word));
+      for (std::uint32_t i = s; i < e; ++i) {
+        const int d = dist(colors[i], c);
+        *valid = *valid && d <= cap2;
+        sum += d;
       }
+      return sum;
+    }
+    weigh(s, e, mode, ends(word), [&](std::uint32_t, std::uint32_t, int d) {
       *valid = *valid && d <= cap2;
       sum += d;
-    }
+      return true;
+    });
     return sum;
+  }
+
+  // Calls on(i, w, err) for every color i of [s, e) with its weight w and error err, in order;
+  // stops (false) when on returns false. Weighted modes 1..4 give each color its best weight at
+  // that width; pair modes 5..7 (width mode − 4) give each pair of colors (i, i + 1) with
+  // (i − s) even one weight, the best for both (a last unpaired color its own best).
+  template <class On>
+  bool weigh(std::uint32_t s, std::uint32_t e, int mode, const Ends& en, On&& on) const {
+    const int bpw = mode_bpw(mode);
+    int d = 0, d1 = 0;
+    if (!mode_pairs(mode)) {
+      for (std::uint32_t i = s; i < e; ++i) {
+        const std::uint32_t w = best_weight(en, colors[i], bpw, &d);
+        if (!on(i, w, d)) return false;
+      }
+      return true;
+    }
+    for (std::uint32_t i = s; i < e; i += 2) {
+      if (i + 1 == e) {
+        const std::uint32_t w = best_weight(en, colors[i], bpw, &d);
+        return on(i, w, d);
+      }
+      const std::uint32_t w = pair_weight(en, colors[i], colors[i + 1], bpw, &d, &d1);
+      if (!on(i, w, d) || !on(i + 1, w, d1)) return false;
+    }
+    return true;
   }
 
   // refine=1: the block's word moved towards the least-squares optimum while every color stays
   // within the bound. Constant: the mean on the 10-12-10 grid. Weighted: for the current weights,
   // the endpoints minimizing the squared error (2x2 normal equations per channel), quantized to
   // RGB565, weights recomputed; kept only when valid and strictly better; at most 3 rounds.
-  std::uint32_t refine(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word) const {
+  std::uint64_t refine(std::uint32_t s, std::uint32_t e, int mode, std::uint64_t word) const {
     bool valid = true;
-    std::int64_t best = sse(s, e, bpw, word, &valid);
-    if (bpw == 0) {
+    std::int64_t best = sse(s, e, mode, word, &valid);
+    if (mode == 0) {
       double sum[3] = {0, 0, 0};
       for (std::uint32_t i = s; i < e; ++i) {
         sum[0] += colors[i].r;
@@ -95,17 +137,16 @@ struct BlockFitter {
         sum[2] += colors[i].b;
       }
       const double n = e - s;
-      const std::uint32_t cand = pack_constant(sum[0] / n, sum[1] / n, sum[2] / n);
+      const std::uint64_t cand = pack_constant(sum[0] / n, sum[1] / n, sum[2] / n);
       if (cand != word && sse(s, e, 0, cand, &valid) < best && valid) return cand;
       return word;
     }
-    const double m = double((1u << bpw) - 1);
+    const double m = double((1u << mode_bpw(mode)) - 1);
     for (int round = 0; round < 3; ++round) {
-      const Ends en = unpack_ends(word);
+      const Ends en = ends(word);
       double s00 = 0, s01 = 0, s11 = 0, r0[3] = {0, 0, 0}, r1[3] = {0, 0, 0};
-      for (std::uint32_t i = s; i < e; ++i) {
-        int d = 0;
-        const double t = best_weight(en, colors[i], bpw, &d) / m, u = 1 - t;
+      weigh(s, e, mode, en, [&](std::uint32_t i, std::uint32_t w, int) {
+        const double t = w / m, u = 1 - t;
         const double c[3] = {double(colors[i].r), double(colors[i].g), double(colors[i].b)};
         s00 += u * u;
         s01 += u * t;
@@ -114,7 +155,8 @@ struct BlockFitter {
           r0[k] += u * c[k];
           r1[k] += t * c[k];
         }
-      }
+        return true;
+      });
       const double det = s00 * s11 - s01 * s01;
       if (std::abs(det) < 1e-9) break;
       double a[3], b[3];
@@ -122,9 +164,9 @@ struct BlockFitter {
         a[k] = (s11 * r0[k] - s01 * r1[k]) / det;
         b[k] = (s00 * r1[k] - s01 * r0[k]) / det;
       }
-      const std::uint32_t cand = pack565(a) | pack565(b) << 16;
+      const std::uint64_t cand = pack_ends(a, b);
       if (cand == word) break;
-      const std::int64_t err = sse(s, e, bpw, cand, &valid);
+      const std::int64_t err = sse(s, e, mode, cand, &valid);
       if (!valid || err >= best) break;
       best = err;
       word = cand;
@@ -157,12 +199,44 @@ struct BlockFitter {
     return best;
   }
 
-  // True when every color of [s, e) is within cap2 under `word` at `bpw` (0 = constant); adds
-  // the colors' summed error to *sum. Stops at the first color past cap2.
-  bool check_part(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+  // Best shared weight of colors c0 and c1 for endpoints e: the projection of their mean rounded,
+  // then w−1, w, w+1 by the summed error; *err0, *err1 the colors' errors.
+  std::uint32_t pair_weight(const Ends& e, Rgb8 c0, Rgb8 c1, int bpw, int* err0, int* err1) const {
+    const std::uint32_t m = (1u << bpw) - 1;
+    const int d0 = e.b[0] - e.a[0], d1 = e.b[1] - e.a[1], d2 = e.b[2] - e.a[2];
+    const int dd = d0 * d0 + d1 * d1 + d2 * d2;
+    std::int64_t w0 = 0;
+    if (dd > 0) {
+      const int t = (int(c0.r) + c1.r - 2 * e.a[0]) * d0 + (int(c0.g) + c1.g - 2 * e.a[1]) * d1 +
+                    (int(c0.b) + c1.b - 2 * e.a[2]) * d2;
+      w0 = std::llround(static_cast<double>(t) * m / (2.0 * dd));
+      w0 = std::clamp<std::int64_t>(w0, 0, m);
+    }
+    std::uint32_t best = static_cast<std::uint32_t>(w0);
+    int best_err = std::numeric_limits<int>::max();
+    for (std::int64_t w = w0 - 1; w <= w0 + 1; ++w) {
+      if (w < 0 || w > std::int64_t(m)) continue;
+      const Rgb8 v = lerp(e, static_cast<std::uint32_t>(w), bpw);
+      const int a = dist(c0, v), b = dist(c1, v);
+      if (a + b < best_err) {
+        best_err = a + b;
+        best = static_cast<std::uint32_t>(w);
+        *err0 = a;
+        *err1 = b;
+      }
+    }
+    return best;
+  }
+
+  // True when every color of [s, e), the colors of a block starting at b0, is within cap2 under
+  // `word` in `mode` (0 = constant); adds the colors' summed error to *sum, which holds the
+  // error of [b0, s) under `word`. Stops at the first color past cap2. In a pair mode, when
+  // (s − b0) is odd, color s − 1 is paired with s: its single error leaves *sum and the pair's
+  // enters it.
+  bool check_part(std::uint32_t b0, std::uint32_t s, std::uint32_t e, int mode, std::uint64_t word,
                   std::int64_t* sum) const {
-    if (bpw == 0) {
-      const Rgb8 c = unpack_constant(word);
+    if (mode == 0) {
+      const Rgb8 c = unpack_constant(static_cast<std::uint32_t>(word));
       for (std::uint32_t i = s; i < e; ++i) {
         const int d = dist(colors[i], c);
         if (d > cap2) return false;
@@ -170,26 +244,31 @@ struct BlockFitter {
       }
       return true;
     }
-    const Ends en = unpack_ends(word);
-    int err = 0;
-    for (std::uint32_t i = s; i < e; ++i) {
-      best_weight(en, colors[i], bpw, &err);
-      if (err > cap2) return false;
-      *sum += err;
+    const Ends en = ends(word);
+    if (mode_pairs(mode) && ((s - b0) & 1)) {
+      int single = 0;
+      best_weight(en, colors[s - 1], mode_bpw(mode), &single);
+      *sum -= single;
+      --s;
     }
-    return true;
+    return weigh(s, e, mode, en, [&](std::uint32_t, std::uint32_t, int d) {
+      if (d > cap2) return false;
+      *sum += d;
+      return true;
+    });
   }
 
   // True (and *sum, the block's summed error) when the block [s, e) is valid under `word`.
-  bool check(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t word,
+  bool check(std::uint32_t s, std::uint32_t e, int mode, std::uint64_t word,
              std::int64_t* sum) const {
     *sum = 0;
-    return check_part(s, e, bpw, word, sum) && sum_ok(e - s, *sum);
+    return check_part(s, s, e, mode, word, sum) && sum_ok(e - s, *sum);
   }
 
-  // A fresh fit of [s, e) at `bpw`; true, *word and its summed error *err when it is valid.
-  bool fit(std::uint32_t s, std::uint32_t e, int bpw, std::uint32_t* word,
+  // A fresh fit of [s, e) in `mode`; true, *word and its summed error *err when it is valid.
+  bool fit(std::uint32_t s, std::uint32_t e, int mode, std::uint64_t* word,
            std::int64_t* err) const {
+    const int bpw = mode_bpw(mode);
     int lo[3] = {255, 255, 255}, hi[3] = {0, 0, 0};
     double sum[3] = {0, 0, 0};
     for (std::uint32_t i = s; i < e; ++i) {
@@ -253,8 +332,8 @@ struct BlockFitter {
     auto try_ends = [&](double t0, double t1) {
       const double a[3] = {mean[0] + t0 * v[0], mean[1] + t0 * v[1], mean[2] + t0 * v[2]};
       const double b[3] = {mean[0] + t1 * v[0], mean[1] + t1 * v[1], mean[2] + t1 * v[2]};
-      const std::uint32_t w = pack565(a) | pack565(b) << 16;
-      if (!check(s, e, bpw, w, err)) return false;
+      const std::uint64_t w = pack_ends(a, b);
+      if (!check(s, e, mode, w, err)) return false;
       *word = w;
       return true;
     };
@@ -266,22 +345,24 @@ struct BlockFitter {
     if (lsq) {
       const double a[3] = {mean[0] + tmin * v[0], mean[1] + tmin * v[1], mean[2] + tmin * v[2]};
       const double b[3] = {mean[0] + tmax * v[0], mean[1] + tmax * v[1], mean[2] + tmax * v[2]};
-      const std::uint32_t start = pack565(a) | pack565(b) << 16;
-      const std::uint32_t w = refine(s, e, bpw, start);
-      if (w != start && check(s, e, bpw, w, err)) return *word = w, true;
+      const std::uint64_t start = pack_ends(a, b);
+      const std::uint64_t w = refine(s, e, mode, start);
+      if (w != start && check(s, e, mode, w, err)) return *word = w, true;
     }
     return false;
   }
 };
 
 struct Candidate {
-  std::uint32_t start = 0, len = 0, word = 0;
+  std::uint32_t start = 0, len = 0;
+  std::uint64_t word = 0;
   bool valid = false;
 };
 
-// Greedy merging at `bpw` of the blocks starting at `starts` (which tile [0, n)).
+// Greedy merging in `mode` of the blocks starting at `starts` (which tile [0, n)) into blocks of
+// at most max_len colors.
 std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::uint32_t>& starts,
-                                  std::uint32_t n, int bpw) {
+                                  std::uint32_t n, int bpw, std::uint32_t max_len) {
   std::vector<Candidate> out;
   out.reserve(starts.size());
   const std::size_t nb = starts.size();
@@ -296,14 +377,16 @@ std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::u
     std::size_t j = i + 1;
     while (j < nb) {
       const std::uint32_t e2 = end_of(j);
+      if (e2 - c.start > max_len) break;
       std::int64_t grown = sum;
-      if (c.valid && f.check_part(e, e2, bpw, c.word, &grown) && f.sum_ok(e2 - c.start, grown)) {
+      if (c.valid && f.check_part(c.start, e, e2, bpw, c.word, &grown) &&
+          f.sum_ok(e2 - c.start, grown)) {
         sum = grown;
         e = e2;
         ++j;
         continue;
       }
-      std::uint32_t w = 0;
+      std::uint64_t w = 0;
       if (f.fit(c.start, e2, bpw, &w, &grown)) {
         c.word = w;
         c.valid = true;
@@ -325,15 +408,22 @@ std::vector<Candidate> merge_pass(const BlockFitter& f, const std::vector<std::u
 // (0 = constant) and its color word (constant: 10-12-10; weighted: two RGB565 endpoints), after
 // refine.
 struct Chosen {
-  std::uint32_t start = 0, len = 0, word = 0;
-  int bpw = 0;
+  std::uint32_t start = 0, len = 0;
+  std::uint64_t word = 0;
+  int bpw = 0;  // the block's mode (BlockFitter::mode_bpw): 0 constant, 1..4, pairs 5..7
 };
 
-// The bits a block costs in each payload version (docs/codecs.md): v1 a 32-bit header and a
-// 32-bit color word; v2 a 16-bit shape, an eighth of a 32-bit record offset, a 24-bit constant or
-// 32 bits of endpoints. Both plus bpw bits per color.
-std::uint64_t block_bits(int version, int bpw, std::uint32_t len) {
-  const std::uint64_t fixed = version == 1 ? 64 : bpw == 0 ? 16 + 4 + 24 : 16 + 4 + 32;
+constexpr int kModes = 8;  // 0 constant, 1..4 weights per color, 5..7 weights per pair (v3)
+
+// The bits a block of `mode` costs in each payload version (docs/codecs.md): v1 a 32-bit header
+// and a 32-bit color word; v2 a 16-bit shape, an eighth of a 32-bit record offset, a 24-bit
+// constant or 32 bits of endpoints; v3 an eighth of a 128-bit group header and of a 16-bit group
+// start, a 24-bit constant or 36 bits of endpoints. All plus the weights.
+std::uint64_t block_bits(int version, int mode, std::uint32_t len) {
+  const int bpw = BlockFitter::mode_bpw(mode);
+  if (version == 3)
+    return mode == 0 ? 18 + 24 : 18 + 2 * kVbr3EndBits + std::uint64_t(bpw) * v3_weights(mode, len);
+  const std::uint64_t fixed = version == 1 ? 64 : mode == 0 ? 16 + 4 + 24 : 16 + 4 + 32;
   return fixed + std::uint64_t(bpw) * len;
 }
 
@@ -341,19 +431,19 @@ std::uint64_t block_bits(int version, int bpw, std::uint32_t len) {
 constexpr std::array<std::array<int, 3>, 4> kV2Tables = {
     {{1, 2, 3}, {1, 2, 4}, {1, 3, 4}, {2, 3, 4}}};
 
-// Cheapest cut of [0, n) into valid candidates of `passes` whose widths `allowed` admits
+// Cheapest cut of [0, n) into valid candidates of `passes` whose modes `allowed` admits
 // (constant blocks always: a one-color constant block is valid at every threshold); *bits its
 // cost. The cut in block order.
 std::vector<std::pair<int, const Candidate*>> cheapest_cut(
-    const std::vector<Candidate> (&passes)[5], const std::vector<std::int32_t> (&at)[5],
-    std::uint32_t n, int version, const bool (&allowed)[5], std::uint64_t* bits) {
+    const std::vector<Candidate> (&passes)[kModes], const std::vector<std::int32_t> (&at)[kModes],
+    std::uint32_t n, int version, const bool (&allowed)[kModes], std::uint64_t* bits) {
   constexpr std::uint64_t kInf = std::numeric_limits<std::uint64_t>::max();
   std::vector<std::uint64_t> best(n + 1, kInf);
   std::vector<std::pair<std::int8_t, std::int32_t>> choice(n + 1, {-1, -1});
   best[0] = 0;
   for (std::uint32_t p = 0; p < n; ++p) {
     if (best[p] == kInf) continue;
-    for (int k = 0; k <= 4; ++k) {
+    for (int k = 0; k < kModes; ++k) {
       if (!allowed[k]) continue;
       const std::int32_t c = at[k][p];
       if (c < 0) continue;
@@ -377,20 +467,26 @@ std::vector<std::pair<int, const Candidate*>> cheapest_cut(
   return chosen;
 }
 
-// The blocks of one macro block of n colors: merge passes at every width, then the cheapest cut
-// for `version` (v2: under the best of the four width tables, *table its index), then refine.
+// The blocks of one macro block of n colors: merge passes at every width (each from the previous
+// width's blocks; v3 also the pair modes, each from the blocks that its width's pass starts
+// from, and blocks of at most 1024 colors), then the cheapest cut for `version` (v2: under the
+// best of the four width tables, *table its index), then refine.
 std::vector<Chosen> encode_macro(std::uint32_t n, const BlockFitter& f, bool refine, int version,
                                  int* table) {
-  std::vector<Candidate> passes[5];
-  std::vector<std::uint32_t> starts(n);
+  std::vector<Candidate> passes[kModes];
+  const int modes = version == 3 ? kModes : 5;
+  const std::uint32_t max_len = version == 3 ? kVbr3MaxBlock : kVbrMacroSize;
+  std::vector<std::uint32_t> starts(n), seeds[5];
   for (std::uint32_t i = 0; i < n; ++i) starts[i] = i;
   for (int bpw = 0; bpw <= 4; ++bpw) {
-    passes[bpw] = merge_pass(f, starts, n, bpw);
+    if (version == 3) seeds[bpw] = starts;
+    passes[bpw] = merge_pass(f, starts, n, bpw, max_len);
     starts.clear();
     for (const Candidate& c : passes[bpw]) starts.push_back(c.start);
   }
-  std::vector<std::int32_t> at[5];
-  for (int k = 0; k <= 4; ++k) {
+  for (int k = 5; k < modes; ++k) passes[k] = merge_pass(f, seeds[k - 4], n, k, max_len);
+  std::vector<std::int32_t> at[kModes];
+  for (int k = 0; k < modes; ++k) {
     at[k].assign(n, -1);
     for (std::size_t c = 0; c < passes[k].size(); ++c)
       if (passes[k][c].valid) at[k][passes[k][c].start] = static_cast<std::int32_t>(c);
@@ -398,13 +494,14 @@ std::vector<Chosen> encode_macro(std::uint32_t n, const BlockFitter& f, bool ref
   std::vector<std::pair<int, const Candidate*>> cut;
   std::uint64_t bits = 0;
   *table = 0;
-  if (version == 1) {
-    const bool all[5] = {true, true, true, true, true};
-    cut = cheapest_cut(passes, at, n, 1, all, &bits);
+  if (version != 2) {
+    bool all[kModes] = {};
+    for (int k = 0; k < modes; ++k) all[k] = true;
+    cut = cheapest_cut(passes, at, n, version, all, &bits);
   } else {
     std::uint64_t best = std::numeric_limits<std::uint64_t>::max();
     for (int t = 0; t < 4; ++t) {
-      bool allowed[5] = {true, false, false, false, false};
+      bool allowed[kModes] = {true};
       for (int w : kV2Tables[t]) allowed[w] = true;
       auto c = cheapest_cut(passes, at, n, 2, allowed, &bits);
       if (bits < best) {
@@ -416,10 +513,10 @@ std::vector<Chosen> encode_macro(std::uint32_t n, const BlockFitter& f, bool ref
   }
   std::vector<Chosen> out;
   out.reserve(cut.size());
-  for (const auto& [bpw, cd] : cut)
+  for (const auto& [mode, cd] : cut)
     out.push_back({cd->start, cd->len,
-                   refine ? f.refine(cd->start, cd->start + cd->len, bpw, cd->word) : cd->word,
-                   bpw});
+                   refine ? f.refine(cd->start, cd->start + cd->len, mode, cd->word) : cd->word,
+                   mode});
   return out;
 }
 
@@ -452,8 +549,8 @@ void pack_v1(const BlockFitter& f, const std::vector<Chosen>& blocks, MacroOut& 
     }
     out.headers.push_back(cd.start | std::uint32_t(cd.bpw - 1) << 14 |
                           static_cast<std::uint32_t>(out.weight_bits) << 16);
-    out.colors.push_back(cd.word);
-    const Ends e = unpack_ends(cd.word);
+    out.colors.push_back(static_cast<std::uint32_t>(cd.word));
+    const Ends e = f.ends(cd.word);
     int err = 0;
     for (std::uint32_t i = cd.start; i < cd.start + cd.len; ++i) {
       out.weights.push_back(static_cast<std::uint8_t>(f.best_weight(e, f.colors[i], cd.bpw, &err)));
@@ -509,7 +606,7 @@ std::size_t write_v1(std::uint64_t count, const VbrOptions& opt, const std::vect
 struct BitWriter {
   std::vector<std::uint8_t> bytes;
   std::uint64_t bits = 0;
-  void put(std::uint32_t v, int n) {
+  void put(std::uint64_t v, int n) {
     for (int k = 0; k < n; ++k, ++bits) {
       if ((bits & 7) == 0) bytes.push_back(0);
       bytes.back() |= static_cast<std::uint8_t>(((v >> k) & 1) << (bits & 7));
@@ -542,12 +639,12 @@ std::vector<std::uint8_t> pack_v2(const BlockFitter& f, const std::vector<Chosen
       store_le<std::uint32_t>(chunk.data() + groups_at + 4 * (b / kVbr2GroupBlocks),
                               static_cast<std::uint32_t>(rec.bits));
     if (cd.bpw == 0) {
-      const Rgb8 c = unpack_constant(cd.word);
+      const Rgb8 c = unpack_constant(static_cast<std::uint32_t>(cd.word));
       rec.put(c.r | c.g << 8 | c.b << 16, 24);
       continue;
     }
-    rec.put(cd.word, 32);
-    const Ends e = unpack_ends(cd.word);
+    rec.put(static_cast<std::uint32_t>(cd.word), 32);
+    const Ends e = f.ends(cd.word);
     int err = 0;
     for (std::uint32_t i = cd.start; i < cd.start + cd.len; ++i)
       rec.put(f.best_weight(e, f.colors[i], cd.bpw, &err), cd.bpw);
@@ -557,11 +654,53 @@ std::vector<std::uint8_t> pack_v2(const BlockFitter& f, const std::vector<Chosen
   return chunk;
 }
 
-std::size_t write_v2(std::uint64_t count, const VbrOptions& opt,
-                     const std::vector<std::vector<std::uint8_t>>& chunks, std::uint8_t* o) {
+// The version-3 chunk of a macro block (docs/codecs.md): count, group starts, group headers,
+// records, zero padding to 8 bytes.
+std::vector<std::uint8_t> pack_v3(const BlockFitter& f, const std::vector<Chosen>& blocks) {
+  const std::size_t nb = blocks.size();
+  std::vector<std::uint8_t> chunk(v3_records_at(nb), 0);
+  store_le<std::uint16_t>(chunk.data(), static_cast<std::uint16_t>(nb));
+  BitWriter rec;
+  const std::size_t headers_at = v3_headers_at(nb);
+  u128 header = 0;
+  for (std::size_t b = 0; b < nb; ++b) {
+    const Chosen& cd = blocks[b];
+    const std::size_t g = b / kVbr3GroupBlocks, k = b % kVbr3GroupBlocks;
+    if (k == 0) {
+      store_le<std::uint16_t>(chunk.data() + 4 + 2 * g, static_cast<std::uint16_t>(cd.start));
+      header = rec.bits;
+    }
+    header |= u128(static_cast<std::uint32_t>(cd.bpw) | (cd.len - 1) << 3) << (20 + 13 * k);
+    if (k + 1 == kVbr3GroupBlocks || b + 1 == nb) {
+      store_le<std::uint64_t>(chunk.data() + headers_at + 16 * g,
+                              static_cast<std::uint64_t>(header));
+      store_le<std::uint64_t>(chunk.data() + headers_at + 16 * g + 8,
+                              static_cast<std::uint64_t>(header >> 64));
+    }
+    if (cd.bpw == 0) {
+      const Rgb8 c = unpack_constant(static_cast<std::uint32_t>(cd.word));
+      rec.put(c.r | c.g << 8 | c.b << 16, 24);
+      continue;
+    }
+    rec.put(cd.word, 2 * kVbr3EndBits);
+    const int bpw = kVbr3Width[cd.bpw];
+    f.weigh(cd.start, cd.start + cd.len, cd.bpw, f.ends(cd.word),
+            [&](std::uint32_t i, std::uint32_t w, int) {
+              if (((i - cd.start) & kVbr3Shift[cd.bpw]) == 0) rec.put(w, bpw);
+              return true;
+            });
+  }
+  chunk.insert(chunk.end(), rec.bytes.begin(), rec.bytes.end());
+  chunk.resize((chunk.size() + 7) / 8 * 8, 0);
+  return chunk;
+}
+
+// The header, chunk directory, chunks and final padding of a version-2 or -3 payload.
+std::size_t write_chunks(std::uint64_t count, const VbrOptions& opt,
+                         const std::vector<std::vector<std::uint8_t>>& chunks, std::uint8_t* o) {
   const std::uint64_t macros = chunks.size();
   store_le<std::uint32_t>(o, kVbrMagic);
-  store_le<std::uint32_t>(o + 4, kVbrVersion2);
+  store_le<std::uint32_t>(o + 4, static_cast<std::uint32_t>(opt.version));
   store_le<std::uint64_t>(o + 8, count);
   store_le<std::uint32_t>(o + 16, static_cast<std::uint32_t>(std::lround(opt.threshold * 1e6)));
   store_le<std::uint32_t>(o + 20, 0);
@@ -603,19 +742,22 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
                                             .luma = opt.luma,
                                             .inset = opt.inset_endpoints,
                                             .lsq = opt.lsq_endpoints,
-                                            .mean_first = opt.rms_error};
+                                            .mean_first = opt.rms_error,
+                                            .prec = opt.version == 3 ? kVbr3Ends : EndBits{}};
                         int table = 0;
                         const auto blocks =
                             encode_macro(static_cast<std::uint32_t>(macro_size(count, m)), f,
                                          opt.refine, opt.version, &table);
                         if (opt.version == 1)
                           pack_v1(f, blocks, parts[m]);
-                        else
+                        else if (opt.version == 2)
                           chunks[m] = pack_v2(f, blocks, table);
+                        else
+                          chunks[m] = pack_v3(f, blocks);
                       }
                     });
   return opt.version == 1 ? write_v1(count, opt, parts, out.data())
-                          : write_v2(count, opt, chunks, out.data());
+                          : write_chunks(count, opt, chunks, out.data());
 }
 
 }  // namespace voxdag::detail::vbr

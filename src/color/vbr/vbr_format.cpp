@@ -6,34 +6,74 @@ namespace detail::vbr {
 
 namespace {
 
-// fail() at a byte offset.
-tl::unexpected<Error> at_offset(ErrorCode code, std::string what, std::size_t offset) {
-  return fail(code, std::move(what), {}, static_cast<std::int64_t>(offset));
+// Version 2 (docs/codecs.md "vbr — payload, version 2"): each chunk's width table, shapes,
+// padding and record offsets (validate_chunked checks the rest).
+Result<Layout> validate_v2(std::span<const std::uint8_t> p, std::uint64_t count) {
+  const std::uint8_t* base = p.data();
+  const std::size_t n = p.size();
+  return validate_chunked(
+      p, count, kVbrVersion2,
+      [&](std::uint64_t m, std::size_t off, std::uint32_t nb, std::uint64_t msize,
+          std::size_t limit) -> Result<ChunkRecords> {
+        const std::uint32_t table = load_le<std::uint16_t>(base + off + 2);
+        const int w1 = v2_width(table, 1), w2 = v2_width(table, 2), w3 = v2_width(table, 3);
+        if ((table >> 12) != 0 || w1 < 1 || w1 >= w2 || w2 >= w3 || w3 > 4)
+          return at_offset(ErrorCode::kCorrupt,
+                           "vbr chunk width table is not three increasing widths in 1..4", off + 2);
+        if (off + v2_records_at(nb) > limit)
+          return at_offset(
+              ErrorCode::kTruncated,
+              "vbr payload ends inside chunk " + std::to_string(m) + "'s shapes or record offsets",
+              n);
+        for (std::size_t z = off + 4 + 2 * nb; z < off + v2_groups_at(nb); ++z)
+          if (base[z] != 0)
+            return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", z);
+        std::uint64_t bits = 0;
+        for (std::uint32_t b = 0; b < nb; ++b) {
+          const std::size_t so = off + 4 + 2 * b;
+          const std::uint32_t shape = load_le<std::uint16_t>(base + so);
+          const std::uint32_t start = shape & 0x3FFF;
+          const std::uint32_t end = b + 1 < nb ? (load_le<std::uint16_t>(base + so + 2) & 0x3FFF)
+                                               : static_cast<std::uint32_t>(msize);
+          if (b == 0 && start != 0)
+            return at_offset(ErrorCode::kCorrupt, "vbr first block of a chunk does not start at 0",
+                             so);
+          if (end <= start || end > msize)
+            return at_offset(ErrorCode::kCorrupt, "vbr block starts out of order", so);
+          if (b % kVbr2GroupBlocks == 0) {
+            const std::size_t go = off + v2_groups_at(nb) + 4 * (b / kVbr2GroupBlocks);
+            if (load_le<std::uint32_t>(base + go) != bits)
+              return at_offset(ErrorCode::kCorrupt,
+                               "vbr record offset disagrees with the blocks before it", go);
+          }
+          bits += v2_record_bits(v2_width(table, shape >> 14), end - start);
+        }
+        return ChunkRecords{off + v2_records_at(nb), bits};
+      });
 }
 
-// Version 2 (docs/codecs.md "vbr — payload, version 2"): the chunk directory, then each chunk's
-// block count, width table, shapes, padding, record offsets, and the records' size and padding.
-Result<Layout> validate_v2(std::span<const std::uint8_t> p, std::uint64_t count) {
+}  // namespace
+
+Result<Layout> validate_chunked(std::span<const std::uint8_t> p, std::uint64_t count,
+                                std::uint32_t version, const ChunkCheck& check) {
   const std::size_t n = p.size();
   const std::uint8_t* base = p.data();
   if (n < kVbr2HeaderBytes)
-    return fail(ErrorCode::kTruncated, "vbr payload shorter than its 32-byte header", {},
-                static_cast<std::int64_t>(n));
+    return at_offset(ErrorCode::kTruncated, "vbr payload shorter than its 32-byte header", n);
   Layout l;
-  l.version = 2;
+  l.version = version;
   l.count = load_le<std::uint64_t>(base + 8);
   if (l.count != count)
-    return fail(ErrorCode::kCorrupt,
-                "vbr payload holds " + std::to_string(l.count) + " colors, expected " +
-                    std::to_string(count),
-                {}, 8);
+    return at_offset(ErrorCode::kCorrupt,
+                     "vbr payload holds " + std::to_string(l.count) + " colors, expected " +
+                         std::to_string(count),
+                     8);
   if (load_le<std::uint32_t>(base + 20) != 0)
-    return fail(ErrorCode::kCorrupt, "vbr reserved header field is not zero", {}, 20);
+    return at_offset(ErrorCode::kCorrupt, "vbr reserved header field is not zero", 20);
   l.macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
   l.dir_off = kVbr2HeaderBytes;
   if (l.macros > (n - kVbr2HeaderBytes) / 8)
-    return fail(ErrorCode::kTruncated, "vbr payload ends inside the chunk directory", {},
-                static_cast<std::int64_t>(n));
+    return at_offset(ErrorCode::kTruncated, "vbr payload ends inside the chunk directory", n);
   std::size_t expected = kVbr2HeaderBytes + 8 * l.macros;
   // Every chunk must leave the final 8 bytes of padding after it.
   const std::size_t limit = n >= kVbrWeightPadding ? n - kVbrWeightPadding : 0;
@@ -50,64 +90,30 @@ Result<Layout> validate_v2(std::span<const std::uint8_t> p, std::uint64_t count)
     const std::uint32_t nb = load_le<std::uint16_t>(base + off);
     if (nb == 0 || nb > msize)
       return at_offset(ErrorCode::kCorrupt, "vbr chunk block count out of range", off);
-    const std::uint32_t table = load_le<std::uint16_t>(base + off + 2);
-    const int w1 = v2_width(table, 1), w2 = v2_width(table, 2), w3 = v2_width(table, 3);
-    if ((table >> 12) != 0 || w1 < 1 || w1 >= w2 || w2 >= w3 || w3 > 4)
-      return at_offset(ErrorCode::kCorrupt,
-                       "vbr chunk width table is not three increasing widths in 1..4", off + 2);
-    if (off + v2_records_at(nb) > limit)
-      return at_offset(
-          ErrorCode::kTruncated,
-          "vbr payload ends inside chunk " + std::to_string(m) + "'s shapes or record offsets", n);
-    for (std::size_t z = off + 4 + 2 * nb; z < off + v2_groups_at(nb); ++z)
-      if (base[z] != 0) return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", z);
-    std::uint64_t bits = 0;
-    for (std::uint32_t b = 0; b < nb; ++b) {
-      const std::size_t so = off + 4 + 2 * b;
-      const std::uint32_t shape = load_le<std::uint16_t>(base + so);
-      const std::uint32_t start = shape & 0x3FFF;
-      const std::uint32_t end = b + 1 < nb ? (load_le<std::uint16_t>(base + so + 2) & 0x3FFF)
-                                           : static_cast<std::uint32_t>(msize);
-      if (b == 0 && start != 0)
-        return at_offset(ErrorCode::kCorrupt, "vbr first block of a chunk does not start at 0", so);
-      if (end <= start || end > msize)
-        return at_offset(ErrorCode::kCorrupt, "vbr block starts out of order", so);
-      if (b % kVbr2GroupBlocks == 0) {
-        const std::size_t go = off + v2_groups_at(nb) + 4 * (b / kVbr2GroupBlocks);
-        if (load_le<std::uint32_t>(base + go) != bits)
-          return at_offset(ErrorCode::kCorrupt,
-                           "vbr record offset disagrees with the blocks before it", go);
-      }
-      bits += v2_record_bits(v2_width(table, shape >> 14), end - start);
-    }
-    const std::size_t rec = off + v2_records_at(nb);
-    const std::size_t end = (rec + (bits + 7) / 8 + 7) / 8 * 8;
+    VOXDAG_ASSIGN_OR_RETURN(const ChunkRecords rec, check(m, off, nb, msize, limit));
+    const std::size_t end = (rec.at + (rec.bits + 7) / 8 + 7) / 8 * 8;
     if (end > limit)
       return at_offset(ErrorCode::kTruncated,
                        "vbr payload ends inside chunk " + std::to_string(m) + "'s records", n);
-    if (bits % 8 != 0 && (base[rec + bits / 8] >> (bits % 8)) != 0)
-      return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", rec + bits / 8);
-    for (std::size_t z = rec + (bits + 7) / 8; z < end; ++z)
+    if (rec.bits % 8 != 0 && (base[rec.at + rec.bits / 8] >> (rec.bits % 8)) != 0)
+      return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", rec.at + rec.bits / 8);
+    for (std::size_t z = rec.at + (rec.bits + 7) / 8; z < end; ++z)
       if (base[z] != 0) return at_offset(ErrorCode::kCorrupt, "vbr chunk padding is not zero", z);
     l.blocks += nb;
     expected = end;
   }
   if (expected + kVbrWeightPadding != n)
-    return fail(expected + kVbrWeightPadding > n ? ErrorCode::kTruncated : ErrorCode::kCorrupt,
-                expected + kVbrWeightPadding > n ? "vbr payload ends inside its final padding"
-                                                 : "vbr payload has trailing bytes",
-                {}, static_cast<std::int64_t>(std::min(n, expected + kVbrWeightPadding)));
+    return at_offset(expected + kVbrWeightPadding > n ? ErrorCode::kTruncated : ErrorCode::kCorrupt,
+                     expected + kVbrWeightPadding > n ? "vbr payload ends inside its final padding"
+                                                      : "vbr payload has trailing bytes",
+                     std::min(n, expected + kVbrWeightPadding));
   for (std::size_t z = expected; z < n; ++z)
-    if (base[z] != 0)
-      return fail(ErrorCode::kCorrupt, "vbr final padding is not zero", {},
-                  static_cast<std::int64_t>(z));
+    if (base[z] != 0) return at_offset(ErrorCode::kCorrupt, "vbr final padding is not zero", z);
   if (load_le<std::uint64_t>(base + 24) != l.blocks)
-    return fail(ErrorCode::kCorrupt, "vbr block count disagrees with the chunks", {}, 24);
+    return at_offset(ErrorCode::kCorrupt, "vbr block count disagrees with the chunks", 24);
   l.total = n;
   return l;
 }
-
-}  // namespace
 
 Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
   if (p.size() < 8)
@@ -117,6 +123,7 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count) {
     return fail(ErrorCode::kBadMagic, "not a vbr payload (magic)", {}, 0);
   const std::uint32_t version = load_le<std::uint32_t>(p.data() + 4);
   if (version == kVbrVersion2) return validate_v2(p, count);
+  if (version == kVbrVersion3) return validate_v3(p, count);
   if (version != kVbrVersion)
     return fail(ErrorCode::kUnsupported, "unsupported vbr payload version", {}, 4);
   if (p.size() < kVbrHeaderBytes)
@@ -293,8 +300,10 @@ Result<VbrStats> vbr_payload_stats(std::span<const std::uint8_t> payload, std::u
   s.blocks = l->blocks;
   if (l->version == 1)
     stats_v1(payload, *l, s);
-  else
+  else if (l->version == 2)
     stats_v2(payload, *l, s);
+  else
+    detail::vbr::stats_v3(payload, *l, s);
   return s;
 }
 

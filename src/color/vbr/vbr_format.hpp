@@ -7,8 +7,10 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
+#include <string>
 
 #include "vbr_codec.hpp"
 
@@ -46,6 +48,32 @@ inline Ends unpack_ends(std::uint32_t word) {
   e.b[0] = kExpand5[(word >> 27) & 31];
   e.b[1] = kExpand6[(word >> 21) & 63];
   e.b[2] = kExpand5[(word >> 16) & 31];
+  return e;
+}
+
+// Bits per channel of a weighted block's endpoints: RGB565 in versions 1 and 2.
+struct EndBits {
+  int r = 5, g = 6, b = 5;
+  constexpr int one() const { return r + g + b; }
+};
+
+// c·255/(2^k − 1) rounded to nearest, the 8-bit value of a k-bit field.
+inline int expand_bits(std::uint32_t c, int k) {
+  const std::uint32_t m = (1u << k) - 1;
+  return static_cast<int>((c * 255 + m / 2) / m);
+}
+
+// The endpoints of `word` at precision p: endpoint a in its low p.one() bits, b above it; in each,
+// r the top field and b the low one (for RGB565 the same as unpack_ends of the 32-bit word).
+inline Ends unpack_ends(std::uint64_t word, EndBits p) {
+  Ends e;
+  const std::uint64_t ea = word, eb = word >> p.one();
+  e.a[0] = expand_bits(static_cast<std::uint32_t>(ea >> (p.g + p.b)) & ((1u << p.r) - 1), p.r);
+  e.a[1] = expand_bits(static_cast<std::uint32_t>(ea >> p.b) & ((1u << p.g) - 1), p.g);
+  e.a[2] = expand_bits(static_cast<std::uint32_t>(ea) & ((1u << p.b) - 1), p.b);
+  e.b[0] = expand_bits(static_cast<std::uint32_t>(eb >> (p.g + p.b)) & ((1u << p.r) - 1), p.r);
+  e.b[1] = expand_bits(static_cast<std::uint32_t>(eb >> p.b) & ((1u << p.g) - 1), p.g);
+  e.b[2] = expand_bits(static_cast<std::uint32_t>(eb) & ((1u << p.b) - 1), p.b);
   return e;
 }
 
@@ -116,10 +144,59 @@ inline std::uint32_t read_bits(const std::uint8_t* records, std::uint64_t bit, i
   return static_cast<std::uint32_t>(v & ((std::uint64_t(1) << n) - 1));
 }
 
+// The `n` (<= 56) bits at bit `bit` of a record stream (an 8-byte load, as read_bits).
+inline std::uint64_t read_bits64(const std::uint8_t* records, std::uint64_t bit, int n) {
+  const std::uint64_t v = load_le<std::uint64_t>(records + (bit >> 3)) >> (bit & 7);
+  return v & ((std::uint64_t(1) << n) - 1);
+}
+
 // The 8-bit color of a version-2 constant record's 24 bits.
 inline Rgb8 unpack_rgb24(std::uint32_t v) {
   return {static_cast<std::uint8_t>(v), static_cast<std::uint8_t>(v >> 8),
           static_cast<std::uint8_t>(v >> 16)};
+}
+
+// ---- version 3: groups of 8 blocks, block modes with pair weights -------------------------------
+
+// Version 3's endpoint precision: RGB666 (18 bits per endpoint).
+inline constexpr EndBits kVbr3Ends{6, 6, 6};
+static_assert(kVbr3Ends.one() == kVbr3EndBits);
+
+// Weight width and pair shift of each version-3 block mode (0 constant; 1..4 a weight per color;
+// 5..7 a weight per pair of colors, width 1..3).
+inline constexpr std::uint8_t kVbr3Width[8] = {0, 1, 2, 3, 4, 1, 2, 3};
+inline constexpr std::uint8_t kVbr3Shift[8] = {0, 0, 0, 0, 0, 1, 1, 1};
+
+// Byte offsets within a version-3 chunk of nb blocks: the group headers after the 4-byte chunk
+// header and ceil(nb/8) u16 group starts padded to 8 bytes; the records after the group headers.
+inline constexpr std::size_t v3_groups(std::size_t nb) {
+  return (nb + kVbr3GroupBlocks - 1) / kVbr3GroupBlocks;
+}
+inline constexpr std::size_t v3_headers_at(std::size_t nb) {
+  return (4 + 2 * v3_groups(nb) + 7) / 8 * 8;
+}
+inline constexpr std::size_t v3_records_at(std::size_t nb) {
+  return v3_headers_at(nb) + 16 * v3_groups(nb);
+}
+
+// The weights of a version-3 block of `len` colors in `mode`.
+inline constexpr std::uint64_t v3_weights(int mode, std::uint32_t len) {
+  return mode == 0 ? 0 : (std::uint64_t(len) + kVbr3Shift[mode]) >> kVbr3Shift[mode];
+}
+
+// Bits of a version-3 record: 24 for a constant, 36 endpoint bits and the weights otherwise.
+inline constexpr std::uint64_t v3_record_bits(int mode, std::uint32_t len) {
+  return mode == 0 ? 24 : 2 * kVbr3EndBits + kVbr3Width[mode] * v3_weights(mode, len);
+}
+
+// A version-3 group header: the 128-bit little-endian number at p.
+using u128 = unsigned __int128;
+inline u128 load_v3_header(const std::uint8_t* p) {
+  return u128(load_le<std::uint64_t>(p)) | u128(load_le<std::uint64_t>(p + 8)) << 64;
+}
+// Slot k's 13-bit field of a group header (mode in bits 0-2, length − 1 above).
+inline std::uint32_t v3_slot(u128 header, int k) {
+  return static_cast<std::uint32_t>(header >> (20 + 13 * k)) & 0x1FFF;
 }
 
 // ---- validated view of a payload -------------------------------------------------------------
@@ -145,6 +222,30 @@ Result<Layout> validate(std::span<const std::uint8_t> p, std::uint64_t count);
 // A decoder over a validated payload (borrowed: it must outlive the decoder). Builds a coarse
 // index of 128 bytes per macro block. Thread-safe reads.
 std::unique_ptr<ColorDecoder> make_decoder(std::span<const std::uint8_t> payload, const Layout& l);
+std::unique_ptr<ColorDecoder> make_decoder_v3(std::span<const std::uint8_t> payload,
+                                              const Layout& l);
+// Versions 2 and 3 (vbr_format.cpp): the 32-byte header, the chunk directory, each chunk's
+// directory entry, 4-byte header fit and block count (1..macro size), its records' size and zero
+// padding, the final padding and the header's block count; `check` validates a chunk's
+// version-specific fields (m, its offset, its block count, the macro block's size, the offset at
+// which the final padding starts) and returns where its records start and how many bits they
+// hold. kTruncated / kCorrupt with the byte offset of the field.
+struct ChunkRecords {
+  std::size_t at = 0;
+  std::uint64_t bits = 0;
+};
+using ChunkCheck = std::function<Result<ChunkRecords>(
+    std::uint64_t m, std::size_t off, std::uint32_t nb, std::uint64_t msize, std::size_t limit)>;
+Result<Layout> validate_chunked(std::span<const std::uint8_t> p, std::uint64_t count,
+                                std::uint32_t version, const ChunkCheck& check);
+// fail() at a byte offset.
+inline tl::unexpected<Error> at_offset(ErrorCode code, std::string what, std::size_t offset) {
+  return fail(code, std::move(what), {}, static_cast<std::int64_t>(offset));
+}
+// Version 3 (vbr_format_v3.cpp): validate() for a payload whose version field is 3, and the
+// statistics of a validated version-3 payload (vbr_payload_stats).
+Result<Layout> validate_v3(std::span<const std::uint8_t> p, std::uint64_t count);
+void stats_v3(std::span<const std::uint8_t> payload, const Layout& l, VbrStats& s);
 std::unique_ptr<ColorDecoder> make_decoder_v2(std::span<const std::uint8_t> payload,
                                               const Layout& l);
 

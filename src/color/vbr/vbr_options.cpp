@@ -58,10 +58,10 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
       continue;
     }
     if (key == "version") {
-      if (value != "1" && value != "2")
+      if (value != "1" && value != "2" && value != "3")
         return fail(ErrorCode::kInvalidArgument,
-                    "vbr version '" + std::string(value) + "' is not 1 or 2");
-      o.version = value == "2" ? 2 : 1;
+                    "vbr version '" + std::string(value) + "' is not 1, 2 or 3");
+      o.version = value[0] - '0';
       version_given = true;
       continue;
     }
@@ -102,7 +102,7 @@ Result<VbrOptions> parse_vbr_options(std::string_view options) {
   // psnr=: error=rms and refine=1 unless given (fewer bits at the same PSNR, docs/codecs.md).
   if (psnr_given && !error_given) o.rms_error = true;
   if (psnr_given && !refine_given) o.refine = true;
-  if (psnr_given && !version_given) o.version = 2;
+  if (psnr_given && !version_given) o.version = 3;
   if (cap_given && !o.rms_error)
     return fail(ErrorCode::kInvalidArgument, "vbr option cap needs error=rms");
   return o;

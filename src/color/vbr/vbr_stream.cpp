@@ -105,8 +105,9 @@ class VbrStitcher final : public detail::Stitcher {
   std::uint64_t blocks_ = 0, bits_ = 0;
 };
 
-// Version 2: the parts' chunks are appended as they are (each is self-contained); the directory
-// entries are rebased onto the whole payload's directory, whose size is known at finish.
+// Versions 2 and 3 (the same header and directory): the parts' chunks are appended as they are
+// (each is self-contained); the directory entries are rebased onto the whole payload's directory,
+// whose size is known at finish.
 class VbrStitcherV2 final : public detail::Stitcher {
  public:
   Result<void> open(bool spill, const std::filesystem::path& dir) override {
@@ -148,12 +149,13 @@ class VbrStitcherV2 final : public detail::Stitcher {
   std::uint64_t bytes_ = 0, blocks_ = 0;
 };
 
-// f(stitcher) with the stitcher of the payload version `options` asks for (v1 or v2 chunks).
+// f(stitcher) with the stitcher of the payload version `options` asks for (v1 sections, or v2 /
+// v3 chunks).
 template <class F>
 Result<EncodedPayload> with_stitcher(std::string_view options, F&& f) {
   auto parsed = parse_vbr_options(options);
   VOXDAG_RETURN_IF_ERROR(parsed);
-  if (parsed->version == 2) {
+  if (parsed->version >= 2) {
     VbrStitcherV2 stitcher;
     return f(stitcher);
   }
