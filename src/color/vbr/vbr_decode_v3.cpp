@@ -1,6 +1,8 @@
 // The vbr decoder of payload version 3 (docs/codecs.md): a chunk per macro block, found through
-// the directory; a block's group by a binary search of the chunk's 16-bit group starts; the
-// block and its record by a walk over the at most 8 slots of the group's 128-bit header.
+// the directory; a color's block through a coarse index built at open (for every 256 colors, the
+// group, slot, start and record bit of the block holding the first) and a walk over the slots of
+// its group's 128-bit header from there; or, when the color lies in a later group, through the
+// chunk's 16-bit group starts and a walk from that group's first slot.
 #include <algorithm>
 #include <vector>
 
@@ -23,6 +25,20 @@ class VbrDecoderV3 final : public ColorDecoder {
       c.headers = p + v3_headers_at(c.blocks);
       c.records = p + v3_records_at(c.blocks);
       c.size = static_cast<std::uint32_t>(macro_size(l_.count, m));
+      // Every block in order; the bucket of each color 256k that it holds.
+      std::uint32_t s = 0, next = 0;
+      std::uint64_t bit = 0;
+      for (std::uint32_t b = 0; b < c.blocks; ++b) {
+        const std::uint32_t g = b / kVbr3GroupBlocks, k = b % kVbr3GroupBlocks;
+        const u128 h = load_v3_header(c.headers + 16 * g);
+        if (k == 0) bit = static_cast<std::uint64_t>(h) & 0xFFFFF;
+        const std::uint32_t f = v3_slot(h, static_cast<int>(k)), len = (f >> 3) + 1;
+        for (; next < kBuckets && next * kBucketSize < s + len; ++next)
+          c.entry[next] = {static_cast<std::uint16_t>(g | k << 12), static_cast<std::uint16_t>(s),
+                           static_cast<std::uint32_t>(bit)};
+        bit += v3_record_bits(static_cast<int>(f & 7), len);
+        s += len;
+      }
     }
   }
 
@@ -34,20 +50,23 @@ class VbrDecoderV3 final : public ColorDecoder {
   Rgb8 at(std::uint64_t i) const override {
     const Chunk& c = chunks_[i / kVbrMacroSize];
     const std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-    // Largest group whose start is <= local (group 0 starts at 0).
-    std::uint32_t g = 0, n = c.groups;
-    while (n > 1) {
-      const std::uint32_t half = n / 2;
-      g = start(c, g + half) <= local ? g + half : g;
-      n -= half;
+    const Entry e = c.entry[local / kBucketSize];
+    std::uint32_t g = e.group_slot & 0xFFF, k = e.group_slot >> 12, s = e.start;
+    std::uint64_t bit = e.bit;
+    const bool later = g + 1 < c.groups && start(c, g + 1) <= local;
+    if (later) {
+      g = group_of(c, local);
+      k = 0;
+      s = start(c, g);
     }
     const u128 h = load_v3_header(c.headers + 16 * g);
-    std::uint64_t bit = static_cast<std::uint64_t>(h) & 0xFFFFF;
-    std::uint32_t s = start(c, g);
-    for (int k = 0;; ++k) {
-      const std::uint32_t f = v3_slot(h, k), mode = f & 7, len = (f >> 3) + 1;
-      if (local < s + len || k + 1 == kVbr3GroupBlocks)
-        return color(c.records, bit, mode, local - s);
+    if (later) bit = static_cast<std::uint64_t>(h) & 0xFFFFF;
+    // The group's blocks cover [start(g), start(g + 1)) (validated), which holds local: the walk
+    // ends within the group's 8 slots.
+    for (u128 slots = h >> (20 + 13 * k);; slots >>= 13) {
+      const std::uint32_t f = static_cast<std::uint32_t>(slots) & 0x1FFF;
+      const std::uint32_t mode = f & 7, len = (f >> 3) + 1;
+      if (local < s + len) return color(c.records, bit, mode, local - s);
       bit += v3_record_bits(static_cast<int>(mode), len);
       s += len;
     }
@@ -61,13 +80,7 @@ class VbrDecoderV3 final : public ColorDecoder {
       const std::uint64_t m = i / kVbrMacroSize;
       const Chunk& c = chunks_[m];
       std::uint32_t local = static_cast<std::uint32_t>(i % kVbrMacroSize);
-      std::uint32_t g = 0, n = c.groups;
-      while (n > 1) {
-        const std::uint32_t half = n / 2;
-        g = start(c, g + half) <= local ? g + half : g;
-        n -= half;
-      }
-      for (; g < c.groups && k < out.size(); ++g) {
+      for (std::uint32_t g = group_of(c, local); g < c.groups && k < out.size(); ++g) {
         const u128 h = load_v3_header(c.headers + 16 * g);
         std::uint64_t bit = static_cast<std::uint64_t>(h) & 0xFFFFF;
         std::uint32_t s = start(c, g);
@@ -90,15 +103,34 @@ class VbrDecoderV3 final : public ColorDecoder {
   }
 
  private:
+  static constexpr std::uint32_t kBucketSize = 256;
+  static constexpr std::uint32_t kBuckets = kVbrMacroSize / kBucketSize;
+
+  // The block holding a bucket's first color: its group (bits 0-11) and slot (bits 12-14), its
+  // start within the macro block and its record's bit offset within the records.
+  struct Entry {
+    std::uint16_t group_slot = 0, start = 0;
+    std::uint32_t bit = 0;
+  };
+
   struct Chunk {
     const std::uint8_t* starts = nullptr;   // u16 per group
     const std::uint8_t* headers = nullptr;  // 16 bytes per group
     const std::uint8_t* records = nullptr;
     std::uint32_t blocks = 0, groups = 0, size = 0;
+    Entry entry[kBuckets];  // for the colors 256k
   };
 
   static std::uint32_t start(const Chunk& c, std::uint32_t g) {
     return load_le<std::uint16_t>(c.starts + 2 * g);
+  }
+
+  // The group holding color `local` of the chunk: its bucket's group, then the groups after it
+  // while they start at or before local (a bucket spans 256 colors, most groups more).
+  static std::uint32_t group_of(const Chunk& c, std::uint32_t local) {
+    std::uint32_t g = c.entry[local / kBucketSize].group_slot & 0xFFF;
+    while (g + 1 < c.groups && start(c, g + 1) <= local) ++g;
+    return g;
   }
 
   static Ends ends(const std::uint8_t* records, std::uint64_t bit) {

@@ -184,9 +184,13 @@ inline constexpr std::uint64_t v3_weights(int mode, std::uint32_t len) {
   return mode == 0 ? 0 : (std::uint64_t(len) + kVbr3Shift[mode]) >> kVbr3Shift[mode];
 }
 
-// Bits of a version-3 record: 24 for a constant, 36 endpoint bits and the weights otherwise.
+// Bits of a version-3 record: 24 for a constant, 36 endpoint bits and the weights otherwise
+// (table driven, no branch: the lookup walks up to 8 of these).
+inline constexpr std::uint8_t kVbr3Base[8] = {24, 36, 36, 36, 36, 36, 36, 36};
+static_assert(kVbr3Base[1] == 2 * kVbr3EndBits);
 inline constexpr std::uint64_t v3_record_bits(int mode, std::uint32_t len) {
-  return mode == 0 ? 24 : 2 * kVbr3EndBits + kVbr3Width[mode] * v3_weights(mode, len);
+  return kVbr3Base[mode] +
+         std::uint64_t(kVbr3Width[mode]) * ((len + kVbr3Shift[mode]) >> kVbr3Shift[mode]);
 }
 
 // A version-3 group header: the 128-bit little-endian number at p.
