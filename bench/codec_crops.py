@@ -10,6 +10,12 @@ sample per pixel, so the only difference between tiles is the colors), and write
 PREFIX.png (a grid of the renders, each labelled with its codec, bits per color and PSNR, at 2x
 with nearest-neighbour upscaling so blocks stay visible), PREFIX.json and PREFIX.md. The default
 camera looks at the robot's dome, a smooth brown gradient with dark weathering.
+
+Besides the pictures, a number for the blotches: over a region of the renders (--region, default
+the dome's left half, where the patches show), the RMS difference to the raw render per pixel and
+of its 8x8-pixel means ("low-frequency"): flat patches on a gradient are errors that persist over
+many neighbouring pixels, so they raise the second; per-pixel noise averages out of it. In 8-bit
+units of the rendered image.
 """
 import argparse
 import json
@@ -23,13 +29,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.image  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = os.path.join(ROOT, "build/release/bin/voxdag")
 ROBOT = os.path.join(ROOT, "../shared/data/mesh/steampunk-robot/scene.gltf")
-# vbr:psnr=38.5 writes payload version 2; version=1 spells out the earlier default and the paper.
+# vbr:psnr=38.5 writes payload version 3; version=1 spells out the earlier default and the paper.
 DEFAULT_CODECS = ("raw;bc1;vbr;vbr:psnr=38.5,error=max,refine=0,version=1;"
-                  "vbr:psnr=38.5,version=1;vbr:psnr=38.5;block:psnr=38.5;image:avif:psnr=38.5")
+                  "vbr:psnr=38.5,version=1;vbr:psnr=38.5,version=2;vbr:psnr=38.5;block:psnr=38.5;"
+                  "image:avif:psnr=38.5")
 
 
 def run(args):
@@ -48,6 +56,8 @@ def main():
     ap.add_argument("--fov", default="30")
     ap.add_argument("--width", type=int, default=480)
     ap.add_argument("--height", type=int, default=320)
+    ap.add_argument("--region", default="20,40,240,200",
+                    help="x0,y0,x1,y1 of the renders over which the error to raw is measured")
     ap.add_argument("--cli", default=CLI)
     ap.add_argument("--work", default=None, help="folder for the files (default: a temp dir)")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench/results/crops-robot-1024"))
@@ -80,6 +90,18 @@ def main():
         rows.append(row)
         print(f"{spec}: {row['bits_per_color']:.3f} bits/color, PSNR {row['rgb_psnr']}", flush=True)
 
+    x0, y0, x1, y1 = (int(v) for v in a.region.split(","))
+    raws = [row for row in rows if row["codec"] == "raw"]
+    ref = 255.0 * matplotlib.image.imread(raws[0]["png"])[y0:y1, x0:x1, :3] if raws else None
+    for row in rows if raws else []:
+        if row is raws[0]:
+            continue
+        d = 255.0 * matplotlib.image.imread(row["png"])[y0:y1, x0:x1, :3] - ref
+        h, w = d.shape[0] // 8 * 8, d.shape[1] // 8 * 8
+        m = d[:h, :w].reshape(h // 8, 8, w // 8, 8, 3).mean(axis=(1, 3))
+        row["render_rms"] = float(np.sqrt((d ** 2).mean()))
+        row["render_lowfreq_rms"] = float(np.sqrt((m ** 2).mean()))
+
     cols = 3
     lines = (len(rows) + cols - 1) // cols
     scale = 2 / 100  # inches per pixel at dpi 100, 2x upscaling
@@ -96,19 +118,25 @@ def main():
     for row in rows:
         del row["png"]
     meta = {"input": raw, "camera": a.camera, "fov": a.fov, "width": a.width, "height": a.height,
-            "rows": rows}
+            "region": a.region, "rows": rows}
     json.dump(meta, open(a.out + ".json", "w"), indent=1)
     with open(a.out + ".md", "w") as f:
         f.write(f"# Crops: one camera, raw colors against each codec ({os.path.basename(a.out)}.png)\n\n")
         f.write(f"`bench/codec_crops.py`; camera `{a.camera}`, fov {a.fov}, {a.width}x{a.height}, "
                 "flat shading, 1 sample per pixel. Bits per color and RGB-PSNR are those of "
                 "`voxdag recode --json` over all the scene's leaf colors (exact, whatever the load).\n\n")
-        f.write("| codec | bits/color | RGB-PSNR dB | Y-PSNR dB | max euclidean error |\n|---|---|---|---|---|\n")
+        f.write(f"Render error against raw over the region {a.region} (x0,y0,x1,y1; 8-bit units): per pixel, "
+                "and of 8x8-pixel means (low-frequency: flat patches on a gradient raise it, noise "
+                "averages out).\n\n")
+        f.write("| codec | bits/color | RGB-PSNR dB | Y-PSNR dB | max euclidean error | render RMS | "
+                "render low-frequency RMS |\n|---|---|---|---|---|---|---|\n")
         for r in rows:
             p = "exact" if r["rgb_psnr"] is None else f"{r['rgb_psnr']:.2f}"
             y = "" if r.get("y_psnr") is None else f"{r['y_psnr']:.2f}"
             e = "" if r.get("max_euclidean_error") is None else f"{r['max_euclidean_error']:.4f}"
-            f.write(f"| {r['codec']} | {r['bits_per_color']:.3f} | {p} | {y} | {e} |\n")
+            rr = "" if r.get("render_rms") is None else f"{r['render_rms']:.2f}"
+            lf = "" if r.get("render_lowfreq_rms") is None else f"{r['render_lowfreq_rms']:.2f}"
+            f.write(f"| {r['codec']} | {r['bits_per_color']:.3f} | {p} | {y} | {e} | {rr} | {lf} |\n")
     print(f"wrote {a.out}.png, .json, .md")
 
 
