@@ -153,6 +153,33 @@ TEST(VbrV3, SmallerThanVersion2AtTheSameOptions) {
   }
 }
 
+// encode_bound holds for every version on the streams that make the most blocks per color: short
+// random ones (a one-color stream was 80 bytes against a bound of 73 before the bound was fixed),
+// lossless and lossy, and one macro block plus one color. Bytes past the bound stay untouched.
+TEST(VbrV3, EveryVersionFitsItsEncodeBound) {
+  std::mt19937 rng(20261218);
+  std::vector<std::size_t> sizes;
+  for (std::size_t n = 1; n <= 40; ++n) sizes.push_back(n);
+  sizes.push_back(kVbrMacroSize + 1);
+  for (const std::size_t n : sizes) {
+    std::vector<Rgb8> colors(n);
+    for (auto& c : colors)
+      c = {static_cast<std::uint8_t>(rng()), static_cast<std::uint8_t>(rng()),
+           static_cast<std::uint8_t>(rng())};
+    for (const char* opt : {"threshold=0", "threshold=0.05,version=2", "threshold=0,version=2",
+                            "threshold=0.05,version=3", "threshold=0,version=3"}) {
+      const std::size_t bound = vbr_codec().encode_bound(n);
+      std::vector<std::uint8_t> out(bound + 64, 0xA5);
+      auto size = vbr_codec().encode(colors, opt, std::span(out).first(bound));
+      ASSERT_TRUE(size) << size.error().to_string();
+      EXPECT_LE(*size, bound) << n << " colors, " << opt;
+      for (std::size_t i = bound; i < out.size(); ++i)
+        ASSERT_EQ(out[i], 0xA5) << "byte " << i << " past the bound written: " << n << " colors, "
+                                << opt;
+    }
+  }
+}
+
 TEST(VbrV3, EmptyStreamAndStats) {
   const std::vector<Rgb8> none;
   const auto p = vbr_encode(none, "version=3");

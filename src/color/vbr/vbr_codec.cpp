@@ -14,9 +14,15 @@ class VbrCodec final : public ColorCodec {
     return {.random_access = true, .streams = true, .lossless = false, .gpu_decodable = true};
   }
 
+  // Every version's worst case is one block per color. Per color: at most 36 endpoint bits + 4
+  // weight bits of record, plus its share of the block's shape (v2: 16 bits + a u32 offset per 8
+  // blocks; v3: 13 header bits + a 128-bit header and a u16 start per 8 blocks): under 64 bits.
+  // Per macro block: the u64 directory entry, the chunk's 4-byte head, at most 7 bytes of
+  // alignment after the group starts, one partial group (16 + 2 bytes) and 7 bytes of rounding
+  // of the records: under 48 bytes, so 64 is safe for every version.
   std::size_t encode_bound(std::uint64_t count) const override {
     const std::uint64_t macros = count / kVbrMacroSize + 1;
-    return kVbrHeaderBytes + macros * 16 + count * 8 + (count * 4 + 7) / 8 + kVbrWeightPadding;
+    return kVbrHeaderBytes + macros * 64 + count * 8 + (count * 4 + 7) / 8 + kVbrWeightPadding;
   }
 
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,

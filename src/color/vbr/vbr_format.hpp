@@ -194,7 +194,7 @@ inline constexpr std::uint64_t v3_record_bits(int mode, std::uint32_t len) {
 }
 
 // A version-3 group header: the 128-bit little-endian number at p.
-using u128 = unsigned __int128;
+__extension__ using u128 = unsigned __int128;
 inline u128 load_v3_header(const std::uint8_t* p) {
   return u128(load_le<std::uint64_t>(p)) | u128(load_le<std::uint64_t>(p + 8)) << 64;
 }
