@@ -21,7 +21,8 @@
 // agrees when both miss, or both hit the same voxel (Embree's primID is mapped back to its
 // voxel). Then shadow rays (one per lit hit towards the light) and AO rays (4 per hit, the
 // default range) built from the DAG's hits as render() builds them, traced as any-hit queries by
-// occluded_ray and by Embree's rtcOccluded1 on the same rays. Then full renders (render(): rays,
+// occluded_ray (from the hit's node path, as render() does, and from the root; the answers must
+// agree) and by Embree's rtcOccluded1 on the same rays. Then full renders (render(): rays,
 // traversal, color decode, shading) with the raw, the vbr and the block colors (the file's
 // colors re-encoded in memory; block at its default 38.5 dB, Morton-keyed) and, for files with
 // mips, with LOD at 1 pixel. Every figure is the median of N runs (default 5), the variants
@@ -350,12 +351,13 @@ double dag_trace(const V& view, const std::vector<Ray>& rays, std::uint32_t w, s
     const std::uint32_t x1 = std::min(w, x0 + kBeamBlock), y1 = std::min(h, y0 + kBeamBlock);
     using Start = BlockStart<typename V::Node>;
     const Start start = frame ? block_start(view, *frame, w, h, x0, y0, x1, y1) : Start{};
+    StartNode<typename V::Node> path;  // the last hit's: its slot bases serve the next hit
     for (std::uint32_t py = y0; py < y1; ++py) {
       for (std::uint32_t px = x0; px < x1; ++px) {
         const std::size_t i = static_cast<std::size_t>(py) * w + px;
         TraceOptions opt;
         opt.t_start = beam_t_start(start.distance, rays[i].dir);
-        out[i] = trace_ray(view, rays[i], opt, &start.node);
+        out[i] = trace_ray(view, rays[i], opt, &start.node, &path);
       }
     }
   });
@@ -410,11 +412,39 @@ Agreement compare(const Dag& dag, const std::vector<RayHit>& d, const EmbreeScen
 
 struct SecondaryRays {
   std::vector<Ray> rays;
+  std::vector<std::uint32_t> from;  // per ray: its primary hit's index in HitPaths::paths
   FloatRays frays;
   double t_max = INFINITY;
 };
 
-void push_secondary(SecondaryRays& s, const Ray& r) {
+// The node paths of the DAG's primary hits (trace_ray's `path`), which the secondary rays of a
+// hit start from, as in render(): paths[index[i]] for each pixel i that hit.
+struct HitPaths {
+  std::vector<StartNode<NodeRef>> paths;
+  std::vector<std::uint32_t> index;  // per pixel
+};
+
+// The paths of the hits in `hits` (the primary rays traced again, untimed; each hit must come
+// out the same).
+HitPaths hit_paths(const Dag& dag, const std::vector<Ray>& rays, const std::vector<RayHit>& hits) {
+  HitPaths hp;
+  hp.index.assign(hits.size(), 0);
+  for (std::size_t i = 0; i < hits.size(); ++i) {
+    if (!hits[i].hit) continue;
+    hp.index[i] = static_cast<std::uint32_t>(hp.paths.size());
+    hp.paths.emplace_back();
+    const RayHit h = visit_view(
+        dag, [&](const auto& v) { return trace_ray(v, rays[i], {}, nullptr, &hp.paths.back()); });
+    if (h.slot != hits[i].slot || h.t != hits[i].t) {
+      fmt::print(stderr, "voxdag_bench_render: pixel {} hit differs when traced again\n", i);
+      std::exit(1);
+    }
+  }
+  return hp;
+}
+
+void push_secondary(SecondaryRays& s, const Ray& r, std::uint32_t from) {
+  s.from.push_back(from);
   s.rays.push_back(r);
   for (int a = 0; a < 3; ++a) {
     s.frays.org.push_back(static_cast<float>(r.origin[a]));
@@ -424,21 +454,22 @@ void push_secondary(SecondaryRays& s, const Ray& r) {
 
 // One shadow ray per primary hit whose face is turned to the light.
 SecondaryRays make_shadow_rays(const Dag& dag, const std::vector<Ray>& rays,
-                               const std::vector<RayHit>& hits, std::uint32_t up) {
+                               const std::vector<RayHit>& hits, const HitPaths& hp,
+                               std::uint32_t up) {
   SecondaryRays s;
   const Vec3 l = light_direction(up);
   for (std::size_t i = 0; i < hits.size(); ++i) {
     const RayHit& h = hits[i];
     if (!h.hit || l[h.axis] * h.normal <= 0) continue;
-    push_secondary(s, Ray{secondary_origin(rays[i], h, dag.levels()), l});
+    push_secondary(s, Ray{secondary_origin(rays[i], h, dag.levels()), l}, hp.index[i]);
   }
   return s;
 }
 
 // `per_hit` AO rays per primary hit (sample 0 of each pixel), of length `range`.
 SecondaryRays make_ao_rays(const Dag& dag, const std::vector<Ray>& rays,
-                           const std::vector<RayHit>& hits, std::uint32_t w, std::uint32_t per_hit,
-                           double range) {
+                           const std::vector<RayHit>& hits, const HitPaths& hp, std::uint32_t w,
+                           std::uint32_t per_hit, double range) {
   SecondaryRays s;
   s.t_max = range;
   for (std::size_t i = 0; i < hits.size(); ++i) {
@@ -447,7 +478,7 @@ SecondaryRays make_ao_rays(const Dag& dag, const std::vector<Ray>& rays,
     const Vec3 o = secondary_origin(rays[i], h, dag.levels());
     const auto px = static_cast<std::uint32_t>(i % w), py = static_cast<std::uint32_t>(i / w);
     for (std::uint32_t j = 0; j < per_hit; ++j) {
-      push_secondary(s, Ray{o, ao_direction(h, px, py, 0, j, per_hit)});
+      push_secondary(s, Ray{o, ao_direction(h, px, py, 0, j, per_hit)}, hp.index[i]);
     }
   }
   return s;
@@ -463,22 +494,25 @@ void for_chunks(tbb::task_arena& arena, std::size_t n, F&& f) {
   });
 }
 
+// The any-hit queries of `s`, each starting in its primary hit's path (`paths`, as render()
+// does), or from the root (null).
 template <class V>
-double dag_occluded(const V& view, const SecondaryRays& s, tbb::task_arena& arena,
-                    std::vector<std::uint8_t>& out) {
+double dag_occluded(const V& view, const SecondaryRays& s, const HitPaths* paths,
+                    tbb::task_arena& arena, std::vector<std::uint8_t>& out) {
   TraceOptions opt;
   opt.t_max = s.t_max;
   const auto t0 = Clock::now();
-  for_chunks(arena, s.rays.size(),
-             [&](std::size_t i) { out[i] = occluded_ray(view, s.rays[i], opt); });
+  for_chunks(arena, s.rays.size(), [&](std::size_t i) {
+    out[i] = occluded_ray(view, s.rays[i], opt, paths ? &paths->paths[s.from[i]] : nullptr);
+  });
   return seconds_since(t0);
 }
 
-double dag_occluded_any(const Dag& dag, const SecondaryRays& s, tbb::task_arena& arena,
-                        std::vector<std::uint8_t>& out) {
+double dag_occluded_any(const Dag& dag, const SecondaryRays& s, const HitPaths* paths,
+                        tbb::task_arena& arena, std::vector<std::uint8_t>& out) {
   if (dag.index_variant() == IndexVariant::kPrefix)
-    return dag_occluded(PrefixView(dag), s, arena, out);
-  return dag_occluded(CountsView(dag), s, arena, out);
+    return dag_occluded(PrefixView(dag), s, paths, arena, out);
+  return dag_occluded(CountsView(dag), s, paths, arena, out);
 }
 
 double embree_occluded1(const EmbreeScene& e, const SecondaryRays& s, tbb::task_arena& arena,
@@ -787,33 +821,46 @@ int main(int argc, char** argv) {
         }
       }
       // Shadow and AO rays from the DAG's primary hits (4 AO rays per hit, the default range).
-      const SecondaryRays shadow = make_shadow_rays(dag, rays, dhits, up);
-      const SecondaryRays ao = make_ao_rays(dag, rays, dhits, w, 4, default_ao_range(bounds));
+      // The DAG's rays start in their hit's node path (as in render()), and again from the root.
+      const HitPaths paths = hit_paths(dag, rays, dhits);
+      const SecondaryRays shadow = make_shadow_rays(dag, rays, dhits, paths, up);
+      const SecondaryRays ao =
+          make_ao_rays(dag, rays, dhits, paths, w, 4, default_ao_range(bounds));
       std::vector<std::uint8_t> ds(shadow.rays.size()), es(ds.size()), da(ao.rays.size()),
-          ea(da.size());
-      std::vector<double> t_ds, t_es, t_da, t_ea;
+          ea(da.size()), ds_root(ds.size()), da_root(da.size());
+      std::vector<double> t_ds, t_es, t_da, t_ea, t_ds_root, t_da_root;
       for (int r = 0; r < runs; ++r) {
-        t_ds.push_back(dag_occluded_any(dag, shadow, arena, ds));
+        t_ds.push_back(dag_occluded_any(dag, shadow, &paths, arena, ds));
+        t_ds_root.push_back(dag_occluded_any(dag, shadow, nullptr, arena, ds_root));
         t_es.push_back(embree_occluded1(*embree, shadow, arena, es));
-        t_da.push_back(dag_occluded_any(dag, ao, arena, da));
+        t_da.push_back(dag_occluded_any(dag, ao, &paths, arena, da));
+        t_da_root.push_back(dag_occluded_any(dag, ao, nullptr, arena, da_root));
         t_ea.push_back(embree_occluded1(*embree, ao, arena, ea));
+      }
+      if (ds != ds_root || da != da_root) {
+        fmt::print(stderr, "voxdag_bench_render: the hit paths changed an any-hit answer in {}\n",
+                   view.name);
+        return 1;
       }
       auto rate_n = [](std::size_t n, const std::vector<double>& t) {
         return n == 0 || t.empty() ? 0.0 : static_cast<double>(n) / 1e6 / median(t);
       };
       const double ds_r = rate_n(ds.size(), t_ds), es_r = rate_n(es.size(), t_es),
-                   da_r = rate_n(da.size(), t_da), ea_r = rate_n(ea.size(), t_ea);
+                   da_r = rate_n(da.size(), t_da), ea_r = rate_n(ea.size(), t_ea),
+                   dsr_r = rate_n(ds.size(), t_ds_root), dar_r = rate_n(da.size(), t_da_root);
       const double agree_s = agree_share(ds, es), agree_a = agree_share(da, ea);
       secondary_md += fmt::format(
-          "| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f}% | {} | {:.2f} | {:.2f} | {:.2f} | "
-          "{:.2f}% |\n",
-          view.name, ds.size(), ds_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s, da.size(),
-          da_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+          "| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f}% | {} | {:.2f} | {:.2f} | {:.2f} "
+          "| "
+          "{:.2f} | {:.2f}% |\n",
+          view.name, ds.size(), ds_r, dsr_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s,
+          da.size(), da_r, dar_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
       secondary_txt += fmt::format(
-          "{:<6} shadow {:>8} rays DAG {:>6.2f} E-occ1 {:>6.2f} ratio {:>5.2f} agree {:>6.2f}% | "
-          "AO {:>8} rays DAG {:>6.2f} E-occ1 {:>6.2f} ratio {:>5.2f} agree {:>6.2f}%\n",
-          view.name, ds.size(), ds_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s, da.size(),
-          da_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+          "{:<6} shadow {:>8} rays DAG {:>6.2f} (root {:>6.2f}) E-occ1 {:>6.2f} ratio {:>5.2f} "
+          "agree {:>6.2f}% | AO {:>8} rays DAG {:>6.2f} (root {:>6.2f}) E-occ1 {:>6.2f} ratio "
+          "{:>5.2f} agree {:>6.2f}%\n",
+          view.name, ds.size(), ds_r, dsr_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s,
+          da.size(), da_r, dar_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
 
       std::uint64_t hits = 0;
       for (const RayHit& x : dhits) hits += x.hit;
@@ -869,11 +916,13 @@ int main(int argc, char** argv) {
                         {"render_lod1_mrays", dag.mips() ? nlohmann::json(lod_r) : nullptr},
                         {"shadow_rays", ds.size()},
                         {"dag_shadow_mrays", ds_r},
+                        {"dag_shadow_from_root_mrays", dsr_r},
                         {"embree_occluded1_shadow_mrays", es_r},
                         {"agree_shadow", agree_s},
                         {"ao_rays", da.size()},
                         {"ao_range", ao.t_max},
                         {"dag_ao_mrays", da_r},
+                        {"dag_ao_from_root_mrays", dar_r},
                         {"embree_occluded1_ao_mrays", ea_r},
                         {"agree_ao", agree_a},
                         {"seconds",
@@ -887,17 +936,21 @@ int main(int argc, char** argv) {
                           {"render_block", t_blk},
                           {"render_lod1", t_lod},
                           {"dag_shadow", t_ds},
+                          {"dag_shadow_from_root", t_ds_root},
+                          {"dag_ao_from_root", t_da_root},
                           {"embree_occluded1_shadow", t_es},
                           {"dag_ao", t_da},
                           {"embree_occluded1_ao", t_ea}}}});
     }
     fmt::print("{}", secondary_txt);
     md +=
-        "\nShadow and AO rays (any-hit) from the DAG's primary hits, DAG `occluded_ray` vs "
-        "Embree `rtcOccluded1` on the same rays (4 AO rays per hit), Mrays/s:\n\n"
-        "| view | shadow rays | DAG | Embree occluded1 | DAG / Embree | same answer | AO rays | "
-        "DAG | Embree occluded1 | DAG / Embree | same answer |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|\n" +
+        "\nShadow and AO rays (any-hit) from the DAG's primary hits, DAG `occluded_ray` (from "
+        "the hit's node path, as render() traces them, and from the root) vs Embree "
+        "`rtcOccluded1` on the same rays (4 AO rays per hit), Mrays/s:\n\n"
+        "| view | shadow rays | DAG | DAG from root | Embree occluded1 | DAG / Embree | same "
+        "answer | AO rays | DAG | DAG from root | Embree occluded1 | DAG / Embree | same answer "
+        "|\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n" +
         secondary_md;
     js["views"] = jviews;
     out.push_back(js);

@@ -129,6 +129,10 @@ struct TraceOptions {
 // from the path. Either way the hit is the same in every field. depth 0 is the root alone;
 // depth <= levels - 2 (the node of depth levels - 2 is a brick, whose mask here is that of its
 // sub-cubes).
+//
+// trace_ray also writes one (its `path` argument) at each hit: the path of the hit cell, for the
+// secondary rays leaving the hit, with the color slot bases of its nodes (`slot`, down to
+// `slot_depth`), which the next hit's slot sum reuses for the levels the two paths share.
 template <class Node>
 struct StartNode {
   std::uint32_t depth = 0;           // of the deepest node
@@ -136,6 +140,11 @@ struct StartNode {
   Node node[kMaxLevels]{};           // node[d]: the node of depth d on the path, d <= depth
   std::uint32_t mask[kMaxLevels]{};  // its 8-bit child mask (a brick: of its non-empty sub-cubes)
   std::uint64_t brick = 0;           // the brick mask when depth == levels - 2
+  // slot[d] for d <= slot_depth (<= depth): the color slot sum of the levels above node d, i.e.
+  // with mips node d's own slot, without the slot of its first voxel. slot[0] is 0; paths built
+  // by hand leave slot_depth at 0.
+  std::uint32_t slot_depth = 0;
+  std::uint64_t slot[kMaxLevels]{};
 };
 
 namespace render_detail {
@@ -234,11 +243,15 @@ struct WalkStop {
 // The RayHit of the cell where a walk stopped: its real corner and level; t and entry axis along
 // the walk for inner nodes and bricks, from the cell's own box test for sub-cubes and voxels (as
 // for a ray starting inside them); the color slot summed along the path (mips + slots_before per
-// inner level, the child's rank read from the frame's mask), then inside the brick. O(L) plus the
-// view's slots_before.
+// inner level, the child's rank read from the frame's mask), then inside the brick. With `path`
+// (a path of the same view: the previous hit's, or any StartNode), the levels above the deepest
+// node of `path` whose cell holds the hit cell and whose slot base it knows are not summed again
+// (their sum is path->slot there), and `path` becomes the hit cell's path (StartNode: down to its
+// node or brick, with the slot bases). O(L) plus the view's slots_before below the shared levels.
 template <DagView V>
 RayHit hit_at(const V& v, const MirroredPlanes& planes, const WalkSlot<typename V::Node>* stack,
-              const WalkStop& at, std::uint32_t levels, std::uint32_t oct) {
+              const WalkStop& at, std::uint32_t levels, std::uint32_t oct,
+              StartNode<typename V::Node>* path) {
   const std::uint32_t size = 1u << at.scale;
   RayHit h{.hit = true,
            .axis = static_cast<std::uint8_t>(at.axis),
@@ -254,17 +267,42 @@ RayHit hit_at(const V& v, const MirroredPlanes& planes, const WalkSlot<typename 
     h.t = cell_entry(near, axis);
     h.axis = static_cast<std::uint8_t>(axis);
   }
-  // The inner levels of the path: down to the cell's own node, or to the brick's parent.
+  // The inner levels of the path: down to the cell's own node, or to the brick's parent. Those
+  // above the deepest node that `path` shares with this one are known.
   const std::uint64_t mip = v.mips() ? 1 : 0;
-  std::uint64_t slot = 0;
   const std::uint32_t inner = at.scale >= 2 ? at.depth + 1 : levels - 2;
-  for (std::uint32_t d = 0; d < inner; ++d) {
+  const std::uint32_t corner[3] = {h.x, h.y, h.z};
+  std::uint32_t shared = 0;
+  if (path) {
+    shared = std::min(path->slot_depth, inner);
+    for (std::uint32_t a = 0; a < 3; ++a) {
+      shared = std::min(
+          shared, levels - static_cast<std::uint32_t>(std::bit_width(corner[a] ^ path->lo[a])));
+    }
+  }
+  std::uint64_t slot = path ? path->slot[shared] : 0;
+  for (std::uint32_t d = shared; d < inner; ++d) {
     const std::uint32_t bit = levels - 1 - d;
     const std::uint32_t c =
         (((at.pos[0] >> bit) & 1) | ((at.pos[1] >> bit) & 1) << 1 | ((at.pos[2] >> bit) & 1) << 2) ^
         oct;
     const WalkFrame<typename V::Node>& f = stack[d].f;
     slot += mip + v.slots_before(f.node, d, node_layout::child_rank(f.mask, c));
+    if (path) path->slot[d + 1] = slot;
+  }
+  if (path) {
+    // The hit cell's path: the nodes and masks of the frames (all written; those above `shared`
+    // are already the path's), its corner, the brick mask at the brick's depth.
+    const std::uint32_t pd = std::min(at.depth, levels - 2);
+    path->depth = pd;
+    path->slot_depth = std::min(inner, pd);
+    for (std::uint32_t k = shared; k <= pd; ++k) {
+      path->node[k] = stack[k].f.node;
+      path->mask[k] = stack[k].f.mask;
+    }
+    path->brick = pd == levels - 2 ? at.brick : 0;
+    const std::uint32_t node_size = 1u << (levels - pd);
+    for (std::uint32_t a = 0; a < 3; ++a) path->lo[a] = corner[a] & ~(node_size - 1);
   }
   if (at.scale == 1) {
     slot += mip_sub_base(at.brick, at.child);
@@ -317,7 +355,8 @@ RayHit hit_at(const V& v, const MirroredPlanes& planes, const WalkSlot<typename 
 // planes), which is the walk's t there when it comes from the root entry.
 template <bool kLod, bool kAnyHit, DagView V>
 RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, double t_start = 0,
-                      const StartNode<typename V::Node>* start = nullptr) {
+                      const StartNode<typename V::Node>* start = nullptr,
+                      StartNode<typename V::Node>* path = nullptr) {
   using Node = typename V::Node;
   const std::uint32_t levels = v.levels();
   const std::uint32_t n = 1u << levels;
@@ -341,6 +380,16 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
   if (t >= t_max) return RayHit{};
   if constexpr (kLod) {
     if (static_cast<double>(n) < lod * t) {
+      if (path) {  // the whole grid's path: the root
+        *path = StartNode<Node>{};
+        path->node[0] = v.root();
+        if (levels == 2) {
+          path->brick = v.brick(path->node[0]);
+          path->mask[0] = brick_sub_cube_mask(path->brick);
+        } else {
+          path->mask[0] = v.child_mask(path->node[0]);
+        }
+      }
       return RayHit{.hit = true,
                     .axis = static_cast<std::uint8_t>(axis),
                     .normal = static_cast<std::int8_t>((oct >> axis) & 1 ? 1 : -1),
@@ -530,7 +579,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
                     .brick = brick,
                     .t = t,
                     .axis = axis};
-  return hit_at(v, planes, stack, at, levels, oct);
+  return hit_at(v, planes, stack, at, levels, oct, path);
 }
 
 }  // namespace render_detail
@@ -547,17 +596,24 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
 // t equals a slab test of the hit cell bit for bit. O(L) frames on the C++ stack, no
 // allocation; cost proportional to the cells the ray visits. `start` (optional, beam.hpp's
 // pre-pass gives one per pixel block): a node of the same view to begin in, see StartNode; it
-// changes no field of the hit.
+// changes no field of the hit. `path` (optional, in and out): a path of the same view (a
+// previous hit's, or a default StartNode); at a hit it becomes the path of the hit cell down to
+// its node or brick (depth min(node depth, levels - 2)) with the slot bases of its nodes, for the
+// secondary rays leaving the hit (occluded_ray's `start`) and for the next hit: the slot sum of
+// this hit skips the levels it shares with the given path (neighbouring pixels' hits share most
+// of theirs). Unchanged at a miss. It changes no field of the hit. O(L) more at a hit.
 template <DagView V>
 RayHit trace_ray(const V& v, const Ray& ray, const TraceOptions& opt = {},
-                 const StartNode<typename V::Node>* start = nullptr) {
+                 const StartNode<typename V::Node>* start = nullptr,
+                 StartNode<typename V::Node>* path = nullptr) {
   if (v.empty()) return RayHit{};
   const RaySetup s = make_ray_setup(ray);
   const double lod = v.mips() ? opt.lod_per_t : 0;
   if (lod > 0) {
-    return render_detail::trace_ray_impl<true, false>(v, s, lod, opt.t_max, opt.t_start, start);
+    return render_detail::trace_ray_impl<true, false>(v, s, lod, opt.t_max, opt.t_start, start,
+                                                      path);
   }
-  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max, opt.t_start, start);
+  return render_detail::trace_ray_impl<false, false>(v, s, 0, opt.t_max, opt.t_start, start, path);
 }
 
 // Casts one ray through `dag`, dispatching on its index variant. See trace_ray above.
@@ -567,14 +623,20 @@ RayHit trace_dag(const Dag& dag, const Ray& ray, const TraceOptions& opt = {});
 // voxel, or an LOD node when opt.lod_per_t > 0) entered before t_max, by the same rules as
 // trace_ray (it is trace_ray(...).hit): the same walk, which stops at the first occupied cell
 // without summing its slot, and gives up as soon as the next cell starts at or after t_max.
-// Same cost bounds, no allocation.
+// Same cost bounds, no allocation. `start` (optional): a node to begin in, as for trace_ray; the
+// path trace_ray gives of a primary hit suits the secondary rays leaving that hit (their origin
+// lies in or next to the hit's brick), which then skip the descent from the root; it changes no
+// answer.
 template <DagView V>
-bool occluded_ray(const V& v, const Ray& ray, const TraceOptions& opt = {}) {
+bool occluded_ray(const V& v, const Ray& ray, const TraceOptions& opt = {},
+                  const StartNode<typename V::Node>* start = nullptr) {
   if (v.empty()) return false;
   const RaySetup s = make_ray_setup(ray);
   const double lod = v.mips() ? opt.lod_per_t : 0;
-  if (lod > 0) return render_detail::trace_ray_impl<true, true>(v, s, lod, opt.t_max).hit;
-  return render_detail::trace_ray_impl<false, true>(v, s, 0, opt.t_max).hit;
+  if (lod > 0) {
+    return render_detail::trace_ray_impl<true, true>(v, s, lod, opt.t_max, opt.t_start, start).hit;
+  }
+  return render_detail::trace_ray_impl<false, true>(v, s, 0, opt.t_max, opt.t_start, start).hit;
 }
 
 // occluded_ray on `dag`, dispatching on its index variant.
@@ -664,11 +726,12 @@ struct RenderResult {
 // where a ray may stop), which changes no hit.
 // With settings.geometry the rays are traced through that variant's view (kInvalidArgument when
 // its voxel count, slot count, levels or color mode differ from dag's). Secondary rays use
-// occluded_ray without LOD. Everything is deterministic: the same settings
-// give the same image on any number of threads. Allocates 38 bytes per pixel. Cost per pixel:
-// spp x (1 + shadows + ao_rays) traversals. Errors: kInvalidArgument for a bad size, camera,
-// spp, AO count or range, or LOD without mips; kCorrupt when the decoder's size differs from the
-// slot count.
+// occluded_ray without LOD, starting in their hit's node path (trace_ray's `path`, which each
+// tile also carries from pixel to pixel for the slot sums). Everything is deterministic: the same
+// settings give the same image on any number of threads. Allocates 38 bytes per pixel. Cost per
+// pixel: spp x (1 + shadows + ao_rays) traversals. Errors: kInvalidArgument for a bad size,
+// camera, spp, AO count or range, or LOD without mips; kCorrupt when the decoder's size differs
+// from the slot count.
 Result<RenderResult> render(const Dag& dag, const ColorDecoder& colors,
                             const RenderSettings& settings);
 

@@ -51,17 +51,20 @@ struct RayCounts {
 };
 
 // The shading factor of a primary hit (shade_factor) with its shadow and AO rays traced from a
-// point kFaceOffset off the hit face. Sample k of pixel (px, py) picks the AO pattern's shift.
+// point kFaceOffset off the hit face, each starting in the hit's path (trace_ray's `path`: the
+// origin lies in or next to the hit's brick, so the rays skip the descent from the root). Sample
+// k of pixel (px, py) picks the AO pattern's shift.
 template <DagView V>
 float light_factor(const V& view, const Lighting& l, const Ray& ray, const RayHit& h,
-                   std::uint32_t px, std::uint32_t py, std::uint32_t k, RayCounts& counts) {
+                   const StartNode<typename V::Node>& path, std::uint32_t px, std::uint32_t py,
+                   std::uint32_t k, RayCounts& counts) {
   const double lambert = std::max(0.0, l.dir[h.axis] * h.normal);
   if (!l.shadows && l.ao_rays == 0) return shade_factor(l.dir, h.axis, h.normal, 1, 1);
   const Vec3 p = secondary_origin(ray, h, l.levels);
   double light = 1;
   if (l.shadows && lambert > 0) {
     ++counts.shadow;
-    if (occluded_ray(view, Ray{p, l.dir})) light = 0;
+    if (occluded_ray(view, Ray{p, l.dir}, {}, &path)) light = 0;
   }
   double ao = 1;
   if (l.ao_rays > 0) {
@@ -69,7 +72,7 @@ float light_factor(const V& view, const Lighting& l, const Ray& ray, const RayHi
     opt.t_max = l.ao_range;
     std::uint32_t open = 0;
     for (std::uint32_t j = 0; j < l.ao_rays; ++j) {
-      open += !occluded_ray(view, Ray{p, ao_direction(h, px, py, k, j, l.ao_rays)}, opt);
+      open += !occluded_ray(view, Ray{p, ao_direction(h, px, py, k, j, l.ao_rays)}, opt, &path);
     }
     counts.ao += l.ao_rays;
     ao = static_cast<double>(open) / l.ao_rays;
@@ -151,11 +154,14 @@ struct ImageJob {
 
 // One pixel (px, py): its s.spp samples traced from the block's start (beam.hpp; distance 0:
 // from the root entry), each hit's color decoded and shaded with its shadow and AO rays
-// (light_factor), and the pixel's hit, albedo and color written to job.r. O(spp x (1 + secondary
-// rays)) traversals; no allocation. Counts the secondary rays into `counts`.
+// (light_factor, starting in the hit's path), and the pixel's hit, albedo and color written to
+// job.r. `path` is the last hit's path (trace_ray's, whose slot bases the next hit reuses), kept
+// by the caller across the pixels of a tile. O(spp x (1 + secondary rays)) traversals; no
+// allocation. Counts the secondary rays into `counts`.
 template <DagView V>
 void trace_pixel(const V& view, const ImageJob& job, std::uint32_t px, std::uint32_t py,
-                 const BlockStart<typename V::Node>& start, RayCounts& counts) {
+                 const BlockStart<typename V::Node>& start, StartNode<typename V::Node>& path,
+                 RayCounts& counts) {
   const RenderSettings& s = job.s;
   RenderResult& r = job.r;
   const std::size_t i = static_cast<std::size_t>(py) * s.width + px;
@@ -172,12 +178,12 @@ void trace_pixel(const V& view, const ImageJob& job, std::uint32_t px, std::uint
     const Ray ray = frame_ray_at(job.frame, s.width, s.height, fx, fy);
     TraceOptions ray_opt = job.opt;
     ray_opt.t_start = beam_t_start(start.distance, ray.dir);
-    const RayHit h = trace_ray(view, ray, ray_opt, &start.node);
+    const RayHit h = trace_ray(view, ray, ray_opt, &start.node, &path);
     Rgb8 a = s.background;
     float f = 1;
     if (h.hit) {
       a = job.colors.at(h.slot);
-      f = light_factor(view, job.light, ray, h, px, py, k, counts);
+      f = light_factor(view, job.light, ray, h, path, px, py, k, counts);
     }
     if (k == 0) {
       r.hits[i] = h;
@@ -197,14 +203,16 @@ void trace_pixel(const V& view, const ImageJob& job, std::uint32_t px, std::uint
 }
 
 // One tile: its blocks of s.beam_block pixels (16 without the pre-pass), each with its
-// BlockStart (block_start: one cone walk and the start path), then their pixels row by row.
-// Cost: the blocks' cone walks plus trace_pixel per pixel; no allocation.
+// BlockStart (block_start: one cone walk and the start path), then their pixels row by row, one
+// hit path carried from pixel to pixel. Cost: the blocks' cone walks plus trace_pixel per pixel;
+// no allocation.
 template <DagView V>
 void trace_tile(const V& view, const ImageJob& job, const tbb::blocked_range2d<std::uint32_t>& tile,
                 RayCounts& counts) {
   using Start = BlockStart<typename V::Node>;
   const RenderSettings& s = job.s;
   const std::uint32_t step = job.beam ? s.beam_block : 16;
+  StartNode<typename V::Node> path;  // the last hit's (trace_pixel)
   for (std::uint32_t y0 = tile.rows().begin(); y0 < tile.rows().end(); y0 += step) {
     const std::uint32_t y1 = std::min(y0 + step, tile.rows().end());
     for (std::uint32_t x0 = tile.cols().begin(); x0 < tile.cols().end(); x0 += step) {
@@ -213,7 +221,8 @@ void trace_tile(const V& view, const ImageJob& job, const tbb::blocked_range2d<s
                                                  job.beam_settings)
                                    : Start{};
       for (std::uint32_t py = y0; py < y1; ++py) {
-        for (std::uint32_t px = x0; px < x1; ++px) trace_pixel(view, job, px, py, start, counts);
+        for (std::uint32_t px = x0; px < x1; ++px)
+          trace_pixel(view, job, px, py, start, path, counts);
       }
     }
   }

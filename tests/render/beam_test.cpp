@@ -334,6 +334,99 @@ RC_GTEST_PROP(Beam, StartNodeChangesNoHit, ()) {
   });
 }
 
+// trace_ray's hit path (`path`, in and out), carried from ray to ray as render() carries it
+// from pixel to pixel: every hit is the one traced without it, field for field (the slot sum
+// reuses the levels shared with the previous hit's path); after a hit the path is the one
+// towards the hit cell's corner down to its node or brick (path_towards), with mips its slot
+// bases are the nodes' own slots (node_index); a miss leaves it unchanged. Secondary rays from
+// just off the hit face (secondary_origin), unbounded and short (t_max), in random directions,
+// give occluded_ray the same answer with that path as start node as without, and that answer is
+// trace_ray's hit. Random rays from inside and outside the grid (axis-parallel ones too), each
+// followed by a burst of nearby rays that share most of its path; LOD in part of the scenes with
+// mips.
+RC_GTEST_PROP(Beam, HitPathIsRightAndStartsSecondaryRays, ()) {
+  const auto [dag, seed] = random_dag();
+  std::mt19937_64 rng(seed ^ 0x2545f4914f6cdd1dull);
+  const double n = dag.resolution();
+  const std::uint32_t levels = dag.levels();
+  std::uniform_real_distribution<double> inner(0, n), outer(-n, 2 * n), u(0, 1), dir(-1, 1);
+  auto normalize = [](Vec3& d) {
+    const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(len > 0)) return false;
+    for (int a = 0; a < 3; ++a) d[a] /= len;
+    return true;
+  };
+  auto random_dir = [&](Vec3& d) {
+    for (int a = 0; a < 3; ++a) d[a] = u(rng) < 0.15 ? 0.0 : dir(rng);
+    return normalize(d);
+  };
+  int secondary = 0, reused = 0;
+  visit_view(dag, [&](const auto& view) {
+    using Path = StartNode<typename std::decay_t<decltype(view)>::Node>;
+    Path path;  // carried from ray to ray
+    TraceOptions opt;
+    if (dag.mips() && u(rng) < 0.3) opt.lod_per_t = 0.002 + 0.05 * u(rng);
+    auto check = [&](const Ray& ray) {
+      const Path before = path;
+      const RayHit h = trace_ray(view, ray, opt, nullptr, &path);
+      RC_ASSERT(test::same_hit(h, trace_ray(view, ray, opt)));
+      if (!h.hit) {
+        RC_ASSERT(path.depth == before.depth && path.slot_depth == before.slot_depth);
+        for (int a = 0; a < 3; ++a) RC_ASSERT(path.lo[a] == before.lo[a]);
+        return;
+      }
+      // The node holding the hit cell (an LOD hit of the whole grid: the root).
+      const std::uint32_t corner[3] = {h.x, h.y, h.z};
+      const std::uint32_t want_depth =
+          h.level == 0 ? 0 : std::min<std::uint32_t>(h.level - 1, levels - 2);
+      const auto want = path_towards(view, corner, want_depth);
+      RC_ASSERT(path.depth == want.depth);
+      for (std::uint32_t d = 0; d <= path.depth; ++d) {
+        RC_ASSERT(path.node[d] == want.node[d]);
+        RC_ASSERT(path.mask[d] == want.mask[d]);
+      }
+      for (int a = 0; a < 3; ++a) RC_ASSERT(path.lo[a] == want.lo[a]);
+      if (path.depth == levels - 2) RC_ASSERT(path.brick == want.brick);
+      RC_ASSERT(path.slot_depth <= path.depth);
+      if (dag.mips()) {
+        for (std::uint32_t d = 0; d <= path.slot_depth; ++d) {
+          const std::uint32_t up = levels - d;
+          RC_ASSERT(node_index(view, d, corner[0] >> up, corner[1] >> up, corner[2] >> up) ==
+                    std::optional<std::uint64_t>(path.slot[d]));
+        }
+      }
+      reused += before.slot_depth > 0;
+      const Vec3 o = secondary_origin(ray, h, levels);
+      for (int j = 0; j < 4; ++j) {
+        Ray r{o, {}};
+        if (!random_dir(r.dir)) continue;
+        TraceOptions sopt;
+        if (j % 2) sopt.t_max = 0.5 + 8 * u(rng);
+        if (j == 3) sopt.lod_per_t = opt.lod_per_t;
+        const bool want_occluded = trace_ray(view, r, sopt).hit;
+        RC_ASSERT(occluded_ray(view, r, sopt) == want_occluded);
+        RC_ASSERT(occluded_ray(view, r, sopt, &path) == want_occluded);
+        ++secondary;
+      }
+    };
+    for (int k = 0; k < 100; ++k) {
+      Ray ray;
+      const bool inside = u(rng) < 0.4;
+      for (int a = 0; a < 3; ++a) ray.origin[a] = inside ? inner(rng) : outer(rng);
+      if (!random_dir(ray.dir)) continue;
+      check(ray);
+      for (int b = 0; b < 6; ++b) {  // nearby rays: a small turn of the direction
+        Ray r = ray;
+        for (int a = 0; a < 3; ++a) r.dir[a] += 0.02 * dir(rng);
+        if (normalize(r.dir)) check(r);
+      }
+    }
+    return 0;
+  });
+  RC_TAG(secondary > 0 ? "secondary rays" : "no hit");
+  RC_TAG(reused > 0 ? "slot bases reused" : "nothing reused");
+}
+
 // render() with and without the pre-pass: the same hits and colors, with antialiasing too, and
 // with LOD (mips) at 1 and 2 pixels.
 TEST(Beam, RenderIsTheSameWithAndWithoutBeam) {
