@@ -474,15 +474,18 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
   // Enters the current cell at t: the child holding the entry point is the far half of every
   // axis whose middle plane lies at or before t (its far plane stays); else the middle plane
   // becomes the far plane.
+  // The loops over the three axes here and on the way out are unrolled (GCC 12 at -O2 does not)
+  // and the choice is a mask, not a branch: which half holds the entry point is data.
   auto enter_child = [&]() {
     const std::uint32_t half = 1u << scale;
     m = 0;
+#pragma GCC unroll 3
     for (std::uint32_t a = 0; a < 3; ++a) {
       const double middle = planes.plane(a, pos[a] + half);
-      const bool past = middle <= t;
-      pos[a] += past ? half : 0u;
+      const std::uint32_t past = middle <= t;
+      pos[a] += half & (0u - past);
       far[a] = past ? far[a] : middle;
-      m |= static_cast<std::uint32_t>(past) << a;
+      m |= past << a;
     }
   };
   enter_child();
@@ -550,6 +553,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
       const std::uint32_t keep = ~((1u << top) - 1);
       pos[exit_axis] = next;
       m = 0;
+#pragma GCC unroll 3
       for (std::uint32_t a = 0; a < 3; ++a) {
         pos[a] &= keep;
         m |= ((pos[a] >> top) & 1) << a;
@@ -558,6 +562,7 @@ RayHit trace_ray_impl(const V& v, const RaySetup& s, double lod, double t_max, d
         for (std::uint32_t a = 0; a < 3; ++a) far[a] = planes.plane(a, pos[a] + (1u << top));
         lazy = depth;
       } else {
+#pragma GCC unroll 3
         for (std::uint32_t a = 0; a < 3; ++a) far[a] = f.far[a];
         far[exit_axis] = planes.plane(exit_axis, next + (1u << top));
       }
