@@ -52,15 +52,22 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(out);
     std::vector<std::string> specs{std::string(codec->name())};
     if (codec->name() == "vbr")
-      specs = {"vbr:threshold=0",           "vbr",           "vbr:threshold=0.2,endpoints=inset",
-               "vbr:threshold=0,version=2", "vbr:version=2", "vbr:psnr=38.5"};
+      specs = {"vbr:threshold=0",
+               "vbr",
+               "vbr:threshold=0.2,endpoints=inset",
+               "vbr:threshold=0,version=2",
+               "vbr:version=2",
+               "vbr:psnr=38.5",
+               "vbr:threshold=0,version=3",
+               "vbr:threshold=0.03,version=3"};
     if (codec->name() == "image") {
       specs = {"image:png",          "image:webp:effort=0",
                "image:webp:q=50",    "image:avif:q=60,effort=10",
                "image:jxl:effort=1", "image:jpeg:q=80"};
     }
     if (codec->name() == "block")
-      specs = {"block", "block:step=0.05,block=64", "block:step=8,predict=1,block=256"};
+      specs = {"block", "block:step=0.05,block=64", "block:step=8,predict=1,block=256",
+               "block:step=6,block=256,version=3", "block:psnr=38.5,block=64,version=3"};
     int k = 0;
     for (const auto& colors : streams) {
       for (const auto& spec : specs) {
