@@ -81,8 +81,9 @@ std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mo
   for (int c = 0; c < 3; ++c) store_le<float>(h + 24 + 4 * c, quant.step[c]);
   store_le<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
   store_le<std::uint32_t>(h + 40, compact ? static_cast<std::uint32_t>(cindex.size()) : 0);
-  std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
-  if (compact) std::memcpy(h + index_at, cindex.data(), cindex.size());
+  // No memcpy from an empty span's or vector's data(), which may be null (undefined behaviour).
+  if (!tbytes.empty()) std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
+  if (!cindex.empty()) std::memcpy(h + index_at, cindex.data(), cindex.size());
   for (std::size_t b = 0; !compact && b < sizes.size(); ++b) {
     store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes, sizes[b]);
     store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, sums[b]);
