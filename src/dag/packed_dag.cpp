@@ -648,7 +648,10 @@ PackedDag::PackedDag(PackedDagParts p) : p_(std::move(p)) {
     }
     li.count_mask =
         li.count_bits >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << li.count_bits) - 1;
-    li.short_mask = (std::uint64_t{1} << li.count_short) - 1;  // count_short < 64 when < cw
+    // count_short == count_bits when a level has no short counts, which may be 64 (a hostile
+    // file's width): no shift by 64.
+    li.short_mask =
+        li.count_short >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << li.count_short) - 1;
     li.skip_lo = li.delta[1];
     li.skip_hi = li.delta[2];
     li.skip_both = li.delta[3] - li.delta[1] - li.delta[2];
