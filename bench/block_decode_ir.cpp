@@ -4,7 +4,10 @@
 //   valgrind --tool=callgrind --toggle-collect='*decode_all*' \
 //     voxdag_block_decode_ir FILE.vdag [RUNS]
 //   valgrind --tool=callgrind --toggle-collect='*lookup_all*' \
-//     voxdag_block_decode_ir FILE.vdag 1 random|coherent
+//     voxdag_block_decode_ir FILE.vdag 1 random|coherent [LOOKUPS]
+//
+// LOOKUPS (random only, default 2^20): how many uniform slots to look up (big blocks: a miss
+// decodes a whole block, so 2^20 of them take minutes).
 //
 // With a block-coded file the collected instructions over the color count (lookup count) are
 // the instructions per decoded color (per lookup), exact whatever the load. Also prints the CPU
@@ -52,13 +55,14 @@ std::uint64_t hash_colors(const std::vector<voxdag::Rgb8>& c) {
   return sink;
 }
 
-// bench_codecs' lookup orders: "random", 1M uniform slots; "coherent", 4096 walks of 256 steps
-// of -8..+8 slots from a random start.
-std::vector<std::uint64_t> lookup_order(const std::string& kind, std::uint64_t count) {
+// bench_codecs' lookup orders: "random", `random_count` uniform slots (1M by default);
+// "coherent", 4096 walks of 256 steps of -8..+8 slots from a random start.
+std::vector<std::uint64_t> lookup_order(const std::string& kind, std::uint64_t count,
+                                        std::uint64_t random_count) {
   std::mt19937_64 rng(12345);
   std::vector<std::uint64_t> order;
   if (kind == "random") {
-    for (int k = 0; k < (1 << 20); ++k) order.push_back(rng() % count);
+    for (std::uint64_t k = 0; k < random_count; ++k) order.push_back(rng() % count);
     return order;
   }
   for (int w = 0; w < 4096; ++w) {
@@ -74,7 +78,8 @@ std::vector<std::uint64_t> lookup_order(const std::string& kind, std::uint64_t c
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fputs("usage: voxdag_block_decode_ir FILE.vdag [RUNS]\n", stderr);
+    std::fputs("usage: voxdag_block_decode_ir FILE.vdag [RUNS [random|coherent [LOOKUPS]]]\n",
+               stderr);
     return 2;
   }
   const int runs = argc > 2 ? std::atoi(argv[2]) : 1;
@@ -86,7 +91,8 @@ int main(int argc, char** argv) {
   }
   const voxdag::ColorDecoder& dec = scene->colors();
   if (!lookups.empty()) {  // LOOKUPS: random or coherent, through at()
-    const auto order = lookup_order(lookups, dec.size());
+    const std::uint64_t random_count = argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 1u << 20;
+    const auto order = lookup_order(lookups, dec.size(), random_count);
     for (int r = 0; r < runs; ++r) {
       const double t0 = cpu_seconds();
       const std::uint64_t sink = lookup_all(dec, order);

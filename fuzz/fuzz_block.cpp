@@ -5,10 +5,10 @@
 //         (block_payload_fix_checksums) before open(); an accepted payload must decode the same
 //         through at() and decode(), and verify_block_payload must not crash.
 //   1:    coefficients — bytes 1..2 the block size n (1..4096), byte 3 bit 0 the framing
-//         (compact when set), the rest one coded block given to decode_coefficients over the
-//         position tree of n; on success, reconstruct() runs.
-//         The fused decoder (decode_values) must give the same verdict and, without
-//         prediction, bit-identical leaves.
+//         (compact when set), bit 1 version 4's merge flags (with the compact framing), the rest
+//         one coded block given to decode_coefficients over the position tree of n; on success,
+//         reconstruct() runs. The fused decoder (decode_values) must give the same verdict and,
+//         without prediction, bit-identical leaves.
 //   2:    lossless — bytes 1..2 the block size n, the rest one block of the lossless mode given to
 //         decode_lossless over the position tree of n (uniform table); on success it is coded
 //         again from the decoded colors, and that decodes to the same colors.
@@ -62,7 +62,11 @@ const block::BlockTree& tree_from(Bytes& in) {
 void coefficient_mode(Bytes& in) {
   const block::BlockTree& tree = tree_from(in);
   const std::uint32_t n = tree.leaves;
-  const auto framing = (in.u8() & 1) != 0 ? block::Framing::kCompact : block::Framing::kLzma;
+  const std::uint8_t how = in.u8();
+  const block::CoefFormat format =
+      (how & 2) != 0
+          ? block::kMergeFlagFormat
+          : block::CoefFormat((how & 1) != 0 ? block::Framing::kCompact : block::Framing::kLzma);
   const auto rest = in.rest();
   block::Vec3i dc;
   std::vector<block::Vec3i> q(tree.merges.size());
@@ -77,8 +81,8 @@ void coefficient_mode(Bytes& in) {
   if (split.leaves != n) split = block::position_split_tree(n);
   std::vector<block::Vec4f> nodes(2 * n - 1);
   std::vector<std::uint32_t> classes;
-  const bool fused = block::decode_values(split, rest, table, plain.step, nodes, classes, framing);
-  const bool ok = block::decode_coefficients(tree, rest, table, dc, q, framing);
+  const bool fused = block::decode_values(split, rest, table, plain.step, nodes, classes, format);
+  const bool ok = block::decode_coefficients(tree, rest, table, dc, q, format);
   VOXDAG_FUZZ_CHECK(fused == ok);
   if (!ok) return;
   block::Quantizer quant;

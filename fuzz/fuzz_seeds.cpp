@@ -66,8 +66,13 @@ int main(int argc, char** argv) {
                "image:jxl:effort=1", "image:jpeg:q=80"};
     }
     if (codec->name() == "block")
-      specs = {"block", "block:step=0.05,block=64", "block:step=8,predict=1,block=256",
-               "block:step=6,block=256,version=3", "block:psnr=38.5,block=64,version=3"};
+      specs = {"block",
+               "block:step=0.05,block=64",
+               "block:step=8,predict=1,block=256",
+               "block:step=6,block=256,version=3",
+               "block:psnr=38.5,block=64,version=3",
+               "block:step=6,block=256,version=1",
+               "block:psnr=38.5,block=64,version=4"};
     int k = 0;
     for (const auto& colors : streams) {
       for (const auto& spec : specs) {

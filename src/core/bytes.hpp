@@ -6,6 +6,7 @@
 #include <bit>
 #include <cstdint>
 #include <cstring>
+#include <span>
 #include <type_traits>
 #include <vector>
 
@@ -57,6 +58,16 @@ inline void append_le(std::vector<std::uint8_t>& out, T v) {
   const std::size_t at = out.size();
   out.resize(at + sizeof(T));
   store_le<T>(out.data() + at, v);
+}
+
+// Copies the elements of `src` (trivially copyable, in host byte order) to the bytes at dst,
+// which must hold src.size_bytes(). Copies nothing for an empty span, whose data() may be null:
+// memcpy from a null pointer is undefined even for 0 bytes (UBSan's nonnull check). No
+// allocation.
+template <class T>
+inline void copy_bytes(void* dst, std::span<const T> src) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  if (!src.empty()) std::memcpy(dst, src.data(), src.size_bytes());
 }
 
 }  // namespace voxdag::bytes

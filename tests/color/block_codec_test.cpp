@@ -344,6 +344,14 @@ RC_GTEST_PROP(BlockRangeCoder, CompactFramingRoundTrip, ()) {
   RC_ASSERT(decodes(compact, block::Framing::kCompact));
 }
 
+// The coefficient coding of payload versions 1 (0), 3 (1) and 4 (2).
+block::CoefFormat coef_format_of(int k) {
+  return k == 2   ? block::kMergeFlagFormat
+         : k == 1 ? block::CoefFormat(block::Framing::kCompact)
+                  : block::CoefFormat(block::Framing::kLzma);
+}
+
+// Every format (versions 1, 3, 4) gives back its coefficients exactly.
 RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
   const auto n = *rc::gen::inRange<std::uint32_t>(1, 2000);
   const BlockTree tree = block::position_tree(n);
@@ -357,16 +365,17 @@ RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
   };
   for (auto& v : q) v = {value(), value(), value()};
   const Vec3i dc = {value(), value(), -value()};
+  const block::CoefFormat format = coef_format_of(*rc::gen::inRange(0, 3));
   block::ContextCounts counts;
-  block::count_contexts(tree, dc, q, counts);
+  block::count_contexts(tree, dc, q, counts, format);
   const bool trained = *rc::gen::arbitrary<bool>();
   const block::ContextTable table =
       trained ? block::ContextTable::from_counts(counts) : block::ContextTable::uniform();
   std::vector<std::uint8_t> out;
-  block::encode_coefficients(tree, dc, q, table, out);
+  block::encode_coefficients(tree, dc, q, table, out, format);
   Vec3i dc2;
   std::vector<Vec3i> q2(q.size());
-  RC_ASSERT(block::decode_coefficients(tree, out, table, dc2, q2));
+  RC_ASSERT(block::decode_coefficients(tree, out, table, dc2, q2, format));
   RC_ASSERT(dc2 == dc);
   RC_ASSERT(q2 == q);
   // A block cut short never decodes to success silently beyond its bytes.
@@ -374,7 +383,7 @@ RC_GTEST_PROP(BlockCoefCoder, RoundTrip, ()) {
     std::vector<std::uint8_t> cut(out.begin(), out.begin() + out.size() / 2);
     Vec3i dc3;
     std::vector<Vec3i> q3(q.size());
-    const bool ok = block::decode_coefficients(tree, cut, table, dc3, q3);
+    const bool ok = block::decode_coefficients(tree, cut, table, dc3, q3, format);
     RC_ASSERT(!ok || q3 != q || dc3 != dc || cut.size() >= out.size() - 5);
   }
 }
@@ -423,15 +432,16 @@ RC_GTEST_PROP(BlockCoefCoder, FusedDecodeEqualsReference, ()) {
     for (auto& v : q) v = {value(), value(), value()};
     dc = {value(), value(), -value()};
   }
+  const block::CoefFormat format = coef_format_of(*rc::gen::inRange(0, 3));
   block::ContextCounts counts;
-  block::count_contexts(tree, dc, q, counts);
+  block::count_contexts(tree, dc, q, counts, format);
   const block::ContextTable table = block::ContextTable::from_counts(counts);
   std::vector<std::uint8_t> bytes;
-  block::encode_coefficients(tree, dc, q, table, bytes);
+  block::encode_coefficients(tree, dc, q, table, bytes, format);
   auto reference = [&](std::span<const std::uint8_t> in, std::vector<Vec3f>& leaves) {
     Vec3i rdc;
     std::vector<Vec3i> rq(tree.merges.size());
-    if (!block::decode_coefficients(tree, in, table, rdc, rq)) return false;
+    if (!block::decode_coefficients(tree, in, table, rdc, rq, format)) return false;
     std::vector<Vec3f> work;
     leaves.resize(n);
     block::reconstruct(tree, rdc, rq, quant, leaves, work);
@@ -442,7 +452,7 @@ RC_GTEST_PROP(BlockCoefCoder, FusedDecodeEqualsReference, ()) {
   auto fused = [&](std::span<const std::uint8_t> in, std::vector<Vec3f>& leaves) {
     std::vector<block::Vec4f> nodes(2 * n - 1);
     std::vector<std::uint32_t> classes;
-    if (!block::decode_values(split, in, table, quant.step, nodes, classes)) return false;
+    if (!block::decode_values(split, in, table, quant.step, nodes, classes, format)) return false;
     leaves.resize(n);
     for (std::uint32_t i = 0; i < n; ++i) leaves[i] = {nodes[i][0], nodes[i][1], nodes[i][2]};
     return true;
@@ -492,7 +502,7 @@ RC_GTEST_PROP(BlockCodec, RoundTripWithinStepBound, ()) {
   o.rounding = *rc::gen::element(0.5, 0.35, 0.2);
   o.chroma = *rc::gen::element(1.0, 2.0);
   o.predict = *rc::gen::arbitrary<bool>();
-  o.version = *rc::gen::element(1u, 3u);
+  o.version = *rc::gen::element(1u, 3u, 4u);
   BlockEncodeReport report;
   auto p = encode_block_payload(colors, {}, o, &report);
   RC_ASSERT(p.has_value());
@@ -531,7 +541,7 @@ RC_GTEST_PROP(BlockCodec, RandomAccessEqualsSequentialDecode, ()) {
   const auto colors =
       stream_of_kind(*rc::gen::inRange(0, 3), n, *rc::gen::arbitrary<std::uint32_t>());
   const auto block = *rc::gen::element(64, 512, 4096);
-  const auto version = *rc::gen::element(1, 3);
+  const auto version = *rc::gen::element(1, 3, 4);
   auto p = encode_colors(colors, fmt::format("block:step=6,block={},version={}", block, version));
   RC_ASSERT(p.has_value());
   auto d = block_codec().open(*p, n);
@@ -686,7 +696,8 @@ TEST(BlockCodec, StreamEncodeGivesTheSameBytes) {
        {std::size_t{0}, std::size_t{1}, std::size_t{5000}, std::size_t{40000}})
     for (const char* spec :
          {"block:psnr=38,block=64", "block:psnr=46,block=64", "block:step=5,block=256",
-          "block:lossless,block=64", "block", "block:psnr=38,block=64,version=3"})
+          "block:lossless,block=64", "block", "block:psnr=38,block=64,version=3",
+          "block:psnr=38,block=64,version=1"})
       for (const bool morton : {false, true})
         for (const bool spill : {false, true}) {
           SCOPED_TRACE(fmt::format("n={} {} morton={} spill={}", n, spec, morton, spill));
@@ -708,9 +719,12 @@ TEST(BlockCodec, EmptyAndTinyStreams) {
     auto lossless = encode_colors(colors, "block:lossless");
     ASSERT_TRUE(lossless);
     EXPECT_EQ(decode_all(**block_codec().open(*lossless, n)), colors);
-    auto compact = encode_colors(colors, "block:step=0.05,block=64,version=3");
-    ASSERT_TRUE(compact);
-    EXPECT_EQ(decode_all(**block_codec().open(*compact, n)), colors);
+    for (const char* spec :
+         {"block:step=0.05,block=64,version=3", "block:step=0.05,block=64,version=1"}) {
+      auto other = encode_colors(colors, spec);
+      ASSERT_TRUE(other) << spec;
+      EXPECT_EQ(decode_all(**block_codec().open(*other, n)), colors) << spec;
+    }
   }
 }
 
@@ -727,7 +741,8 @@ TEST(BlockCodec, Options) {
   EXPECT_TRUE(parse_block_options("lossless=1,block=256")->lossless);
   EXPECT_FALSE(parse_block_options("lossless=0")->lossless);
   EXPECT_EQ(parse_block_options("version=3,block=256")->version, 3u);
-  EXPECT_EQ(parse_block_options("psnr=40")->version, 1u);
+  EXPECT_EQ(parse_block_options("version=1")->version, 1u);
+  EXPECT_EQ(parse_block_options("psnr=40")->version, 4u);  // the default
   for (const char* bad : {"psnr",
                           "psnr=",
                           "psnr=abc",
@@ -748,8 +763,11 @@ TEST(BlockCodec, Options) {
                           "lossless,step=2",
                           "lossless,predict=1",
                           "version=2",
+                          "version=5",
                           "version=",
-                          "lossless,version=3"}) {
+                          "version=04",
+                          "lossless,version=3",
+                          "lossless,version=4"}) {
     auto r = parse_block_options(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << bad;
@@ -779,11 +797,13 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
     const char* spec;
     bool current;  // the encoder of today writes exactly these bytes
   };
-  const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024", false},
-                        {"v1-psnr40-search2", "block:psnr=40,block=1024", true},
-                        {"v1-step8-predict", "block:step=8,block=256,predict=1", true},
+  const Case cases[] = {{"v1-psnr40", "block:psnr=40,block=1024,version=1", false},
+                        {"v1-psnr40-search2", "block:psnr=40,block=1024,version=1", true},
+                        {"v1-step8-predict", "block:step=8,block=256,predict=1,version=1", true},
                         {"v2-lossless", "block:lossless,block=512", true},
-                        {"v3-psnr40", "block:psnr=40,block=256,version=3", true}};
+                        {"v3-psnr40", "block:psnr=40,block=256,version=3", true},
+                        {"v4-psnr40", "block:psnr=40,block=256", true},
+                        {"v4-step8-predict", "block:step=8,block=512,predict=1", true}};
   for (const auto& [name, spec, current] : cases) {
     SCOPED_TRACE(name);
     const auto path = test::test_data() / "color" / fmt::format("block-{}.bin", name);
@@ -816,8 +836,8 @@ TEST(BlockCodec, GoldenPayloadsDecode) {
 
 TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
   const auto colors = golden_stream();
-  for (const char* spec : {"block:psnr=40,block=512", "block:lossless,block=512",
-                           "block:psnr=40,block=128,version=3"}) {
+  for (const char* spec : {"block:psnr=40,block=512,version=1", "block:lossless,block=512",
+                           "block:psnr=40,block=128,version=3", "block:psnr=40,block=128"}) {
     SCOPED_TRACE(spec);
     auto p = encode_colors(colors, spec);
     ASSERT_TRUE(p);
@@ -845,7 +865,7 @@ TEST(BlockCodec, EveryByteFlipAndTruncationIsRejected) {
 
 TEST(BlockCodec, VersionAndFlagsMustAgree) {
   const auto colors = golden_stream();
-  auto lossy = encode_colors(colors, "block:step=8,block=512");
+  auto lossy = encode_colors(colors, "block:step=8,block=512,version=1");
   auto lossless = encode_colors(colors, "block:lossless,block=512");
   ASSERT_TRUE(lossy && lossless);
   EXPECT_EQ(bytes::load_le<std::uint32_t>(lossy->data() + 4), 1u);  // v1 readers read it
@@ -860,7 +880,7 @@ TEST(BlockCodec, VersionAndFlagsMustAgree) {
   expect_refused(*lossy, 21, 2, 21);     // lossless flag in a version-1 payload
   expect_refused(*lossless, 21, 3, 21);  // prediction with lossless
   expect_refused(*lossless, 4, 1, 21);   // version 1 with the lossless flag
-  expect_refused(*lossy, 4, 4, 4);       // an unknown version
+  expect_refused(*lossy, 4, 5, 4);       // an unknown version
   auto compact = encode_colors(colors, "block:step=8,block=512,version=3");
   ASSERT_TRUE(compact);
   EXPECT_EQ(bytes::load_le<std::uint32_t>(compact->data() + 4), 3u);
@@ -870,6 +890,23 @@ TEST(BlockCodec, VersionAndFlagsMustAgree) {
   expect_refused(*compact, 21, 2, 21);  // lossless flag in a version-3 payload
   expect_refused(*lossy, 4, 3, 40);     // a version-1 index read as version 3's
   expect_refused(*compact, 4, 1, 40);   // version 3's index word in a version-1 payload
+  // Version 4 (the default): the same colors again; its table is longer (kAllContexts: 96
+  // bytes more), so a version-3 payload read as version 4 (or back) fails on its table size. Its
+  // blocks are smaller than version 3's (here by fewer bytes than the table adds; on a stream of
+  // 200,000 colors the whole payload is smaller).
+  auto merges = encode_colors(colors, "block:step=8,block=512");
+  ASSERT_TRUE(merges);
+  EXPECT_EQ(bytes::load_le<std::uint32_t>(merges->data() + 4), 4u);
+  EXPECT_LT(merges->size() - block::kMergeContexts, compact->size());
+  const auto big = smooth_stream(200000, 5);
+  EXPECT_LT(encode_colors(big, "block:step=8,block=512")->size(),
+            encode_colors(big, "block:step=8,block=512,version=3")->size());
+  EXPECT_EQ(decode_all(**block_codec().open(*merges, colors.size())),
+            decode_all(**block_codec().open(*lossy, colors.size())));
+  expect_refused(*merges, 21, 2, 21);  // lossless flag in a version-4 payload
+  expect_refused(*compact, 4, 4, 36);  // version 3's table in a version-4 payload
+  expect_refused(*merges, 4, 3, 36);   // version 4's table in a version-3 payload
+  expect_refused(*merges, 4, 1, 40);   // version 4's index word in a version-1 payload
 }
 
 // ---- through a scene ------------------------------------------------------------------------

@@ -60,7 +60,8 @@ TEST(MpiBuild, ByteIdenticalToTheSingleBuildFor1To4Ranks) {
 // Distributed encoding: every rank encodes the codec blocks of its range (the straddling ones
 // where their colors meet), rank 0 stitches; the block codec's sample gathered, its step and
 // table broadcast, the PSNR retries' errors summed. block=65536 leaves most ranks of a 256³
-// scene without a whole block (empty ranges, colors passed over several ranks).
+// scene without a whole block (empty ranges, colors passed over several ranks). "block" is payload
+// version 4 (the default); versions 3 and 1 write their heads through the same payload_head.
 TEST(MpiBuild, DistributedEncodingIsByteIdenticalForEveryCodecThatCuts) {
   require_mpi();
   if (::testing::Test::IsSkipped()) return;
@@ -73,7 +74,9 @@ TEST(MpiBuild, DistributedEncodingIsByteIdenticalForEveryCodecThatCuts) {
   for (const Case& k :
        {Case{"block:lossless", 1, 4}, Case{"block", 2, 3}, Case{"bc1", 3, 3},
         Case{"vbr:threshold=0.02", 4, 4}, Case{"vbr:threshold=0.02,version=2", 3, 3},
-        Case{"block:lossless,block=65536", 4, 4}, Case{"block:step=9,block=256", 3, 3}}) {
+        Case{"block:lossless,block=65536", 4, 4}, Case{"block:step=9,block=256", 3, 3},
+        Case{"block:step=9,block=256,version=3", 2, 2},
+        Case{"block:step=9,block=256,version=1", 2, 2}}) {
     const auto single = dir / "single.vdag";
     auto r = test::run_shell(fmt::format("{} -q build {} -r 256 --codec {} -o {} > /dev/null",
                                          VOXDAG_CLI, (dir / "shapes.ply").string(), k.codec,

@@ -6,6 +6,7 @@
 
 #include "block_encoder.hpp"
 #include "block_payload.hpp"
+#include "core/bytes.hpp"  // bytes::copy_bytes
 
 namespace voxdag {
 namespace {
@@ -27,11 +28,12 @@ class BlockCodec final : public ColorCodec {
   // block:lossless (payload version 2); auto:lossless measures it (color/auto_codec.hpp).
   std::optional<std::string> lossless_options() const override { return "lossless"; }
   std::size_t encode_bound(std::uint64_t count) const override {
-    // Header, table, index at the smallest block size, and per color at most 3 x (zero, sign,
-    // two flags, a 22-bit Exp-Golomb code of 45 bits) = 147 bits; 64 per block for the DC and
-    // the coder's flush.
+    // Header, the longest table (version 4's), index at the smallest block size, and per color
+    // at most a merge flag and 3 x (zero, sign, two flags, a 22-bit Exp-Golomb code of 45 bits)
+    // = 148 bits <= 19 bytes; 64 per block for the DC and the coder's flush.
+    static_assert(block::kAllContexts >= block::kLosslessContexts);
     const std::uint64_t blocks = count / kBlockMinColors + 1;
-    return kBlockHeaderBytes + block::kContexts + blocks * (kIndexEntryBytes + 64) + count * 19;
+    return kBlockHeaderBytes + block::kAllContexts + blocks * (kIndexEntryBytes + 64) + count * 19;
   }
   Result<std::size_t> encode(std::span<const Rgb8> colors, std::string_view options,
                              std::span<std::uint8_t> out) const override {
@@ -46,7 +48,7 @@ class BlockCodec final : public ColorCodec {
     VOXDAG_RETURN_IF_ERROR(payload);
     if (payload->size() > out.size())
       return fail(ErrorCode::kInvalidArgument, "block output buffer smaller than encode_bound");
-    std::memcpy(out.data(), payload->data(), payload->size());
+    bytes::copy_bytes(out.data(), std::span<const std::uint8_t>(*payload));
     return payload->size();
   }
   Result<EncodedPayload> encode_stream(std::shared_ptr<const ColorStream> colors,

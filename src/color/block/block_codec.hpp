@@ -10,7 +10,7 @@
 // (byte size and checksum per block) gives random access; a small per-thread cache of decoded
 // blocks serves coherent lookups. docs/codecs.md is the byte-level description.
 //
-// Payload, versions 1, 2 and 3, all little-endian (docs/codecs.md is the byte-level spec):
+// Payload, versions 1, 2, 3 and 4, all little-endian (docs/codecs.md is the byte-level spec):
 //   header, 48 bytes: u32 magic "BLK1", u32 version (1 lossy, 2 lossless), u64 color count,
 //                     u32 block colors B, u8 keys (0 positions, 1 Morton codes), u8 flags
 //                     (version 1: bit 0 prediction; version 2: exactly 2, lossless),
@@ -24,8 +24,9 @@
 // Version 3 (lossy, `version=3`): version 1's header with the word at offset 40 = the index's
 // byte length; index = the blocks' sizes as LEB128, then a u32 checksum per 16 blocks (of their
 // checksums); blocks in the compact framing of range_coder.hpp (no leading byte, short flush).
-// Lossy payloads are written as version 1 unless version=3 is asked (readable by version-1
-// builds); a version-1 build refuses a lossless payload with "version 2 (this build reads 1)".
+// Version 4 (lossy, the default): version 3's layout, a table of kAllContexts entries and the
+// merge flags of coef_coder.hpp. `version=1` and `version=3` still write those versions; a
+// version-1 build refuses a lossless payload with "version 2 (this build reads 1)".
 #pragma once
 
 #include <cstdint>
@@ -71,10 +72,11 @@ struct BlockOptions {
   // keys=position|morton|auto (default auto: Morton codes when the caller gives the slots'
   // voxel codes, i.e. leaf streams of a scene; positions otherwise).
   std::optional<BlockKeys> keys;
-  // Lossy payload version (version=1|3, default 1): 3 is the compact layout (a variable-length
-  // index with a checksum per 16 blocks, blocks framed without LZMA's 5 flush bytes), for small
-  // blocks (block=256..1024: cheaper lookups) at a few bytes less per block. Excludes lossless.
-  std::uint32_t version = 1;
+  // Lossy payload version (version=1|3|4, default 4): 3 is the compact layout (a variable-length
+  // index with a checksum per 16 blocks, blocks framed without LZMA's 5 flush bytes); 4 is 3 with
+  // a flag per merge before its channels' zero flags (fewer coder decisions, fewer bits). All
+  // three decode to the same colors at the same options. Excludes lossless (version 2).
+  std::uint32_t version = 4;
 };
 
 // Parses "key=value[,key=value]" with keys psnr, step, lossless (alone or =0/1), block, round,

@@ -50,7 +50,7 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
       split = &s.split;
     }
     s.nodes.resize(2 * len - 1);
-    if (!decode_values(*split, bytes, v.table, v.quant.step, s.nodes, s.classes, v.framing)) {
+    if (!decode_values(*split, bytes, v.table, v.quant.step, s.nodes, s.classes, v.format)) {
       std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
       return false;
     }
@@ -70,7 +70,7 @@ bool decode_block(const PayloadView& v, std::span<const std::uint8_t> payload,
   }
   s.q.resize(tree->merges.size());
   Vec3i qdc;
-  if (!decode_coefficients(*tree, bytes, v.table, qdc, s.q, v.framing)) {
+  if (!decode_coefficients(*tree, bytes, v.table, qdc, s.q, v.format)) {
     std::fill(out.begin(), out.end(), Rgb8{0, 0, 0});
     return false;
   }

@@ -97,7 +97,7 @@ PassStats sampled_pass(const EncodeJob& job, double step, std::uint64_t stride) 
     Vec3i qdc;
     a.sse += quantize_block(job, b, quant, s, tree, qdc);
     a.colors += tree->leaves;
-    block::count_contexts(*tree, qdc, s.q, a.counts);
+    block::count_contexts(*tree, qdc, s.q, a.counts, format_of(job.options));
   });
   PassStats all;
   acc.combine_each([&](const PassStats& p) {
@@ -116,8 +116,10 @@ std::uint64_t sample_stride(const EncodeJob& job) {
 
 // The table bytes of the sample's counts (lossless or lossy contexts).
 std::vector<std::uint8_t> table_of(const BlockOptions& options, const PassStats& sample) {
-  return options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless))
-                          : table_bytes(ContextTable::from_counts(sample.counts));
+  return options.lossless ? table_bytes(block::LosslessTable::from_counts(sample.lossless),
+                                        table_entries(kBlockVersion))
+                          : table_bytes(ContextTable::from_counts(sample.counts),
+                                        table_entries(options.version));
 }
 
 // Whether the Morton codes of every block of [first, first + n) increase (a stream's piece).
@@ -208,7 +210,7 @@ Result<std::vector<std::uint8_t>> encode_block_payload(std::span<const Rgb8> col
       const BlockTree* tree = nullptr;
       Vec3i qdc;
       acc.local() += quantize_block(job, b, quant, s, tree, qdc);
-      block::encode_coefficients(*tree, qdc, s.q, table, coded[b], block::framing_of(options));
+      block::encode_coefficients(*tree, qdc, s.q, table, coded[b], block::format_of(options));
     });
     sse = acc.combine(std::plus<>());
     if (options.psnr <= 0 || sse <= target || attempt == 8 || step <= 0.02) break;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "block_codec.hpp"
+#include "block_payload.hpp"  // coef_format
 #include "block_transform.hpp"
 #include "coef_coder.hpp"
 #include "lossless_coder.hpp"
@@ -42,9 +43,9 @@ std::array<float, 3> steps_for(double step, double chroma);
 // The quantizer of the options at luma step `step` (steps 1 when lossless).
 Quantizer quantizer_for(const BlockOptions& o, double step);
 
-// The framing of the options' coded blocks: kCompact for version 3.
-inline Framing framing_of(const BlockOptions& o) {
-  return o.version == 3 && !o.lossless ? Framing::kCompact : Framing::kLzma;
+// The coefficient coding of the options' payload version (lossy; coef_format).
+inline CoefFormat format_of(const BlockOptions& o) {
+  return o.lossless ? CoefFormat() : coef_format(o.version);
 }
 
 // The tree of block b of the job (Morton keys: built into s.tree; positions: the job's).

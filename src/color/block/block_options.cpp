@@ -24,7 +24,7 @@ Result<double> parse_number(std::string_view key, std::string_view value, double
 
 Result<BlockOptions> parse_block_options(std::string_view options) {
   BlockOptions o;
-  bool step_given = false, psnr_given = false;
+  bool step_given = false, psnr_given = false, version_given = false;
   for (const auto& [key, value, has_value] : detail::split_codec_options(options)) {
     if (key == "lossless") {  // "lossless", "lossless=1" or "lossless=0"
       if (has_value && value != "0" && value != "1")
@@ -64,10 +64,11 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
                     fmt::format("block option predict={}: expected 0 or 1", value));
       o.predict = value == "1";
     } else if (key == "version") {
-      if (value != "1" && value != "3")
+      if (value != "1" && value != "3" && value != "4")
         return fail(ErrorCode::kInvalidArgument,
-                    fmt::format("block option version={}: expected 1 or 3", value));
-      o.version = value == "3" ? 3 : 1;
+                    fmt::format("block option version={}: expected 1, 3 or 4", value));
+      o.version = static_cast<std::uint32_t>(value[0] - '0');
+      version_given = true;
     } else if (key == "keys") {
       if (value != "position" && value != "morton" && value != "auto")
         return fail(ErrorCode::kInvalidArgument,
@@ -89,9 +90,9 @@ Result<BlockOptions> parse_block_options(std::string_view options) {
     return fail(ErrorCode::kInvalidArgument, "block options psnr and step exclude each other");
   if (step_given) o.psnr = 0;
   if (o.lossless) {
-    if (step_given || psnr_given || o.predict || o.version != 1)
+    if (step_given || psnr_given || o.predict || version_given)
       return fail(ErrorCode::kInvalidArgument,
-                  "block option lossless excludes psnr, step, predict=1 and version=3");
+                  "block option lossless excludes psnr, step, predict=1 and version");
     o.psnr = 0;
     o.step = 1;
   }

@@ -64,7 +64,8 @@ std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mo
                                        std::span<const std::uint8_t> tbytes,
                                        std::span<const std::uint32_t> sizes,
                                        std::span<const std::uint32_t> sums) {
-  const bool compact = options.version == 3 && !options.lossless;
+  const std::uint32_t version = options.lossless ? kBlockVersion : options.version;
+  const bool compact = compact_version(version);
   const std::uint64_t index_at = kBlockHeaderBytes + tbytes.size();
   const std::vector<std::uint8_t> cindex =
       compact ? compact_index(sizes, sums) : std::vector<std::uint8_t>{};
@@ -72,7 +73,7 @@ std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mo
                                 (compact ? cindex.size() : sizes.size() * kIndexEntryBytes));
   std::uint8_t* h = out.data();
   store_le<std::uint32_t>(h, kBlockMagic);
-  store_le<std::uint32_t>(h + 4, options.lossless ? kBlockVersion : compact ? 3 : 1);
+  store_le<std::uint32_t>(h + 4, version);
   store_le<std::uint64_t>(h + 8, count);
   store_le<std::uint32_t>(h + 16, options.block);
   h[20] = static_cast<std::uint8_t>(mode);
@@ -81,9 +82,8 @@ std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mo
   for (int c = 0; c < 3; ++c) store_le<float>(h + 24 + 4 * c, quant.step[c]);
   store_le<std::uint32_t>(h + 36, static_cast<std::uint32_t>(tbytes.size()));
   store_le<std::uint32_t>(h + 40, compact ? static_cast<std::uint32_t>(cindex.size()) : 0);
-  // No memcpy from an empty span's or vector's data(), which may be null (undefined behaviour).
-  if (!tbytes.empty()) std::memcpy(h + kBlockHeaderBytes, tbytes.data(), tbytes.size());
-  if (!cindex.empty()) std::memcpy(h + index_at, cindex.data(), cindex.size());
+  bytes::copy_bytes(h + kBlockHeaderBytes, tbytes);
+  bytes::copy_bytes(h + index_at, std::span<const std::uint8_t>(cindex));
   for (std::size_t b = 0; !compact && b < sizes.size(); ++b) {
     store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes, sizes[b]);
     store_le<std::uint32_t>(h + index_at + b * kIndexEntryBytes + 4, sums[b]);
@@ -180,11 +180,11 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (load_le<std::uint32_t>(h) != kBlockMagic)
     return fail(ErrorCode::kBadMagic, "block colors: bad magic (expected \"BLK1\")", {}, 0);
   const std::uint32_t version = load_le<std::uint32_t>(h + 4);
-  if (version < 1 || version > 3)
+  if (version < 1 || version > 4)
     return fail(ErrorCode::kUnsupported,
-                fmt::format("block colors: version {} (this build reads 1, 2 and 3)", version), {},
-                4);
-  v.framing = version == 3 ? Framing::kCompact : Framing::kLzma;
+                fmt::format("block colors: version {} (this build reads 1 to 4)", version), {}, 4);
+  v.version = version;
+  v.format = coef_format(version);
   v.count = load_le<std::uint64_t>(h + 8);
   if (v.count != count)
     return fail(ErrorCode::kCorrupt,
@@ -203,7 +203,7 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (v.keys == BlockKeys::kMorton && !have_keys)
     return fail(ErrorCode::kUnsupported,
                 "block colors: Morton-keyed payload needs the scene's geometry to decode", {}, 20);
-  // Versions 1 and 3: bit 0 (prediction); version 2 exactly bit 1 (lossless, never with
+  // Versions 1, 3 and 4: bit 0 (prediction); version 2 exactly bit 1 (lossless, never with
   // prediction).
   if ((version != 2 && (flags & ~1u) != 0) || (version == 2 && flags != 2u) ||
       load_le<std::uint16_t>(h + 22) != 0)
@@ -224,9 +224,9 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
     v.quant.step[c] = s;
   }
   const std::uint32_t index_word = load_le<std::uint32_t>(h + 40);
-  if (version != 3 && index_word != 0)
+  if (!compact_version(version) && index_word != 0)
     return fail(ErrorCode::kCorrupt, "block colors: reserved header word is not 0", {}, 40);
-  const std::size_t entries = table_entries(v.lossless);
+  const std::size_t entries = table_entries(version);
   if (load_le<std::uint32_t>(h + 36) != entries)
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: table of {} entries, expected {}",
@@ -235,7 +235,7 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   v.blocks = count / v.block + (count % v.block != 0);
   const std::uint64_t index_at = kBlockHeaderBytes + entries;
   const std::uint64_t groups = (v.blocks + kGroupBlocks - 1) / kGroupBlocks;
-  if (version == 3 &&
+  if (compact_version(version) &&
       (index_word < v.blocks + 4 * groups || index_word > 4 * v.blocks + 4 * groups))
     return fail(ErrorCode::kCorrupt,
                 fmt::format("block colors: index of {} bytes cannot hold {} blocks' sizes and {} "
@@ -243,7 +243,7 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
                             index_word, v.blocks, groups),
                 {}, 40);
   const std::uint64_t data_at =
-      index_at + (version == 3 ? index_word : v.blocks * kIndexEntryBytes);
+      index_at + (compact_version(version) ? index_word : v.blocks * kIndexEntryBytes);
   if (p.size() < data_at)
     return fail(ErrorCode::kTruncated,
                 fmt::format("block colors: payload of {} bytes ends inside its table or index of "
@@ -253,12 +253,13 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
   if (header_checksum(p.first(data_at)) != load_le<std::uint32_t>(h + 44))
     return fail(ErrorCode::kChecksum,
                 "block colors: header checksum mismatch (header, table or index damaged)", {}, 44);
+  const auto tbytes = p.subspan(kBlockHeaderBytes, entries);
   if (v.lossless) {
-    v.ltable = table_from_bytes<block::LosslessTable>(h + kBlockHeaderBytes);
+    v.ltable = table_from_bytes<block::LosslessTable>(tbytes);
   } else {
-    v.table = table_from_bytes<ContextTable>(h + kBlockHeaderBytes);
+    v.table = table_from_bytes<ContextTable>(tbytes);
   }
-  if (version == 3) {
+  if (compact_version(version)) {
     VOXDAG_RETURN_IF_ERROR(parse_compact_index(p, index_at, index_word, data_at, v));
     return v;
   }
@@ -297,6 +298,7 @@ Result<PayloadView> parse_payload(std::span<const std::uint8_t> p, std::uint64_t
 namespace voxdag {
 
 using block::block_checksum;
+using block::compact_version;
 using block::header_checksum;
 using block::kIndexEntryBytes;
 using block::table_entries;
@@ -305,8 +307,8 @@ using bytes::store_le;
 
 namespace {
 
-// block_payload_fix_checksums for version 3 (the index's sizes read as they stand, up to where
-// they stop making sense).
+// block_payload_fix_checksums for versions 3 and 4 (the index's sizes read as they stand, up to
+// where they stop making sense).
 bool fix_compact_checksums(std::span<std::uint8_t> p, std::uint64_t blocks,
                            std::uint64_t index_at) {
   const std::uint64_t groups = (blocks + block::kGroupBlocks - 1) / block::kGroupBlocks;
@@ -349,9 +351,9 @@ bool block_payload_fix_checksums(std::span<std::uint8_t> p) {
   if (block < kBlockMinColors || (block & (block - 1)) != 0 || block > kBlockMaxColors)
     return false;
   const std::uint64_t blocks = count / block + (count % block != 0);
-  const std::uint64_t index_at =
-      kBlockHeaderBytes + table_entries(load_le<std::uint32_t>(h + 4) == 2);
-  if (load_le<std::uint32_t>(h + 4) == 3) return fix_compact_checksums(p, blocks, index_at);
+  const std::uint32_t version = load_le<std::uint32_t>(h + 4);
+  const std::uint64_t index_at = kBlockHeaderBytes + table_entries(version);
+  if (compact_version(version)) return fix_compact_checksums(p, blocks, index_at);
   if (blocks > p.size() / kIndexEntryBytes) return false;
   const std::uint64_t data_at = index_at + blocks * kIndexEntryBytes;
   if (p.size() < data_at) return false;

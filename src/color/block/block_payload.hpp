@@ -26,9 +26,20 @@ inline constexpr std::size_t kGroupBlocks = 16;
 // kGroupBlocks): low 32 bits of XXH3_64 of those u32s, little-endian, back to back.
 std::uint32_t group_checksum(std::span<const std::uint32_t> sums);
 
-// Entries of the payload's table: the lossy coder's contexts, or the lossless mode's.
-constexpr std::size_t table_entries(bool lossless) {
-  return lossless ? kLosslessContexts : kContexts;
+// Entries of the table of a payload version: the lossless mode's contexts (2), the lossy
+// coder's (1 and 3), those and the merge flags' (4).
+constexpr std::size_t table_entries(std::uint32_t version) {
+  return version == 2 ? kLosslessContexts : version == 4 ? kAllContexts : kContexts;
+}
+// Whether a payload version has the compact index and framing (3 and 4).
+constexpr bool compact_version(std::uint32_t version) {
+  return version == 3 || version == 4;
+}
+// The coefficient coding of a lossy payload version (1, 3 or 4).
+inline CoefFormat coef_format(std::uint32_t version) {
+  return version == 4   ? kMergeFlagFormat
+         : version == 3 ? CoefFormat(Framing::kCompact)
+                        : CoefFormat(Framing::kLzma);
 }
 
 // Low 32 bits of XXH3_64 of a block's coded bytes (its index entry's checksum).
@@ -38,31 +49,33 @@ std::uint32_t block_checksum(std::span<const std::uint8_t> bytes);
 // index, seeded by XXH3_64 of the header's first 44 bytes. head.size() >= kBlockHeaderBytes.
 std::uint32_t header_checksum(std::span<const std::uint8_t> head);
 
-// Table entries as stored (u8 v: initial probability 16·v + 8 in 1/4096) from the coder's
-// probabilities (ContextTable or LosslessTable), and back.
+// Table entries as stored (u8 v: initial probability 16·v + 8 in 1/4096) from the first
+// `entries` (<= t.p.size()) of the coder's probabilities (ContextTable or LosslessTable), and
+// back (entries past the stored ones: probability 1/2; a payload version never uses them).
 template <class Table>
-std::vector<std::uint8_t> table_bytes(const Table& t) {
-  std::vector<std::uint8_t> v(t.p.size());
-  for (std::size_t i = 0; i < t.p.size(); ++i)
+std::vector<std::uint8_t> table_bytes(const Table& t, std::size_t entries) {
+  std::vector<std::uint8_t> v(std::min(entries, t.p.size()));
+  for (std::size_t i = 0; i < v.size(); ++i)
     v[i] = static_cast<std::uint8_t>(std::clamp((t.p[i] - 8 + 8) / 16, 0, 255));
   return v;
 }
 template <class Table>
-Table table_from_bytes(const std::uint8_t* p) {
-  Table t;
-  for (std::size_t i = 0; i < t.p.size(); ++i) t.p[i] = static_cast<Prob>(16 * p[i] + 8);
+Table table_from_bytes(std::span<const std::uint8_t> bytes) {
+  Table t = Table::uniform();
+  for (std::size_t i = 0; i < std::min(bytes.size(), t.p.size()); ++i)
+    t.p[i] = static_cast<Prob>(16 * bytes[i] + 8);
   return t;
 }
 // The table of the payload's mode from its stored bytes (the other mode's table stays default:
 // the bytes hold one table, sized for the mode).
 template <class Table>
 Table table_for_mode(std::span<const std::uint8_t> bytes, bool mode) {
-  return mode && bytes.size() >= Table{}.p.size() ? table_from_bytes<Table>(bytes.data()) : Table{};
+  return mode ? table_from_bytes<Table>(bytes) : Table{};
 }
 
 // The bytes before the blocks: header, table `tbytes` and index (block `sizes` and checksums
-// `sums`), with the header checksum. Version 1 for lossy options, 2 for lossless. Allocates the
-// result.
+// `sums`), with the header checksum. Version 2 for lossless options, else options.version (1,
+// 3 or 4). Allocates the result.
 std::vector<std::uint8_t> payload_head(const BlockOptions& options, BlockKeys mode,
                                        std::uint64_t count, const Quantizer& quant,
                                        std::span<const std::uint8_t> tbytes,
@@ -75,8 +88,9 @@ struct PayloadView {
   std::uint32_t block = 0;
   BlockKeys keys = BlockKeys::kPositions;
   Quantizer quant;
-  bool lossless = false;             // version 2: `ltable` instead of quant and table
-  Framing framing = Framing::kLzma;  // version 3: kCompact
+  std::uint32_t version = 1;
+  bool lossless = false;  // version 2: `ltable` instead of quant and table
+  CoefFormat format;      // versions 3 and 4: compact framing; 4: merge flags
   ContextTable table;
   LosslessTable ltable;
   std::vector<std::uint64_t> offsets;  // blocks + 1 byte offsets into the payload

@@ -100,10 +100,12 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
     const std::size_t at = sample_colors.size();
     if (n == 0) return Result<void>{};  // a range holding none of the sample's blocks
     sample_colors.resize(at + n);
-    std::memcpy(sample_colors.data() + at, b.data() + 8, 3 * n);
+    bytes::copy_bytes(sample_colors.data() + at,
+                      std::span<const std::uint8_t>(b).subspan(8, 3 * n));
     if (mode == BlockKeys::kMorton) {
       sample_codes.resize(at + n);
-      std::memcpy(sample_codes.data() + at, b.data() + 8 + 3 * n, 8 * n);
+      bytes::copy_bytes(sample_codes.data() + at,
+                        std::span<const std::uint8_t>(b).subspan(8 + 3 * n, 8 * n));
     }
     return Result<void>{};
   });
@@ -181,7 +183,7 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
       Vec3i qdc;
       quantize_block(pj.job, b, quant, sc, tree, qdc,
                      settings.compare ? decoded.data() + b * B : nullptr);
-      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b], block::framing_of(options));
+      block::encode_coefficients(*tree, qdc, sc.q, table, coded[b], block::format_of(options));
     });
     for (const auto& c : coded) {
       sizes.push_back(static_cast<std::uint32_t>(c.size()));
@@ -198,10 +200,9 @@ Result<EncodedPayload> encode_block_range(const ColorStream& colors, std::uint64
   if (!col.root) {
     coded_range.resize(8 + 8 * sizes.size());
     store_le<std::uint64_t>(coded_range.data(), sizes.size());
-    if (!sizes.empty()) {  // memcpy from an empty vector's null data() is undefined
-      std::memcpy(coded_range.data() + 8, sizes.data(), 4 * sizes.size());
-      std::memcpy(coded_range.data() + 8 + 4 * sizes.size(), sums.data(), 4 * sums.size());
-    }
+    bytes::copy_bytes(coded_range.data() + 8, std::span<const std::uint32_t>(sizes));
+    bytes::copy_bytes(coded_range.data() + 8 + 4 * sizes.size(),
+                      std::span<const std::uint32_t>(sums));
     EncodedPayload p;
     if (section.file()) p.append(section.file());
     VOXDAG_ASSIGN_OR_RETURN(const std::vector<std::uint8_t> f, detail::payload_bytes(p));

@@ -196,52 +196,56 @@ void build_split_tree(std::span<const std::uint64_t> keys, SplitTree& t) {
   // it if that one pops too, else the popping split, and its voxels are the leaves between its
   // nearest larger splits: (below, x] on the left, (x, popper] on the right. Equal h never meet
   // inside one subtree (two pairs differing first at the same bit have a larger split between).
-  thread_local std::vector<std::uint32_t> scratch;
-  scratch.resize(4 * static_cast<std::size_t>(splits));
+  // A stack entry holds its split's h and children, so the loop touches only the stack's top;
+  // a sentinel at the bottom (x = -1, h = 65, above any h and any popper's) ends every pop loop.
+  struct Entry {
+    std::uint32_t x, h, left, right;
+  };
+  thread_local std::vector<std::uint32_t> hs;
+  thread_local std::vector<Entry> stack_scratch;
+  hs.resize(splits);
+  stack_scratch.resize(static_cast<std::size_t>(splits) + 1);
   constexpr std::uint32_t kLeaf = 0xFFFFFFFFu;
-  std::uint32_t* h = scratch.data();
-  std::uint32_t* left = h + splits;  // per split: its children's node indices
-  std::uint32_t* right = left + splits;
-  std::uint32_t* stack = right + splits;
+  std::uint32_t* h = hs.data();
+  Entry* stack = stack_scratch.data();
   Split* rec = t.splits.data();
   const auto& small = small_butterflies();
   std::array<std::uint32_t, 65> bucket{};
-  std::size_t top = 0;
+  stack[0] = {kLeaf, 65, 0, 0};
+  std::size_t top = 1;
   std::uint32_t last = kLeaf;
   // Pops the stack's top split x (into `last`), whose subtree ends at leaf `last_leaf`, the
   // popper having highest differing bit `popper_h` (64: the end) and index `popper`. Forced
   // inline: gcc 12 called it otherwise, at twice the cost.
   auto pop = [&](std::uint32_t last_leaf, std::uint32_t popper_h, std::uint32_t popper)
       __attribute__((always_inline)) {
-    const std::uint32_t x = stack[--top];
-    const bool below = top > 0;
-    const std::uint32_t y = below ? stack[top - 1] : kLeaf;
-    const std::uint32_t wa = below ? x - y : x + 1, wb = last_leaf - x;
-    Split& r = rec[x];
-    r.a = left[x];
-    r.b = right[x];
-    r.parent = below && h[y] < popper_h ? y : popper;
-    r.level = h[x] + 1;
+    const Entry e = stack[--top];
+    const Entry& below = stack[top - 1];
+    const std::uint32_t wa = e.x - below.x, wb = last_leaf - e.x;  // sentinel: x + 1
+    Split& r = rec[e.x];
+    r.a = e.left;
+    r.b = e.right;
+    r.parent = below.h < popper_h ? below.x : popper;
+    r.level = e.h + 1;
     const Butterfly bf = wa <= kSmallWeight && wb <= kSmallWeight
                              ? small[(wa - 1) * kSmallWeight + (wb - 1)]
                              : butterfly_exact(wa, wb);
     r.ca = bf.ca;
     r.cb = bf.cb;
-    last = x;
+    last = e.x;
   };
   for (std::uint32_t i = 0; i < splits; ++i) {
     const auto hi = static_cast<std::uint32_t>(63 - __builtin_clzll(keys[i] ^ keys[i + 1]));
     h[i] = hi;
     ++bucket[hi + 1];
-    right[i] = i + 1;  // leaf i + 1 until a split is pushed onto split i
     last = kLeaf;
-    while (top > 0 && h[stack[top - 1]] < hi) pop(i, hi, i);
-    left[i] = last == kLeaf ? i : n + last;
-    if (top > 0) right[stack[top - 1]] = n + i;
-    stack[top++] = i;
+    while (stack[top - 1].h < hi) pop(i, hi, i);
+    stack[top - 1].right = n + i;  // the sentinel's too: never read
+    // Right child: leaf i + 1 until a split is pushed onto split i.
+    stack[top++] = {i, hi, last == kLeaf ? i : n + last, i + 1};
   }
-  const std::uint32_t root = stack[0];
-  while (top > 0) pop(splits, 64, kNone);
+  const std::uint32_t root = stack[1].x;
+  while (top > 1) pop(splits, 64, kNone);
   t.root = n + root;
   for (std::size_t b = 1; b < bucket.size(); ++b) bucket[b] += bucket[b - 1];
   std::uint32_t* order = t.order.data();

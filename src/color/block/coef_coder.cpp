@@ -19,8 +19,9 @@ struct Model {
   Prob gt2[3][kLevels];
   Prob prefix[3][kPrefixBits];
   Prob dc_prefix[3][kPrefixBits];
+  Prob merge[kLevels][3][2];  // version 4: [level][parent's largest class][previous flag]
   explicit Model(const ContextTable& init) {
-    static_assert(sizeof(Model) == sizeof(Prob) * kContexts);
+    static_assert(sizeof(Model) == sizeof(Prob) * kAllContexts);
     std::memcpy(this, init.p.data(), sizeof(Model));
   }
 };
@@ -85,21 +86,39 @@ inline bool get_value(BinDecoder& d, Model& model, int c, int lv, int ctx, std::
   return get_nonzero(d, model, c, lv, ctx, v);
 }
 
+// The largest magnitude class of a merge's three values (the merge flag's parent context).
+inline int largest_class(const Vec3i& q) {
+  return std::max({magnitude_class(q[0]), magnitude_class(q[1]), magnitude_class(q[2])});
+}
+
 template <class Coder>
 void code_block(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs, Model& model,
-                Coder& e) {
+                Coder& e, const CoefFormat& format) {
   for (int c = 0; c < 3; ++c) put_golomb(e, model.dc_prefix[c], zigzag(dc[c]));
   int prev[3] = {0, 0, 0};
+  unsigned prev_any = 0;
   for (std::size_t m = tree.merges.size(); m-- > 0;) {
     const Merge& g = tree.merges[m];
     const int lv = level_bucket(g.level);
     const Vec3i& q = coefs[m];
+    if (format.merge_flags) {
+      const unsigned any = q[0] != 0 || q[1] != 0 || q[2] != 0;
+      const int pc = g.parent >= 0 ? largest_class(coefs[g.parent]) : 0;
+      e.bit(model.merge[lv][pc][prev_any], any);
+      prev_any = any;
+      if (any == 0) {
+        prev[0] = prev[1] = prev[2] = 0;
+        continue;
+      }
+    }
     for (int c = 0; c < 3; ++c) {
       const int p = g.parent >= 0 ? magnitude_class(coefs[g.parent][c]) : 0;
       const int ctx = p * 3 + prev[c] + (c > 0 && q[0] != 0 ? 9 : 0);
       const std::int32_t v = q[c];
       const std::uint32_t a = static_cast<std::uint32_t>(std::abs(v));
-      e.bit(model.zero[c][lv][ctx], a != 0);
+      // Version 4: a marked merge whose Y and Co are zero has a non-zero Cg (no flag).
+      if (!(format.merge_flags && c == 2 && q[0] == 0 && q[1] == 0))
+        e.bit(model.zero[c][lv][ctx], a != 0);
       if (a != 0) {
         e.direct(v < 0 ? 1u : 0u, 1);
         e.bit(model.gt1[c][lv][ctx], a > 1);
@@ -116,42 +135,56 @@ void code_block(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> c
 }  // namespace
 
 void count_contexts(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
-                    ContextCounts& counts) {
+                    ContextCounts& counts, const CoefFormat& format) {
   const ContextTable init = ContextTable::uniform();
   Model model(init);
-  BitCounter<kContexts> counter{&model.zero[0][0][0], counts};
-  code_block(tree, dc, coefs, model, counter);
+  BitCounter<kAllContexts> counter{&model.zero[0][0][0], counts};
+  code_block(tree, dc, coefs, model, counter, format);
 }
 
 void encode_coefficients(const BlockTree& tree, const Vec3i& dc, std::span<const Vec3i> coefs,
                          const ContextTable& init, std::vector<std::uint8_t>& out,
-                         Framing framing) {
+                         const CoefFormat& format) {
   Model model(init);
-  BinEncoder e(out, framing);
-  code_block(tree, dc, coefs, model, e);
+  BinEncoder e(out, format.framing);
+  code_block(tree, dc, coefs, model, e, format);
   e.finish();
 }
 
 bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in,
                          const ContextTable& init, Vec3i& dc, std::span<Vec3i> coefs,
-                         Framing framing) {
+                         const CoefFormat& format) {
   Model model(init);
-  BinDecoder d(in, framing);
+  BinDecoder d(in, format.framing);
   for (int c = 0; c < 3; ++c) {
     std::uint32_t u = 0;
     if (!get_golomb(d, model.dc_prefix[c], u)) return false;
     dc[c] = unzigzag(u);
   }
   int prev[3] = {0, 0, 0};
+  unsigned prev_any = 0;
   for (std::size_t m = tree.merges.size(); m-- > 0;) {
     const Merge& g = tree.merges[m];
     const int lv = level_bucket(g.level);
     Vec3i& q = coefs[m];
+    q = {0, 0, 0};
+    if (format.merge_flags) {
+      const int pc = g.parent >= 0 ? largest_class(coefs[g.parent]) : 0;
+      prev_any = d.bit(model.merge[lv][pc][prev_any]);
+      if (prev_any == 0) {
+        prev[0] = prev[1] = prev[2] = 0;
+        continue;
+      }
+    }
     for (int c = 0; c < 3; ++c) {
       const int p = g.parent >= 0 ? magnitude_class(coefs[g.parent][c]) : 0;
       const int ctx = p * 3 + prev[c] + (c > 0 && q[0] != 0 ? 9 : 0);
       std::int32_t v = 0;
-      if (!get_value(d, model, c, lv, ctx, v)) return false;
+      if (format.merge_flags && c == 2 && q[0] == 0 && q[1] == 0) {  // Cg known non-zero
+        if (!get_nonzero(d, model, c, lv, ctx, v)) return false;
+      } else if (!get_value(d, model, c, lv, ctx, v)) {
+        return false;
+      }
       q[c] = v;
       prev[c] = magnitude_class(v);
     }
@@ -159,16 +192,17 @@ bool decode_coefficients(const BlockTree& tree, std::span<const std::uint8_t> in
   return d.whole();
 }
 
-bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
-                   const ContextTable& init, const std::array<float, 3>& step,
-                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes, Framing framing) {
-  Model model(init);
-  BinDecoder d(in, framing);
+namespace {
+
+// decode_values for one format: kMerges, version 4's merge flags.
+// Per split, cls holds the three channels' magnitude classes, 2 bits each, and (kMerges) their
+// largest at bits 6..7 (32-bit words: a byte array would alias every other store of the loop
+// and force reloads).
+template <bool kMerges>
+bool decode_values_as(const SplitTree& tree, BinDecoder& d, Model& model,
+                      const std::array<float, 3>& step, std::span<Vec4f> nodes,
+                      std::uint32_t* cls) {
   const std::size_t n = tree.leaves, splits = tree.splits.size();
-  classes.resize(splits);
-  // Per split: the three channels' magnitude classes, 2 bits each (32-bit words: a byte array
-  // would alias every other store of the loop and force reloads).
-  std::uint32_t* cls = classes.data();
   Vec4f* node = nodes.data();
   const Split* split = tree.splits.data();
   const std::uint32_t* order = tree.order.data();
@@ -185,12 +219,24 @@ bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
   auto cls_of = [](std::int32_t v) {
     return static_cast<unsigned>(v == 0 ? 0 : (v == 1 || v == -1 ? 1 : 2));
   };
-  unsigned prev = 0;  // the previous coefficient's classes, packed as cls
+  unsigned prev = 0;      // the previous coefficient's classes, packed as cls
+  unsigned prev_any = 0;  // kMerges: the previous merge's flag
   for (std::size_t m = splits; m-- > 0;) {
     const std::uint32_t x = order[m];
     const Split& g = split[x];
     const int lv = level_bucket(static_cast<std::uint16_t>(g.level));
     const unsigned parent = g.parent != kNone ? cls[g.parent] : 0u;
+    const Vec4f lo = node[n + x];
+    if constexpr (kMerges) {
+      prev_any = d.bit(model.merge[lv][parent >> 6][prev_any]);
+      if (prev_any == 0) {  // all three zero: as below
+        cls[x] = 0;
+        prev = 0;
+        node[g.a] = g.ca * lo;
+        node[g.b] = g.cb * lo + 0.0f;
+        continue;
+      }
+    }
     // code_block's contexts, channel by channel: 3·parent class + previous class, + 9 for Co /
     // Cg when Y is non-zero.
     const int c0 = static_cast<int>((parent & 3u) * 3 + (prev & 3u));
@@ -201,13 +247,18 @@ bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
     const int y9 = v0 != 0 ? 9 : 0;
     if (d.bit(model.zero[1][lv][c1 + y9]) != 0 && !get_nonzero(d, model, 1, lv, c1 + y9, v1))
       return false;
-    if (d.bit(model.zero[2][lv][c2 + y9]) != 0 && !get_nonzero(d, model, 2, lv, c2 + y9, v2))
+    // Version 4: Cg of a marked merge whose Y and Co are zero is non-zero (no zero flag).
+    const bool cg_known = kMerges && v0 == 0 && v1 == 0;
+    if ((cg_known || d.bit(model.zero[2][lv][c2 + y9]) != 0) &&
+        !get_nonzero(d, model, 2, lv, c2 + y9, v2))
       return false;
-    const unsigned packed = cls_of(v0) | cls_of(v1) << 2 | cls_of(v2) << 4;
-    cls[x] = packed;
+    const unsigned c0v = cls_of(v0), c1v = cls_of(v1), c2v = cls_of(v2);
+    unsigned packed = c0v | c1v << 2 | c2v << 4;
     prev = packed;
-    const Vec4f lo = node[n + x];
-    if (packed == 0) {  // all three zero: unmerge() with hi = +0 (b + 0 keeps its zero's sign)
+    if constexpr (kMerges) packed |= std::max({c0v, c1v, c2v}) << 6;
+    cls[x] = packed;
+    if (!kMerges && packed == 0) {  // all three zero: unmerge() with hi = +0 (b + 0 keeps its
+                                    // zero's sign)
       node[g.a] = g.ca * lo;
       node[g.b] = g.cb * lo + 0.0f;
       continue;
@@ -218,6 +269,19 @@ bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
     node[g.b] = g.cb * lo + g.ca * hi;
   }
   return d.whole();
+}
+
+}  // namespace
+
+bool decode_values(const SplitTree& tree, std::span<const std::uint8_t> in,
+                   const ContextTable& init, const std::array<float, 3>& step,
+                   std::span<Vec4f> nodes, std::vector<std::uint32_t>& classes,
+                   const CoefFormat& format) {
+  Model model(init);
+  BinDecoder d(in, format.framing);
+  classes.resize(tree.splits.size());
+  return format.merge_flags ? decode_values_as<true>(tree, d, model, step, nodes, classes.data())
+                            : decode_values_as<false>(tree, d, model, step, nodes, classes.data());
 }
 
 }  // namespace voxdag::block
