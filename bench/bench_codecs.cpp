@@ -23,7 +23,8 @@
 // second (rates are lookups done / time). --cpu takes every time from the process's CPU time
 // (rates per core; encode runs on every core, the rest on one). After each scene a summary gives
 // every codec family's bits per color at 38.5 dB (linear interpolation in PSNR between its two
-// settings around it) and the ratios against vbr and AVIF of the same run.
+// settings around it, or its one setting within 1 dB above, whose PSNR the dB column shows) and
+// the ratios against vbr and AVIF of the same run.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -282,12 +283,14 @@ std::string family(const Row& r) {
 
 struct AtTarget {
   std::string family;
-  double bpc = NAN, ra_mdps = NAN, coh_mdps = NAN;
+  double bpc = NAN, db = NAN, ra_mdps = NAN, coh_mdps = NAN;
 };
 
 // Bits per color at `db` of each family of a scene's rows: linear in PSNR between the two
-// settings around it (NaN when the family does not bracket it); lookup rates of the nearest
-// setting.
+// settings around it, with the lookup rates of the nearer one. A family that does not bracket
+// `db` (e.g. a single psnr= setting, whose search lands at or a little above its target) gives
+// its lowest setting at or above `db` if that is within 1 dB, with that setting's PSNR in `db`;
+// else NaN.
 std::vector<AtTarget> at_psnr(const std::vector<Row>& rows, const std::string& scene, double db) {
   std::vector<AtTarget> out;
   std::vector<std::string> names;
@@ -306,14 +309,16 @@ std::vector<AtTarget> at_psnr(const std::vector<Row>& rows, const std::string& s
       if (a.rgb_psnr <= db && db <= b.rgb_psnr && b.rgb_psnr > a.rgb_psnr) {
         const double u = (db - a.rgb_psnr) / (b.rgb_psnr - a.rgb_psnr);
         t.bpc = a.bpc + u * (b.bpc - a.bpc);
+        t.db = db;
         const Row& near = u < 0.5 ? a : b;
         t.ra_mdps = near.ra_mdps;
         t.coh_mdps = near.coh_mdps;
       }
     }
-    for (const Row* p : pts)  // a single setting at the target (e.g. psnr=38.5)
-      if (std::fabs(p->rgb_psnr - db) < 0.05 && !std::isfinite(t.bpc)) {
+    for (const Row* p : pts)  // sorted by PSNR: the first at or above the target
+      if (!std::isfinite(t.bpc) && p->rgb_psnr >= db - 0.005 && p->rgb_psnr < db + 1.0) {
         t.bpc = p->bpc;
+        t.db = p->rgb_psnr;
         t.ra_mdps = p->ra_mdps;
         t.coh_mdps = p->coh_mdps;
       }
@@ -336,15 +341,17 @@ void print_summary(const std::string& scene, const std::vector<Row>& rows, nlohm
     if (t.family == "image:avif") avif = t.bpc;
   }
   fmt::print(
-      "\n{} at 38.5 dB RGB-PSNR:\n\n| codec | bits/color | / vbr | / AVIF | random Md/s | "
-      "coherent Md/s |\n|---|---|---|---|---|---|\n",
+      "\n{} at 38.5 dB RGB-PSNR (dB: interpolated, or the one setting's own):\n\n| codec | "
+      "bits/color | dB | / vbr | / AVIF | random Md/s | coherent Md/s |\n"
+      "|---|---|---|---|---|---|---|\n",
       scene);
   for (const AtTarget& t : at) {
-    fmt::print("| {} | {:.3f} | {:.2f} | {:.2f} | {:.1f} | {:.1f} |\n", t.family, t.bpc,
-               t.bpc / vbr, t.bpc / avif, t.ra_mdps, t.coh_mdps);
+    fmt::print("| {} | {:.3f} | {:.2f} | {:.2f} | {:.2f} | {:.1f} | {:.1f} |\n", t.family, t.bpc,
+               t.db, t.bpc / vbr, t.bpc / avif, t.ra_mdps, t.coh_mdps);
     out.push_back({{"scene", scene},
                    {"family", t.family},
                    {"bits_per_color", num(t.bpc)},
+                   {"rgb_psnr", num(t.db)},
                    {"ratio_vs_vbr", num(t.bpc / vbr)},
                    {"ratio_vs_avif", num(t.bpc / avif)},
                    {"random_mdecodes_per_s", num(t.ra_mdps)},
