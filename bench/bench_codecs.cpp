@@ -15,8 +15,9 @@
 // and image open (min(N, 3) runs). --synthetic N adds a
 // generated stream of N colors (runs, ramps and noise) for machines without scenes; --inset adds
 // vbr rows with endpoints=inset. --block adds the block codec (psnr 34 / 36.5 / 38.5 / 41 / 44,
-// keyed by the voxels' Morton codes for leaf streams; keys=position, block=1024 and block=256 at
-// 38.5 dB, the compact payload version=3 at block=1024, 512 and 256; lossless). Every codec
+// keyed by the voxels' Morton codes for leaf streams, payload version 4, the default;
+// keys=position, block=1024, 512 and 256 at 38.5 dB, the older payloads version=1 at 4096 and
+// version=3 at block=1024, 512 and 256; lossless). Every codec
 // gets the slots' voxel codes (leaf streams), which only the block codec uses. Lookups: "random"
 // = 1M uniformly random slots; "coherent" = 1M slots in 4096 walks of 256 steps of -8..+8 slots
 // from a random start (a stand-in for the ray order of a tile); each lookup loop stops after a
@@ -143,9 +144,10 @@ bool run_scene(const std::string& scene, const std::vector<voxdag::Rgb8>& colors
     for (const char* q : {"34", "36.5", "38.5", "41", "44"})
       configs.push_back({"block", fmt::format("psnr={}", q)});
     configs.push_back({"block", "keys=position,psnr=38.5"});
-    configs.push_back({"block", "block=1024,psnr=38.5"});  // smaller blocks: cheaper misses
-    configs.push_back({"block", "block=256,psnr=38.5"});
-    for (const char* b : {"1024", "512", "256"})  // the compact payload (version 3)
+    for (const char* b : {"1024", "512", "256"})  // smaller blocks: cheaper misses
+      configs.push_back({"block", fmt::format("block={},psnr=38.5", b)});
+    configs.push_back({"block", "version=1,psnr=38.5"});  // the default before version 4
+    for (const char* b : {"1024", "512", "256"})          // the compact payload (version 3)
       configs.push_back({"block", fmt::format("version=3,block={},psnr=38.5", b)});
     configs.push_back({"block", "lossless"});
   }
@@ -273,8 +275,8 @@ std::string family(const Row& r) {
   }
   if (r.codec == "block") {
     for (const char* variant :
-         {"version=3,block=1024", "version=3,block=512", "version=3,block=256", "keys=position",
-          "block=1024", "block=256", "lossless"})
+         {"version=3,block=1024", "version=3,block=512", "version=3,block=256", "version=1",
+          "keys=position", "block=1024", "block=512", "block=256", "lossless"})
       if (r.setting.find(variant) != std::string::npos) return std::string("block:") + variant;
     return "block";
   }
