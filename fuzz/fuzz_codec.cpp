@@ -78,6 +78,8 @@ void encode_mode(Bytes& in) {
                                            "lossless",          "lossless,block=64"};
     options = kOptions[pick % 6];
     if (pick % 6 >= 4) threshold = 0;
+    // Payload versions 1 and 3 beside the default 4 (lossy: the same promise).
+    if (pick % 6 < 4 && (pick & 16)) options += (pick & 32) ? ",version=3" : ",version=1";
   }
   const auto rest = in.rest();
   std::vector<Rgb8> colors(rest.size() / 3);
