@@ -180,6 +180,34 @@ TEST(VbrV3, EveryVersionFitsItsEncodeBound) {
   }
 }
 
+// encode() computes the payload's exact size before writing: a buffer of exactly that size gives
+// the same bytes as one of encode_bound, a buffer one byte smaller is refused (kInvalidArgument)
+// with every byte of it untouched, for every version, lossless and lossy, empty streams included.
+RC_GTEST_PROP(VbrV3, EncodeRefusesABufferSmallerThanThePayload, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const auto n = *rc::gen::element<std::size_t>(0, 1, 2, 7, 40, 300, kVbrMacroSize + 1);
+  const auto colors =
+      *rc::gen::inRange(0, 2) == 0 ? structured_stream(seed, n) : smooth_stream(seed, n);
+  const std::string opt = *rc::gen::element<std::string>(
+      "threshold=0", "threshold=0.05", "threshold=0,version=2", "threshold=0.05,version=2",
+      "threshold=0,version=3", "threshold=0.05,version=3", "psnr=38.5");
+  std::vector<std::uint8_t> full(vbr_codec().encode_bound(n));
+  auto size = vbr_codec().encode(colors, opt, full);
+  RC_ASSERT(size.has_value());
+  full.resize(*size);
+  std::vector<std::uint8_t> exact(*size, 0xA5);
+  auto again = vbr_codec().encode(colors, opt, exact);
+  RC_ASSERT(again.has_value());
+  RC_ASSERT(*again == *size);
+  RC_ASSERT(exact == full);
+  std::vector<std::uint8_t> small(*size - 1, 0xA5);
+  auto refused = vbr_codec().encode(colors, opt, small);
+  RC_ASSERT(!refused.has_value());
+  RC_ASSERT(refused.error().code == ErrorCode::kInvalidArgument);
+  RC_ASSERT(refused.error().message.find(std::to_string(*size)) != std::string::npos);
+  for (const std::uint8_t b : small) RC_ASSERT(b == 0xA5);
+}
+
 TEST(VbrV3, EmptyStreamAndStats) {
   const std::vector<Rgb8> none;
   const auto p = vbr_encode(none, "version=3");

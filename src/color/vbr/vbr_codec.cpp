@@ -29,8 +29,8 @@ class VbrCodec final : public ColorCodec {
                              std::span<std::uint8_t> out) const override {
     auto parsed = parse_vbr_options(options);
     VOXDAG_RETURN_IF_ERROR(parsed);
-    if (out.size() < encode_bound(colors.size()))
-      return fail(ErrorCode::kInvalidArgument, "vbr output buffer smaller than encode_bound");
+    // detail::vbr::encode refuses a buffer smaller than the exact payload (computed before it
+    // writes); encode_bound is what callers allocate, not what is checked.
     auto opt = vbr_resolve_psnr(colors, *parsed);  // psnr=: the threshold reaching it
     VOXDAG_RETURN_IF_ERROR(opt);
     return detail::vbr::encode(colors, *opt, out);

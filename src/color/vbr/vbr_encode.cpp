@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -560,8 +561,21 @@ void pack_v1(const BlockFitter& f, const std::vector<Chosen>& blocks, MacroOut& 
   }
 }
 
-std::size_t write_v1(std::uint64_t count, const VbrOptions& opt, const std::vector<MacroOut>& parts,
-                     std::uint8_t* o) {
+// The bytes of the version-1 payload of `parts`: header, macro headers, block headers and colors,
+// weights and their padding.
+std::size_t v1_size(const std::vector<MacroOut>& parts) {
+  std::uint64_t blocks = 0, bits = 0;
+  for (const MacroOut& p : parts) {
+    blocks += p.headers.size();
+    bits += p.weight_bits;
+  }
+  return kVbrHeaderBytes + parts.size() * 16 + blocks * 8 + (bits + 7) / 8 + kVbrWeightPadding;
+}
+
+// Writes the version-1 payload of `parts` into o, which holds v1_size(parts) bytes.
+void write_v1(std::uint64_t count, const VbrOptions& opt, const std::vector<MacroOut>& parts,
+              std::span<std::uint8_t> out) {
+  std::uint8_t* o = out.data();
   const std::uint64_t macros = parts.size();
   std::uint64_t blocks = 0, bits = 0;
   for (const MacroOut& p : parts) {
@@ -597,7 +611,6 @@ std::size_t write_v1(std::uint64_t count, const VbrOptions& opt, const std::vect
       bit += p.widths[k];
     }
   }
-  return static_cast<std::size_t>(wt + weight_bytes - o);
 }
 
 // ---- version 2 chunks --------------------------------------------------------------------------
@@ -695,9 +708,19 @@ std::vector<std::uint8_t> pack_v3(const BlockFitter& f, const std::vector<Chosen
   return chunk;
 }
 
-// The header, chunk directory, chunks and final padding of a version-2 or -3 payload.
-std::size_t write_chunks(std::uint64_t count, const VbrOptions& opt,
-                         const std::vector<std::vector<std::uint8_t>>& chunks, std::uint8_t* o) {
+// The bytes of the version-2 or -3 payload of `chunks`: header, directory, chunks, padding.
+std::size_t chunked_size(const std::vector<std::vector<std::uint8_t>>& chunks) {
+  std::size_t at = kVbr2HeaderBytes + 8 * chunks.size();
+  for (const auto& c : chunks) at += c.size();
+  return at + kVbrWeightPadding;
+}
+
+// Writes the header, chunk directory, chunks and final padding of a version-2 or -3 payload into
+// out, which holds chunked_size(chunks) bytes.
+void write_chunks(std::uint64_t count, const VbrOptions& opt,
+                  const std::vector<std::vector<std::uint8_t>>& chunks,
+                  std::span<std::uint8_t> out) {
+  std::uint8_t* o = out.data();
   const std::uint64_t macros = chunks.size();
   store_le<std::uint32_t>(o, kVbrMagic);
   store_le<std::uint32_t>(o + 4, static_cast<std::uint32_t>(opt.version));
@@ -710,17 +733,16 @@ std::size_t write_chunks(std::uint64_t count, const VbrOptions& opt,
   std::uint64_t at = kVbr2HeaderBytes + 8 * macros;
   for (std::uint64_t m = 0; m < macros; ++m) {
     store_le<std::uint64_t>(o + kVbr2HeaderBytes + 8 * m, at);
-    std::memcpy(o + at, chunks[m].data(), chunks[m].size());
+    std::memcpy(o + at, chunks[m].data(), chunks[m].size());  // a chunk is never empty
     at += chunks[m].size();
   }
   std::memset(o + at, 0, kVbrWeightPadding);
-  return static_cast<std::size_t>(at + kVbrWeightPadding);
 }
 
 }  // namespace
 
-std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
-                   std::span<std::uint8_t> out) {
+Result<std::size_t> encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                           std::span<std::uint8_t> out) {
   const std::uint64_t count = colors.size();
   const std::uint64_t macros = count / kVbrMacroSize + (count % kVbrMacroSize != 0);
   // Squared bounds in 8-bit units (the tiny slack absorbs rounding of thr·255 only), in dist2's
@@ -756,8 +778,17 @@ std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
                           chunks[m] = pack_v3(f, blocks);
                       }
                     });
-  return opt.version == 1 ? write_v1(count, opt, parts, out.data())
-                          : write_chunks(count, opt, chunks, out.data());
+  // The exact size first: nothing is written into a buffer that cannot hold it.
+  const std::size_t size = opt.version == 1 ? v1_size(parts) : chunked_size(chunks);
+  if (out.size() < size)
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("vbr output buffer of {} bytes is smaller than the payload's {} bytes",
+                            out.size(), size));
+  if (opt.version == 1)
+    write_v1(count, opt, parts, out.first(size));
+  else
+    write_chunks(count, opt, chunks, out.first(size));
+  return size;
 }
 
 }  // namespace voxdag::detail::vbr

@@ -253,10 +253,11 @@ void stats_v3(std::span<const std::uint8_t> payload, const Layout& l, VbrStats& 
 std::unique_ptr<ColorDecoder> make_decoder_v2(std::span<const std::uint8_t> payload,
                                               const Layout& l);
 
-// Encodes `colors` with `opt` into `out` (at least the codec's encode_bound bytes, checked by the
-// caller); returns the bytes written. Parallel over macro blocks (TBB); the output does not depend
-// on the thread count.
-std::size_t encode(std::span<const Rgb8> colors, const VbrOptions& opt,
-                   std::span<std::uint8_t> out);
+// Encodes `colors` with `opt` into `out`; returns the bytes written. The payload is built in
+// memory first and its exact size computed: kInvalidArgument (nothing written) when `out` is
+// smaller than that (encode_bound always suffices). Parallel over macro blocks (TBB); the output
+// does not depend on the thread count.
+Result<std::size_t> encode(std::span<const Rgb8> colors, const VbrOptions& opt,
+                           std::span<std::uint8_t> out);
 
 }  // namespace voxdag::detail::vbr
