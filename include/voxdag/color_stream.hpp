@@ -172,6 +172,11 @@ class ColorDecoder {
   // Colors [first, first + out.size()) into out; precondition first + out.size() <= size().
   // The default calls at() per color; codecs override it with a sequential decoder.
   virtual void decode(std::uint64_t first, std::span<Rgb8> out) const;
+  // Colors at the slots `slots` (any order) into out, out[k] = at(slots[k]); precondition
+  // out.size() == slots.size() and every slot < size(). No allocation. The default calls at()
+  // per slot; codecs override it to save the per-lookup call and prefetch the next slots' data
+  // (vbr version 3).
+  virtual void at_many(std::span<const std::uint64_t> slots, std::span<Rgb8> out) const;
   // Bytes this decoder reads: the borrowed payload plus the tables or decoded colors it owns.
   virtual std::size_t memory_bytes() const = 0;
 };

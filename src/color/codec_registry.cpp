@@ -77,6 +77,10 @@ void ColorDecoder::decode(std::uint64_t first, std::span<Rgb8> out) const {
   for (std::size_t i = 0; i < out.size(); ++i) out[i] = at(first + i);
 }
 
+void ColorDecoder::at_many(std::span<const std::uint64_t> slots, std::span<Rgb8> out) const {
+  for (std::size_t k = 0; k < slots.size(); ++k) out[k] = at(slots[k]);
+}
+
 std::optional<std::string> ColorCodec::lossless_options() const {
   if (capabilities().lossless) return std::string();
   return std::nullopt;

@@ -2,6 +2,7 @@
 // stream, random access == sequential == a reference decode, and refused payloads.
 #pragma once
 
+#include <algorithm>
 #include <random>
 #include <string>
 #include <vector>
@@ -28,8 +29,31 @@ inline std::vector<std::uint8_t> vbr_encode(const std::vector<Rgb8>& colors,
   return out;
 }
 
-// Inside a property: the payload opens, and at() and decode() (whole, and from 20 random starts
-// with random lengths) give the reference decode `ref` at every index.
+// Inside a property: at_many() over slots in random order (repeats included, in lists of every
+// length up to 40 and one of all the slots) gives ref[slot] for each.
+inline void check_at_many(const ColorDecoder& dec, const std::vector<Rgb8>& ref,
+                          std::uint32_t seed) {
+  const std::size_t n = ref.size();
+  std::mt19937 rng(seed ^ 0x9E3779B9u);
+  std::vector<std::uint64_t> slots;
+  std::vector<Rgb8> out;
+  for (std::size_t len = 0; len <= 40 && n > 0; ++len) {
+    slots.resize(len);
+    for (auto& s : slots) s = rng() % n;
+    out.assign(len, Rgb8{1, 2, 3});
+    dec.at_many(slots, out);
+    for (std::size_t k = 0; k < len; ++k) RC_ASSERT(out[k] == ref[slots[k]]);
+  }
+  slots.resize(n);
+  for (std::size_t i = 0; i < n; ++i) slots[i] = i;
+  std::shuffle(slots.begin(), slots.end(), rng);
+  out.assign(n, Rgb8{});
+  dec.at_many(slots, out);
+  for (std::size_t k = 0; k < n; ++k) RC_ASSERT(out[k] == ref[slots[k]]);
+}
+
+// Inside a property: the payload opens, and at(), at_many() and decode() (whole, and from 20
+// random starts with random lengths) give the reference decode `ref` at every index.
 inline void check_vbr_decoders(const std::vector<std::uint8_t>& payload,
                                const std::vector<Rgb8>& ref, std::uint32_t seed) {
   const std::size_t n = ref.size();
@@ -41,6 +65,7 @@ inline void check_vbr_decoders(const std::vector<std::uint8_t>& payload,
     RC_ASSERT(dec->at(i) == ref[i]);
     RC_ASSERT(seq[i] == ref[i]);
   }
+  check_at_many(*dec.operator->(), ref, seed);
   std::mt19937 rng(seed);
   for (int k = 0; k < 20 && n > 0; ++k) {
     const std::size_t first = rng() % n, len = rng() % (n - first + 1);
@@ -139,6 +164,7 @@ inline void check_mutated_payload(const std::vector<std::uint8_t>& good, std::ui
   std::vector<Rgb8> all(count);
   (*d)->decode(0, all);
   for (std::uint64_t i = 0; i < count; ++i) RC_ASSERT((*d)->at(i) == all[i]);
+  check_at_many(**d, all, static_cast<std::uint32_t>(count));
 }
 
 }  // namespace voxdag::test

@@ -180,6 +180,34 @@ TEST(VbrV3, EveryVersionFitsItsEncodeBound) {
   }
 }
 
+// The lookup index's extremes: noise at threshold=0 makes about one block per color (up to 16 384
+// blocks and 2048 groups in a full chunk, buckets spanning 32 groups), a constant stream one block
+// per 1024 colors (every bucket inside one block), a slow lossy ramp; at(), at_many() and decode()
+// equal the reference decode at every index, across three macro blocks.
+TEST(VbrV3, LookupIndexExtremes) {
+  const std::size_t n = 2 * kVbrMacroSize + 777;
+  std::vector<std::vector<Rgb8>> streams(3, std::vector<Rgb8>(n));
+  std::mt19937 rng(7);
+  for (std::size_t i = 0; i < n; ++i) {
+    streams[0][i] = {static_cast<std::uint8_t>(rng()), static_cast<std::uint8_t>(rng()),
+                     static_cast<std::uint8_t>(rng())};
+    streams[1][i] = {40, 90, 200};
+    const auto t = static_cast<std::uint8_t>((i / 7) % 256);
+    streams[2][i] = {t, static_cast<std::uint8_t>(255 - t), static_cast<std::uint8_t>(t / 2)};
+  }
+  const char* options[3] = {"version=3,threshold=0", "version=3,threshold=0",
+                            "version=3,threshold=0.03,error=rms,refine=1"};
+  for (int k = 0; k < 3; ++k) {
+    const auto p = vbr_encode(streams[k], options[k]);
+    std::uint64_t modes[8] = {};
+    (void)check_decoders(p, n, 11, modes);
+    std::uint64_t blocks = 0;
+    for (const std::uint64_t b : modes) blocks += b;
+    if (k == 0) EXPECT_GT(blocks, n * 99 / 100);  // about one block per color
+    if (k == 1) EXPECT_EQ(blocks, 2 * kVbrMacroSize / kVbr3MaxBlock + 1);
+  }
+}
+
 // encode() computes the payload's exact size before writing: a buffer of exactly that size gives
 // the same bytes as one of encode_bound, a buffer one byte smaller is refused (kInvalidArgument)
 // with every byte of it untouched, for every version, lossless and lossy, empty streams included.
