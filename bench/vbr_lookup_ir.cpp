@@ -9,11 +9,13 @@
 // loop: the collected instructions over N are the instructions per random lookup, exact whatever
 // the load. --many looks them up through ColorDecoder::at_many, 4096 slots per call (the
 // collected function is then many_lookup_loop). --time RUNS times both loops RUNS times each,
-// alternating, and prints the median rates in M lookups/s on one thread (the loops only: not the
-// file read, open or slot generation). Links the core component only.
+// alternating, and prints the median rates in M lookups/s on one thread, per wall second and per
+// CPU second of the thread (the loops only: not the file read, open or slot generation). Links the
+// core component only.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <vector>
 
@@ -25,6 +27,14 @@
 #include "bench_util.hpp"
 
 namespace {
+
+// CPU seconds of this thread (a loaded machine deschedules it: its lookups per CPU second are
+// nearer the idle per-core rate than the wall clock's, caches shared with other processes aside).
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 
 // The slots of `order` through at_many, 4096 per call, folded into a checksum as lookup_loop.
 [[gnu::noinline]] std::uint64_t many_lookup_loop(const voxdag::ColorDecoder& dec,
@@ -80,18 +90,25 @@ int main(int argc, char** argv) {
     fmt::print("{} lookups, sink {}\n", n, sink);
     return 0;
   }
-  std::vector<double> one, batch;
+  std::vector<double> one, batch, one_cpu, batch_cpu;
   std::uint64_t s1 = 0, s2 = 0;
   for (int r = 0; r < runs; ++r) {
+    double c0 = thread_cpu_s();
     one.push_back(voxdag::bench::time_s([&] { s1 = voxdag::bench::lookup_loop(**dec, order); }));
+    double c1 = thread_cpu_s();
+    one_cpu.push_back(c1 - c0);
     batch.push_back(voxdag::bench::time_s([&] { s2 = many_lookup_loop(**dec, order); }));
+    batch_cpu.push_back(thread_cpu_s() - c1);
   }
   if (s1 != s2) {
     fmt::print(stderr, "at() and at_many() disagree (checksums {} and {})\n", s1, s2);
     return 1;
   }
-  fmt::print("{} {}: {} lookups x {} runs: at() {:.1f} M/s, at_many() {:.1f} M/s (medians)\n",
-             argv[1], argv[2], n, runs, n / voxdag::bench::median(one) * 1e-6,
-             n / voxdag::bench::median(batch) * 1e-6);
+  const double m = double(n) * 1e-6;
+  fmt::print(
+      "{} {}: {} lookups x {} runs, medians in M/s, wall (per CPU second): at() {:.1f} ({:.1f}), "
+      "at_many() {:.1f} ({:.1f})\n",
+      argv[1], argv[2], n, runs, m / voxdag::bench::median(one), m / voxdag::bench::median(one_cpu),
+      m / voxdag::bench::median(batch), m / voxdag::bench::median(batch_cpu));
   return 0;
 }
