@@ -37,3 +37,6 @@ set_target_properties(voxdag_vbr_lookup_ir PROPERTIES RUNTIME_OUTPUT_DIRECTORY $
 add_executable(voxdag_block_decode_ir block_decode_ir.cpp)
 target_link_libraries(voxdag_block_decode_ir PRIVATE voxdag::voxdag fmt::fmt)
 set_target_properties(voxdag_block_decode_ir PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+add_executable(voxdag_render_ir render_ir.cpp)
+target_link_libraries(voxdag_render_ir PRIVATE voxdag::voxdag fmt::fmt)
+set_target_properties(voxdag_render_ir PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -228,6 +228,11 @@ struct PackedDagSettings {
   // The largest a kChooseNodeAlign tries (clamped to kMaxNodeAlign); kMaxNodeAlignV3 gives DVAR
   // v3's choice.
   std::uint32_t max_node_align = kMaxNodeAlign;
+  // With frequency: only the nodes referenced more than once are in frequency order; those
+  // referenced once follow in the order of their references from the level above, so that a
+  // node's children lie side by side (the slot sum of a hit and the walk read neighbouring
+  // nodes); false: every node in frequency order (the builder of DVAR v1-v4 files until geom6).
+  bool sibling_order = true;
 };
 
 // Bytes of a DAG by component, for the size tables (bits are rounded up to bytes per component).

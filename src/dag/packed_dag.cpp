@@ -387,14 +387,34 @@ std::uint32_t count_field_bits(const LevelLayout& ll, std::uint64_t v) {
 
 // Stored order of `count` nodes: by decreasing references per bit of the node (so that the
 // short offsets cover the most references), ties in id order; the id order without `frequency`.
+// With `up` (the level above; settings.sibling_order), only the nodes referenced more than once
+// are sorted so; the nodes referenced once follow them in the order their references appear in
+// `up` (its nodes in id order, each node's references in order), so that the children of one
+// node lie next to each other: a slot sum reads its preceding siblings' counts from one or two
+// cache lines, and a walk's next sibling is often in the line of the last one. Cost O(count log
+// count + references).
 std::vector<std::uint32_t> stored_order(const std::vector<std::uint64_t>& refs,
-                                        const std::vector<std::uint64_t>& size, bool frequency) {
+                                        const std::vector<std::uint64_t>& size, bool frequency,
+                                        const Canon* up = nullptr) {
   std::vector<std::uint32_t> order(refs.size());
   for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
-  if (frequency) {
-    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return refs[a] * size[b] > refs[b] * size[a];
-    });
+  if (!frequency) return order;
+  if (up) {
+    order.clear();
+    for (std::uint32_t i = 0; i < refs.size(); ++i) {
+      if (refs[i] > 1) order.push_back(i);
+    }
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return refs[a] * size[b] > refs[b] * size[a];
+  });
+  if (up) {
+    for (std::size_t i = 0; i < up->size(); ++i) {
+      for (std::uint64_t e = up->offset[i] + 1; e < up->offset[i + 1]; ++e) {
+        const std::uint32_t id = up->content[e] >> 3;
+        if (refs[id] == 1) order.push_back(id);
+      }
+    }
   }
   return order;
 }
@@ -520,7 +540,8 @@ PackedDagParts lay_out(const Dag& dag, const CanonDag& c, const PackedDagSetting
       }
       size[i] = bits;
     }
-    ll.order = stored_order(refs[d], size, s.frequency);
+    ll.order = stored_order(refs[d], size, s.frequency,
+                            s.sibling_order && d > 0 ? &c.inner[d - 1] : nullptr);
     const std::uint32_t align = d == 0 ? 0 : choose_align(c.inner[d - 1], ll.order, size, s);
     const std::uint64_t unit = std::uint64_t{1} << align;
     ll.offset.assign(lv.size(), 0);

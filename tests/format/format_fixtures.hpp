@@ -330,21 +330,27 @@ inline std::vector<GoldenCase> legacy_variant_cases() {
   out.push_back(variant_case("sphere16_ssvdag.vdag", fixture_sphere16(), false, v1));
   out.push_back(variant_case("checker64_ssvdag_mips.vdag", fixture_checker64(), true, v1));
   out.push_back(variant_case("sphere16_psvdag_mips.vdag", fixture_sphere16(), true, v1p));
-  out.push_back(variant_case("sphere16_ssvdag_dvar2.vdag", fixture_sphere16(), false,
-                             {.mirrors = true, .short_counts = false, .node_align = 0}));
-  out.push_back(variant_case("checker64_ssvdag_mips_dvar2.vdag", fixture_checker64(), true,
-                             {.mirrors = true, .short_counts = false, .node_align = 0}));
-  out.push_back(variant_case("sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true,
-                             {.mirrors = false, .short_counts = false, .node_align = 0}));
-  const PackedDagSettings v3{
-      .mirrors = true, .short_counts = false, .max_node_align = kMaxNodeAlignV3};
+  out.push_back(variant_case(
+      "sphere16_ssvdag_dvar2.vdag", fixture_sphere16(), false,
+      {.mirrors = true, .short_counts = false, .node_align = 0, .sibling_order = false}));
+  out.push_back(variant_case(
+      "checker64_ssvdag_mips_dvar2.vdag", fixture_checker64(), true,
+      {.mirrors = true, .short_counts = false, .node_align = 0, .sibling_order = false}));
+  out.push_back(variant_case(
+      "sphere16_psvdag_mips_dvar2.vdag", fixture_sphere16(), true,
+      {.mirrors = false, .short_counts = false, .node_align = 0, .sibling_order = false}));
+  const PackedDagSettings v3{.mirrors = true,
+                             .short_counts = false,
+                             .max_node_align = kMaxNodeAlignV3,
+                             .sibling_order = false};
   PackedDagSettings v3p = v3;
   v3p.mirrors = false;
   out.push_back(variant_case("sphere16_ssvdag_dvar3.vdag", fixture_sphere16(), false, v3));
   out.push_back(variant_case("checker64_ssvdag_mips_dvar3.vdag", fixture_checker64(), true, v3));
   out.push_back(variant_case("sphere16_psvdag_mips_dvar3.vdag", fixture_sphere16(), true, v3p));
-  out.push_back(variant_case("checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
-                             {.mirrors = true, .short_counts = false, .node_align = 3}));
+  out.push_back(variant_case(
+      "checker64_ssvdag_align8_dvar3.vdag", fixture_checker64(), false,
+      {.mirrors = true, .short_counts = false, .node_align = 3, .sibling_order = false}));
   return out;
 }
 
@@ -370,15 +376,22 @@ inline std::vector<GoldenCase> golden_cases() {
   // DAG variant files (section DVAR version 4, issue 15): the same fixtures stored as ssvdag /
   // psvdag in the frequency layout with chosen node alignments (a <= 5) and short counts where
   // they save bits, and one with every level aligned to 32 bits (padding between nodes,
-  // alignments beyond version 3's).
+  // alignments beyond version 3's); these four with every node in frequency order (the builder
+  // until geom6), the `_sib` ones with the builder's default, the nodes referenced once in
+  // sibling order (PackedDagSettings::sibling_order): the same format, another node order.
   auto add_variant = [&](std::string file, VoxelSet v, bool mips, PackedDagSettings s) {
     out.push_back(variant_case(std::move(file), std::move(v), mips, s));
   };
-  add_variant("sphere16_ssvdag_dvar4.vdag", fixture_sphere16(), false, {.mirrors = true});
-  add_variant("checker64_ssvdag_mips_dvar4.vdag", fixture_checker64(), true, {.mirrors = true});
-  add_variant("sphere16_psvdag_mips_dvar4.vdag", fixture_sphere16(), true, {.mirrors = false});
+  add_variant("sphere16_ssvdag_dvar4.vdag", fixture_sphere16(), false,
+              {.mirrors = true, .sibling_order = false});
+  add_variant("checker64_ssvdag_mips_dvar4.vdag", fixture_checker64(), true,
+              {.mirrors = true, .sibling_order = false});
+  add_variant("sphere16_psvdag_mips_dvar4.vdag", fixture_sphere16(), true,
+              {.mirrors = false, .sibling_order = false});
   add_variant("checker64_ssvdag_align32_dvar4.vdag", fixture_checker64(), false,
-              {.mirrors = true, .node_align = 5});
+              {.mirrors = true, .node_align = 5, .sibling_order = false});
+  add_variant("sphere16_ssvdag_sib_dvar4.vdag", fixture_sphere16(), false, {.mirrors = true});
+  add_variant("checker64_ssvdag_mips_sib_dvar4.vdag", fixture_checker64(), true, {.mirrors = true});
   return out;
 }
 
