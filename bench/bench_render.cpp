@@ -2,9 +2,12 @@
 // voxels, cameras and image size; memory of each; time to first image; raw vs vbr colors; LOD.
 //
 // Usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] [--md OUT.md]
-//                            [--up x|y|z|meta] FILE.vdag[=LABEL] ...
+//                            [--up x|y|z|meta] [--no-embree] [--raw-only] FILE.vdag[=LABEL] ...
 // --up sets the up axis of the views for the files after it (default "meta": the file's META
-// up_axis, else z).
+// up_axis, else z). --no-embree leaves Embree out (no face extraction, BVH or Embree rays: its
+// BVH needs about 12 GB at 4096³ and far more at 16384³; its columns read nan, null in JSON),
+// --raw-only the vbr and block renders (no re-encoding of the colors); with both, a 16384³ file
+// of a DAG variant is timed against the plain DAG it expands to in one run.
 //
 // Per file: four views at S x S pixels (front, iso, top from voxdag's automatic cameras, and
 // "close", the iso camera moved to 30% of its distance from the target).
@@ -38,6 +41,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -598,6 +602,7 @@ int main(int argc, char** argv) {
   };
   std::vector<Input> files;
   std::string up_option;
+  bool with_embree = true, other_codecs = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--runs" && i + 1 < argc) {
@@ -613,10 +618,14 @@ int main(int argc, char** argv) {
       if (up_option == "meta") up_option.clear();
     } else if (a == "--md" && i + 1 < argc) {
       md_path = argv[++i];
+    } else if (a == "--no-embree") {
+      with_embree = false;
+    } else if (a == "--raw-only") {
+      other_codecs = false;
     } else if (a == "--help" || a == "-h") {
       fmt::print(
           "usage: voxdag_bench_render [--runs N] [--size S] [--threads T] [--json OUT.json] "
-          "[--md OUT.md] [--up x|y|z|meta] FILE.vdag[=LABEL] ...\n");
+          "[--md OUT.md] [--up x|y|z|meta] [--no-embree] [--raw-only] FILE.vdag[=LABEL] ...\n");
       return 0;
     } else if (!a.empty() && a[0] == '-') {
       fmt::print(stderr, "voxdag_bench_render: unknown option {}\n", a);
@@ -691,12 +700,12 @@ int main(int argc, char** argv) {
       if (!s) return fail_with(s.error());
       raw_scene.emplace(std::move(*s));
     }
-    if (scene->codec() != "vbr") {
+    if (other_codecs && scene->codec() != "vbr") {
       auto s = open_recoded("vbr");
       if (!s) return fail_with(s.error());
       vbr_scene.emplace(std::move(*s));
     }
-    if (scene->codec() != "block") {
+    if (other_codecs && scene->codec() != "block") {
       auto s = open_recoded("block");
       if (!s) return fail_with(s.error());
       block_scene.emplace(std::move(*s));
@@ -705,11 +714,16 @@ int main(int argc, char** argv) {
     const Scene& vbr = vbr_scene ? *vbr_scene : *scene;
     const Scene& blk = block_scene ? *block_scene : *scene;
 
-    const std::vector<std::uint64_t> codes = scene->voxels().codes;
-    auto embree = build_embree(dag, codes, nthreads, arena);
-    if (!embree) {
-      fmt::print(stderr, "voxdag_bench_render: rtcNewDevice failed\n");
-      return 1;
+    // Without Embree (--no-embree) a scene with no faces stands in: its figures are not printed
+    // as measurements (nan / null), and nothing is traced through it.
+    auto embree = std::make_unique<EmbreeScene>();
+    embree->vertices.push_back(0);
+    if (with_embree) {
+      embree = build_embree(dag, scene->voxels().codes, nthreads, arena);
+      if (!embree) {
+        fmt::print(stderr, "voxdag_bench_render: rtcNewDevice failed\n");
+        return 1;
+      }
     }
     const std::uint64_t nquads = embree->face_voxel.size();
 
@@ -736,6 +750,12 @@ int main(int argc, char** argv) {
                       {"embree_face_extraction_seconds", embree->extract_seconds},
                       {"embree_bvh_build_seconds", embree->build_seconds},
                       {"dag_first_image_seconds", first_image_s}};
+    if (!with_embree) {
+      for (const char* k : {"embree_quads", "embree_vertices", "embree_geometry_bytes",
+                            "embree_bvh_bytes", "embree_build_peak_bytes",
+                            "embree_face_extraction_seconds", "embree_bvh_build_seconds"})
+        js[k] = nullptr;
+    }
     const double dag_mem = static_cast<double>(dag.byte_size() + raw.colors().memory_bytes());
     const double emb_mem = static_cast<double>(embree->geometry_bytes() + embree->bvh_bytes);
     fmt::print(
@@ -819,18 +839,22 @@ int main(int argc, char** argv) {
           t_praw.push_back(pr->seconds);
         }
         t_plain.push_back(dag_trace_any(dag, rays, w, h, nullptr, arena, dhits_plain));
-        t_e1.push_back(embree_trace1(*embree, frays, w, h, arena, e1));
-        t_e8.push_back(embree_trace_packets<8>(*embree, frays, w, h, arena, e8));
-        t_e16.push_back(embree_trace_packets<16>(*embree, frays, w, h, arena, e16));
+        if (with_embree) {
+          t_e1.push_back(embree_trace1(*embree, frays, w, h, arena, e1));
+          t_e8.push_back(embree_trace_packets<8>(*embree, frays, w, h, arena, e8));
+          t_e16.push_back(embree_trace_packets<16>(*embree, frays, w, h, arena, e16));
+        }
         auto a = render(raw.dag(), raw.colors(), rs);
         if (!a) return fail_with(a.error());
         t_raw.push_back(a->seconds);
-        auto b = render(vbr.dag(), vbr.colors(), rs);
-        if (!b) return fail_with(b.error());
-        t_vbr.push_back(b->seconds);
-        auto k = render(blk.dag(), blk.colors(), rs);
-        if (!k) return fail_with(k.error());
-        t_blk.push_back(k->seconds);
+        if (other_codecs) {
+          auto b = render(vbr.dag(), vbr.colors(), rs);
+          if (!b) return fail_with(b.error());
+          t_vbr.push_back(b->seconds);
+          auto k = render(blk.dag(), blk.colors(), rs);
+          if (!k) return fail_with(k.error());
+          t_blk.push_back(k->seconds);
+        }
         if (dag.mips()) {
           auto c = render(raw.dag(), raw.colors(), lod);
           if (!c) return fail_with(c.error());
@@ -849,43 +873,49 @@ int main(int argc, char** argv) {
       for (int r = 0; r < runs; ++r) {
         t_ds.push_back(dag_occluded_any(dag, shadow, &paths, arena, ds));
         t_ds_root.push_back(dag_occluded_any(dag, shadow, nullptr, arena, ds_root));
-        t_es.push_back(embree_occluded1(*embree, shadow, arena, es));
+        if (with_embree) t_es.push_back(embree_occluded1(*embree, shadow, arena, es));
         t_da.push_back(dag_occluded_any(dag, ao, &paths, arena, da));
         t_da_root.push_back(dag_occluded_any(dag, ao, nullptr, arena, da_root));
-        t_ea.push_back(embree_occluded1(*embree, ao, arena, ea));
+        if (with_embree) t_ea.push_back(embree_occluded1(*embree, ao, arena, ea));
       }
       if (ds != ds_root || da != da_root) {
         fmt::print(stderr, "voxdag_bench_render: the hit paths changed an any-hit answer in {}\n",
                    view.name);
         return 1;
       }
-      auto rate_n = [](std::size_t n, const std::vector<double>& t) {
-        return n == 0 || t.empty() ? 0.0 : static_cast<double>(n) / 1e6 / median(t);
+      // A figure not measured (Embree or a codec left out): nan, which JSON writes as null.
+      constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+      auto rate_n = [&](std::size_t n, const std::vector<double>& t) {
+        if (t.empty()) return kNone;
+        return n == 0 ? 0.0 : static_cast<double>(n) / 1e6 / median(t);
       };
+      auto ratio = [&](double x, double y) { return y > 0 ? x / y : (y == 0 ? 0.0 : kNone); };
       const double ds_r = rate_n(ds.size(), t_ds), es_r = rate_n(es.size(), t_es),
                    da_r = rate_n(da.size(), t_da), ea_r = rate_n(ea.size(), t_ea),
                    dsr_r = rate_n(ds.size(), t_ds_root), dar_r = rate_n(da.size(), t_da_root);
-      const double agree_s = agree_share(ds, es), agree_a = agree_share(da, ea);
+      const double agree_s = with_embree ? agree_share(ds, es) : kNone,
+                   agree_a = with_embree ? agree_share(da, ea) : kNone;
       secondary_md += fmt::format(
           "| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f}% | {} | {:.2f} | {:.2f} | {:.2f} "
           "| "
           "{:.2f} | {:.2f}% |\n",
-          view.name, ds.size(), ds_r, dsr_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s,
-          da.size(), da_r, dar_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+          view.name, ds.size(), ds_r, dsr_r, es_r, ratio(ds_r, es_r), 100 * agree_s, da.size(),
+          da_r, dar_r, ea_r, ratio(da_r, ea_r), 100 * agree_a);
       secondary_txt += fmt::format(
           "{:<6} shadow {:>8} rays DAG {:>6.2f} (root {:>6.2f}) E-occ1 {:>6.2f} ratio {:>5.2f} "
           "agree {:>6.2f}% | AO {:>8} rays DAG {:>6.2f} (root {:>6.2f}) E-occ1 {:>6.2f} ratio "
           "{:>5.2f} agree {:>6.2f}%\n",
-          view.name, ds.size(), ds_r, dsr_r, es_r, es_r > 0 ? ds_r / es_r : 0.0, 100 * agree_s,
-          da.size(), da_r, dar_r, ea_r, ea_r > 0 ? da_r / ea_r : 0.0, 100 * agree_a);
+          view.name, ds.size(), ds_r, dsr_r, es_r, ratio(ds_r, es_r), 100 * agree_s, da.size(),
+          da_r, dar_r, ea_r, ratio(da_r, ea_r), 100 * agree_a);
 
       std::uint64_t hits = 0;
       for (const RayHit& x : dhits) hits += x.hit;
-      const Agreement ag = compare(dag, dhits, *embree, e1);
-      const Agreement ag8 = compare(dag, dhits, *embree, e8);
-      const Agreement ag16 = compare(dag, dhits, *embree, e16);
+      const Agreement none{kNone, kNone};
+      const Agreement ag = with_embree ? compare(dag, dhits, *embree, e1) : none;
+      const Agreement ag8 = with_embree ? compare(dag, dhits, *embree, e8) : none;
+      const Agreement ag16 = with_embree ? compare(dag, dhits, *embree, e16) : none;
       const double mr = static_cast<double>(npix) / 1e6;
-      auto rate = [&](const std::vector<double>& t) { return t.empty() ? 0.0 : mr / median(t); };
+      auto rate = [&](const std::vector<double>& t) { return t.empty() ? kNone : mr / median(t); };
       const std::size_t beam_diff = hit_differences(dhits, dhits_plain);
       if (beam_diff != 0) {
         fmt::print(stderr, "voxdag_bench_render: the beam changed {} hits in view {}\n", beam_diff,
@@ -918,8 +948,9 @@ int main(int argc, char** argv) {
       const double dag_r = rate(t_dag), e1_r = rate(t_e1), e8_r = rate(t_e8), e16_r = rate(t_e16),
                    raw_r = rate(t_raw), vbr_r = rate(t_vbr), lod_r = rate(t_lod);
       const double best = std::max({e1_r, e8_r, e16_r});
-      const double vbr_over = median(t_vbr) / median(t_raw) - 1;
-      const double blk_r = rate(t_blk), blk_over = median(t_blk) / median(t_raw) - 1;
+      const double vbr_over = other_codecs ? median(t_vbr) / median(t_raw) - 1 : kNone;
+      const double blk_r = rate(t_blk),
+                   blk_over = other_codecs ? median(t_blk) / median(t_raw) - 1 : kNone;
       const double hit_pct = 100.0 * static_cast<double>(hits) / static_cast<double>(npix);
       fmt::print(
           "{:<6} {:>5.1f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} {:>7.2f} "
