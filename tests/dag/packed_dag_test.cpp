@@ -5,6 +5,7 @@
 // index variants of the source. The rapidcheck seed is fixed unless RC_PARAMS is set.
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -121,6 +122,7 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
         // to 8 bits (psvdag) or 32 bits (ssvdag: DVAR v4's largest; padding everywhere).
         const bool mirrors = layout & 1;
         const bool frequency = layout < 2 || layout >= 4;
+        // Layouts 4 and 5 keep every node in frequency order (no sibling order).
         const PackedDagSettings ps{.mirrors = mirrors,
                                    .frequency = frequency,
                                    .count_base = frequency,
@@ -128,7 +130,8 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
                                    .short_counts = frequency,
                                    .node_align = layout < 2    ? kChooseNodeAlign
                                                  : layout >= 6 ? (mirrors ? 5 : 3)
-                                                               : 0};
+                                                               : 0,
+                                   .sibling_order = layout < 4 || layout >= 6};
         auto packed = PackedDag::from_dag(*dag, ps);
         RC_ASSERT(packed.has_value());
         RC_ASSERT(packed->validate().has_value());
@@ -153,6 +156,85 @@ void check_set(const VoxelSet& v, std::uint64_t seed) {
       }
     }
   }
+}
+
+// Whether, in every inner level below the root, the children that only one reference reaches
+// lie side by side in their parent's stored child order: with the stored nodes of the level
+// ranked by bit position, each parent's once-referenced children (in stored order) have
+// consecutive ranks. Read through PackedView only (handles of the stored children).
+bool once_referenced_children_adjacent(const PackedDag& p) {
+  const PackedView v(p);
+  const std::uint32_t L = p.levels();
+  if (L < 4 || p.empty()) return true;
+  std::vector<PackedNodeRef> level{v.root()};
+  for (std::uint32_t d = 0; d + 3 < L; ++d) {
+    // The stored children of each stored parent of level d (one handle per stored node).
+    std::map<std::uint64_t, std::vector<PackedNodeRef>> children;
+    std::map<std::uint64_t, PackedNodeRef> below;
+    std::map<std::uint64_t, int> refs;
+    for (const PackedNodeRef& n : level) {
+      auto& list = children[n.pos];
+      if (!list.empty()) continue;
+      for (std::uint32_t sc = 0; sc < 8; ++sc) {
+        if (!((n.stored_mask >> sc) & 1)) continue;
+        const PackedNodeRef c = v.child_at(n, v.child_mask(n), sc ^ n.m);
+        list.push_back(c);
+        below.emplace(c.pos, c);
+      }
+    }
+    for (const auto& [pos, list] : children) {
+      for (const PackedNodeRef& c : list) ++refs[c.pos];
+    }
+    std::map<std::uint64_t, std::size_t> rank;
+    for (const auto& [pos, c] : below) rank.emplace(pos, rank.size());
+    for (const auto& [pos, list] : children) {
+      std::size_t last = 0;
+      bool first = true;
+      for (const PackedNodeRef& c : list) {
+        if (refs[c.pos] != 1) continue;
+        if (!first && rank[c.pos] != last + 1) return false;
+        last = rank[c.pos];
+        first = false;
+      }
+    }
+    level.clear();
+    for (const auto& [pos, c] : below) level.push_back(c);
+  }
+  return true;
+}
+
+// The builder's sibling order (PackedDagSettings::sibling_order) puts the once-referenced
+// children of a node next to each other in the level below; the frequency order alone (sorted by
+// references per bit, so by size among them) does not. Both give the same DAG and answers.
+RC_GTEST_PROP(PackedDag, SiblingOrderKeepsOnceReferencedChildrenTogether, ()) {
+  const auto levels = *rc::gen::inRange<std::uint32_t>(4, 8);
+  const auto count = *rc::gen::inRange<std::size_t>(1, 1500);
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  const VoxelSet set = test::random_set(levels, count, 0, seed);
+  auto dag = Dag::build(set, {});
+  RC_ASSERT(dag.has_value());
+  for (bool mirrors : {false, true}) {
+    auto sib = PackedDag::from_dag(*dag, {.mirrors = mirrors});
+    auto freq = PackedDag::from_dag(*dag, {.mirrors = mirrors, .sibling_order = false});
+    RC_ASSERT(sib.has_value() && freq.has_value());
+    RC_ASSERT(sib->validate().has_value());
+    RC_ASSERT(once_referenced_children_adjacent(*sib));
+    RC_ASSERT(sib->nodes_per_level() == freq->nodes_per_level());
+    check_same(PackedView(*sib), CountsView(*dag), seed);
+  }
+}
+
+TEST(PackedDag, FrequencyOrderAloneScattersSiblings) {
+  // A fixed set where the size-sorted frequency order separates some parent's once-referenced
+  // children (so the check above can fail), and the sibling order does not.
+  const VoxelSet set = test::random_set(7, 3000, 0, 12345);
+  auto dag = Dag::build(set, {});
+  ASSERT_TRUE(dag.has_value());
+  auto sib = PackedDag::from_dag(*dag, {.mirrors = true});
+  auto freq = PackedDag::from_dag(*dag, {.mirrors = true, .sibling_order = false});
+  ASSERT_TRUE(sib.has_value() && freq.has_value());
+  EXPECT_TRUE(once_referenced_children_adjacent(*sib));
+  EXPECT_FALSE(once_referenced_children_adjacent(*freq));
 }
 
 RC_GTEST_PROP(PackedDag, VariantsMatchPlainAndNaiveCounts, ()) {
