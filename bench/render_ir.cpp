@@ -18,7 +18,10 @@
 // `trace_image` is out of line, so that --toggle-collect counts the traversal alone (beam
 // pre-pass, walk, slot sums). With --form both (the default) the two forms trace the same rays
 // and every hit must agree field for field (exit 1 otherwise); --repeat N times N passes of each,
-// alternating, and prints the medians (wall clock, one thread).
+// alternating, and prints the medians (wall clock, one thread). VARIANT.vdag may instead be
+// build:sibling or build:frequency: the ssvdag is then built in process from PLAIN.vdag
+// (PackedDag::from_dag) in the builder's default node order or with sibling_order off, the
+// order of the builder before geom6, for before / after comparisons on one plain file.
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -142,7 +145,12 @@ int main(int argc, char** argv) {
 
   std::optional<PackedDag> packed;
   if (form != "plain") {
-    auto p = read_variant(files[1]);
+    // "build:sibling" / "build:frequency": the ssvdag built here from PLAIN.vdag, in the
+    // builder's default node order or with every node in frequency order (sibling_order off).
+    auto p = files[1] == "build:sibling" || files[1] == "build:frequency"
+                 ? PackedDag::from_dag(
+                       dag, {.mirrors = true, .sibling_order = files[1] == "build:sibling"})
+                 : read_variant(files[1]);
     if (!p) return fail_with(p.error());
     if (p->levels() != dag.levels() || p->voxel_count() != dag.voxel_count() ||
         p->slot_count() != dag.slot_count() || p->mips() != dag.mips()) {

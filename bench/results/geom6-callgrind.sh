@@ -8,6 +8,7 @@
 #   geom6-callgrind.sh BIN TAG PLAIN.vdag VARIANT.vdag SIZE [views...]
 # Output columns: TAG form view Ir/ray Dr/ray D1mr/ray LL1M-mr/ray LL32M-mr/ray hit_at-Ir/ray
 #   hit_at-D1mr/ray hit_at-LL1M-mr/ray (misses with 2 decimals)
+# RECOMPUTE=1 prints the tables from the .ann files of an earlier run with the same TAG.
 # libhwy is replaced by the stand-in valgrind can run (rdtscp -> rdtsc; nop), see docs/render.md.
 bin=$1; tag=$2; plain=$3; variant=$4; size=$5; shift 5
 out=${CG_OUT:-/work/tmp/geom6/cg}; mkdir -p "$out"
@@ -18,12 +19,13 @@ ev() {  # column $2 (1-based event index) of the totals line of annotate file $1
   grep 'PROGRAM TOTALS' "$1" | sed 's/([^)]*)//g' | awk -v c="$2" '{gsub(",","",$c); print $c}'
 }
 fn() {  # inclusive events of hit_at: column $2
-  grep 'RayHit voxdag::render_detail::hit_at<' "$1" | sed 's/([^)]*)//g' |
+  grep 'RayHit voxdag::render_detail::hit_at<' "$1" | grep -v '[0-9]x)' | sed 's/([^)]*)//g' |
     awk -v c="$2" '{gsub(",","",$c); if ($c != ".") s += $c} END {print s + 0}'
 }
 for v in $views; do
   for f in plain packed; do
     for ll in 1M 32M; do
+      [ -n "$RECOMPUTE" ] && continue  # the tables again from the .ann files of an earlier run
       case $ll in 1M) llcfg=1048576,16,64;; 32M) llcfg=33554432,16,64;; esac
       o=$out/$tag.$f.$v.$ll
       LD_LIBRARY_PATH=/work/tmp/geom2/hwy nice -n 10 valgrind --tool=callgrind --cache-sim=yes \
