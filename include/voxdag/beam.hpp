@@ -53,10 +53,13 @@ std::optional<Beam> block_beam(const CameraFrame& frame, std::uint32_t width, st
 // How finely the pre-pass looks. A node is taken as solid (its distance is the bound) when its
 // size is at most max(min_cell, width_factor x the cone's diameter at the node's distance), or,
 // with LOD, when a ray from the origin could stop at it: its size is below lod_per_distance x
-// the distance of its farthest corner.
+// the distance of its farthest corner. The defaults look down to voxels where the cone is
+// narrower than 4 voxels: a finer walk costs more per block but gives a bound nearer the
+// surface and a deeper start node, which pays most on close views (docs/render.md, "Beam
+// settings"); 4 and 1 (bricks, the cone's width) were the earlier defaults.
 struct BeamSettings {
-  std::uint32_t min_cell = 4;  // voxels: 1, 2 (brick sub-cubes), 4 (bricks) or more
-  double width_factor = 1;
+  std::uint32_t min_cell = 1;  // voxels: 1, 2 (brick sub-cubes), 4 (bricks) or more
+  double width_factor = 0.25;
   // The LOD threshold per unit distance of the rays that will start at the bound: for rays of
   // unit direction TraceOptions::lod_per_t (the ray parameter is the distance). 0: no LOD.
   double lod_per_distance = 0;

@@ -170,7 +170,8 @@ TEST(Beam, DistanceOfOneVoxel) {
 }
 
 // Random scenes (4^3 .. 1024^3), cameras outside and inside the grid, block sizes and
-// pre-pass settings: the started walk hits exactly what the full walk hits.
+// pre-pass settings (the defaults in a third of the cases): the started walk hits exactly what
+// the full walk hits.
 RC_GTEST_PROP(Beam, StartedRaysHitWhatTheFullWalkHits, ()) {
   const auto [dag, seed] = random_dag();
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ull);
@@ -186,8 +187,11 @@ RC_GTEST_PROP(Beam, StartedRaysHitWhatTheFullWalkHits, ()) {
   cam.fov_deg = fov(rng);
   RC_PRE(validate_camera(cam).has_value());
   const auto block = *rc::gen::inRange<std::uint32_t>(1, 13);
-  const BeamSettings settings{.min_cell = 1u << *rc::gen::inRange<std::uint32_t>(0, 4),
-                              .width_factor = u(rng) < 0.3 ? 0.0 : 4 * u(rng)};
+  // A third of the cases run the defaults (render()'s), the others random settings.
+  const BeamSettings settings =
+      u(rng) < 0.33 ? BeamSettings{}
+                    : BeamSettings{.min_cell = 1u << *rc::gen::inRange<std::uint32_t>(0, 4),
+                                   .width_factor = u(rng) < 0.3 ? 0.0 : 4 * u(rng)};
   const double lod = dag.mips() && u(rng) < 0.5 ? 0.25 + 4 * u(rng) : 0;
   visit_view(dag, [&](const auto& view) {
     RC_ASSERT(check_image(view, cam, 24, 18, block, settings, lod).has_value());
@@ -235,8 +239,11 @@ TEST(Beam, CameraImagesWithLod) {
       useful.finite += u->finite;
       useful.handed += u->handed;
     }
-    EXPECT_GE(useful.started, 192) << lod;
-    EXPECT_GE(useful.finite, 40) << lod;
+    // Most blocks start past the root entry (384 of the 2 x 192 with the default settings, which
+    // look down to voxels: the blocks that see no voxel start at infinity, though their cones
+    // meet occupied bricks), and most of those with a finite start below the root.
+    EXPECT_GE(useful.started, 288) << lod;
+    EXPECT_GE(useful.finite, 20) << lod;
     EXPECT_GE(useful.handed, useful.finite * 3 / 4) << lod;
   }
 }
