@@ -18,6 +18,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -76,12 +77,12 @@ inline double beam_t_start(double distance, const Vec3& dir) {
 
 namespace beam_detail {
 
-// Squared distance from p to the box [lo, lo + size]^3. O(1).
-inline double box_distance2(const Vec3& p, const std::uint32_t (&lo)[3], std::uint32_t size) {
+// Squared distance from the point p to the box of center p + v and half size `half` (all
+// three axes). O(1).
+inline double center_box_distance2(const Vec3& v, double half) {
   double d2 = 0;
   for (int a = 0; a < 3; ++a) {
-    const double l = lo[a], h = static_cast<double>(lo[a]) + size;
-    const double d = p[a] < l ? l - p[a] : (p[a] > h ? p[a] - h : 0.0);
+    const double d = std::max(std::abs(v[a]) - half, 0.0);
     d2 += d * d;
   }
   return d2;
@@ -97,26 +98,39 @@ inline double box_far_distance2(const Vec3& p, const std::uint32_t (&lo)[3], std
   return d2;
 }
 
-// Whether the ball around the box [lo, lo + size]^3 (center, radius half the diagonal, padded)
-// meets the cone: the exact sphere-cone test (Eberly, "Intersection of a Sphere and a Cone"):
-// the center lies in the cone moved back by r / sin(theta) along its axis, and, when it lies
-// behind the apex's normal cone, within r of the apex. Conservative for the box. O(1).
-inline bool meets_cone(const Beam& b, const std::uint32_t (&lo)[3], std::uint32_t size) {
-  const double half = 0.5 * size;
-  const double r = half * 1.7320508075688774 * (1 + 1e-9) + 1e-9;
-  Vec3 v;  // center - apex
-  for (int a = 0; a < 3; ++a) v[a] = (static_cast<double>(lo[a]) + half) - b.origin[a];
-  const double along = v[0] * b.axis[0] + v[1] * b.axis[1] + v[2] * b.axis[2];
+// The ball around a box of one level, for meets_cone: half the box's size, the radius (half the
+// diagonal, padded against rounding), its square, r / sin(theta) and its square.
+struct LevelBall {
+  double half = 0, r = 0, r2 = 0, back = 0, back2 = 0;
+};
+
+// The LevelBall of boxes of size 2^scale (scale <= 20) for the cone `b`. O(1).
+inline LevelBall level_ball(const Beam& b, std::uint32_t scale) {
+  LevelBall l;
+  l.half = 0.5 * static_cast<double>(1u << scale);
+  l.r = l.half * 1.7320508075688774 * (1 + 1e-9) + 1e-9;
+  l.r2 = l.r * l.r;
+  l.back = l.r / b.sin_half;
+  l.back2 = l.back * l.back;
+  return l;
+}
+
+// Whether the ball `l` around the box of center b.origin + v meets the cone: the exact
+// sphere-cone test (Eberly, "Intersection of a Sphere and a Cone"): the center lies in the cone
+// moved back by r / sin(theta) along its axis, and, when it lies behind the apex's normal cone,
+// within r of the apex. Conservative for the box. O(1), no square root.
+inline bool meets_cone(const Beam& b, const Vec3& v, const LevelBall& l) {
   const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-  if (len2 <= r * r) return true;  // the apex is inside the ball
+  if (len2 <= l.r2) return true;  // the apex is inside the ball
+  const double along = v[0] * b.axis[0] + v[1] * b.axis[1] + v[2] * b.axis[2];
   // Center relative to the moved apex origin - (r / sin) axis.
-  const double back = r / b.sin_half;
-  const double along_u = along + back;
+  const double along_u = along + l.back;
   if (along_u <= 0) return false;
-  const double len2_u = len2 + 2 * back * along + back * back;
+  const double len2_u = len2 + 2 * l.back * along + l.back2;
   if (along_u * along_u < len2_u * b.cos_half * b.cos_half) return false;
-  // Inside the moved cone; behind the apex the ball must hold the apex (tested above).
-  if (-along >= std::sqrt(len2) * b.sin_half) return false;
+  // Inside the moved cone; behind the apex (-along >= |v| sin(theta)) the ball must hold the
+  // apex, tested above.
+  if (along <= 0 && along * along >= len2 * b.sin_half * b.sin_half) return false;
   return true;
 }
 
@@ -146,15 +160,25 @@ double beam_distance(const V& v, const Beam& beam, const BeamSettings& settings 
   Item stack[8 * (kMaxLevels + 1)];
   std::uint32_t top = 0;
   double best2 = INFINITY;
+  // The balls of the boxes of each depth (size 2^(levels - depth)).
+  beam_detail::LevelBall ball[kMaxLevels + 1];
+  for (std::uint32_t d = 0; d <= levels; ++d) ball[d] = beam_detail::level_ball(beam, levels - d);
+  // Center of the box of corner lo at `depth`, relative to the apex.
+  const auto center = [&](const std::uint32_t(&lo)[3], std::uint32_t depth) {
+    return Vec3{(static_cast<double>(lo[0]) + ball[depth].half) - beam.origin[0],
+                (static_cast<double>(lo[1]) + ball[depth].half) - beam.origin[1],
+                (static_cast<double>(lo[2]) + ball[depth].half) - beam.origin[2]};
+  };
   const std::uint32_t root_lo[3] = {0, 0, 0};
-  if (!beam_detail::meets_cone(beam, root_lo, 1u << levels)) return INFINITY;
+  const Vec3 root_v = center(root_lo, 0);
+  if (!beam_detail::meets_cone(beam, root_v, ball[0])) return INFINITY;
   {
     Item root{.node = v.root(),
               .brick = 0,
               .lo = {0, 0, 0},
               .depth = 0,
               .bits = 0,
-              .d2 = beam_detail::box_distance2(beam.origin, root_lo, 1u << levels)};
+              .d2 = beam_detail::center_box_distance2(root_v, ball[0].half)};
     if (levels == 2) root.brick = v.brick(root.node);
     stack[top++] = root;
   }
@@ -188,19 +212,20 @@ double beam_distance(const V& v, const Beam& beam, const BeamSettings& settings 
     }
     Item kids[8];
     std::uint32_t nk = 0;
-    std::uint32_t rank = 0;
-    for (std::uint32_t c = 0; c < 8; ++c) {
-      if (!((mask >> c) & 1)) continue;
-      const std::uint32_t r = rank++;
+    const beam_detail::LevelBall& kb = ball[it.depth + 1];
+    for (std::uint32_t rest = mask, r = 0; rest != 0; rest &= rest - 1, ++r) {
+      const auto c = static_cast<std::uint32_t>(std::countr_zero(rest));
+      const std::uint32_t lo[3] = {it.lo[0] + (c & 1 ? half : 0), it.lo[1] + (c & 2 ? half : 0),
+                                   it.lo[2] + (c & 4 ? half : 0)};
+      const Vec3 kv = center(lo, it.depth + 1);
+      const double d2 = beam_detail::center_box_distance2(kv, kb.half);
+      if (d2 >= best2 || !beam_detail::meets_cone(beam, kv, kb)) continue;
       Item k{.node = it.node,
              .brick = it.brick,
-             .lo = {it.lo[0] + (c & 1 ? half : 0), it.lo[1] + (c & 2 ? half : 0),
-                    it.lo[2] + (c & 4 ? half : 0)},
+             .lo = {lo[0], lo[1], lo[2]},
              .depth = it.depth + 1,
              .bits = 0,
-             .d2 = 0};
-      k.d2 = beam_detail::box_distance2(beam.origin, k.lo, half);
-      if (k.d2 >= best2 || !beam_detail::meets_cone(beam, k.lo, half)) continue;
+             .d2 = d2};
       if (it.depth < brick_depth) {
         k.node = v.child(it.node, r);
         if (it.depth + 1 == brick_depth) k.brick = v.brick(k.node);
