@@ -141,8 +141,64 @@ TEST(Beam, RejectsDegenerateDirectionSets) {
   EXPECT_LT(std::acos(b->cos_half), 1e-6);
 }
 
+// The beam walk's tests of a box (beam_detail::center_box_distance2, and meets_cone with the
+// level's ball): random cones (half angles 10^-4 to 1 rad) from a random apex towards a random
+// point of a random box of size 1 to 1024 (in half of the cases off by up to a quarter of the
+// box), and points of the box: its corners, the aimed point, the point nearest the apex and
+// random ones. Whenever a point lies inside the cone the box is said to meet it, and no point is
+// nearer to the apex than the box distance.
+RC_GTEST_PROP(Beam, BoxTestsAreConservative, ()) {
+  const auto seed = *rc::gen::arbitrary<std::uint64_t>();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const auto scale = *rc::gen::inRange<std::uint32_t>(0, 11);
+  const std::uint32_t size = 1u << scale;
+  std::uint32_t lo[3];
+  for (std::uint32_t& c : lo) c = size * *rc::gen::inRange<std::uint32_t>(0, 4);
+  auto box_point = [&] {
+    Vec3 p;
+    for (int a = 0; a < 3; ++a) p[a] = lo[a] + size * unit(rng);
+    return p;
+  };
+  Beam b;
+  for (int a = 0; a < 3; ++a) b.origin[a] = (unit(rng) * 8 - 2) * size;
+  const Vec3 aim = box_point();
+  const double off = unit(rng) < 0.5 ? 0.0 : 0.5 * size;
+  Vec3 axis;
+  for (int a = 0; a < 3; ++a) axis[a] = aim[a] - b.origin[a] + (unit(rng) - 0.5) * off;
+  const double len = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  RC_PRE(len > 1e-9);
+  for (int a = 0; a < 3; ++a) b.axis[a] = axis[a] / len;
+  const double theta = std::exp(std::log(1e-4) * unit(rng));
+  b.cos_half = std::cos(theta);
+  b.sin_half = std::sin(theta);
+  b.tan_half = std::tan(theta);
+  const beam_detail::LevelBall ball = beam_detail::level_ball(b, scale);
+  Vec3 v, nearest;
+  for (int a = 0; a < 3; ++a) {
+    v[a] = (lo[a] + ball.half) - b.origin[a];
+    nearest[a] = std::clamp(b.origin[a], double(lo[a]), double(lo[a] + size));
+  }
+  const bool meets = beam_detail::meets_cone(b, v, ball);
+  const double d2 = beam_detail::center_box_distance2(v, ball.half);
+  for (int k = 0; k < 300; ++k) {
+    const Vec3 p = k < 8 ? Vec3{double(lo[0] + (k & 1) * size), double(lo[1] + (k >> 1 & 1) * size),
+                                double(lo[2] + (k >> 2 & 1) * size)}
+                   : k == 8 ? aim
+                   : k == 9 ? nearest
+                            : box_point();
+    Vec3 w;
+    for (int a = 0; a < 3; ++a) w[a] = p[a] - b.origin[a];
+    const double wl2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    RC_ASSERT(d2 <= wl2 * (1 + 1e-12));
+    const double along = w[0] * b.axis[0] + w[1] * b.axis[1] + w[2] * b.axis[2];
+    if (along > std::sqrt(wl2) * b.cos_half * (1 + 1e-12)) RC_ASSERT(meets);
+  }
+}
+
 // One voxel in a 64^3 grid seen head-on: the distance is at most the voxel's, and at least that
-// of the brick holding it (the default stops at bricks); a block looking away gets INFINITY.
+// of the ball around the cell the walk stops at (voxel, sub-cube or brick, with width_factor
+// 0); a block looking away gets INFINITY.
 TEST(Beam, DistanceOfOneVoxel) {
   VoxelSet set;
   set.levels = 6;
