@@ -39,6 +39,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -713,6 +714,9 @@ int main(int argc, char** argv) {
     const Scene& raw = raw_scene ? *raw_scene : *scene;
     const Scene& vbr = vbr_scene ? *vbr_scene : *scene;
     const Scene& blk = block_scene ? *block_scene : *scene;
+    // The vbr colors' MiB: NaN (null in JSON) under --raw-only on a file that is not vbr.
+    const bool has_vbr = other_codecs || scene->codec() == "vbr";
+    const double vbr_mib = has_vbr ? mib(vbr.colors().memory_bytes()) : NAN;
 
     // Without Embree (--no-embree) a scene with no faces stands in: its figures are not printed
     // as measurements (nan / null), and nothing is traced through it.
@@ -740,7 +744,8 @@ int main(int argc, char** argv) {
                       {"runs", runs},
                       {"dag_bytes", dag.byte_size()},
                       {"raw_color_bytes", raw.colors().memory_bytes()},
-                      {"vbr_color_bytes", vbr.colors().memory_bytes()},
+                      {"vbr_color_bytes", has_vbr ? nlohmann::json(vbr.colors().memory_bytes())
+                                                  : nlohmann::json(nullptr)},
                       {"block_color_bytes", blk.colors().memory_bytes()},
                       {"embree_quads", nquads},
                       {"embree_vertices", (embree->vertices.size() - 1) / 3},
@@ -765,9 +770,9 @@ int main(int argc, char** argv) {
         "build), faces {:.2f} s, BVH build {:.2f} s; DAG time to first image {:.2f} s\n",
         label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
         dag.mips() ? "+mips" : "", "xyz"[up], mib(dag.byte_size()),
-        mib(raw.colors().memory_bytes()), mib(vbr.colors().memory_bytes()), nquads,
-        mib(embree->geometry_bytes()), mib(embree->bvh_bytes), mib(embree->build_peak_bytes),
-        embree -> extract_seconds, embree -> build_seconds, first_image_s);
+        mib(raw.colors().memory_bytes()), vbr_mib, nquads, mib(embree->geometry_bytes()),
+        mib(embree->bvh_bytes), mib(embree->build_peak_bytes), embree -> extract_seconds,
+        embree -> build_seconds, first_image_s);
     md += fmt::format(
         "## {} ({}³, {} voxels, {} index{}, {} up)\n\n"
         "| memory | MiB |\n|---|---|\n| DAG | {:.3f} |\n| colors raw | {:.2f} |\n"
@@ -778,7 +783,7 @@ int main(int argc, char** argv) {
         "render iso, PNG written): {:.2f} s.\n\n",
         label, dag.resolution(), dag.voxel_count(), js["index"].get<std::string>(),
         dag.mips() ? " + mips" : "", "xyz"[up], mib(dag.byte_size()),
-        mib(raw.colors().memory_bytes()), mib(vbr.colors().memory_bytes()), mib(dag_mem), nquads,
+        mib(raw.colors().memory_bytes()), vbr_mib, mib(dag_mem), nquads,
         mib(embree->geometry_bytes()), mib(embree->bvh_bytes), mib(emb_mem),
         mib(embree->build_peak_bytes), embree -> extract_seconds, embree -> build_seconds,
         first_image_s);
