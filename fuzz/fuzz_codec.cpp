@@ -1,8 +1,9 @@
 // libFuzzer target for one color codec (VOXDAG_FUZZ_CODEC names it; one executable per codec).
 // Input byte 0 picks the mode:
 //   even: decoder — bytes 1..4 are the color count, the rest the payload. An accepted payload
-//         must decode the same through at() (random access) and decode() (sequential), over the
-//         whole stream and over a sub-range.
+//         must decode the same through at() (random access), at_many() (batched, slots in
+//         reverse order with repeats) and decode() (sequential), over the whole stream and over a
+//         sub-range.
 //   odd:  encoder round trip — byte 1 picks the options, the rest are r g b colors. Encoding
 //         must fit encode_bound(), the payload must open, and decode within the codec's promise
 //         (lossless codecs, vbr:threshold=0, lossless image and block:lossless exact; vbr
@@ -23,13 +24,22 @@ const ColorCodec& codec() {
   return *c;
 }
 
-// Decodes everything both ways and compares; a sub-range [first, first + n) too.
+// Decodes everything the three ways and compares; a sub-range [first, first + n) too.
 void check_decoder(const ColorDecoder& d, std::uint64_t first, std::uint64_t n) {
   const std::uint64_t count = d.size();
   std::vector<Rgb8> seq(count);
   d.decode(0, seq);
   for (std::uint64_t i = 0; i < count; ++i) VOXDAG_FUZZ_CHECK(d.at(i) == seq[i]);
   if (count == 0) return;
+  // Every slot from the last to the first, then slot 0 again and the last again.
+  std::vector<std::uint64_t> slots;
+  slots.reserve(count + 2);
+  for (std::uint64_t i = count; i-- > 0;) slots.push_back(i);
+  slots.push_back(0);
+  slots.push_back(count - 1);
+  std::vector<Rgb8> many(slots.size());
+  d.at_many(slots, many);
+  for (std::size_t k = 0; k < slots.size(); ++k) VOXDAG_FUZZ_CHECK(many[k] == seq[slots[k]]);
   first %= count;
   n %= count - first + 1;
   std::vector<Rgb8> part(n);
