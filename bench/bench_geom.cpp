@@ -135,10 +135,7 @@ std::vector<ViewRays> make_rays(const Dag& dag, std::uint32_t size, std::uint32_
   std::vector<std::pair<std::string, Camera>> cams;
   cams.emplace_back("front", auto_camera(b, dag.resolution(), ViewName::kFront, 50, 1.0, up));
   cams.emplace_back("iso", auto_camera(b, dag.resolution(), ViewName::kIso, 50, 1.0, up));
-  Camera close = cams[1].second;
-  for (int a = 0; a < 3; ++a)
-    close.eye[a] = close.target[a] + 0.3 * (close.eye[a] - close.target[a]);
-  cams.emplace_back("close", close);
+  cams.emplace_back("close", bench::close_camera(cams[1].second));
   std::vector<ViewRays> out;
   for (const auto& [name, cam] : cams) {
     ViewRays v{name, {}};

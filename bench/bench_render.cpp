@@ -385,11 +385,7 @@ double dag_trace_any(const Dag& dag, const std::vector<Ray>& rays, std::uint32_t
 // Pixels whose two DAG hits differ in any field (the beam must change none).
 std::size_t hit_differences(const std::vector<RayHit>& a, const std::vector<RayHit>& b) {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const RayHit &x = a[i], &y = b[i];
-    n += x.hit != y.hit || x.axis != y.axis || x.normal != y.normal || x.level != y.level ||
-         x.x != y.x || x.y != y.y || x.z != y.z || x.t != y.t || x.slot != y.slot;
-  }
+  for (std::size_t i = 0; i < a.size(); ++i) n += !bench::same_hit(a[i], b[i]);
   return n;
 }
 
@@ -569,10 +565,7 @@ std::vector<View> make_views(const Dag& dag, std::uint32_t up) {
   v.push_back({"front", auto_camera(b, dag.resolution(), ViewName::kFront, 50, 1.0, up)});
   v.push_back({"iso", auto_camera(b, dag.resolution(), ViewName::kIso, 50, 1.0, up)});
   v.push_back({"top", auto_camera(b, dag.resolution(), ViewName::kTop, 50, 1.0, up)});
-  Camera close = v[1].camera;
-  for (int a = 0; a < 3; ++a)
-    close.eye[a] = close.target[a] + 0.3 * (close.eye[a] - close.target[a]);
-  v.push_back({"close", close});
+  v.push_back({"close", bench::close_camera(v[1].camera)});
   return v;
 }
 

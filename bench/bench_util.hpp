@@ -11,8 +11,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "voxdag/camera.hpp"
 #include "voxdag/color_stream.hpp"
 #include "voxdag/io.hpp"
+#include "voxdag/render.hpp"
 
 namespace voxdag::bench {
 
@@ -50,6 +52,18 @@ inline bool write_json(const std::string& path, const nlohmann::json& j) {
     sink += c.r ^ c.g ^ c.b;
   }
   return sink;
+}
+
+// Whether two traces gave the same hit, field for field (t compared exactly).
+inline bool same_hit(const RayHit& a, const RayHit& b) {
+  return a.hit == b.hit && a.axis == b.axis && a.normal == b.normal && a.level == b.level &&
+         a.x == b.x && a.y == b.y && a.z == b.z && a.t == b.t && a.slot == b.slot;
+}
+
+// The benchmarks' "close" view: the iso camera moved to 30 % of its distance from the target.
+inline Camera close_camera(Camera iso) {
+  for (int a = 0; a < 3; ++a) iso.eye[a] = iso.target[a] + 0.3 * (iso.eye[a] - iso.target[a]);
+  return iso;
 }
 
 }  // namespace voxdag::bench

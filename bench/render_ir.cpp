@@ -66,11 +66,6 @@ template <class V>
   }
 }
 
-bool same_hit(const RayHit& x, const RayHit& y) {
-  return x.hit == y.hit && x.axis == y.axis && x.normal == y.normal && x.level == y.level &&
-         x.x == y.x && x.y == y.y && x.z == y.z && x.t == y.t && x.slot == y.slot;
-}
-
 // The DVAR section of a variant file, decoded and validated (not expanded).
 Result<PackedDag> read_variant(const std::string& path) {
   auto file = FileBytes::open(path);
@@ -137,10 +132,7 @@ int main(int argc, char** argv) {
   auto vn = parse_view_name(close ? "iso" : view_name);
   if (!vn) return fail_with(vn.error());
   Camera camera = auto_camera(occupied_bounds(dag), dag.resolution(), *vn, 50, 1.0, *up);
-  if (close) {
-    for (int a = 0; a < 3; ++a)
-      camera.eye[a] = camera.target[a] + 0.3 * (camera.eye[a] - camera.target[a]);
-  }
+  if (close) camera = bench::close_camera(camera);
   const CameraFrame frame = camera_frame(camera, size, size);
 
   std::optional<PackedDag> packed;
@@ -171,7 +163,7 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < npix; ++i) {
     const RayHit& h = form == "packed" ? hits_packed[i] : hits_plain[i];
     hits += h.hit;
-    if (form == "both") differ += !same_hit(hits_plain[i], hits_packed[i]);
+    if (form == "both") differ += !bench::same_hit(hits_plain[i], hits_packed[i]);
   }
   fmt::print("{} {}^2 rays, view {} (camera {:.3f},{:.3f},{:.3f} -> {:.3f},{:.3f},{:.3f}), {} hits",
              form, size, view_name, camera.eye[0], camera.eye[1], camera.eye[2], camera.target[0],
