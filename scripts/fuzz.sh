@@ -60,7 +60,8 @@ mkdir -p "$work/seeds"
 "$bdir/fuzz/fuzz_seeds" "$work/seeds" >/dev/null
 for t in "${targets[@]}"; do
   mkdir -p "$work/seeds/$t" "$work/corpus/$t" "$work/artifacts/$t" "$work/logs"
-  seed_files "$t" | while read -r f; do cp "$f" "$work/seeds/$t/$(basename "$f")"; done
+  # `|| true`: without ../shared, find fails, which would end the script (set -e, pipefail).
+  { seed_files "$t" || true; } | while read -r f; do cp "$f" "$work/seeds/$t/$(basename "$f")"; done
 done
 # Valid PLY point clouds (the test data holds only rejected ones).
 ply=$work/seeds/fuzz_ply
